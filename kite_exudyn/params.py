@@ -1,0 +1,360 @@
+"""Model parameters: typed, frozen dataclasses loaded from a TOML model file and validated.
+
+Entry points: :func:`load_model` (path or ``None`` for the built-in default),
+:func:`default_model_path`, :class:`Model`, :class:`ModelError`.
+
+Every field carries its unit in its name (SI) and a description and bounds in its dataclass
+metadata; :func:`load_model` rejects a missing field, an unknown key, a wrong type or a
+non-physical value with one :class:`ModelError` naming the field, the expected and the given
+value. The values and the reasons for every choice the paper leaves open live in
+``models/caverly2018.toml`` (SPEC §8, §9).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = [
+    "ModelError", "Model", "load_model", "default_model_path", "model_to_dict",
+    "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "Wind",
+    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
+]
+
+
+class ModelError(ValueError):
+    """A model file or parameter set is invalid; the message names field, expected and given."""
+
+
+def _f(description: str, *, gt: float | None = None, ge: float | None = None,
+       lt: float | None = None, le: float | None = None, length: int | None = None):
+    """Dataclass field with a description and bounds (checked by :func:`_check_value`)."""
+    return field(metadata={"description": description, "gt": gt, "ge": ge, "lt": lt, "le": le,
+                           "length": length})
+
+
+@dataclass(frozen=True)
+class Kiteplane:
+    total_mass_kg: float = _f("total mass of the kiteplane (fuselage + tail + wings)", gt=0)
+    span_m: float = _f("tip-to-tip span", gt=0)
+
+
+@dataclass(frozen=True)
+class Wing:
+    span_m: float = _f("span l of one wing, root to tip", gt=0)
+    chord_m: float = _f("chord c", gt=0)
+    thickness_m: float = _f("plate thickness h", gt=0)
+    youngs_modulus_Pa: float = _f("Young's modulus E", gt=0)
+    poisson_ratio: float = _f("Poisson ratio nu", gt=-1.0, lt=0.5)
+    mass_kg: float = _f("mass of one wing", gt=0)
+    basis_spanwise: int = _f("number n of spanwise Ritz functions x^2..x^(n+1)", ge=1, le=8)
+    basis_chordwise: int = _f("number m of chordwise Ritz functions 1..y^(m-1)", ge=1, le=8)
+    leading_edge_position_m: float = _f("f2 coordinate of the root leading edge")
+    lift_slope_per_rad: float = _f("lift-curve slope C2", gt=0)
+    added_mass_coefficient: float = _f("added-mass coefficient C1 (on alpha_dot b / U)", ge=0)
+    drag_a: float = _f("zero-lift drag coefficient a of C_D = a + b C_L^2", ge=0)
+    drag_b: float = _f("induced drag factor b of C_D = a + b C_L^2", ge=0)
+
+    @property
+    def area_m2(self) -> float:
+        return self.span_m * self.chord_m
+
+    @property
+    def density_kg_m3(self) -> float:
+        return self.mass_kg / (self.span_m * self.chord_m * self.thickness_m)
+
+    @property
+    def flexural_rigidity_N_m(self) -> float:
+        """Plate bending stiffness D = E h^3 / (12 (1 - nu^2)) (SPEC §3)."""
+        return self.youngs_modulus_Pa * self.thickness_m ** 3 / (12 * (1 - self.poisson_ratio ** 2))
+
+
+@dataclass(frozen=True)
+class Fuselage:
+    length_m: float = _f("length of the cylindrical fuselage along f2", gt=0)
+    radius_m: float = _f("radius of the fuselage cylinder", gt=0)
+    lift_slope_per_rad: float = _f("lift-curve slope", gt=0)
+    added_mass_coefficient: float = _f("added-mass coefficient", ge=0)
+    drag_a: float = _f("zero-lift drag coefficient a", ge=0)
+    drag_b: float = _f("induced drag factor b", ge=0)
+    sideslip_drag_coefficient: float = _f("cross-flow drag coefficient on the side area", ge=0)
+    reference_area_m2: float = _f("reference area of the fuselage lift and drag", gt=0)
+    aero_centre_position_m: float = _f("f2 coordinate of the fuselage's aerodynamic centre")
+
+
+@dataclass(frozen=True)
+class Stabiliser:
+    area_m2: float = _f("area of one surface (one half for the horizontal tail)", gt=0)
+    span_m: float = _f("span of one surface from the fuselage surface", gt=0)
+    quarter_chord_position_m: float = _f("f2 coordinate of the quarter-chord line")
+    lift_slope_per_rad: float = _f("lift-curve slope", gt=0)
+    added_mass_coefficient: float = _f("added-mass coefficient", ge=0)
+    drag_a: float = _f("zero-lift drag coefficient a", ge=0)
+    drag_b: float = _f("induced drag factor b", ge=0)
+
+    @property
+    def chord_m(self) -> float:
+        return self.area_m2 / self.span_m
+
+
+@dataclass(frozen=True)
+class Aerodynamics:
+    alpha_rate_filter_rad_s: float = _f("bandwidth of the first-order filter giving d(alpha_mc)/dt", gt=0)
+
+
+@dataclass(frozen=True)
+class Environment:
+    air_density_kg_m3: float = _f("air density rho", gt=0)
+    gravity_m_s2: float = _f("gravitational acceleration g", gt=0)
+
+
+@dataclass(frozen=True)
+class Wind:
+    reference_speed_m_s: float = _f("shear law speed at the reference height", ge=0)
+    reference_height_m: float = _f("reference height of the shear law", gt=0)
+    exponent: float = _f("power-law exponent", ge=0, lt=1)
+    gust_std_m_s: float = _f("gust standard deviation per axis", ge=0)
+    gust_time_s: float = _f("characteristic time of the squared-exponential gust kernel", gt=0)
+    gust_grid_step_s: float = _f("gust sample spacing", gt=0)
+
+
+@dataclass(frozen=True)
+class Tether:
+    mass_kg: float = _f("lumped tether/drum mass m_t", gt=0)
+    damping_N_s_m: float = _f("tether damping c_t", ge=0)
+    stiffness_N_m: float = _f("tether stiffness k_t", gt=0)
+    drum_radius_m: float = _f("winch drum radius", gt=0)
+
+
+@dataclass(frozen=True)
+class Control:
+    k_s: float = _f("weight k of omega in the integral term", ge=0)
+    kp_N_m: float = _f("proportional gain k_p", ge=0)
+    kd_N_m_s: float = _f("derivative gain k_d", ge=0)
+    ki_N_m_s: float = _f("integral gain k_i", ge=0)
+
+
+@dataclass(frozen=True)
+class Initial:
+    position_m: tuple[float, float, float] = _f("r_fa_a(0), fuselage centre in F_a", length=3)
+    roll_rad: float = _f("initial roll")
+    pitch_rad: float = _f("initial pitch")
+    yaw_rad: float = _f("initial yaw")
+
+
+@dataclass(frozen=True)
+class PointMass:
+    area_m2: float = _f("reference area S of the simplified model", gt=0)
+    lift_slope_per_rad: float = _f("lift-curve slope C_L,alpha", gt=0)
+    drag_a: float = _f("zero-lift drag coefficient a", ge=0)
+    drag_b: float = _f("induced drag factor b", ge=0)
+
+
+@dataclass(frozen=True)
+class Optimisation:
+    duration_s: float = _f("cycle duration t1", gt=0)
+    segments: int = _f("number N of piecewise-linear control segments", ge=1, le=2000)
+    theta_min_rad: float = _f("lower pitch bound")
+    theta_max_rad: float = _f("upper pitch bound")
+    tension_min_N: float = _f("lower tension bound", ge=0)
+    tension_max_N: float = _f("upper tension bound", ge=0)
+    alpha_max_rad: float = _f("bound on |alpha|", gt=0, lt=math.pi / 2)
+    terminal_y_tol_m: float = _f("terminal box half-width in y", ge=0)
+    terminal_z_tol_m: float = _f("terminal box half-width in z", ge=0)
+    cyclic_theta_tol_rad: float = _f("|theta(t1) - theta(0)| bound", ge=0)
+    cyclic_tension_tol_N: float = _f("|T(t1) - T(0)| bound", ge=0)
+
+
+@dataclass(frozen=True)
+class Simulation:
+    step_s: float = _f("integrator step size", gt=0, le=0.1)
+    spectral_radius: float = _f("generalized-alpha spectral radius at infinity", ge=0, le=1)
+    output_step_s: float = _f("channel sample spacing", gt=0)
+
+
+@dataclass(frozen=True)
+class Model:
+    """The whole kiteplane model: one frozen dataclass per model-file table."""
+
+    kiteplane: Kiteplane
+    wing: Wing
+    fuselage: Fuselage
+    horizontal_stabiliser: Stabiliser
+    vertical_stabiliser: Stabiliser
+    aerodynamics: Aerodynamics
+    environment: Environment
+    wind: Wind
+    tether: Tether
+    control: Control
+    initial: Initial
+    pointmass: PointMass
+    optimisation: Optimisation
+    simulation: Simulation
+    source: str = field(default="<in memory>", compare=False)
+    sha256: str = field(default="", compare=False)
+
+    @property
+    def fuselage_mass_kg(self) -> float:
+        """Fuselage (with tail) mass: total minus the two wings."""
+        return self.kiteplane.total_mass_kg - 2 * self.wing.mass_kg
+
+    def replace(self, **sections) -> "Model":
+        """Copy with whole sections or ``section__field=value`` entries changed, re-validated.
+
+        Example: ``model.replace(wing__youngs_modulus_Pa=2e8)``.
+        """
+        data = model_to_dict(self)
+        for key, value in sections.items():
+            if "__" in key:
+                sec, name = key.split("__", 1)
+                if sec not in data or name not in data[sec]:
+                    raise ModelError(f"{sec}.{name}: unknown parameter")
+                data[sec][name] = value
+            else:
+                if key not in data:
+                    raise ModelError(f"{key}: unknown section")
+                data[key] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else dict(value)
+        return model_from_dict(data, source=self.source + " (modified)")
+
+
+_SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
+                              if name not in ("source", "sha256")}
+
+
+def _resolve_types(cls) -> dict[str, typing.Any]:
+    return typing.get_type_hints(cls)
+
+
+def _check_value(where: str, value, tp, meta):
+    """Type and bound check of one value; returns the converted value."""
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ModelError(f"{where}: expected a number, got {value!r}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ModelError(f"{where}: expected a finite number, got {value!r}")
+    elif tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ModelError(f"{where}: expected an integer, got {value!r}")
+    elif typing.get_origin(tp) is tuple:
+        n = meta.get("length")
+        if not isinstance(value, (list, tuple)) or (n is not None and len(value) != n):
+            raise ModelError(f"{where}: expected a list of {n} numbers, got {value!r}")
+        value = tuple(_check_value(f"{where}[{i}]", v, float, {}) for i, v in enumerate(value))
+        return value
+    for key, op, text in (("gt", float.__gt__, ">"), ("ge", float.__ge__, ">="),
+                          ("lt", float.__lt__, "<"), ("le", float.__le__, "<=")):
+        bound = meta.get(key)
+        if bound is not None and not op(float(value), float(bound)):
+            raise ModelError(f"{where}: expected a value {text} {bound:g}, got {value!r}")
+    return value
+
+
+def _build_section(name: str, cls, table) -> object:
+    if not isinstance(table, dict):
+        raise ModelError(f"{name}: expected a table, got {table!r}")
+    hints = _resolve_types(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in table:
+        if key not in names:
+            raise ModelError(f"{name}.{key}: unknown key (expected one of {', '.join(names)})")
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        where = f"{name}.{f.name}"
+        if f.name not in table:
+            raise ModelError(f"{where}: missing field ({f.metadata.get('description', '')})")
+        kwargs[f.name] = _check_value(where, table[f.name], hints[f.name], f.metadata)
+    return cls(**kwargs)
+
+
+def _check_model(m: Model) -> None:
+    """Cross-field physical checks."""
+    w = m.wing
+    if w.thickness_m >= w.chord_m:
+        raise ModelError(f"wing.thickness_m: expected a value < chord_m = {w.chord_m:g}, got {w.thickness_m!r}")
+    if m.fuselage_mass_kg <= 0:
+        raise ModelError(f"wing.mass_kg: expected a value < total_mass_kg / 2 = "
+                         f"{m.kiteplane.total_mass_kg / 2:g} (fuselage mass must stay > 0), got {w.mass_kg!r}")
+    span = 2 * w.span_m + 2 * m.fuselage.radius_m
+    if abs(span - m.kiteplane.span_m) > 1e-6 * m.kiteplane.span_m:
+        raise ModelError(f"kiteplane.span_m: expected 2 wing spans + fuselage diameter = {span:g}, "
+                         f"got {m.kiteplane.span_m!r}")
+    half = m.fuselage.length_m / 2
+    for where, y in (("wing.leading_edge_position_m", w.leading_edge_position_m),
+                     ("wing.leading_edge_position_m - chord_m", w.leading_edge_position_m - w.chord_m),
+                     ("fuselage.aero_centre_position_m", m.fuselage.aero_centre_position_m),
+                     ("horizontal_stabiliser.quarter_chord_position_m", m.horizontal_stabiliser.quarter_chord_position_m),
+                     ("vertical_stabiliser.quarter_chord_position_m", m.vertical_stabiliser.quarter_chord_position_m)):
+        if not -half <= y <= half:
+            raise ModelError(f"{where}: expected a station on the fuselage within [{-half:g}, {half:g}] m, got {y!r}")
+    o = m.optimisation
+    if o.theta_min_rad >= o.theta_max_rad:
+        raise ModelError(f"optimisation.theta_min_rad: expected a value < theta_max_rad = {o.theta_max_rad:g}, "
+                         f"got {o.theta_min_rad!r}")
+    if o.tension_min_N > o.tension_max_N:
+        raise ModelError(f"optimisation.tension_min_N: expected a value <= tension_max_N = {o.tension_max_N:g}, "
+                         f"got {o.tension_min_N!r}")
+    z0 = m.initial.position_m[2]
+    if z0 <= 0:
+        raise ModelError(f"initial.position_m[2]: expected a height > 0 m, got {z0!r}")
+    if m.simulation.output_step_s < m.simulation.step_s:
+        raise ModelError(f"simulation.output_step_s: expected a value >= step_s = {m.simulation.step_s:g}, "
+                         f"got {m.simulation.output_step_s!r}")
+
+
+def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = "") -> Model:
+    """Build and validate a :class:`Model` from a nested dict (the parsed TOML)."""
+    if not isinstance(data, dict):
+        raise ModelError(f"model: expected a table of sections, got {type(data).__name__}")
+    for key in data:
+        if key not in _SECTIONS:
+            raise ModelError(f"{key}: unknown section (expected one of {', '.join(_SECTIONS)})")
+    sections = {}
+    for name, cls in _SECTIONS.items():
+        if name not in data:
+            raise ModelError(f"{name}: missing section")
+        sections[name] = _build_section(name, cls, data[name])
+    model = Model(**sections, source=source, sha256=sha256)
+    _check_model(model)
+    return model
+
+
+def model_to_dict(model: Model) -> dict:
+    """The model as nested plain dicts (lists for vectors), TOML/JSON-ready."""
+    out = {}
+    for name in _SECTIONS:
+        d = dataclasses.asdict(getattr(model, name))
+        out[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
+    return out
+
+
+def default_model_path() -> Path:
+    """Path of the built-in ``models/caverly2018.toml`` (source tree, editable or wheel install)."""
+    source_tree = Path(__file__).resolve().parents[1] / "models" / "caverly2018.toml"
+    if source_tree.is_file():          # running from a checkout or an editable install
+        return source_tree
+    from importlib import resources    # installed from a wheel: models/ ships as kite_exudyn._models
+    return Path(str(resources.files("kite_exudyn._models").joinpath("caverly2018.toml")))
+
+
+def load_model(path: str | Path | None = None) -> Model:
+    """load_model(path=None) -> Model
+
+    Read and validate a TOML model file; ``None`` loads the built-in default.
+    Raises :class:`ModelError` (one line: field, expected, given) on any problem.
+    """
+    p = default_model_path() if path is None else Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        raise ModelError(f"model file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ModelError(f"model file {str(p)!r}: not valid TOML ({exc})") from None
+    return model_from_dict(data, source=str(p), sha256=hashlib.sha256(raw).hexdigest())

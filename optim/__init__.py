@@ -1,0 +1,1 @@
+"""optim: pumping-cycle trajectory planning on the simplified planar point-mass model (SPEC §7)."""

@@ -1,0 +1,94 @@
+"""Model file loading and validation (issue 2 item 2)."""
+
+import subprocess
+import sys
+import tomllib
+
+import pytest
+
+from kite_exudyn import ModelError, default_model_path, load_model
+from kite_exudyn.params import model_from_dict
+
+
+def _raw():
+    return tomllib.loads(default_model_path().read_text())
+
+
+def test_default_model_loads_and_matches_paper():
+    m = load_model()
+    assert m.kiteplane.total_mass_kg == 1.0
+    assert m.wing.chord_m == 0.75 and m.wing.thickness_m == 0.02 and m.wing.youngs_modulus_Pa == 1e8
+    assert m.wing.area_m2 == pytest.approx(2.25)          # paper: 2.25 m^2 per wing
+    assert 2 * m.wing.span_m + 2 * m.fuselage.radius_m == pytest.approx(6.5)
+    assert m.fuselage_mass_kg + 2 * m.wing.mass_kg == pytest.approx(1.0)
+    assert len(m.sha256) == 64
+
+
+def test_every_field_of_the_file_has_a_unit_and_a_reason_comment():
+    for line in default_model_path().read_text().splitlines():
+        s = line.strip()
+        if not s or s.startswith("#") or s.startswith("["):
+            continue
+        key = s.split("=")[0].strip()
+        assert "#" in s, f"{key}: no comment"
+        comment = s.split("#", 1)[1]
+        assert "[paper]" in comment or "[gap]" in comment, f"{key}: neither [paper] nor [gap]"
+
+
+@pytest.mark.parametrize("section,key,value,fragment", [
+    ("wing", "mass_kg", 0.0, "wing.mass_kg: expected a value > 0"),
+    ("wing", "chord_m", -1.0, "wing.chord_m: expected a value > 0"),
+    ("wing", "poisson_ratio", 0.5, "wing.poisson_ratio: expected a value < 0.5"),
+    ("wing", "poisson_ratio", -1.0, "wing.poisson_ratio: expected a value > -1"),
+    ("wing", "thickness_m", 0.75, "wing.thickness_m: expected a value < chord_m"),
+    ("wing", "basis_spanwise", 2.5, "wing.basis_spanwise: expected an integer"),
+    ("wing", "youngs_modulus_Pa", "100 MPa", "wing.youngs_modulus_Pa: expected a number"),
+    ("tether", "stiffness_N_m", float("nan"), "tether.stiffness_N_m: expected a finite number"),
+    ("initial", "position_m", [0.0, 1.0], "initial.position_m: expected a list of 3 numbers"),
+])
+def test_bad_values_name_field_expected_and_given(section, key, value, fragment):
+    raw = _raw()
+    raw[section][key] = value
+    with pytest.raises(ModelError) as e:
+        model_from_dict(raw)
+    assert fragment in str(e.value)
+    assert repr(value) in str(e.value)
+
+
+def test_missing_and_unknown_keys():
+    raw = _raw()
+    del raw["wing"]["chord_m"]
+    with pytest.raises(ModelError, match=r"wing\.chord_m: missing field"):
+        model_from_dict(raw)
+    raw = _raw()
+    raw["wing"]["colour"] = "red"
+    with pytest.raises(ModelError, match=r"wing\.colour: unknown key"):
+        model_from_dict(raw)
+    raw = _raw()
+    raw["propeller"] = {}
+    with pytest.raises(ModelError, match=r"propeller: unknown section"):
+        model_from_dict(raw)
+
+
+def test_model_is_frozen_and_replace_revalidates():
+    m = load_model()
+    with pytest.raises(Exception):
+        m.wing.mass_kg = 2.0
+    stiff = m.replace(wing__youngs_modulus_Pa=2e8)
+    assert stiff.wing.youngs_modulus_Pa == 2e8 and m.wing.youngs_modulus_Pa == 1e8
+    with pytest.raises(ModelError, match="wing.mass_kg"):
+        m.replace(wing__mass_kg=0.6)   # leaves no mass for the fuselage
+
+
+def test_cli_bad_model_file_is_one_line_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    text = default_model_path().read_text().replace("poisson_ratio = 0.3", "poisson_ratio = 0.7")
+    bad.write_text(text)
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn.cli", "validate", str(bad)],
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert r.stderr.strip().count("\n") == 0
+    assert "wing.poisson_ratio" in r.stderr and "0.7" in r.stderr
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn.cli", "validate", str(tmp_path / "nope.toml")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "cannot be read" in r.stderr
