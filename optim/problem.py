@@ -1,0 +1,275 @@
+"""The pumping-cycle optimal-control problem of SPEC §7 and its Radau IIA collocation.
+
+Entry points: :class:`PumpingCycleProblem` (``PumpingCycleProblem(pm, segments=40,
+intervals_per_segment=2)``) with :meth:`~PumpingCycleProblem.simulate` (collocation solve of the
+states for given nodal controls), :meth:`~PumpingCycleProblem.evaluate` (energy and every
+constraint residual, named), :meth:`~PumpingCycleProblem.equilibrium_guess`,
+:meth:`~PumpingCycleProblem.switch_guess`, and :func:`reintegrate` (independent check with
+``scipy.integrate.solve_ivp``, Radau).
+
+Problem (SPEC §7)::
+
+    maximise  E = int_0^t1 T (y ydot + z zdot)/sqrt(y^2 + z^2) dt        (J)
+    s.t.      x' = f(x, u),  x(0) = (y0, z0, 0, 0)                        (point mass, at rest)
+              theta_min <= theta <= theta_max,  T_min <= T <= T_max        (inputs)
+              |alpha(t)| <= alpha_max  along the trajectory                (at every collocation point and t = 0)
+              |y(t1) - y0| <= dy,  |z(t1) - z0| <= dz                      (terminal box)
+              |theta(t1) - theta(0)| <= dtheta,  |T(t1) - T(0)| <= dT      (cyclic inputs)
+
+Controls are piecewise linear on N equal segments (N + 1 nodal values). Each segment is split
+into K collocation intervals with 3-stage Radau IIA collocation (order 5, L-stable: the point mass
+has modes near -400 1/s, PLANNER_NOTES); the controls are smooth inside every interval. The energy
+is the Radau quadrature of the power (exactly the collocation solution of E' = P).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from .pointmass import PointMassModel, trim
+
+__all__ = ["PumpingCycleProblem", "Evaluation", "reintegrate", "RADAU_A", "RADAU_C"]
+
+_S6 = np.sqrt(6.0)
+RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
+RADAU_A = np.array([
+    [(88 - 7 * _S6) / 360, (296 - 169 * _S6) / 1800, (-2 + 3 * _S6) / 225],
+    [(296 + 169 * _S6) / 1800, (88 + 7 * _S6) / 360, (-2 - 3 * _S6) / 225],
+    [(16 - _S6) / 36, (16 + _S6) / 36, 1 / 9],
+])
+RADAU_B = RADAU_A[-1]
+
+#: names of the constraint groups reported by :meth:`PumpingCycleProblem.evaluate`
+CONSTRAINTS = ("dynamics", "alpha", "terminal_y", "terminal_z", "cyclic_theta", "cyclic_tension",
+               "theta_bounds", "tension_bounds")
+
+
+@dataclass
+class Evaluation:
+    """Energy and constraint residuals of one discrete trajectory (units: J, m, rad, N).
+
+    ``violations`` maps each name of :data:`CONSTRAINTS` to its largest violation in its own unit
+    (dynamics defect in m or m/s); ``max_violation`` is the largest of them after dividing each by
+    its tolerance scale (so 1.0 means 'one tolerance unit'), ``worst`` names it.
+    """
+
+    energy_J: float
+    violations: dict
+    max_violation: float
+    worst: str
+
+
+class PumpingCycleProblem:
+    """PumpingCycleProblem(pm, segments=None, intervals_per_segment=2, duration_s=None)
+
+    The discretised SPEC §7 problem. ``segments`` (N) and ``duration_s`` default to the model
+    file's ``optimisation`` table. Attributes: ``t_nodes`` (N+1 control nodes, s),
+    ``t_points`` (collocation points, s), ``L`` (sparse map nodal controls -> point controls),
+    ``weights`` (quadrature weight of each point, s).
+    """
+
+    def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
+                 duration_s: float | None = None):
+        self.pm = pm
+        self.N = int(pm.segments if segments is None else segments)
+        if self.N < 1:
+            raise ValueError(f"segments: expected an integer >= 1, got {self.N}")
+        self.K = int(intervals_per_segment)
+        if self.K < 1:
+            raise ValueError(f"intervals_per_segment: expected >= 1, got {self.K}")
+        self.duration_s = float(pm.duration_s if duration_s is None else duration_s)
+        self.M = self.N * self.K                      # collocation intervals
+        self.h = self.duration_s / self.M
+        self.P = 3 * self.M                           # collocation points
+        self.t_nodes = np.linspace(0.0, self.duration_s, self.N + 1)
+        self.t_mesh = np.linspace(0.0, self.duration_s, self.M + 1)
+        self.t_points = (self.t_mesh[:-1, None] + self.h * RADAU_C[None, :]).ravel()
+        self.weights = np.tile(self.h * RADAU_B, self.M)
+        # piecewise-linear interpolation of the nodal controls at the collocation points
+        seg = np.minimum(np.floor(self.t_points / self.duration_s * self.N + 1e-12).astype(int), self.N - 1)
+        # a point at the right end of an interval that ends on a node belongs to the segment before
+        frac = self.t_points / self.duration_s * self.N - seg
+        fix = frac < 1e-9
+        seg[fix] -= 1
+        frac = self.t_points / self.duration_s * self.N - seg
+        rows = np.repeat(np.arange(self.P), 2)
+        cols = np.stack([seg, seg + 1], axis=1).ravel()
+        vals = np.stack([1 - frac, frac], axis=1).ravel()
+        self.L = sp.csr_matrix((vals, (rows, cols)), shape=(self.P, self.N + 1))
+        # start state of each point's interval: x0 for interval 0, else the last stage of the previous one
+        start_rows = np.repeat(np.arange(self.M) * 3 - 1, 3)
+        r = np.arange(self.P)
+        mask = start_rows >= 0
+        self.S = sp.csr_matrix((np.ones(mask.sum()), (r[mask], start_rows[mask])), shape=(self.P, self.P))
+        self.first = ~mask                            # points whose interval starts at x0
+        self.D = sp.kron(sp.identity(self.M), sp.csr_matrix(RADAU_A)).tocsr()
+        self.x0 = pm.x0
+
+    # ------------------------------------------------------------------ helpers
+    def point_controls(self, U):
+        """U[N+1, 2] nodal (theta, T) -> controls at the collocation points [P, 2]."""
+        return self.L @ np.asarray(U, dtype=float)
+
+    def mesh_states(self, X):
+        """Collocation-point states X[P, 4] -> states at the mesh points [M+1, 4] (x0 first)."""
+        return np.vstack([self.x0[None, :], X[2::3]])
+
+    def node_states(self, X):
+        """States at the N+1 control nodes (every K-th mesh point)."""
+        return self.mesh_states(X)[:: self.K]
+
+    def starts(self, X):
+        """Start state of each point's collocation interval [P, 4]."""
+        out = self.S @ X
+        out[self.first] += self.x0
+        return out
+
+    def defects(self, X, U):
+        """Collocation defects X - x_start - h (A (x) I) f(X, u) [P, 4] (m, m/s)."""
+        F = self.pm.rhs(X, self.point_controls(U))
+        return X - self.starts(X) - self.h * (self.D @ F)
+
+    def energy(self, X, U):
+        """Net energy E (J), Radau quadrature of T d|r|/dt (SPEC §7)."""
+        return float(self.weights @ self.pm.radial_power(X, self.point_controls(U)))
+
+    # ------------------------------------------------------------------ evaluation
+    def tolerance_scales(self) -> dict:
+        """Unit in which each constraint group's violation is measured for ``max_violation``."""
+        return {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
+                "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4}
+
+    def violations(self, X, U) -> dict:
+        """Largest violation of each constraint group in its own unit (0 if satisfied)."""
+        pm = self.pm
+        U = np.asarray(U, dtype=float)
+        Up = self.point_controls(U)
+        alpha = np.concatenate([[U[0, 0]], pm.alpha(X, Up)])   # at rest at t = 0: alpha = theta(0)
+        xe = X[-1]
+        d = self.defects(X, U)
+        return {
+            "dynamics": float(np.max(np.abs(d) / np.array([1.0, 1.0, 1.0, 1.0]))),
+            "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
+            "terminal_y": float(max(0.0, abs(xe[0] - pm.y0_m) - pm.terminal_y_tol_m)),
+            "terminal_z": float(max(0.0, abs(xe[1] - pm.z0_m) - pm.terminal_z_tol_m)),
+            "cyclic_theta": float(max(0.0, abs(U[-1, 0] - U[0, 0]) - pm.cyclic_theta_tol_rad)),
+            "cyclic_tension": float(max(0.0, abs(U[-1, 1] - U[0, 1]) - pm.cyclic_tension_tol_N)),
+            "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
+            "tension_bounds": float(max(0.0, np.max(U[:, 1] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 1]))),
+        }
+
+    def evaluate(self, X, U) -> Evaluation:
+        """evaluate(X[P, 4], U[N+1, 2]) -> Evaluation (energy J, named violations)."""
+        v = self.violations(X, U)
+        sc = self.tolerance_scales()
+        scaled = {k: v[k] / sc[k] for k in v}
+        worst = max(scaled, key=scaled.get)
+        return Evaluation(energy_J=self.energy(X, U), violations=v, max_violation=scaled[worst], worst=worst)
+
+    # ------------------------------------------------------------------ forward solve
+    def simulate(self, U, tol: float = 1e-11, max_newton: int = 30):
+        """simulate(U[N+1, 2]) -> X[P, 4]: states at the collocation points for given controls.
+
+        Solves the collocation equations interval by interval with Newton's method (start at rest
+        at (y0, z0)); defects below ``tol``. Raises FloatingPointError if Newton fails.
+        """
+        pm = self.pm
+        Up = self.point_controls(U)
+        X = np.empty((self.P, 4))
+        x = self.x0.copy()
+        A = RADAU_A
+        for j in range(self.M):
+            u = Up[3 * j: 3 * j + 3]
+            Z = np.repeat(x[None, :], 3, axis=0)
+            for _ in range(max_newton):
+                F, Jx, _ = pm.jacobian(pm.rhs, Z, u)
+                G = (Z - x[None, :] - self.h * A @ F).ravel()
+                if np.max(np.abs(G)) < tol:
+                    break
+                Jg = np.eye(12)
+                for i in range(3):
+                    for k in range(3):
+                        Jg[4 * i:4 * i + 4, 4 * k:4 * k + 4] -= self.h * A[i, k] * Jx[k]
+                Z = Z - np.linalg.solve(Jg, G).reshape(3, 4)
+                if not np.all(np.isfinite(Z)):
+                    raise FloatingPointError(f"collocation Newton diverged in interval {j}")
+            X[3 * j: 3 * j + 3] = Z
+            x = Z[-1]
+        return X
+
+    # ------------------------------------------------------------------ guesses
+    def equilibrium_guess(self):
+        """(X, U): the paper's initial guess, trim inputs (theta_eq, T_eq) held, kite at rest."""
+        tr = trim(self.pm)
+        U = np.tile([tr.theta_rad, tr.tension_N], (self.N + 1, 1))
+        X = np.tile(self.x0, (self.P, 1))
+        return X, U
+
+    def switch_guess(self, switch_s: float, reel_in_theta_rad: float | None = None,
+                     reel_out_tension_N: float | None = None, reel_in_tension_N: float = 0.0):
+        """(X, U): a structured pumping guess grown out of the equilibrium.
+
+        theta = alpha_max-limited high pitch and T = T_out before ``switch_s``; after it, theta
+        = ``reel_in_theta_rad`` (default 0) and T = ``reel_in_tension_N``; the first and last node
+        return to the trim values (cyclic). States by :meth:`simulate`.
+        """
+        pm = self.pm
+        tr = trim(pm)
+        t = self.t_nodes
+        th_out = min(pm.theta_max_rad, 0.9 * pm.alpha_max_rad)
+        th_in = 0.0 if reel_in_theta_rad is None else reel_in_theta_rad
+        t_out = min(pm.tension_max_N, 0.8 * pm.tension_max_N if reel_out_tension_N is None else reel_out_tension_N)
+        t_in = min(max(reel_in_tension_N, pm.tension_min_N), pm.tension_max_N)
+        U = np.empty((self.N + 1, 2))
+        U[:, 0] = np.where(t < switch_s, th_out, th_in)
+        U[:, 1] = np.where(t < switch_s, t_out, t_in)
+        U[0] = U[-1] = [tr.theta_rad, np.clip(tr.tension_N, pm.tension_min_N, pm.tension_max_N)]
+        U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
+        U[:, 1] = np.clip(U[:, 1], pm.tension_min_N, pm.tension_max_N)
+        try:
+            X = self.simulate(U)
+        except FloatingPointError:
+            X = np.tile(self.x0, (self.P, 1))
+        return X, U
+
+
+def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float = 1e-10, samples: int = 20):
+    """reintegrate(pm, t_nodes, U) -> dict: independent check of nodal controls with solve_ivp.
+
+    Integrates x' = f(x, u(t)), E' = T d|r|/dt with ``scipy.integrate.solve_ivp`` (Radau) segment by
+    segment (piecewise-linear u(t) from the nodal values), from rest at (y0, z0). Returns the
+    energy (J), the node states, the final state, and the largest |alpha| on a fine grid
+    (``samples`` per segment, plus t = 0).
+    """
+    from scipy.integrate import solve_ivp
+
+    t_nodes = np.asarray(t_nodes, dtype=float)
+    U = np.asarray(U, dtype=float)
+    s = np.concatenate([pm.x0, [0.0]])
+    nodes = [s[:4].copy()]
+    alpha_max = abs(U[0, 0])
+    for k in range(len(t_nodes) - 1):
+        ta, tb = t_nodes[k], t_nodes[k + 1]
+        ua, ub = U[k], U[k + 1]
+
+        def uf(t):
+            w = (t - ta) / (tb - ta)
+            return (1 - w) * ua + w * ub
+
+        def f(t, s_):
+            u = uf(t)
+            return np.concatenate([pm.rhs(s_[:4], u), [pm.radial_power(s_[:4], u)]])
+
+        ts = np.linspace(ta, tb, samples + 1)
+        sol = solve_ivp(f, (ta, tb), s, method="Radau", rtol=rtol, atol=atol, t_eval=ts)
+        if not sol.success:
+            raise FloatingPointError(f"solve_ivp failed in segment {k}: {sol.message}")
+        uu = np.array([uf(t) for t in ts])
+        alpha_max = max(alpha_max, float(np.max(np.abs(pm.alpha(sol.y[:4].T, uu)))))
+        s = sol.y[:, -1]
+        nodes.append(s[:4].copy())
+    return {"energy_J": float(s[4]), "node_states": np.array(nodes), "final_state": s[:4],
+            "max_abs_alpha_rad": alpha_max}
