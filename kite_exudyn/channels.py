@@ -1,0 +1,244 @@
+"""The named output channels of a run (units, descriptions, groups) and their Parquet I/O.
+
+Entry points: :data:`CHANNELS` (name -> :class:`ChannelSpec`), :func:`register_channel`,
+:func:`entity_path` (the rerun entity of a channel), :class:`ChannelWriter` (incremental Parquet,
+one row group per batch), :func:`read_channels`, :func:`read_channel_metadata`.
+
+Every stored quantity carries its unit in its name (``tension_N``, ``time_s``). A channel's
+``group`` decides where it lives in the rerun recording: ``kite``, ``wind``, ``tether``, ``power``
+or ``aero/<load point>`` -> entity ``/<group>/<name>``. Writing a name that is not registered
+raises ``ValueError`` naming it; extra channels are added with :func:`register_channel`.
+
+Example::
+
+    with ChannelWriter(run.file("channels.parquet"), metadata={"run_id": run.run_id}) as w:
+        w.append({"time_s": t, "p_net_W": p, ...})      # one row group per call
+    cols = read_channels(run.file("channels.parquet"))  # {"time_s": array, ...}
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Mapping
+
+import numpy as np
+
+__all__ = ["ChannelSpec", "CHANNELS", "LOAD_POINTS", "GROUPS", "register_channel", "entity_path",
+           "series_name", "ChannelWriter", "read_channels", "read_channel_metadata"]
+
+#: The 10 aerodynamic load points (SPEC §5), in the simulator's order.
+LOAD_POINTS: tuple[str, ...] = ("wing_r1", "wing_r2", "wing_r3", "wing_l1", "wing_l2", "wing_l3",
+                                "htail_r", "htail_l", "fin", "fuselage")
+#: Top-level groups; ``aero`` is always ``aero/<point>``.
+GROUPS: tuple[str, ...] = ("kite", "wind", "tether", "power", "aero")
+
+
+@dataclass(frozen=True)
+class ChannelSpec:
+    """One channel: SI ``unit`` (as in its name), one-line ``description``, rerun ``group``."""
+
+    unit: str
+    description: str
+    group: str
+
+
+def _check_group(group: str) -> None:
+    head, _, tail = group.partition("/")
+    if head not in GROUPS or (head == "aero") != bool(tail) or "/" in tail:
+        raise ValueError(f"channel group {group!r}: expected one of kite, wind, tether, power, "
+                         "aero/<point>")
+
+
+CHANNELS: dict[str, ChannelSpec] = {}
+
+
+def register_channel(name: str, unit: str, description: str, group: str) -> ChannelSpec:
+    """Register an extra output channel; re-registering the same spec is a no-op.
+
+    Raises ValueError for a bad name or group, or a name already registered differently.
+    """
+    if not name or not name.replace("_", "").isalnum() or name[0].isdigit():
+        raise ValueError(f"channel name {name!r}: expected letters, digits and underscores")
+    _check_group(group)
+    spec = ChannelSpec(unit=unit, description=description, group=group)
+    old = CHANNELS.get(name)
+    if old is not None and old != spec:
+        raise ValueError(f"channel {name!r} is already registered as {old}")
+    CHANNELS[name] = spec
+    return spec
+
+
+def _builtin() -> None:
+    k = "kite"
+    for name, unit, desc, group in [
+        ("time_s", "s", "simulated time (the recording's sim_time timeline)", k),
+        ("r_x_m", "m", "kite (fuselage centre) position, x component in F_a", k),
+        ("r_y_m", "m", "kite (fuselage centre) position, y component in F_a", k),
+        ("r_z_m", "m", "kite (fuselage centre) position, z component in F_a (up)", k),
+        ("v_x_m_s", "m/s", "kite velocity, x component in F_a", k),
+        ("v_y_m_s", "m/s", "kite velocity, y component in F_a", k),
+        ("v_z_m_s", "m/s", "kite velocity, z component in F_a", k),
+        ("roll_rad", "rad", "roll angle, derived from C_fa (plot output only)", k),
+        ("pitch_rad", "rad", "pitch angle, derived from C_fa (plot output only)", k),
+        ("yaw_rad", "rad", "yaw angle, derived from C_fa (plot output only)", k),
+        ("pitch_desired_rad", "rad", "desired pitch of the attitude controller (from the trajectory)", k),
+        ("wingtip_deflection_m", "m", "right wing leading-edge tip deflection w(c, l)", k),
+        ("left_wingtip_deflection_m", "m", "left wing leading-edge tip deflection", k),
+        ("airspeed_m_s", "m/s", "kite speed relative to the air at the fuselage centre", k),
+        ("wind_x_m_s", "m/s", "wind velocity at the kite, x component in F_a", "wind"),
+        ("wind_y_m_s", "m/s", "wind velocity at the kite, y component in F_a", "wind"),
+        ("wind_z_m_s", "m/s", "wind velocity at the kite, z component in F_a", "wind"),
+        ("tension_N", "N", "tether tension at the kite |f_T|", "tether"),
+        ("reel_out_speed_m_s", "m/s", "tether reel-out speed (positive paying out)", "tether"),
+        ("winch_force_N", "N", "winch force T (winch torque / drum radius)", "tether"),
+        ("tether_length_m", "m", "unstretched tether length paid out", "tether"),
+        ("p_tether_W", "W", "tether power |f_T| x reel-out speed", "power"),
+        ("p_attitude_W", "W", "attitude-control power -tau_c . omega_f", "power"),
+        ("p_net_W", "W", "net power P_tether + P_attitude", "power"),
+        ("e_tether_J", "J", "tether energy, integral of p_tether_W", "power"),
+        ("e_attitude_J", "J", "attitude-control energy, integral of p_attitude_W", "power"),
+        ("e_net_J", "J", "net energy, integral of p_net_W", "power"),
+    ]:
+        register_channel(name, unit, desc, group)
+    for p in LOAD_POINTS:
+        register_channel(f"alpha_{p}_rad", "rad", f"effective angle of attack at load point {p} "
+                         "(quarter chord)", f"aero/{p}")
+
+
+_builtin()
+
+
+def entity_path(name: str) -> str:
+    """The rerun entity of a registered channel: ``/<group>/<name>``."""
+    return f"/{_spec(name).group}/{name}"
+
+
+def series_name(name: str) -> str:
+    """The series label with its unit, e.g. ``p_net [W]`` for ``p_net_W``."""
+    spec = _spec(name)
+    suffix = "_" + spec.unit.replace("/", "_")
+    base = name[: -len(suffix)] if name.endswith(suffix) else name
+    return f"{base} [{spec.unit}]"
+
+
+def _spec(name: str) -> ChannelSpec:
+    try:
+        return CHANNELS[name]
+    except KeyError:
+        raise ValueError(f"unregistered channel {name!r} (register it with register_channel)") from None
+
+
+def _check_names(names: Iterable[str]) -> list[str]:
+    names = list(names)
+    unknown = [n for n in names if n not in CHANNELS]
+    if unknown:
+        raise ValueError(f"unregistered channel(s) {', '.join(map(repr, unknown))} "
+                         "(register them with register_channel)")
+    return names
+
+
+class ChannelWriter:
+    """Incremental Parquet writer of channels: one float64 row group per :meth:`append`.
+
+    ``ChannelWriter(path, channels=None, metadata=None)``. The column set is ``channels`` or,
+    if None, the keys of the first batch (``time_s`` first, then registry order); every later
+    batch must carry exactly the same names. Field metadata holds ``unit`` and ``description``;
+    file metadata holds ``metadata`` (e.g. run_id; values JSON-encoded unless str).
+    The file is complete once :meth:`close` ran (call it in ``finally``; the writer is also a
+    context manager): a run interrupted after k batches leaves a readable file of k row groups.
+    """
+
+    def __init__(self, path: str | Path, channels: Iterable[str] | None = None,
+                 metadata: Mapping[str, object] | None = None):
+        self.path = Path(path)
+        self._metadata = {str(k): (v if isinstance(v, str) else json.dumps(v))
+                          for k, v in (metadata or {}).items()}
+        self._names: list[str] | None = _order(_check_names(channels)) if channels is not None else None
+        self._writer = None
+        self._schema = None
+        self.batches = 0
+        self.rows = 0
+        self._closed = False
+
+    @property
+    def channels(self) -> list[str] | None:
+        return None if self._names is None else list(self._names)
+
+    def _open(self):
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+        fields = [pa.field(n, pa.float64(), nullable=False,
+                           metadata={"unit": CHANNELS[n].unit, "description": CHANNELS[n].description,
+                                     "group": CHANNELS[n].group})
+                  for n in self._names]
+        meta = dict(self._metadata)
+        meta["kite_exudyn.format"] = "channels/1"
+        self._schema = pa.schema(fields, metadata=meta)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._writer = pq.ParquetWriter(self.path, self._schema, compression="zstd")
+
+    def append(self, columns: Mapping[str, np.ndarray]) -> None:
+        """Write one batch (one row group): ``{name: 1-D array}``, all the same length."""
+        if self._closed:
+            raise ValueError(f"{self.path}: ChannelWriter is closed")
+        names = _check_names(columns)
+        if self._names is None:
+            self._names = _order(names)
+        if set(names) != set(self._names):
+            missing = sorted(set(self._names) - set(names))
+            extra = sorted(set(names) - set(self._names))
+            raise ValueError(f"batch channels differ from the file's: missing {missing}, extra {extra}")
+        arrays = {n: np.ascontiguousarray(columns[n], dtype=np.float64).reshape(-1) for n in names}
+        lengths = {a.shape[0] for a in arrays.values()}
+        if len(lengths) != 1:
+            raise ValueError(f"batch columns have different lengths {sorted(lengths)}")
+        if self._writer is None:
+            self._open()
+        import pyarrow as pa
+        table = pa.Table.from_arrays([pa.array(arrays[n]) for n in self._names], schema=self._schema)
+        self._writer.write_table(table, row_group_size=max(1, table.num_rows))
+        self.batches += 1
+        self.rows += table.num_rows
+
+    def close(self) -> None:
+        """Finish the file (idempotent). With no batch written and a known column set, an empty file."""
+        if self._closed:
+            return
+        self._closed = True
+        if self._writer is None and self._names is not None:
+            self._open()
+        if self._writer is not None:
+            self._writer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+def _order(names: list[str]) -> list[str]:
+    rank = {n: i for i, n in enumerate(CHANNELS)}
+    return sorted(dict.fromkeys(names), key=lambda n: rank[n])
+
+
+def read_channels(path: str | Path, names: Iterable[str] | None = None) -> dict[str, np.ndarray]:
+    """All (or the named) channels of a channels Parquet file as ``{name: float64 array}``."""
+    import pyarrow.parquet as pq
+    table = pq.read_table(Path(path), columns=None if names is None else list(names))
+    return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
+
+
+def read_channel_metadata(path: str | Path) -> dict:
+    """``{"file": {key: str}, "channels": {name: {"unit", "description", "group"}}, "row_groups": n}``."""
+    import pyarrow.parquet as pq
+    pf = pq.ParquetFile(Path(path))
+    schema = pf.schema_arrow
+    file_meta = {k.decode(): v.decode() for k, v in (schema.metadata or {}).items()
+                 if not k.startswith(b"ARROW:")}
+    chans = {f.name: {k.decode(): v.decode() for k, v in (f.metadata or {}).items()} for f in schema}
+    return {"file": file_meta, "channels": chans, "row_groups": pf.metadata.num_row_groups,
+            "rows": pf.metadata.num_rows}
