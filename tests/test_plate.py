@@ -1,0 +1,313 @@
+"""Rayleigh-Ritz Kirchhoff cantilever plate (SPEC §3, kite_exudyn/plate.py) against physics.
+
+Every reference value here is independent of the module: closed-form monomial integrals,
+numerical quadrature of the SPEC §3 energy density, Euler-Bernoulli and Saint-Venant beam
+theory, and published cantilever-plate frequency parameters.
+
+Conditioning note: the basis is scaled monomials (x/l)^(i+1) (y/c)^j. The mass matrix is a
+Kronecker product of Hilbert-like matrices, cond(F) ~ 1e13 at 5 x 5, ~2e16 at 6 x 6, and at
+7 x 6 / 7 x 7 the Cholesky factorisation inside ``clamped_frequencies_hz`` fails (F is
+numerically indefinite). The "converged" references below therefore use 6 x 6 (square plate)
+and 6 x 5 / 7 x 5 (the default wing, aspect ratio 4), which still factorise.
+"""
+
+import numpy as np
+import pytest
+import scipy.integrate
+import scipy.linalg
+
+from kite_exudyn.params import load_model
+from kite_exudyn.plate import PlateBasis, clamped_frequencies_hz, gauss_mass_nodes, plate_matrices, wing_matrices
+
+BETA1_L = 1.875104068711961      # first root of cos(bL) cosh(bL) = -1 (clamped-free beam)
+BETA2_L = 4.694091132974175      # second root
+
+CONVERGED_WING = (7, 5)          # largest spanwise x chordwise order that still factorises well
+
+
+def _wing():
+    return load_model().wing
+
+
+def _plate(w, n, m):
+    return plate_matrices(w.span_m, w.chord_m, w.thickness_m, w.youngs_modulus_Pa, w.poisson_ratio, w.mass_kg, n, m)
+
+
+def _D(E, h, nu):
+    return E * h ** 3 / (12.0 * (1.0 - nu ** 2))
+
+
+# --------------------------------------------------------------------------------------------
+# Matrices: symmetric positive definite, and equal to the SPEC §3 integrals computed independently
+# --------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n,m", [(1, 1), (2, 1), (1, 3), (3, 3), (4, 2), (3, 5), (5, 5), (6, 6)])
+def test_stiffness_and_mass_are_symmetric_positive_definite(n, m):
+    pm = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n, m)
+    for A in (pm.K_e, pm.F):
+        assert A.shape == (n * m, n * m)
+        np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-14 * np.abs(A).max())
+        # Jacobi-scale first (the monomial basis is badly scaled), then factorise: must not raise.
+        s = 1.0 / np.sqrt(np.diag(A))
+        As = A * s[:, None] * s[None, :]
+        scipy.linalg.cholesky(As, lower=True)
+        assert np.linalg.eigvalsh(As).min() > 0.0
+    # Clamped root: no rigid-body mode, so every frequency is strictly positive.
+    assert clamped_frequencies_hz(pm).min() > 0.0
+    assert pm.M_e is pm.F
+
+
+def test_single_term_closed_form():
+    """w = (x/l)^2 q: a uniform-curvature cantilever strip, V = 1/2 (4 D c / l^3) q^2, T-mass = m/5."""
+    l, c, h, E, nu, mass = 2.0, 0.5, 0.01, 7e10, 0.33, 4.0
+    pm = plate_matrices(l, c, h, E, nu, mass, 1, 1)
+    assert pm.D_N_m == pytest.approx(_D(E, h, nu), rel=1e-14)
+    assert pm.K_e[0, 0] == pytest.approx(4.0 * _D(E, h, nu) * c / l ** 3, rel=1e-13)
+    assert pm.F[0, 0] == pytest.approx(mass / 5.0, rel=1e-14)       # mu l c int xi^4
+    assert pm.H[0] == pytest.approx(mass / 3.0, rel=1e-14)
+
+
+def test_stiffness_equals_quadrature_of_spec_energy_density():
+    """K_e vs Gauss quadrature of D [w_xx^2 + w_yy^2 + 2 nu w_xx w_yy + 2 (1 - nu) w_xy^2] (SPEC §3)."""
+    l, c, h, E, nu = 3.0, 0.75, 0.02, 1e8, 0.3
+    n, m = 4, 4
+    pm = plate_matrices(l, c, h, E, nu, 0.35, n, m)
+    D = _D(E, h, nu)
+    gx, wx = np.polynomial.legendre.leggauss(12)
+    gy, wy = np.polynomial.legendre.leggauss(12)
+    X, Y = np.meshgrid(0.5 * (gx + 1) * l, 0.5 * (gy + 1) * c, indexing="ij")
+    W = np.outer(0.5 * wx * l, 0.5 * wy * c).ravel()
+    b = PlateBasis(n, m, l, c)
+    wxx, wyy, wxy = b.curvatures(X.ravel(), Y.ravel())
+    K = D * (wxx.T @ (W[:, None] * wxx) + wyy.T @ (W[:, None] * wyy)
+             + nu * (wxx.T @ (W[:, None] * wyy) + wyy.T @ (W[:, None] * wxx))
+             + 2 * (1 - nu) * wxy.T @ (W[:, None] * wxy))
+    np.testing.assert_allclose(pm.K_e, K, rtol=1e-11, atol=1e-11 * np.abs(K).max())
+    # the paper's equivalent form (w_xx + w_yy)^2 - 2(1-nu)(w_xx w_yy - w_xy^2) gives the same energy
+    q = np.random.default_rng(0).normal(size=n * m)
+    a, bb, cc = wxx @ q, wyy @ q, wxy @ q
+    V_paper = 0.5 * D * np.sum(W * ((a + bb) ** 2 - 2 * (1 - nu) * (a * bb - cc ** 2)))
+    assert pm.strain_energy(q) == pytest.approx(V_paper, rel=1e-11)
+
+
+def _closed_form_mass_integrals(l, c, mass, n, m):
+    """F, H, Hx, Hy of the basis (x/l)^(i+1) (y/c)^j, written out independently of the module."""
+    mu = mass / (l * c)
+    idx = [(i + 1, j) for i in range(1, n + 1) for j in range(m)]      # spanwise-major ordering
+    N = len(idx)
+    F = np.empty((N, N))
+    for a, (pa, qa) in enumerate(idx):
+        for b, (pb, qb) in enumerate(idx):
+            F[a, b] = mu * l * c / ((pa + pb + 1) * (qa + qb + 1))
+    H = np.array([mu * l * c / ((p + 1) * (q + 1)) for p, q in idx])
+    Hx = np.array([mu * l ** 2 * c / ((p + 2) * (q + 1)) for p, q in idx])
+    Hy = np.array([mu * l * c ** 2 / ((p + 1) * (q + 2)) for p, q in idx])
+    return F, H, Hx, Hy
+
+
+@pytest.mark.parametrize("n,m", [(1, 1), (3, 3), (5, 4), (2, 6)])
+def test_mass_integrals_closed_form_and_gauss_nodes_exact(n, m):
+    l, c, mass = 3.0, 0.75, 0.35
+    pm = plate_matrices(l, c, 0.02, 1e8, 0.3, mass, n, m)
+    F, H, Hx, Hy = _closed_form_mass_integrals(l, c, mass, n, m)
+    for got, ref in ((pm.F, F), (pm.H, H), (pm.Hx, Hx), (pm.Hy, Hy)):
+        np.testing.assert_allclose(got, ref, rtol=1e-13)
+    np.testing.assert_allclose(pm.G, np.vstack([Hy, -Hx, np.zeros_like(H)]), rtol=1e-13)
+    # rigid plate: c.o.m. at mid-plate, inertia of a uniform rectangle about its corner
+    np.testing.assert_allclose(pm.c0, mass * np.array([l / 2, c / 2, 0.0]), rtol=1e-14)
+    np.testing.assert_allclose(np.diag(pm.I0), mass * np.array([c ** 2 / 3, l ** 2 / 3, (l ** 2 + c ** 2) / 3]))
+    assert pm.I0[0, 1] == pytest.approx(-mass * l * c / 4)
+
+    nodes, masses = gauss_mass_nodes(pm.basis, mass)
+    assert masses.sum() == pytest.approx(mass, rel=1e-14)
+    assert np.all(masses > 0)
+    assert np.all((nodes[:, 0] > 0) & (nodes[:, 0] < l) & (nodes[:, 1] > 0) & (nodes[:, 1] < c))
+    phi = pm.basis.values(nodes[:, 0], nodes[:, 1])
+    np.testing.assert_allclose(phi.T @ (masses[:, None] * phi), F, rtol=1e-12)
+    np.testing.assert_allclose(masses @ phi, H, rtol=1e-12)
+    np.testing.assert_allclose((masses * nodes[:, 0]) @ phi, Hx, rtol=1e-12)
+    np.testing.assert_allclose((masses * nodes[:, 1]) @ phi, Hy, rtol=1e-12)
+    np.testing.assert_allclose(masses @ nodes, mass * np.array([l / 2, c / 2]), rtol=1e-13)
+
+
+def test_mass_integrals_against_dblquad():
+    """A few F and H entries by adaptive 2-D quadrature of mu * phi_a * phi_b over the plate."""
+    l, c, mass, n, m = 3.0, 0.75, 0.35, 3, 3
+    mu = mass / (l * c)
+    pm = plate_matrices(l, c, 0.02, 1e8, 0.3, mass, n, m)
+    basis = pm.basis
+
+    def phi(k, x, y):
+        i, j = divmod(k, m)                 # spanwise-major: k = (i-1) m + j
+        return (x / l) ** (i + 2) * (y / c) ** j
+
+    for a, b in [(0, 0), (0, 8), (4, 5), (8, 8), (2, 6)]:
+        val, _ = scipy.integrate.dblquad(lambda y, x: mu * phi(a, x, y) * phi(b, x, y), 0, l, 0, c,
+                                         epsabs=0, epsrel=1e-12)
+        assert pm.F[a, b] == pytest.approx(val, rel=1e-9)
+    for a in (0, 4, 8):
+        val, _ = scipy.integrate.dblquad(lambda y, x: mu * phi(a, x, y), 0, l, 0, c, epsabs=0, epsrel=1e-12)
+        assert pm.H[a] == pytest.approx(val, rel=1e-9)
+    # my phi() is the module's basis (ordering and scaling)
+    pts = np.array([[0.3, 0.1], [2.9, 0.7], [1.5, 0.4]])
+    np.testing.assert_allclose(basis.values(pts[:, 0], pts[:, 1]),
+                               np.array([[phi(k, x, y) for k in range(n * m)] for x, y in pts]), rtol=1e-14)
+
+
+# --------------------------------------------------------------------------------------------
+# Rayleigh-Ritz: nested bases give monotonically non-increasing, converging frequencies
+# --------------------------------------------------------------------------------------------
+
+NESTED = [(1, 1), (2, 1), (2, 2), (3, 2), (3, 3), (4, 3), (4, 4), (5, 4), (5, 5), (6, 5)]
+
+
+def test_bases_are_nested():
+    """(n, m) is literally a subset of (n+1, m) and (n, m+1): x^2..x^(n+1), 1..y^(m-1), same scaling."""
+    rng = np.random.default_rng(1)
+    x, y = rng.uniform(0, 3.0, 20), rng.uniform(0, 0.75, 20)
+    for (n0, m0), (n1, m1) in zip(NESTED[:-1], NESTED[1:]):
+        b0, b1 = PlateBasis(n0, m0, 3.0, 0.75), PlateBasis(n1, m1, 3.0, 0.75)
+        assert set(b0.x_powers) <= set(b1.x_powers) and set(b0.y_powers) <= set(b1.y_powers)
+        assert list(b0.x_powers) == list(range(2, n0 + 2)) and list(b0.y_powers) == list(range(m0))
+        cols = [i * m1 + j for i in range(n0) for j in range(m0)]
+        np.testing.assert_array_equal(b0.values(x, y), b1.values(x, y)[:, cols])
+        # and the sub-block of K_e / F is the smaller basis's matrix (same Ritz functional)
+        p0, p1 = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n0, m0), plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n1, m1)
+        np.testing.assert_allclose(p1.K_e[np.ix_(cols, cols)], p0.K_e, rtol=1e-13)
+        np.testing.assert_allclose(p1.F[np.ix_(cols, cols)], p0.F, rtol=1e-13)
+
+
+def test_rayleigh_ritz_upper_bound_monotone_and_converging():
+    w = _wing()
+    freqs = [clamped_frequencies_hz(_plate(w, n, m)) for n, m in NESTED]
+    for f0, f1 in zip(freqs[:-1], freqs[1:]):
+        k = len(f0)
+        # Poincare separation / Rayleigh-Ritz: adding functions can only lower each eigenvalue.
+        # Tolerance: at 5 x 5 (cond(F) ~ 1e13) the high modes carry ~1e-8 relative round-off.
+        assert np.all(f1[:k] <= f0 * (1 + 1e-6)), (f0, f1[:k])
+    # convergence of the lowest three (first bending, second bending, first torsion): the
+    # successive decrements shrink once every order is present (from (3, 3) on, index 4)
+    f = np.array([fr[:3] for fr in freqs[4:]])
+    steps = -np.diff(f, axis=0)            # >= 0 by the upper bound
+    assert np.all(steps >= -1e-8 * f[1:])
+    assert np.all(steps[-1] < steps[0])
+    assert np.all(steps[-1] / f[-1] < 2e-3)  # last refinement moves each by < 0.2 %
+
+
+# --------------------------------------------------------------------------------------------
+# Beam theory on the default wing (aspect ratio l/c = 4)
+# --------------------------------------------------------------------------------------------
+
+def _eb_bending_hz(w, beta_l):
+    D = _D(w.youngs_modulus_Pa, w.thickness_m, w.poisson_ratio)
+    EI = D * w.chord_m
+    m_per_len = w.mass_kg / w.span_m
+    return beta_l ** 2 * np.sqrt(EI / (m_per_len * w.span_m ** 4)) / (2 * np.pi)
+
+
+@pytest.mark.parametrize("order", [(3, 3), CONVERGED_WING])
+def test_first_bending_matches_euler_bernoulli(order):
+    w = _wing()
+    pm = _plate(w, *order) if order != (3, 3) else wing_matrices(w)
+    f = clamped_frequencies_hz(pm)
+    f_eb = _eb_bending_hz(w, BETA1_L)
+    # 3 x 3: 0.982. 7 x 5: 0.9703. The fully converged plate (11 x 7, solved offline in exact
+    # rational arithmetic) gives 1.30756 Hz, ratio 0.9691, i.e. 3.1 % below the EI = D c beam:
+    # away from the root the free long edges let the strip curve anticlastically, so the plate
+    # tends towards the plane-stress beam (ratio sqrt(1 - nu^2) = 0.954). Hence 3 % for the
+    # paper's basis and 3.5 % for the converged one.
+    assert f[0] / f_eb == pytest.approx(1.0, abs=0.03 if order == (3, 3) else 0.035)
+    # Physical bracket: a plate strip lies between the plane-stress beam EI = E h^3 c / 12
+    # (free anticlastic curvature) and the plane-strain beam EI = D c (anticlastic curvature
+    # fully suppressed, as at the clamped root).
+    assert f_eb * np.sqrt(1 - w.poisson_ratio ** 2) < f[0] < f_eb * (1 + 1e-9)
+    # second bending (mode 2 here) also within 4 %
+    assert f[1] / _eb_bending_hz(w, BETA2_L) == pytest.approx(1.0, abs=0.04)
+
+
+def _antisymmetric_fraction(basis, vec):
+    """Fraction of int w^2 dA carried by the part of w antisymmetric about the mid-chord."""
+    gx, _ = np.polynomial.legendre.leggauss(16)
+    x = 0.5 * (gx + 1) * basis.l_m
+    y = np.linspace(0, basis.c_m, 21)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    w = (basis.values(X.ravel(), Y.ravel()) @ vec).reshape(X.shape)
+    w_mirror = (basis.values(X.ravel(), basis.c_m - Y.ravel()) @ vec).reshape(X.shape)
+    anti = 0.5 * (w - w_mirror)
+    return np.sum(anti ** 2) / np.sum(w ** 2)
+
+
+@pytest.mark.parametrize("order", [(3, 3), CONVERGED_WING])
+def test_first_torsion_matches_saint_venant(order):
+    w = _wing()
+    pm = _plate(w, *order)
+    lam, vecs = scipy.linalg.eigh(pm.K_e, pm.F)
+    f = np.sqrt(lam) / (2 * np.pi)
+    anti = np.array([_antisymmetric_fraction(pm.basis, vecs[:, k]) for k in range(6)])
+    k_t = int(np.argmax(anti > 0.9))           # lowest mode dominated by the twist about mid-chord
+    assert anti[k_t] > 0.9 and anti[0] < 0.1   # the first mode is bending (symmetric in chord)
+    E, nu, h, c, L = w.youngs_modulus_Pa, w.poisson_ratio, w.thickness_m, w.chord_m, w.span_m
+    G = E / (2 * (1 + nu))
+    GJ = G * c * h ** 3 / 3
+    # Kirchhoff twisting w = theta(x) y: energy density D (1-nu) 2 w_xy^2 -> GJ = 2 D (1-nu) c = G c h^3 / 3
+    assert 2 * _D(E, h, nu) * (1 - nu) * c == pytest.approx(GJ, rel=1e-14)
+    I_p = (w.mass_kg / L) * c ** 2 / 12         # polar mass moment per length about mid-chord
+    f_sv = np.pi / (2 * L) * np.sqrt(GJ / I_p) / (2 * np.pi)
+    # Measured: 3 x 3 1.093, 7 x 5 1.069 (exact-arithmetic 11 x 7: 1.069).
+    # The plate frequency is higher than Saint-Venant: the clamped root restrains warping
+    # (w = theta(x) y also carries chordwise-varying spanwise curvature theta'' y, i.e. the
+    # chordwise bending / anticlastic restraint near the root), which stiffens the plate.
+    assert 1.0 < f[k_t] / f_sv < 1.15
+
+
+# --------------------------------------------------------------------------------------------
+# Published cantilever-plate frequency parameters
+# --------------------------------------------------------------------------------------------
+
+# Square C-F-F-F plate (one edge clamped, three free), nu = 0.3, lambda = omega a^2 sqrt(rho h / D)
+# with a the side length (rho h = areal density). Source: M. V. Barton, "Vibration of rectangular
+# and skew cantilever plates", J. Appl. Mech. 18 (1951) 129-134, as tabulated in the Code_Aster
+# validation manual V2.03.001 (test SDLS01, "plate embedded on one side", f_i = lambda_i /(2 pi a^2)
+# sqrt(E t^2 / (12 rho (1 - nu^2)))). These are the values widely reproduced from Leissa,
+# "Vibration of Plates", NASA SP-160 (1969), cantilever-plate tables of chapter 4 (the table number
+# could not be checked against the stored material). Leissa's convention: rho is the mass per unit
+# area; for the square plate the clamped-edge / clamped-to-free distinction does not arise.
+# The published values are not fully converged (Barton used few terms): this monomial basis at
+# 10 x 10, solved offline in exact rational arithmetic, gives 3.4713, 8.5077, 21.288, 27.199, 30.960.
+# The module at 6 x 6 (float): 3.4739, 8.5128, 21.313, 27.461, 30.980 -> -0.5 %, -0.1 %, -0.5 %,
+# +0.5 %, -0.4 % against Barton.
+BARTON_SQUARE_CFFF = np.array([3.492, 8.525, 21.43, 27.33, 31.11])
+
+
+@pytest.mark.parametrize("material", [(1.0, 1e8, 0.02, 1.0), (0.4, 7e10, 0.002, 0.9)])
+def test_square_cantilever_plate_matches_published_frequency_parameters(material):
+    a, E, h, mass = material
+    nu = 0.3
+    pm = plate_matrices(a, a, h, E, nu, mass, 6, 6)
+    D = _D(E, h, nu)
+    lam = 2 * np.pi * clamped_frequencies_hz(pm)[:5] * a ** 2 * np.sqrt(mass / a ** 2 / D)
+    np.testing.assert_allclose(lam, BARTON_SQUARE_CFFF, rtol=0.02)
+
+
+# --------------------------------------------------------------------------------------------
+# How far the paper's 3 x 3 basis is from converged, for the default wing (run with -s to see)
+# --------------------------------------------------------------------------------------------
+
+def test_paper_basis_versus_converged_default_wing():
+    w = _wing()
+    assert (w.basis_spanwise, w.basis_chordwise) == (3, 3)
+    f3 = clamped_frequencies_hz(wing_matrices(w))[:5]
+    fc = clamped_frequencies_hz(_plate(w, *CONVERGED_WING))[:5]
+    rel = f3 / fc - 1
+    print("\nmode  3x3 [Hz]   %dx%d [Hz]   3x3/conv-1" % CONVERGED_WING)
+    for k in range(5):
+        print(f"{k + 1:4d} {f3[k]:10.4f} {fc[k]:10.4f}   {rel[k]:+.4f}")
+    assert np.all(rel >= -1e-9)                 # Ritz upper bound
+    assert np.all(rel[:3] < 0.025)              # bending 1, 2 and torsion 1: within 2.5 %
+    # Measured (3 x 3 vs 7 x 5): +1.25 %, +1.30 %, +2.19 %, +48.9 %, +33.0 %; vs the exact-arithmetic
+    # 11 x 7 solution (1.30756, 8.17933, 10.5610, 22.9637, 32.6033 Hz): +1.4, +1.4, +2.2, +49, +33 %.
+    # Modes 4-5 swap type: with 3 x 3 mode 4 is the second torsion and mode 5 the third bending,
+    # converged it is the other way round. Matched by shape: second torsion 34.23 vs 32.60 Hz
+    # (+5 %), third bending 43.43 vs 22.96 Hz (+89 %; Euler-Bernoulli 23.7 Hz): x^2..x^4 cannot
+    # represent the third bending shape. Documented, not a defect.
+    assert rel[3] > 0.2
