@@ -1,0 +1,265 @@
+"""Unsteady strip aerodynamics: Theodorsen lift via R. T. Jones' approximation, drag, sideslip (SPEC §5, §9).
+
+Entry points: :class:`AeroSurfaces` (``AeroSurfaces.from_model(model, names=None)``, then
+``surfaces.evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f) -> AeroResult``), :class:`AeroResult`,
+:data:`LOAD_POINT_NAMES`, :func:`jones_dimensional` (the dimensional state space),
+:func:`theodorsen_exact` (the exact Theodorsen function, for checks), :func:`jones_frequency_response`,
+:func:`wagner_jones`, :func:`quasi_steady_lift_coefficient`, :func:`effective_alpha`.
+
+Pure numpy, vectorised over N load points; no Exudyn. All vectors in global (F_a) components.
+
+Jones' approximation (SPEC §5) in the non-dimensional time s̄ (semichords travelled, d/ds̄ with
+s = U t / b, b = c/2 the semichord):
+
+    dx/ds = A x + B alpha_qc,   C_circ = Cj x + D alpha_qc
+    A = [[-0.3455, -0.01365], [1, 0]], B = [1, 0]^T, Cj = [0.1081, 0.006825], D = 0.5
+
+Dimensional form (derived, proven in tests/test_aero.py): ds = (U/b) dt, so
+
+    dx/dt = (U/b) (A x + B alpha_qc),   C_circ = Cj x + D alpha_qc.
+
+Its transfer function is C(i k) with the reduced frequency k = omega b / U, i.e. the Theodorsen
+function, independent of U; its step response is Wagner's function of s = U t / b.
+
+Lift coefficient (SPEC §5, §9):  C_L = C2 C_circ + C1 (d alpha_mc/dt) b / U.
+C1 (0.1 in the paper, no units) multiplies the non-dimensional pitch rate alpha_dot b / U, which
+makes the added-mass term dimensionless like C2 alpha (the classical apparent-mass term of
+Theodorsen's theory is pi alpha_dot b / U, the same form). d alpha_mc/dt comes from a first-order
+filter state alpha_f:  d alpha_f/dt = omega_f (alpha_mc - alpha_f), and d alpha_mc/dt ≈
+omega_f (alpha_mc - alpha_f).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+__all__ = [
+    "LOAD_POINT_NAMES", "JONES_A", "JONES_B", "JONES_C", "JONES_D", "U_MIN_M_S",
+    "AeroSurfaces", "AeroResult", "effective_alpha", "jones_dimensional", "jones_frequency_response",
+    "theodorsen_exact", "wagner_jones", "quasi_steady_lift_coefficient",
+]
+
+#: The 10 aerodynamic load points (SPEC §5), in state order.
+LOAD_POINT_NAMES: tuple[str, ...] = (
+    "wing_r1", "wing_r2", "wing_r3",     # right wing, inboard -> outboard
+    "wing_l1", "wing_l2", "wing_l3",     # left wing, inboard -> outboard
+    "htail_r", "htail_l", "fin", "fuselage",
+)
+
+JONES_A = np.array([[-0.3455, -0.01365], [1.0, 0.0]])
+JONES_B = np.array([1.0, 0.0])
+JONES_C = np.array([0.1081, 0.006825])
+JONES_D = 0.5
+
+#: Floor of the airspeed used in the time scalings b/U and U/b (m/s): keeps them finite at rest.
+U_MIN_M_S = 0.1
+
+
+def jones_dimensional(U_m_s: float, b_m: float):
+    """jones_dimensional(U_m_s, b_m) -> (A, B, C, D): Jones' state space in physical time t (s).
+
+    ``A = (U/b) A_jones`` (1/s), ``B = (U/b) B_jones`` (1/s per rad), ``C = C_jones``, ``D = 0.5``.
+    """
+    w = U_m_s / b_m
+    return w * JONES_A, w * JONES_B.reshape(2, 1), JONES_C.reshape(1, 2), np.array([[JONES_D]])
+
+
+def jones_frequency_response(k):
+    """C_jones(i k) = Cj (i k - A)^-1 B + D, the Jones approximation at reduced frequency k."""
+    s = 1j * np.asarray(k, dtype=float)
+    return (0.5 * s ** 2 + 0.2808 * s + 0.01365) / (s ** 2 + 0.3455 * s + 0.01365)
+
+
+def theodorsen_exact(k):
+    """Exact Theodorsen function C(k) = H1^(2)(k) / (H1^(2)(k) + i H0^(2)(k)) (scipy Hankel functions)."""
+    from scipy.special import hankel2
+    k = np.asarray(k, dtype=float)
+    h1, h0 = hankel2(1, k), hankel2(0, k)
+    return h1 / (h1 + 1j * h0)
+
+
+def wagner_jones(s):
+    """Jones' exponential approximation of Wagner's function, phi(s) = 1 - 0.165 e^-0.0455s - 0.335 e^-0.3s."""
+    s = np.asarray(s, dtype=float)
+    return 1.0 - 0.165 * np.exp(-0.0455 * s) - 0.335 * np.exp(-0.3 * s)
+
+
+def quasi_steady_lift_coefficient(alpha_rad, C2):
+    """Quasi-steady lift coefficient C_L = C2 alpha (the Jones system at steady state, no rate)."""
+    return C2 * np.asarray(alpha_rad, dtype=float)
+
+
+def effective_alpha(alpha_rad):
+    """Angle fed to the linear lift law: alpha_e = arcsin(sin 2 alpha) / 2 (rad).
+
+    Equal to alpha for |alpha| <= 45 deg (the paper's linear law unmodified in the flight range);
+    beyond, a continuous triangle wave of period pi: alpha_e = ±pi/2 - alpha up to ±135 deg, then
+    alpha ∓ pi (reverse flow seen from the trailing edge). This is the symmetry of a thin plate
+    (C_L(alpha + pi) = C_L(alpha); zero lift broadside at ±90 deg and at 180 deg) with the flat
+    plate's maximum at 45 deg, keeps C_L bounded by C2 pi/4 and continuous everywhere.
+    """
+    return 0.5 * np.arcsin(np.sin(2.0 * np.asarray(alpha_rad, dtype=float)))
+
+
+_LIFT_PERM = np.array([0, 2, 1])
+_LIFT_SIGN = np.array([0.0, -1.0, 1.0])
+
+
+class AeroResult(NamedTuple):
+    """Result of :meth:`AeroSurfaces.evaluate`, arrays over the N points (global F_a components)."""
+
+    force_N: np.ndarray        #: (N,3) total aerodynamic force = lift + drag (+ sideslip drag)
+    state_rate: np.ndarray     #: (N,3) d/dt of the states [x1, x2, alpha_f] (1/s, 1/s, rad/s)
+    alpha_qc_rad: np.ndarray   #: (N,) geometric angle of attack at quarter chord, in (-pi, pi]
+    C_L: np.ndarray            #: (N,) lift coefficient
+    lift_N: np.ndarray         #: (N,3) lift force
+    drag_N: np.ndarray         #: (N,3) drag force including the fuselage's sideslip drag
+    C_D: np.ndarray            #: (N,) drag coefficient a + b C_L^2
+    airspeed_m_s: np.ndarray   #: (N,) |v_qc|
+
+
+@dataclass(frozen=True)
+class AeroSurfaces:
+    """Per-point aerodynamic constants and the vectorised strip law (SPEC §5).
+
+    Arrays (N,): ``area_m2`` S, ``semichord_m`` b, ``C1`` added-mass coefficient (on alpha_dot b/U),
+    ``C2`` lift slope (1/rad), ``drag_a``, ``drag_b``, ``side_area_m2`` (fuselage length x diameter,
+    0 elsewhere), ``side_drag_coefficient``. ``names`` the load-point names.
+    """
+
+    names: tuple[str, ...]
+    area_m2: np.ndarray
+    semichord_m: np.ndarray
+    C1: np.ndarray
+    C2: np.ndarray
+    drag_a: np.ndarray
+    drag_b: np.ndarray
+    side_area_m2: np.ndarray
+    side_drag_coefficient: np.ndarray
+    u_min_m_s: float = U_MIN_M_S
+
+    def __post_init__(self):
+        n = len(self.names)
+        for f in ("area_m2", "semichord_m", "C1", "C2", "drag_a", "drag_b", "side_area_m2",
+                  "side_drag_coefficient"):
+            arr = np.asarray(getattr(self, f), dtype=float).reshape(-1)
+            if arr.shape != (n,):
+                raise ValueError(f"AeroSurfaces.{f}: expected {n} values, got shape {arr.shape}")
+            arr.setflags(write=False)
+            object.__setattr__(self, f, arr)
+        if not self.u_min_m_s > 0:
+            raise ValueError(f"AeroSurfaces.u_min_m_s: expected a value > 0, got {self.u_min_m_s!r}")
+        # precomputed per-point products used at every call
+        object.__setattr__(self, "_bC1", self.semichord_m * self.C1)
+        object.__setattr__(self, "_side", self.side_area_m2 * self.side_drag_coefficient)
+        object.__setattr__(self, "_has_side", bool(np.any(self._side != 0.0)))
+        object.__setattr__(self, "_inv_b", 1.0 / self.semichord_m)
+        object.__setattr__(self, "_AT", np.ascontiguousarray(JONES_A.T))
+
+    @property
+    def n_points(self) -> int:
+        return len(self.names)
+
+    @classmethod
+    def from_model(cls, model, names: Sequence[str] | None = None, *, u_min_m_s: float = U_MIN_M_S):
+        """AeroSurfaces.from_model(model, names=None) -> AeroSurfaces
+
+        Constants of the load points ``names`` (default: all of :data:`LOAD_POINT_NAMES`, in that
+        order) from a :class:`kite_exudyn.params.Model`. Wing points: S = wing area / 3,
+        b = wing chord / 2. Stabilisers: their area and chord. Fuselage: reference area,
+        b = length / 2, side area = length x 2 radius, sideslip coefficient.
+        ``u_min_m_s`` (default 0.1 m/s) is the airspeed floor of the b/U, U/b scalings.
+        """
+        names = tuple(LOAD_POINT_NAMES if names is None else names)
+        rows = []
+        w, h, v, f = model.wing, model.horizontal_stabiliser, model.vertical_stabiliser, model.fuselage
+        for name in names:
+            if name.startswith("wing_") and name in LOAD_POINT_NAMES:
+                rows.append((w.area_m2 / 3.0, w.chord_m / 2, w.added_mass_coefficient,
+                             w.lift_slope_per_rad, w.drag_a, w.drag_b, 0.0, 0.0))
+            elif name in ("htail_r", "htail_l"):
+                rows.append((h.area_m2, h.chord_m / 2, h.added_mass_coefficient, h.lift_slope_per_rad,
+                             h.drag_a, h.drag_b, 0.0, 0.0))
+            elif name == "fin":
+                rows.append((v.area_m2, v.chord_m / 2, v.added_mass_coefficient, v.lift_slope_per_rad,
+                             v.drag_a, v.drag_b, 0.0, 0.0))
+            elif name == "fuselage":
+                rows.append((f.reference_area_m2, f.length_m / 2, f.added_mass_coefficient,
+                             f.lift_slope_per_rad, f.drag_a, f.drag_b, f.length_m * 2 * f.radius_m,
+                             f.sideslip_drag_coefficient))
+            else:
+                raise ValueError(f"unknown load point {name!r} (expected one of {', '.join(LOAD_POINT_NAMES)})")
+        cols = np.array(rows, dtype=float).reshape(len(names), 8).T
+        return cls(names, *cols, u_min_m_s=u_min_m_s)
+
+    def initial_state(self, alpha_rad=0.0) -> np.ndarray:
+        """(N,3) steady state of the Jones states and filter at a constant angle alpha (rad)."""
+        a = effective_alpha(np.broadcast_to(np.asarray(alpha_rad, dtype=float), (self.n_points,)))
+        x = np.zeros((self.n_points, 3))
+        x[:, 1] = a / 0.01365          # A x + B a = 0  ->  x1 = 0, x2 = a / 0.01365
+        x[:, 2] = a
+        return x
+
+    def evaluate(self, v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult:
+        """evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult
+
+        v_qc, v_mc : (N,3) velocity of the quarter-chord / mid-chord point relative to the air (m/s)
+        e_s        : (N,3) unit span axis (right-pointing ~f1 for wings, tail, fuselage; ~f3 for the fin)
+        e_c        : (N,3) unit chord axis toward the leading edge (~f2); (e_s, e_c) orthonormal
+        x          : (N,3) states [x1, x2, alpha_f] (Jones states, filtered alpha_mc in rad)
+        rho        : air density (kg/m^3);  omega_f : alpha-rate filter bandwidth (rad/s)
+        e_n        : optional (N,3) normal e_s x e_c, if the caller has it (saves a cross product)
+
+        With n = e_s x e_c: alpha = atan2(-v.n, v.e_c) in (-pi, pi] (positive with the air from
+        below; equals the pitch of a kite at rest, nose into the wind). The lift law is fed
+        alpha_e = :func:`effective_alpha` (alpha itself for |alpha| <= 45 deg; a pi-periodic,
+        continuous, flat-plate-consistent triangle wave beyond, so reverse flow and broadside flow
+        give finite, bounded lift). U = max(|v_qc|, u_min) in the time scalings U/b and b/U, so
+        the rates stay finite at rest; the forces carry |v| v and vanish as the airspeed -> 0.
+
+            dx12/dt = (U/b)(A x12 + B alpha_e,qc), dalpha_f/dt = omega_f (alpha_e,mc - alpha_f)
+            C_L = C2 (Cj x12 + D alpha_e,qc) + C1 (dalpha_f/dt) b / U,  C_D = a + b C_L^2
+            f_L = 1/2 rho S C_L |v| (e_s x v),  f_D = -1/2 rho S C_D |v| v  (v = v_qc)
+            fuselage: + sideslip drag -1/2 rho S_side C_side |v_s| v_s, v_s = (v.e_s) e_s
+
+        Computed in the point's frame (e_s, e_c, n): one batched matmul projects both velocities,
+        one maps lift and drag back; exact for an orthonormal (e_s, e_c).
+        """
+        e_s = np.asarray(e_s, dtype=float)
+        e_c = np.asarray(e_c, dtype=float)
+        if e_n is None:
+            a, b = e_s.T, e_c.T
+            e_n = np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                            a[0] * b[1] - a[1] * b[0])).T
+        x = np.asarray(x, dtype=float)
+        Bm = np.array((e_s, e_c, e_n)).transpose(1, 0, 2)                 # (N,3,3) rows e_s, e_c, n
+        u = Bm @ np.array((v_qc, v_mc), dtype=float).transpose(1, 2, 0)   # (N,3,2) local components
+        alpha = np.arctan2(-u[:, 2], u[:, 1])                             # (N,2): quarter, mid chord
+        ae = np.arcsin(np.sin(alpha * 2.0)) * 0.5                         # effective_alpha
+        aq = ae[:, 0]
+        uq = u[:, :, 0]                                                   # (N,3) v_qc in (e_s, e_c, n)
+        speed = np.sqrt((uq * uq).sum(1))
+        U = np.maximum(speed, self.u_min_m_s)
+        alpha_rate = omega_f * (ae[:, 1] - x[:, 2])
+        x12 = x[:, :2]
+        C_L = self.C2 * (x12 @ JONES_C + 0.5 * aq) + self._bC1 * alpha_rate / U
+        C_D = self.drag_a + self.drag_b * C_L * C_L
+        q = (0.5 * rho) * self.area_m2 * speed                            # 1/2 rho S |v|
+        f = np.empty((2, len(aq), 3))
+        f[0] = uq[:, _LIFT_PERM] * _LIFT_SIGN * (q * C_L)[:, None]        # e_s x v = (0, -u_n, u_c)
+        f[1] = uq * (-q * C_D)[:, None]
+        if self._has_side:
+            us = uq[:, 0]
+            f[1, :, 0] -= (0.5 * rho) * self._side * np.abs(us) * us
+        g = f[:, :, None, :] @ Bm                                         # back to global
+        lift, drag = g[0, :, 0], g[1, :, 0]
+        rates = np.empty_like(x)
+        r12 = x12 @ self._AT
+        r12[:, 0] += aq
+        r12 *= (U * self._inv_b)[:, None]                                 # U/b (1/s)
+        rates[:, :2] = r12
+        rates[:, 2] = alpha_rate
+        return AeroResult(lift + drag, rates, alpha[:, 0], C_L, lift, drag, C_D, speed)
