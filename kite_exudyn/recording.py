@@ -125,6 +125,72 @@ def _scalar_columns(rec, path: str, t_s: np.ndarray, values: np.ndarray) -> None
                      columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)))
 
 
+def _scene_signature(s: dict) -> tuple:
+    return (tuple(sorted(k for k in s if k != "time_s")), tuple(sorted(s.get("wing_vertices", {}))))
+
+
+def _list_fsl(values: np.ndarray, width: int, per_row: int, rows: int):
+    """list<fixed_size_list<float32, width>> with ``per_row`` items in each of ``rows`` rows."""
+    import pyarrow as pa
+    inner = pa.FixedSizeListArray.from_arrays(
+        pa.array(np.ascontiguousarray(values, dtype=np.float32).reshape(-1)),
+        type=pa.list_(pa.field("item", pa.float32(), nullable=False), width))
+    offsets = pa.array(np.arange(rows + 1, dtype=np.int32) * per_row)
+    return pa.ListArray.from_arrays(offsets, inner)
+
+
+def _list_strips(points: np.ndarray, per_strip: int, rows: int):
+    """list<LineStrip3D> with one strip of ``per_strip`` points per row."""
+    import pyarrow as pa
+    fsl_t = pa.list_(pa.field("item", pa.float32(), nullable=False), 3)
+    pts = pa.FixedSizeListArray.from_arrays(pa.array(np.ascontiguousarray(points, dtype=np.float32).reshape(-1)),
+                                            type=fsl_t)
+    strip_t = pa.list_(pa.field("item", fsl_t, nullable=False))
+    strips = pa.ListArray.from_arrays(pa.array(np.arange(rows + 1, dtype=np.int32) * per_strip), pts, type=strip_t)
+    return pa.ListArray.from_arrays(pa.array(np.arange(rows + 1, dtype=np.int32)), strips)
+
+
+class _Columns:
+    """One Arrow record batch of many entities' component columns on ``sim_time``, sent in one call.
+
+    This is rerun's dataframe ingestion (``rr.send_record_batch``; one chunk per entity), about 4x
+    cheaper per flush than one ``send_columns`` call per entity and free of the per-element Python
+    conversions of ``Transform3D.columns(mat3x3=...)`` and ``LineStrips3D.columns``.
+    """
+
+    def __init__(self, t_s: np.ndarray):
+        import pyarrow as pa
+        self.rows = int(np.asarray(t_s).shape[0])
+        ns = np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
+        self.fields = [pa.field("sim_time", pa.duration("ns"),
+                                metadata={"rerun:kind": "index", "rerun:index_name": "sim_time"})]
+        self.arrays = [pa.array(ns, type=pa.duration("ns"))]
+
+    def add(self, entity: str, archetype: str, field: str, component_type: str, array) -> None:
+        import pyarrow as pa
+        component = f"{archetype}:{field}"
+        self.fields.append(pa.field(f"{entity}:{component}", array.type, metadata={
+            "rerun:kind": "data", "rerun:entity_path": entity, "rerun:archetype": f"rerun.archetypes.{archetype}",
+            "rerun:component": component, "rerun:component_type": f"rerun.components.{component_type}"}))
+        self.arrays.append(array)
+
+    def scalars(self, entity: str, values: np.ndarray) -> None:
+        import pyarrow as pa
+        offsets = pa.array(np.arange(self.rows + 1, dtype=np.int32))
+        self.add(entity, "Scalars", "scalars", "Scalar",
+                 pa.ListArray.from_arrays(offsets, pa.array(np.asarray(values, dtype=np.float64))))
+
+    def vec3(self, entity, archetype, field, component_type, values, per_row: int) -> None:
+        self.add(entity, archetype, field, component_type, _list_fsl(values, 3, per_row, self.rows))
+
+    def send(self, rec) -> None:
+        import pyarrow as pa
+        import rerun as rr
+        if len(self.arrays) > 1:
+            rr.send_record_batch(pa.RecordBatch.from_arrays(self.arrays, schema=pa.schema(self.fields)),
+                                 recording=rec)
+
+
 def sim_blueprint():
     """The default layout: 3-D scene and kite close-up beside the time-series views."""
     import rerun.blueprint as rrb
@@ -275,6 +341,7 @@ class SimRecorder(_Recorder):
 
     def _send_channels(self, rec, t: np.ndarray, chan: dict[str, np.ndarray]) -> None:
         import rerun as rr
+        cols = _Columns(t)
         for name, values in chan.items():
             if name == "time_s":
                 continue
@@ -282,32 +349,45 @@ class SimRecorder(_Recorder):
             if path not in self._styled:
                 rec.log(path, rr.SeriesLines(names=[series_name(name)]), static=True)
                 self._styled.add(path)
-            _scalar_columns(rec, path, t, values)
+            cols.scalars(path, values)
+        cols.send(rec)
 
     def _send_scene(self, rec, scenes: list[dict]) -> None:
+        # consecutive batches with the same scene keys go together (normally: all of them)
+        groups: list[list[dict]] = []
+        for s in scenes:
+            sig = _scene_signature(s)
+            if groups and _scene_signature(groups[-1][0]) == sig:
+                groups[-1].append(s)
+            else:
+                groups.append([s])
+        for group in groups:
+            self._send_scene_group(rec, group)
+
+    def _send_scene_group(self, rec, scenes: list[dict]) -> None:
         import rerun as rr
 
         def cat(key):
-            parts = [s[key] for s in scenes if key in s]
-            return np.concatenate([np.asarray(p, dtype=np.float64) for p in parts]) if parts else None
+            if key not in scenes[0]:
+                return None
+            return np.concatenate([np.asarray(s[key], dtype=np.float64) for s in scenes])
 
         t_all = np.concatenate([s["time_s"] for s in scenes])
         k = t_all.shape[0]
-        idx = [_time_column(t_all)]
+        cols = _Columns(t_all)
         pos = cat("fuselage_position")
         if pos is not None:
             pos = pos.reshape(k, 3)
-            cols = {"translation": pos}
+            cols.vec3("/world/fuselage", "Transform3D", "translation", "Translation3D", pos, 1)
             C = cat("C_af")
-            if C is not None:
-                cols["mat3x3"] = C.reshape(k, 9)
-            rec.send_columns("/world/fuselage", indexes=idx, columns=rr.Transform3D.columns(**cols))
+            if C is not None:  # rerun stores Mat3x3 column-major; C_af is given row-major
+                cols.add("/world/fuselage", "Transform3D", "mat3x3", "TransformMat3x3",
+                         _list_fsl(C.reshape(k, 3, 3).transpose(0, 2, 1).reshape(-1, 9), 9, 1, k))
         for side in self.wing_triangles:
-            parts = [s for s in scenes if "wing_vertices" in s and side in s["wing_vertices"]]
-            if not parts:
+            if side not in scenes[0].get("wing_vertices", {}):
                 continue
             verts = []
-            for s in parts:
+            for s in scenes:
                 v = np.asarray(s["wing_vertices"][side], dtype=np.float64)
                 und = s.get("wing_vertices_undeformed")
                 if und is not None and side in und and self.exaggeration != 1.0:
@@ -315,33 +395,29 @@ class SimRecorder(_Recorder):
                     v = u + self.exaggeration * (v - u)
                 verts.append(v)
             v = np.concatenate(verts)
-            n, nv = v.shape[0], v.shape[1]
-            tv = np.concatenate([s["time_s"] for s in parts])
-            rec.send_columns(f"/world/wing/{side}", indexes=[_time_column(tv)],
-                             columns=rr.Mesh3D.columns(vertex_positions=v.reshape(-1, 3)).partition(
-                                 np.full(n, nv)))
+            cols.vec3(f"/world/wing/{side}", "Mesh3D", "vertex_positions", "Position3D",
+                      v.reshape(-1, 3), v.shape[1])
         lp = cat("load_points")
         if lp is not None:
             lp = lp.reshape(k, -1, 3)
             npts = lp.shape[1]
             flat = lp.reshape(-1, 3)
-            rec.send_columns("/world/load_points", indexes=idx,
-                             columns=rr.Points3D.columns(positions=flat).partition(np.full(k, npts)))
+            cols.vec3("/world/load_points", "Points3D", "positions", "Position3D", flat, npts)
             for key, path in (("lift_N", "/world/aero/lift"), ("drag_N", "/world/aero/drag")):
                 f = cat(key)
                 if f is not None:
-                    rec.send_columns(path, indexes=idx, columns=rr.Arrows3D.columns(
-                        origins=flat, vectors=f.reshape(-1, 3) * self.force_scale).partition(np.full(k, npts)))
+                    cols.vec3(path, "Arrows3D", "origins", "Position3D", flat, npts)
+                    cols.vec3(path, "Arrows3D", "vectors", "Vector3D", f.reshape(-1, 3) * self.force_scale, npts)
         wind = cat("wind_at_kite_m_s")
         if wind is not None and pos is not None:
-            rec.send_columns("/world/wind", indexes=idx, columns=rr.Arrows3D.columns(
-                origins=pos, vectors=wind.reshape(k, 3) * self.wind_scale))
+            cols.vec3("/world/wind", "Arrows3D", "origins", "Position3D", pos, 1)
+            cols.vec3("/world/wind", "Arrows3D", "vectors", "Vector3D", wind.reshape(k, 3) * self.wind_scale, 1)
         tend = cat("tether_end")
         if tend is not None:
             tend = tend.reshape(k, 3)
-            strips = np.stack([np.zeros_like(tend), tend], axis=1)  # (k, 2, 3): winch at origin
-            rec.send_columns("/world/tether", indexes=idx,
-                             columns=rr.LineStrips3D.columns(strips=list(strips)).partition(np.ones(k, int)))
+            pts = np.stack([np.zeros_like(tend), tend], axis=1).reshape(-1, 3)  # winch at the origin
+            cols.add("/world/tether", "LineStrips3D", "strips", "LineStrip3D", _list_strips(pts, 2, k))
+        cols.send(rec)
         if pos is not None:
             path = pos if self._trail_last is None else np.vstack([self._trail_last[None], pos])
             rec.set_time("sim_time", duration=float(t_all[-1]))
