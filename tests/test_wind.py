@@ -1,0 +1,111 @@
+"""Tests of kite_exudyn.wind: gust statistics vs the SE kernel, reproducibility, shear law (SPEC §5)."""
+
+import numpy as np
+import pytest
+
+from kite_exudyn.params import load_model
+from kite_exudyn.wind import Wind, gaussian_filter_taps
+
+MODEL = load_model()
+SIGMA = MODEL.wind.gust_std_m_s
+ELL = MODEL.wind.gust_time_s
+H = MODEL.wind.gust_grid_step_s
+
+
+def kernel(tau):
+    return SIGMA ** 2 * np.exp(-np.asarray(tau) ** 2 / (2 * ELL ** 2))
+
+
+def estimator_std(n, m):
+    """Exact standard deviation of c_hat(m h) = (1/n) sum_i g_i g_(i+m) for one zero-mean Gaussian
+    record with kernel k (Isserlis: Var = (1/n^2) sum_d (n - |d|) [k_d^2 + k_(d+m) k_(d-m)])."""
+    d = np.arange(-(n - 1), n)
+    k = lambda j: kernel(j * H)  # noqa: E731
+    return np.sqrt(np.sum((n - np.abs(d)) * (k(d) ** 2 + k(d + m) * k(d - m)))) / n
+
+
+def test_gust_statistics_match_kernel_over_many_seeds():
+    seeds, T = range(100), 200.0
+    n_lag = {0.0: 0, 0.5: 10, 1.0: 20, 2.0: 40}
+    n = int(round(T / H))
+    times = (np.arange(n + max(n_lag.values())) + 0.5) * H      # mid-nodes: tests the interpolation too
+    sums = {lag: 0.0 for lag in n_lag}
+    for seed in seeds:
+        g = Wind.from_model(MODEL, seed=seed, duration_s=T + 3.0).gust_many(times)   # (n+40, 3)
+        for lag, m in n_lag.items():
+            sums[lag] += np.mean(g[:n] * g[m:n + m], axis=0).sum()
+    records = 3 * len(seeds)                                   # independent axes and seeds
+    for lag, m in n_lag.items():
+        c_hat = sums[lag] / records
+        se = estimator_std(n, m) / np.sqrt(records)
+        # 4.5 standard errors: false-alarm probability < 1e-5 per check for a correct sampler
+        assert abs(c_hat - kernel(lag)) <= 4.5 * se, (lag, c_hat, kernel(lag), se)
+    std_hat = np.sqrt(sums[0.0] / records)
+    assert abs(std_hat - SIGMA) <= 4.5 * estimator_std(n, 0) / np.sqrt(records) / (2 * SIGMA)
+
+
+def test_sampler_autocorrelation_is_the_se_kernel_on_the_grid():
+    """Deterministic: the filter's autocorrelation equals exp(-tau^2 / (2 l^2)) (Poisson summation)."""
+    G = gaussian_filter_taps(H, ELL)
+    assert np.dot(G, G) == pytest.approx(1.0, rel=1e-14)
+    for m in range(0, 80, 5):
+        ac = np.dot(G[:len(G) - m], G[m:])
+        assert ac == pytest.approx(np.exp(-(m * H) ** 2 / (2 * ELL ** 2)), abs=1e-13)
+
+
+def test_same_seed_bit_identical_different_seed_differs():
+    pts = np.array([[0.0, -800.0, 400.0], [3.0, -800.0, 401.0]])
+    ts = np.linspace(0.0, 40.0, 301)
+    a = Wind.from_model(MODEL, seed=7, duration_s=40.0)
+    b = Wind.from_model(MODEL, seed=7, duration_s=40.0)
+    c = Wind.from_model(MODEL, seed=8, duration_s=40.0)
+    assert a.seed == 7
+    va = np.array([a.velocity(t, pts) for t in ts])
+    vb = np.array([b.velocity(t, pts) for t in ts])
+    vc = np.array([c.velocity(t, pts) for t in ts])
+    assert np.array_equal(va, vb)
+    assert not np.allclose(va, vc)
+    assert np.allclose(a.gust_many(ts), np.array([a.gust(t) for t in ts]), rtol=0, atol=1e-13)
+
+
+def test_spline_passes_through_samples_and_is_smooth():
+    w = Wind.from_model(MODEL, seed=3, duration_s=10.0)
+    assert np.allclose(w.gust_many(w._grid_t[5:-5]), w._grid_g[5:-5], atol=1e-12)
+    t = np.linspace(0, 10, 100001)
+    g = w.gust_many(t)
+    assert np.max(np.abs(np.diff(g, axis=0))) < 1e-3                # no jumps (|g'| ~ sigma / l)
+
+
+def test_shear_profile_exact_and_gust_added():
+    calm = Wind.from_model(MODEL, gusts=False)
+    z = np.array([1.0, 10.0, 400.0, 433.7])
+    pts = np.column_stack([np.zeros(4), -800 * np.ones(4), z])
+    v = calm.velocity(12.3, pts)
+    expect = MODEL.wind.reference_speed_m_s * (z / MODEL.wind.reference_height_m) ** (1 / 7)
+    assert np.allclose(v[:, 1], -expect, rtol=1e-14)
+    assert np.all(v[:, [0, 2]] == 0)
+    assert v[2, 1] == pytest.approx(-6.15 * 400 ** (1 / 7), rel=1e-14)
+    gusty = Wind.from_model(MODEL, seed=1, duration_s=20.0)
+    assert np.allclose(gusty.velocity(5.0, pts) - v, gusty.gust(5.0), atol=1e-14)
+    const = Wind.from_model(MODEL, gusts=False, shear=False)
+    assert np.allclose(const.velocity(0.0, pts)[:, 1], -MODEL.wind.reference_speed_m_s)
+
+
+@pytest.mark.parametrize("z", [0.0, -5.0])
+def test_height_at_or_below_ground_raises(z):
+    w = Wind.from_model(MODEL, seed=0, duration_s=5.0)
+    with pytest.raises(ValueError, match=f"height z = {z!r} m"):
+        w.velocity(1.0, np.array([[0.0, 0.0, 10.0], [0.0, 0.0, z]]))
+
+
+def test_time_outside_samples_raises_and_options():
+    w = Wind.from_model(MODEL, seed=0, duration_s=5.0)
+    w.gust(-1.0)                                                    # inside the margin
+    with pytest.raises(ValueError, match="outside the sampled range"):
+        w.gust(100.0)
+    f = Wind.from_function(lambda t, p: np.tile([1.0, 2.0, t], (len(p), 1)))
+    assert np.array_equal(f.velocity(3.0, np.zeros((2, 3))), [[1, 2, 3], [1, 2, 3]])
+    bad = Wind.from_function(lambda t, p: np.zeros(3))
+    with pytest.raises(ValueError, match="shape"):
+        bad.velocity(0.0, np.zeros((2, 3)))
+    assert np.array_equal(Wind.from_model(MODEL, gusts=False).gust(1e6), np.zeros(3))
