@@ -136,7 +136,7 @@ class Wind:
     def _locate(self, t: float):
         u = (t - self._t0) / self._h
         if not (0.0 <= u <= self._n_int):
-            raise ValueError(f"wind gust: time t = {t!r} s is outside the sampled range "
+            raise ValueError(f"wind gust: time t = {float(t)!r} s is outside the sampled range "
                              f"[{self.t_min_s:g}, {self.t_max_s:g}] s; build the Wind with a longer duration_s")
         i = min(int(u), self._n_int - 1)
         return i, t - (self._t0 + i * self._h)
@@ -149,7 +149,7 @@ class Wind:
         u = (times - self._t0) / self._h
         if np.any((u < 0) | (u > self._n_int)):
             bad = times[(u < 0) | (u > self._n_int)][0]
-            raise ValueError(f"wind gust: time t = {bad!r} s is outside the sampled range "
+            raise ValueError(f"wind gust: time t = {float(bad)!r} s is outside the sampled range "
                              f"[{self.t_min_s:g}, {self.t_max_s:g}] s; build the Wind with a longer duration_s")
         i = np.minimum(u.astype(int), self._n_int - 1)
         dt = (times - (self._t0 + i * self._h))[:, None]
@@ -163,7 +163,7 @@ class Wind:
             return np.full(z.shape, self.reference_speed_m_s)
         if np.any(z <= 0.0):
             bad = z[z <= 0.0].flat[0]
-            raise ValueError(f"wind shear: height z = {bad!r} m is not above the ground (z must be > 0)")
+            raise ValueError(f"wind shear: height z = {float(bad)!r} m is not above the ground (z must be > 0)")
         return self._coef_speed * z ** self.exponent
 
     def velocity(self, t: float, positions) -> np.ndarray:
