@@ -1,0 +1,430 @@
+"""The paper's figures (matplotlib, Agg) from a run folder: ``kite-exudyn figures RUN_DIR [--out DIR]``.
+
+Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what the CLI calls),
+:func:`render_simulation`, :func:`render_planner`, :func:`cli_main` (the ``figures`` subcommand).
+
+- Simulation folder (``channels.parquet`` + ``summary.json``): one cycle -> ``fig4_states.png``
+  (y, z; wingtip deflection w(c, l); roll/pitch/yaw; wind; angle of attack of the wing points),
+  ``fig5_power.png`` (net power, tension, reel-out rate), ``fig6_path_yz.png``; several cycles
+  (summary ``cycles`` > 1, cycle length = ``duration_s / cycles``) -> ``fig7_states_cycles.png``,
+  ``fig8_power_cycles.png``, ``fig9_path_yz_cycles.png``, ``fig10_path_3d.png`` (cycles coloured,
+  start/end markers). Titles carry the run's average net power (summary ``average_net_power_W``).
+- Planner folder (``trajectory.json``: t_s, theta_rad, tension_N, y_m, z_m, ydot_m_s, zdot_m_s,
+  energy_J, average_power_W) -> ``fig2_optimal_trajectory.png`` (positions, pitch, tension, power
+  P = T (y ẏ + z ż)/|r| at the nodes and its running average).
+- A folder with neither but with such stage subfolders (the ``run`` job) -> each stage's figures
+  into ``<out>/<stage>/``.
+
+Figures have fixed pixel sizes (:data:`FIGSIZE_IN` x :data:`DPI`), so tests can check them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+__all__ = ["render_run", "render_simulation", "render_planner", "cli_main", "FIGSIZE_IN", "DPI",
+           "SIM_FIGURES", "CYCLE_FIGURES", "PLANNER_FIGURES"]
+
+DPI = 100
+#: figure name -> (width, height) in inches; pixel size = inches x DPI.
+FIGSIZE_IN: dict[str, tuple[float, float]] = {
+    "fig2_optimal_trajectory": (8.0, 10.0),
+    "fig4_states": (8.0, 11.0),
+    "fig5_power": (8.0, 8.0),
+    "fig6_path_yz": (8.0, 6.0),
+    "fig7_states_cycles": (10.0, 11.0),
+    "fig8_power_cycles": (10.0, 8.0),
+    "fig9_path_yz_cycles": (8.0, 6.0),
+    "fig10_path_3d": (8.0, 7.0),
+}
+SIM_FIGURES = ("fig4_states", "fig5_power", "fig6_path_yz")
+CYCLE_FIGURES = ("fig7_states_cycles", "fig8_power_cycles", "fig9_path_yz_cycles", "fig10_path_3d")
+PLANNER_FIGURES = ("fig2_optimal_trajectory",)
+
+PAPER = {"planner_energy_J": 19600.0, "planner_power_W": 490.0, "sim1_power_W": 447.0, "sim3_power_W": 490.0}
+WING_POINTS = ("wing_r1", "wing_r2", "wing_r3", "wing_l1", "wing_l2", "wing_l3")
+
+
+def _usage(msg: str) -> Exception:
+    from .cli import UsageError
+    return UsageError(msg)
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _figure(name: str, nrows: int = 1, ncols: int = 1, **kw):
+    plt = _plt()
+    fig, axes = plt.subplots(nrows, ncols, figsize=FIGSIZE_IN[name], dpi=DPI, squeeze=False, **kw)
+    return fig, axes
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    plt = _plt()
+    path = out / f"{name}.png"
+    fig.savefig(path, dpi=DPI)          # no bbox_inches="tight": the pixel size stays fixed
+    plt.close(fig)
+    return path
+
+
+# -- simulation ---------------------------------------------------------------------------------
+def _load_sim(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
+    from .channels import read_channels
+    try:
+        summary = json.loads((run_dir / "summary.json").read_text())
+    except (OSError, ValueError) as exc:
+        raise _usage(f"{run_dir / 'summary.json'}: cannot read summary ({exc})") from None
+    if not isinstance(summary, dict):
+        raise _usage(f"{run_dir / 'summary.json'}: expected a JSON object")
+    try:
+        ch = read_channels(run_dir / "channels.parquet")
+    except Exception as exc:  # pyarrow raises several types for damaged files
+        raise _usage(f"{run_dir / 'channels.parquet'}: cannot read channels ({exc})".replace("\n", " ")) from None
+    needed = ["time_s", "r_y_m", "r_z_m", "p_net_W", "tension_N", "reel_out_speed_m_s"]
+    missing = [n for n in needed if n not in ch]
+    if missing:
+        raise _usage(f"{run_dir / 'channels.parquet'}: missing channel(s) {', '.join(missing)}")
+    if ch["time_s"].shape[0] < 2:
+        raise _usage(f"{run_dir / 'channels.parquet'}: fewer than 2 samples")
+    return ch, summary
+
+
+def _average_power(ch: Mapping[str, np.ndarray], summary: Mapping) -> float:
+    v = summary.get("average_net_power_W")
+    if isinstance(v, (int, float)) and math.isfinite(v):
+        return float(v)
+    t, p = ch["time_s"], ch["p_net_W"]
+    return float(np.trapezoid(p, t) / (t[-1] - t[0]))
+
+
+def _cycle_index(t: np.ndarray, summary: Mapping) -> tuple[np.ndarray, int, float]:
+    cycles = int(summary.get("cycles") or 1)
+    duration = summary.get("duration_s")
+    if not isinstance(duration, (int, float)) or not duration > 0:
+        duration = float(t[-1] - t[0])
+    length = float(duration) / max(cycles, 1)
+    idx = np.clip(np.floor((t - t[0]) / length + 1e-9).astype(int), 0, max(cycles - 1, 0))
+    return idx, cycles, length
+
+
+def _cycle_colours(n: int):
+    plt = _plt()
+    cmap = plt.get_cmap("viridis" if n > 3 else "tab10")
+    return [cmap(i / max(n - 1, 1)) if n > 3 else cmap(i) for i in range(n)]
+
+
+def _plot_by_cycle(ax, t, y, idx, colours, label=None, **kw):
+    for c, col in enumerate(colours):
+        m = idx == c
+        if m.any():
+            ax.plot(t[m], y[m], color=col, label=(f"{label}, cycle {c + 1}" if label else f"cycle {c + 1}"), **kw)
+
+
+def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
+    t = ch["time_s"]
+    fig, axes = _figure(name, 5, 1, sharex=True)
+    ax = axes[:, 0]
+    avg = _average_power(ch, summary)
+    multi = idx is not None
+
+    def line(a, key, label, scale=1.0, style="-", colour=None):
+        if key not in ch:
+            return
+        y = ch[key] * scale
+        if multi and colour is None:
+            _plot_by_cycle(a, t, y, idx, colours, label=label, linestyle=style)
+        else:
+            a.plot(t, y, style, label=label, color=colour)
+
+    line(ax[0], "r_y_m", "y", colour="C0" if not multi else None)
+    line(ax[0], "r_z_m", "z", style="--", colour="C1" if not multi else None)
+    ax[0].set_ylabel("position [m]")
+    line(ax[1], "wingtip_deflection_m", "right w(c, l)")
+    line(ax[1], "left_wingtip_deflection_m", "left", style="--", colour="C3" if not multi else "0.5")
+    ax[1].set_ylabel("wingtip deflection [m]")
+    for key, lab, st in (("roll_rad", "roll", "-"), ("pitch_rad", "pitch", "-"), ("yaw_rad", "yaw", "-")):
+        if key in ch:
+            ax[2].plot(t, np.degrees(ch[key]), st, label=lab)
+    if "pitch_desired_rad" in ch:
+        ax[2].plot(t, np.degrees(ch["pitch_desired_rad"]), "k:", label="pitch desired")
+    ax[2].set_ylabel("Euler angles [deg]")
+    for key, lab in (("wind_x_m_s", "x"), ("wind_y_m_s", "y"), ("wind_z_m_s", "z")):
+        if key in ch:
+            ax[3].plot(t, ch[key], label=f"wind {lab}")
+    ax[3].set_ylabel("wind [m/s]")
+    for p in WING_POINTS:
+        key = f"alpha_{p}_rad"
+        if key in ch:
+            ax[4].plot(t, np.degrees(ch[key]), label=p, linewidth=0.9)
+    ax[4].set_ylabel("angle of attack [deg]")
+    ax[4].set_xlabel("time [s]")
+    if multi:
+        for a in ax:
+            _cycle_bounds(a, t, idx)
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=7, ncol=3)
+    fig.suptitle(f"{'Multi-cycle' if multi else 'One-cycle'} simulation states — average net power "
+                 f"{avg:.0f} W", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return fig
+
+
+def _cycle_bounds(ax, t, idx):
+    for c in range(1, int(idx.max()) + 1 if idx.size else 0):
+        first = np.argmax(idx == c)
+        if idx[first] == c:
+            ax.axvline(t[first], color="0.6", linewidth=0.8, linestyle=":")
+
+
+def _cycle_powers(ch, idx, cycles):
+    t, p = ch["time_s"], ch["p_net_W"]
+    out = []
+    for c in range(cycles):
+        m = idx == c
+        if m.sum() >= 2:
+            out.append(float(np.trapezoid(p[m], t[m]) / (t[m][-1] - t[m][0])))
+        else:
+            out.append(float("nan"))
+    return out
+
+
+def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
+    t = ch["time_s"]
+    fig, axes = _figure(name, 3, 1, sharex=True)
+    ax = axes[:, 0]
+    avg = _average_power(ch, summary)
+    if idx is not None:
+        _plot_by_cycle(ax[0], t, ch["p_net_W"], idx, colours)
+        for c, pw in enumerate(_cycle_powers(ch, idx, cycles)):
+            m = idx == c
+            if m.any() and math.isfinite(pw):
+                ax[0].hlines(pw, t[m][0], t[m][-1], colors=[colours[c]], linestyles="--",
+                             label=f"cycle {c + 1} average {pw:.0f} W")
+        _plot_by_cycle(ax[1], t, ch["tension_N"], idx, colours)
+        _plot_by_cycle(ax[2], t, ch["reel_out_speed_m_s"], idx, colours)
+        for a in ax:
+            _cycle_bounds(a, t, idx)
+    else:
+        ax[0].plot(t, ch["p_net_W"], label="net")
+        if "p_tether_W" in ch:
+            ax[0].plot(t, ch["p_tether_W"], linewidth=0.8, alpha=0.7, label="tether")
+        if "p_attitude_W" in ch:
+            ax[0].plot(t, ch["p_attitude_W"], linewidth=0.8, alpha=0.7, label="attitude control")
+        ax[0].axhline(avg, color="k", linestyle="--", linewidth=1, label=f"average {avg:.0f} W")
+        ax[1].plot(t, ch["tension_N"], label="tension at the kite")
+        if "winch_force_N" in ch:
+            ax[1].plot(t, ch["winch_force_N"], "--", linewidth=0.8, label="winch force")
+        ax[2].plot(t, ch["reel_out_speed_m_s"])
+    ax[0].set_ylabel("power [W]")
+    ax[1].set_ylabel("tension [N]")
+    ax[2].set_ylabel("reel-out rate [m/s]")
+    ax[2].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=7, ncol=2)
+    energy = float(np.trapezoid(ch["p_net_W"], t))
+    paper = PAPER["sim3_power_W"] if idx is not None else PAPER["sim1_power_W"]
+    fig.suptitle(f"Net power: average {avg:.0f} W, {energy / 1000:.2f} kJ over {t[-1] - t[0]:.0f} s "
+                 f"(paper {paper:.0f} W)", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return fig
+
+
+def _path_figure(ch, summary, name, idx=None, colours=None):
+    y, z = ch["r_y_m"], ch["r_z_m"]
+    fig, axes = _figure(name)
+    ax = axes[0, 0]
+    if idx is not None:
+        for c, col in enumerate(colours):
+            m = idx == c
+            if m.any():
+                ax.plot(y[m], z[m], color=col, label=f"cycle {c + 1}")
+                ax.plot(y[m][0], z[m][0], "o", color=col, markersize=6)
+                ax.plot(y[m][-1], z[m][-1], "s", color=col, markersize=6)
+    else:
+        ax.plot(y, z, label="path")
+    ax.plot(y[0], z[0], "go", markersize=8, label="start", markerfacecolor="none")
+    ax.plot(y[-1], z[-1], "rs", markersize=8, label="end", markerfacecolor="none")
+    ax.set_xlabel("y [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(f"Kite path in the y-z plane — average net power {_average_power(ch, summary):.0f} W")
+    fig.tight_layout()
+    return fig
+
+
+def _path3d_figure(ch, summary, name, idx, colours):
+    plt = _plt()
+    fig = plt.figure(figsize=FIGSIZE_IN[name], dpi=DPI)
+    ax = fig.add_subplot(projection="3d")
+    x = ch.get("r_x_m", np.zeros_like(ch["r_y_m"]))
+    y, z = ch["r_y_m"], ch["r_z_m"]
+    for c, col in enumerate(colours):
+        m = idx == c
+        if m.any():
+            ax.plot(x[m], y[m], z[m], color=col, label=f"cycle {c + 1}")
+            ax.scatter([x[m][0]], [y[m][0]], [z[m][0]], color=col, marker="o")
+            ax.scatter([x[m][-1]], [y[m][-1]], [z[m][-1]], color=col, marker="s")
+    ax.scatter([x[0]], [y[0]], [z[0]], color="g", marker="o", s=50, label="start")
+    ax.scatter([x[-1]], [y[-1]], [z[-1]], color="r", marker="s", s=50, label="end")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.legend(fontsize=8)
+    ax.set_title(f"Kite path in 3-D — average net power {_average_power(ch, summary):.0f} W")
+    return fig
+
+
+def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+    """Figures 4-6 (one cycle) or 7-10 (``cycles`` > 1) of a simulation run folder; returns the paths."""
+    run_dir = Path(run_dir)
+    out = Path(out) if out is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    ch, summary = _load_sim(run_dir)
+    idx, cycles, _ = _cycle_index(ch["time_s"], summary)
+    paths = []
+    if cycles <= 1:
+        paths.append(_save(_states_figure(ch, summary, "fig4_states"), out, "fig4_states"))
+        paths.append(_save(_power_figure(ch, summary, "fig5_power"), out, "fig5_power"))
+        paths.append(_save(_path_figure(ch, summary, "fig6_path_yz"), out, "fig6_path_yz"))
+    else:
+        colours = _cycle_colours(cycles)
+        paths.append(_save(_states_figure(ch, summary, "fig7_states_cycles", idx, colours), out,
+                           "fig7_states_cycles"))
+        paths.append(_save(_power_figure(ch, summary, "fig8_power_cycles", idx, colours, cycles), out,
+                           "fig8_power_cycles"))
+        paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours), out,
+                           "fig9_path_yz_cycles"))
+        paths.append(_save(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
+    return paths
+
+
+# -- planner ------------------------------------------------------------------------------------
+def _load_trajectory(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise _usage(f"{path}: cannot read trajectory ({exc})") from None
+    if isinstance(data, dict) and "t_s" not in data and isinstance(data.get("trajectory"), dict):
+        data = {**data, **data["trajectory"]}
+    if not isinstance(data, dict):
+        raise _usage(f"{path}: expected a JSON object")
+    missing = [k for k in ("t_s", "y_m", "z_m") if k not in data]
+    if missing:
+        raise _usage(f"{path}: missing field(s) {', '.join(missing)}")
+    out = dict(data)
+    for k in ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s"):
+        if k in data:
+            try:
+                out[k] = np.asarray(data[k], dtype=np.float64).reshape(-1)
+            except (TypeError, ValueError):
+                raise _usage(f"{path}: field {k} is not a list of numbers") from None
+    if out["t_s"].shape[0] < 2 or out["y_m"].shape != out["t_s"].shape or out["z_m"].shape != out["t_s"].shape:
+        raise _usage(f"{path}: t_s, y_m, z_m must be lists of the same length >= 2")
+    return out
+
+
+def _on_time(t: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The time axis of a profile (its own uniform grid over [t0, t1] if its length differs)."""
+    return t if v.shape == t.shape else np.linspace(t[0], t[-1], v.shape[0])
+
+
+def render_planner(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+    """Figure 2 of a planner run folder (``trajectory.json``); returns the paths."""
+    from .recording import node_power_W
+    run_dir = Path(run_dir)
+    out = Path(out) if out is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    tr = _load_trajectory(run_dir / "trajectory.json")
+    t = tr["t_s"]
+    name = "fig2_optimal_trajectory"
+    fig, axes = _figure(name, 4, 1, sharex=True)
+    ax = axes[:, 0]
+    ax[0].plot(t, tr["y_m"], label="y")
+    ax[0].plot(t, tr["z_m"], "--", label="z")
+    ax[0].set_ylabel("position [m]")
+    if "theta_rad" in tr:
+        ax[1].plot(_on_time(t, tr["theta_rad"]), np.degrees(tr["theta_rad"]), ".-")
+    ax[1].set_ylabel("pitch θ [deg]")
+    if "tension_N" in tr:
+        ax[2].plot(_on_time(t, tr["tension_N"]), tr["tension_N"], ".-")
+    ax[2].set_ylabel("tension T [N]")
+    avg = tr.get("average_power_W")
+    have_power = all(k in tr and tr[k].shape == t.shape for k in ("ydot_m_s", "zdot_m_s", "tension_N"))
+    if have_power:
+        p = node_power_W(tr)
+        running = np.concatenate([[p[0]], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)) / (t[1:] - t[0])])
+        ax[3].plot(t, p, ".-", label="P = T (y ẏ + z ż)/|r|")
+        ax[3].plot(t, running, "k--", label="running average")
+        if not isinstance(avg, (int, float)):
+            avg = float(running[-1])
+    ax[3].set_ylabel("power [W]")
+    ax[3].set_xlabel("time [s]")
+    for a in ax:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=8)
+    e = tr.get("energy_J")
+    parts = ["Optimal trajectory (point-mass model)"]
+    if isinstance(avg, (int, float)) and math.isfinite(avg):
+        parts.append(f"average power {avg:.0f} W")
+    if isinstance(e, (int, float)) and math.isfinite(e):
+        parts.append(f"{e / 1000:.2f} kJ (paper {PAPER['planner_energy_J'] / 1000:.1f} kJ, "
+                     f"{PAPER['planner_power_W']:.0f} W)")
+    fig.suptitle(" — ".join(parts), fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return [_save(fig, out, name)]
+
+
+# -- dispatch -----------------------------------------------------------------------------------
+def _kinds(d: Path) -> tuple[bool, bool]:
+    return (d / "channels.parquet").is_file() and (d / "summary.json").is_file(), (d / "trajectory.json").is_file()
+
+
+def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+    """All figures of a run folder (simulation and/or planner; else its stage subfolders).
+
+    Raises UsageError (exit 2) for a missing folder or one without renderable results.
+    """
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise _usage(f"run folder {str(run_dir)!r} does not exist")
+    sim, plan = _kinds(run_dir)
+    paths: list[Path] = []
+    if plan:
+        paths += render_planner(run_dir, out)
+    if sim:
+        paths += render_simulation(run_dir, out)
+    if sim or plan:
+        return paths
+    stages = sorted(d for d in run_dir.iterdir() if d.is_dir() and any(_kinds(d)))
+    if not stages:
+        raise _usage(f"{run_dir}: no channels.parquet + summary.json or trajectory.json "
+                     "(nor a stage folder with them)")
+    base = Path(out) if out is not None else None
+    for d in stages:
+        paths += render_run(d, None if base is None else base / d.name)
+    return paths
+
+
+def cli_main(args) -> int:
+    """``kite-exudyn figures RUN_DIR [--out DIR] [--json]``: render, then emit ``{"figures": [...]}``."""
+    from .cli import emit, progress
+    paths = render_run(args.run_dir, getattr(args, "out", None))
+    progress(f"figures: {len(paths)} file(s) from {args.run_dir}")
+    emit(args, {"figures": [str(p) for p in paths]}, "\n".join(str(p) for p in paths))
+    return 0
