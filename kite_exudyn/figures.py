@@ -145,11 +145,10 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
         else:
             a.plot(t, y, style, label=label, color=colour)
 
-    line(ax[0], "r_y_m", "y", colour="C0" if not multi else None)
-    line(ax[0], "r_z_m", "z", style="--", colour="C1" if not multi else None)
-    ax[0].set_ylabel("position [m]")
-    line(ax[1], "wingtip_deflection_m", "right w(c, l)")
-    line(ax[1], "left_wingtip_deflection_m", "left", style="--", colour="C3" if not multi else "0.5")
+    _positions(ax[0], t, ch["r_y_m"], ch["r_z_m"], idx, colours)
+    line(ax[1], "wingtip_deflection_m", None if multi else "right w(c, l)")
+    if "left_wingtip_deflection_m" in ch:
+        ax[1].plot(t, ch["left_wingtip_deflection_m"], "--", color="0.5", linewidth=0.9, label="left wingtip")
     ax[1].set_ylabel("wingtip deflection [m]")
     for key, lab, st in (("roll_rad", "roll", "-"), ("pitch_rad", "pitch", "-"), ("yaw_rad", "yaw", "-")):
         if key in ch:
@@ -178,6 +177,23 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
                  f"{avg:.0f} W", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     return fig
+
+
+def _positions(ax, t, y, z, idx=None, colours=None):
+    """y on the left axis (solid), z on a twin right axis (dashed): their offsets differ by ~1 km."""
+    az = ax.twinx()
+    if idx is not None:
+        _plot_by_cycle(ax, t, y, idx, colours)
+        _plot_by_cycle(az, t, z, idx, colours, linestyle="--")
+        ax.set_ylabel("y [m] (solid)")
+        az.set_ylabel("z [m] (dashed)")
+    else:
+        ax.plot(t, y, color="C0", label="y")
+        az.plot(t, z, "--", color="C1", label="z")
+        ax.set_ylabel("y [m]", color="C0")
+        az.set_ylabel("z [m]", color="C1")
+        ax.plot([], [], "--", color="C1", label="z")   # z in the left axis' legend
+    return az
 
 
 def _cycle_bounds(ax, t, idx):
@@ -354,9 +370,7 @@ def render_planner(run_dir: str | Path, out: str | Path | None = None) -> list[P
     name = "fig2_optimal_trajectory"
     fig, axes = _figure(name, 4, 1, sharex=True)
     ax = axes[:, 0]
-    ax[0].plot(t, tr["y_m"], label="y")
-    ax[0].plot(t, tr["z_m"], "--", label="z")
-    ax[0].set_ylabel("position [m]")
+    _positions(ax[0], t, tr["y_m"], tr["z_m"])
     if "theta_rad" in tr:
         ax[1].plot(_on_time(t, tr["theta_rad"]), np.degrees(tr["theta_rad"]), ".-")
     ax[1].set_ylabel("pitch θ [deg]")
