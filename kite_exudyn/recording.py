@@ -40,7 +40,7 @@ import numpy as np
 
 from .channels import CHANNELS, LOAD_POINTS, entity_path, series_name
 
-__all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "RECORDING_NAME",
+__all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "node_power_W", "RECORDING_NAME",
            "APPLICATION_ID"]
 
 APPLICATION_ID = "kite_exudyn"
@@ -160,7 +160,8 @@ class _Columns:
 
     def __init__(self, t_s: np.ndarray):
         import pyarrow as pa
-        self.rows = int(np.asarray(t_s).shape[0])
+        self.t_s = np.asarray(t_s, dtype=np.float64)
+        self.rows = int(self.t_s.shape[0])
         ns = np.round(np.asarray(t_s, dtype=np.float64) * 1e9).astype(np.int64)
         self.fields = [pa.field("sim_time", pa.duration("ns"),
                                 metadata={"rerun:kind": "index", "rerun:index_name": "sim_time"})]
@@ -333,9 +334,11 @@ class SimRecorder(_Recorder):
         scenes, self._scene_buf, self._chan_buf = self._scene_buf, [], {}
         self._pending = 0
         t = chan["time_s"]
-        self._send_channels(rec, t, chan)
+        cols = self._send_channels(rec, t, chan)
         if scenes:
-            self._send_scene(rec, scenes)
+            self._send_scene(rec, scenes, cols)
+        else:
+            cols.send(rec)
         self.samples += t.shape[0]
         rec.flush()
 
@@ -350,9 +353,10 @@ class SimRecorder(_Recorder):
                 rec.log(path, rr.SeriesLines(names=[series_name(name)]), static=True)
                 self._styled.add(path)
             cols.scalars(path, values)
-        cols.send(rec)
+        return cols
 
-    def _send_scene(self, rec, scenes: list[dict]) -> None:
+    def _send_scene(self, rec, scenes: list[dict], channel_cols: "_Columns") -> None:
+        """Send the scene; ``channel_cols`` goes along in the same record batch when the samples align."""
         # consecutive batches with the same scene keys go together (normally: all of them)
         groups: list[list[dict]] = []
         for s in scenes:
@@ -361,10 +365,14 @@ class SimRecorder(_Recorder):
                 groups[-1].append(s)
             else:
                 groups.append([s])
+        t_scene = np.concatenate([s["time_s"] for s in scenes])
+        aligned = len(groups) == 1 and np.array_equal(t_scene, channel_cols.t_s)
+        if not aligned:
+            channel_cols.send(rec)
         for group in groups:
-            self._send_scene_group(rec, group)
+            self._send_scene_group(rec, group, channel_cols if aligned else None)
 
-    def _send_scene_group(self, rec, scenes: list[dict]) -> None:
+    def _send_scene_group(self, rec, scenes: list[dict], cols: "_Columns | None" = None) -> None:
         import rerun as rr
 
         def cat(key):
@@ -374,7 +382,7 @@ class SimRecorder(_Recorder):
 
         t_all = np.concatenate([s["time_s"] for s in scenes])
         k = t_all.shape[0]
-        cols = _Columns(t_all)
+        cols = cols if cols is not None else _Columns(t_all)
         pos = cat("fuselage_position")
         if pos is not None:
             pos = pos.reshape(k, 3)

@@ -288,3 +288,34 @@ def test_planner_and_validation_recordings(tmp_path, rrd_env):
     v.close()
     paths = set(rr.chunk.RrdReader(str(tmp_path / "val" / "recording.rrd")).store().schema().entity_paths())
     assert {"/validation/checks", "/validation/energy/kinetic_J", "/validation/energy/potential_J"} <= paths
+
+
+def test_transform_and_tether_columns_match_rerun_semantics(tmp_path):
+    """The hand-built Arrow columns equal what rerun's own converters make (Mat3x3 column-major)."""
+    import rerun as rr
+    from scipy.spatial.transform import Rotation
+    rec = make_sim_recorder(tmp_path)
+    ch, scene = fake_batch(4, 0.0)
+    C = Rotation.from_euler("xyz", [[0.1, 0.2, 0.3], [0.4, -0.5, 0.6], [0, 0, 1.0], [1.0, 0, 0]]).as_matrix()
+    scene["C_af"] = C
+    rec.add_samples(ch, scene)
+    rec.close()
+
+    def column(entity, component):
+        out = []
+        for chunk in rr.chunk.RrdReader(str(tmp_path / "recording.rrd")).stream().filter(
+                content=entity, components=component):
+            b = chunk.to_record_batch()
+            out += [r for r in b.column(b.schema.get_field_index(component)).to_pylist() if r is not None]
+        return out
+
+    mats = np.array([r[0] for r in column("/world/fuselage", "Transform3D:mat3x3")])
+    expected = np.array(rr.components.TransformMat3x3Batch(list(C)).as_arrow_array().to_pylist())
+    np.testing.assert_allclose(mats, expected, atol=1e-6)
+    trans = np.array([r[0] for r in column("/world/fuselage", "Transform3D:translation")])
+    np.testing.assert_allclose(trans, scene["fuselage_position"], atol=1e-4)
+    strips = column("/world/tether", "LineStrips3D:strips")
+    assert len(strips) == 4
+    np.testing.assert_allclose(np.array(strips[2][0]), [[0, 0, 0], scene["tether_end"][2]], atol=1e-4)
+    lift = column("/world/aero/lift", "Arrows3D:vectors")
+    assert len(lift) == 4 and len(lift[0]) == 10
