@@ -453,6 +453,7 @@ class PlannerRecorder(_Recorder):
     def __init__(self, run_dir: str | Path, run_id: str, enabled: bool = True):
         super().__init__(run_dir, run_id, enabled)
         self._styled = False
+        self._seq = -1
         self.paper_energy_J = 19600.0
 
     def _blueprint(self):
@@ -482,14 +483,20 @@ class PlannerRecorder(_Recorder):
 
     def log_iteration(self, info: Mapping) -> None:
         """One iteration: keys iteration, t_s, y_m, z_m, theta_rad, tension_N (arrays), energy_J,
-        violation, trust_radius, subproblem_s (missing scalars are skipped)."""
+        violation, trust_radius, subproblem_s (missing scalars are skipped; extra keys are ignored).
+
+        The ``iteration`` timeline is the planner's iteration number while it increases, else the
+        next integer (continuation stages that restart their count stay in order)."""
         rec = self.rec
         if rec is None:
             return
         import rerun as rr
         if not self._styled:
             self._style(rec)
-        rec.set_time("iteration", sequence=int(info["iteration"]))
+        # the planner may restart its count per continuation stage: keep the timeline increasing
+        it = int(info.get("iteration", self._seq + 1))
+        self._seq = it if it > self._seq else self._seq + 1
+        rec.set_time("iteration", sequence=self._seq)
         y, z = np.asarray(info["y_m"], float), np.asarray(info["z_m"], float)
         rec.log("/planner/path", rr.LineStrips3D(strips=[np.column_stack([np.zeros_like(y), y, z])],
                                                  colors=[[120, 120, 220]], radii=0.5))

@@ -270,7 +270,7 @@ def test_planner_and_validation_recordings(tmp_path, rrd_env):
     from kite_exudyn.recording import PlannerRecorder, ValidationRecorder
     t = np.linspace(0, 40, 41)
     p = PlannerRecorder(tmp_path / "plan", "plan-1")
-    for i in range(3):
+    for i in (0, 1, 0):   # a second continuation stage restarts the count
         p.log_iteration({"iteration": i, "t_s": t, "y_m": -800 + 10 * np.sin(t / 6), "z_m": 400 + 5 * np.cos(t / 6),
                          "theta_rad": 0.1 * np.sin(t / 6), "tension_N": 100 + 50 * np.sin(t / 6),
                          "energy_J": 1000.0 * (i + 1), "violation": 10.0 ** -i, "trust_radius": 1.0 / (i + 1),
@@ -282,6 +282,12 @@ def test_planner_and_validation_recordings(tmp_path, rrd_env):
     assert {"/planner/path", "/planner/energy/energy_J", "/planner/violation", "/planner/trust_radius",
             "/planner/profiles/theta_deg", "/planner/final/path", "/planner/final/summary"} <= paths
     assert _rrd(rrd_env, "verify", tmp_path / "plan" / "recording.rrd").returncode == 0
+    seq = []
+    for chunk in rr.chunk.RrdReader(str(tmp_path / "plan" / "recording.rrd")).stream().filter(
+            content="/planner/energy/energy_J", components="Scalars:scalars"):
+        b = chunk.to_record_batch()
+        seq += b.column(b.schema.get_field_index("iteration")).to_pylist()
+    assert sorted(seq) == [0, 1, 2]
     v = ValidationRecorder(tmp_path / "val", "val-1")
     v.log_checks("| check | ok |\n|---|---|\n| energy | yes |")
     v.log_energy_series(t, {"kinetic_J": t ** 2, "potential_J": -t})
