@@ -1,0 +1,326 @@
+"""Cross-validation of the Exudyn assembly against the paper's analytic model (issue 2, SPEC §3, §4).
+
+Entry points: :func:`run_checks` (model -> :class:`ValidationReport`), :func:`cli_main` (``kite-exudyn
+validate``). The checks:
+
+- ``energy_random_states``: at >= 100 random states (positions, arbitrary attitudes, near-180-deg
+  rotations included, velocities, elastic coordinates and rates) the paper's closed-form energies
+  (:mod:`kite_exudyn.energy`) equal Exudyn's own (KineticEnergy output, its stored stiffness, its
+  mass-weighted wing markers) — worst relative difference over all components.
+- ``conservation_drift``: free flight + free vibration with gravity, no aerodynamics/damping/control/
+  tether, 10 s: |E(t) - E(0)| max over the run relative to the initial kinetic + strain energy, at the
+  default step; ``conservation_order``: the observed convergence order of the drift when the step is
+  halved twice (generalized-alpha is second order).
+- ``clamped_wing_frequencies``: Exudyn's eigen-solver on the wing with its reference frame held vs
+  scipy ``eigh(K_e, M_e)``.
+- ``free_free_frequencies``: the assembled, jointed kiteplane's free-free frequencies from Exudyn
+  (constraint null-space projection) vs an independent numpy linearisation by the paper's null-space
+  method (SPEC §4: nu = Upsilon nu_hat; mass S^T M S from the closed-form M blocks).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+import scipy.linalg
+
+from .assembly import BuildOptions, build, engine_energies, fuselage_inertia, get_state, set_state
+from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
+from .frames import cross
+from .params import Model
+from .plate import clamped_frequencies_hz
+
+__all__ = ["Check", "ValidationReport", "run_checks", "cli_main", "free_free_reference_hz"]
+
+
+@dataclass
+class Check:
+    name: str
+    passed: bool
+    value: float
+    tolerance: float
+    unit: str
+    detail: str = ""
+
+
+@dataclass
+class ValidationReport:
+    checks: list[Check]
+    wing: dict
+    wing_frequencies_hz: list[float]
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    def to_json(self) -> dict:
+        return {"passed": self.passed, "checks": [asdict(c) for c in self.checks], "wing": self.wing,
+                "wing_frequencies_hz": self.wing_frequencies_hz, **self.extra}
+
+    def table(self) -> str:
+        rows = [("check", "value", "tolerance", "unit", "result")]
+        for c in self.checks:
+            rows.append((c.name, f"{c.value:.3e}", f"{c.tolerance:.1e}", c.unit, "pass" if c.passed else "FAIL"))
+        w = [max(len(r[i]) for r in rows) for i in range(5)]
+        lines = ["  ".join(r[i].ljust(w[i]) for i in range(5)) for r in rows]
+        lines.insert(1, "  ".join("-" * x for x in w))
+        lines.append("")
+        lines.append("clamped wing frequencies (Hz): " + ", ".join(f"{f:.4g}" for f in self.wing_frequencies_hz))
+        lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
+        return "\n".join(lines)
+
+
+def _random_rotation(rng) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+    return Rotation.random(random_state=rng).as_matrix()
+
+
+def random_state(ks, rng, near_flip: bool = False) -> KiteState:
+    """A random, clamp-consistent state: wings posed and moving with the fuselage, random q and q_t."""
+    from .frames import C1
+    C_af = _random_rotation(rng)
+    if near_flip:                         # rotations within 1e-3 rad of 180 deg
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        from scipy.spatial.transform import Rotation
+        C_af = Rotation.from_rotvec(axis * (np.pi - 1e-3 * rng.random())).as_matrix()
+    r_f = rng.uniform([-100, -900, 50], [100, -100, 500])
+    v_f = rng.normal(size=3) * 15
+    omega_f = rng.normal(size=3) * 2
+    omega_a = C_af @ omega_f
+    wings = {}
+    for side, wb in ks.wings.items():
+        C_aw = C_af @ wb.C_fw
+        r_w = r_f + C_af @ wb.r_fw_f
+        v_w = v_f + np.cross(omega_a, C_af @ wb.r_fw_f)
+        N = wb.plate.basis.size
+        wings[side] = WingState(r_w, C_aw, v_w, wb.C_fw.T @ omega_f, rng.normal(size=N) * 0.05,
+                                rng.normal(size=N) * 0.5)
+    drum = None
+    if ks.node_drum >= 0:
+        r_com = r_f + C_af @ ks.r_com_f
+        drum = (float(np.linalg.norm(r_com)) - rng.uniform(-0.5, 0.5), float(rng.normal()))
+    _ = C1
+    return KiteState(r_f, C_af, v_f, omega_f, wings, drum)
+
+
+def check_energies(model: Model, n_states: int = 100, seed: int = 0) -> Check:
+    ks = build(model, BuildOptions())
+    plates = {s: wb.plate for s, wb in ks.wings.items()}
+    J_f = fuselage_inertia(model.fuselage_mass_kg, model.fuselage.radius_m, model.fuselage.length_m)
+    rng = np.random.default_rng(seed)
+    worst, where = 0.0, ""
+    for k in range(n_states):
+        set_state(ks, random_state(ks, rng, near_flip=(k % 10 == 9)))
+        st = get_state(ks)
+        a, e = kite_energies(model, plates, J_f, st), engine_energies(ks)
+        for key, ev in e.items():
+            scale = max(abs(ev), abs(a[key]), 1e-9)
+            rel = abs(a[key] - ev) / scale
+            if rel > worst:
+                worst, where = rel, f"state {k}, {key}"
+    return Check("energy_random_states", worst <= 1e-9, worst, 1e-9, "relative",
+                 f"{n_states} random states incl. near-180-deg rotations; worst at {where}")
+
+
+def _conservation_run(model: Model, step_s: float, duration_s: float):
+    """Energy history of free flight + free vibration (gravity only) from an elastic initial state."""
+    ks = build(model, BuildOptions(tether=False, initial_velocity_m_s=(1.0, 12.0, 4.0),
+                                   initial_angular_velocity_rad_s=(0.4, -0.3, 0.2)))
+    st = get_state(ks)
+    for side, ws in st.wings.items():
+        pm = ks.wings[side].plate
+        lam, modes = scipy.linalg.eigh(pm.K_e, pm.F)
+        tip = pm.basis.values([pm.basis.l_m], [pm.basis.c_m])[0]
+        # free vibration in the three lowest clamped modes (1.3-10.8 Hz, resolved by the step): first
+        # bending with a 0.3 m (right) / 0.2 m (left) tip deflection, plus second bending and torsion rates.
+        # Higher modes (up to 258 Hz, omega h > 1) are deliberately left unexcited: generalized-alpha damps
+        # them numerically by design (spectral radius < 1), which is dissipation, not a conservation error.
+        amp = 0.3 if side == "right" else 0.2
+        ws.q = modes[:, 0] * amp / abs(tip @ modes[:, 0]) + modes[:, 1] * 0.02 / abs(tip @ modes[:, 1])
+        ws.q_t = modes[:, 2] * 0.01
+    import exudyn as exu
+    set_state(ks, st, configuration=exu.ConfigurationType.Initial)
+    set_state(ks, st)
+    plates = {s: wb.plate for s, wb in ks.wings.items()}
+    J_f = fuselage_inertia(model.fuselage_mass_kg, model.fuselage.radius_m, model.fuselage.length_m)
+    times, energies, comps = [], [], []
+    s = ks.simulation_settings
+    h = step_s
+    n = int(round(duration_s / h))
+    s.timeIntegration.numberOfSteps = n
+    s.timeIntegration.endTime = duration_s
+    s.timeIntegration.startTime = 0.0
+
+    def record(mbs, t):
+        e = kite_energies(model, plates, J_f, get_state(ks))
+        times.append(t)
+        energies.append(e["total"])
+        comps.append(e)
+        return True
+
+    e0 = kite_energies(model, plates, J_f, get_state(ks))
+    stride = max(1, int(round(0.01 / h)))
+    counter = {"k": 0}
+
+    def pre(mbs, t):
+        counter["k"] += 1
+        if counter["k"] % stride == 0:
+            record(mbs, t)
+        return True
+
+    ks.mbs.SetPreStepUserFunction(pre)
+    ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    record(ks.mbs, duration_s)
+    E = np.array(energies)
+    scale = sum(v for k, v in e0.items() if k.endswith("kinetic") or k.endswith("strain"))
+    drift = float(np.max(np.abs(E - e0["total"])))
+    return ok, drift, scale, np.array(times), comps
+
+
+def check_conservation(model: Model, duration_s: float = 10.0):
+    h0 = model.simulation.step_s
+    drifts = []
+    series = None
+    for i, h in enumerate((h0, h0 / 2, h0 / 4)):
+        ok, drift, scale, t, comps = _conservation_run(model, h, duration_s)
+        drifts.append(drift)
+        if i == 0:
+            series = (t, comps)
+            rel = drift / scale
+    order = float(np.log2(drifts[0] / drifts[1]) + np.log2(drifts[1] / drifts[2])) / 2
+    checks = [Check("conservation_drift", rel <= 1e-4, rel, 1e-4, "relative to kinetic+strain",
+                    f"{duration_s:g} s free flight + vibration, h = {h0:g} s; E0(kin+strain) = {scale:.4g} J; "
+                    f"drift {drifts[0]:.3e}, {drifts[1]:.3e}, {drifts[2]:.3e} J at h, h/2, h/4"),
+              Check("conservation_order", order >= 1.8, order, 1.8, "observed order (>=)",
+                    "log2 of successive drift ratios when halving the step twice; generalized-alpha is 2nd order")]
+    return checks, drifts, series
+
+
+def check_clamped_frequencies(model: Model):
+    ks = build(model, BuildOptions(gravity=False, tether=False))
+    wb = ks.wings["right"]
+    i0 = ks.mbs.GetNodeODE2Index(wb.node_modal)
+    N = wb.plate.basis.size
+    nq = len(ks.mbs.systemData.GetODE2Coordinates())
+    fixed = [i for i in range(nq) if not i0 <= i < i0 + N]
+    lam, _ = ks.mbs.ComputeODE2Eigenvalues(constrainedCoordinates=fixed, ignoreAlgebraicEquations=True)
+    f_exu = np.sqrt(np.abs(np.sort(np.asarray(lam)))) / (2 * np.pi)
+    f_ref = clamped_frequencies_hz(wb.plate)
+    rel = float(np.max(np.abs(f_exu - f_ref) / f_ref))
+    return Check("clamped_wing_frequencies", rel <= 1e-9, rel, 1e-9, "relative",
+                 "Exudyn ComputeODE2Eigenvalues (wing reference frame held) vs scipy eigh(K_e, M_e)"), f_ref
+
+
+def free_free_reference_hz(ks) -> np.ndarray:
+    """Free-free frequencies (Hz) by the paper's null-space method, numpy only (SPEC §4).
+
+    Generalised speeds nu_hat = [r_dot_f; omega_f; q_dot_r; q_dot_l]; each wing's nu = S nu_hat with
+    r_dot_w = r_dot_f - C_af r_fw^x omega_f, omega_w = C_wf omega_f; M_hat = sum S^T M S, K_hat = diag(0, K_e, K_e).
+    """
+    model = ks.model
+    m_f = model.fuselage_mass_kg
+    J_f = fuselage_inertia(m_f, model.fuselage.radius_m, model.fuselage.length_m)
+    sides = list(ks.wings)
+    N = ks.wings[sides[0]].plate.basis.size
+    n = 6 + N * len(sides)
+    M = np.zeros((n, n))
+    K = np.zeros((n, n))
+    M[:3, :3] = m_f * np.eye(3)
+    M[3:6, 3:6] = J_f
+    C_af = np.eye(3)
+    for k, side in enumerate(sides):
+        wb = ks.wings[side]
+        S = np.zeros((6 + N, n))
+        S[:3, :3] = np.eye(3)
+        S[:3, 3:6] = -C_af @ cross(wb.r_fw_f)
+        S[3:6, 3:6] = wb.C_fw.T
+        S[6:, 6 + k * N:6 + (k + 1) * N] = np.eye(N)
+        Mw = wing_mass_matrix(wb.plate, C_af @ wb.C_fw, np.zeros(N))
+        M += S.T @ Mw @ S
+        K[6 + k * N:6 + (k + 1) * N, 6 + k * N:6 + (k + 1) * N] = wb.plate.K_e
+    lam = scipy.linalg.eigh(K, M, eigvals_only=True)
+    return np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
+
+
+def check_free_free(model: Model):
+    ks = build(model.replace(initial__roll_rad=0.0, initial__pitch_rad=0.0, initial__yaw_rad=0.0),
+               BuildOptions(gravity=False, tether=False))
+    lam, _ = ks.mbs.ComputeODE2Eigenvalues()
+    f_exu = np.sort(np.sqrt(np.abs(np.asarray(lam))) / (2 * np.pi))
+    f_ref = np.sort(free_free_reference_hz(ks))
+    # compare the elastic ones (the 6 rigid-body zeros are compared absolutely)
+    f_exu_el, f_ref_el = f_exu[-(len(f_ref) - 6):], f_ref[6:]
+    rel = float(np.max(np.abs(f_exu_el - f_ref_el) / f_ref_el))
+    zeros = float(np.max(np.abs(f_exu[:len(f_exu) - len(f_ref_el)])))
+    ok = rel <= 1e-6 and zeros < 1e-3 and len(f_exu) >= len(f_ref)
+    return Check("free_free_frequencies", ok, rel, 1e-6, "relative",
+                 f"assembled jointed kiteplane (Exudyn, constraint projection) vs numpy null-space linearisation; "
+                 f"{len(f_ref_el)} elastic modes, largest rigid-body |f| {zeros:.1e} Hz"), f_ref_el
+
+
+def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.0, log=None) -> ValidationReport:
+    """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list."""
+    log = log or (lambda msg: None)
+    checks, extra = [], {}
+    t0 = time.perf_counter()
+    log("validate: energies at random states ...")
+    checks.append(check_energies(model, n_states))
+    log("validate: clamped-wing and free-free frequencies ...")
+    c, f_wing = check_clamped_frequencies(model)
+    checks.append(c)
+    c, f_ff = check_free_free(model)
+    checks.append(c)
+    log(f"validate: energy conservation, {conservation_s:g} s at three step sizes ...")
+    cc, drifts, series = check_conservation(model, conservation_s)
+    checks += cc
+    extra["free_free_frequencies_hz"] = [float(x) for x in f_ff]
+    extra["conservation_drift_J"] = drifts
+    extra["wall_s"] = time.perf_counter() - t0
+    w = model.wing
+    wing = {"span_m": w.span_m, "chord_m": w.chord_m, "thickness_m": w.thickness_m,
+            "youngs_modulus_Pa": w.youngs_modulus_Pa, "poisson_ratio": w.poisson_ratio, "mass_kg": w.mass_kg,
+            "basis": [w.basis_spanwise, w.basis_chordwise]}
+    rep = ValidationReport(checks, wing, [float(x) for x in f_wing], extra)
+    rep._series = series
+    return rep
+
+
+def cli_main(args) -> int:
+    from .cli import EXIT_FAILED, EXIT_OK, emit, progress
+    from .params import load_model
+    from .runs import new_run, provenance
+
+    model = load_model(args.model)
+    run = new_run(args.logs, kind="validate")
+    run.copy_input(model.source, "model.toml")
+    progress(f"validate: run folder {run.path}")
+    rec = None
+    try:
+        rep = run_checks(model, log=progress)
+        summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": "completed", **rep.to_json(),
+                   **provenance(model)}
+        run.write_summary(summary)
+        if not getattr(args, "no_rerun", False):
+            try:
+                from .recording import ValidationRecorder
+            except ImportError:
+                ValidationRecorder = None
+            if ValidationRecorder is not None:
+                rec = ValidationRecorder(run.path, run.run_id)
+                rec.log_checks(rep.table())
+                t, comps = rep._series
+                rec.log_energy_series(np.asarray(t), {k: np.array([c[k] for c in comps]) for k in comps[0]})
+    finally:
+        if rec is not None:
+            rec.close()
+    emit(args, summary, rep.table() + f"\nrun folder: {run.path}")
+    return EXIT_OK if rep.passed else EXIT_FAILED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0)
