@@ -1,12 +1,15 @@
 """Unsteady strip aerodynamics: Theodorsen lift via R. T. Jones' approximation, drag, sideslip (SPEC §5, §9).
 
 Entry points: :class:`AeroSurfaces` (``AeroSurfaces.from_model(model, names=None)``, then
-``surfaces.evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f) -> AeroResult``), :class:`AeroResult`,
+``surfaces.evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult``),
+:class:`AeroResult`,
 :data:`LOAD_POINT_NAMES`, :func:`jones_dimensional` (the dimensional state space),
 :func:`theodorsen_exact` (the exact Theodorsen function, for checks), :func:`jones_frequency_response`,
 :func:`wagner_jones`, :func:`quasi_steady_lift_coefficient`, :func:`effective_alpha`.
 
 Pure numpy, vectorised over N load points; no Exudyn. All vectors in global (F_a) components.
+The cost of one ``evaluate`` call is dominated by numpy's per-call overhead (~45 array
+operations) and is nearly independent of N: evaluate all points of a body (or all 10) in one call.
 
 Jones' approximation (SPEC §5) in the non-dimensional time s̄ (semichords travelled, d/ds̄ with
 s = U t / b, b = c/2 the semichord):
@@ -104,10 +107,6 @@ def effective_alpha(alpha_rad):
     return 0.5 * np.arcsin(np.sin(2.0 * np.asarray(alpha_rad, dtype=float)))
 
 
-_LIFT_PERM = np.array([0, 2, 1])
-_LIFT_SIGN = np.array([0.0, -1.0, 1.0])
-
-
 class AeroResult(NamedTuple):
     """Result of :meth:`AeroSurfaces.evaluate`, arrays over the N points (global F_a components)."""
 
@@ -157,7 +156,7 @@ class AeroSurfaces:
         object.__setattr__(self, "_side", self.side_area_m2 * self.side_drag_coefficient)
         object.__setattr__(self, "_has_side", bool(np.any(self._side != 0.0)))
         object.__setattr__(self, "_inv_b", 1.0 / self.semichord_m)
-        object.__setattr__(self, "_AT", np.ascontiguousarray(JONES_A.T))
+        object.__setattr__(self, "_A0", JONES_A[0].copy())
 
     @property
     def n_points(self) -> int:
@@ -225,8 +224,9 @@ class AeroSurfaces:
             f_L = 1/2 rho S C_L |v| (e_s x v),  f_D = -1/2 rho S C_D |v| v  (v = v_qc)
             fuselage: + sideslip drag -1/2 rho S_side C_side |v_s| v_s, v_s = (v.e_s) e_s
 
-        Computed in the point's frame (e_s, e_c, n): one batched matmul projects both velocities,
-        one maps lift and drag back; exact for an orthonormal (e_s, e_c).
+        One batched matmul projects both velocities on (e_s, e_c, n); the lift direction
+        e_s x v = (v.e_c) n - (v.n) e_c holds for an orthonormal (e_s, e_c) (as the assembly's
+        body-frame columns are).
         """
         e_s = np.asarray(e_s, dtype=float)
         e_c = np.asarray(e_c, dtype=float)
@@ -235,31 +235,29 @@ class AeroSurfaces:
             e_n = np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                             a[0] * b[1] - a[1] * b[0])).T
         x = np.asarray(x, dtype=float)
-        Bm = np.array((e_s, e_c, e_n)).transpose(1, 0, 2)                 # (N,3,3) rows e_s, e_c, n
+        v_qc = np.asarray(v_qc, dtype=float)
+        Bm = np.array((e_s, e_c, e_n))                                   # (3,N,3)
+        Bm = Bm.transpose(1, 0, 2)                                        # (N,3,3) rows e_s, e_c, n
         u = Bm @ np.array((v_qc, v_mc), dtype=float).transpose(1, 2, 0)   # (N,3,2) local components
         alpha = np.arctan2(-u[:, 2], u[:, 1])                             # (N,2): quarter, mid chord
         ae = np.arcsin(np.sin(alpha * 2.0)) * 0.5                         # effective_alpha
         aq = ae[:, 0]
-        uq = u[:, :, 0]                                                   # (N,3) v_qc in (e_s, e_c, n)
-        speed = np.sqrt((uq * uq).sum(1))
+        speed = np.sqrt(np.einsum("ij,ij->i", v_qc, v_qc))
         U = np.maximum(speed, self.u_min_m_s)
         alpha_rate = omega_f * (ae[:, 1] - x[:, 2])
         x12 = x[:, :2]
         C_L = self.C2 * (x12 @ JONES_C + 0.5 * aq) + self._bC1 * alpha_rate / U
         C_D = self.drag_a + self.drag_b * C_L * C_L
         q = (0.5 * rho) * self.area_m2 * speed                            # 1/2 rho S |v|
-        f = np.empty((2, len(aq), 3))
-        f[0] = uq[:, _LIFT_PERM] * _LIFT_SIGN * (q * C_L)[:, None]        # e_s x v = (0, -u_n, u_c)
-        f[1] = uq * (-q * C_D)[:, None]
+        # e_s x v = u_c n - u_n e_c for the orthonormal frame
+        lift = (u[:, 1, :1] * e_n - u[:, 2, :1] * e_c) * (q * C_L)[:, None]
+        drag = v_qc * (-q * C_D)[:, None]
         if self._has_side:
-            us = uq[:, 0]
-            f[1, :, 0] -= (0.5 * rho) * self._side * np.abs(us) * us
-        g = f[:, :, None, :] @ Bm                                         # back to global
-        lift, drag = g[0, :, 0], g[1, :, 0]
+            us = u[:, 0, 0]
+            drag -= ((0.5 * rho) * self._side * np.abs(us) * us)[:, None] * e_s
         rates = np.empty_like(x)
-        r12 = x12 @ self._AT
-        r12[:, 0] += aq
-        r12 *= (U * self._inv_b)[:, None]                                 # U/b (1/s)
-        rates[:, :2] = r12
+        rs = U * self._inv_b                                              # U/b (1/s)
+        rates[:, 0] = rs * (x12 @ self._A0 + aq)
+        rates[:, 1] = rs * x[:, 0]
         rates[:, 2] = alpha_rate
         return AeroResult(lift + drag, rates, alpha[:, 0], C_L, lift, drag, C_D, speed)
