@@ -59,6 +59,7 @@ class PlanResult:
     point_mass_model: dict
     start: str = ""
     history: list = field(default_factory=list)
+    starts: list = field(default_factory=list)
 
     @property
     def average_power_W(self) -> float:
@@ -72,16 +73,16 @@ class PlanResult:
                 "average_power_W": float(self.average_power_W), "method": self.method,
                 "iterations": int(self.iterations), "wall_s": float(self.wall_s),
                 "max_constraint_violation": float(self.max_constraint_violation), "status": self.status,
-                "message": self.message, "start": self.start, "point_mass_model": self.point_mass_model}
+                "message": self.message, "start": self.start, "starts": self.starts, "point_mass_model": self.point_mass_model}
 
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",
-                 "intervals_per_segment", "nlp_steps"}
+                 "intervals_per_segment", "nlp_steps", "start"}
 
 
 def plan(model, method: str = "scp", **options) -> PlanResult:
     """plan(model, method='scp', segments=None, solver='CLARABEL', max_iterations=None,
-    warm_start=None, on_iteration=None, verbose=True) -> PlanResult
+    warm_start=None, on_iteration=None, verbose=True, start='multistart') -> PlanResult
 
     Plan the pumping cycle of SPEC §7 on ``model`` (kite_exudyn.params.Model). ``method`` is 'scp'
     (cvxpy SCP, homotopy from the equilibrium, or one run from ``warm_start``: a Trajectory or
@@ -106,13 +107,14 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
             else:
                 U = np.asarray(ws, dtype=float)
             warm = (None, U)
-        r = solve_scp(pr, SCPOptions(**kw), warm_start=warm, on_iteration=options.get("on_iteration"))
+        r = solve_scp(pr, SCPOptions(**kw), warm_start=warm, on_iteration=options.get("on_iteration"),
+                      start=options.get("start", "multistart"))
         nodes = pr.node_states(r.X)
         return PlanResult(t_s=pr.t_nodes, theta_rad=r.U[:, 0], tension_N=r.U[:, 1], node_states=nodes,
                           energy_J=r.energy_J, method="scp", iterations=r.iterations,
                           wall_s=time.perf_counter() - t0, max_constraint_violation=_physical_violation(r.violations),
                           status=r.status, message=r.message, point_mass_model=pm.to_dict(), start=r.start,
-                          history=r.history)
+                          history=r.history, starts=r.starts)
     if method == "nlp":
         kw = {}
         if options.get("max_iterations"):
@@ -121,7 +123,8 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         return PlanResult(t_s=r.t_nodes, theta_rad=r.U[:, 0], tension_N=r.U[:, 1], node_states=r.Xn,
                           energy_J=r.energy_J, method="nlp", iterations=r.iterations,
                           wall_s=time.perf_counter() - t0, max_constraint_violation=r.max_violation,
-                          status=r.status, message=r.message, point_mass_model=pm.to_dict(), start=r.start)
+                          status=r.status, message=r.message, point_mass_model=pm.to_dict(), start=r.start,
+                          starts=r.starts)
     raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
 
 

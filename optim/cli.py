@@ -70,7 +70,7 @@ def cli_main(args) -> int:
                "average_power_W": res.average_power_W, "paper_energy_J": PAPER_ENERGY_J,
                "iterations": res.iterations, "wall_s": res.wall_s,
                "max_constraint_violation": res.max_constraint_violation, "start": res.start,
-               "segments": len(res.t_s) - 1, "trajectory": str(run.file("trajectory.json")),
+               "segments": len(res.t_s) - 1, "trajectory": str(run.file("trajectory.json")), "starts": getattr(res, "starts", []),
                "provenance": provenance(model)}
     run.write_summary(summary)
     text = (f"optimize ({res.method}): {res.status} - E = {res.energy_J / 1000:.2f} kJ "

@@ -219,9 +219,9 @@ class PumpingCycleProblem:
         pm = self.pm
         tr = trim(pm)
         t = self.t_nodes
-        th_out = min(pm.theta_max_rad, 0.9 * pm.alpha_max_rad)
+        th_out = min(pm.theta_max_rad, 0.8 * pm.alpha_max_rad)
         th_in = 0.0 if reel_in_theta_rad is None else reel_in_theta_rad
-        t_out = min(pm.tension_max_N, 0.8 * pm.tension_max_N if reel_out_tension_N is None else reel_out_tension_N)
+        t_out = min(pm.tension_max_N, 0.5 * pm.tension_max_N if reel_out_tension_N is None else reel_out_tension_N)
         t_in = min(max(reel_in_tension_N, pm.tension_min_N), pm.tension_max_N)
         U = np.empty((self.N + 1, 2))
         U[:, 0] = np.where(t < switch_s, th_out, th_in)
