@@ -200,6 +200,34 @@ class PumpingCycleProblem:
             x = Z[-1]
         return X
 
+    def simulate_from(self, U, X_guess, tol: float = 1e-11, max_newton: int = 8):
+        """simulate_from(U, X_guess) -> X: :meth:`simulate` by Newton on all intervals at once.
+
+        Starts from ``X_guess`` (e.g. the SCP subproblem's states) and solves every collocation
+        equation together with a sparse Jacobian; falls back to :meth:`simulate` if Newton does not
+        reach ``tol`` in ``max_newton`` iterations.
+        """
+        from scipy.sparse.linalg import spsolve
+
+        pm = self.pm
+        Up = self.point_controls(U)
+        X = np.array(X_guess, dtype=float)
+        if not hasattr(self, "_S4"):
+            self._S4 = sp.kron(self.S, sp.identity(4)).tocsr()
+            self._D4 = sp.kron(self.D, sp.identity(4)).tocsr()
+            self._I4P = sp.identity(4 * self.P, format="csr")
+        for _ in range(max_newton):
+            F, Jx, _ = pm.jacobian(pm.rhs, X, Up)
+            G = X - self.starts(X) - self.h * (self.D @ F)
+            if not np.all(np.isfinite(G)):
+                break
+            if np.max(np.abs(G)) < tol:
+                return X
+            BD = sp.block_diag(list(Jx), format="csr")
+            J = self._I4P - self._S4 - self.h * (self._D4 @ BD)
+            X = X - spsolve(J.tocsc(), G.ravel()).reshape(self.P, 4)
+        return self.simulate(U, tol=tol)
+
     # ------------------------------------------------------------------ guesses
     def equilibrium_guess(self):
         """(X, U): the paper's initial guess, trim inputs (theta_eq, T_eq) held, kite at rest."""
@@ -263,8 +291,16 @@ def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float
             u = uf(t)
             return np.concatenate([pm.rhs(s_[:4], u), [pm.radial_power(s_[:4], u)]])
 
+        def jac(t, s_):
+            u = uf(t)
+            _, jx, _ = pm.jacobian(lambda x, uu: np.concatenate(
+                [pm.rhs(x, uu), pm.radial_power(x, uu)[..., None]], axis=-1), s_[None, :4], u[None])
+            J = np.zeros((5, 5))
+            J[:, :4] = jx[0]
+            return J
+
         ts = np.linspace(ta, tb, samples + 1)
-        sol = solve_ivp(f, (ta, tb), s, method="Radau", rtol=rtol, atol=atol, t_eval=ts)
+        sol = solve_ivp(f, (ta, tb), s, method="Radau", rtol=rtol, atol=atol, t_eval=ts, jac=jac)
         if not sol.success:
             raise FloatingPointError(f"solve_ivp failed in segment {k}: {sol.message}")
         uu = np.array([uf(t) for t in ts])

@@ -314,7 +314,7 @@ class SCPSolver:
             Un[:, 1] = np.clip(Un[:, 1], pm.tension_min_N, pm.tension_max_N)
             if opt.project:
                 try:
-                    Xn = pr.simulate(Un)
+                    Xn = pr.simulate_from(Un, Xn)
                 except (FloatingPointError, np.linalg.LinAlgError):
                     pass
             pred = phi - float(self.prob.value)
@@ -390,7 +390,7 @@ _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "termina
 
 def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, warm_start=None,
               on_iteration: Callable[[dict], None] | None = None, start: str = "multistart",
-              switch_fractions=DEFAULT_SWITCH_FRACTIONS, equilibrium_iterations: int = 30,
+              switch_fractions=DEFAULT_SWITCH_FRACTIONS, equilibrium_iterations: int = 10,
               box_continuation_m=DEFAULT_BOX_CONTINUATION_M, stage_iterations: int = 40) -> SCPResult:
     """solve_scp(problem, options=None, warm_start=None, on_iteration=None, start='multistart') -> SCPResult
 
@@ -445,11 +445,11 @@ def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, w
     best = max(feas, key=lambda r: r.energy_J) if feas else min(results, key=lambda r: r.max_violation)
     if best.status == "max_iterations" and best.start == "equilibrium" and start == "multistart":
         best.status = "optimal" if best.max_violation <= 1.0 else best.status
+    best.starts = [{"start": r.start, "energy_J": r.energy_J, "violation": r.max_violation, "status": r.status,
+                    "iterations": r.iterations, "wall_s": r.wall_s} for r in results]
     best.iterations = sum(r.iterations for r in results)
     best.wall_s = time.perf_counter() - t0
     best.history = [h for r in results for h in r.history]
-    best.starts = [{"start": r.start, "energy_J": r.energy_J, "violation": r.max_violation, "status": r.status,
-                    "iterations": r.iterations} for r in results]
     return best
 
 
