@@ -119,7 +119,7 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         kw = {}
         if options.get("max_iterations"):
             kw["max_iterations"] = int(options["max_iterations"])
-        r = solve_nlp(pm, segments=segments, steps=options.get("nlp_steps", 6), verbose=options.get("verbose", True), **kw)
+        r = solve_nlp(pm, segments=segments, steps=options.get("nlp_steps"), verbose=options.get("verbose", True), **kw)
         return PlanResult(t_s=r.t_nodes, theta_rad=r.U[:, 0], tension_N=r.U[:, 1], node_states=r.Xn,
                           energy_J=r.energy_J, method="nlp", iterations=r.iterations,
                           wall_s=time.perf_counter() - t0, max_constraint_violation=r.max_violation,

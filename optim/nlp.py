@@ -240,18 +240,20 @@ def _guesses(pm: PointMassModel, N: int, switch_fractions):
     return out
 
 
-def solve_nlp(pm: PointMassModel, segments: int | None = None, steps: int = 6, max_iterations: int = 300,
+def solve_nlp(pm: PointMassModel, segments: int | None = None, steps: int | None = None, max_iterations: int = 300,
               switch_fractions=(0.5, 0.7), guesses=None, tol: float = 1e-8, verbose: bool = False) -> NLPResult:
     """solve_nlp(pm, segments=None, steps=6, max_iterations=300) -> NLPResult (best of the starts)
 
     SLSQP on the multiple-shooting NLP (module docstring) from each starting guess (the equilibrium
-    guess first); ``guesses`` may replace them by a list of (name, U[N+1, 2]). The result with the
+    guess first); ``steps`` Radau steps per segment (default: h <= 0.1 s); ``guesses`` may replace them by a list of (name, U[N+1, 2]). The result with the
     largest energy among those meeting the constraints (violation <= 1e-4) is returned.
     """
     import sys
     from scipy.optimize import minimize
 
     N = int(pm.segments if segments is None else segments)
+    if steps is None:   # about 10 Radau steps per second (h <= 0.1 s) whatever N is
+        steps = max(2, int(np.ceil(10.0 * pm.duration_s / N - 1e-9)))
     ms = _MultipleShooting(pm, N, steps)
     t0 = time.perf_counter()
     starts = guesses if guesses is not None else _guesses(pm, N, switch_fractions)
