@@ -57,6 +57,11 @@ class BuildOptions:
     initial_velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_angular_velocity_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
     initial_tether_tension_N: float = 0.0
+    aero: bool = False
+    control: bool = False
+    wind: object = None                                  # kite_exudyn.wind.Wind (required with aero)
+    pitch_schedule: Callable[[float], float] | None = None   # desired pitch theta_d(t) (rad); default 0
+    initial_integral: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def fuselage_inertia(mass_kg: float, radius_m: float, length_m: float) -> np.ndarray:
@@ -188,6 +193,9 @@ class KiteSystem:
         """Integrate from the current state to ``end_time_s`` with implicit generalized-alpha."""
         import exudyn as exu
         s = self.simulation_settings
+        sd = self.mbs.systemData
+        if start_time_s > 0.0:     # continue from the current state
+            sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current), exu.ConfigurationType.Initial)
         h = step_s or self.options.step_s or self.model.simulation.step_s
         s.timeIntegration.startTime = start_time_s
         s.timeIntegration.endTime = end_time_s
@@ -314,7 +322,11 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
                                                               name=f"gravity_wing_{wb.side}"))
     if options.tether:
         _add_tether(ks, r_fa + C_af @ r_com_f, v_a + np.cross(omega_a, C_af @ r_com_f))
+    if options.aero or options.control:
+        FlightLoads(ks).install()
     mbs.Assemble()
+    if "flight" in ks.extra:
+        ks.extra["flight"].bind()
     return ks
 
 
@@ -428,3 +440,241 @@ def engine_energies(ks: KiteSystem) -> dict[str, float]:
         out["tether_kinetic"] = 0.5 * M_drum * st * st
     out["total"] = sum(out.values())
     return out
+
+
+# -- aerodynamics, wind and attitude control (issues 3, 4) ----------------------------------------
+
+def _skew(a) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _ep_kinematics(ep, ep_t):
+    """Rotation matrix (body -> ground) and local angular velocity from Euler parameters (Exudyn's)."""
+    e0, e1, e2, e3 = ep
+    A = np.array([[e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
+                  [2 * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3, 2 * (e2 * e3 - e0 * e1)],
+                  [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3]])
+    G = np.array([[-e1, e0, e3, -e2], [-e2, -e3, e0, e1], [-e3, e2, -e1, e0]])
+    return A, 2.0 * (G @ ep_t)
+
+
+class FlightLoads:
+    """All state-dependent loads of the flying kiteplane, computed in ONE vectorised pass per state.
+
+    Every Exudyn user function (6 wing point loads, fuselage force and torque, tether force, drum force,
+    the ODE1 right-hand side of the 30 aerodynamic + 3 controller-integral states) calls :meth:`update`,
+    which reads the system's current coordinate vectors (3 calls), returns at once if the state and time
+    are those of the last evaluation, and otherwise evaluates the pure laws (:mod:`aero`, :mod:`wind`,
+    :mod:`control`, :mod:`tether`) for all load points together. So solver iterations, Jacobian
+    perturbations and every user function see one consistent state, and the Python work per evaluation
+    is one pass, not one per load.
+
+    Load points (SPEC §5): 3 per wing at the quarter chord of the *deformed* wing (the RR shape functions
+    give position, velocity and the local span/chord axes including elastic slope and twist), the two
+    horizontal-tail halves at mid-span, the fin at mid-span, the fuselage's aerodynamic centre.
+    """
+
+    def __init__(self, ks: KiteSystem):
+        from .aero import LOAD_POINT_NAMES, AeroSurfaces
+        from .control import DcmPid
+        self.ks = ks
+        m = ks.model
+        o = ks.options
+        if o.aero and o.wind is None:
+            raise ValueError("BuildOptions.wind: required when aero=True (a kite_exudyn.wind.Wind)")
+        self.names = LOAD_POINT_NAMES
+        self.surfaces = AeroSurfaces.from_model(m)
+        self.rho = m.environment.air_density_kg_m3
+        self.omega_filter = m.aerodynamics.alpha_rate_filter_rad_s
+        self.pid = DcmPid.from_model(m)
+        self.pitch = o.pitch_schedule or (lambda t: 0.0)
+        self.winch = o.winch_force or (lambda t: 0.0)
+        self.n_aero = 30 if o.aero else 0
+        self.twist = m.aerodynamics.elastic_twist_in_alpha
+        self.n_ode1 = self.n_aero + (3 if o.control else 0)
+        # body-fixed points of the tail and fuselage, in F_f: quarter chord (load) and mid chord
+        R, hs, vs, f = m.fuselage.radius_m, m.horizontal_stabiliser, m.vertical_stabiliser, m.fuselage
+        y_h, y_v = hs.quarter_chord_position_m, vs.quarter_chord_position_m
+        self.body_qc = np.array([[R + hs.span_m / 2, y_h, 0.0], [-(R + hs.span_m / 2), y_h, 0.0],
+                                 [0.0, y_v, R + vs.span_m / 2], [0.0, f.aero_centre_position_m, 0.0]])
+        chords = np.array([hs.chord_m, hs.chord_m, vs.chord_m, f.length_m])
+        self.body_mc = self.body_qc - np.outer(chords / 4, [0.0, 1.0, 0.0])
+        # span / chord axes in F_f: tail and fuselage span ~f1, fin span ~f3; chord toward the nose f2
+        self.body_es = np.array([[1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0], [1.0, 0, 0]])
+        self.body_ec = np.tile([0.0, 1.0, 0.0], (4, 1))
+        self.wing_tables = {}
+        for side, wb in ks.wings.items():
+            pts = np.concatenate([wb.load_nodes, wb.midchord_nodes])
+            xy = wb.mesh_xy[pts]
+            b = wb.plate.basis
+            self.wing_tables[side] = (np.column_stack([xy, np.zeros(len(pts))]), b.values(xy[:, 0], xy[:, 1]),
+                                      b.dx(xy[:, 0], xy[:, 1]), b.dy(xy[:, 0], xy[:, 1]),
+                                      -1.0 if side == "left" else 1.0)
+        self._key = None
+        self.out = {}
+
+    # installation --------------------------------------------------------------------------------
+    def install(self) -> None:
+        import exudyn.itemInterface as eii
+        ks, mbs = self.ks, self.ks.mbs
+        ks.extra["flight"] = self
+        if self.n_ode1:
+            x0 = np.zeros(self.n_ode1)
+            if self.n_aero:
+                x0[:30] = self.surfaces.initial_state(0.0).ravel()
+            if ks.options.control:
+                x0[self.n_aero:] = ks.options.initial_integral
+            self.node_ode1 = int(mbs.AddNode(eii.NodeGenericODE1(numberOfODE1Coordinates=self.n_ode1,
+                                                                 referenceCoordinates=[0.0] * self.n_ode1,
+                                                                 initialCoordinates=list(x0), name="aero_control_states")))
+            mbs.AddObject(eii.ObjectGenericODE1(nodeNumbers=[self.node_ode1],
+                                                systemMatrix=np.zeros((self.n_ode1, self.n_ode1)),
+                                                rhsVector=[0.0] * self.n_ode1, rhsUserFunction=self._uf_ode1,
+                                                name="aero_control_rhs"))
+        if ks.options.aero:
+            self.wing_load_markers = {}
+            for side, wb in ks.wings.items():
+                for k, node in enumerate(wb.load_nodes):
+                    mk = mbs.AddMarker(eii.MarkerSuperElementPosition(bodyNumber=wb.obj, meshNodeNumbers=[int(node)],
+                                                                      weightingFactors=[1.0], name=f"aero_{side}_{k}"))
+                    idx = (0 if side == "right" else 3) + k
+                    mbs.AddLoad(eii.LoadForceVector(markerNumber=mk, loadVector=[0, 0, 0],
+                                                    loadVectorUserFunction=self._uf_point(idx),
+                                                    name=f"aero_{self.names[idx]}"))
+            mbs.AddLoad(eii.LoadForceVector(markerNumber=ks.marker_fuselage, loadVector=[0, 0, 0],
+                                            loadVectorUserFunction=self._uf_body_force, name="aero_body_force"))
+        mbs.AddLoad(eii.LoadTorqueVector(markerNumber=ks.marker_fuselage, loadVector=[0, 0, 0],
+                                         loadVectorUserFunction=self._uf_body_torque, name="aero_control_torque"))
+        if ks.node_drum >= 0:      # route the tether through the same single pass
+            mbs.SetLoadParameter(ks.load_tether, "loadVectorUserFunction", self._uf_tether)
+            mbs.SetObjectParameter(ks.obj_drum, "forceUserFunction", self._uf_drum)
+
+    def bind(self) -> None:
+        """After Assemble: coordinate indices and reference values for reading states from vectors."""
+        ks, mbs = self.ks, self.ks.mbs
+        def rigid(n):
+            return mbs.GetNodeODE2Index(n), np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)
+        self.i_f, self.ref_f = rigid(ks.node_fuselage)
+        self.i_w = {s: rigid(wb.node_ref) for s, wb in ks.wings.items()}
+        self.i_q = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
+        self.N = ks.wings["right"].plate.basis.size
+        self.i_drum = mbs.GetNodeODE2Index(ks.node_drum) if ks.node_drum >= 0 else None
+        self.i_ode1 = mbs.GetNodeODE1Index(self.node_ode1) if self.n_ode1 else None
+
+    # the single pass -----------------------------------------------------------------------------
+    def update(self, t: float) -> dict:
+        sd = self.ks.mbs.systemData
+        q = sd.GetODE2Coordinates()
+        qt = sd.GetODE2Coordinates_t()
+        x = sd.GetODE1Coordinates() if self.n_ode1 else np.zeros(0)
+        key = (t, q.tobytes(), qt.tobytes(), x.tobytes())
+        if key == self._key:
+            return self.out
+        self._key = key
+        self.out = self.compute(t, np.asarray(q), np.asarray(qt), np.asarray(x))
+        return self.out
+
+    def compute(self, t: float, q, qt, x) -> dict:
+        """Evaluate every load and rate at coordinates (q, q_t, x) and time t; pure numpy."""
+        o = self.ks.options
+        i, ref = self.i_f, self.ref_f
+        r_f = ref[:3] + q[i:i + 3]
+        A_f, w_f = _ep_kinematics(ref[3:] + q[i + 3:i + 7], qt[i + 3:i + 7])
+        v_f = qt[i:i + 3]
+        out = {"r_f": r_f, "A_f": A_f, "v_f": v_f, "omega_f": w_f}
+        torque = np.zeros(3)
+        if self.n_aero:
+            P_qc, V_qc, V_mc, E_s, E_c = [], [], [], [], []
+            for side in ("right", "left"):
+                j, refw = self.i_w[side]
+                A_w, w_w = _ep_kinematics(refw[3:] + q[j + 3:j + 7], qt[j + 3:j + 7])
+                r_w, v_w = refw[:3] + q[j:j + 3], qt[j:j + 3]
+                k = self.i_q[side]
+                qe, qe_t = q[k:k + self.N], qt[k:k + self.N]
+                X0, Phi, Phx, Phy, sgn = self.wing_tables[side]
+                u = X0.copy()
+                u[:, 2] = Phi @ qe
+                du = u @ _skew(w_w).T          # omega x u, row-wise
+                du[:, 2] += Phi @ qe_t
+                p = r_w + u @ A_w.T
+                v = v_w + du @ A_w.T
+                es = np.zeros((3, 3))
+                es[:, 0] = 1.0
+                es[:, 2] = Phx[:3] @ qe         # bending slope tilts the span axis
+                es /= np.sqrt(1.0 + es[:, 2] ** 2)[:, None]
+                ec = np.zeros((3, 3))
+                ec[:, 1] = 1.0
+                if self.twist:                  # optional: elastic twist rotates the chord (divergent, see model file)
+                    ec[:, 2] = Phy[:3] @ qe
+                    ec -= np.einsum("ij,ij->i", ec, es)[:, None] * es
+                    ec /= np.sqrt(np.einsum("ij,ij->i", ec, ec))[:, None]
+                P_qc.append(p[:3]); V_qc.append(v[:3]); V_mc.append(v[3:])
+                E_s.append(sgn * (es @ A_w.T)); E_c.append(sgn * (ec @ A_w.T))
+            Pb = r_f + self.body_qc @ A_f.T
+            W = _skew(w_f).T
+            V_qc.append(v_f + (self.body_qc @ W) @ A_f.T)
+            V_mc.append(v_f + (self.body_mc @ W) @ A_f.T)
+            P_qc.append(Pb)
+            E_s.append(self.body_es @ A_f.T); E_c.append(self.body_ec @ A_f.T)
+            P = np.vstack(P_qc)
+            # the wind at the quarter chord is used at the mid chord too (same station, < 0.2 m apart)
+            wind_qc = o.wind.velocity(t, P)
+            res = self.surfaces.evaluate(np.vstack(V_qc) - wind_qc, np.vstack(V_mc) - wind_qc,
+                                         np.vstack(E_s), np.vstack(E_c), x[:30].reshape(10, 3),
+                                         self.rho, self.omega_filter)
+            F = res.force_N
+            out.update(points=P, aero=res, wind_points=wind_qc, point_forces=F)
+            out["body_force"] = F[6:].sum(axis=0)
+            arm, Fb = P[6:] - r_f, F[6:]
+            torque = np.array([(arm[:, 1] * Fb[:, 2] - arm[:, 2] * Fb[:, 1]).sum(),
+                               (arm[:, 2] * Fb[:, 0] - arm[:, 0] * Fb[:, 2]).sum(),
+                               (arm[:, 0] * Fb[:, 1] - arm[:, 1] * Fb[:, 0]).sum()])
+        if o.control:
+            from .control import desired_dcm
+            theta_d = float(self.pitch(t))
+            C_da = desired_dcm(theta_d)
+            tau_f, xi_t = self.pid.torque_and_rate(A_f.T, C_da, w_f, x[self.n_aero:self.n_aero + 3])
+            out.update(tau_f=tau_f, xi_t=xi_t, theta_d=theta_d)
+            torque = torque + A_f @ tau_f
+        out["torque"] = torque
+        if self.i_drum is not None:
+            rc = self.ks.r_com_f
+            r = r_f + A_f @ rc
+            vv = v_f + A_f @ (_skew(w_f) @ rc)
+            s, st = q[self.i_drum], qt[self.i_drum]
+            d = float(np.sqrt(r @ r))
+            e = d - s
+            edot = float(r @ vv) / d - st
+            tp = self.ks.model.tether
+            f = max(0.0, tp.stiffness_N_m * e + tp.damping_N_s_m * edot)
+            Tw = float(self.winch(t))
+            out.update(tension=f, tether_force=-f / d * r, drum_force=f - Tw, winch_force=Tw, stretch=e,
+                       stretch_rate=edot, s=s, s_t=st, r_com=r, v_com=vv)
+        return out
+
+    # thin Exudyn adapters --------------------------------------------------------------------------
+    def _uf_point(self, idx: int):
+        def uf(mbs, t, load):
+            return self.update(t)["point_forces"][idx].tolist()
+        return uf
+
+    def _uf_body_force(self, mbs, t, load):
+        return self.update(t)["body_force"].tolist()
+
+    def _uf_body_torque(self, mbs, t, load):
+        return self.update(t)["torque"].tolist()
+
+    def _uf_tether(self, mbs, t, load):
+        return self.update(t)["tether_force"].tolist()
+
+    def _uf_drum(self, mbs, t, itemIndex, q, q_t):
+        return [self.update(t)["drum_force"]]
+
+    def _uf_ode1(self, mbs, t, itemIndex, q):
+        out = self.update(t)
+        rates = np.empty(self.n_ode1)
+        if self.n_aero:
+            rates[:30] = out["aero"].state_rate.ravel()
+        if "xi_t" in out:
+            rates[self.n_aero:] = out["xi_t"]
+        return rates.tolist()

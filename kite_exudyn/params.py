@@ -105,6 +105,7 @@ class Stabiliser:
 @dataclass(frozen=True)
 class Aerodynamics:
     alpha_rate_filter_rad_s: float = _f("bandwidth of the first-order filter giving d(alpha_mc)/dt", gt=0)
+    elastic_twist_in_alpha: bool = _f("measure the wing's angle of attack against the elastically twisted chord")
 
 
 @dataclass(frozen=True)
@@ -232,6 +233,10 @@ def _resolve_types(cls) -> dict[str, typing.Any]:
 
 def _check_value(where: str, value, tp, meta):
     """Type and bound check of one value; returns the converted value."""
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ModelError(f"{where}: expected true or false, got {value!r}")
+        return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ModelError(f"{where}: expected a number, got {value!r}")
