@@ -1,0 +1,404 @@
+"""High-fidelity flight of the kiteplane over a trajectory, sampled into channels (issue 4).
+
+Entry points: :func:`simulate` (model, trajectory, ...) -> :class:`SimulationResult`;
+:func:`cli_main` (``kite-exudyn simulate``); :func:`trim_schedule` (the no-trajectory default).
+
+One Exudyn ``SolveDynamic`` covers the whole run; a post-step user function samples the converged
+state every ``simulation.output_step_s`` into the named channels of :mod:`kite_exudyn.channels`,
+checks every step for NaN and divergence (stopping with ``status: diverged`` and the offending state
+named), honours Ctrl-C (``status: interrupted``), and every ~2 simulated seconds appends the samples
+to ``channels.parquet`` and flushes the rerun recording, so a run that fails or is interrupted keeps
+its results up to that moment. ``summary.json`` is written on every exit path.
+
+Power (SPEC §6): ``p_tether_W`` = tether tension at the kite x reel-out speed (the paper's |f_T| r theta_dot),
+``p_attitude_W`` = -tau_c . omega_f, ``p_net_W`` their sum; energies are trapezoidal integrals of the
+sampled powers, so the summary equals the channels' integrals exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .params import Model
+
+__all__ = ["SimulationResult", "simulate", "cli_main", "trim_schedule", "Schedule"]
+
+FLUSH_EVERY_S = 2.0
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Desired pitch theta_d(t) (rad) and winch force T(t) (N), with the cycle length (s) or None."""
+
+    pitch: Callable[[float], float]
+    tension: Callable[[float], float]
+    cycle_s: float | None
+    source: str
+
+
+def trim_schedule(model: Model) -> Schedule:
+    """Constant inputs that hold the point-mass kite still at the initial position (SPEC §7 trim)."""
+    from optim import PointMassModel, trim
+    tr = trim(PointMassModel.from_model(model))
+    th, T = float(tr.theta_rad), float(tr.tension_N)
+    return Schedule(lambda t: th, lambda t: T, None, f"trim theta = {math.degrees(th):.3f} deg, T = {T:.2f} N")
+
+
+def trajectory_schedule(traj) -> Schedule:
+    """Piecewise-linear theta_d(t), T(t) from a trajectory, repeated periodically."""
+    return Schedule(lambda t: float(traj.theta_at(t, periodic=True)),
+                    lambda t: float(max(0.0, traj.tension_at(t, periodic=True))),
+                    traj.duration_s, "trajectory")
+
+
+@dataclass
+class SimulationResult:
+    """Typed result of a run: the summary fields, the run folder and the channels (arrays by name)."""
+
+    summary: dict
+    run_dir: Path
+    channels: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    @property
+    def average_net_power_W(self) -> float:
+        return self.summary["average_net_power_W"]
+
+    def to_json(self) -> dict:
+        return dict(self.summary)
+
+
+class _Stop(Exception):
+    pass
+
+
+class _Sampler:
+    """Gathers channels (and the 3-D scene) from the flight loads at the converged state of a step."""
+
+    def __init__(self, ks, wind, exaggeration: float):
+        from .aero import LOAD_POINT_NAMES
+        self.ks, self.wind = ks, wind
+        self.fl = ks.extra["flight"]
+        self.names = LOAD_POINT_NAMES
+        self.cols: dict[str, list] = {}
+        self.scene: dict[str, list] = {}
+        wr, wl = ks.wings["right"], ks.wings["left"]
+        self.tip_r = wr.plate.basis.values(*wr.mesh_xy[wr.tip_le_node])[0]
+        self.tip_l = wl.plate.basis.values(*wl.mesh_xy[wl.tip_le_node])[0]
+        self.grid = {}
+        for side, wb in ks.wings.items():
+            g = wb.grid_nodes.ravel()
+            xy = wb.mesh_xy[g]
+            self.grid[side] = (np.column_stack([xy, np.zeros(len(g))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
+
+    def sample(self, t: float) -> dict:
+        from .frames import euler_from_dcm
+        fl, ks = self.fl, self.ks
+        out = fl.update(t)
+        q = ks.mbs.systemData.GetODE2Coordinates()
+        A_f, w_f, r_f, v_f = out["A_f"], out["omega_f"], out["r_f"], out["v_f"]
+        roll, pitch, yaw = euler_from_dcm(A_f.T)
+        ch = {"time_s": t, "r_x_m": r_f[0], "r_y_m": r_f[1], "r_z_m": r_f[2],
+              "v_x_m_s": v_f[0], "v_y_m_s": v_f[1], "v_z_m_s": v_f[2],
+              "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": out.get("theta_d", 0.0)}
+        qr = q[fl.i_q["right"]:fl.i_q["right"] + fl.N]
+        ql = q[fl.i_q["left"]:fl.i_q["left"] + fl.N]
+        ch["wingtip_deflection_m"] = float(self.tip_r @ qr)
+        ch["left_wingtip_deflection_m"] = float(self.tip_l @ ql)
+        res = out["aero"]
+        for k, name in enumerate(self.names):
+            ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[k]
+        r_com, v_com = out["r_com"], out["v_com"]
+        wind = self.wind.velocity(t, r_com[None, :])[0]
+        ch.update(wind_x_m_s=wind[0], wind_y_m_s=wind[1], wind_z_m_s=wind[2],
+                  airspeed_m_s=float(np.linalg.norm(v_com - wind)),
+                  tension_N=out["tension"], winch_force_N=out["winch_force"], reel_out_speed_m_s=out["s_t"],
+                  tether_length_m=out["s"])
+        p_t = out["tension"] * out["s_t"]
+        p_a = -float(out["tau_f"] @ w_f)
+        ch.update(p_tether_W=p_t, p_attitude_W=p_a, p_net_W=p_t + p_a)
+        for k, v in ch.items():
+            self.cols.setdefault(k, []).append(float(v))
+        # scene
+        sc = self.scene
+        sc.setdefault("fuselage_position", []).append(r_f.copy())
+        sc.setdefault("C_af", []).append(A_f.copy())
+        for side in ("right", "left"):
+            j, refw = fl.i_w[side]
+            from .assembly import _ep_kinematics
+            qq = np.asarray(q)
+            A_w, _ = _ep_kinematics(refw[3:] + qq[j + 3:j + 7], np.zeros(4))
+            r_w = refw[:3] + qq[j:j + 3]
+            X0, Phi = self.grid[side]
+            u = X0.copy()
+            k0 = fl.i_q[side]
+            u[:, 2] = Phi @ qq[k0:k0 + fl.N]
+            sc.setdefault(f"wing_{side}", []).append(r_w + u @ A_w.T)
+            sc.setdefault(f"wing_{side}_0", []).append(r_w + X0 @ A_w.T)
+        sc.setdefault("load_points", []).append(out["points"].copy())
+        sc.setdefault("lift_N", []).append(res.lift_N.copy())
+        sc.setdefault("drag_N", []).append(res.drag_N.copy())
+        sc.setdefault("wind_at_kite_m_s", []).append(wind)
+        sc.setdefault("tether_end", []).append(r_com.copy())
+        return ch
+
+    def take(self):
+        """Pop the buffered samples: (channels {name: array}, scene dict of arrays)."""
+        cols = {k: np.asarray(v, float) for k, v in self.cols.items()}
+        sc = self.scene
+        scene = None
+        if sc:
+            scene = {k: np.asarray(sc[k]) for k in ("fuselage_position", "C_af", "load_points", "lift_N", "drag_N",
+                                                     "wind_at_kite_m_s", "tether_end")}
+            scene["wing_vertices"] = {s: np.asarray(sc[f"wing_{s}"]) for s in ("right", "left")}
+            scene["wing_vertices_undeformed"] = {s: np.asarray(sc[f"wing_{s}_0"]) for s in ("right", "left")}
+        self.cols, self.scene = {}, {}
+        return cols, scene
+
+
+def _trapz_cumulative(t: np.ndarray, p: np.ndarray, e0: float = 0.0, t0=None, p0=None) -> np.ndarray:
+    """Running trapezoidal integral, continuing from (t0, p0, e0) of a previous batch."""
+    if t0 is not None:
+        t = np.concatenate([[t0], t])
+        p = np.concatenate([[p0], p])
+    inc = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))]) + e0
+    return inc[1:] if t0 is not None else inc
+
+
+def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
+             gusts: bool = True, logs_dir: str | Path = "logs", record: bool = True, exaggeration: float = 1.0,
+             step_s: float | None = None, parent=None, stage: str = "simulate", show_progress: bool = True,
+             trajectory_path: str | Path | None = None, interrupt_at_s: float | None = None) -> SimulationResult:
+    """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
+
+    Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control) and write the
+    run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``): channels.parquet, summary.json,
+    recording.rrd, model.toml and trajectory.json. ``trajectory`` is an :class:`optim.Trajectory` (None:
+    hold the trim inputs). ``interrupt_at_s`` simulates a Ctrl-C at that simulated time (tests).
+    """
+    import exudyn as exu
+    from .assembly import BuildOptions, build
+    from .channels import ChannelWriter
+    from .runs import new_run, provenance
+    from .wind import Wind
+
+    sched = trajectory_schedule(trajectory) if trajectory is not None else trim_schedule(model)
+    if cycles < 1:
+        raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
+    if duration_s is None:
+        duration_s = (sched.cycle_s or 40.0) * cycles
+    if not duration_s > 0:
+        raise ValueError(f"duration_s: expected a value > 0, got {duration_s!r}")
+    h = step_s or model.simulation.step_s
+    run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
+    run.copy_input(model.source, "model.toml") if Path(model.source).is_file() else None
+    if trajectory_path is not None:
+        run.copy_input(trajectory_path, "trajectory.json")
+    elif trajectory is not None:
+        from optim import write_trajectory
+        write_trajectory(run.file("trajectory.json"), trajectory.to_dict())
+
+    wall0 = time.perf_counter()
+    wind = Wind.from_model(model, seed=seed, duration_s=duration_s + 1.0, gusts=gusts)
+    T0 = sched.tension(0.0)
+    ks = build(model, BuildOptions(aero=True, control=True, wind=wind, pitch_schedule=sched.pitch,
+                                   winch_force=sched.tension, initial_tether_tension_N=T0, step_s=h))
+    sampler = _Sampler(ks, wind, exaggeration)
+    writer = ChannelWriter(run.file("channels.parquet"), metadata={"run_id": run.run_id})
+    rec = None
+    if record:
+        from .recording import SimRecorder
+        rec = SimRecorder(run.path, run.run_id, exaggeration=exaggeration,
+                          wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
+        rec.log_static(fuselage_length_m=model.fuselage.length_m, fuselage_radius_m=model.fuselage.radius_m)
+
+    out_dt = model.simulation.output_step_s
+    stride = max(1, int(round(out_dt / h)))
+    n_steps = int(round(duration_s / h))
+    state = {"k": 0, "status": "completed", "message": "", "t": 0.0, "e": {"p_net_W": 0.0, "p_tether_W": 0.0,
+             "p_attitude_W": 0.0}, "last": None, "next_flush": FLUSH_EVERY_S, "next_print": 0.0, "rows": 0}
+    interrupted = {"flag": False}
+    energies = {"p_net_W": "e_net_J", "p_tether_W": "e_tether_J", "p_attitude_W": "e_attitude_J"}
+
+    def flush(final: bool = False):
+        cols, scene = sampler.take()
+        if not cols:
+            return
+        t = cols["time_s"]
+        last = state["last"]
+        for p_name, e_name in energies.items():
+            if last is None:
+                cols[e_name] = _trapz_cumulative(t, cols[p_name])
+            else:
+                cols[e_name] = _trapz_cumulative(t, cols[p_name], last[e_name], last["time_s"], last[p_name])
+        state["last"] = {k: float(v[-1]) for k, v in cols.items()}
+        writer.append(cols)
+        state["rows"] += len(t)
+        if rec is not None:
+            rec.add_samples(cols, scene)
+            rec.flush()
+
+    def check(t):
+        sd = ks.mbs.systemData
+        for name, vec in (("ODE2 coordinates", sd.GetODE2Coordinates()), ("ODE2 velocities", sd.GetODE2Coordinates_t()),
+                          ("aerodynamic/controller states", sd.GetODE1Coordinates())):
+            if not np.all(np.isfinite(vec)):
+                bad = int(np.flatnonzero(~np.isfinite(vec))[0])
+                raise _Stop(f"NaN/inf in {name} (index {bad}) at t = {t:.4f} s")
+        out = sampler.fl.update(t)
+        r, v = out["r_f"], out["v_f"]
+        if not r[2] > 0:
+            raise _Stop(f"kiteplane hit the ground (z = {r[2]:.2f} m) at t = {t:.4f} s")
+        if np.linalg.norm(v) > 300.0:
+            raise _Stop(f"fuselage speed {np.linalg.norm(v):.1f} m/s > 300 m/s at t = {t:.4f} s")
+        if np.max(np.abs(np.asarray(out["omega_f"]))) > 200.0:
+            raise _Stop(f"fuselage angular rate {np.max(np.abs(out['omega_f'])):.1f} rad/s > 200 rad/s at t = {t:.4f} s")
+        for side in ("right", "left"):
+            i = sampler.fl.i_q[side]
+            qe = sd.GetODE2Coordinates()[i:i + sampler.fl.N]
+            if np.max(np.abs(qe)) > 50.0:
+                raise _Stop(f"{side} wing elastic coordinate |q_e| = {np.max(np.abs(qe)):.3g} m > 50 m at t = {t:.4f} s")
+
+    def post_step(mbs, t_solver):
+        try:
+            state["k"] += 1
+            t = state["k"] * h           # the converged state is at the end of step k (Exudyn passes the step start)
+            state["t"] = t
+            check(t)
+            if state["k"] % stride == 0:
+                sampler.sample(t)
+                if t >= state["next_flush"] - 1e-9:
+                    state["next_flush"] += FLUSH_EVERY_S
+                    flush()
+            if interrupt_at_s is not None and t >= interrupt_at_s:
+                interrupted["flag"] = True
+            if interrupted["flag"]:
+                state["status"], state["message"] = "interrupted", f"interrupted at t = {t:.3f} s"
+                return False
+            if show_progress:
+                wall = time.perf_counter() - wall0
+                if wall >= state["next_print"]:
+                    state["next_print"] = wall + 1.0
+                    rtf = t / max(wall, 1e-9)
+                    eta = (duration_s - t) / max(rtf, 1e-9)
+                    frac = t / duration_s
+                    bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+                    sys.stderr.write(f"\r[{bar}] t = {t:6.1f}/{duration_s:.0f} s  {rtf:5.2f}x real time  ETA {eta:5.0f} s")
+                    sys.stderr.flush()
+            return True
+        except _Stop as exc:
+            state["status"], state["message"] = "diverged", str(exc)
+            return False
+
+    def on_sigint(signum, frame):
+        interrupted["flag"] = True
+
+    old = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
+    sampler.sample(0.0)
+    try:
+        ks.mbs.SetPostStepUserFunction(post_step)
+        s = ks.simulation_settings
+        s.timeIntegration.startTime = 0.0
+        s.timeIntegration.endTime = n_steps * h
+        s.timeIntegration.numberOfSteps = n_steps
+        try:
+            ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+        except Exception as exc:  # Exudyn raises on Newton failure with some settings
+            ok = False
+            if state["status"] == "completed":
+                state["status"], state["message"] = "diverged", f"solver failed at t = {state['t']:.4f} s: {exc}"
+        if not ok and state["status"] == "completed":
+            state["status"], state["message"] = "diverged", f"solver did not converge at t = {state['t']:.4f} s"
+        if state["status"] == "completed" and interrupted["flag"]:
+            state["status"], state["message"] = "interrupted", f"interrupted at t = {state['t']:.3f} s"
+    except KeyboardInterrupt:
+        state["status"], state["message"] = "interrupted", f"interrupted at t = {state['t']:.3f} s"
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGINT, old)
+        try:
+            flush(final=True)
+        finally:
+            writer.close()
+            if rec is not None:
+                rec.close()
+        if show_progress:
+            sys.stderr.write("\n")
+    wall = time.perf_counter() - wall0
+    from .channels import read_channels
+    ch = read_channels(run.file("channels.parquet"))
+    t = ch["time_s"]
+    sim_t = float(t[-1]) if len(t) else 0.0
+    e_net = float(ch["e_net_J"][-1]) if len(t) else 0.0
+    cyc = sched.cycle_s or duration_s
+    per_cycle = []
+    if len(t):
+        for c in range(int(math.ceil(sim_t / cyc - 1e-9))):
+            a, b = c * cyc, min((c + 1) * cyc, sim_t)
+            per_cycle.append(float(np.interp(b, t, ch["e_net_J"]) - np.interp(a, t, ch["e_net_J"])))
+    summary = {
+        "run_id": run.run_id, "run_dir": str(run.path), "status": state["status"], "message": state["message"],
+        "duration_s": sim_t, "cycles": cycles, "seed": seed, "gusts": gusts, "schedule": sched.source,
+        "average_net_power_W": e_net / sim_t if sim_t > 0 else 0.0, "net_energy_J": e_net,
+        "energy_per_cycle_J": per_cycle,
+        "average_tether_power_W": float(ch["e_tether_J"][-1]) / sim_t if sim_t > 0 else 0.0,
+        "average_attitude_power_W": float(ch["e_attitude_J"][-1]) / sim_t if sim_t > 0 else 0.0,
+        "wingtip_deflection_range_m": [float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())] if len(t) else [],
+        "alpha_wing_range_rad": [float(min(ch[f"alpha_{n}_rad"].min() for n in ("wing_r1", "wing_r2", "wing_r3"))),
+                                 float(max(ch[f"alpha_{n}_rad"].max() for n in ("wing_r1", "wing_r2", "wing_r3")))] if len(t) else [],
+        "samples": int(len(t)), "step_s": h, "wall_s": wall, "real_time_factor": sim_t / wall if wall > 0 else 0.0,
+        **{k: v for k, v in provenance(model, seed).items() if k != "seed"},
+    }
+    run.write_summary(summary)
+    return SimulationResult(summary, run.path, ch)
+
+
+def _main_thread() -> bool:
+    import threading
+    return threading.current_thread() is threading.main_thread()
+
+
+def cli_main(args) -> int:
+    from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
+    from .params import load_model
+    from .runs import check_logs_writable
+
+    model = load_model(args.model)
+    if args.cycles < 1:
+        raise UsageError(f"--cycles: expected an integer >= 1, got {args.cycles}")
+    if args.duration is not None and not args.duration > 0:
+        raise UsageError(f"--duration: expected a time > 0 s, got {args.duration}")
+    if not args.exaggeration > 0:
+        raise UsageError(f"--exaggeration: expected a factor > 0, got {args.exaggeration}")
+    traj = None
+    if args.trajectory is not None:
+        from optim import TrajectoryError, read_trajectory
+        try:
+            traj = read_trajectory(args.trajectory)
+        except (TrajectoryError, OSError, ValueError) as exc:
+            raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
+    check_logs_writable(args.logs)
+    progress("simulate: building the model ...")
+    res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
+                   gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
+                   exaggeration=args.exaggeration, trajectory_path=args.trajectory)
+    s = res.summary
+    text = (f"status: {s['status']} {s['message']}\n"
+            f"simulated {s['duration_s']:.2f} s in {s['wall_s']:.1f} s wall ({s['real_time_factor']:.2f}x real time)\n"
+            f"average net power {s['average_net_power_W']:.1f} W (tether {s['average_tether_power_W']:.1f} W, "
+            f"attitude {s['average_attitude_power_W']:.1f} W); net energy {s['net_energy_J']:.0f} J\n"
+            f"energy per cycle (J): {', '.join(f'{e:.0f}' for e in s['energy_per_cycle_J'])}\n"
+            f"run folder: {s['run_dir']}\nopen the recording: rerun {Path(s['run_dir']) / 'recording.rrd'}")
+    emit(args, s, text)
+    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(s["status"], EXIT_FAILED)
