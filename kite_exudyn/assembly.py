@@ -623,7 +623,7 @@ class FlightLoads:
                                          np.vstack(E_s), np.vstack(E_c), x[:30].reshape(10, 3),
                                          self.rho, self.omega_filter)
             F = res.force_N
-            out.update(points=P, aero=res, wind_points=wind_qc, point_forces=F)
+            out.update(points=P, aero=res, wind_points=wind_qc, point_forces=F, point_velocities=np.vstack(V_qc))
             out["body_force"] = F[6:].sum(axis=0)
             arm, Fb = P[6:] - r_f, F[6:]
             torque = np.array([(arm[:, 1] * Fb[:, 2] - arm[:, 2] * Fb[:, 1]).sum(),

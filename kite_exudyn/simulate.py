@@ -34,6 +34,19 @@ __all__ = ["SimulationResult", "simulate", "cli_main", "trim_schedule", "Schedul
 FLUSH_EVERY_S = 2.0
 
 
+def _register_balance_channels() -> None:
+    """Channels of the energy balance (issue 4): powers of each load on the kiteplane, its energy."""
+    from .channels import register_channel
+    register_channel("p_aero_W", "W", "power of all aerodynamic loads on the kiteplane (sum f_k . v_k)", "power")
+    register_channel("p_tether_kite_W", "W", "power of the tether force on the kiteplane (f_T . v_com)", "power")
+    register_channel("p_control_W", "W", "power of the control torque on the fuselage (tau_c . omega_f)", "power")
+    register_channel("e_mech_J", "J", "kiteplane mechanical energy: kinetic + wing strain + gravity potential",
+                     "power")
+
+
+_register_balance_channels()
+
+
 @dataclass(frozen=True)
 class Schedule:
     """Desired pitch theta_d(t) (rad) and winch force T(t) (N), with the cycle length (s) or None."""
@@ -96,6 +109,10 @@ class _Sampler:
         wr, wl = ks.wings["right"], ks.wings["left"]
         self.tip_r = wr.plate.basis.values(*wr.mesh_xy[wr.tip_le_node])[0]
         self.tip_l = wl.plate.basis.values(*wl.mesh_xy[wl.tip_le_node])[0]
+        from .assembly import fuselage_inertia
+        self.plates = {s: wb.plate for s, wb in ks.wings.items()}
+        m = ks.model
+        self.J_f = fuselage_inertia(m.fuselage_mass_kg, m.fuselage.radius_m, m.fuselage.length_m)
         self.grid = {}
         for side, wb in ks.wings.items():
             g = wb.grid_nodes.ravel()
@@ -128,6 +145,11 @@ class _Sampler:
         p_t = out["tension"] * out["s_t"]
         p_a = -float(out["tau_f"] @ w_f)
         ch.update(p_tether_W=p_t, p_attitude_W=p_a, p_net_W=p_t + p_a)
+        # energy balance: power of every load on the kite, and its mechanical energy (paper's closed forms)
+        ch["p_aero_W"] = float(np.einsum("ij,ij->", res.force_N, out["point_velocities"]))
+        ch["p_tether_kite_W"] = float(out["tether_force"] @ v_com)
+        ch["p_control_W"] = float(out["tau_f"] @ w_f)
+        ch["e_mech_J"] = self.mechanical_energy()
         for k, v in ch.items():
             self.cols.setdefault(k, []).append(float(v))
         # scene
@@ -152,6 +174,12 @@ class _Sampler:
         sc.setdefault("wind_at_kite_m_s", []).append(wind)
         sc.setdefault("tether_end", []).append(r_com.copy())
         return ch
+
+    def mechanical_energy(self) -> float:
+        from .assembly import get_state
+        from .energy import kite_energies
+        e = kite_energies(self.ks.model, self.plates, self.J_f, get_state(self.ks))
+        return sum(v for k, v in e.items() if k != "total" and not k.startswith("tether"))
 
     def take(self):
         """Pop the buffered samples: (channels {name: array}, scene dict of arrays)."""
