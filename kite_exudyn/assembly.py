@@ -629,6 +629,7 @@ class FlightLoads:
             torque = np.array([(arm[:, 1] * Fb[:, 2] - arm[:, 2] * Fb[:, 1]).sum(),
                                (arm[:, 2] * Fb[:, 0] - arm[:, 0] * Fb[:, 2]).sum(),
                                (arm[:, 0] * Fb[:, 1] - arm[:, 1] * Fb[:, 0]).sum()])
+            out["aero_torque"] = torque
         if o.control:
             from .control import desired_dcm
             theta_d = float(self.pitch(t))

@@ -153,5 +153,6 @@ def main(argv: list[str] | None = None) -> int:
     return code
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+if __name__ == "__main__":  # pragma: no cover - prefer `python -m kite_exudyn` (one module identity)
+    from kite_exudyn.cli import main as _main
+    sys.exit(_main())

@@ -80,7 +80,7 @@ def test_tether_pulls_but_never_pushes(model):
 
 
 def test_validate_cli_json(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "kite_exudyn.cli", "validate", "--json", "--logs", str(tmp_path),
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", "--json", "--logs", str(tmp_path),
                         "--no-rerun"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)

@@ -84,11 +84,11 @@ def test_cli_bad_model_file_is_one_line_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     text = default_model_path().read_text().replace("poisson_ratio = 0.3", "poisson_ratio = 0.7")
     bad.write_text(text)
-    r = subprocess.run([sys.executable, "-m", "kite_exudyn.cli", "validate", str(bad)],
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", str(bad)],
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0
     assert "wing.poisson_ratio" in r.stderr and "0.7" in r.stderr
-    r = subprocess.run([sys.executable, "-m", "kite_exudyn.cli", "validate", str(tmp_path / "nope.toml")],
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", str(tmp_path / "nope.toml")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "cannot be read" in r.stderr

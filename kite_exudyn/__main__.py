@@ -1,0 +1,7 @@
+"""``python -m kite_exudyn`` runs the command line (same as the ``kite-exudyn`` script)."""
+
+import sys
+
+from kite_exudyn.cli import main
+
+sys.exit(main())
