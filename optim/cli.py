@@ -3,7 +3,9 @@
 Writes ``logs/<run-id>/`` with ``model.toml`` (copy of the input), ``trajectory.json`` (the
 :mod:`optim.trajectory` format) and ``summary.json`` (figures + provenance); ``-o FILE`` writes the
 trajectory there too. Exit status 0 for a feasible plan, 1 if the plan is infeasible or the solver
-failed, 2 for bad options (one line).
+failed, 2 for bad options (one line). ``--max-iterations`` bounds each SCP run of the multistart
+(or each SLSQP start of the NLP); progress goes to stderr; a rerun recording is written through
+``kite_exudyn.recording.PlannerRecorder`` when that module is present, unless ``--no-rerun``.
 """
 
 from __future__ import annotations

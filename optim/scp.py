@@ -408,9 +408,10 @@ def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, w
       ``iterations`` and ``wall_s`` are totals.
     - ``start='homotopy'``: from the equilibrium guess, SCP with the terminal box widened to each
       half-width of ``box_continuation_m`` (default 1000, 100, 30 m; at most ``stage_iterations``
-      each), then with the model file's box. Converges to a poorer local optimum (11.6 kJ on the
-      default problem against about 31 kJ for the multistart, see bench/planner.py).
-    - ``start='equilibrium'``: SCP from the equilibrium guess only.
+      each), then with the model file's box. Converges, but to a poorer local optimum (11.6 kJ in
+      198 iterations on the default problem, against 31.2 kJ for the multistart).
+    - ``start='equilibrium'``: SCP from the equilibrium guess only (496 J after 150 iterations on
+      the default problem: the trap).
     """
     opt = options or SCPOptions()
     solver = SCPSolver(problem, opt)

@@ -131,3 +131,10 @@ def test_zero_tension_is_reported_infeasible(model):
     assert r.status == "infeasible"
     assert "terminal" in r.message
     assert r.iterations <= 40
+
+
+def test_plan_rejects_unknown_options_and_methods(model):
+    with pytest.raises(TypeError, match="segmnts"):
+        plan(model, segmnts=3)
+    with pytest.raises(ValueError, match="method"):
+        plan(model, method="magic")
