@@ -512,6 +512,25 @@ class FlightLoads:
                                       -1.0 if side == "left" else 1.0)
         self._key = None
         self.out = {}
+        # hot path: plain-float kernel (kite_exudyn.fastkernel, checked against the pure laws); False ->
+        # the numpy reference pass below, built directly on aero/wind/control/tether
+        self.fast = True
+        self._fast = None
+        self.verify_cache = False       # True: every cache hit is re-checked against the full state
+        # One ODE2 pass of Exudyn calls the drum's forceUserFunction (objects first), then the loads in
+        # index order: tether, 6 wing points, body force, torque. After a full state check made by the
+        # drum, exactly that sequence (same t) reuses the result without reading the state again; any
+        # other caller or order does the full check.
+        self._t = None
+        self._pos = 0
+        self._seq = ()
+        self._leader = None
+        if ks.node_drum >= 0:
+            self._leader = FlightLoads._uf_drum.__code__
+            seq = [FlightLoads._uf_tether.__code__]
+            if o.aero:
+                seq += [self._uf_point(0).__code__] * 6 + [FlightLoads._uf_body_force.__code__]
+            self._seq = tuple(seq + [FlightLoads._uf_body_torque.__code__])
 
     # installation --------------------------------------------------------------------------------
     def install(self) -> None:
@@ -563,19 +582,43 @@ class FlightLoads:
 
     # the single pass -----------------------------------------------------------------------------
     def update(self, t: float) -> dict:
+        import sys
+        seq, pos = self._seq, self._pos
+        if pos < len(seq) and t == self._t and sys._getframe(1).f_code is seq[pos]:
+            self._pos = pos + 1             # next load of the ODE2 pass the drum opened: same state
+            if not self.verify_cache:
+                return self.out
+            sd = self.ks.mbs.systemData
+            x = sd.GetODE1Coordinates() if self.n_ode1 else np.zeros(0)
+            key = (t, sd.GetODE2Coordinates().tobytes(), sd.GetODE2Coordinates_t().tobytes(), x.tobytes())
+            if key != self._key:
+                raise AssertionError(f"FlightLoads cache: state changed inside an ODE2 pass (t = {t!r})")
+            return self.out
+        self._pos = len(seq)                # close the pass
         sd = self.ks.mbs.systemData
         q = sd.GetODE2Coordinates()
         qt = sd.GetODE2Coordinates_t()
         x = sd.GetODE1Coordinates() if self.n_ode1 else np.zeros(0)
         key = (t, q.tobytes(), qt.tobytes(), x.tobytes())
-        if key == self._key:
-            return self.out
-        self._key = key
-        self.out = self.compute(t, np.asarray(q), np.asarray(qt), np.asarray(x))
+        if key != self._key:
+            self._key = key
+            self.out = self.compute(t, np.asarray(q), np.asarray(qt), np.asarray(x))
+        if self._leader is not None and sys._getframe(1).f_code is self._leader:
+            self._pos = 0                   # the drum opens an ODE2 pass
+        self._t = t
         return self.out
 
     def compute(self, t: float, q, qt, x) -> dict:
-        """Evaluate every load and rate at coordinates (q, q_t, x) and time t; pure numpy."""
+        """Evaluate every load and rate at coordinates (q, q_t, x) and time t.
+
+        ``self.fast`` (default): :class:`kite_exudyn.fastkernel.FastFlight`, plain floats, same numbers;
+        otherwise the numpy reference pass below on the pure-law modules.
+        """
+        if self.fast:
+            if self._fast is None:
+                from .fastkernel import FastFlight
+                self._fast = FastFlight(self)
+            return self._fast.compute(t, q, qt, x)
         o = self.ks.options
         i, ref = self.i_f, self.ref_f
         r_f = ref[:3] + q[i:i + 3]
@@ -679,3 +722,26 @@ class FlightLoads:
         if "xi_t" in out:
             rates[self.n_aero:] = out["xi_t"]
         return rates.tolist()
+
+
+class exudyn_output_to(object):
+    """Context manager: Exudyn's console messages are suppressed, never printed on stdout.
+
+    Commands promise exactly one JSON object on stdout with ``--json``; Exudyn prints solver banners
+    and warnings to the console, so every solve runs inside this. (``log_path`` is accepted for
+    symmetry with a future file sink; Exudyn 1.13's ``config.printFileName`` is read-only.)
+    """
+
+    def __init__(self, log_path=None):
+        self.log_path = log_path
+
+    def __enter__(self):
+        import exudyn as exu
+        self._saved = exu.config.printToConsole
+        exu.config.printToConsole = False
+        return self
+
+    def __exit__(self, *exc):
+        import exudyn as exu
+        exu.config.printToConsole = self._saved
+        return False

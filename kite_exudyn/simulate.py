@@ -216,7 +216,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     hold the trim inputs). ``interrupt_at_s`` simulates a Ctrl-C at that simulated time (tests).
     """
     import exudyn as exu
-    from .assembly import BuildOptions, build
+    from .assembly import BuildOptions, build, exudyn_output_to
     from .channels import ChannelWriter
     from .runs import new_run, provenance
     from .wind import Wind
@@ -340,14 +340,14 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         s.timeIntegration.startTime = 0.0
         s.timeIntegration.endTime = n_steps * h
         s.timeIntegration.numberOfSteps = n_steps
-        try:
-            ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
-        except Exception as exc:  # Exudyn raises on Newton failure with some settings
-            ok = False
-            if state["status"] == "completed":
-                state["status"], state["message"] = "diverged", f"solver failed at t = {state['t']:.4f} s: {exc}"
+        with exudyn_output_to():
+            try:
+                ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+            except (RuntimeError, ValueError, exu.ExudynException if hasattr(exu, "ExudynException") else RuntimeError):
+                ok = False      # Exudyn raises when Newton fails (e.g. NaN loads); diagnosed below
         if not ok and state["status"] == "completed":
-            state["status"], state["message"] = "diverged", f"solver did not converge at t = {state['t']:.4f} s"
+            state["status"] = "diverged"
+            state["message"] = f"solver failed at t = {state['t'] + h:.4f} s: " + _diagnose(sampler.fl, state["t"] + h)
         if state["status"] == "completed" and interrupted["flag"]:
             state["status"], state["message"] = "interrupted", f"interrupted at t = {state['t']:.3f} s"
     except KeyboardInterrupt:
@@ -390,6 +390,28 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     }
     run.write_summary(summary)
     return SimulationResult(summary, run.path, ch)
+
+
+def _diagnose(fl, t: float) -> str:
+    """Name the first non-finite state or load at the failing step (for the divergence message)."""
+    from .aero import LOAD_POINT_NAMES
+    sd = fl.ks.mbs.systemData
+    q, qt, x = (np.asarray(v) for v in (sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates()))
+    for name, vec in (("ODE2 coordinates", q), ("ODE2 velocities", qt), ("aerodynamic/controller states", x)):
+        if not np.all(np.isfinite(vec)):
+            return f"NaN/inf in {name} (index {int(np.flatnonzero(~np.isfinite(vec))[0])})"
+    try:
+        out = fl.compute(t, q, qt, x)
+    except Exception as exc:   # a law raised (e.g. the wind outside its range)
+        return f"load evaluation raised {type(exc).__name__}: {exc}"
+    if "point_forces" in out:
+        bad = ~np.all(np.isfinite(out["point_forces"]), axis=1)
+        if bad.any():
+            return f"NaN/inf aerodynamic force at load point {LOAD_POINT_NAMES[int(np.flatnonzero(bad)[0])]}"
+    for key in ("torque", "tether_force"):
+        if key in out and not np.all(np.isfinite(out[key])):
+            return f"NaN/inf {key.replace('_', ' ')}"
+    return "Newton iteration did not converge (no NaN found in states or loads)"
 
 
 def _main_thread() -> bool:

@@ -301,7 +301,9 @@ def cli_main(args) -> int:
     progress(f"validate: run folder {run.path}")
     rec = None
     try:
-        rep = run_checks(model, log=progress)
+        from .assembly import exudyn_output_to
+        with exudyn_output_to():
+            rep = run_checks(model, log=progress)
         summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": "completed", **rep.to_json(),
                    **provenance(model)}
         run.write_summary(summary)

@@ -1,0 +1,212 @@
+"""The flying kiteplane in Exudyn: load mapping, symmetry, energy balance, failure handling (issues 3, 4).
+
+References: virtual work (generalised forces from Exudyn's own residual vs forces times point
+displacements from finite differences of the kinematics), mirror symmetry, the work-energy theorem with the
+paper's closed-form energies, and the project's own failure contract.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from kite_exudyn import load_model
+from kite_exudyn.assembly import BuildOptions, build, get_state, set_state
+from kite_exudyn.channels import read_channels
+from kite_exudyn.simulate import simulate
+from kite_exudyn.wind import Wind
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+def _flying(model, **kw):
+    wind = Wind.from_model(model, gusts=False, duration_s=5.0)
+    opts = dict(aero=True, control=True, wind=wind, pitch_schedule=lambda t: 0.0113,
+                winch_force=lambda t: 61.0, initial_tether_tension_N=61.0)
+    opts.update(kw)
+    return build(model, BuildOptions(**opts))
+
+
+def _residual(ks):
+    import exudyn as exu
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
+    solver.ComputeODE2RHS(ks.mbs)
+    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
+
+
+def test_virtual_work_of_aero_loads_on_elastic_coordinates(model):
+    """Q_aero . dq == sum_k f_k . dp_k for a random small motion dq of the assembled flexible model."""
+    ks = _flying(model)
+    rng = np.random.default_rng(5)
+    st = get_state(ks)
+    for side, ws in st.wings.items():
+        ws.q = rng.normal(size=9) * 0.05
+        ws.q_t = rng.normal(size=9) * 0.3
+    st.v_f = np.array([0.5, 3.0, -1.0])
+    import exudyn as exu
+    set_state(ks, st, configuration=exu.ConfigurationType.Initial)   # the solver starts from Initial
+    set_state(ks, st)
+    fl = ks.extra["flight"]
+    r_all = _residual(ks)
+    # the same residual with the aerodynamic point forces switched off: the difference is Q_aero
+    compute = fl.compute
+
+    def no_aero(*a):
+        out = compute(*a)
+        out = dict(out)
+        out["point_forces"] = np.zeros_like(out["point_forces"])
+        out["body_force"] = np.zeros(3)
+        out["torque"] = out["torque"] - out["aero_torque"]
+        return out
+
+    fl.compute = no_aero
+    fl._key = None
+    Q = r_all - _residual(ks)
+    fl.compute = compute
+    fl._key = None
+    sd = ks.mbs.systemData
+    q0 = np.array(sd.GetODE2Coordinates())
+    qt0 = np.array(sd.GetODE2Coordinates_t())
+    x0 = np.array(sd.GetODE1Coordinates())
+    dq = rng.normal(size=q0.size)
+    for node in [ks.node_fuselage] + [wb.node_ref for wb in ks.wings.values()]:   # EP: tangent to |ep| = 1
+        i = ks.mbs.GetNodeODE2Index(node)
+        ep = np.asarray(ks.mbs.GetNodeParameter(node, "referenceCoordinates"))[3:] + q0[i + 3:i + 7]
+        d = dq[i + 3:i + 7]
+        dq[i + 3:i + 7] = d - (d @ ep) * ep
+    eps = 1e-7
+    out0 = compute(0.0, q0, qt0, x0)
+    p_plus = compute(0.0, q0 + eps * dq, qt0, x0)["points"]
+    p_minus = compute(0.0, q0 - eps * dq, qt0, x0)["points"]
+    dW_points = np.sum(out0["point_forces"] * (p_plus - p_minus) / (2 * eps))
+    dW_gen = Q @ dq
+    assert dW_gen == pytest.approx(dW_points, rel=1e-6, abs=1e-9)
+    # and the elastic coordinates alone receive work (loads act at the deformed points)
+    i = ks.mbs.GetNodeODE2Index(ks.wings["right"].node_modal)
+    assert np.abs(Q[i:i + 9]).max() > 1e-3
+
+
+def test_symmetric_flight_has_no_side_force_or_rolling_moment(model):
+    ks = _flying(model)
+    st = get_state(ks)
+    rng = np.random.default_rng(2)
+    qe = rng.normal(size=9) * 0.05
+    qe_t = rng.normal(size=9) * 0.2
+    # mirror-symmetric deformation: the left wing frame is the right one turned about f3, so the same
+    # q_e with the chordwise-odd terms (y^1) sign-flipped and shifted is not needed: evaluate the mirror
+    # image by reflecting the right wing's deflection field w(x, y_r) -> w(x, c - y_l)
+    wr = ks.wings["right"]
+    b = wr.plate.basis
+    xs, ys = np.meshgrid(np.linspace(0.1, 3, 6), np.linspace(0, 0.75, 4), indexing="ij")
+    xs, ys = xs.ravel(), ys.ravel()
+    Pr = b.values(xs, ys)
+    Pl = b.values(xs, 0.75 - ys)
+    ql = np.linalg.lstsq(Pl, Pr @ qe, rcond=None)[0]
+    qlt = np.linalg.lstsq(Pl, Pr @ qe_t, rcond=None)[0]
+    st.wings["right"].q, st.wings["right"].q_t = qe, qe_t
+    st.wings["left"].q, st.wings["left"].q_t = ql, qlt
+    st.v_f = np.array([0.0, 4.0, -2.0])
+    set_state(ks, st)
+    fl = ks.extra["flight"]
+    sd = ks.mbs.systemData
+    out = fl.compute(0.3, np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t()),
+                     np.array(sd.GetODE1Coordinates()))
+    F = out["point_forces"]
+    P = out["points"] - out["r_f"]
+    assert abs(F[:, 0].sum()) < 1e-9 * np.abs(F).max()
+    roll = np.cross(P, F).sum(axis=0) @ out["A_f"][:, 1]        # moment about the nose axis f2
+    yaw = np.cross(P, F).sum(axis=0) @ out["A_f"][:, 2]
+    assert abs(roll) < 1e-9 * np.abs(F).max() and abs(yaw) < 1e-9 * np.abs(F).max()
+
+
+@pytest.fixture(scope="module")
+def short_run(model, tmp_path_factory):
+    logs = tmp_path_factory.mktemp("logs")
+    return simulate(model, duration_s=2.0, seed=3, logs_dir=logs, show_progress=False)
+
+
+def test_energy_balance_over_a_run(short_run):
+    """Change of the kite's mechanical energy = work of aero + tether + control (gravity is in E_mech)."""
+    c = short_run.channels
+    t = c["time_s"]
+    work = {k: np.trapezoid(c[k], t) for k in ("p_aero_W", "p_tether_kite_W", "p_control_W")}
+    dE = c["e_mech_J"][-1] - c["e_mech_J"][0]
+    largest = max(abs(v) for v in work.values()) + 0 * dE
+    largest = max(largest, abs(dE))
+    assert abs(dE - sum(work.values())) <= 0.01 * largest, (dE, work)
+
+
+def test_power_channels_and_summary_agree(short_run):
+    c, s = short_run.channels, short_run.summary
+    t = c["time_s"]
+    assert np.allclose(c["p_net_W"], c["p_tether_W"] + c["p_attitude_W"])
+    assert np.allclose(c["p_tether_W"], c["tension_N"] * c["reel_out_speed_m_s"])
+    assert np.allclose(c["p_attitude_W"], -c["p_control_W"])
+    assert s["net_energy_J"] == pytest.approx(np.trapezoid(c["p_net_W"], t), rel=1e-9, abs=1e-9)
+    assert s["average_net_power_W"] == pytest.approx(s["net_energy_J"] / s["duration_s"])
+    assert s["status"] == "completed" and s["duration_s"] == pytest.approx(2.0)
+    assert np.all(c["tension_N"] >= 0)                      # a tether only pulls
+    for key in ("run_id", "run_dir", "status", "message", "duration_s", "cycles", "seed", "average_net_power_W",
+                "net_energy_J", "energy_per_cycle_J", "average_tether_power_W", "average_attitude_power_W",
+                "wall_s", "real_time_factor", "model_sha256", "package_versions", "git_revision"):
+        assert key in s, key
+    on_disk = json.loads((short_run.run_dir / "summary.json").read_text())
+    assert on_disk["net_energy_J"] == s["net_energy_J"]
+
+
+def test_same_seed_same_channels_other_seed_other_gusts(model, short_run, tmp_path):
+    again = simulate(model, duration_s=2.0, seed=3, logs_dir=tmp_path, record=False, show_progress=False)
+    for k, v in short_run.channels.items():
+        assert np.array_equal(v, again.channels[k]), k
+    other = simulate(model, duration_s=0.5, seed=4, logs_dir=tmp_path, record=False, show_progress=False)
+    assert not np.allclose(other.channels["wind_x_m_s"], short_run.channels["wind_x_m_s"][:len(other.channels["wind_x_m_s"])])
+
+
+def test_interrupt_keeps_readable_partial_results(model, tmp_path):
+    res = simulate(model, duration_s=3.0, seed=0, logs_dir=tmp_path, show_progress=False, interrupt_at_s=0.7)
+    assert res.status == "interrupted"
+    c = read_channels(res.run_dir / "channels.parquet")
+    assert 0.6 <= c["time_s"][-1] <= 0.8
+    s = json.loads((res.run_dir / "summary.json").read_text())
+    assert s["status"] == "interrupted" and s["duration_s"] == pytest.approx(c["time_s"][-1])
+    import rerun as rr
+    paths = set(str(p) for p in rr.chunk.RrdReader(str(res.run_dir / "recording.rrd")).store().schema().entity_paths())
+    assert any("p_net_W" in p for p in paths)
+
+
+def test_divergence_is_reported_with_partial_results(model, tmp_path):
+    """A wind that turns into NaN after 0.3 s: the run stops as diverged, naming time and state."""
+    def bad_wind(t, P):
+        v = np.zeros_like(P)
+        v[:, 1] = -14.0
+        if t > 0.3:
+            v[:] = np.nan
+        return v
+    import kite_exudyn.simulate as S
+    orig = S.Wind.from_model if hasattr(S, "Wind") else None
+    from kite_exudyn import wind as W
+    real = W.Wind.from_model
+    W.Wind.from_model = classmethod(lambda cls, *a, **k: W.Wind.from_function(bad_wind))
+    try:
+        res = simulate(model, duration_s=2.0, logs_dir=tmp_path, record=False, show_progress=False)
+    finally:
+        W.Wind.from_model = real
+    assert res.status == "diverged"
+    assert "t = 0.3" in res.summary["message"] and "NaN" in res.summary["message"]
+    c = read_channels(res.run_dir / "channels.parquet")
+    assert 0.25 <= c["time_s"][-1] <= 0.31
+    _ = orig
+
+
+def test_simulate_cli_bad_input_exit_2(tmp_path):
+    for args in (["--cycles", "0"], ["--trajectory", str(tmp_path / "missing.json")], ["--duration", "-1"]):
+        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "simulate", *args, "--logs", str(tmp_path)],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 2, (args, r.stderr)
+        assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
