@@ -23,9 +23,12 @@ Method (one iteration, about the current iterate z = (X, U) of the Radau colloca
   ratio > eta0; the radius shrinks (x0.5) if ratio < eta1, grows (x2) if ratio > eta2 and the
   step reached the box.
 
-Stop criterion (documented, :class:`SCPOptions`): the predicted merit reduction is below
-``pred_tol (1 + |phi|)``, or an accepted step has scaled size below ``step_tol`` or merit change
-below ``merit_tol (1 + |phi|)``, or the trust radius falls below ``radius_min``. The result is
+Stop criterion (documented, :class:`SCPOptions`): the predicted merit reduction of a subproblem
+with trust radius >= ``radius0`` is below ``pred_tol (1 + |phi|)`` (the convex model sees no gain:
+first-order stationarity of the merit), or the trust radius falls below ``radius_min``. When an
+accepted step is small (scaled size below ``step_tol`` or merit change below
+``merit_tol (1 + |phi|)``) the radius is reset to ``radius0`` to test stationarity; after
+``max_confirmations`` such resets without meeting the test the method stops as converged. The result is
 ``optimal`` if every constraint group meets its tolerance (:meth:`PumpingCycleProblem.evaluate`
 ``max_violation <= 1``); otherwise the penalty ``mu`` is raised (x10, up to ``mu_max``) and the
 method continues; if it still cannot meet them, ``infeasible`` naming the constraint group that
@@ -50,7 +53,7 @@ __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "DEFAULT_BOX_CON
 #: terminal-box half-widths (m) of the homotopy stages of :func:`solve_scp`
 DEFAULT_BOX_CONTINUATION_M = (1000.0, 100.0, 30.0)
 #: switch times (fractions of t1) of the multistart guesses of :func:`solve_scp`
-DEFAULT_SWITCH_FRACTIONS = (0.3, 0.4, 0.5, 0.6)
+DEFAULT_SWITCH_FRACTIONS = (0.3, 0.4, 0.5)
 
 
 @dataclass
@@ -69,7 +72,7 @@ class SCPOptions:
         and the merit is not dominated by second-order defects (Maratos effect); falls back to the
         subproblem's states if the Newton solve fails.
     curvature: keep the PSD part of the energy Hessian (True) or use a linear objective (False).
-    pred_tol, step_tol, merit_tol: stop criterion (see module docstring).
+    pred_tol, step_tol, merit_tol, max_confirmations: stop criterion (see module docstring).
     verbose: per-iteration progress line on stderr.
     """
 
@@ -90,6 +93,7 @@ class SCPOptions:
     pred_tol: float = 2e-5
     step_tol: float = 1e-5
     merit_tol: float = 5e-5
+    max_confirmations: int = 10
     verbose: bool = True
 
 
@@ -287,6 +291,8 @@ class SCPSolver:
             except (FloatingPointError, np.linalg.LinAlgError):
                 pass
         radius, mu = opt.radius0, opt.mu
+        radius_cap = opt.radius0
+        confirms = 0
         phi = self.merit(X, U, mu)
         history = []
         status, message = "max_iterations", "iteration limit reached"
@@ -323,14 +329,15 @@ class SCPSolver:
             ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
             step = max(float(np.max(np.abs(Xn - X) / self.xs)), float(np.max(np.abs(Un - U) / self.us)))
             accepted = ratio > opt.eta0 and actual > -1e-12
-            converged = pred <= opt.pred_tol * (1 + abs(phi))
+            # stationarity: the convex model sees (almost) no gain in a trust region at least radius0
+            converged = pred <= opt.pred_tol * (1 + abs(phi)) and radius >= min(opt.radius0, radius_cap)
+            small = False
             if accepted:
                 X, U = Xn, Un
                 merit_change = actual
                 phi = phin
                 need_lin = True
-                if step < opt.step_tol or abs(merit_change) < opt.merit_tol * (1 + abs(phi)):
-                    converged = True
+                small = step < opt.step_tol or abs(merit_change) < opt.merit_tol * (1 + abs(phi))
             else:
                 need_lin = False
             old_radius = radius
@@ -338,6 +345,13 @@ class SCPSolver:
                 radius = max(radius * 0.5, 0.0)
             elif ratio > opt.eta2 and step >= 0.99 * radius:
                 radius = min(radius * 2.0, opt.radius_max)
+            if small and not converged:
+                # small progress: confirm stationarity with a full-size trust region next time
+                confirms += 1
+                if confirms > opt.max_confirmations:
+                    converged = True
+                else:
+                    radius = max(radius, opt.radius0)
             ev = pr.evaluate(X, U)
             info = self._info(it, X, U, ev, old_radius, sub_s, accepted, ratio, mu, label)
             history.append({k: v for k, v in info.items() if not isinstance(v, np.ndarray)})
