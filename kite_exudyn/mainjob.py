@@ -1,0 +1,212 @@
+"""The main job, ``kite-exudyn run``: plan the pumping cycle, fly it 1 and N cycles, record, draw, compare.
+
+Entry points: :func:`run_main_job` -> :class:`MainJobResult`; :func:`cli_main`; :data:`PAPER`.
+
+One parent folder ``logs/<run-id>/`` holds a stage folder per step (``plan/``, ``fly_1cycle/``,
+``fly_<N>cycles/``), each a complete run folder of its own (summary, channels or trajectory,
+recording), the paper's figures under ``figures/``, and a combined ``summary.json`` with the comparison
+table. The two flights run in two worker processes at once (the machine has two cores). A stage that
+finished stays valid if a later one fails or is interrupted; the combined summary says which.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+from .params import Model
+
+__all__ = ["PAPER", "MainJobResult", "run_main_job", "cli_main", "comparison_rows", "format_table"]
+
+#: the paper's reference results (SPEC §10)
+PAPER = {"plan_energy_J": 19600.0, "plan_power_W": 490.0, "fly1_power_W": 447.0, "fly1_energy_J": 17880.0,
+         "flyN_power_W": 490.0, "flyN_energy_per_cycle_J": 19600.0}
+
+
+@dataclass
+class MainJobResult:
+    summary: dict
+    run_dir: Path
+
+    def to_json(self) -> dict:
+        return dict(self.summary)
+
+
+def _fly(args):
+    """Worker: one flight stage (runs in its own process)."""
+    model, traj, cycles, seed, parent, stage, record, gusts, duration_s = args
+    from .simulate import simulate
+    res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
+                   gusts=gusts, duration_s=duration_s, show_progress=False)
+    return res.summary
+
+
+def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cycles: int) -> list[dict]:
+    """Rows (quantity, ours, paper, relative difference, unit) of the comparison table."""
+    rows = []
+
+    def add(name, ours, paper, unit):
+        rel = (ours - paper) / paper if ours is not None else None
+        rows.append({"quantity": name, "value": ours, "paper": paper, "relative_difference": rel, "unit": unit})
+
+    if plan:
+        add("planner net energy per cycle", plan["energy_J"], PAPER["plan_energy_J"], "J")
+        add("planner average power", plan["average_power_W"], PAPER["plan_power_W"], "W")
+    if fly1:
+        add("1 cycle, average net power", fly1["average_net_power_W"], PAPER["fly1_power_W"], "W")
+        add("1 cycle, net energy", fly1["net_energy_J"], PAPER["fly1_energy_J"], "J")
+    if flyN:
+        per = flyN["energy_per_cycle_J"]
+        add(f"{cycles} cycles, average net power", flyN["average_net_power_W"], PAPER["flyN_power_W"], "W")
+        add(f"{cycles} cycles, mean energy per cycle", sum(per) / len(per) if per else None,
+            PAPER["flyN_energy_per_cycle_J"], "J")
+    return rows
+
+
+def format_table(rows: list[dict], walls: dict[str, float]) -> str:
+    head = ("quantity", "ours", "paper", "difference")
+    body = []
+    for r in rows:
+        v = "n/a" if r["value"] is None else f"{r['value']:.1f} {r['unit']}"
+        d = "n/a" if r["relative_difference"] is None else f"{100 * r['relative_difference']:+.1f} %"
+        body.append((r["quantity"], v, f"{r['paper']:.1f} {r['unit']}", d))
+    for stage, w in walls.items():
+        body.append((f"wall time, {stage}", f"{w:.1f} s", "", ""))
+    w = [max(len(x[i]) for x in [head] + body) for i in range(4)]
+    lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
+    lines += ["  ".join(c.ljust(w[i]) for i, c in enumerate(row)) for row in body]
+    return "\n".join(lines)
+
+
+def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int | None = None,
+                 logs_dir: str | Path = "logs", record: bool = True, fly_duration_s: float | None = None,
+                 max_iterations: int | None = None, log=print) -> MainJobResult:
+    """run_main_job(model, seed=0, cycles=3, ...) -> MainJobResult
+
+    Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper.
+    ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests).
+    """
+    from optim import PAPER_ENERGY_J, plan, write_trajectory, read_trajectory
+    from .runs import new_run, provenance
+
+    t_start = time.perf_counter()
+    parent = new_run(logs_dir, kind="run")
+    if Path(model.source).is_file():
+        parent.copy_input(model.source, "model.toml")
+    walls, stages, status, message = {}, {}, "completed", ""
+    plan_summary = fly1 = flyN = None
+    summary = {}
+
+    def write(status_now):
+        rows = comparison_rows(plan_summary, fly1, flyN, cycles)
+        summary.clear()
+        summary.update({"run_id": parent.run_id, "run_dir": str(parent.path), "status": status_now, "message": message,
+                        "seed": seed, "cycles": cycles, "stages": stages, "comparison": rows,
+                        "wall_s_per_stage": walls, "wall_s": time.perf_counter() - t_start,
+                        "recordings": {k: str(Path(v["run_dir"]) / "recording.rrd") for k, v in stages.items()
+                                       if record and (Path(v["run_dir"]) / "recording.rrd").is_file()},
+                        **provenance(model, seed)})
+        parent.write_summary(summary)
+
+    try:
+        # 1. plan -------------------------------------------------------------------------------
+        log("run: [1/4] planning the pumping cycle (SCP, cvxpy) ...")
+        t0 = time.perf_counter()
+        stage = new_run(kind="plan", parent=parent)
+        rec = None
+        if record:
+            from .recording import PlannerRecorder
+            rec = PlannerRecorder(stage.path, stage.run_id)
+        try:
+            res = plan(model, method="scp", segments=segments, max_iterations=max_iterations,
+                       on_iteration=rec.log_iteration if rec else None)
+            traj_dict = res.to_json()
+            write_trajectory(stage.file("trajectory.json"), traj_dict)
+            if rec:
+                rec.log_final(traj_dict, PAPER_ENERGY_J)
+        finally:
+            if rec:
+                rec.close()
+        plan_summary = {"run_id": stage.run_id, "run_dir": str(stage.path), "status": res.status,
+                        "energy_J": res.energy_J, "average_power_W": res.average_power_W,
+                        "iterations": res.iterations, "max_constraint_violation": res.max_constraint_violation,
+                        "wall_s": res.wall_s, **provenance(model)}
+        stage.write_summary(plan_summary)
+        stages["plan"] = plan_summary
+        walls["plan"] = time.perf_counter() - t0
+        log(f"run:       {res.status}: {res.energy_J / 1000:.2f} kJ ({res.average_power_W:.0f} W) in {walls['plan']:.1f} s")
+        write("running")
+        if res.status not in ("optimal", "max_iterations"):
+            raise RuntimeError(f"planner ended with status {res.status}: {res.message}")
+        traj = read_trajectory(stage.file("trajectory.json"))
+        # 2./3. fly 1 and N cycles, in parallel --------------------------------------------------
+        log(f"run: [2/4] flying 1 cycle and {cycles} cycles on the high-fidelity model (seed {seed}, two processes) ...")
+        t0 = time.perf_counter()
+        d1 = None if fly_duration_s is None else fly_duration_s
+        dN = None if fly_duration_s is None else fly_duration_s * cycles
+        jobs = {"fly_1cycle": (model, traj, 1, seed, parent, "fly_1cycle", record, True, d1),
+                f"fly_{cycles}cycles": (model, traj, cycles, seed, parent, f"fly_{cycles}cycles", record, True, dN)}
+        import multiprocessing as mp
+        with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
+            futures = {name: pool.submit(_fly, a) for name, a in jobs.items()}
+            for name, fut in futures.items():
+                s = fut.result()
+                stages[name] = s
+                walls[name] = s["wall_s"]
+                log(f"run:       {name}: {s['status']} {s['average_net_power_W']:.0f} W average net power, "
+                    f"{s['wall_s']:.0f} s wall ({s['real_time_factor']:.2f}x real time)")
+        fly1, flyN = stages.get("fly_1cycle"), stages.get(f"fly_{cycles}cycles")
+        walls["flights (parallel)"] = time.perf_counter() - t0
+        bad = [n for n in ("fly_1cycle", f"fly_{cycles}cycles") if stages[n]["status"] != "completed"]
+        if bad:
+            status, message = "failed", "; ".join(f"{n}: {stages[n]['status']} {stages[n]['message']}" for n in bad)
+            if any(stages[n]["status"] == "interrupted" for n in bad):
+                status = "interrupted"
+        # 4. figures -----------------------------------------------------------------------------
+        log("run: [3/4] rendering the paper's figures ...")
+        t0 = time.perf_counter()
+        from .figures import render_run
+        figs = []
+        for name, s in stages.items():
+            figs += [str(p) for p in render_run(Path(s["run_dir"]), parent.path / "figures" / name)]
+        walls["figures"] = time.perf_counter() - t0
+        summary["figures"] = figs
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user"
+    except Exception as exc:      # a stage failed: keep what finished, say what did not
+        status, message = "failed", f"{type(exc).__name__}: {exc}"
+    figs = summary.get("figures", [])
+    write(status)
+    summary["figures"] = figs
+    parent.write_summary(summary)
+    log("run: [4/4] comparison with the paper (SPEC §10)")
+    return MainJobResult(summary, parent.path)
+
+
+def cli_main(args) -> int:
+    from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
+    from .params import load_model
+    from .runs import check_logs_writable
+
+    if args.cycles < 1:
+        raise UsageError(f"--cycles: expected an integer >= 1, got {args.cycles}")
+    if args.segments is not None and args.segments < 1:
+        raise UsageError(f"--segments: expected an integer >= 1, got {args.segments}")
+    model = load_model(args.model)
+    check_logs_writable(args.logs)
+    res = run_main_job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
+                       record=not args.no_rerun, log=progress)
+    s = res.summary
+    table = format_table(s["comparison"], s["wall_s_per_stage"])
+    rec = "\n".join(f"  rerun {p}" for p in s.get("recordings", {}).values())
+    text = (f"kite-exudyn run: {s['status']} {s['message']}\n\n{table}\n\ntotal wall time {s['wall_s']:.1f} s\n"
+            f"run folder: {res.run_dir}\nopen the recordings:\n{rec}")
+    emit(args, s, text)
+    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(s["status"], EXIT_FAILED)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(0)
