@@ -745,3 +745,28 @@ class exudyn_output_to(object):
         import exudyn as exu
         exu.config.printToConsole = self._saved
         return False
+
+
+def freeze_wings(ks: KiteSystem) -> list[int]:
+    """freeze_wings(ks) -> connector indices: hold all elastic coordinates of both wings at zero.
+
+    The rigid kiteplane (issue 4 control tests, trim checks): one ``ObjectConnectorCoordinate`` per modal
+    coordinate between a ``MarkerNodeCoordinate`` on a ground node and that coordinate, then re-Assemble.
+    The ODE2 coordinate numbering is unchanged (a ground node has none); the wings stay clamped to the
+    fuselage by their joints, so the whole kite moves as one rigid body.
+    """
+    import exudyn.itemInterface as eii
+    mbs = ks.mbs
+    n_g = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0], name="freeze_ground"))
+    m_g = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n_g, coordinate=0))
+    objs = []
+    for side, wb in ks.wings.items():
+        for i in range(wb.plate.basis.size):
+            m_q = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=wb.node_modal, coordinate=i))
+            objs.append(int(mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[m_g, m_q],
+                                                                        name=f"freeze_{side}_{i}"))))
+    mbs.Assemble()
+    if "flight" in ks.extra:
+        ks.extra["flight"].bind()
+    ks.extra["frozen_wings"] = objs
+    return objs
