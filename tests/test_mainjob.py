@@ -1,0 +1,75 @@
+"""End-to-end: `kite-exudyn run` on a shortened configuration; every output exists and agrees with itself."""
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from kite_exudyn import load_model
+from kite_exudyn.channels import read_channels
+from kite_exudyn.mainjob import PAPER, format_table, run_main_job
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def job(tmp_path_factory):
+    logs = tmp_path_factory.mktemp("logs")
+    return run_main_job(load_model(), seed=0, cycles=2, segments=8, max_iterations=8, fly_duration_s=1.0,
+                        logs_dir=logs, log=lambda m: None)
+
+
+def test_every_stage_and_output_exists(job):
+    s = job.summary
+    assert s["status"] == "completed", s["message"]
+    assert set(s["stages"]) == {"plan", "fly_1cycle", "fly_2cycles"}
+    for name, st in s["stages"].items():
+        d = Path(st["run_dir"])
+        assert d.parent == job.run_dir
+        assert (d / "summary.json").is_file() and (d / "recording.rrd").stat().st_size > 0
+        if name != "plan":
+            assert (d / "channels.parquet").is_file() and (d / "model.toml").is_file()
+            assert (d / "trajectory.json").is_file()
+    assert (job.run_dir / "summary.json").is_file()
+    figs = [Path(p) for p in s["figures"]]
+    assert any(p.name == "fig2_optimal_trajectory.png" for p in figs)
+    assert any(p.name == "fig5_power.png" for p in figs) and any(p.name == "fig10_path_3d.png" for p in figs)
+    assert all(p.stat().st_size > 10_000 for p in figs)
+
+
+def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
+    s = job.summary
+    rows = {r["quantity"]: r for r in s["comparison"]}
+    plan = s["stages"]["plan"]
+    fly1 = s["stages"]["fly_1cycle"]
+    assert rows["planner net energy per cycle"]["value"] == plan["energy_J"]
+    assert rows["1 cycle, average net power"]["value"] == fly1["average_net_power_W"]
+    assert rows["1 cycle, average net power"]["paper"] == PAPER["fly1_power_W"]
+    r = rows["2 cycles, average net power"]
+    assert r["relative_difference"] == pytest.approx((r["value"] - r["paper"]) / r["paper"])
+    for name in ("fly_1cycle", "fly_2cycles"):
+        st = s["stages"][name]
+        c = read_channels(Path(st["run_dir"]) / "channels.parquet")
+        e = np.trapezoid(c["p_net_W"], c["time_s"])
+        assert st["net_energy_J"] == pytest.approx(e, rel=1e-9, abs=1e-9)
+        assert st["average_net_power_W"] == pytest.approx(e / c["time_s"][-1], rel=1e-9)
+        on_disk = json.loads((Path(st["run_dir"]) / "summary.json").read_text())
+        assert on_disk["net_energy_J"] == st["net_energy_J"]
+    table = format_table(s["comparison"], s["wall_s_per_stage"])
+    assert f"{plan['energy_J']:.1f} J" in table and "19600.0 J" in table
+
+
+def test_readme_quickstart_is_what_ci_runs():
+    readme = (ROOT / "README.md").read_text()
+    block = re.search(r"<!-- quickstart:begin -->\n```bash\n(.*?)```\n<!-- quickstart:end -->", readme, re.S)
+    assert block, "README quick-start block with markers"
+    lines = [ln for ln in block.group(1).splitlines() if ln.strip()]
+    assert len(lines) == 2, "exactly two quick-start commands"
+    assert "pip install" in lines[0] and "kite-exudyn run" in lines[0]
+    assert "pytest" in lines[1]
+    ci = (ROOT / ".ci" / "run").read_text()
+    # .ci/run executes the README block's two lines verbatim (it extracts them between the markers)
+    assert "quickstart:begin" in ci and "quickstart:end" in ci
+    assert 'bash -c "set -euo pipefail; $install_cmd"' in ci and 'bash -c "set -euo pipefail; $test_cmd"' in ci
