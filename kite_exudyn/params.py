@@ -363,3 +363,34 @@ def load_model(path: str | Path | None = None) -> Model:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ModelError(f"model file {str(p)!r}: not valid TOML ({exc})") from None
     return model_from_dict(data, source=str(p), sha256=hashlib.sha256(raw).hexdigest())
+
+
+_UNITS = (("_kg_m3", "kg/m^3"), ("_N_m_s", "N m s"), ("_N_s_m", "N s/m"), ("_N_m", "N m"), ("_m_s2", "m/s^2"),
+          ("_m_s", "m/s"), ("_rad_s", "rad/s"), ("_per_rad", "1/rad"), ("_kg", "kg"), ("_m2", "m^2"),
+          ("_Pa", "Pa"), ("_rad", "rad"), ("_s", "s"), ("_m", "m"), ("_N", "N"))
+
+
+def model_reference_markdown(path: str | Path | None = None) -> str:
+    """The model-file reference as a Markdown table: field, value, unit, source, reason (from the comments).
+
+    The README's model reference is this table for the default model (tests/test_readme checks it).
+    """
+    p = default_model_path() if path is None else Path(path)
+    rows, section = [], ""
+    for line in p.read_text().splitlines():
+        s = line.strip()
+        if s.startswith("["):
+            section = s.split("]")[0][1:]
+            continue
+        if not s or s.startswith("#") or "=" not in s:
+            continue
+        key, rest = s.split("=", 1)
+        value, _, comment = rest.partition("#")
+        key = key.strip()
+        unit = {"ki_N_m_s": "N m/s", "k_s": "s", "exponent": "-"}.get(key) or \
+            next((u for suf, u in _UNITS if key.endswith(suf)), "-")
+        comment = comment.strip()
+        source = "paper" if comment.startswith("[paper]") else "chosen" if comment.startswith("[gap]") else ""
+        reason = comment.replace("[paper]", "").replace("[gap]", "").strip() or "(given by the paper)"
+        rows.append(f"| `{section}.{key}` | {value.strip()} | {unit} | {source} | {reason.replace('|', '/')} |")
+    return "\n".join(["| field | default | unit | source | reason |", "|---|---|---|---|---|"] + rows)
