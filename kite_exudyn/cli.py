@@ -76,6 +76,11 @@ def _add_model(p):
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
 
 
+def _add_run_folder(p):
+    p.add_argument("--logs", default="logs", help="folder that receives the run folder <run-id>/ (default: logs)")
+    p.add_argument("--no-rerun", action="store_true", help="do not write the rerun recording")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="kite-exudyn", description=__doc__.split("\n")[0])
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -83,43 +88,41 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="cross-validate the Exudyn model against the paper's energies")
     _add_model(p)
-    p.add_argument("--logs", default="logs", help="folder for run folders (default: logs)")
-    p.add_argument("--no-rerun", action="store_true", help="do not write a rerun recording")
+    _add_run_folder(p)
 
     p = sub.add_parser("optimize", help="plan the optimal pumping cycle on the point-mass model")
     _add_model(p)
-    p.add_argument("--method", choices=["scp", "nlp"], default="scp")
-    p.add_argument("--segments", type=int, default=None, help="control segments N (default: model file)")
-    p.add_argument("--solver", default="CLARABEL", help="cvxpy solver of the SCP subproblems")
-    p.add_argument("--max-iterations", type=int, default=None)
+    p.add_argument("--method", choices=["scp", "nlp"], default="scp",
+                   help="scp: convexified sequential cvxpy planner (default); nlp: scipy SLSQP cross-check")
+    p.add_argument("--segments", type=int, default=None, help="control segments N (default: model file, 40)")
+    p.add_argument("--solver", default="CLARABEL", help="cvxpy solver of the SCP subproblems (default CLARABEL)")
+    p.add_argument("--max-iterations", type=int, default=None, help="iteration limit of each SCP/NLP run")
     p.add_argument("--warm-start", default=None, metavar="FILE", help="trajectory file to start from")
-    p.add_argument("-o", "--output", default=None, metavar="FILE", help="trajectory file to write")
-    p.add_argument("--logs", default="logs")
-    p.add_argument("--no-rerun", action="store_true")
+    p.add_argument("-o", "--output", default=None, metavar="FILE", help="also write the trajectory file here")
+    _add_run_folder(p)
 
     p = sub.add_parser("simulate", help="fly the high-fidelity model")
     _add_model(p)
     p.add_argument("--trajectory", default=None, metavar="FILE", help="trajectory file (JSON) from optimize")
-    p.add_argument("--cycles", type=int, default=1)
-    p.add_argument("--duration", type=float, default=None, metavar="S", help="simulated time (default: cycles x trajectory)")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--no-gusts", action="store_true")
-    p.add_argument("--logs", default="logs")
-    p.add_argument("--no-rerun", action="store_true")
+    p.add_argument("--cycles", type=int, default=1, help="repeat the trajectory N times (default 1)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated time in s (default: cycles x trajectory duration; 40 s without one)")
+    p.add_argument("--seed", type=int, default=0, help="gust seed (default 0)")
+    p.add_argument("--no-gusts", action="store_true", help="shear wind only")
+    _add_run_folder(p)
     p.add_argument("--exaggeration", type=float, default=1.0, help="wing deflection scale in the 3-D view")
 
     p = sub.add_parser("figures", help="render the paper's figures of a run folder")
     p.add_argument("run_dir", metavar="RUN_DIR")
-    p.add_argument("--out", default=None, metavar="DIR")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the run folder)")
+    p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
 
     p = sub.add_parser("run", help="the main job: plan, fly 1 and 3 cycles, record, figures, table")
     _add_model(p)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--cycles", type=int, default=3)
-    p.add_argument("--segments", type=int, default=None)
-    p.add_argument("--logs", default="logs")
-    p.add_argument("--no-rerun", action="store_true")
+    p.add_argument("--seed", type=int, default=0, help="gust seed of both flights (default 0)")
+    p.add_argument("--cycles", type=int, default=3, help="cycles of the long flight (default 3)")
+    p.add_argument("--segments", type=int, default=None, help="planner control segments (default 40)")
+    _add_run_folder(p)
     return parser
 
 
