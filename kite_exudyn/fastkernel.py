@@ -169,7 +169,9 @@ class FastPid:
 class FastFlight:
     """The whole :meth:`FlightLoads.compute` in plain floats, built from a bound FlightLoads' tables."""
 
-    def __init__(self, fl):
+    def __init__(self, fl, compiled: bool | None = None):
+        """``compiled``: None -> the numba kernel if numba is importable and the wind is the model's
+        shear + gust field; True -> require it; False -> plain Python floats."""
         self.fl = fl
         ks, o = fl.ks, fl.ks.options
         self.aero = bool(fl.n_aero)
@@ -193,10 +195,80 @@ class FastFlight:
         self.rc = [float(v) for v in ks.r_com_f]
         self.ref_f = np.asarray(fl.ref_f, dtype=float).tolist()
         self.i_w = {s: (int(j), np.asarray(r, dtype=float).tolist()) for s, (j, r) in fl.i_w.items()}
+        ok = kernel_nb is not None and (self.wind is None or self.wind.supported)
+        if compiled and not ok:
+            raise RuntimeError("FastFlight(compiled=True): needs numba and a shear/gust Wind (not Wind.from_function)")
+        self.compiled = ok if compiled is None else bool(compiled)
+        if self.compiled:
+            self._setup_compiled()
+
+    def _setup_compiled(self):
+        fl, ks = self.fl, self.fl.ks
+        sides = ("right", "left")
+        j = {s: fl.i_w[s][0] for s in sides} if self.aero else {s: 0 for s in sides}
+        kq = {s: fl.i_q[s] for s in sides} if self.aero else {s: 0 for s in sides}
+        self._idx = np.array([fl.i_f, j["right"], kq["right"], j["left"], kq["left"],
+                              -1 if fl.i_drum is None else fl.i_drum, fl.n_aero, 1 if self.control else 0], dtype=np.int64)
+        refs = np.zeros((3, 7))
+        refs[0] = fl.ref_f
+        if self.aero:
+            refs[1], refs[2] = fl.i_w["right"][1], fl.i_w["left"][1]
+        self._refs = refs
+        N = fl.N
+        XY, M, PHI, sg = np.zeros((2, 6, 2)), np.zeros((2, 12, N)), np.zeros((2, 6, N)), np.ones(2)
+        for k, side in enumerate(sides):
+            if side in self.wt:
+                xy, Mi, Phi, sgn = self.wt[side]
+                XY[k], M[k], PHI[k], sg[k] = xy, Mi, Phi, sgn
+        self._XY, self._M, self._PHI, self._sgn = XY, M, PHI, sg
+        self._body = np.ascontiguousarray(np.array(self.body, dtype=float))
+        self._consts = np.array(self.consts, dtype=float)
+        fw = self.wind
+        sc = np.zeros(23)
+        sc[0:4] = self.half_rho, self.omega_filter, self.u_min, 1.0 if self.twist else 0.0
+        if fw is not None:
+            sc[4:8] = 1.0 if fw.shear else 0.0, fw.coef, fw.p, fw.U
+        sc[8:10] = self.k_t, self.c_t
+        sc[10:13] = self.rc
+        sc[13:16], sc[16:19], sc[19:22], sc[22] = self.pid.kp, self.pid.kd, self.pid.ki, self.pid.k
+        self._sc = sc
+        self._g = np.zeros(3)
 
     def compute(self, t, q, qt, x) -> dict:
+        if self.compiled:
+            return self._compute_compiled(float(t), q, qt, x)
+        return self._compute_python(float(t), q, qt, x)
+
+    def _compute_compiled(self, t, q, qt, x) -> dict:
         fl = self.fl
-        t = float(t)
+        g = self._g
+        if self.aero:
+            g[0], g[1], g[2] = self.wind.gust(t)
+        theta = float(fl.pitch(t)) if self.control else 0.0
+        Tw = float(fl.winch(t)) if fl.i_drum is not None else 0.0
+        b = np.empty(_OUT_SIZE)
+        if kernel_nb(q, qt, x, self._idx, self._refs, self._XY, self._M, self._PHI, self._sgn, self._body,
+                     self._consts, self._sc, g, theta, Tw, b):
+            self.wind.wind.shear_speed(b[18:48].reshape(10, 3)[:, 2])      # raises the pure module's error
+        out = {"r_f": b[0:3], "A_f": b[3:12].reshape(3, 3), "v_f": b[12:15], "omega_f": b[15:18]}
+        if self.aero:
+            R = b[108:268].reshape(10, 16)
+            F = R[:, 0:3]
+            out.update(points=b[18:48].reshape(10, 3), aero=AeroResult(F, R[:, 3:6], R[:, 6], R[:, 7], R[:, 8:11],
+                                                                        R[:, 11:14], R[:, 14], R[:, 15]),
+                       wind_points=b[48:78].reshape(10, 3), point_forces=F, point_velocities=b[78:108].reshape(10, 3),
+                       body_force=b[268:271], aero_torque=b[271:274])
+        if self.control:
+            out.update(tau_f=b[277:280], xi_t=b[280:283], theta_d=theta)
+        out["torque"] = b[274:277]
+        if fl.i_drum is not None:
+            f, df, e, ed, s, st = b[292:298].tolist()
+            out.update(tension=f, tether_force=b[289:292], drum_force=df, winch_force=Tw, stretch=e,
+                       stretch_rate=ed, s=s, s_t=st, r_com=b[283:286], v_com=b[286:289])
+        return out
+
+    def _compute_python(self, t, q, qt, x) -> dict:
+        fl = self.fl
         ql = q.tolist()
         qtl = qt.tolist()
         i, ref = fl.i_f, self.ref_f
@@ -326,3 +398,207 @@ class FastFlight:
 def o_wind_velocity(wind, t, P):
     """The pure module's wind for a wind given as a function (not on the fast path)."""
     return np.asarray(wind.velocity(t, np.array(P))).tolist()
+
+
+# -- compiled variant (numba, optional) ----------------------------------------------------------------
+# The same arithmetic as FastFlight.compute, as one compiled function writing a flat buffer. Used when
+# numba is importable (FastFlight(..., compiled=None) picks it) and the wind is the model's shear + gusts.
+
+_OUT = dict(r_f=(0, 3), A_f=(3, 12), v_f=(12, 15), omega_f=(15, 18), points=(18, 48), wind_points=(48, 78),
+            point_velocities=(78, 108), R=(108, 268), body_force=(268, 271), aero_torque=(271, 274),
+            torque=(274, 277), tau_f=(277, 280), xi_t=(280, 283), r_com=(283, 286), v_com=(286, 289),
+            tether_force=(289, 292), scalars=(292, 298))
+_OUT_SIZE = 298
+
+
+def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw, out):
+    """Flat-buffer FlightLoads pass; returns 0, or 1 if a load point is at or below the ground (shear)."""
+    i = idx[0]
+    i_drum = idx[5]
+    n_aero = idx[6]
+    control = idx[7]
+    N = M.shape[2]
+    A, w = _ep_nb(refs[0, 3] + q[i + 3], refs[0, 4] + q[i + 4], refs[0, 5] + q[i + 5], refs[0, 6] + q[i + 6],
+                         qt[i + 3], qt[i + 4], qt[i + 5], qt[i + 6])
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
+    w0, w1, w2 = w
+    rf0, rf1, rf2 = refs[0, 0] + q[i], refs[0, 1] + q[i + 1], refs[0, 2] + q[i + 2]
+    vf0, vf1, vf2 = qt[i], qt[i + 1], qt[i + 2]
+    out[0], out[1], out[2] = rf0, rf1, rf2
+    for k in range(9):
+        out[3 + k] = A[k]
+    out[12], out[13], out[14] = vf0, vf1, vf2
+    out[15], out[16], out[17] = w0, w1, w2
+    tq0 = 0.0
+    tq1 = 0.0
+    tq2 = 0.0
+    bad = 0
+    if n_aero > 0:
+        P = np.empty((10, 3))
+        VQ = np.empty((10, 3))
+        VM = np.empty((10, 3))
+        ES = np.empty((10, 3))
+        EC = np.empty((10, 3))
+        zz = np.empty(12)
+        zt = np.empty(6)
+        twist = sc[3] != 0.0
+        for sd in range(2):
+            j = idx[1 + 2 * sd]
+            kq = idx[2 + 2 * sd]
+            B, ww = _ep_nb(refs[1 + sd, 3] + q[j + 3], refs[1 + sd, 4] + q[j + 4], refs[1 + sd, 5] + q[j + 5],
+                                  refs[1 + sd, 6] + q[j + 6], qt[j + 3], qt[j + 4], qt[j + 5], qt[j + 6])
+            b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
+            o0, o1, o2 = ww
+            rw0, rw1, rw2 = refs[1 + sd, 0] + q[j], refs[1 + sd, 1] + q[j + 1], refs[1 + sd, 2] + q[j + 2]
+            vw0, vw1, vw2 = qt[j], qt[j + 1], qt[j + 2]
+            for r in range(12):
+                acc = 0.0
+                for c in range(N):
+                    acc += M[sd, r, c] * q[kq + c]
+                zz[r] = acc
+            for r in range(6):
+                acc = 0.0
+                for c in range(N):
+                    acc += PHI[sd, r, c] * qt[kq + c]
+                zt[r] = acc
+            s_ = sgn[sd]
+            for n in range(6):
+                ux = XY[sd, n, 0]
+                uy = XY[sd, n, 1]
+                uz = zz[n]
+                dx = o1 * uz - o2 * uy
+                dy = o2 * ux - o0 * uz
+                dz = o0 * uy - o1 * ux + zt[n]
+                v0 = vw0 + b0 * dx + b1 * dy + b2 * dz
+                v1 = vw1 + b3 * dx + b4 * dy + b5 * dz
+                v2 = vw2 + b6 * dx + b7 * dy + b8 * dz
+                if n < 3:
+                    m = 3 * sd + n
+                    P[m, 0] = rw0 + b0 * ux + b1 * uy + b2 * uz
+                    P[m, 1] = rw1 + b3 * ux + b4 * uy + b5 * uz
+                    P[m, 2] = rw2 + b6 * ux + b7 * uy + b8 * uz
+                    VQ[m, 0], VQ[m, 1], VQ[m, 2] = v0, v1, v2
+                    sl = zz[6 + n]
+                    inv = 1.0 / np.sqrt(1.0 + sl * sl)
+                    es0, es1, es2 = inv, 0.0, sl * inv
+                    ec0, ec1, ec2 = 0.0, 1.0, 0.0
+                    if twist:
+                        ec2 = zz[9 + n]
+                        dd = ec0 * es0 + ec1 * es1 + ec2 * es2
+                        ec0, ec1, ec2 = ec0 - dd * es0, ec1 - dd * es1, ec2 - dd * es2
+                        nn = np.sqrt(ec0 * ec0 + ec1 * ec1 + ec2 * ec2)
+                        ec0, ec1, ec2 = ec0 / nn, ec1 / nn, ec2 / nn
+                    ES[m, 0] = s_ * (b0 * es0 + b1 * es1 + b2 * es2)
+                    ES[m, 1] = s_ * (b3 * es0 + b4 * es1 + b5 * es2)
+                    ES[m, 2] = s_ * (b6 * es0 + b7 * es1 + b8 * es2)
+                    EC[m, 0] = s_ * (b0 * ec0 + b1 * ec1 + b2 * ec2)
+                    EC[m, 1] = s_ * (b3 * ec0 + b4 * ec1 + b5 * ec2)
+                    EC[m, 2] = s_ * (b6 * ec0 + b7 * ec1 + b8 * ec2)
+                else:
+                    m = 3 * sd + n - 3
+                    VM[m, 0], VM[m, 1], VM[m, 2] = v0, v1, v2
+        for n in range(4):
+            m = 6 + n
+            px, py, pz = body[0, n, 0], body[0, n, 1], body[0, n, 2]
+            P[m, 0] = rf0 + a0 * px + a1 * py + a2 * pz
+            P[m, 1] = rf1 + a3 * px + a4 * py + a5 * pz
+            P[m, 2] = rf2 + a6 * px + a7 * py + a8 * pz
+            dx, dy, dz = w1 * pz - w2 * py, w2 * px - w0 * pz, w0 * py - w1 * px
+            VQ[m, 0] = vf0 + a0 * dx + a1 * dy + a2 * dz
+            VQ[m, 1] = vf1 + a3 * dx + a4 * dy + a5 * dz
+            VQ[m, 2] = vf2 + a6 * dx + a7 * dy + a8 * dz
+            px, py, pz = body[1, n, 0], body[1, n, 1], body[1, n, 2]
+            dx, dy, dz = w1 * pz - w2 * py, w2 * px - w0 * pz, w0 * py - w1 * px
+            VM[m, 0] = vf0 + a0 * dx + a1 * dy + a2 * dz
+            VM[m, 1] = vf1 + a3 * dx + a4 * dy + a5 * dz
+            VM[m, 2] = vf2 + a6 * dx + a7 * dy + a8 * dz
+            px, py, pz = body[2, n, 0], body[2, n, 1], body[2, n, 2]
+            ES[m, 0], ES[m, 1], ES[m, 2] = a0 * px + a1 * py + a2 * pz, a3 * px + a4 * py + a5 * pz, a6 * px + a7 * py + a8 * pz
+            px, py, pz = body[3, n, 0], body[3, n, 1], body[3, n, 2]
+            EC[m, 0], EC[m, 1], EC[m, 2] = a0 * px + a1 * py + a2 * pz, a3 * px + a4 * py + a5 * pz, a6 * px + a7 * py + a8 * pz
+        hr, om, um = sc[0], sc[1], sc[2]
+        shear, coef, pexp, Uref = sc[4] != 0.0, sc[5], sc[6], sc[7]
+        bf0 = 0.0
+        bf1 = 0.0
+        bf2 = 0.0
+        for n in range(10):
+            z = P[n, 2]
+            if shear:
+                if not z > 0.0:
+                    bad = 1
+                    sp = 0.0
+                else:
+                    sp = coef * z ** pexp
+            else:
+                sp = Uref
+            wn0, wn1, wn2 = g[0], g[1] - sp, g[2]
+            out[18 + 3 * n], out[19 + 3 * n], out[20 + 3 * n] = P[n, 0], P[n, 1], P[n, 2]
+            out[48 + 3 * n], out[49 + 3 * n], out[50 + 3 * n] = wn0, wn1, wn2
+            out[78 + 3 * n], out[79 + 3 * n], out[80 + 3 * n] = VQ[n, 0], VQ[n, 1], VQ[n, 2]
+            res = aero_point_nb(VQ[n, 0] - wn0, VQ[n, 1] - wn1, VQ[n, 2] - wn2, VM[n, 0] - wn0, VM[n, 1] - wn1,
+                                VM[n, 2] - wn2, ES[n, 0], ES[n, 1], ES[n, 2], EC[n, 0], EC[n, 1], EC[n, 2],
+                                x[3 * n], x[3 * n + 1], x[3 * n + 2], consts[n, 0], consts[n, 1], consts[n, 2],
+                                consts[n, 3], consts[n, 4], consts[n, 5], consts[n, 6], hr, om, um)
+            o = 108 + 16 * n
+            for k in range(16):
+                out[o + k] = res[k]
+            if n >= 6:
+                ar0, ar1, ar2 = P[n, 0] - rf0, P[n, 1] - rf1, P[n, 2] - rf2
+                f0, f1, f2 = res[0], res[1], res[2]
+                bf0 += f0
+                bf1 += f1
+                bf2 += f2
+                tq0 += ar1 * f2 - ar2 * f1
+                tq1 += ar2 * f0 - ar0 * f2
+                tq2 += ar0 * f1 - ar1 * f0
+        out[268], out[269], out[270] = bf0, bf1, bf2
+        out[271], out[272], out[273] = tq0, tq1, tq2
+    if control != 0:
+        c, s = np.cos(theta), np.sin(theta)
+        f10 = A[1] * 1.0 + A[4] * 0.0 + A[7] * 0.0
+        f01 = A[0] * 0.0 + A[3] * c + A[6] * s
+        f21 = A[2] * 0.0 + A[5] * c + A[8] * s
+        f12 = A[1] * 0.0 + A[4] * (-s) + A[7] * c
+        f02 = A[0] * 0.0 + A[3] * (-s) + A[6] * c
+        f20 = A[2] * 1.0 + A[5] * 0.0 + A[8] * 0.0
+        e0, e1, e2 = f21 - f12, f02 - f20, f10 - f01
+        xi0, xi1, xi2 = x[n_aero], x[n_aero + 1], x[n_aero + 2]
+        t0 = sc[13] * e0 - sc[16] * w0 + sc[19] * xi0
+        t1 = sc[14] * e1 - sc[17] * w1 + sc[20] * xi1
+        t2 = sc[15] * e2 - sc[18] * w2 + sc[21] * xi2
+        k = sc[22]
+        out[277], out[278], out[279] = t0, t1, t2
+        out[280], out[281], out[282] = e0 - k * w0, e1 - k * w1, e2 - k * w2
+        tq0 += a0 * t0 + a1 * t1 + a2 * t2
+        tq1 += a3 * t0 + a4 * t1 + a5 * t2
+        tq2 += a6 * t0 + a7 * t1 + a8 * t2
+    out[274], out[275], out[276] = tq0, tq1, tq2
+    if i_drum >= 0:
+        c0, c1, c2 = sc[10], sc[11], sc[12]
+        r0 = rf0 + a0 * c0 + a1 * c1 + a2 * c2
+        r1 = rf1 + a3 * c0 + a4 * c1 + a5 * c2
+        r2 = rf2 + a6 * c0 + a7 * c1 + a8 * c2
+        dx, dy, dz = w1 * c2 - w2 * c1, w2 * c0 - w0 * c2, w0 * c1 - w1 * c0
+        vv0 = vf0 + a0 * dx + a1 * dy + a2 * dz
+        vv1 = vf1 + a3 * dx + a4 * dy + a5 * dz
+        vv2 = vf2 + a6 * dx + a7 * dy + a8 * dz
+        s_, st = q[i_drum], qt[i_drum]
+        f, e, edot, d = _tether_nb(r0, r1, r2, vv0, vv1, vv2, s_, st, sc[8], sc[9])
+        kf = -f / d
+        out[283], out[284], out[285] = r0, r1, r2
+        out[286], out[287], out[288] = vv0, vv1, vv2
+        out[289], out[290], out[291] = kf * r0, kf * r1, kf * r2
+        out[292], out[293], out[294], out[295], out[296], out[297] = f, f - Tw, e, edot, s_, st
+    return bad
+
+
+try:                                            # optional: compiled kernel
+    import numba as _numba
+except ImportError:                             # pragma: no cover - numba missing
+    _numba = None
+    kernel_nb = None
+else:
+    _ep_nb = _numba.njit(cache=True)(ep_kinematics)
+    _tether_nb = _numba.njit(cache=True)(tether_law)
+    aero_point_nb = _numba.njit(cache=True)(aero_point)
+    kernel_nb = _numba.njit(cache=True)(_kernel)
