@@ -6,7 +6,7 @@ Entry points: :func:`solve_nlp` (multistart, returns the best :class:`NLPResult`
 Shares only the model (:class:`optim.pointmass.PointMassModel`) with the SCP: the discretisation is
 direct multiple shooting on the N control segments (unknowns: nodal controls and the states at the
 nodes 1..N), each segment integrated by its own fixed-step 2-stage Radau IIA scheme (order 3,
-L-stable, ``steps`` steps per segment, simplified Newton) with the energy E' = T d|r|/dt as an extra
+L-stable, ``steps`` steps per segment, Newton) with the energy E' = T d|r|/dt as an extra
 state; Jacobians by forward differences batched over all segments. |alpha| <= alpha_max is imposed
 at both stages of every step and at t = 0. Starting guesses (deterministic): the paper's equilibrium
 guess and reel-out/reel-in guesses with tension switch times ``switch_fractions`` x t1.
@@ -44,17 +44,16 @@ def integrate_segments(pm: PointMassModel, xa, ua, ub, dt: float, steps: int):
         us = [ua + (ub - ua) * ((k + c) / steps) for c in _C]
         # stage values K (state derivatives), initial guess f(x)
         Z = np.stack([x, x], axis=1)                       # (B, 2, 4) stage states
-        for it in range(6):
+        for it in range(10):          # full Newton (simplified Newton stalled on stiff arcs)
             F = np.stack([pm.rhs(Z[:, i], us[i]) for i in range(2)], axis=1)
             G = Z - x[:, None, :] - h * np.einsum("ij,bjk->bik", _A, F)
-            if it > 0 and np.max(np.abs(G)) < 1e-10:
+            if it > 0 and np.max(np.abs(G)) < 1e-11:
                 break
-            if it == 0:
-                Js = [pm.jacobian(pm.rhs, Z[:, i], us[i])[1] for i in range(2)]
-                M = np.tile(I8, (B, 1, 1))
-                for i in range(2):
-                    for j in range(2):
-                        M[:, 4 * i:4 * i + 4, 4 * j:4 * j + 4] -= h * _A[i, j] * Js[j]
+            Js = [pm.jacobian(pm.rhs, Z[:, i], us[i])[1] for i in range(2)]
+            M = np.tile(I8, (B, 1, 1))
+            for i in range(2):
+                for j in range(2):
+                    M[:, 4 * i:4 * i + 4, 4 * j:4 * j + 4] -= h * _A[i, j] * Js[j]
             Z = Z - np.linalg.solve(M, G.reshape(B, 8, 1)).reshape(B, 2, 4)
         F = np.stack([pm.rhs(Z[:, i], us[i]) for i in range(2)], axis=1)
         Pw = np.stack([pm.radial_power(Z[:, i], us[i]) for i in range(2)], axis=1)
@@ -252,7 +251,7 @@ def solve_nlp(pm: PointMassModel, segments: int | None = None, steps: int | None
     from scipy.optimize import minimize
 
     N = int(pm.segments if segments is None else segments)
-    if steps is None:   # about 10 Radau steps per second (h <= 0.1 s) whatever N is
+    if steps is None:   # 10 Radau steps per second (h <= 0.1 s) whatever N is
         steps = max(2, int(np.ceil(10.0 * pm.duration_s / N - 1e-9)))
     ms = _MultipleShooting(pm, N, steps)
     t0 = time.perf_counter()
