@@ -1,0 +1,251 @@
+"""Trim of the full (high-fidelity) kiteplane: the steady state that holds it at rest (issue 3).
+
+Entry points: :func:`trim_full_model` (model, y_m=None, z_m=None) -> :class:`FullTrim`;
+:func:`build_at_trim` (model, trim, ...) -> KiteSystem started in that steady state;
+:func:`trim_load_breakdown` (the force budget by surface group, for the comparison with the point mass).
+
+The kite is held at rest with the fuselage centre at (0, y, z) (default: the model's initial position),
+roll = yaw = 0, no gusts, sheared wind, gravity, tether, all ten aerodynamic surfaces and both flexible
+wings. Unknowns: pitch theta, winch force T and the 18 elastic coordinates. Equations (20):
+
+- net force on the kite in y and z = 0: aerodynamic point forces + weight + tether pull T along -r_com/|r_com|
+  (the tether spring is at rest with tension T = winch force, stretch T/k_t);
+- each wing: K_e q = Q_aero(q) + Q_grav(q), the generalised elastic forces of the load-point forces at the
+  deformed points and of the wing's weight (transverse-only mode basis: Q = sum_k Phi_k^T (n_w . F_k),
+  n_w the wing frame's normal; weight on the mass nodes: Q_g = sum_j m_j Phi_j (n_w . g)).
+
+x-force, rolling and yawing moments vanish by mirror symmetry (checked: reported in ``residual_all``). The
+pitching moment is held by the controller: at trim C_fd = 1, omega = 0, so tau_c = K_i xi and
+xi = tau_required / K_i (the steady integral state). Aerodynamic states are at their steady values for the
+local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L = C2 alpha, no rate term.
+
+The loads are evaluated by :meth:`kite_exudyn.assembly.FlightLoads.compute` of an assembled Exudyn model, the
+same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
+tests/test_trim.py checks it against Exudyn's own residual and by flying from it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .params import Model
+
+__all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown"]
+
+
+@dataclass
+class FullTrim:
+    """The full model's steady state at rest (SI units; vectors in F_a unless named _f = fuselage frame)."""
+
+    theta_rad: float                  # pitch (= desired pitch of the controller)
+    tension_N: float                  # winch force = tether tension
+    q_right: np.ndarray               # 9 elastic coordinates of the right wing
+    q_left: np.ndarray
+    residual: np.ndarray              # the 20 equations at the solution (N; generalised forces)
+    position_m: np.ndarray            # fuselage centre
+    control_torque_f_N_m: np.ndarray  # steady tau_c the controller must supply (F_f)
+    integral_state: np.ndarray        # xi with K_i xi = tau_c
+    aero_state: np.ndarray            # (10, 3) steady Jones / filter states
+    alpha_rad: np.ndarray             # (10,) angles of attack
+    tip_deflection_m: float           # right wing, leading-edge tip, w(c, l)
+    left_tip_deflection_m: float
+    residual_all: dict = field(default_factory=dict)   # also x-force and the moments not used as equations
+    success: bool = True
+    message: str = ""
+    nfev: int = 0
+
+    @property
+    def theta_deg(self) -> float:
+        return float(np.degrees(self.theta_rad))
+
+
+def _trim_system(model: Model, y: float, z: float, theta: float = 0.0, T: float = 0.0, xi=(0.0, 0.0, 0.0),
+                 duration_s: float = 10.0):
+    from .assembly import BuildOptions, build
+    from .wind import Wind
+    m = model.replace(initial__position_m=[0.0, float(y), float(z)], initial__roll_rad=0.0,
+                      initial__pitch_rad=float(theta), initial__yaw_rad=0.0)
+    wind = Wind.from_model(m, gusts=False, duration_s=duration_s)
+    opts = BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
+                        pitch_schedule=lambda t: float(theta), winch_force=lambda t: float(T),
+                        initial_tether_tension_N=float(T), initial_integral=tuple(float(v) for v in xi))
+    return build(m, opts)
+
+
+class _Evaluator:
+    """Loads of the kite at rest at pitch theta with wing deflections (q_r, q_l), from FlightLoads.compute."""
+
+    def __init__(self, ks):
+        from .assembly import wing_geometry
+        self.ks = ks
+        self.fl = ks.extra["flight"]
+        self.g = ks.model.environment.gravity_m_s2
+        self.r_f = np.asarray(ks.model.initial.position_m, float)
+        self.geom = {s: wing_geometry(ks.model, s) for s in ks.wings}
+        self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
+        self.Phi_load = {s: wb.plate.basis.values(*wb.mesh_xy[wb.load_nodes].T) for s, wb in ks.wings.items()}
+        self.Phi_mass = {s: wb.plate.basis.values(*wb.mesh_xy[wb.mass_nodes].T) for s, wb in ks.wings.items()}
+        self.tip = {s: wb.plate.basis.values(*wb.mesh_xy[wb.tip_le_node])[0] for s, wb in ks.wings.items()}
+        self.m_tot = ks.model.kiteplane.total_mass_kg
+        self.idx = {"right": slice(0, 3), "left": slice(3, 6)}
+
+    def coordinates(self, theta, q):
+        """Exudyn ODE2 coordinate vector of the kite at rest (pitch theta, wing coordinates q[side])."""
+        from .assembly import get_state, set_state
+        from .frames import dcm_from_euler
+        ks = self.ks
+        st = get_state(ks)
+        C_af = dcm_from_euler(0.0, theta, 0.0).T
+        st.r_f, st.C_af, st.v_f, st.omega_f = self.r_f.copy(), C_af, np.zeros(3), np.zeros(3)
+        for side, ws in st.wings.items():
+            C_fw, r_fw = self.geom[side]
+            ws.r_a, ws.C_ar = self.r_f + C_af @ r_fw, C_af @ C_fw
+            ws.v_a, ws.omega_r = np.zeros(3), np.zeros(3)
+            ws.q, ws.q_t = np.asarray(q[side], float).copy(), np.zeros(len(ws.q))
+        if st.drum is not None:
+            r_com = self.r_f + C_af @ ks.r_com_f
+            st.drum = (float(np.linalg.norm(r_com)) - self._T / ks.model.tether.stiffness_N_m, 0.0)
+        set_state(ks, st)
+        sd = ks.mbs.systemData
+        return np.array(sd.GetODE2Coordinates()), C_af
+
+    def evaluate(self, theta, T, q):
+        self._T = T
+        fl = self.fl
+        qv, C_af = self.coordinates(theta, q)
+        qt = np.zeros_like(qv)
+        x = np.zeros(fl.n_ode1)
+        out0 = fl.compute(0.0, qv, qt, x)
+        alpha = np.asarray(out0["aero"].alpha_qc_rad, float)
+        x[:30] = fl.surfaces.initial_state(alpha).ravel()
+        out = fl.compute(0.0, qv, qt, x)
+        F = np.asarray(out["point_forces"], float)
+        P = np.asarray(out["points"], float)
+        g_vec = np.array([0.0, 0.0, -self.g])
+        r_com = self.r_f + C_af @ self.ks.r_com_f
+        f_T = -T * r_com / np.linalg.norm(r_com)
+        force = F.sum(axis=0) + self.m_tot * g_vec + f_T
+        moment = np.cross(P - self.r_f, F).sum(axis=0) + np.cross(r_com - self.r_f, f_T)
+        # (the fuselage's weight acts at the fuselage centre: no moment)
+        gen = {}
+        for side, wb in self.ks.wings.items():
+            C_fw, r_fw = self.geom[side]
+            A_w = C_af @ C_fw
+            n = A_w[:, 2]
+            qs = np.asarray(q[side], float)
+            Q_aero = self.Phi_load[side].T @ (F[self.idx[side]] @ n)
+            Q_grav = self.Phi_mass[side].T @ wb.node_masses * (n @ g_vec)
+            gen[side] = self.K[side] @ qs - Q_aero - Q_grav
+            # weight of the wing at its deformed centre of mass: moment about the fuselage centre
+            xy = wb.mesh_xy[wb.mass_nodes]
+            local = np.column_stack([xy, self.Phi_mass[side] @ qs])
+            com = A_w @ (wb.node_masses @ local / wb.node_masses.sum()) + self.r_f + C_af @ r_fw
+            moment += np.cross(com - self.r_f, wb.plate.mass_kg * g_vec)
+        return dict(force=force, moment=moment, gen=gen, alpha=alpha, x=x[:30].reshape(10, 3), out=out,
+                    C_af=C_af, f_T=f_T)
+
+
+def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = None, *,
+                    theta0_rad: float = 0.0113, tension0_N: float = 70.0, rigid_wings: bool = False) -> FullTrim:
+    """trim_full_model(model, y_m=None, z_m=None, *, rigid_wings=False) -> FullTrim
+
+    Solve the 20 steady-state equations (module docstring) for theta, T, q_right, q_left with
+    scipy.optimize.least_squares (Levenberg-Marquardt, tolerances at machine level) from theta0, T0, q = 0.
+    Default (y, z): the model's initial fuselage position. ``rigid_wings=True``: q held at 0 and only the
+    two force equations solved (the wings' equations are then not satisfied: a rigid-wing reference,
+    e.g. for :func:`kite_exudyn.assembly.freeze_wings`). Raises RuntimeError if it does not converge.
+    """
+    from scipy.optimize import least_squares
+    y = float(model.initial.position_m[1] if y_m is None else y_m)
+    z = float(model.initial.position_m[2] if z_m is None else z_m)
+    ks = _trim_system(model, y, z)
+    ev = _Evaluator(ks)
+    N = ks.wings["right"].plate.basis.size
+    # scales: forces in N; generalised forces relative to the stiffness (K q ~ Q), unknowns ~ O(1)
+    k_scale = {s: np.sqrt(np.diag(ev.K[s])) for s in ks.wings}
+
+    def unpack(u):
+        if rigid_wings:
+            return float(u[0]) * 0.01, float(u[1]) * 100.0, {"right": np.zeros(N), "left": np.zeros(N)}
+        return float(u[0]) * 0.01, float(u[1]) * 100.0, {"right": u[2:2 + N] / k_scale["right"],
+                                                         "left": u[2 + N:2 + 2 * N] / k_scale["left"]}
+
+    def fun(u):
+        th, T, q = unpack(u)
+        r = ev.evaluate(th, T, q)
+        if rigid_wings:
+            return r["force"][1:]
+        return np.concatenate([r["force"][1:], r["gen"]["right"] / k_scale["right"],
+                               r["gen"]["left"] / k_scale["left"]])
+
+    u0 = np.zeros(2 if rigid_wings else 2 + 2 * N)
+    u0[0], u0[1] = theta0_rad / 0.01, tension0_N / 100.0
+    sol = least_squares(fun, u0, method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15, max_nfev=2000)
+    th, T, q = unpack(sol.x)
+    r = ev.evaluate(th, T, q)
+    residual = (r["force"][1:] if rigid_wings else
+                np.concatenate([r["force"][1:], r["gen"]["right"], r["gen"]["left"]]))
+    pid = ks.extra["flight"].pid
+    tau_a = -r["moment"]                       # the controller supplies what the loads do not balance
+    tau_f = r["C_af"].T @ tau_a
+    xi = tau_f / np.asarray(pid.ki_N_m_s, float)
+    ok = bool(np.max(np.abs(residual)) < 1e-6)
+    tr = FullTrim(theta_rad=th, tension_N=T, q_right=q["right"], q_left=q["left"], residual=residual,
+                  position_m=np.array([0.0, y, z]), control_torque_f_N_m=tau_f, integral_state=xi,
+                  aero_state=r["x"], alpha_rad=r["alpha"], tip_deflection_m=float(ev.tip["right"] @ q["right"]),
+                  left_tip_deflection_m=float(ev.tip["left"] @ q["left"]),
+                  residual_all={"force_N": r["force"], "moment_about_fuselage_centre_N_m": r["moment"],
+                                "rolling_yawing_moment_N_m": np.array([tau_f[1], tau_f[2]])},
+                  success=ok, message=str(sol.message), nfev=int(sol.nfev))
+    if not ok:
+        raise RuntimeError(f"trim_full_model: no steady state found at (y, z) = ({y}, {z}): max residual "
+                           f"{np.max(np.abs(residual)):.3g} ({sol.message})")
+    return tr
+
+
+def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, **options):
+    """build_at_trim(model, trim, duration_s=10, **BuildOptions fields) -> KiteSystem
+
+    The full model (aero, control, tether, gravity, no gusts) in the trim state: pitch and desired pitch
+    theta, winch force T, tether stretched by T/k_t, wings deflected, aero states steady, integral xi.
+    ``options`` override integration fields of BuildOptions used by ``ks.solve`` (``step_s``); the assembly
+    itself is fixed at build time.
+    """
+    import exudyn as exu
+    from dataclasses import replace
+    ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N,
+                      trim.integral_state, duration_s=duration_s)
+    if options:
+        ks.options = replace(ks.options, **options)
+    ev = _Evaluator(ks)
+    ev._T = trim.tension_N
+    q, _ = ev.coordinates(trim.theta_rad, {"right": trim.q_right, "left": trim.q_left})
+    sd = ks.mbs.systemData
+    for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+        sd.SetODE2Coordinates(list(q), configuration=cfg)
+        sd.SetODE2Coordinates_t([0.0] * len(q), configuration=cfg)
+        x = np.array(sd.GetODE1Coordinates(configuration=cfg))
+        fl = ks.extra["flight"]
+        x[fl.i_ode1:fl.i_ode1 + 30] = trim.aero_state.ravel()
+        x[fl.i_ode1 + 30:fl.i_ode1 + 33] = trim.integral_state
+        sd.SetODE1Coordinates(list(x), configuration=cfg)
+    return ks
+
+
+def trim_load_breakdown(model: Model, trim: FullTrim) -> dict:
+    """Forces at the trim by surface group (N, F_a): lift and drag of wings, tail, fin, fuselage; weight; tether."""
+    ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N)
+    ev = _Evaluator(ks)
+    r = ev.evaluate(trim.theta_rad, trim.tension_N, {"right": trim.q_right, "left": trim.q_left})
+    res = r["out"]["aero"]
+    groups = {"wings": slice(0, 6), "htail": slice(6, 8), "fin": slice(8, 9), "fuselage": slice(9, 10)}
+    out = {}
+    for name, sl in groups.items():
+        out[f"{name}_lift_N"] = np.asarray(res.lift_N)[sl].sum(axis=0)
+        out[f"{name}_drag_N"] = np.asarray(res.drag_N)[sl].sum(axis=0)
+    out["weight_N"] = np.array([0.0, 0.0, -model.kiteplane.total_mass_kg * model.environment.gravity_m_s2])
+    out["tether_N"] = r["f_T"]
+    out["net_N"] = r["force"]
+    return out

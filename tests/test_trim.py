@@ -1,0 +1,159 @@
+"""Trim of the full kiteplane (issue 3): the steady state at rest at (y, z) = (-800, 400), checked by
+Exudyn's own residual and by flying from it; compared with the paper's simplified-model trim (0.65 deg, 61 N).
+
+Why the full model needs more pitch and tension than the point mass (measured, printed below):
+- tension: the tether's horizontal pull balances the drag of *every* surface. Wings 4.5 m^2 (the point mass
+  uses S = 4.25 m^2 tuned to the paper's 61 N), plus horizontal tail 0.45, fin 0.225 and fuselage 0.196 m^2,
+  all with C_D >= a = 0.1. That is ~26 % more drag area -> T = 77.1 N (drag of the tail, fin and fuselage
+  alone ~11 N -> ~13 N of tension; 4.5 vs 4.25 m^2 wing ~3.4 N of drag -> ~4 N of tension).
+- pitch: more lift is needed (weight + the larger tension's vertical component, 44.3 N vs 37.1 N), but the
+  lifting area grows too (tail and fuselage lift, slope x area 30.9 m^2 vs 25.5 m^2): a rigid-wing full model
+  trims at ~0.64 deg. The wing's static deflection (tip ~0.97 m up on a 3 m span) tilts the outer strips
+  (dihedral): their angle of attack is alpha ~ theta cos(Gamma) and their lift leans inboard, so the
+  flexible wings lift 10 % less per radian -> 0.70 deg (T unchanged: 77.08 -> 77.10 N).
+- pitching moment: the deflected wings' drag acts 0.05-0.75 m above the fuselage centre (+22 N m nose-up);
+  with wing lift (+11.7), tail lift (-7.2), fin drag, fuselage lift and the tether (-3.1) the controller must
+  hold -26.3 N m about f1 in steady flight: the integral state xi = -6.6e-3 (K_i xi = tau).
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from kite_exudyn import load_model
+from kite_exudyn.assembly import exudyn_output_to
+from kite_exudyn.trim import build_at_trim, trim_full_model, trim_load_breakdown
+
+PAPER_THETA_DEG, PAPER_T_N = 0.65, 61.0
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def trim(model):
+    return trim_full_model(model)
+
+
+def _residual(ks):
+    """Exudyn's ODE2 right-hand side at the system's current state (as tests/test_flight.py::_residual)."""
+    import exudyn as exu
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
+    solver.ComputeODE2RHS(ks.mbs)
+    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
+
+
+def test_trim_residuals_vanish_and_symmetry(trim):
+    assert trim.success
+    assert np.abs(trim.residual).max() < 1e-9
+    assert np.abs(trim.residual_all["force_N"]).max() < 1e-9                 # x too, by symmetry
+    assert np.abs(trim.residual_all["rolling_yawing_moment_N_m"]).max() < 1e-9
+    assert trim.tip_deflection_m == pytest.approx(trim.left_tip_deflection_m, abs=1e-9)   # mirror image
+    assert 0.0 < trim.theta_rad < np.radians(2.0) and 50.0 < trim.tension_N < 120.0
+    assert trim.tip_deflection_m > 0.3                                       # lift bends the wings up
+    ki = 4000.0
+    assert trim.control_torque_f_N_m[0] == pytest.approx(ki * trim.integral_state[0])
+    np.testing.assert_allclose(trim.position_m, [0.0, -800.0, 400.0])
+
+
+def test_trim_is_an_equilibrium_of_the_exudyn_model(model, trim):
+    """Exudyn's own residual at the trim state: elastic rows, net force on the three bodies, drum."""
+    ks = build_at_trim(model, trim, duration_s=3.0)
+    R = _residual(ks)
+    mbs = ks.mbs
+    for wb in ks.wings.values():
+        i = mbs.GetNodeODE2Index(wb.node_modal)
+        assert np.abs(R[i:i + 9]).max() < 1e-9
+    nodes = [ks.node_fuselage] + [wb.node_ref for wb in ks.wings.values()]
+    net = sum(R[mbs.GetNodeODE2Index(n):mbs.GetNodeODE2Index(n) + 3] for n in nodes)   # joint forces cancel
+    assert np.abs(net).max() < 1e-8
+    assert abs(R[mbs.GetNodeODE2Index(ks.node_drum)]) < 1e-8                 # tether tension = winch force
+
+
+def test_flight_from_trim_stays_put(model, trim):
+    """2 s of the full model from the trim: drift below 1e-6 m.
+
+    Bound: the trim residuals are ~1e-11 N on a 1 kg kite, i.e. 1/2 (dF/m) t^2 ~ 2e-11 m over 2 s; 1e-6 m
+    leaves a factor 1e4 for amplification by any unstable mode and for Newton's 1e-10 tolerance, and is
+    far below the drift of a state that is not trimmed (the point-mass trim, checked below: > 1 mm).
+    """
+    ks = build_at_trim(model, trim, duration_s=3.0)
+    rec = []
+
+    def post(mbs, t):
+        r, _, v, _ = ks.fuselage_state()
+        rec.append((t, r.copy(), v.copy(), ks.extra["flight"].update(t)["tension"], ks.drum_state()[0]))
+        return True
+
+    ks.mbs.SetPostStepUserFunction(post)
+    with exudyn_output_to():
+        assert ks.solve(2.0)
+    drift = max(np.linalg.norm(r[1] - trim.position_m) for r in rec)
+    speed = max(np.linalg.norm(r[2]) for r in rec)
+    tension = np.array([r[3] for r in rec])
+    stretch = np.linalg.norm(ks.kite_com_state()[0]) - rec[-1][4]
+    print(f"\nflight from the trim, 2 s: max drift {drift:.1e} m, max speed {speed:.1e} m/s, "
+          f"tension {tension.min():.6f}..{tension.max():.6f} N, tether stretch {stretch:.6f} m "
+          f"(T/k = {trim.tension_N / model.tether.stiffness_N_m:.6f} m)")
+    assert drift < 1e-6 and speed < 1e-6
+    assert np.abs(tension - trim.tension_N).max() < 1e-6
+    assert stretch == pytest.approx(trim.tension_N / model.tether.stiffness_N_m, abs=1e-9)
+
+    # contrast: the simplified model's trim (its theta and T, undeformed wings) is not a steady state here
+    from kite_exudyn.aero import AeroSurfaces
+    from optim import PointMassModel
+    from optim import trim as pm_trim
+    pm = pm_trim(PointMassModel.from_model(model))
+    other = dataclasses.replace(trim, theta_rad=pm.theta_rad, tension_N=pm.tension_N,
+                                q_right=np.zeros(9), q_left=np.zeros(9), integral_state=np.zeros(3),
+                                aero_state=AeroSurfaces.from_model(model).initial_state(pm.theta_rad))
+    ks2 = build_at_trim(model, other, duration_s=2.0)
+    with exudyn_output_to():
+        assert ks2.solve(0.5)
+    drift2 = np.linalg.norm(ks2.fuselage_state()[0] - trim.position_m)
+    print(f"   from the point-mass trim ({np.degrees(pm.theta_rad):.3f} deg, {pm.tension_N:.2f} N): drift "
+          f"{drift2:.3f} m in 0.5 s")
+    assert drift2 > 1e-3
+
+
+def test_report_against_the_paper(model, trim):
+    """Full-model trim next to the paper's simplified model, and what makes the difference."""
+    from optim import PointMassModel
+    from optim import trim as pm_trim
+    pm = pm_trim(PointMassModel.from_model(model))
+    pm45 = pm_trim(PointMassModel.from_model(model.replace(pointmass__area_m2=2 * model.wing.area_m2)))
+    rigid = trim_full_model(model, rigid_wings=True)
+    b = trim_load_breakdown(model, trim)
+    drag_wing = -b["wings_drag_N"][1]
+    drag_rest = -(b["htail_drag_N"][1] + b["fin_drag_N"][1] + b["fuselage_drag_N"][1])
+    cos_y = b["tether_N"][1] / trim.tension_N     # tether direction (to the c.o.m.): T cos = total drag
+    lines = [
+        "",
+        f"{'':38s} {'theta (deg)':>11s} {'T (N)':>8s}",
+        f"{'paper, simplified model':38s} {PAPER_THETA_DEG:11.3f} {PAPER_T_N:8.2f}",
+        f"{'point mass, S = 4.25 m^2 (model file)':38s} {np.degrees(pm.theta_rad):11.3f} {pm.tension_N:8.2f}",
+        f"{'point mass, S = 4.5 m^2 (wing area)':38s} {np.degrees(pm45.theta_rad):11.3f} {pm45.tension_N:8.2f}",
+        f"{'full model, rigid (undeformed) wings':38s} {rigid.theta_deg:11.3f} {rigid.tension_N:8.2f}",
+        f"{'full model, flexible wings (trim)':38s} {trim.theta_deg:11.3f} {trim.tension_N:8.2f}",
+        f"drag (N): wings {drag_wing:.2f}, tail+fin+fuselage {drag_rest:.2f} (-> {drag_rest / cos_y:.2f} N of T)",
+        f"lift (N): wings {b['wings_lift_N'][2]:.2f}, tail {b['htail_lift_N'][2]:.2f}, fuselage "
+        f"{b['fuselage_lift_N'][2]:.2f}; weight 9.81 + tether {-b['tether_N'][2]:.2f}",
+        f"wing tip deflection {trim.tip_deflection_m:.3f} m; wing alpha (deg) "
+        f"{np.round(np.degrees(trim.alpha_rad[:3]), 3)} vs theta {trim.theta_deg:.3f}",
+        f"steady control torque {trim.control_torque_f_N_m[0]:.2f} N m about f1 (integral xi = "
+        f"{trim.integral_state[0]:.3e} rad s)",
+    ]
+    print("\n".join(lines))
+    assert pm.tension_N == pytest.approx(PAPER_T_N, abs=0.5)
+    assert np.degrees(pm.theta_rad) == pytest.approx(PAPER_THETA_DEG, abs=0.01)
+    # the tension difference is the drag of the extra surfaces and the larger wing
+    assert trim.tension_N * cos_y == pytest.approx(drag_wing + drag_rest, rel=1e-9)
+    assert drag_rest / cos_y > 10.0
+    # the pitch difference is the wing deflection: rigid wings trim at the point-mass pitch
+    assert abs(rigid.theta_deg - PAPER_THETA_DEG) < 0.03
+    assert trim.theta_deg - rigid.theta_deg > 0.03
+    assert abs(trim.tension_N - rigid.tension_N) < 1.0
