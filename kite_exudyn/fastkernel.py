@@ -224,15 +224,20 @@ class FastFlight:
         self._body = np.ascontiguousarray(np.array(self.body, dtype=float))
         self._consts = np.array(self.consts, dtype=float)
         fw = self.wind
-        sc = np.zeros(23)
+        sc = np.zeros(27)
         sc[0:4] = self.half_rho, self.omega_filter, self.u_min, 1.0 if self.twist else 0.0
         if fw is not None:
             sc[4:8] = 1.0 if fw.shear else 0.0, fw.coef, fw.p, fw.U
         sc[8:10] = self.k_t, self.c_t
         sc[10:13] = self.rc
         sc[13:16], sc[16:19], sc[19:22], sc[22] = self.pid.kp, self.pid.kd, self.pid.ki, self.pid.k
+        if fw is not None and fw.gusts:
+            sc[23:27] = 1.0, fw.t0, fw.h, fw.n_int
+            self._gc = np.ascontiguousarray(np.asarray(fw.wind._c).reshape(fw.n_int, 12))
+        else:
+            self._gc = np.zeros((1, 12))
         self._sc = sc
-        self._g = np.zeros(3)
+        self._tt = np.zeros(3)
 
     def compute(self, t, q, qt, x) -> dict:
         if self.compiled:
@@ -241,30 +246,30 @@ class FastFlight:
 
     def _compute_compiled(self, t, q, qt, x) -> dict:
         fl = self.fl
-        g = self._g
+        tt = self._tt
+        tt[0] = t
+        tt[1] = theta = float(fl.pitch(t)) if self.control else 0.0
+        tt[2] = Tw = float(fl.winch(t)) if fl.i_drum is not None else 0.0
+        b = np.empty((_ROWS, 3))
+        S = np.empty((4, 10))
+        bad = kernel_nb(q, qt, x, self._idx, self._refs, self._XY, self._M, self._PHI, self._sgn, self._body,
+                        self._consts, self._sc, self._gc, tt, b, S)
+        if bad:                                 # raise the pure module's error
+            self.wind.wind.gust(t)
+            self.wind.wind.shear_speed(b[6:16, 2])
+        out = {"r_f": b[0], "A_f": b[1:4], "v_f": b[4], "omega_f": b[5]}
         if self.aero:
-            g[0], g[1], g[2] = self.wind.gust(t)
-        theta = float(fl.pitch(t)) if self.control else 0.0
-        Tw = float(fl.winch(t)) if fl.i_drum is not None else 0.0
-        b = np.empty(_OUT_SIZE)
-        if kernel_nb(q, qt, x, self._idx, self._refs, self._XY, self._M, self._PHI, self._sgn, self._body,
-                     self._consts, self._sc, g, theta, Tw, b):
-            self.wind.wind.shear_speed(b[18:48].reshape(10, 3)[:, 2])      # raises the pure module's error
-        out = {"r_f": b[0:3], "A_f": b[3:12].reshape(3, 3), "v_f": b[12:15], "omega_f": b[15:18]}
-        if self.aero:
-            R = b[108:268].reshape(10, 16)
-            F = R[:, 0:3]
-            out.update(points=b[18:48].reshape(10, 3), aero=AeroResult(F, R[:, 3:6], R[:, 6], R[:, 7], R[:, 8:11],
-                                                                        R[:, 11:14], R[:, 14], R[:, 15]),
-                       wind_points=b[48:78].reshape(10, 3), point_forces=F, point_velocities=b[78:108].reshape(10, 3),
-                       body_force=b[268:271], aero_torque=b[271:274])
+            F = b[46:56]
+            out.update(points=b[6:16], aero=AeroResult(F, b[56:66], S[0], S[1], b[66:76], b[76:86], S[2], S[3]),
+                       wind_points=b[16:26], point_forces=F, point_velocities=b[26:36],
+                       body_force=b[36], aero_torque=b[37])
         if self.control:
-            out.update(tau_f=b[277:280], xi_t=b[280:283], theta_d=theta)
-        out["torque"] = b[274:277]
+            out.update(tau_f=b[39], xi_t=b[40], theta_d=theta)
+        out["torque"] = b[38]
         if fl.i_drum is not None:
-            f, df, e, ed, s, st = b[292:298].tolist()
-            out.update(tension=f, tether_force=b[289:292], drum_force=df, winch_force=Tw, stretch=e,
-                       stretch_rate=ed, s=s, s_t=st, r_com=b[283:286], v_com=b[286:289])
+            f, df, e, ed, s, st = b[44:46].ravel().tolist()
+            out.update(tension=f, tether_force=b[43], drum_force=df, winch_force=Tw, stretch=e,
+                       stretch_rate=ed, s=s, s_t=st, r_com=b[41], v_com=b[42])
         return out
 
     def _compute_python(self, t, q, qt, x) -> dict:
@@ -404,15 +409,17 @@ def o_wind_velocity(wind, t, P):
 # The same arithmetic as FastFlight.compute, as one compiled function writing a flat buffer. Used when
 # numba is importable (FastFlight(..., compiled=None) picks it) and the wind is the model's shear + gusts.
 
-_OUT = dict(r_f=(0, 3), A_f=(3, 12), v_f=(12, 15), omega_f=(15, 18), points=(18, 48), wind_points=(48, 78),
-            point_velocities=(78, 108), R=(108, 268), body_force=(268, 271), aero_torque=(271, 274),
-            torque=(274, 277), tau_f=(277, 280), xi_t=(280, 283), r_com=(283, 286), v_com=(286, 289),
-            tether_force=(289, 292), scalars=(292, 298))
-_OUT_SIZE = 298
+#: rows of the (86, 3) output: r_f 0, A_f 1-3, v_f 4, omega_f 5, points 6-15, wind 16-25, point velocities
+#: 26-35, body force 36, aero torque 37, torque 38, tau_f 39, xi_t 40, r_com 41, v_com 42, tether force 43,
+#: (tension, drum force, stretch) 44, (stretch rate, s, s_t) 45, aero force 46-55, state rate 56-65,
+#: lift 66-75, drag 76-85; the (4, 10) output: alpha_qc, C_L, C_D, airspeed.
+_ROWS = 86
 
 
-def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw, out):
-    """Flat-buffer FlightLoads pass; returns 0, or 1 if a load point is at or below the ground (shear)."""
+def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, gc, tt, out, S):
+    """FlightLoads pass into ``out`` (86, 3) and ``S`` (4, 10) (layout: :data:`_ROWS`); returns 0, or 1 if a
+    load point is at or below the ground (shear), 2 if t is outside the gust samples."""
+    t, theta, Tw = tt[0], tt[1], tt[2]
     i = idx[0]
     i_drum = idx[5]
     n_aero = idx[6]
@@ -424,11 +431,11 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
     w0, w1, w2 = w
     rf0, rf1, rf2 = refs[0, 0] + q[i], refs[0, 1] + q[i + 1], refs[0, 2] + q[i + 2]
     vf0, vf1, vf2 = qt[i], qt[i + 1], qt[i + 2]
-    out[0], out[1], out[2] = rf0, rf1, rf2
+    out[0, 0], out[0, 1], out[0, 2] = rf0, rf1, rf2
     for k in range(9):
-        out[3 + k] = A[k]
-    out[12], out[13], out[14] = vf0, vf1, vf2
-    out[15], out[16], out[17] = w0, w1, w2
+        out[1 + k // 3, k % 3] = A[k]
+    out[4, 0], out[4, 1], out[4, 2] = vf0, vf1, vf2
+    out[5, 0], out[5, 1], out[5, 2] = w0, w1, w2
     tq0 = 0.0
     tq1 = 0.0
     tq2 = 0.0
@@ -517,6 +524,19 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
             px, py, pz = body[3, n, 0], body[3, n, 1], body[3, n, 2]
             EC[m, 0], EC[m, 1], EC[m, 2] = a0 * px + a1 * py + a2 * pz, a3 * px + a4 * py + a5 * pz, a6 * px + a7 * py + a8 * pz
         hr, om, um = sc[0], sc[1], sc[2]
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
+        if sc[23] != 0.0:                       # gust spline: one interval, Horner in dt
+            u = (t - sc[24]) / sc[25]
+            n_int = int(sc[26])
+            if not (0.0 <= u <= n_int):
+                return 2
+            ii = min(int(u), n_int - 1)
+            dt = t - (sc[24] + ii * sc[25])
+            g0 = ((gc[ii, 0] * dt + gc[ii, 3]) * dt + gc[ii, 6]) * dt + gc[ii, 9]
+            g1 = ((gc[ii, 1] * dt + gc[ii, 4]) * dt + gc[ii, 7]) * dt + gc[ii, 10]
+            g2 = ((gc[ii, 2] * dt + gc[ii, 5]) * dt + gc[ii, 8]) * dt + gc[ii, 11]
         shear, coef, pexp, Uref = sc[4] != 0.0, sc[5], sc[6], sc[7]
         bf0 = 0.0
         bf1 = 0.0
@@ -531,17 +551,20 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
                     sp = coef * z ** pexp
             else:
                 sp = Uref
-            wn0, wn1, wn2 = g[0], g[1] - sp, g[2]
-            out[18 + 3 * n], out[19 + 3 * n], out[20 + 3 * n] = P[n, 0], P[n, 1], P[n, 2]
-            out[48 + 3 * n], out[49 + 3 * n], out[50 + 3 * n] = wn0, wn1, wn2
-            out[78 + 3 * n], out[79 + 3 * n], out[80 + 3 * n] = VQ[n, 0], VQ[n, 1], VQ[n, 2]
+            wn0, wn1, wn2 = g0, g1 - sp, g2
+            out[6 + n, 0], out[6 + n, 1], out[6 + n, 2] = P[n, 0], P[n, 1], P[n, 2]
+            out[16 + n, 0], out[16 + n, 1], out[16 + n, 2] = wn0, wn1, wn2
+            out[26 + n, 0], out[26 + n, 1], out[26 + n, 2] = VQ[n, 0], VQ[n, 1], VQ[n, 2]
             res = aero_point_nb(VQ[n, 0] - wn0, VQ[n, 1] - wn1, VQ[n, 2] - wn2, VM[n, 0] - wn0, VM[n, 1] - wn1,
                                 VM[n, 2] - wn2, ES[n, 0], ES[n, 1], ES[n, 2], EC[n, 0], EC[n, 1], EC[n, 2],
                                 x[3 * n], x[3 * n + 1], x[3 * n + 2], consts[n, 0], consts[n, 1], consts[n, 2],
                                 consts[n, 3], consts[n, 4], consts[n, 5], consts[n, 6], hr, om, um)
-            o = 108 + 16 * n
-            for k in range(16):
-                out[o + k] = res[k]
+            for k in range(3):
+                out[46 + n, k] = res[k]
+                out[56 + n, k] = res[3 + k]
+                out[66 + n, k] = res[8 + k]
+                out[76 + n, k] = res[11 + k]
+            S[0, n], S[1, n], S[2, n], S[3, n] = res[6], res[7], res[14], res[15]
             if n >= 6:
                 ar0, ar1, ar2 = P[n, 0] - rf0, P[n, 1] - rf1, P[n, 2] - rf2
                 f0, f1, f2 = res[0], res[1], res[2]
@@ -551,8 +574,8 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
                 tq0 += ar1 * f2 - ar2 * f1
                 tq1 += ar2 * f0 - ar0 * f2
                 tq2 += ar0 * f1 - ar1 * f0
-        out[268], out[269], out[270] = bf0, bf1, bf2
-        out[271], out[272], out[273] = tq0, tq1, tq2
+        out[36, 0], out[36, 1], out[36, 2] = bf0, bf1, bf2
+        out[37, 0], out[37, 1], out[37, 2] = tq0, tq1, tq2
     if control != 0:
         c, s = np.cos(theta), np.sin(theta)
         f10 = A[1] * 1.0 + A[4] * 0.0 + A[7] * 0.0
@@ -567,12 +590,12 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
         t1 = sc[14] * e1 - sc[17] * w1 + sc[20] * xi1
         t2 = sc[15] * e2 - sc[18] * w2 + sc[21] * xi2
         k = sc[22]
-        out[277], out[278], out[279] = t0, t1, t2
-        out[280], out[281], out[282] = e0 - k * w0, e1 - k * w1, e2 - k * w2
+        out[39, 0], out[39, 1], out[39, 2] = t0, t1, t2
+        out[40, 0], out[40, 1], out[40, 2] = e0 - k * w0, e1 - k * w1, e2 - k * w2
         tq0 += a0 * t0 + a1 * t1 + a2 * t2
         tq1 += a3 * t0 + a4 * t1 + a5 * t2
         tq2 += a6 * t0 + a7 * t1 + a8 * t2
-    out[274], out[275], out[276] = tq0, tq1, tq2
+    out[38, 0], out[38, 1], out[38, 2] = tq0, tq1, tq2
     if i_drum >= 0:
         c0, c1, c2 = sc[10], sc[11], sc[12]
         r0 = rf0 + a0 * c0 + a1 * c1 + a2 * c2
@@ -585,10 +608,11 @@ def _kernel(q, qt, x, idx, refs, XY, M, PHI, sgn, body, consts, sc, g, theta, Tw
         s_, st = q[i_drum], qt[i_drum]
         f, e, edot, d = _tether_nb(r0, r1, r2, vv0, vv1, vv2, s_, st, sc[8], sc[9])
         kf = -f / d
-        out[283], out[284], out[285] = r0, r1, r2
-        out[286], out[287], out[288] = vv0, vv1, vv2
-        out[289], out[290], out[291] = kf * r0, kf * r1, kf * r2
-        out[292], out[293], out[294], out[295], out[296], out[297] = f, f - Tw, e, edot, s_, st
+        out[41, 0], out[41, 1], out[41, 2] = r0, r1, r2
+        out[42, 0], out[42, 1], out[42, 2] = vv0, vv1, vv2
+        out[43, 0], out[43, 1], out[43, 2] = kf * r0, kf * r1, kf * r2
+        out[44, 0], out[44, 1], out[44, 2] = f, f - Tw, e
+        out[45, 0], out[45, 1], out[45, 2] = edot, s_, st
     return bad
 
 
