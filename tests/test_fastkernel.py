@@ -207,3 +207,18 @@ def test_cache_never_stale_during_a_solve(model):
     assert ks2.solve(0.06)
     q2 = np.asarray(ks2.mbs.systemData.GetODE2Coordinates())
     np.testing.assert_array_equal(q1, q2)
+
+
+@pytest.mark.parametrize("compiled", COMPILED)
+def test_fast_flight_raises_like_the_pure_modules(model, compiled):
+    ks = _build(model)
+    fl = ks.extra["flight"]
+    sd = ks.mbs.systemData
+    q, qt, x = (np.asarray(v) for v in (sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates()))
+    kern = fk.FastFlight(fl, compiled=compiled)
+    with pytest.raises(ValueError, match="outside the sampled range"):
+        kern.compute(1e3, q, qt, x)
+    q2 = q.copy()
+    q2[fl.i_f + 2] -= fl.ref_f[2] + 10.0          # fuselage 10 m below the ground
+    with pytest.raises(ValueError, match="not above the ground"):
+        kern.compute(0.5, q2, qt, x)
