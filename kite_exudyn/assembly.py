@@ -615,7 +615,7 @@ class FlightLoads:
         otherwise the numpy reference pass below on the pure-law modules.
         """
         if self.fast:
-            if self._fast is None:
+            if self._fast is None or self._fast.twist != bool(self.twist):     # (re)built after bind / a twist switch
                 from .fastkernel import FastFlight
                 self._fast = FastFlight(self)
             return self._fast.compute(t, q, qt, x)
