@@ -222,3 +222,18 @@ def test_fast_flight_raises_like_the_pure_modules(model, compiled):
     q2[fl.i_f + 2] -= fl.ref_f[2] + 10.0          # fuselage 10 m below the ground
     with pytest.raises(ValueError, match="not above the ground"):
         kern.compute(0.5, q2, qt, x)
+
+
+def test_flight_loads_follow_the_twist_switch(model):
+    ks = _build(model)
+    fl = ks.extra["flight"]
+    sd = ks.mbs.systemData
+    rng = np.random.default_rng(11)
+    q = np.asarray(sd.GetODE2Coordinates()) + rng.normal(size=sd.ODE2Size()) * 0.05
+    qt, x = np.asarray(sd.GetODE2Coordinates_t()), np.asarray(sd.GetODE1Coordinates())
+    fl.compute(0.1, q, qt, x)                       # kernel built with twist off
+    fl.twist = True
+    fast = fl.compute(0.1, q, qt, x)
+    fl.fast = False
+    ref = fl.compute(0.1, q, qt, x)
+    close(ref["point_forces"], fast["point_forces"])
