@@ -77,7 +77,11 @@ def main(argv=None) -> int:
               f"{e['iterations']} iterations, {e['wall_s']:.1f} s  [{e['start']}]")
     print(f"energy SCP/NLP = {res['energy_ratio_scp_over_nlp']:.4f} (target >= 0.995); "
           f"wall NLP/SCP = {res['wall_ratio_nlp_over_scp']:.1f}x (target >= 5x)")
-    print(f"paper: 19.6 kJ (490 W); SCP/paper = {res['scp_over_paper']:.3f}")
+    for name, e in (("SCP", s), ("NLP", n)):
+        print(f"{name} local optima by start: " + "; ".join(
+            f"{st['start']}: {st['energy_J'] / 1e3:.2f} kJ" for st in e["starts"]))
+    print(f"paper: 19.6 kJ (490 W); SCP/paper = {res['scp_over_paper']:.3f}. The optima differ mainly in the "
+          f"reel-out -> reel-in switch time (PLANNER_NOTES); a late-switch local optimum is close to the paper's figure.")
     return 0
 
 
