@@ -531,6 +531,11 @@ class FlightLoads:
             if o.aero:
                 seq += [self._uf_point(0).__code__] * 6 + [FlightLoads._uf_body_force.__code__]
             self._seq = tuple(seq + [FlightLoads._uf_body_torque.__code__])
+        self._nseq = len(self._seq)
+        import sys
+        self._getframe = sys._getframe
+        self._sd = None
+        self._x0 = np.zeros(0)
 
     # installation --------------------------------------------------------------------------------
     def install(self) -> None:
@@ -582,9 +587,8 @@ class FlightLoads:
 
     # the single pass -----------------------------------------------------------------------------
     def update(self, t: float) -> dict:
-        import sys
-        seq, pos = self._seq, self._pos
-        if pos < len(seq) and t == self._t and sys._getframe(1).f_code is seq[pos]:
+        pos = self._pos
+        if pos < self._nseq and t == self._t and self._getframe(1).f_code is self._seq[pos]:
             self._pos = pos + 1             # next load of the ODE2 pass the drum opened: same state
             if not self.verify_cache:
                 return self.out
@@ -594,16 +598,18 @@ class FlightLoads:
             if key != self._key:
                 raise AssertionError(f"FlightLoads cache: state changed inside an ODE2 pass (t = {t!r})")
             return self.out
-        self._pos = len(seq)                # close the pass
-        sd = self.ks.mbs.systemData
+        self._pos = self._nseq              # close the pass
+        sd = self._sd
+        if sd is None:
+            sd = self._sd = self.ks.mbs.systemData
         q = sd.GetODE2Coordinates()
         qt = sd.GetODE2Coordinates_t()
-        x = sd.GetODE1Coordinates() if self.n_ode1 else np.zeros(0)
+        x = sd.GetODE1Coordinates() if self.n_ode1 else self._x0
         key = (t, q.tobytes(), qt.tobytes(), x.tobytes())
         if key != self._key:
             self._key = key
-            self.out = self.compute(t, np.asarray(q), np.asarray(qt), np.asarray(x))
-        if self._leader is not None and sys._getframe(1).f_code is self._leader:
+            self.out = self.compute(t, q, qt, x)
+        if self._getframe(1).f_code is self._leader:
             self._pos = 0                   # the drum opens an ODE2 pass
         self._t = t
         return self.out
