@@ -203,7 +203,7 @@ def test_cache_never_stale_during_a_solve(model):
     assert ks.solve(0.06)
     q1 = np.asarray(ks.mbs.systemData.GetODE2Coordinates())
     ks2 = _build(model)
-    ks2.extra["flight"]._seq = ()          # no reuse: full state check on every call
+    ks2.extra["flight"]._leader = None     # no pass is opened: full state check on every call
     assert ks2.solve(0.06)
     q2 = np.asarray(ks2.mbs.systemData.GetODE2Coordinates())
     np.testing.assert_array_equal(q1, q2)
