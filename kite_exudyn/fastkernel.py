@@ -1,19 +1,24 @@
-"""Plain-float hot path of :class:`kite_exudyn.assembly.FlightLoads` (issue 3 speed target).
+"""Fast hot path of :class:`kite_exudyn.assembly.FlightLoads` (issue 3 speed target).
 
-Entry points: :class:`FastFlight` (``FastFlight(flight_loads)``, ``kernel.compute(t, q, qt, x) -> dict``,
-the same dict as ``FlightLoads.compute``), and the single laws it is built from, each checked against
-the readable pure-law modules in ``tests/test_fastkernel.py`` (to 1e-12 relative):
-:func:`aero_point` (= one row of :meth:`kite_exudyn.aero.AeroSurfaces.evaluate`),
+Entry points: :class:`FastFlight` (``FastFlight(flight_loads, compiled=None)``, ``kernel.compute(t, q, qt, x)
+-> dict``, the same dict as the numpy reference pass of ``FlightLoads.compute``), and the single laws it is
+built from, each checked against the readable pure-law modules in ``tests/test_fastkernel.py`` (1e-12
+relative): :func:`aero_point` (= one row of :meth:`kite_exudyn.aero.AeroSurfaces.evaluate`),
 :class:`FastWind` (= :meth:`kite_exudyn.wind.Wind.velocity`), :class:`FastPid`
 (= :meth:`kite_exudyn.control.DcmPid.torque_and_rate` with ``desired_dcm(theta)``),
 :func:`tether_law` (= :func:`kite_exudyn.tether.force_on_kite`), :func:`ep_kinematics`
 (= ``assembly._ep_kinematics``).
 
-Why: the numpy version spends ~500 us per state in ~150 small-array operations (numpy's per-call
-overhead, ~1 us each), for ~300 flops of real work. Here the per-point law is scalar Python on
-floats (``math`` functions), the modal sums are two small matmuls per wing, and numpy arrays are
-built only once, for the returned dict. The pure modules stay the source of truth: nothing here is
-used outside the solver's hot path.
+Why: the numpy pass spends ~500 us per state in ~150 small-array operations (numpy's per-call overhead,
+~1 us each) for ~1000 flops of real work. Two variants of the same arithmetic:
+
+- plain Python floats (``compiled=False``): ~180 us per state; always available;
+- the same code compiled by numba (``compiled=None`` picks it when ``numba`` is importable and the wind
+  is the model's shear + gust field; ``cache=True``: ~7 s to compile once, ~0.6 s to load afterwards):
+  ~5 us in the kernel, ~20 us per state with the wrapping into the result dict. The arrays of that dict
+  are views of two fresh buffers per state (never reused, so a kept result stays valid).
+
+The pure modules stay the source of truth: nothing here is used outside the solver's hot path.
 """
 
 from __future__ import annotations
