@@ -617,14 +617,17 @@ class FlightLoads:
     def compute(self, t: float, q, qt, x) -> dict:
         """Evaluate every load and rate at coordinates (q, q_t, x) and time t.
 
-        ``self.fast`` (default): :class:`kite_exudyn.fastkernel.FastFlight`, plain floats, same numbers;
-        otherwise the numpy reference pass below on the pure-law modules.
+        ``self.fast``: True (default) -> :class:`kite_exudyn.fastkernel.FastFlight`, same numbers (numba-compiled
+        if numba is importable, else plain Python floats); "python" / "compiled" -> that variant; False -> the
+        numpy reference pass below on the pure-law modules.
         """
         if self.fast:
-            if self._fast is None or self._fast.twist != bool(self.twist):     # (re)built after bind / a twist switch
+            k = self._fast
+            if k is None or k.twist != bool(self.twist) or self.fast != k.mode:   # after bind / a switch
                 from .fastkernel import FastFlight
-                self._fast = FastFlight(self)
-            return self._fast.compute(t, q, qt, x)
+                k = self._fast = FastFlight(self, compiled={"python": False, "compiled": True}.get(self.fast))
+                k.mode = self.fast
+            return k.compute(t, q, qt, x)
         o = self.ks.options
         i, ref = self.i_f, self.ref_f
         r_f = ref[:3] + q[i:i + 3]

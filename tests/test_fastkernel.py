@@ -237,3 +237,19 @@ def test_flight_loads_follow_the_twist_switch(model):
     fl.fast = False
     ref = fl.compute(0.1, q, qt, x)
     close(ref["point_forces"], fast["point_forces"])
+
+
+def test_flight_loads_fast_switch(model):
+    ks = _build(model)
+    fl = ks.extra["flight"]
+    sd = ks.mbs.systemData
+    q, qt, x = (np.asarray(v) for v in (sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates()))
+    outs = {}
+    for mode in [False, "python", True] + (["compiled"] if fk.kernel_nb is not None else []):
+        fl.fast = mode
+        outs[mode] = fl.compute(0.2, q, qt, x)
+        if mode:
+            assert fl._fast.compiled == (mode == "compiled" or (mode is True and fk.kernel_nb is not None))
+    for mode, out in outs.items():
+        close(outs[False]["point_forces"], out["point_forces"])
+        close(outs[False]["torque"], out["torque"])
