@@ -73,3 +73,8 @@ def test_readme_quickstart_is_what_ci_runs():
     # .ci/run executes the README block's two lines verbatim (it extracts them between the markers)
     assert "quickstart:begin" in ci and "quickstart:end" in ci
     assert 'bash -c "set -euo pipefail; $install_cmd"' in ci and 'bash -c "set -euo pipefail; $test_cmd"' in ci
+
+
+def test_readme_model_reference_is_the_generated_table():
+    from kite_exudyn.params import model_reference_markdown
+    assert model_reference_markdown() in (ROOT / "README.md").read_text()
