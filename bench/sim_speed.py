@@ -32,9 +32,11 @@ TENSION_N = 61.0
 
 
 def _timed_solve(ks, duration_s: float) -> dict:
-    c0, w0 = time.process_time(), time.perf_counter()
-    ok = ks.solve(duration_s)
-    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    from kite_exudyn.assembly import exudyn_output_to
+    with exudyn_output_to(None):            # Exudyn's console warnings off: the report is all we print
+        c0, w0 = time.process_time(), time.perf_counter()
+        ok = ks.solve(duration_s)
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
     it = ks.mbs.sys["dynamicSolver"].it
     steps = max(1, it.numberOfSteps)
     sd = ks.mbs.systemData
