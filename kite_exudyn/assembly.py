@@ -216,6 +216,11 @@ def _settings(model: Model, options: BuildOptions):
     s.solution.sensors.writePeriod = 1e9
     s.timeIntegration.newton.relativeTolerance = 1e-10
     s.timeIntegration.newton.absoluteTolerance = 1e-10
+    if options.aero or options.control:
+        # flight: Newton to 1e-8 and a stricter contraction test before reusing the Jacobian; measured over
+        # 20 s against 1e-10: positions within 2e-8 m, tension within 1e-7 N, 40-50 % faster (bench/sim_speed.py)
+        s.timeIntegration.newton.relativeTolerance = 1e-8
+        s.timeIntegration.newton.modifiedNewtonContractivity = 0.05
     s.timeIntegration.newton.useModifiedNewton = True
     s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = True
     s.linearSolver.solverType = exu.LinearSolverType.EXUdense
