@@ -204,6 +204,15 @@ def test_divergence_is_reported_with_partial_results(model, tmp_path):
     _ = orig
 
 
+def test_unwritable_logs_folder_is_refused_before_the_run(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "simulate", "--duration", "100", "--logs", str(blocker / "logs")],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--logs" in r.stderr and "cannot be written" in r.stderr
+    assert r.stderr.strip().count("\n") == 0
+
+
 def test_simulate_cli_bad_input_exit_2(tmp_path):
     for args in (["--cycles", "0"], ["--trajectory", str(tmp_path / "missing.json")], ["--duration", "-1"]):
         r = subprocess.run([sys.executable, "-m", "kite_exudyn", "simulate", *args, "--logs", str(tmp_path)],
