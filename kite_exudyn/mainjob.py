@@ -40,7 +40,7 @@ def _fly(args):
     model, traj, cycles, seed, parent, stage, record, gusts, duration_s = args
     from .simulate import simulate
     res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
-                   gusts=gusts, duration_s=duration_s, show_progress=False)
+                   gusts=gusts, duration_s=duration_s, show_progress=False, progress_label=f"run:       {stage}")
     return res.summary
 
 

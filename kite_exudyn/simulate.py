@@ -207,13 +207,16 @@ def _trapz_cumulative(t: np.ndarray, p: np.ndarray, e0: float = 0.0, t0=None, p0
 def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
              gusts: bool = True, logs_dir: str | Path = "logs", record: bool = True, exaggeration: float = 1.0,
              step_s: float | None = None, parent=None, stage: str = "simulate", show_progress: bool = True,
-             trajectory_path: str | Path | None = None, interrupt_at_s: float | None = None) -> SimulationResult:
+             trajectory_path: str | Path | None = None, interrupt_at_s: float | None = None,
+             progress_label: str | None = None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control) and write the
     run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``): channels.parquet, summary.json,
     recording.rrd, model.toml and trajectory.json. ``trajectory`` is an :class:`optim.Trajectory` (None:
     hold the trim inputs). ``interrupt_at_s`` simulates a Ctrl-C at that simulated time (tests).
+    ``progress_label``: instead of a progress bar, one labelled stderr line every 10 s of wall time
+    (for flights running side by side in worker processes).
     """
     import exudyn as exu
     from .assembly import BuildOptions, build, exudyn_output_to
@@ -314,12 +317,17 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             if interrupted["flag"]:
                 state["status"], state["message"] = "interrupted", f"interrupted at t = {t:.3f} s"
                 return False
-            if show_progress:
+            if show_progress or progress_label:
                 wall = time.perf_counter() - wall0
                 if wall >= state["next_print"]:
-                    state["next_print"] = wall + 1.0
+                    state["next_print"] = wall + (10.0 if progress_label else 1.0)
                     rtf = t / max(wall, 1e-9)
                     eta = (duration_s - t) / max(rtf, 1e-9)
+                    if progress_label:
+                        sys.stderr.write(f"{progress_label}: t = {t:6.1f}/{duration_s:.0f} s, {rtf:4.2f}x real time, "
+                                         f"ETA {eta:4.0f} s\n")
+                        sys.stderr.flush()
+                        return True
                     frac = t / duration_s
                     bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
                     sys.stderr.write(f"\r[{bar}] t = {t:6.1f}/{duration_s:.0f} s  {rtf:5.2f}x real time  ETA {eta:5.0f} s")
