@@ -57,8 +57,12 @@ def main(argv=None) -> int:
     from bench import sim_speed
     r = sim_speed.run(duration_s=5.0 if quick else 20.0)
     raw["sim_speed"] = r
-    rows.append(("simulation speed (sim s / wall s)", f"full {r['full_rtf']:.2f}x", f"structure only {r['structure_rtf']:.2f}x",
-                 f"{r['full_rtf'] / r['structure_rtf']:.2f}", ">= 5x real time and >= 0.5"))
+    rows.append(("simulation speed (sim s / wall s)", f"full model {r['full']['speed']:.2f}x",
+                 f"structure only {r['structure']['speed']:.2f}x", f"{r['ratio']:.3f}", ">= 5x real time and >= 0.5"))
+    rows.append(("simulation speed (sim s / CPU s)", f"full model {r['full']['speed_cpu']:.2f}x",
+                 f"structure only {r['structure']['speed_cpu']:.2f}x",
+                 f"{r['full']['speed_cpu'] / r['structure']['speed_cpu']:.3f}",
+                 f"Newton it./step {r['full']['newton_per_step']:.2f} vs {r['structure']['newton_per_step']:.2f}"))
     from bench import planner
     p = planner.run(segments=None)
     raw["planner"] = p
