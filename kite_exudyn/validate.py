@@ -81,7 +81,6 @@ def _random_rotation(rng) -> np.ndarray:
 
 def random_state(ks, rng, near_flip: bool = False) -> KiteState:
     """A random, clamp-consistent state: wings posed and moving with the fuselage, random q and q_t."""
-    from .frames import C1
     C_af = _random_rotation(rng)
     if near_flip:                         # rotations within 1e-3 rad of 180 deg
         axis = rng.normal(size=3)
@@ -104,7 +103,6 @@ def random_state(ks, rng, near_flip: bool = False) -> KiteState:
     if ks.node_drum >= 0:
         r_com = r_f + C_af @ ks.r_com_f
         drum = (float(np.linalg.norm(r_com)) - rng.uniform(-0.5, 0.5), float(rng.normal()))
-    _ = C1
     return KiteState(r_f, C_af, v_f, omega_f, wings, drum)
 
 

@@ -137,8 +137,7 @@ def test_energy_balance_over_a_run(short_run):
     t = c["time_s"]
     work = {k: np.trapezoid(c[k], t) for k in ("p_aero_W", "p_tether_kite_W", "p_control_W")}
     dE = c["e_mech_J"][-1] - c["e_mech_J"][0]
-    largest = max(abs(v) for v in work.values()) + 0 * dE
-    largest = max(largest, abs(dE))
+    largest = max([abs(v) for v in work.values()] + [abs(dE)])
     assert abs(dE - sum(work.values())) <= 0.01 * largest, (dE, work)
 
 
@@ -188,8 +187,6 @@ def test_divergence_is_reported_with_partial_results(model, tmp_path):
         if t > 0.3:
             v[:] = np.nan
         return v
-    import kite_exudyn.simulate as S
-    orig = S.Wind.from_model if hasattr(S, "Wind") else None
     from kite_exudyn import wind as W
     real = W.Wind.from_model
     W.Wind.from_model = classmethod(lambda cls, *a, **k: W.Wind.from_function(bad_wind))
@@ -201,7 +198,6 @@ def test_divergence_is_reported_with_partial_results(model, tmp_path):
     assert "t = 0.3" in res.summary["message"] and "NaN" in res.summary["message"]
     c = read_channels(res.run_dir / "channels.parquet")
     assert 0.25 <= c["time_s"][-1] <= 0.31
-    _ = orig
 
 
 def test_unwritable_logs_folder_is_refused_before_the_run(tmp_path):
