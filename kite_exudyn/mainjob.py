@@ -89,7 +89,8 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
     Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper.
     ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests).
     """
-    from optim import PAPER_ENERGY_J, plan, write_trajectory, read_trajectory
+    from optim import read_trajectory
+    from optim.cli import plan_stage
     from .runs import new_run, provenance
 
     t_start = time.perf_counter()
@@ -116,25 +117,8 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
         log("run: [1/4] planning the pumping cycle (SCP, cvxpy) ...")
         t0 = time.perf_counter()
         stage = new_run(kind="plan", parent=parent)
-        rec = None
-        if record:
-            from .recording import PlannerRecorder
-            rec = PlannerRecorder(stage.path, stage.run_id)
-        try:
-            res = plan(model, method="scp", segments=segments, max_iterations=max_iterations,
-                       on_iteration=rec.log_iteration if rec else None)
-            traj_dict = res.to_json()
-            write_trajectory(stage.file("trajectory.json"), traj_dict)
-            if rec:
-                rec.log_final(traj_dict, PAPER_ENERGY_J)
-        finally:
-            if rec:
-                rec.close()
-        plan_summary = {"run_id": stage.run_id, "run_dir": str(stage.path), "status": res.status,
-                        "energy_J": res.energy_J, "average_power_W": res.average_power_W,
-                        "iterations": res.iterations, "max_constraint_violation": res.max_constraint_violation,
-                        "wall_s": res.wall_s, **provenance(model)}
-        stage.write_summary(plan_summary)
+        res, plan_summary = plan_stage(model, stage, method="scp", segments=segments, max_iterations=max_iterations,
+                                       record=record)
         stages["plan"] = plan_summary
         walls["plan"] = time.perf_counter() - t0
         log(f"run:       {res.status}: {res.energy_J / 1000:.2f} kJ ({res.average_power_W:.0f} W) in {walls['plan']:.1f} s")

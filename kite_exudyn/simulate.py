@@ -120,6 +120,7 @@ class _Sampler:
             self.grid[side] = (np.column_stack([xy, np.zeros(len(g))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
 
     def sample(self, t: float) -> dict:
+        from .assembly import _ep_kinematics
         from .frames import euler_from_dcm
         fl, ks = self.fl, self.ks
         out = fl.update(t)
@@ -156,10 +157,9 @@ class _Sampler:
         sc = self.scene
         sc.setdefault("fuselage_position", []).append(r_f.copy())
         sc.setdefault("C_af", []).append(A_f.copy())
+        qq = np.asarray(q)
         for side in ("right", "left"):
             j, refw = fl.i_w[side]
-            from .assembly import _ep_kinematics
-            qq = np.asarray(q)
             A_w, _ = _ep_kinematics(refw[3:] + qq[j + 3:j + 7], np.zeros(4))
             r_w = refw[:3] + qq[j:j + 3]
             X0, Phi = self.grid[side]
