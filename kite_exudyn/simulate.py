@@ -57,12 +57,14 @@ class Schedule:
     source: str
 
 
-def trim_schedule(model: Model) -> Schedule:
-    """Constant inputs that hold the point-mass kite still at the initial position (SPEC §7 trim)."""
-    from optim import PointMassModel, trim
-    tr = trim(PointMassModel.from_model(model))
+def trim_schedule(model: Model):
+    """(Schedule, FullTrim): constant inputs that hold the full kiteplane still at the initial position
+    (:func:`kite_exudyn.trim.trim_full_model`: all surfaces, deflected wings, tether, gravity)."""
+    from .trim import trim_full_model
+    tr = trim_full_model(model)
     th, T = float(tr.theta_rad), float(tr.tension_N)
-    return Schedule(lambda t: th, lambda t: T, None, f"trim theta = {math.degrees(th):.3f} deg, T = {T:.2f} N")
+    return Schedule(lambda t: th, lambda t: T, None,
+                    f"full-model trim theta = {math.degrees(th):.3f} deg, T = {T:.2f} N"), tr
 
 
 def trajectory_schedule(traj) -> Schedule:
@@ -214,7 +216,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control) and write the
     run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``): channels.parquet, summary.json,
     recording.rrd, model.toml and trajectory.json. ``trajectory`` is an :class:`optim.Trajectory` (None:
-    hold the trim inputs). ``interrupt_at_s`` simulates a Ctrl-C at that simulated time (tests).
+    start in the full model's trim state and hold its inputs). ``interrupt_at_s`` simulates a Ctrl-C at that simulated time (tests).
     ``progress_label``: instead of a progress bar, one labelled stderr line every 10 s of wall time
     (for flights running side by side in worker processes).
     """
@@ -224,7 +226,11 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     from .runs import new_run, provenance
     from .wind import Wind
 
-    sched = trajectory_schedule(trajectory) if trajectory is not None else trim_schedule(model)
+    full_trim = None
+    if trajectory is not None:
+        sched = trajectory_schedule(trajectory)
+    else:
+        sched, full_trim = trim_schedule(model)
     if cycles < 1:
         raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
     if duration_s is None:
@@ -248,8 +254,12 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     wall0 = time.perf_counter()
     wind = Wind.from_model(model, seed=seed, duration_s=duration_s + 1.0, gusts=gusts)
     T0 = sched.tension(0.0)
-    ks = build(model, BuildOptions(aero=True, control=True, wind=wind, pitch_schedule=sched.pitch,
-                                   winch_force=sched.tension, initial_tether_tension_N=T0, step_s=h))
+    if full_trim is not None:       # no trajectory: start in the full model's trim state and hold it
+        from .trim import build_at_trim
+        ks = build_at_trim(model, full_trim, duration_s=duration_s + 1.0, wind=wind, step_s=h)
+    else:
+        ks = build(model, BuildOptions(aero=True, control=True, wind=wind, pitch_schedule=sched.pitch,
+                                       winch_force=sched.tension, initial_tether_tension_N=T0, step_s=h))
     sampler = _Sampler(ks, wind, exaggeration)
     writer = ChannelWriter(run.file("channels.parquet"), metadata={"run_id": run.run_id})
     rec = None

@@ -62,12 +62,13 @@ class FullTrim:
 
 
 def _trim_system(model: Model, y: float, z: float, theta: float = 0.0, T: float = 0.0, xi=(0.0, 0.0, 0.0),
-                 duration_s: float = 10.0):
+                 duration_s: float = 10.0, wind=None):
     from .assembly import BuildOptions, build
     from .wind import Wind
     m = model.replace(initial__position_m=[0.0, float(y), float(z)], initial__roll_rad=0.0,
                       initial__pitch_rad=float(theta), initial__yaw_rad=0.0)
-    wind = Wind.from_model(m, gusts=False, duration_s=duration_s)
+    if wind is None:
+        wind = Wind.from_model(m, gusts=False, duration_s=duration_s)
     opts = BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
                         pitch_schedule=lambda t: float(theta), winch_force=lambda t: float(T),
                         initial_tether_tension_N=float(T), initial_integral=tuple(float(v) for v in xi))
@@ -205,18 +206,19 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     return tr
 
 
-def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, **options):
-    """build_at_trim(model, trim, duration_s=10, **BuildOptions fields) -> KiteSystem
+def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, wind=None, **options):
+    """build_at_trim(model, trim, duration_s=10, wind=None, **BuildOptions fields) -> KiteSystem
 
-    The full model (aero, control, tether, gravity, no gusts) in the trim state: pitch and desired pitch
-    theta, winch force T, tether stretched by T/k_t, wings deflected, aero states steady, integral xi.
+    The full model (aero, control, tether, gravity; ``wind`` default: shear, no gusts) in the trim state:
+    pitch and desired pitch theta, winch force T, tether stretched by T/k_t, wings deflected, aero states
+    steady, integral xi. (The simulator passes its gusty wind: the kite then starts from the trim.)
     ``options`` override integration fields of BuildOptions used by ``ks.solve`` (``step_s``); the assembly
     itself is fixed at build time.
     """
     import exudyn as exu
     from dataclasses import replace
     ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N,
-                      trim.integral_state, duration_s=duration_s)
+                      trim.integral_state, duration_s=duration_s, wind=wind)
     if options:
         ks.options = replace(ks.options, **options)
     ev = _Evaluator(ks)

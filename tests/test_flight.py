@@ -215,3 +215,14 @@ def test_simulate_cli_bad_input_exit_2(tmp_path):
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2, (args, r.stderr)
         assert r.stderr.strip().count("\n") == 0 and "Traceback" not in r.stderr
+
+
+def test_without_a_trajectory_the_kite_holds_the_full_model_trim(model, tmp_path):
+    """No trajectory, no gusts: the run starts in the full-model trim state and stays there."""
+    res = simulate(model, duration_s=2.0, gusts=False, logs_dir=tmp_path, record=False, show_progress=False)
+    c = res.channels
+    drift = np.hypot(c["r_y_m"] - c["r_y_m"][0], c["r_z_m"] - c["r_z_m"][0]).max()
+    assert res.status == "completed" and drift < 1e-6
+    assert c["r_y_m"][0] == pytest.approx(-800.0) and c["r_z_m"][0] == pytest.approx(400.0)
+    assert np.ptp(c["tension_N"]) < 1e-5 and c["tension_N"][0] > 61.0     # more drag than the point mass
+    assert "full-model trim" in res.summary["schedule"]
