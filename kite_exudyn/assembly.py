@@ -516,6 +516,7 @@ class FlightLoads:
                                       b.dx(xy[:, 0], xy[:, 1]), b.dy(xy[:, 0], xy[:, 1]),
                                       -1.0 if side == "left" else 1.0)
         self._key = None
+        self._memo: dict = {}
         self.out = {}
         # hot path: plain-float kernel (kite_exudyn.fastkernel, checked against the pure laws); False ->
         # the numpy reference pass below, built directly on aero/wind/control/tether
@@ -591,6 +592,11 @@ class FlightLoads:
         self.i_ode1 = mbs.GetNodeODE1Index(self.node_ode1) if self.n_ode1 else None
 
     # the single pass -----------------------------------------------------------------------------
+    def invalidate(self) -> None:
+        """Forget every cached evaluation (after changing the model of the loads, e.g. in tests)."""
+        self._key = None
+        self._memo.clear()
+
     def update(self, t: float) -> dict:
         pos = self._pos
         if pos < self._nseq and t == self._t and self._getframe(1).f_code is self._seq[pos]:
@@ -613,7 +619,17 @@ class FlightLoads:
         key = (t, q.tobytes(), qt.tobytes(), x.tobytes())
         if key != self._key:
             self._key = key
-            self.out = self.compute(t, q, qt, x)
+            # states recur: Exudyn's Jacobian perturbs every coordinate once for the ODE2 and once for the
+            # ODE1 right-hand side; a small memo of recent states serves the second visit (27 % of the
+            # evaluations of a pumping flight, 8 % faster). compute() is a pure function of (t, q, qt, x).
+            memo = self._memo
+            out = memo.get(key)
+            if out is None:
+                out = self.compute(t, q, qt, x)
+                memo[key] = out
+                if len(memo) > 400:
+                    del memo[next(iter(memo))]      # oldest first (dicts keep insertion order)
+            self.out = out
         if self._getframe(1).f_code is self._leader:
             self._pos = 0                   # the drum opens an ODE2 pass
         self._t = t

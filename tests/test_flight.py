@@ -66,10 +66,10 @@ def test_virtual_work_of_aero_loads_on_elastic_coordinates(model):
         return out
 
     fl.compute = no_aero
-    fl._key = None
+    fl.invalidate()
     Q = r_all - _residual(ks)
     fl.compute = compute
-    fl._key = None
+    fl.invalidate()
     sd = ks.mbs.systemData
     q0 = np.array(sd.GetODE2Coordinates())
     qt0 = np.array(sd.GetODE2Coordinates_t())
