@@ -99,7 +99,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
         parent.copy_input(model.source, "model.toml")
     walls, stages, status, message = {}, {}, "completed", ""
     plan_summary = fly1 = flyN = None
-    summary = {}
+    summary, figs = {}, []
 
     def write(status_now):
         rows = comparison_rows(plan_summary, fly1, flyN, cycles)
@@ -109,7 +109,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
                         "wall_s_per_stage": walls, "wall_s": time.perf_counter() - t_start,
                         "recordings": {k: str(Path(v["run_dir"]) / "recording.rrd") for k, v in stages.items()
                                        if record and (Path(v["run_dir"]) / "recording.rrd").is_file()},
-                        **provenance(model, seed)})
+                        "figures": figs, **provenance(model, seed)})
         parent.write_summary(summary)
 
     try:
@@ -153,19 +153,14 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
         log("run: [3/4] rendering the paper's figures ...")
         t0 = time.perf_counter()
         from .figures import render_run
-        figs = []
         for name, s in stages.items():
             figs += [str(p) for p in render_run(Path(s["run_dir"]), parent.path / "figures" / name)]
         walls["figures"] = time.perf_counter() - t0
-        summary["figures"] = figs
     except KeyboardInterrupt:
         status, message = "interrupted", "interrupted by the user"
     except Exception as exc:      # a stage failed: keep what finished, say what did not
         status, message = "failed", f"{type(exc).__name__}: {exc}"
-    figs = summary.get("figures", [])
     write(status)
-    summary["figures"] = figs
-    parent.write_summary(summary)
     log("run: [4/4] comparison with the paper (SPEC §10)")
     return MainJobResult(summary, parent.path)
 
