@@ -754,6 +754,18 @@ class FlightLoads:
         return rates.tolist()
 
 
+def ode2_residual(ks: KiteSystem) -> np.ndarray:
+    """Exudyn's ODE2 right-hand side (generalised forces, loads included) at the system's Initial state.
+
+    Used by tests and checks to read the engine's own load mapping (e.g. the virtual-work test).
+    """
+    import exudyn as exu
+    solver = exu.MainSolverImplicitSecondOrder()
+    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
+    solver.ComputeODE2RHS(ks.mbs)
+    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
+
+
 class exudyn_output_to(object):
     """Context manager: Exudyn's console messages are suppressed, never printed on stdout.
 

@@ -33,11 +33,8 @@ def _flying(model, **kw):
 
 
 def _residual(ks):
-    import exudyn as exu
-    solver = exu.MainSolverImplicitSecondOrder()
-    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
-    solver.ComputeODE2RHS(ks.mbs)
-    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
+    from kite_exudyn.assembly import ode2_residual
+    return ode2_residual(ks)
 
 
 def test_virtual_work_of_aero_loads_on_elastic_coordinates(model):

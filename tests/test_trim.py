@@ -39,12 +39,8 @@ def trim(model):
 
 
 def _residual(ks):
-    """Exudyn's ODE2 right-hand side at the system's current state (as tests/test_flight.py::_residual)."""
-    import exudyn as exu
-    solver = exu.MainSolverImplicitSecondOrder()
-    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
-    solver.ComputeODE2RHS(ks.mbs)
-    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
+    from kite_exudyn.assembly import ode2_residual
+    return ode2_residual(ks)
 
 
 def test_trim_residuals_vanish_and_symmetry(trim):
