@@ -1,15 +1,15 @@
 """Unsteady strip aerodynamics: Theodorsen lift via R. T. Jones' approximation, drag, sideslip (SPEC §5, §9).
 
 Entry points: :class:`AeroSurfaces` (``AeroSurfaces.from_model(model, names=None)``, then
-``surfaces.evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult``),
+``surfaces.evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f) -> AeroResult``), :func:`point_load` (one point, the law),
 :class:`AeroResult`,
 :data:`LOAD_POINT_NAMES`, :func:`jones_dimensional` (the dimensional state space),
 :func:`theodorsen_exact` (the exact Theodorsen function, for checks), :func:`jones_frequency_response`,
 :func:`wagner_jones`, :func:`quasi_steady_lift_coefficient`, :func:`effective_alpha`.
 
-Pure numpy, vectorised over N load points; no Exudyn. All vectors in global (F_a) components.
-The cost of one ``evaluate`` call is dominated by numpy's per-call overhead (~45 array
-operations) and is nearly independent of N: evaluate all points of a body (or all 10) in one call.
+No Exudyn. All vectors in global (F_a) components. The law of one load point is
+:func:`point_load`, a compiled function of plain floats (:mod:`kite_exudyn.compiled`) that the flight-load
+kernel (:mod:`kite_exudyn.loads`) and :meth:`AeroSurfaces.evaluate` both call: written once.
 
 Jones' approximation (SPEC §5) in the non-dimensional time s̄ (semichords travelled, d/ds̄ with
 s = U t / b, b = c/2 the semichord):
@@ -35,13 +35,16 @@ omega_f (alpha_mc - alpha_f).
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from .compiled import jit
+
 __all__ = [
     "LOAD_POINT_NAMES", "JONES_A", "JONES_B", "JONES_C", "JONES_D", "U_MIN_M_S",
-    "AeroSurfaces", "AeroResult", "effective_alpha", "jones_dimensional", "jones_frequency_response",
+    "AeroSurfaces", "AeroResult", "effective_alpha", "effective_alpha_law", "point_load", "points_load", "jones_dimensional", "jones_frequency_response",
     "theodorsen_exact", "wagner_jones", "quasi_steady_lift_coefficient",
 ]
 
@@ -56,6 +59,9 @@ JONES_A = np.array([[-0.3455, -0.01365], [1.0, 0.0]])
 JONES_B = np.array([1.0, 0.0])
 JONES_C = np.array([0.1081, 0.006825])
 JONES_D = 0.5
+# the same constants as plain floats, for the compiled laws
+JONES_A00, JONES_A01 = float(JONES_A[0, 0]), float(JONES_A[0, 1])
+JONES_C0, JONES_C1 = float(JONES_C[0]), float(JONES_C[1])
 
 #: Floor of the airspeed used in the time scalings b/U and U/b (m/s): keeps them finite at rest.
 U_MIN_M_S = 0.1
@@ -95,8 +101,14 @@ def quasi_steady_lift_coefficient(alpha_rad, C2):
     return C2 * np.asarray(alpha_rad, dtype=float)
 
 
+@jit
+def effective_alpha_law(alpha_rad):
+    """effective_alpha_law(alpha) -> arcsin(sin 2 alpha) / 2 for one angle (rad); see :func:`effective_alpha`."""
+    return 0.5 * math.asin(math.sin(2.0 * alpha_rad))
+
+
 def effective_alpha(alpha_rad):
-    """Angle fed to the linear lift law: alpha_e = arcsin(sin 2 alpha) / 2 (rad).
+    """Angle fed to the linear lift law: alpha_e = arcsin(sin 2 alpha) / 2 (rad), elementwise.
 
     Equal to alpha for |alpha| <= 45 deg (the paper's linear law unmodified in the flight range);
     beyond, a continuous triangle wave of period pi: alpha_e = ±pi/2 - alpha up to ±135 deg, then
@@ -104,7 +116,65 @@ def effective_alpha(alpha_rad):
     (C_L(alpha + pi) = C_L(alpha); zero lift broadside at ±90 deg and at 180 deg) with the flat
     plate's maximum at 45 deg, keeps C_L bounded by C2 pi/4 and continuous everywhere.
     """
-    return 0.5 * np.arcsin(np.sin(2.0 * np.asarray(alpha_rad, dtype=float)))
+    a = np.asarray(alpha_rad, dtype=float)
+    out = np.array([effective_alpha_law(float(v)) for v in a.ravel()]).reshape(a.shape)
+    return out if out.ndim else float(out)
+
+
+@jit
+def point_load(vq, vm, es, ec, x, area, C2, bC1, drag_a, drag_b, side, inv_b, half_rho, omega_f, u_min):
+    """point_load(vq, vm, es, ec, x, S, C2, b C1, a, b, side, 1/b, rho/2, omega_f, u_min) -> 16-tuple
+
+    The strip law of one load point (paper §III-B, Appendix; SPEC §5), written once: ``vq``/``vm`` the
+    quarter-/mid-chord velocity relative to the air, ``es``/``ec`` the unit span and chord axes (3-tuples,
+    any frame), ``x`` = (x1, x2, alpha_f) the Jones and filter states; ``side`` = side area x sideslip
+    coefficient (0 except the fuselage). Returns (force 3, state rates 3, alpha_qc, C_L, lift 3, drag 3,
+    C_D, airspeed); equations in :meth:`AeroSurfaces.evaluate`.
+    """
+    n0 = es[1] * ec[2] - es[2] * ec[1]
+    n1 = es[2] * ec[0] - es[0] * ec[2]
+    n2 = es[0] * ec[1] - es[1] * ec[0]
+    uc = ec[0] * vq[0] + ec[1] * vq[1] + ec[2] * vq[2]
+    un = n0 * vq[0] + n1 * vq[1] + n2 * vq[2]
+    mc = ec[0] * vm[0] + ec[1] * vm[1] + ec[2] * vm[2]
+    mn = n0 * vm[0] + n1 * vm[1] + n2 * vm[2]
+    alpha = math.atan2(-un, uc)
+    aq = effective_alpha_law(alpha)
+    am = effective_alpha_law(math.atan2(-mn, mc))
+    speed = math.sqrt(vq[0] * vq[0] + vq[1] * vq[1] + vq[2] * vq[2])
+    U = speed if speed > u_min else u_min
+    alpha_rate = omega_f * (am - x[2])
+    C_L = C2 * (x[0] * JONES_C0 + x[1] * JONES_C1 + JONES_D * aq) + bC1 * alpha_rate / U
+    C_D = drag_a + drag_b * C_L * C_L
+    qd = half_rho * area * speed
+    k = qd * C_L
+    l0 = (uc * n0 - un * ec[0]) * k
+    l1 = (uc * n1 - un * ec[1]) * k
+    l2 = (uc * n2 - un * ec[2]) * k
+    kd = -qd * C_D
+    d0, d1, d2 = vq[0] * kd, vq[1] * kd, vq[2] * kd
+    if side != 0.0:
+        us = es[0] * vq[0] + es[1] * vq[1] + es[2] * vq[2]
+        ks = half_rho * side * abs(us) * us
+        d0 -= ks * es[0]
+        d1 -= ks * es[1]
+        d2 -= ks * es[2]
+    rs = U * inv_b
+    return (l0 + d0, l1 + d1, l2 + d2, rs * (x[0] * JONES_A00 + x[1] * JONES_A01 + aq), rs * x[0], alpha_rate,
+            alpha, C_L, l0, l1, l2, d0, d1, d2, C_D, speed)
+
+
+@jit
+def points_load(VQ, VM, ES, EC, X, consts, half_rho, omega_f, u_min, out):
+    """:func:`point_load` for N points: rows of (N, 3) arrays and ``consts`` (N, 7) of
+    :meth:`AeroSurfaces.kernel_constants`; writes the 16 results of each point into ``out`` (N, 16)."""
+    for n in range(VQ.shape[0]):
+        r = point_load((VQ[n, 0], VQ[n, 1], VQ[n, 2]), (VM[n, 0], VM[n, 1], VM[n, 2]),
+                       (ES[n, 0], ES[n, 1], ES[n, 2]), (EC[n, 0], EC[n, 1], EC[n, 2]), (X[n, 0], X[n, 1], X[n, 2]),
+                       consts[n, 0], consts[n, 1], consts[n, 2], consts[n, 3], consts[n, 4], consts[n, 5],
+                       consts[n, 6], half_rho, omega_f, u_min)
+        for k in range(16):
+            out[n, k] = r[k]
 
 
 class AeroResult(NamedTuple):
@@ -151,12 +221,6 @@ class AeroSurfaces:
             object.__setattr__(self, f, arr)
         if not self.u_min_m_s > 0:
             raise ValueError(f"AeroSurfaces.u_min_m_s: expected a value > 0, got {self.u_min_m_s!r}")
-        # precomputed per-point products used at every call
-        object.__setattr__(self, "_bC1", self.semichord_m * self.C1)
-        object.__setattr__(self, "_side", self.side_area_m2 * self.side_drag_coefficient)
-        object.__setattr__(self, "_has_side", bool(np.any(self._side != 0.0)))
-        object.__setattr__(self, "_inv_b", 1.0 / self.semichord_m)
-        object.__setattr__(self, "_A0", JONES_A[0].copy())
 
     @property
     def n_points(self) -> int:
@@ -202,15 +266,19 @@ class AeroSurfaces:
         x[:, 2] = a
         return x
 
-    def evaluate(self, v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult:
-        """evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f, e_n=None) -> AeroResult
+    def kernel_constants(self) -> np.ndarray:
+        """(N, 7) per-point constants of :func:`point_load`: S, C2, b C1, a, b, side area x C_side, 1/b."""
+        return np.column_stack([self.area_m2, self.C2, self.semichord_m * self.C1, self.drag_a, self.drag_b,
+                                self.side_area_m2 * self.side_drag_coefficient, 1.0 / self.semichord_m])
+
+    def evaluate(self, v_qc, v_mc, e_s, e_c, x, rho, omega_f) -> AeroResult:
+        """evaluate(v_qc, v_mc, e_s, e_c, x, rho, omega_f) -> AeroResult
 
         v_qc, v_mc : (N,3) velocity of the quarter-chord / mid-chord point relative to the air (m/s)
         e_s        : (N,3) unit span axis (right-pointing ~f1 for wings, tail, fuselage; ~f3 for the fin)
         e_c        : (N,3) unit chord axis toward the leading edge (~f2); (e_s, e_c) orthonormal
         x          : (N,3) states [x1, x2, alpha_f] (Jones states, filtered alpha_mc in rad)
         rho        : air density (kg/m^3);  omega_f : alpha-rate filter bandwidth (rad/s)
-        e_n        : optional (N,3) normal e_s x e_c, if the caller has it (saves a cross product)
 
         With n = e_s x e_c: alpha = atan2(-v.n, v.e_c) in (-pi, pi] (positive with the air from
         below; equals the pitch of a kite at rest, nose into the wind). The lift law is fed
@@ -224,40 +292,13 @@ class AeroSurfaces:
             f_L = 1/2 rho S C_L |v| (e_s x v),  f_D = -1/2 rho S C_D |v| v  (v = v_qc)
             fuselage: + sideslip drag -1/2 rho S_side C_side |v_s| v_s, v_s = (v.e_s) e_s
 
-        One batched matmul projects both velocities on (e_s, e_c, n); the lift direction
-        e_s x v = (v.e_c) n - (v.n) e_c holds for an orthonormal (e_s, e_c) (as the assembly's
-        body-frame columns are).
+        The lift direction e_s x v = (v.e_c) n - (v.n) e_c holds for an orthonormal (e_s, e_c) (as the
+        assembly's body-frame columns are). Each point is evaluated by :func:`point_load`, the one
+        implementation of the law (the flight-load kernel calls it too).
         """
-        e_s = np.asarray(e_s, dtype=float)
-        e_c = np.asarray(e_c, dtype=float)
-        if e_n is None:
-            a, b = e_s.T, e_c.T
-            e_n = np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                            a[0] * b[1] - a[1] * b[0])).T
-        x = np.asarray(x, dtype=float)
-        v_qc = np.asarray(v_qc, dtype=float)
-        Bm = np.array((e_s, e_c, e_n))                                   # (3,N,3)
-        Bm = Bm.transpose(1, 0, 2)                                        # (N,3,3) rows e_s, e_c, n
-        u = Bm @ np.array((v_qc, v_mc), dtype=float).transpose(1, 2, 0)   # (N,3,2) local components
-        alpha = np.arctan2(-u[:, 2], u[:, 1])                             # (N,2): quarter, mid chord
-        ae = np.arcsin(np.sin(alpha * 2.0)) * 0.5                         # effective_alpha
-        aq = ae[:, 0]
-        speed = np.sqrt(np.einsum("ij,ij->i", v_qc, v_qc))
-        U = np.maximum(speed, self.u_min_m_s)
-        alpha_rate = omega_f * (ae[:, 1] - x[:, 2])
-        x12 = x[:, :2]
-        C_L = self.C2 * (x12 @ JONES_C + 0.5 * aq) + self._bC1 * alpha_rate / U
-        C_D = self.drag_a + self.drag_b * C_L * C_L
-        q = (0.5 * rho) * self.area_m2 * speed                            # 1/2 rho S |v|
-        # e_s x v = u_c n - u_n e_c for the orthonormal frame
-        lift = (u[:, 1, :1] * e_n - u[:, 2, :1] * e_c) * (q * C_L)[:, None]
-        drag = v_qc * (-q * C_D)[:, None]
-        if self._has_side:
-            us = u[:, 0, 0]
-            drag -= ((0.5 * rho) * self._side * np.abs(us) * us)[:, None] * e_s
-        rates = np.empty_like(x)
-        rs = U * self._inv_b                                              # U/b (1/s)
-        rates[:, 0] = rs * (x12 @ self._A0 + aq)
-        rates[:, 1] = rs * x[:, 0]
-        rates[:, 2] = alpha_rate
-        return AeroResult(lift + drag, rates, alpha[:, 0], C_L, lift, drag, C_D, speed)
+        arrays = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (self.n_points, 3)))
+                  for a in (v_qc, v_mc, e_s, e_c, x)]
+        out = np.empty((self.n_points, 16))
+        points_load(*arrays, self.kernel_constants(), 0.5 * float(rho), float(omega_f), float(self.u_min_m_s), out)
+        return AeroResult(out[:, 0:3], out[:, 3:6], out[:, 6], out[:, 7], out[:, 8:11], out[:, 11:14], out[:, 14],
+                          out[:, 15])

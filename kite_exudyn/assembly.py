@@ -1,7 +1,12 @@
-"""The Exudyn assembly of the kiteplane: the only module that talks to Exudyn.
+"""The Exudyn assembly of the kiteplane: builds the multibody system and names every item.
 
 Entry points: :func:`build` (model + :class:`BuildOptions`) -> :class:`KiteSystem`, the handle that
-names every node, marker, object, load and sensor; :meth:`KiteSystem.solve`.
+names every node, marker, object and load; :meth:`KiteSystem.solve`. This module creates every Exudyn item;
+the state-dependent flight loads are evaluated by :mod:`kite_exudyn.loads` (``ks.flight``), which writes
+them into the plain load items made here, once per Newton residual. Those two modules and the run
+drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.simulate`) are the ones that
+talk to Exudyn; the laws (:mod:`aero`, :mod:`wind`, :mod:`tether`, :mod:`control`, :mod:`plate`,
+:mod:`energy`) never do.
 
 Skeleton (Exudyn's own): SystemContainer -> add items -> Assemble -> simulation settings -> solve.
 
@@ -15,9 +20,14 @@ Skeleton (Exudyn's own): SystemContainer -> add items -> Assemble -> simulation 
 - Gravity: ``LoadMassProportional`` on the rigid fuselage; on each wing one ``LoadForceVector(m_w g)``
   at a ``MarkerSuperElementPosition`` over the mass nodes weighted by mass fraction (the deformed centre
   of mass: exactly conservative, EXUDYN_NOTES).
-- Tether (SPEC §5): drum coordinate s on a 1-coordinate ``NodeGenericODE2`` (mass m_t); the tension
-  f = max(0, k_t (|r| - s) + c_t d/dt(|r| - s)) pulls the kiteplane's centre of mass toward the winch and the
-  drum with m_t s'' = f - T_w(t). The centre of mass used is the undeformed kite's, a fuselage-fixed point.
+- Tether (SPEC §5): drum coordinate s on a 1-coordinate ``NodeGenericODE2`` whose ``ObjectGenericODE2`` has the
+  mass m_t and the force f - T_w(t) in its ``forceVector``; the tension f = max(0, k_t (|r| - s) + c_t
+  d/dt(|r| - s)) pulls the kiteplane's centre of mass toward the winch (a ``LoadForceVector`` on a fuselage
+  marker at the undeformed kite's centre of mass).
+- Flight loads (with aero, control or tether): plain ``LoadForceVector`` items at the six wing quarter-chord
+  mesh nodes, a force and a torque at the fuselage centre, the tether pull; a ``NodeGenericODE1`` with an
+  ``ObjectGenericODE1`` (``rhsVector``) for the 30 aerodynamic and 3 controller-integral states. Their values
+  come from :class:`kite_exudyn.loads.FlightLoads`.
 
 Geometry in F_f (f1 right span, f2 nose, f3 up): right wing root frame F_r at the root/trailing-edge
 corner (R, y_le - c, 0) with axes (f1, f2, f3); left wing frame F_l at the root/leading-edge corner
@@ -43,9 +53,11 @@ WING_SIDES = ("right", "left")
 class BuildOptions:
     """What to include in the assembly and how to integrate it.
 
-    gravity, tether: include those loads. winch_force: T_w(t) in N (default: constant ``None`` = the
-    static stretch of the initial state is zero and T_w = 0). step_s/spectral_radius: default from the
-    model's ``simulation`` table. drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view.
+    gravity, tether: include those loads. ``schedule``: a :class:`kite_exudyn.schedule.Schedule` (desired
+    attitude of the DCM PID and winch force T_w over time); instead, the callables ``pitch_schedule``
+    theta_d(t) (rad) and ``winch_force`` T_w(t) (N) are accepted (evaluated in Python every residual: slower);
+    neither: zero pitch and T_w = 0. step_s/spectral_radius: default from the model's ``simulation`` table.
+    drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view.
     """
 
     gravity: bool = True
@@ -60,8 +72,14 @@ class BuildOptions:
     aero: bool = False
     control: bool = False
     wind: object = None                                  # kite_exudyn.wind.Wind (required with aero)
-    pitch_schedule: Callable[[float], float] | None = None   # desired pitch theta_d(t) (rad); default 0
+    schedule: object = None                              # kite_exudyn.schedule.Schedule: desired attitude, winch force
+    pitch_schedule: Callable[[float], float] | None = None   # or callables: desired pitch theta_d(t) (rad) ...
     initial_integral: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def flight(self) -> bool:
+        """Whether the system carries state-dependent loads (aerodynamics, control or tether)."""
+        return self.aero or self.control or self.tether
 
 
 def fuselage_inertia(mass_kg: float, radius_m: float, length_m: float) -> np.ndarray:
@@ -96,6 +114,8 @@ class WingBody:
     tip_le_node: int                 # leading-edge wing tip (wingtip deflection w(c, l) for the right wing)
     grid_nodes: np.ndarray           # (gs, gc) drawing grid
     grid_triangles: np.ndarray       # (T, 3) into grid_nodes.ravel()
+    span_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))   # wing frame, ~f1
+    chord_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))  # wing frame, to the LE
     node_ref: int = -1               # Exudyn rigid reference node (NodeRigidBodyEP)
     node_modal: int = -1             # Exudyn NodeGenericODE2 of the 9 modal coordinates
     obj: int = -1                    # ObjectFFRFreducedOrder
@@ -154,9 +174,12 @@ class KiteSystem:
     wings: dict[str, WingBody]
     node_drum: int = -1
     obj_drum: int = -1
-    load_tether: int = -1
     load_gravity_fuselage: int = -1
-    extra: dict = field(default_factory=dict)   # items added by later stages (aero, control), by name
+    obj_flight_loads: int = -1       # ObjectGenericODE2 whose forceVector carries the flight loads' generalised forces
+    node_ode1: int = -1              # aerodynamic and controller-integral states
+    obj_ode1: int = -1
+    flight: "FlightLoads | None" = None   # the flight-load evaluator (kite_exudyn.loads), if any
+    frozen_wing_connectors: list = field(default_factory=list)
 
     # -- state access (used by energies, channels and tests) --------------------------------
     def fuselage_state(self):
@@ -200,6 +223,8 @@ class KiteSystem:
         s.timeIntegration.startTime = start_time_s
         s.timeIntegration.endTime = end_time_s
         s.timeIntegration.numberOfSteps = max(1, int(round((end_time_s - start_time_s) / h)))
+        if self.flight is not None:          # the loads at the start state (initial accelerations)
+            self.flight.apply(start_time_s, exu.ConfigurationType.Initial)
         return bool(self.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha))
 
 
@@ -216,13 +241,14 @@ def _settings(model: Model, options: BuildOptions):
     s.solution.sensors.writePeriod = 1e9
     s.timeIntegration.newton.relativeTolerance = 1e-10
     s.timeIntegration.newton.absoluteTolerance = 1e-10
-    if options.aero or options.control:
+    if options.flight:
         # flight: Newton to 1e-8 and a stricter contraction test before reusing the Jacobian; measured over
         # 20 s against 1e-10: positions within 2e-8 m, tension within 1e-7 N, 40-50 % faster (bench/sim_speed.py)
         s.timeIntegration.newton.relativeTolerance = 1e-8
         s.timeIntegration.newton.modifiedNewtonContractivity = 0.05
     s.timeIntegration.newton.useModifiedNewton = True
-    s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = True
+    # loads' Jacobian from the kernel (kite_exudyn.loads); structure Jacobians per object
+    s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = False
     s.linearSolver.solverType = exu.LinearSolverType.EXUdense
     return s
 
@@ -258,6 +284,10 @@ def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, 
     wb = WingBody(side, C_fw, r_fw_f, pm, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris,
                   node_ref=int(items["nRigidBody"]), node_modal=int(items["nGenericODE2"]),
                   obj=int(items["oFFRFreducedOrder"]))
+    # undeformed span axis (pointing to the right, ~f1) and chord axis (toward the leading edge, ~f2) in
+    # wing-frame components: the right frame has the axes of F_f, the left one is turned 180 deg about f3
+    sgn = 1.0 if side == "right" else -1.0
+    wb.span_axis, wb.chord_axis = np.array([sgn, 0.0, 0.0]), np.array([0.0, sgn, 0.0])
     wb.marker_root = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=wb.node_ref, name=f"wing_{side}_root"))
     wb.marker_com = mbs.AddMarker(eii.MarkerSuperElementPosition(
         bodyNumber=wb.obj, meshNodeNumbers=[int(i) for i in mass_nodes],
@@ -327,53 +357,65 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
                                                               name=f"gravity_wing_{wb.side}"))
     if options.tether:
         _add_tether(ks, r_fa + C_af @ r_com_f, v_a + np.cross(omega_a, C_af @ r_com_f))
-    if options.aero or options.control:
-        FlightLoads(ks).install()
+    if options.flight:
+        _add_flight_items(ks)
     mbs.Assemble()
-    if "flight" in ks.extra:
-        ks.extra["flight"].bind()
+    if options.flight:
+        from .loads import FlightLoads
+        schedule = options.schedule
+        if schedule is None and (options.pitch_schedule is not None or options.winch_force is not None):
+            schedule = (options.pitch_schedule, options.winch_force)
+        ks.flight = FlightLoads(ks, wind=options.wind, schedule=schedule, aero=options.aero,
+                                control=options.control, tether=options.tether)
+        ks.flight.install()
     return ks
 
 
 def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray) -> None:
-    """Lumped-mass tether (SPEC §5): drum node + ObjectGenericODE2 + the pull on the kite c.o.m."""
-    import exudyn as exu
+    """Lumped-mass tether (SPEC §5): drum node and its object (mass m_t, force f - T_w set by the flight
+    loads), and the tether pull on the kite's centre of mass (a plain load, set by the flight loads)."""
     import exudyn.itemInterface as eii
     mbs, tp = ks.mbs, ks.model.tether
-    O = exu.OutputVariableType
     dist = float(np.linalg.norm(r_com_a))
     e0 = ks.options.initial_tether_tension_N / tp.stiffness_N_m
     rate0 = float(r_com_a @ v_com_a) / dist
     ks.node_drum = int(mbs.AddNode(eii.NodeGenericODE2(numberOfODE2Coordinates=1, referenceCoordinates=[0.0],
                                                        initialCoordinates=[dist - e0], initialCoordinates_t=[rate0],
                                                        name="drum")))
-    winch = ks.options.winch_force or (lambda t: 0.0)
-    m_com, n_drum = ks.marker_kite_com, ks.node_drum
-    k, c = tp.stiffness_N_m, tp.damping_N_s_m
+    ks.obj_drum = int(mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=[ks.node_drum], massMatrix=[[tp.mass_kg]],
+                                                          stiffnessMatrix=[[0.0]], dampingMatrix=[[0.0]],
+                                                          name="drum")))
 
-    def tension(q_s, q_st):
-        r = np.asarray(mbs.GetMarkerOutput(m_com, O.Position))
-        v = np.asarray(mbs.GetMarkerOutput(m_com, O.Velocity))
-        d = float(np.sqrt(r @ r))
-        e, edot = d - q_s, float(r @ v) / d - q_st
-        return max(0.0, k * e + c * edot), r / d
 
-    def drum_force(mbs_, t, itemIndex, q, q_t):
-        f, _ = tension(q[0], q_t[0])
-        return [f - winch(t)]
-
-    def kite_force(mbs_, t, load):
-        s = mbs.GetNodeOutput(n_drum, O.Coordinates)
-        st = mbs.GetNodeOutput(n_drum, O.Coordinates_t)
-        f, u = tension(float(np.ravel(s)[0]), float(np.ravel(st)[0]))
-        return list(-f * u)
-
-    ks.obj_drum = mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=[n_drum], massMatrix=[[tp.mass_kg]],
-                                                      stiffnessMatrix=[[0.0]], dampingMatrix=[[0.0]],
-                                                      forceUserFunction=drum_force, name="drum"))
-    ks.load_tether = mbs.AddLoad(eii.LoadForceVector(markerNumber=m_com, loadVector=[0, 0, 0],
-                                                     loadVectorUserFunction=kite_force, name="tether"))
-    ks.extra["tether_tension"] = tension
+def _add_flight_items(ks: KiteSystem) -> None:
+    """The items the flight loads write into (:mod:`kite_exudyn.loads`): one ``ObjectGenericODE2`` on the
+    fuselage node, both wings' reference and modal nodes (and the drum) with no mass or stiffness, whose
+    ``forceVector`` carries the generalised forces of every flight load; and the ODE1 states (30 Jones and
+    filter states, 3 controller integrals) with their ``ObjectGenericODE1``."""
+    import exudyn.itemInterface as eii
+    mbs, o = ks.mbs, ks.options
+    n_ode1 = (30 if o.aero else 0) + (3 if o.control else 0)
+    if n_ode1:
+        from .aero import AeroSurfaces
+        x0 = np.zeros(n_ode1)
+        if o.aero:
+            x0[:30] = AeroSurfaces.from_model(ks.model).initial_state(0.0).ravel()
+        if o.control:
+            x0[n_ode1 - 3:] = o.initial_integral
+        ks.node_ode1 = int(mbs.AddNode(eii.NodeGenericODE1(numberOfODE1Coordinates=n_ode1,
+                                                           referenceCoordinates=[0.0] * n_ode1,
+                                                           initialCoordinates=list(x0), name="aero_control_states")))
+        ks.obj_ode1 = int(mbs.AddObject(eii.ObjectGenericODE1(nodeNumbers=[ks.node_ode1],
+                                                              systemMatrix=np.zeros((n_ode1, n_ode1)),
+                                                              rhsVector=[0.0] * n_ode1, name="aero_control_rhs")))
+    nodes = [ks.node_fuselage]
+    for side in ("right", "left"):
+        nodes += [ks.wings[side].node_ref, ks.wings[side].node_modal]
+    if o.tether:
+        nodes.append(ks.node_drum)
+    n = 7 + 2 * (7 + ks.wings["right"].plate.basis.size) + (1 if o.tether else 0)
+    ks.obj_flight_loads = int(mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=nodes, forceVector=[0.0] * n,
+                                                                  name="flight_loads")))
 
 
 # -- states and the engine's own energies (validation) ------------------------------------------
@@ -437,321 +479,14 @@ def engine_energies(ks: KiteSystem) -> dict[str, float]:
         out[f"wing_{side}_strain"] = 0.5 * q @ K @ q
         out[f"wing_{side}_gravity"] = wb.plate.mass_kg * g * np.asarray(mbs.GetMarkerOutput(wb.marker_com, O.Position))[2]
     if ks.node_drum >= 0:
+        from .tether import stretch, tether_energy
         r, _ = ks.kite_com_state()
         s, st = ks.drum_state()
-        e = float(np.linalg.norm(r)) - s
-        out["tether_strain"] = 0.5 * ks.model.tether.stiffness_N_m * e * e if e > 0 else 0.0
+        out["tether_strain"] = tether_energy(stretch(r, s), 0.0, st, ks.model.tether).strain_J
         M_drum = float(np.asarray(mbs.GetObjectParameter(ks.obj_drum, "massMatrix").Convert2DenseMatrix()).reshape(-1)[0])
         out["tether_kinetic"] = 0.5 * M_drum * st * st
     out["total"] = sum(out.values())
     return out
-
-
-# -- aerodynamics, wind and attitude control (issues 3, 4) ----------------------------------------
-
-def _skew(a) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def _ep_kinematics(ep, ep_t):
-    """Rotation matrix (body -> ground) and local angular velocity from Euler parameters (Exudyn's)."""
-    e0, e1, e2, e3 = ep
-    A = np.array([[e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, 2 * (e1 * e2 - e0 * e3), 2 * (e1 * e3 + e0 * e2)],
-                  [2 * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3, 2 * (e2 * e3 - e0 * e1)],
-                  [2 * (e1 * e3 - e0 * e2), 2 * (e2 * e3 + e0 * e1), e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3]])
-    G = np.array([[-e1, e0, e3, -e2], [-e2, -e3, e0, e1], [-e3, e2, -e1, e0]])
-    return A, 2.0 * (G @ ep_t)
-
-
-class FlightLoads:
-    """All state-dependent loads of the flying kiteplane, computed in ONE vectorised pass per state.
-
-    Every Exudyn user function (6 wing point loads, fuselage force and torque, tether force, drum force,
-    the ODE1 right-hand side of the 30 aerodynamic + 3 controller-integral states) calls :meth:`update`,
-    which reads the system's current coordinate vectors (3 calls), returns at once if the state and time
-    are those of the last evaluation, and otherwise evaluates the pure laws (:mod:`aero`, :mod:`wind`,
-    :mod:`control`, :mod:`tether`) for all load points together. So solver iterations, Jacobian
-    perturbations and every user function see one consistent state, and the Python work per evaluation
-    is one pass, not one per load.
-
-    Load points (SPEC §5): 3 per wing at the quarter chord of the *deformed* wing (the RR shape functions
-    give position, velocity and the local span/chord axes including elastic slope and twist), the two
-    horizontal-tail halves at mid-span, the fin at mid-span, the fuselage's aerodynamic centre.
-    """
-
-    def __init__(self, ks: KiteSystem):
-        from .aero import LOAD_POINT_NAMES, AeroSurfaces
-        from .control import DcmPid
-        self.ks = ks
-        m = ks.model
-        o = ks.options
-        if o.aero and o.wind is None:
-            raise ValueError("BuildOptions.wind: required when aero=True (a kite_exudyn.wind.Wind)")
-        self.names = LOAD_POINT_NAMES
-        self.surfaces = AeroSurfaces.from_model(m)
-        self.rho = m.environment.air_density_kg_m3
-        self.omega_filter = m.aerodynamics.alpha_rate_filter_rad_s
-        self.pid = DcmPid.from_model(m)
-        self.pitch = o.pitch_schedule or (lambda t: 0.0)
-        self.winch = o.winch_force or (lambda t: 0.0)
-        self.n_aero = 30 if o.aero else 0
-        self.twist = m.aerodynamics.elastic_twist_in_alpha
-        self.n_ode1 = self.n_aero + (3 if o.control else 0)
-        # body-fixed points of the tail and fuselage, in F_f: quarter chord (load) and mid chord
-        R, hs, vs, f = m.fuselage.radius_m, m.horizontal_stabiliser, m.vertical_stabiliser, m.fuselage
-        y_h, y_v = hs.quarter_chord_position_m, vs.quarter_chord_position_m
-        self.body_qc = np.array([[R + hs.span_m / 2, y_h, 0.0], [-(R + hs.span_m / 2), y_h, 0.0],
-                                 [0.0, y_v, R + vs.span_m / 2], [0.0, f.aero_centre_position_m, 0.0]])
-        chords = np.array([hs.chord_m, hs.chord_m, vs.chord_m, f.length_m])
-        self.body_mc = self.body_qc - np.outer(chords / 4, [0.0, 1.0, 0.0])
-        # span / chord axes in F_f: tail and fuselage span ~f1, fin span ~f3; chord toward the nose f2
-        self.body_es = np.array([[1.0, 0, 0], [1.0, 0, 0], [0, 0, 1.0], [1.0, 0, 0]])
-        self.body_ec = np.tile([0.0, 1.0, 0.0], (4, 1))
-        self.wing_tables = {}
-        for side, wb in ks.wings.items():
-            pts = np.concatenate([wb.load_nodes, wb.midchord_nodes])
-            xy = wb.mesh_xy[pts]
-            b = wb.plate.basis
-            self.wing_tables[side] = (np.column_stack([xy, np.zeros(len(pts))]), b.values(xy[:, 0], xy[:, 1]),
-                                      b.dx(xy[:, 0], xy[:, 1]), b.dy(xy[:, 0], xy[:, 1]),
-                                      -1.0 if side == "left" else 1.0)
-        self._key = None
-        self._memo: dict = {}
-        self.out = {}
-        # hot path: plain-float kernel (kite_exudyn.fastkernel, checked against the pure laws); False ->
-        # the numpy reference pass below, built directly on aero/wind/control/tether
-        self.fast = True
-        self._fast = None
-        self.verify_cache = False       # True: every cache hit is re-checked against the full state
-        # One ODE2 pass of Exudyn calls the drum's forceUserFunction (objects first), then the loads in
-        # index order: tether, 6 wing points, body force, torque. After a full state check made by the
-        # drum, exactly that sequence (same t) reuses the result without reading the state again; any
-        # other caller or order does the full check.
-        self._t = None
-        self._pos = 0
-        self._seq = ()
-        self._leader = None
-        if ks.node_drum >= 0:
-            self._leader = FlightLoads._uf_drum.__code__
-            seq = [FlightLoads._uf_tether.__code__]
-            if o.aero:
-                seq += [self._uf_point(0).__code__] * 6 + [FlightLoads._uf_body_force.__code__]
-            self._seq = tuple(seq + [FlightLoads._uf_body_torque.__code__])
-        self._nseq = len(self._seq)
-        import sys
-        self._getframe = sys._getframe
-        self._sd = None
-        self._x0 = np.zeros(0)
-
-    # installation --------------------------------------------------------------------------------
-    def install(self) -> None:
-        import exudyn.itemInterface as eii
-        ks, mbs = self.ks, self.ks.mbs
-        ks.extra["flight"] = self
-        if self.n_ode1:
-            x0 = np.zeros(self.n_ode1)
-            if self.n_aero:
-                x0[:30] = self.surfaces.initial_state(0.0).ravel()
-            if ks.options.control:
-                x0[self.n_aero:] = ks.options.initial_integral
-            self.node_ode1 = int(mbs.AddNode(eii.NodeGenericODE1(numberOfODE1Coordinates=self.n_ode1,
-                                                                 referenceCoordinates=[0.0] * self.n_ode1,
-                                                                 initialCoordinates=list(x0), name="aero_control_states")))
-            mbs.AddObject(eii.ObjectGenericODE1(nodeNumbers=[self.node_ode1],
-                                                systemMatrix=np.zeros((self.n_ode1, self.n_ode1)),
-                                                rhsVector=[0.0] * self.n_ode1, rhsUserFunction=self._uf_ode1,
-                                                name="aero_control_rhs"))
-        if ks.options.aero:
-            self.wing_load_markers = {}
-            for side, wb in ks.wings.items():
-                for k, node in enumerate(wb.load_nodes):
-                    mk = mbs.AddMarker(eii.MarkerSuperElementPosition(bodyNumber=wb.obj, meshNodeNumbers=[int(node)],
-                                                                      weightingFactors=[1.0], name=f"aero_{side}_{k}"))
-                    idx = (0 if side == "right" else 3) + k
-                    mbs.AddLoad(eii.LoadForceVector(markerNumber=mk, loadVector=[0, 0, 0],
-                                                    loadVectorUserFunction=self._uf_point(idx),
-                                                    name=f"aero_{self.names[idx]}"))
-            mbs.AddLoad(eii.LoadForceVector(markerNumber=ks.marker_fuselage, loadVector=[0, 0, 0],
-                                            loadVectorUserFunction=self._uf_body_force, name="aero_body_force"))
-        mbs.AddLoad(eii.LoadTorqueVector(markerNumber=ks.marker_fuselage, loadVector=[0, 0, 0],
-                                         loadVectorUserFunction=self._uf_body_torque, name="aero_control_torque"))
-        if ks.node_drum >= 0:      # route the tether through the same single pass
-            mbs.SetLoadParameter(ks.load_tether, "loadVectorUserFunction", self._uf_tether)
-            mbs.SetObjectParameter(ks.obj_drum, "forceUserFunction", self._uf_drum)
-
-    def bind(self) -> None:
-        """After Assemble: coordinate indices and reference values for reading states from vectors."""
-        ks, mbs = self.ks, self.ks.mbs
-        def rigid(n):
-            return mbs.GetNodeODE2Index(n), np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)
-        self.i_f, self.ref_f = rigid(ks.node_fuselage)
-        self.i_w = {s: rigid(wb.node_ref) for s, wb in ks.wings.items()}
-        self.i_q = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
-        self.N = ks.wings["right"].plate.basis.size
-        self.i_drum = mbs.GetNodeODE2Index(ks.node_drum) if ks.node_drum >= 0 else None
-        self.i_ode1 = mbs.GetNodeODE1Index(self.node_ode1) if self.n_ode1 else None
-
-    # the single pass -----------------------------------------------------------------------------
-    def invalidate(self) -> None:
-        """Forget every cached evaluation (after changing the model of the loads, e.g. in tests)."""
-        self._key = None
-        self._memo.clear()
-
-    def update(self, t: float) -> dict:
-        pos = self._pos
-        if pos < self._nseq and t == self._t and self._getframe(1).f_code is self._seq[pos]:
-            self._pos = pos + 1             # next load of the ODE2 pass the drum opened: same state
-            if not self.verify_cache:
-                return self.out
-            sd = self.ks.mbs.systemData
-            x = sd.GetODE1Coordinates() if self.n_ode1 else np.zeros(0)
-            key = (t, sd.GetODE2Coordinates().tobytes(), sd.GetODE2Coordinates_t().tobytes(), x.tobytes())
-            if key != self._key:
-                raise AssertionError(f"FlightLoads cache: state changed inside an ODE2 pass (t = {t!r})")
-            return self.out
-        self._pos = self._nseq              # close the pass
-        sd = self._sd
-        if sd is None:
-            sd = self._sd = self.ks.mbs.systemData
-        q = sd.GetODE2Coordinates()
-        qt = sd.GetODE2Coordinates_t()
-        x = sd.GetODE1Coordinates() if self.n_ode1 else self._x0
-        key = (t, q.tobytes(), qt.tobytes(), x.tobytes())
-        if key != self._key:
-            self._key = key
-            # states recur: Exudyn's Jacobian perturbs every coordinate once for the ODE2 and once for the
-            # ODE1 right-hand side; a small memo of recent states serves the second visit (27 % of the
-            # evaluations of a pumping flight, 8 % faster). compute() is a pure function of (t, q, qt, x).
-            memo = self._memo
-            out = memo.get(key)
-            if out is None:
-                out = self.compute(t, q, qt, x)
-                memo[key] = out
-                if len(memo) > 400:
-                    del memo[next(iter(memo))]      # oldest first (dicts keep insertion order)
-            self.out = out
-        if self._getframe(1).f_code is self._leader:
-            self._pos = 0                   # the drum opens an ODE2 pass
-        self._t = t
-        return self.out
-
-    def compute(self, t: float, q, qt, x) -> dict:
-        """Evaluate every load and rate at coordinates (q, q_t, x) and time t.
-
-        ``self.fast``: True (default) -> :class:`kite_exudyn.fastkernel.FastFlight`, same numbers (numba-compiled
-        if numba is importable, else plain Python floats); "python" / "compiled" -> that variant; False -> the
-        numpy reference pass below on the pure-law modules.
-        """
-        if self.fast:
-            k = self._fast
-            if k is None or k.twist != bool(self.twist) or self.fast != k.mode:   # after bind / a switch
-                from .fastkernel import FastFlight
-                k = self._fast = FastFlight(self, compiled={"python": False, "compiled": True}.get(self.fast))
-                k.mode = self.fast
-            return k.compute(t, q, qt, x)
-        o = self.ks.options
-        i, ref = self.i_f, self.ref_f
-        r_f = ref[:3] + q[i:i + 3]
-        A_f, w_f = _ep_kinematics(ref[3:] + q[i + 3:i + 7], qt[i + 3:i + 7])
-        v_f = qt[i:i + 3]
-        out = {"r_f": r_f, "A_f": A_f, "v_f": v_f, "omega_f": w_f}
-        torque = np.zeros(3)
-        if self.n_aero:
-            P_qc, V_qc, V_mc, E_s, E_c = [], [], [], [], []
-            for side in ("right", "left"):
-                j, refw = self.i_w[side]
-                A_w, w_w = _ep_kinematics(refw[3:] + q[j + 3:j + 7], qt[j + 3:j + 7])
-                r_w, v_w = refw[:3] + q[j:j + 3], qt[j:j + 3]
-                k = self.i_q[side]
-                qe, qe_t = q[k:k + self.N], qt[k:k + self.N]
-                X0, Phi, Phx, Phy, sgn = self.wing_tables[side]
-                u = X0.copy()
-                u[:, 2] = Phi @ qe
-                du = u @ _skew(w_w).T          # omega x u, row-wise
-                du[:, 2] += Phi @ qe_t
-                p = r_w + u @ A_w.T
-                v = v_w + du @ A_w.T
-                es = np.zeros((3, 3))
-                es[:, 0] = 1.0
-                es[:, 2] = Phx[:3] @ qe         # bending slope tilts the span axis
-                es /= np.sqrt(1.0 + es[:, 2] ** 2)[:, None]
-                ec = np.zeros((3, 3))
-                ec[:, 1] = 1.0
-                if self.twist:                  # optional: elastic twist rotates the chord (divergent, see model file)
-                    ec[:, 2] = Phy[:3] @ qe
-                    ec -= np.einsum("ij,ij->i", ec, es)[:, None] * es
-                    ec /= np.sqrt(np.einsum("ij,ij->i", ec, ec))[:, None]
-                P_qc.append(p[:3]); V_qc.append(v[:3]); V_mc.append(v[3:])
-                E_s.append(sgn * (es @ A_w.T)); E_c.append(sgn * (ec @ A_w.T))
-            Pb = r_f + self.body_qc @ A_f.T
-            W = _skew(w_f).T
-            V_qc.append(v_f + (self.body_qc @ W) @ A_f.T)
-            V_mc.append(v_f + (self.body_mc @ W) @ A_f.T)
-            P_qc.append(Pb)
-            E_s.append(self.body_es @ A_f.T); E_c.append(self.body_ec @ A_f.T)
-            P = np.vstack(P_qc)
-            # the wind at the quarter chord is used at the mid chord too (same station, < 0.2 m apart)
-            wind_qc = o.wind.velocity(t, P)
-            res = self.surfaces.evaluate(np.vstack(V_qc) - wind_qc, np.vstack(V_mc) - wind_qc,
-                                         np.vstack(E_s), np.vstack(E_c), x[:30].reshape(10, 3),
-                                         self.rho, self.omega_filter)
-            F = res.force_N
-            out.update(points=P, aero=res, wind_points=wind_qc, point_forces=F, point_velocities=np.vstack(V_qc))
-            out["body_force"] = F[6:].sum(axis=0)
-            arm, Fb = P[6:] - r_f, F[6:]
-            torque = np.array([(arm[:, 1] * Fb[:, 2] - arm[:, 2] * Fb[:, 1]).sum(),
-                               (arm[:, 2] * Fb[:, 0] - arm[:, 0] * Fb[:, 2]).sum(),
-                               (arm[:, 0] * Fb[:, 1] - arm[:, 1] * Fb[:, 0]).sum()])
-            out["aero_torque"] = torque
-        if o.control:
-            from .control import desired_dcm
-            theta_d = float(self.pitch(t))
-            C_da = desired_dcm(theta_d)
-            tau_f, xi_t = self.pid.torque_and_rate(A_f.T, C_da, w_f, x[self.n_aero:self.n_aero + 3])
-            out.update(tau_f=tau_f, xi_t=xi_t, theta_d=theta_d)
-            torque = torque + A_f @ tau_f
-        out["torque"] = torque
-        if self.i_drum is not None:
-            rc = self.ks.r_com_f
-            r = r_f + A_f @ rc
-            vv = v_f + A_f @ (_skew(w_f) @ rc)
-            s, st = q[self.i_drum], qt[self.i_drum]
-            d = float(np.sqrt(r @ r))
-            e = d - s
-            edot = float(r @ vv) / d - st
-            tp = self.ks.model.tether
-            f = max(0.0, tp.stiffness_N_m * e + tp.damping_N_s_m * edot)
-            Tw = float(self.winch(t))
-            out.update(tension=f, tether_force=-f / d * r, drum_force=f - Tw, winch_force=Tw, stretch=e,
-                       stretch_rate=edot, s=s, s_t=st, r_com=r, v_com=vv)
-        return out
-
-    # thin Exudyn adapters --------------------------------------------------------------------------
-    def _uf_point(self, idx: int):
-        def uf(mbs, t, load):
-            return self.update(t)["point_forces"][idx].tolist()
-        return uf
-
-    def _uf_body_force(self, mbs, t, load):
-        return self.update(t)["body_force"].tolist()
-
-    def _uf_body_torque(self, mbs, t, load):
-        return self.update(t)["torque"].tolist()
-
-    def _uf_tether(self, mbs, t, load):
-        return self.update(t)["tether_force"].tolist()
-
-    def _uf_drum(self, mbs, t, itemIndex, q, q_t):
-        return [self.update(t)["drum_force"]]
-
-    def _uf_ode1(self, mbs, t, itemIndex, q):
-        out = self.update(t)
-        rates = np.empty(self.n_ode1)
-        if self.n_aero:
-            rates[:30] = out["aero"].state_rate.ravel()
-        if "xi_t" in out:
-            rates[self.n_aero:] = out["xi_t"]
-        return rates.tolist()
 
 
 def ode2_residual(ks: KiteSystem) -> np.ndarray:
@@ -760,6 +495,8 @@ def ode2_residual(ks: KiteSystem) -> np.ndarray:
     Used by tests and checks to read the engine's own load mapping (e.g. the virtual-work test).
     """
     import exudyn as exu
+    if ks.flight is not None:              # the flight loads at that state (plain parameters)
+        ks.flight.apply(configuration=exu.ConfigurationType.Initial)
     solver = exu.MainSolverImplicitSecondOrder()
     solver.InitializeSolver(ks.mbs, ks.simulation_settings)
     solver.ComputeODE2RHS(ks.mbs)
@@ -808,7 +545,7 @@ def freeze_wings(ks: KiteSystem) -> list[int]:
             objs.append(int(mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[m_g, m_q],
                                                                         name=f"freeze_{side}_{i}"))))
     mbs.Assemble()
-    if "flight" in ks.extra:
-        ks.extra["flight"].bind()
-    ks.extra["frozen_wings"] = objs
+    if ks.flight is not None:
+        ks.flight.bind()
+    ks.frozen_wing_connectors = objs
     return objs

@@ -21,9 +21,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kite_exudyn.frames import dcm_from_euler
+from .compiled import jit
+from .frames import dcm_from_euler
 
-__all__ = ["DcmPid", "desired_dcm", "attitude_power"]
+__all__ = ["DcmPid", "desired_dcm", "attitude_power", "pid_law"]
+
+
+@jit
+def pid_law(A, D, w, xi, kp, kd, ki, k):
+    """pid_law(A, D, omega_f, xi, kp, kd, ki, k) -> (tau_f 3-tuple, dxi/dt 3-tuple): the DCM PID, written once.
+
+    ``A``: the 9 entries (row-major) of C_af = C_fa^T (body -> ground, Exudyn's rotation matrix); ``D``: the
+    9 entries of the desired C_da; ``omega_f``, ``xi``: 3-tuples; ``kp``, ``kd``, ``ki``: per-axis gains
+    (3-tuples); ``k``: the weight of omega in the integral. With C_fd = C_fa C_da^T,
+    e = (C_fd - C_fd^T)^v, tau_f = K_p e - K_d omega_f + K_i xi and dxi/dt = e - k omega_f (paper eq. 15).
+    """
+    # C_fa[i][j] = A[3 j + i];  C_fd[i][m] = sum_j C_fa[i][j] C_da[m][j]
+    f21 = A[2] * D[3] + A[5] * D[4] + A[8] * D[5]
+    f12 = A[1] * D[6] + A[4] * D[7] + A[7] * D[8]
+    f02 = A[0] * D[6] + A[3] * D[7] + A[6] * D[8]
+    f20 = A[2] * D[0] + A[5] * D[1] + A[8] * D[2]
+    f10 = A[1] * D[0] + A[4] * D[1] + A[7] * D[2]
+    f01 = A[0] * D[3] + A[3] * D[4] + A[6] * D[5]
+    e0, e1, e2 = f21 - f12, f02 - f20, f10 - f01
+    tau = (kp[0] * e0 - kd[0] * w[0] + ki[0] * xi[0], kp[1] * e1 - kd[1] * w[1] + ki[1] * xi[1],
+           kp[2] * e2 - kd[2] * w[2] + ki[2] * xi[2])
+    return tau, (e0 - k * w[0], e1 - k * w[1], e2 - k * w[2])
+
+
+def _three(v) -> tuple:
+    a = np.broadcast_to(np.asarray(v, dtype=float), (3,))
+    return tuple(float(e) for e in a)
+
+
+def _nine(C) -> tuple:
+    return tuple(float(e) for e in np.asarray(C, dtype=float).reshape(9))
 
 
 def desired_dcm(pitch_rad: float, roll_rad: float = 0.0, yaw_rad: float = 0.0) -> np.ndarray:
@@ -38,11 +70,6 @@ def desired_dcm(pitch_rad: float, roll_rad: float = 0.0, yaw_rad: float = 0.0) -
 def attitude_power(tau_f, omega_f) -> float:
     """attitude_power(tau_f, omega_f) -> P_attitude = -tau_c^T omega_f (W), SPEC §6."""
     return -float(np.dot(tau_f, omega_f))
-
-
-def _vee_asym(C) -> np.ndarray:
-    """(C - C^T)^v for a 3x3 matrix C."""
-    return np.array((C[2, 1] - C[1, 2], C[0, 2] - C[2, 0], C[1, 0] - C[0, 1]))
 
 
 @dataclass(frozen=True)
@@ -61,24 +88,28 @@ class DcmPid:
         c = model.control
         return cls(c.kp_N_m, c.kd_N_m_s, c.ki_N_m_s, c.k_s)
 
+    def gains(self) -> tuple:
+        """(kp, kd, ki, k) as the 3-tuples and float that :func:`pid_law` takes."""
+        return _three(self.kp_N_m), _three(self.kd_N_m_s), _three(self.ki_N_m_s), float(self.k_s)
+
+    def torque_and_rate(self, C_fa, C_da, omega_f, xi):
+        """torque_and_rate(C_fa, C_da, omega_f, xi) -> (tau_f, d xi/dt), both (3,), by :func:`pid_law`."""
+        tau, rate = pid_law(_nine(np.asarray(C_fa, dtype=float).T), _nine(C_da), _three(omega_f), _three(xi),
+                            *self.gains())
+        return np.array(tau), np.array(rate)
+
     @staticmethod
     def attitude_error(C_fa, C_da) -> np.ndarray:
-        """attitude_error(C_fa, C_da) -> e = (C_fd - C_fd^T)^v (3,), C_fd = C_fa C_da^T."""
-        return _vee_asym(np.asarray(C_fa, dtype=float) @ np.asarray(C_da, dtype=float).T)
+        """attitude_error(C_fa, C_da) -> e = (C_fd - C_fd^T)^v (3,), C_fd = C_fa C_da^T (:func:`pid_law`
+        with unit K_p and no other term)."""
+        zero, one = (0.0, 0.0, 0.0), (1.0, 1.0, 1.0)
+        return np.array(pid_law(_nine(np.asarray(C_fa, dtype=float).T), _nine(C_da), zero, zero, one, zero,
+                                zero, 0.0)[0])
 
     def torque(self, C_fa, C_da, omega_f, xi) -> np.ndarray:
         """torque(C_fa, C_da, omega_f, xi) -> tau_f (3,) = K_p e - K_d omega_f + K_i xi (N m, in F_f)."""
-        e = self.attitude_error(C_fa, C_da)
-        return self.kp_N_m * e - self.kd_N_m_s * np.asarray(omega_f, dtype=float) \
-            + self.ki_N_m_s * np.asarray(xi, dtype=float)
+        return self.torque_and_rate(C_fa, C_da, omega_f, xi)[0]
 
     def integral_rate(self, C_fa, C_da, omega_f) -> np.ndarray:
         """integral_rate(C_fa, C_da, omega_f) -> d xi/dt (3,) = e - k omega_f (rad/s)."""
-        return self.attitude_error(C_fa, C_da) - self.k_s * np.asarray(omega_f, dtype=float)
-
-    def torque_and_rate(self, C_fa, C_da, omega_f, xi):
-        """torque_and_rate(C_fa, C_da, omega_f, xi) -> (tau_f, d xi/dt), sharing one error evaluation."""
-        e = self.attitude_error(C_fa, C_da)
-        w = np.asarray(omega_f, dtype=float)
-        return (self.kp_N_m * e - self.kd_N_m_s * w + self.ki_N_m_s * np.asarray(xi, dtype=float),
-                e - self.k_s * w)
+        return self.torque_and_rate(C_fa, C_da, omega_f, np.zeros(3))[1]

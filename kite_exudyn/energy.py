@@ -18,6 +18,7 @@ import numpy as np
 
 from .frames import cross
 from .plate import PlateMatrices
+from .tether import stretch, tether_energy
 
 __all__ = ["wing_mass_matrix", "wing_kinetic_energy", "wing_strain_energy", "wing_gravity_potential",
            "fuselage_kinetic_energy", "fuselage_gravity_potential", "tether_energies", "WingState",
@@ -74,10 +75,8 @@ def fuselage_gravity_potential(mass_kg: float, r_a, g: float) -> float:
 
 def tether_energies(r_com_a, v_com_a, s: float, s_t: float, tether) -> dict[str, float]:
     """Stored tether energy: strain 1/2 k e^2 while taut (k e > 0), drum kinetic 1/2 m_t s_t^2 (J)."""
-    r = np.asarray(r_com_a)
-    e = float(np.linalg.norm(r)) - s
-    strain = 0.5 * tether.stiffness_N_m * e * e if e > 0 else 0.0
-    return {"tether_strain": strain, "tether_kinetic": 0.5 * tether.mass_kg * s_t * s_t}
+    en = tether_energy(stretch(r_com_a, s), 0.0, s_t, tether)
+    return {"tether_strain": en.strain_J, "tether_kinetic": en.drum_kinetic_J}
 
 
 @dataclass

@@ -7,13 +7,22 @@ f1 = right-wing span axis, f2 = nose, f3 = up. Principal rotations are the paper
 Euler angles are a derived output only (plots, channels): ``C_fa = C_2(roll) C_1(pitch) C_3(yaw)``
 (yaw about a3, then pitch about the new 1 = span axis, then roll about the nose axis f2).
 Pitch is nose-up positive, singular at pitch = +-90 deg; nothing in the models uses them.
+
+The plain-number laws used by the compiled flight-load kernel live here too, written once:
+:func:`euler_dcm` (the 9 entries of C_fa from roll, pitch, yaw; :func:`dcm_from_euler` is its matrix
+form) and :func:`ep_kinematics` (rotation matrix and body angular velocity from Exudyn's Euler parameters).
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["cross", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_from_dcm", "orthonormalise"]
+from .compiled import jit
+
+__all__ = ["cross", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_dcm", "euler_from_dcm", "orthonormalise",
+           "ep_kinematics"]
 
 
 def cross(a) -> np.ndarray:
@@ -42,9 +51,37 @@ def C3(t: float) -> np.ndarray:
     return np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])
 
 
+@jit
+def euler_dcm(roll, pitch, yaw):
+    """euler_dcm(roll, pitch, yaw) -> the 9 entries (row-major) of C_fa = C_2(roll) C_1(pitch) C_3(yaw)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return (cr * cy - sr * sp * sy, cr * sy + sr * sp * cy, -sr * cp,
+            -cp * sy, cp * cy, sp,
+            sr * cy + cr * sp * sy, sr * sy - cr * sp * cy, cr * cp)
+
+
 def dcm_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """C_fa = C_2(roll) C_1(pitch) C_3(yaw)."""
-    return C2(roll) @ C1(pitch) @ C3(yaw)
+    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) as a (3, 3) matrix (:func:`euler_dcm`)."""
+    return np.array(euler_dcm(float(roll), float(pitch), float(yaw))).reshape(3, 3)
+
+
+@jit
+def ep_kinematics(e0, e1, e2, e3, d0, d1, d2, d3):
+    """ep_kinematics(e0..e3, d0..d3) -> (A, omega): Exudyn's Euler-parameter kinematics.
+
+    A: the 9 entries (row-major) of the rotation matrix body -> ground,
+    A = (e0^2 - e.e) 1 + 2 e e^T + 2 e0 e^x (not normalised, as in Exudyn's NodeRigidBodyEP);
+    omega: the angular velocity resolved in the body frame, 2 [-e, e0 1 - e^x] de/dt (rad/s).
+    """
+    A = (e0 * e0 + e1 * e1 - e2 * e2 - e3 * e3, 2.0 * (e1 * e2 - e0 * e3), 2.0 * (e1 * e3 + e0 * e2),
+         2.0 * (e1 * e2 + e0 * e3), e0 * e0 - e1 * e1 + e2 * e2 - e3 * e3, 2.0 * (e2 * e3 - e0 * e1),
+         2.0 * (e1 * e3 - e0 * e2), 2.0 * (e2 * e3 + e0 * e1), e0 * e0 - e1 * e1 - e2 * e2 + e3 * e3)
+    w = (2.0 * (-e1 * d0 + e0 * d1 + e3 * d2 - e2 * d3),
+         2.0 * (-e2 * d0 - e3 * d1 + e0 * d2 + e1 * d3),
+         2.0 * (-e3 * d0 + e2 * d1 - e1 * d2 + e0 * d3))
+    return A, w
 
 
 def euler_from_dcm(C_fa) -> tuple[float, float, float]:

@@ -28,8 +28,9 @@ from typing import Callable
 import numpy as np
 
 from .params import Model
+from .schedule import Schedule
 
-__all__ = ["SimulationResult", "simulate", "cli_main", "trim_schedule", "Schedule"]
+__all__ = ["SimulationResult", "simulate", "cli_main", "trim_schedule", "trajectory_schedule"]
 
 FLUSH_EVERY_S = 2.0
 
@@ -47,31 +48,18 @@ def _register_balance_channels() -> None:
 _register_balance_channels()
 
 
-@dataclass(frozen=True)
-class Schedule:
-    """Desired pitch theta_d(t) (rad) and winch force T(t) (N), with the cycle length (s) or None."""
-
-    pitch: Callable[[float], float]
-    tension: Callable[[float], float]
-    cycle_s: float | None
-    source: str
-
-
 def trim_schedule(model: Model):
     """(Schedule, FullTrim): constant inputs that hold the full kiteplane still at the initial position
     (:func:`kite_exudyn.trim.trim_full_model`: all surfaces, deflected wings, tether, gravity)."""
     from .trim import trim_full_model
     tr = trim_full_model(model)
     th, T = float(tr.theta_rad), float(tr.tension_N)
-    return Schedule(lambda t: th, lambda t: T, None,
-                    f"full-model trim theta = {math.degrees(th):.3f} deg, T = {T:.2f} N"), tr
+    return Schedule.constant(th, T, source=f"full-model trim theta = {math.degrees(th):.3f} deg, T = {T:.2f} N"), tr
 
 
 def trajectory_schedule(traj) -> Schedule:
-    """Piecewise-linear theta_d(t), T(t) from a trajectory, repeated periodically."""
-    return Schedule(lambda t: float(traj.theta_at(t, periodic=True)),
-                    lambda t: float(max(0.0, traj.tension_at(t, periodic=True))),
-                    traj.duration_s, "trajectory")
+    """Piecewise-linear desired attitude and winch force from a trajectory, repeated periodically."""
+    return Schedule.from_trajectory(traj, periodic=True)
 
 
 @dataclass
@@ -104,7 +92,7 @@ class _Sampler:
     def __init__(self, ks, wind, exaggeration: float):
         from .aero import LOAD_POINT_NAMES
         self.ks, self.wind = ks, wind
-        self.fl = ks.extra["flight"]
+        self.fl = ks.flight
         self.names = LOAD_POINT_NAMES
         self.cols: dict[str, list] = {}
         self.scene: dict[str, list] = {}
@@ -116,43 +104,48 @@ class _Sampler:
         m = ks.model
         self.J_f = fuselage_inertia(m.fuselage_mass_kg, m.fuselage.radius_m, m.fuselage.length_m)
         self.grid = {}
+        mbs = ks.mbs
+        self.wing_ref = {s: (mbs.GetNodeODE2Index(wb.node_ref),
+                             np.asarray(mbs.GetNodeParameter(wb.node_ref, "referenceCoordinates"), float))
+                         for s, wb in ks.wings.items()}
+        self.iq = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
         for side, wb in ks.wings.items():
             g = wb.grid_nodes.ravel()
             xy = wb.mesh_xy[g]
             self.grid[side] = (np.column_stack([xy, np.zeros(len(g))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
 
     def sample(self, t: float) -> dict:
-        from .assembly import _ep_kinematics
-        from .frames import euler_from_dcm
+        from .frames import ep_kinematics, euler_from_dcm
         fl, ks = self.fl, self.ks
-        out = fl.update(t)
-        q = ks.mbs.systemData.GetODE2Coordinates()
-        A_f, w_f, r_f, v_f = out["A_f"], out["omega_f"], out["r_f"], out["v_f"]
+        sd = ks.mbs.systemData
+        q = sd.GetODE2Coordinates()
+        out = fl.evaluate(t, q, sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates())
+        A_f, w_f, r_f, v_f = out.A_f, out.omega_f, out.r_f, out.v_f
         roll, pitch, yaw = euler_from_dcm(A_f.T)
         ch = {"time_s": t, "r_x_m": r_f[0], "r_y_m": r_f[1], "r_z_m": r_f[2],
               "v_x_m_s": v_f[0], "v_y_m_s": v_f[1], "v_z_m_s": v_f[2],
-              "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": out.get("theta_d", 0.0)}
-        qr = q[fl.i_q["right"]:fl.i_q["right"] + fl.N]
-        ql = q[fl.i_q["left"]:fl.i_q["left"] + fl.N]
-        ch["wingtip_deflection_m"] = float(self.tip_r @ qr)
-        ch["left_wingtip_deflection_m"] = float(self.tip_l @ ql)
-        res = out["aero"]
+              "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": out.theta_d}
+        iq, N = self.iq, fl.N
+        ch["wingtip_deflection_m"] = float(self.tip_r @ q[iq["right"]:iq["right"] + N])
+        ch["left_wingtip_deflection_m"] = float(self.tip_l @ q[iq["left"]:iq["left"] + N])
+        res = out.aero
         for k, name in enumerate(self.names):
             ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[k]
-        r_com, v_com = out["r_com"], out["v_com"]
+        r_com, v_com = out.r_com, out.v_com
         wind = self.wind.velocity(t, r_com[None, :])[0]
         ch.update(wind_x_m_s=wind[0], wind_y_m_s=wind[1], wind_z_m_s=wind[2],
                   airspeed_m_s=float(np.linalg.norm(v_com - wind)),
-                  tension_N=out["tension"], winch_force_N=out["winch_force"], reel_out_speed_m_s=out["s_t"],
-                  tether_length_m=out["s"])
-        p_t = out["tension"] * out["s_t"]
-        p_a = -float(out["tau_f"] @ w_f)
+                  tension_N=out.tension, winch_force_N=out.winch_force, reel_out_speed_m_s=out.s_t,
+                  tether_length_m=out.s)
+        p_t = out.tension * out.s_t
+        p_a = -float(out.tau_f @ w_f)
         ch.update(p_tether_W=p_t, p_attitude_W=p_a, p_net_W=p_t + p_a)
         # energy balance: power of every load on the kite, and its mechanical energy (paper's closed forms)
-        ch["p_aero_W"] = float(np.einsum("ij,ij->", res.force_N, out["point_velocities"]))
-        ch["p_tether_kite_W"] = float(out["tether_force"] @ v_com)
-        ch["p_control_W"] = float(out["tau_f"] @ w_f)
+        ch["p_aero_W"] = float(np.einsum("ij,ij->", res.force_N, out.point_velocities))
+        ch["p_tether_kite_W"] = float(out.tether_force @ v_com)
+        ch["p_control_W"] = float(out.tau_f @ w_f)
         ch["e_mech_J"] = self.mechanical_energy()
+        self.last = out
         for k, v in ch.items():
             self.cols.setdefault(k, []).append(float(v))
         # scene
@@ -161,16 +154,16 @@ class _Sampler:
         sc.setdefault("C_af", []).append(A_f.copy())
         qq = np.asarray(q)
         for side in ("right", "left"):
-            j, refw = fl.i_w[side]
-            A_w, _ = _ep_kinematics(refw[3:] + qq[j + 3:j + 7], np.zeros(4))
+            j, refw = self.wing_ref[side]
+            A_w = np.array(ep_kinematics(*(refw[3:] + qq[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0]).reshape(3, 3)
             r_w = refw[:3] + qq[j:j + 3]
             X0, Phi = self.grid[side]
             u = X0.copy()
-            k0 = fl.i_q[side]
-            u[:, 2] = Phi @ qq[k0:k0 + fl.N]
+            k0 = iq[side]
+            u[:, 2] = Phi @ qq[k0:k0 + N]
             sc.setdefault(f"wing_{side}", []).append(r_w + u @ A_w.T)
             sc.setdefault(f"wing_{side}_0", []).append(r_w + X0 @ A_w.T)
-        sc.setdefault("load_points", []).append(out["points"].copy())
+        sc.setdefault("load_points", []).append(out.points.copy())
         sc.setdefault("lift_N", []).append(res.lift_N.copy())
         sc.setdefault("drag_N", []).append(res.drag_N.copy())
         sc.setdefault("wind_at_kite_m_s", []).append(wind)
@@ -258,8 +251,8 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         from .trim import build_at_trim
         ks = build_at_trim(model, full_trim, duration_s=duration_s + 1.0, wind=wind, step_s=h)
     else:
-        ks = build(model, BuildOptions(aero=True, control=True, wind=wind, pitch_schedule=sched.pitch,
-                                       winch_force=sched.tension, initial_tether_tension_N=T0, step_s=h))
+        ks = build(model, BuildOptions(aero=True, control=True, wind=wind, schedule=sched,
+                                       initial_tether_tension_N=T0, step_s=h))
     sampler = _Sampler(ks, wind, exaggeration)
     writer = ChannelWriter(run.file("channels.parquet"), metadata={"run_id": run.run_id})
     rec = None
@@ -296,23 +289,25 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             rec.flush()
 
     def check(t):
+        """Stop on a non-finite or runaway state (at every sample: the solver itself fails on NaN loads)."""
         sd = ks.mbs.systemData
         for name, vec in (("ODE2 coordinates", sd.GetODE2Coordinates()), ("ODE2 velocities", sd.GetODE2Coordinates_t()),
                           ("aerodynamic/controller states", sd.GetODE1Coordinates())):
             if not np.all(np.isfinite(vec)):
                 bad = int(np.flatnonzero(~np.isfinite(vec))[0])
                 raise _Stop(f"NaN/inf in {name} (index {bad}) at t = {t:.4f} s")
-        out = sampler.fl.update(t)
-        r, v = out["r_f"], out["v_f"]
+        out = sampler.last
+        r, v = out.r_f, out.v_f
         if not r[2] > 0:
             raise _Stop(f"kiteplane hit the ground (z = {r[2]:.2f} m) at t = {t:.4f} s")
         if np.linalg.norm(v) > 300.0:
             raise _Stop(f"fuselage speed {np.linalg.norm(v):.1f} m/s > 300 m/s at t = {t:.4f} s")
-        if np.max(np.abs(np.asarray(out["omega_f"]))) > 200.0:
-            raise _Stop(f"fuselage angular rate {np.max(np.abs(out['omega_f'])):.1f} rad/s > 200 rad/s at t = {t:.4f} s")
-        for side in ("right", "left"):
-            i = sampler.fl.i_q[side]
-            qe = sd.GetODE2Coordinates()[i:i + sampler.fl.N]
+        if np.max(np.abs(out.omega_f)) > 200.0:
+            raise _Stop(f"fuselage angular rate {np.max(np.abs(out.omega_f)):.1f} rad/s > 200 rad/s at t = {t:.4f} s")
+        q = sd.GetODE2Coordinates()
+        for side, wb in ks.wings.items():
+            i = ks.mbs.GetNodeODE2Index(wb.node_modal)
+            qe = q[i:i + sampler.fl.N]
             if np.max(np.abs(qe)) > 50.0:
                 raise _Stop(f"{side} wing elastic coordinate |q_e| = {np.max(np.abs(qe)):.3g} m > 50 m at t = {t:.4f} s")
 
@@ -321,9 +316,9 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             state["k"] += 1
             t = state["k"] * h           # the converged state is at the end of step k (Exudyn passes the step start)
             state["t"] = t
-            check(t)
             if state["k"] % stride == 0:
                 sampler.sample(t)
+                check(t)
                 if t >= state["next_flush"] - 1e-9:
                     state["next_flush"] += FLUSH_EVERY_S
                     flush()
@@ -359,6 +354,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     sampler.sample(0.0)
     try:
         ks.mbs.SetPostStepUserFunction(post_step)
+        ks.flight.apply(0.0)            # loads at the start (the solver's initial accelerations)
         s = ks.simulation_settings
         s.timeIntegration.startTime = 0.0
         s.timeIntegration.endTime = n_steps * h
@@ -424,15 +420,16 @@ def _diagnose(fl, t: float) -> str:
         if not np.all(np.isfinite(vec)):
             return f"NaN/inf in {name} (index {int(np.flatnonzero(~np.isfinite(vec))[0])})"
     try:
-        out = fl.compute(t, q, qt, x)
+        out = fl.evaluate(t, q, qt, x)
     except Exception as exc:   # a law raised (e.g. the wind outside its range)
         return f"load evaluation raised {type(exc).__name__}: {exc}"
-    if "point_forces" in out:
-        bad = ~np.all(np.isfinite(out["point_forces"]), axis=1)
+    if out.point_forces is not None:
+        bad = ~np.all(np.isfinite(out.point_forces), axis=1)
         if bad.any():
             return f"NaN/inf aerodynamic force at load point {LOAD_POINT_NAMES[int(np.flatnonzero(bad)[0])]}"
     for key in ("torque", "tether_force"):
-        if key in out and not np.all(np.isfinite(out[key])):
+        val = getattr(out, key)
+        if val is not None and not np.all(np.isfinite(val)):
             return f"NaN/inf {key.replace('_', ' ')}"
     return "Newton iteration did not converge (no NaN found in states or loads)"
 

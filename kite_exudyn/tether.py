@@ -25,16 +25,38 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import math
+
 import numpy as np
 
-__all__ = ["tension", "stretch", "stretch_rate", "force_on_kite", "drum_acceleration", "TetherEnergy",
-           "tether_energy", "dissipated_power", "winch_power", "winch_torque"]
+from .compiled import jit
+
+__all__ = ["tension_law", "kite_tether_law", "tension", "stretch", "stretch_rate", "force_on_kite",
+           "drum_acceleration", "TetherEnergy", "tether_energy", "dissipated_power", "winch_power", "winch_torque"]
+
+
+@jit
+def tension_law(e_m, edot_m_s, k_N_m, c_N_s_m):
+    """tension_law(e, ė, k_t, c_t) -> f = max(0, k_t e + c_t ė) (N): the tether law, written once."""
+    f = k_N_m * e_m + c_N_s_m * edot_m_s
+    return f if f > 0.0 else 0.0
+
+
+@jit
+def kite_tether_law(r0, r1, r2, v0, v1, v2, s_m, sdot_m_s, k_N_m, c_N_s_m):
+    """kite_tether_law(r (3 floats), v (3 floats), s, ṡ, k_t, c_t) -> (f, e, ė, L) for the kite end at r
+    with velocity v (F_a, winch at the origin): L = |r|, e = L - s, ė = r.v/L - ṡ, f = :func:`tension_law`."""
+    L = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    e = L - s_m
+    edot = (r0 * v0 + r1 * v1 + r2 * v2) / L - sdot_m_s
+    return tension_law(e, edot, k_N_m, c_N_s_m), e, edot, L
 
 
 def tension(e_m, edot_m_s, tether):
-    """tension(e_m, edot_m_s, tether) -> f = max(0, k_t e + c_t ė) (N), never negative (vectorised)."""
-    f = np.maximum(0.0, tether.stiffness_N_m * np.asarray(e_m, dtype=float)
-                   + tether.damping_N_s_m * np.asarray(edot_m_s, dtype=float))
+    """tension(e_m, edot_m_s, tether) -> f = max(0, k_t e + c_t ė) (N), never negative (elementwise)."""
+    e, ed = np.broadcast_arrays(np.asarray(e_m, dtype=float), np.asarray(edot_m_s, dtype=float))
+    k, c = float(tether.stiffness_N_m), float(tether.damping_N_s_m)
+    f = np.array([tension_law(float(a), float(b), k, c) for a, b in zip(e.ravel(), ed.ravel())]).reshape(e.shape)
     return float(f) if f.ndim == 0 else f
 
 
@@ -55,10 +77,9 @@ def force_on_kite(r_kite_m, v_kite_m_s, s_m, sdot_m_s, tether):
     f_vec = -f r/|r|: along the tether toward the winch at the origin.
     """
     r = np.asarray(r_kite_m, dtype=float)
-    L = float(np.linalg.norm(r))
-    e = L - float(s_m)
-    edot = float(np.dot(r, v_kite_m_s)) / L - float(sdot_m_s)
-    f = tension(e, edot, tether)
+    v = np.asarray(v_kite_m_s, dtype=float)
+    f, _, _, L = kite_tether_law(*(float(a) for a in r), *(float(a) for a in v), float(s_m), float(sdot_m_s),
+                                 float(tether.stiffness_N_m), float(tether.damping_N_s_m))
     return (-f / L) * r, f
 
 
@@ -79,7 +100,7 @@ def dissipated_power(e_m, edot_m_s, tether):
     """dissipated_power(e_m, edot_m_s, tether) -> P_diss = f ė - k_t max(e,0) ė (W), >= 0."""
     e = np.asarray(e_m, dtype=float)
     ed = np.asarray(edot_m_s, dtype=float)
-    f = np.maximum(0.0, tether.stiffness_N_m * e + tether.damping_N_s_m * ed)
+    f = tension(e, ed, tether)
     p = (f - tether.stiffness_N_m * np.maximum(e, 0.0)) * ed
     return float(p) if p.ndim == 0 else p
 

@@ -19,7 +19,7 @@ pitching moment is held by the controller: at trim C_fd = 1, omega = 0, so tau_c
 xi = tau_required / K_i (the steady integral state). Aerodynamic states are at their steady values for the
 local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L = C2 alpha, no rate term.
 
-The loads are evaluated by :meth:`kite_exudyn.assembly.FlightLoads.compute` of an assembled Exudyn model, the
+The loads are evaluated by :meth:`kite_exudyn.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
 same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
 tests/test_trim.py checks it against Exudyn's own residual and by flying from it.
 """
@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .params import Model
+from .schedule import Schedule
 
 __all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown"]
 
@@ -70,18 +71,18 @@ def _trim_system(model: Model, y: float, z: float, theta: float = 0.0, T: float 
     if wind is None:
         wind = Wind.from_model(m, gusts=False, duration_s=duration_s)
     opts = BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
-                        pitch_schedule=lambda t: float(theta), winch_force=lambda t: float(T),
+                        schedule=Schedule.constant(float(theta), float(T)),
                         initial_tether_tension_N=float(T), initial_integral=tuple(float(v) for v in xi))
     return build(m, opts)
 
 
 class _Evaluator:
-    """Loads of the kite at rest at pitch theta with wing deflections (q_r, q_l), from FlightLoads.compute."""
+    """Loads of the kite at rest at pitch theta with wing deflections (q_r, q_l), from FlightLoads.evaluate."""
 
     def __init__(self, ks):
         from .assembly import wing_geometry
         self.ks = ks
-        self.fl = ks.extra["flight"]
+        self.fl = ks.flight
         self.g = ks.model.environment.gravity_m_s2
         self.r_f = np.asarray(ks.model.initial.position_m, float)
         self.geom = {s: wing_geometry(ks.model, s) for s in ks.wings}
@@ -118,12 +119,12 @@ class _Evaluator:
         qv, C_af = self.coordinates(theta, q)
         qt = np.zeros_like(qv)
         x = np.zeros(fl.n_ode1)
-        out0 = fl.compute(0.0, qv, qt, x)
-        alpha = np.asarray(out0["aero"].alpha_qc_rad, float)
+        out0 = fl.evaluate(0.0, qv, qt, x)
+        alpha = np.asarray(out0.aero.alpha_qc_rad, float)
         x[:30] = fl.surfaces.initial_state(alpha).ravel()
-        out = fl.compute(0.0, qv, qt, x)
-        F = np.asarray(out["point_forces"], float)
-        P = np.asarray(out["points"], float)
+        out = fl.evaluate(0.0, qv, qt, x)
+        F = np.asarray(out.point_forces, float)
+        P = np.asarray(out.points, float)
         g_vec = np.array([0.0, 0.0, -self.g])
         r_com = self.r_f + C_af @ self.ks.r_com_f
         f_T = -T * r_com / np.linalg.norm(r_com)
@@ -188,7 +189,7 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     r = ev.evaluate(th, T, q)
     residual = (r["force"][1:] if rigid_wings else
                 np.concatenate([r["force"][1:], r["gen"]["right"], r["gen"]["left"]]))
-    pid = ks.extra["flight"].pid
+    pid = ks.flight.pid
     tau_a = -r["moment"]                       # the controller supplies what the loads do not balance
     tau_f = r["C_af"].T @ tau_a
     xi = tau_f / np.asarray(pid.ki_N_m_s, float)
@@ -229,10 +230,11 @@ def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, win
         sd.SetODE2Coordinates(list(q), configuration=cfg)
         sd.SetODE2Coordinates_t([0.0] * len(q), configuration=cfg)
         x = np.array(sd.GetODE1Coordinates(configuration=cfg))
-        fl = ks.extra["flight"]
-        x[fl.i_ode1:fl.i_ode1 + 30] = trim.aero_state.ravel()
-        x[fl.i_ode1 + 30:fl.i_ode1 + 33] = trim.integral_state
+        i1 = ks.flight.i_ode1
+        x[i1:i1 + 30] = trim.aero_state.ravel()
+        x[i1 + 30:i1 + 33] = trim.integral_state
         sd.SetODE1Coordinates(list(x), configuration=cfg)
+    ks.flight.apply(0.0)                  # the loads of the trim state
     return ks
 
 
@@ -241,7 +243,7 @@ def trim_load_breakdown(model: Model, trim: FullTrim) -> dict:
     ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N)
     ev = _Evaluator(ks)
     r = ev.evaluate(trim.theta_rad, trim.tension_N, {"right": trim.q_right, "left": trim.q_left})
-    res = r["out"]["aero"]
+    res = r["out"].aero
     groups = {"wings": slice(0, 6), "htail": slice(6, 8), "fin": slice(8, 9), "fuselage": slice(9, 10)}
     out = {}
     for name, sl in groups.items():

@@ -34,7 +34,47 @@ from typing import Callable
 
 import numpy as np
 
-__all__ = ["Wind", "sample_gusts", "gaussian_filter_taps"]
+from .compiled import jit
+
+__all__ = ["Wind", "sample_gusts", "gaussian_filter_taps", "air_velocity_law", "WIND_OK", "WIND_BELOW_GROUND",
+           "WIND_OUTSIDE_GUSTS"]
+
+#: status codes of :func:`air_velocity_law`
+WIND_OK, WIND_BELOW_GROUND, WIND_OUTSIDE_GUSTS = 0, 1, 2
+
+
+@jit
+def air_velocity_law(t, z, params, coefficients):
+    """air_velocity_law(t, z, params, coefficients) -> (v0, v1, v2, status): the air velocity (m/s, F_a) at
+    height z (m) and time t (s), the one implementation of the wind field (paper §V-A; module docstring).
+
+    ``params`` = (shear on, U_ref / z_ref^p, p, U_ref, gusts on, t0, h, intervals) and ``coefficients``
+    (intervals, 12) the gust spline's dt^3, dt^2, dt, 1 coefficients per axis, as :meth:`Wind.kernel_table`
+    gives them. ``status`` is :data:`WIND_OK`, :data:`WIND_BELOW_GROUND` (z <= 0 with shear) or
+    :data:`WIND_OUTSIDE_GUSTS` (t outside the sampled gusts); the velocity is then NaN.
+    """
+    nan = math.nan
+    g0 = 0.0
+    g1 = 0.0
+    g2 = 0.0
+    if params[4] != 0.0:                        # gust spline: one interval, Horner in dt
+        u = (t - params[5]) / params[6]
+        n_int = int(params[7])
+        if not (0.0 <= u <= n_int):
+            return nan, nan, nan, WIND_OUTSIDE_GUSTS
+        i = min(int(u), n_int - 1)
+        dt = t - (params[5] + i * params[6])
+        c = coefficients[i]
+        g0 = ((c[0] * dt + c[3]) * dt + c[6]) * dt + c[9]
+        g1 = ((c[1] * dt + c[4]) * dt + c[7]) * dt + c[10]
+        g2 = ((c[2] * dt + c[5]) * dt + c[8]) * dt + c[11]
+    if params[0] != 0.0:
+        if not z > 0.0:
+            return nan, nan, nan, WIND_BELOW_GROUND
+        speed = params[1] * z ** params[2]
+    else:
+        speed = params[3]
+    return g0, g1 - speed, g2, WIND_OK
 
 
 def gaussian_filter_taps(step_s: float, time_s: float) -> np.ndarray:
@@ -126,45 +166,65 @@ class Wind:
         """Wind.from_function(f) -> Wind with v_air = f(t, positions (N,3)) -> (N,3) (m/s)."""
         return cls(function=function)
 
+    def kernel_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """(params (8,), coefficients (intervals, 12)): this field as :func:`air_velocity_law` reads it.
+
+        Raises ValueError for a wind given as a function (:meth:`from_function`), which has no table.
+        """
+        if self.function is not None:
+            raise ValueError("Wind.kernel_table: a wind given as a function has no table (evaluate it in Python)")
+        if self.gusts:
+            params = (1.0, self._t0, self._h, float(self._n_int))
+            coef = np.ascontiguousarray(self._c.reshape(self._n_int, 12))
+        else:
+            params, coef = (0.0, 0.0, 1.0, 0.0), np.zeros((1, 12))
+        head = (1.0 if self.shear else 0.0, self._coef_speed, self.exponent, self.reference_speed_m_s)
+        return np.array(head + params), coef
+
+    def _table(self):
+        tab = getattr(self, "_kernel_table", None)
+        if tab is None:
+            tab = self._kernel_table = self.kernel_table()
+        return tab
+
+    def _air(self, t: float, z: float, params=None):
+        table, coef = self._table()
+        v0, v1, v2, status = air_velocity_law(float(t), float(z), table if params is None else params, coef)
+        if status == WIND_OUTSIDE_GUSTS:
+            raise ValueError(f"wind gust: time t = {float(t)!r} s is outside the sampled range "
+                             f"[{self.t_min_s:g}, {self.t_max_s:g}] s; build the Wind with a longer duration_s")
+        if status == WIND_BELOW_GROUND:
+            raise ValueError(f"wind shear: height z = {float(z)!r} m is not above the ground (z must be > 0)")
+        return v0, v1, v2
+
     def gust(self, t: float) -> np.ndarray:
         """gust(t) -> (3,) gust velocity g(t) in F_a (m/s); zeros without gusts."""
         if not self.gusts:
             return np.zeros(3)
-        i, dt = self._locate(t)
-        return np.array((dt * dt * dt, dt * dt, dt, 1.0)) @ self._c[i]
-
-    def _locate(self, t: float):
-        u = (t - self._t0) / self._h
-        if not (0.0 <= u <= self._n_int):
-            raise ValueError(f"wind gust: time t = {float(t)!r} s is outside the sampled range "
-                             f"[{self.t_min_s:g}, {self.t_max_s:g}] s; build the Wind with a longer duration_s")
-        i = min(int(u), self._n_int - 1)
-        return i, t - (self._t0 + i * self._h)
+        gusts_only = self._table()[0].copy()
+        gusts_only[0] = gusts_only[3] = 0.0             # no shear, no mean wind: the law returns g(t)
+        return np.array(self._air(t, 1.0, gusts_only))
 
     def gust_many(self, times) -> np.ndarray:
-        """gust_many(times (M,)) -> (M,3) gust velocities (vectorised, for logging and tests)."""
+        """gust_many(times (M,)) -> (M,3) gust velocities (for logging and tests)."""
         times = np.asarray(times, dtype=float)
         if not self.gusts:
             return np.zeros(times.shape + (3,))
-        u = (times - self._t0) / self._h
-        if np.any((u < 0) | (u > self._n_int)):
-            bad = times[(u < 0) | (u > self._n_int)][0]
-            raise ValueError(f"wind gust: time t = {float(bad)!r} s is outside the sampled range "
-                             f"[{self.t_min_s:g}, {self.t_max_s:g}] s; build the Wind with a longer duration_s")
-        i = np.minimum(u.astype(int), self._n_int - 1)
-        dt = (times - (self._t0 + i * self._h))[:, None]
-        c = self._c[i]
-        return ((c[:, 0] * dt + c[:, 1]) * dt + c[:, 2]) * dt + c[:, 3]
+        return np.array([self.gust(t) for t in times.ravel()]).reshape(times.shape + (3,))
 
     def shear_speed(self, z_m) -> np.ndarray:
         """shear_speed(z) -> U_ref (z / z_ref)^p (m/s, toward -y); ``ValueError`` for z <= 0."""
         z = np.asarray(z_m, dtype=float)
-        if not self.shear:
-            return np.full(z.shape, self.reference_speed_m_s)
-        if np.any(z <= 0.0):
-            bad = z[z <= 0.0].flat[0]
-            raise ValueError(f"wind shear: height z = {float(bad)!r} m is not above the ground (z must be > 0)")
-        return self._coef_speed * z ** self.exponent
+        params, coef = self._table()
+        calm = params.copy()
+        calm[4] = 0.0                                   # the shear part of the law alone
+        out = np.empty(z.shape)
+        for i, zi in np.ndenumerate(z):
+            v0, v1, v2, status = air_velocity_law(0.0, float(zi), calm, coef)
+            if status == WIND_BELOW_GROUND:
+                raise ValueError(f"wind shear: height z = {float(zi)!r} m is not above the ground (z must be > 0)")
+            out[i] = -v1
+        return out if out.ndim else float(out)
 
     def velocity(self, t: float, positions) -> np.ndarray:
         """velocity(t, positions (N,3)) -> (N,3) air velocity in F_a (m/s) at time t (s).
@@ -178,12 +238,4 @@ class Wind:
                 raise ValueError(f"wind function: expected an array of shape {p.shape}, got {out.shape}")
             return out
         z = np.asarray(positions, dtype=float)[:, 2]
-        out = np.empty((len(z), 3))
-        if self.gusts:
-            out[:] = self.gust(t)
-            out[:, 1] -= self.shear_speed(z)
-        else:
-            out[:, 0] = 0.0
-            out[:, 2] = 0.0
-            out[:, 1] = -self.shear_speed(z)
-        return out
+        return np.array([self._air(t, zi) for zi in z]).reshape(len(z), 3)

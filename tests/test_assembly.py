@@ -69,14 +69,25 @@ def test_energy_conservation_and_order(model):
 
 
 def test_tether_pulls_but_never_pushes(model):
-    """A kite released with a slack tether falls freely; a taut one is pulled toward the winch."""
+    """A drum paid out beyond the kite's distance gives no force; a stretched tether pulls toward the winch.
+
+    The tension is k_t e with e = |r| - s; |r| ~ 894 m carries a rounding error ~ 2.2e-16 x 894 = 2e-13 m, so
+    for e = 0.1 m the relative error of k_t e is ~2e-12: asserted to 1e-9. The direction comes from Exudyn's own
+    marker output (independent of the flight-load pass) and agrees to rounding (1e-12).
+    """
     ks = build(model, BuildOptions(initial_tether_tension_N=0.0))
-    f, u = ks.extra["tether_tension"](ks.drum_state()[0] + 0.5, 0.0)     # drum paid out 0.5 m: slack
-    assert f == 0.0
-    f, u = ks.extra["tether_tension"](ks.drum_state()[0] - 0.1, 0.0)     # 0.1 m stretch
-    assert f == pytest.approx(model.tether.stiffness_N_m * 0.1)
+    sd = ks.mbs.systemData
+    q, qt = np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t())
+    i = ks.mbs.GetNodeODE2Index(ks.node_drum)
+    s0 = q[i]
+    q[i] = s0 + 0.5                                             # drum paid out 0.5 m: slack
+    slack = ks.flight.evaluate(0.0, q, qt, [])
+    assert slack.tension == 0.0 and np.all(slack.tether_force == 0.0)
+    q[i] = s0 - 0.1                                             # 0.1 m stretch
+    taut = ks.flight.evaluate(0.0, q, qt, [])
+    assert taut.tension == pytest.approx(model.tether.stiffness_N_m * 0.1, rel=1e-9)
     r, _ = ks.kite_com_state()
-    assert np.allclose(u, r / np.linalg.norm(r))
+    assert np.allclose(taut.tether_force, -taut.tension * r / np.linalg.norm(r), rtol=0, atol=1e-12 * taut.tension)
 
 
 def test_validate_cli_json(tmp_path):

@@ -23,6 +23,7 @@ from kite_exudyn import load_model
 from kite_exudyn.assembly import BuildOptions, build, exudyn_output_to, freeze_wings, fuselage_inertia
 from kite_exudyn.control import desired_dcm
 from kite_exudyn.frames import C1, dcm_from_euler, euler_from_dcm
+from kite_exudyn.schedule import Schedule
 
 STEP_S = 2.5e-4          # 17 steps per period of the 67 Hz pitch mode (the model's 2 ms gives 7)
 
@@ -49,7 +50,7 @@ def fly(model, theta_d, t_end, *, roll=0.0, pitch=0.0, yaw=0.0, step_s=STEP_S):
     """Rigid kite (frozen wings), control only; returns (t, C_fa, omega_f, ks) sampled every step."""
     m = model.replace(initial__roll_rad=float(roll), initial__pitch_rad=float(pitch), initial__yaw_rad=float(yaw))
     ks = build(m, BuildOptions(aero=False, control=True, tether=False, gravity=False, step_s=step_s,
-                               pitch_schedule=lambda t: theta_d))
+                               schedule=Schedule.constant(theta_d, 0.0)))
     freeze_wings(ks)
     rec = []
 
@@ -67,7 +68,7 @@ def fly(model, theta_d, t_end, *, roll=0.0, pitch=0.0, yaw=0.0, step_s=STEP_S):
     with exudyn_output_to():
         assert ks.solve(t_end)
     t = np.array([r[0] for r in rec])
-    ks.extra["xi_history"] = np.array([r[3] for r in rec])
+    ks.xi_history = np.array([r[3] for r in rec])        # the controller's integral states, per step (test record)
     return t, np.array([r[1] for r in rec]), np.array([r[2] for r in rec]), ks
 
 
@@ -81,7 +82,7 @@ def test_rigid_inertia_and_closed_loop_poles(model):
     assert J[0, 0] == pytest.approx(0.4455, abs=1e-3)          # pitch, about the span axis f1
     assert J[1, 1] == pytest.approx(2.6875, abs=1e-3)          # roll, about the nose f2
     assert J[2, 2] == pytest.approx(3.1142, abs=1e-3)          # yaw
-    pid = ks.extra["flight"].pid
+    pid = ks.flight.pid
     p = linear_poles(J[0, 0], pid)
     fast = p[np.abs(p.imag) > 0]
     wn = float(np.abs(fast[0]))
@@ -105,7 +106,7 @@ def test_pitch_step_settles_without_steady_error(model):
     err = pitch - theta
     # linear reference step response
     J = rigid_inertia(ks)[0, 0]
-    pid = ks.extra["flight"].pid
+    pid = ks.flight.pid
     kp, kd, ki, k = pid.kp_N_m, pid.kd_N_m_s, pid.ki_N_m_s, pid.k_s
     sys = sg.TransferFunction([2 * kp, 2 * ki], [J, kd, 2 * kp + ki * k, 2 * ki])
     tu = np.linspace(0.0, t[-1], len(t))
@@ -146,9 +147,9 @@ def test_large_initial_attitudes_converge(model, roll_deg, pitch_deg):
     i10 = np.nonzero(angle > 1.0)[0][-1] + 1
     print(f"\nroll {roll_deg} / pitch {pitch_deg} deg: within 1 deg at {t[i10]:.3f} s, "
           f"||C_fa - C_da|| = {dist[-1]:.2e} and |omega| = {np.linalg.norm(w[-1]):.1e} rad/s at {t[-1]:.1f} s")
-    pid = ks.extra["flight"].pid
+    pid = ks.flight.pid
     e = pid.attitude_error(C[-1], C_da)
-    xi = ks.extra["xi_history"][-1]
+    xi = ks.xi_history[-1]
     balance = np.linalg.norm(pid.kp_N_m * e + pid.ki_N_m_s * xi)
     print(f"   residual |e| = {np.linalg.norm(e):.2e} rad held by the integral: |K_p e + K_i xi| = {balance:.2f} N m "
           f"(K_p |e| = {pid.kp_N_m * np.linalg.norm(e):.0f} N m)")

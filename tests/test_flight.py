@@ -1,8 +1,7 @@
-"""The flying kiteplane in Exudyn: load mapping, symmetry, energy balance, failure handling (issues 3, 4).
+"""The flying kiteplane in Exudyn: symmetry, energy balance, failure handling (issues 3, 4).
 
-References: virtual work (generalised forces from Exudyn's own residual vs forces times point
-displacements from finite differences of the kinematics), mirror symmetry, the work-energy theorem with the
-paper's closed-form energies, and the project's own failure contract.
+References: mirror symmetry, the work-energy theorem with the paper's closed-form energies, and the project's
+own failure contract. The load mapping (virtual work) and the loads' Jacobian are checked in test_loads.py.
 """
 
 import json
@@ -15,6 +14,7 @@ import pytest
 from kite_exudyn import load_model
 from kite_exudyn.assembly import BuildOptions, build, get_state, set_state
 from kite_exudyn.channels import read_channels
+from kite_exudyn.schedule import Schedule
 from kite_exudyn.simulate import simulate
 from kite_exudyn.wind import Wind
 
@@ -26,67 +26,10 @@ def model():
 
 def _flying(model, **kw):
     wind = Wind.from_model(model, gusts=False, duration_s=5.0)
-    opts = dict(aero=True, control=True, wind=wind, pitch_schedule=lambda t: 0.0113,
-                winch_force=lambda t: 61.0, initial_tether_tension_N=61.0)
+    opts = dict(aero=True, control=True, wind=wind, schedule=Schedule.constant(0.0113, 61.0),
+                initial_tether_tension_N=61.0)
     opts.update(kw)
     return build(model, BuildOptions(**opts))
-
-
-def _residual(ks):
-    from kite_exudyn.assembly import ode2_residual
-    return ode2_residual(ks)
-
-
-def test_virtual_work_of_aero_loads_on_elastic_coordinates(model):
-    """Q_aero . dq == sum_k f_k . dp_k for a random small motion dq of the assembled flexible model."""
-    ks = _flying(model)
-    rng = np.random.default_rng(5)
-    st = get_state(ks)
-    for side, ws in st.wings.items():
-        ws.q = rng.normal(size=9) * 0.05
-        ws.q_t = rng.normal(size=9) * 0.3
-    st.v_f = np.array([0.5, 3.0, -1.0])
-    import exudyn as exu
-    set_state(ks, st, configuration=exu.ConfigurationType.Initial)   # the solver starts from Initial
-    set_state(ks, st)
-    fl = ks.extra["flight"]
-    r_all = _residual(ks)
-    # the same residual with the aerodynamic point forces switched off: the difference is Q_aero
-    compute = fl.compute
-
-    def no_aero(*a):
-        out = compute(*a)
-        out = dict(out)
-        out["point_forces"] = np.zeros_like(out["point_forces"])
-        out["body_force"] = np.zeros(3)
-        out["torque"] = out["torque"] - out["aero_torque"]
-        return out
-
-    fl.compute = no_aero
-    fl.invalidate()
-    Q = r_all - _residual(ks)
-    fl.compute = compute
-    fl.invalidate()
-    sd = ks.mbs.systemData
-    q0 = np.array(sd.GetODE2Coordinates())
-    qt0 = np.array(sd.GetODE2Coordinates_t())
-    x0 = np.array(sd.GetODE1Coordinates())
-    dq = rng.normal(size=q0.size)
-    for node in [ks.node_fuselage] + [wb.node_ref for wb in ks.wings.values()]:   # EP: tangent to |ep| = 1
-        i = ks.mbs.GetNodeODE2Index(node)
-        ep = np.asarray(ks.mbs.GetNodeParameter(node, "referenceCoordinates"))[3:] + q0[i + 3:i + 7]
-        d = dq[i + 3:i + 7]
-        dq[i + 3:i + 7] = d - (d @ ep) * ep
-    eps = 1e-7
-    out0 = compute(0.0, q0, qt0, x0)
-    p_plus = compute(0.0, q0 + eps * dq, qt0, x0)["points"]
-    p_minus = compute(0.0, q0 - eps * dq, qt0, x0)["points"]
-    dW_points = np.sum(out0["point_forces"] * (p_plus - p_minus) / (2 * eps))
-    dW_gen = Q @ dq
-    assert dW_gen == pytest.approx(dW_points, rel=1e-6, abs=1e-9)
-    # and the elastic coordinates alone receive work (loads act at the deformed points)
-    i = ks.mbs.GetNodeODE2Index(ks.wings["right"].node_modal)
-    assert np.abs(Q[i:i + 9]).max() > 1e-3
 
 
 def test_symmetric_flight_has_no_side_force_or_rolling_moment(model):
@@ -110,15 +53,14 @@ def test_symmetric_flight_has_no_side_force_or_rolling_moment(model):
     st.wings["left"].q, st.wings["left"].q_t = ql, qlt
     st.v_f = np.array([0.0, 4.0, -2.0])
     set_state(ks, st)
-    fl = ks.extra["flight"]
     sd = ks.mbs.systemData
-    out = fl.compute(0.3, np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t()),
-                     np.array(sd.GetODE1Coordinates()))
-    F = out["point_forces"]
-    P = out["points"] - out["r_f"]
+    out = ks.flight.evaluate(0.3, np.array(sd.GetODE2Coordinates()), np.array(sd.GetODE2Coordinates_t()),
+                             np.array(sd.GetODE1Coordinates()))
+    F = out.point_forces
+    P = out.points - out.r_f
     assert abs(F[:, 0].sum()) < 1e-9 * np.abs(F).max()
-    roll = np.cross(P, F).sum(axis=0) @ out["A_f"][:, 1]        # moment about the nose axis f2
-    yaw = np.cross(P, F).sum(axis=0) @ out["A_f"][:, 2]
+    roll = np.cross(P, F).sum(axis=0) @ out.A_f[:, 1]           # moment about the nose axis f2
+    yaw = np.cross(P, F).sum(axis=0) @ out.A_f[:, 2]
     assert abs(roll) < 1e-9 * np.abs(F).max() and abs(yaw) < 1e-9 * np.abs(F).max()
 
 

@@ -82,7 +82,7 @@ def test_flight_from_trim_stays_put(model, trim):
 
     def post(mbs, t):
         r, _, v, _ = ks.fuselage_state()
-        rec.append((t, r.copy(), v.copy(), ks.extra["flight"].update(t)["tension"], ks.drum_state()[0]))
+        rec.append((t, r.copy(), v.copy(), ks.flight.last_pass().tension, ks.drum_state()[0]))
         return True
 
     ks.mbs.SetPostStepUserFunction(post)
