@@ -241,11 +241,13 @@ def _settings(model: Model, options: BuildOptions):
     s.solution.sensors.writePeriod = 1e9
     s.timeIntegration.newton.relativeTolerance = 1e-10
     s.timeIntegration.newton.absoluteTolerance = 1e-10
-    if options.flight:
-        # flight: Newton to 1e-8 and a stricter contraction test before reusing the Jacobian; measured over
-        # 20 s against 1e-10: positions within 2e-8 m, tension within 1e-7 N, 40-50 % faster (bench/sim_speed.py)
-        s.timeIntegration.newton.relativeTolerance = 1e-8
-        s.timeIntegration.newton.modifiedNewtonContractivity = 0.05
+    if options.aero or options.control:
+        # flight: Newton to 1e-7 of the initial residual, and a new Jacobian (cheap: kite_exudyn.loads) as soon as
+        # the modified Newton contracts worse than 0.02 per iteration. Measured on 10 s of gusty pumping flight
+        # against Newton to 1e-8 with contraction 0.05: positions within 6e-7 m, 2.87 instead of 3.82 Newton
+        # iterations per step (bench/sim_speed.py)
+        s.timeIntegration.newton.relativeTolerance = 1e-7
+        s.timeIntegration.newton.modifiedNewtonContractivity = 0.02
     s.timeIntegration.newton.useModifiedNewton = True
     # loads' Jacobian from the kernel (kite_exudyn.loads); structure Jacobians per object
     s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = False
