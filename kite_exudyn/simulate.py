@@ -99,10 +99,10 @@ class _Sampler:
         wr, wl = ks.wings["right"], ks.wings["left"]
         self.tip_r = wr.plate.basis.values(*wr.mesh_xy[wr.tip_le_node])[0]
         self.tip_l = wl.plate.basis.values(*wl.mesh_xy[wl.tip_le_node])[0]
-        from .assembly import fuselage_inertia
-        self.plates = {s: wb.plate for s, wb in ks.wings.items()}
-        m = ks.model
-        self.J_f = fuselage_inertia(m.fuselage_mass_kg, m.fuselage.radius_m, m.fuselage.length_m)
+        import exudyn as exu
+        self._O = exu.OutputVariableType
+        self.g = ks.model.environment.gravity_m_s2
+        self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
         self.grid = {}
         mbs = ks.mbs
         self.wing_ref = {s: (mbs.GetNodeODE2Index(wb.node_ref),
@@ -115,19 +115,21 @@ class _Sampler:
             self.grid[side] = (np.column_stack([xy, np.zeros(len(g))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
 
     def sample(self, t: float) -> dict:
+        """Channels and scene at the converged state of the step that ends at t: the flight loads' pass of
+        the step's last Newton residual (:meth:`FlightLoads.last_pass`, at exactly that state)."""
         from .frames import ep_kinematics, euler_from_dcm
         fl, ks = self.fl, self.ks
-        sd = ks.mbs.systemData
-        q = sd.GetODE2Coordinates()
-        out = fl.evaluate(t, q, sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates())
+        q = ks.mbs.systemData.GetODE2Coordinates()
+        out = fl.last_pass()
         A_f, w_f, r_f, v_f = out.A_f, out.omega_f, out.r_f, out.v_f
         roll, pitch, yaw = euler_from_dcm(A_f.T)
         ch = {"time_s": t, "r_x_m": r_f[0], "r_y_m": r_f[1], "r_z_m": r_f[2],
               "v_x_m_s": v_f[0], "v_y_m_s": v_f[1], "v_z_m_s": v_f[2],
               "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": out.theta_d}
         iq, N = self.iq, fl.N
-        ch["wingtip_deflection_m"] = float(self.tip_r @ q[iq["right"]:iq["right"] + N])
-        ch["left_wingtip_deflection_m"] = float(self.tip_l @ q[iq["left"]:iq["left"] + N])
+        qe = {side: q[iq[side]:iq[side] + N] for side in ("right", "left")}
+        ch["wingtip_deflection_m"] = float(self.tip_r @ qe["right"])
+        ch["left_wingtip_deflection_m"] = float(self.tip_l @ qe["left"])
         res = out.aero
         for k, name in enumerate(self.names):
             ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[k]
@@ -140,41 +142,47 @@ class _Sampler:
         p_t = out.tension * out.s_t
         p_a = -float(out.tau_f @ w_f)
         ch.update(p_tether_W=p_t, p_attitude_W=p_a, p_net_W=p_t + p_a)
-        # energy balance: power of every load on the kite, and its mechanical energy (paper's closed forms)
+        # energy balance: power of every load on the kite, and its mechanical energy
         ch["p_aero_W"] = float(np.einsum("ij,ij->", res.force_N, out.point_velocities))
         ch["p_tether_kite_W"] = float(out.tether_force @ v_com)
         ch["p_control_W"] = float(out.tau_f @ w_f)
-        ch["e_mech_J"] = self.mechanical_energy()
+        ch["e_mech_J"] = self.mechanical_energy(r_f[2], qe)
         self.last = out
         for k, v in ch.items():
             self.cols.setdefault(k, []).append(float(v))
         # scene
         sc = self.scene
-        sc.setdefault("fuselage_position", []).append(r_f.copy())
-        sc.setdefault("C_af", []).append(A_f.copy())
-        qq = np.asarray(q)
+        sc.setdefault("fuselage_position", []).append(r_f)
+        sc.setdefault("C_af", []).append(A_f)
         for side in ("right", "left"):
             j, refw = self.wing_ref[side]
-            A_w = np.array(ep_kinematics(*(refw[3:] + qq[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0]).reshape(3, 3)
-            r_w = refw[:3] + qq[j:j + 3]
+            A_w = np.array(ep_kinematics(*(refw[3:] + q[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0]).reshape(3, 3)
+            r_w = refw[:3] + q[j:j + 3]
             X0, Phi = self.grid[side]
             u = X0.copy()
-            k0 = iq[side]
-            u[:, 2] = Phi @ qq[k0:k0 + N]
+            u[:, 2] = Phi @ qe[side]
             sc.setdefault(f"wing_{side}", []).append(r_w + u @ A_w.T)
             sc.setdefault(f"wing_{side}_0", []).append(r_w + X0 @ A_w.T)
-        sc.setdefault("load_points", []).append(out.points.copy())
-        sc.setdefault("lift_N", []).append(res.lift_N.copy())
-        sc.setdefault("drag_N", []).append(res.drag_N.copy())
+        sc.setdefault("load_points", []).append(out.points)
+        sc.setdefault("lift_N", []).append(res.lift_N)
+        sc.setdefault("drag_N", []).append(res.drag_N)
         sc.setdefault("wind_at_kite_m_s", []).append(wind)
-        sc.setdefault("tether_end", []).append(r_com.copy())
+        sc.setdefault("tether_end", []).append(r_com)
         return ch
 
-    def mechanical_energy(self) -> float:
-        from .assembly import get_state
-        from .energy import kite_energies
-        e = kite_energies(self.ks.model, self.plates, self.J_f, get_state(self.ks))
-        return sum(v for k, v in e.items() if k != "total" and not k.startswith("tether"))
+    def mechanical_energy(self, z_f: float, qe: dict) -> float:
+        """Kinetic + wing strain + gravity potential of the kiteplane (J), from Exudyn's own outputs (its
+        KineticEnergy of the three bodies, 1/2 q^T K_e q, m g z of the fuselage and of the wings' deformed centres
+        of mass); equal to the paper's closed forms (kite_exudyn.energy) to rounding (validate)."""
+        ks, O, g = self.ks, self._O, self.g
+        mbs = ks.mbs
+        e = mbs.GetObjectOutputBody(ks.body_fuselage, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
+        e += ks.model.fuselage_mass_kg * g * z_f
+        for side, wb in ks.wings.items():
+            e += mbs.GetObjectOutputBody(wb.obj, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
+            e += 0.5 * qe[side] @ self.K[side] @ qe[side]
+            e += wb.plate.mass_kg * g * mbs.GetMarkerOutput(wb.marker_com, O.Position)[2]
+        return float(e)
 
     def take(self):
         """Pop the buffered samples: (channels {name: array}, scene dict of arrays)."""
@@ -313,8 +321,10 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
 
     def post_step(mbs, t_solver):
         try:
+            if state["k"] == 0 and t_solver < 0.5 * h:
+                return True              # Exudyn's first call: the initial state, sampled before the solve
             state["k"] += 1
-            t = state["k"] * h           # the converged state is at the end of step k (Exudyn passes the step start)
+            t = state["k"] * h           # the converged state at the end of step k (t_solver, on the exact grid)
             state["t"] = t
             if state["k"] % stride == 0:
                 sampler.sample(t)
@@ -351,10 +361,10 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         interrupted["flag"] = True
 
     old = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
+    ks.flight.apply(0.0)                # loads at the start (the solver's initial accelerations)
     sampler.sample(0.0)
     try:
         ks.mbs.SetPostStepUserFunction(post_step)
-        ks.flight.apply(0.0)            # loads at the start (the solver's initial accelerations)
         s = ks.simulation_settings
         s.timeIntegration.startTime = 0.0
         s.timeIntegration.endTime = n_steps * h

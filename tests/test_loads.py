@@ -312,3 +312,24 @@ def test_fast_path_flies_the_reference_path_with_as_few_newton_iterations(model)
     (qf, nf), (qr, nr) = runs["fast"], runs["reference"]
     assert np.abs(qf - qr).max() < 1e-6
     assert nf <= nr + 0.02                      # the same iterations (up to a rare extra Jacobian update)
+
+
+def test_last_pass_after_a_step_is_the_pass_of_the_converged_state(model):
+    """The sampler reads the pass of each step's last Newton residual: it must be the converged state's own
+    (Exudyn computes the residual after every Newton update and stops on it). Bitwise: the same function of
+    the same numbers. (Exudyn calls the post-step function once with the initial state at t = 0, then after
+    every step with the step's end time.)"""
+    ks = _flying(model)
+    seen = []
+
+    def post(mbs, t):
+        sd = mbs.systemData
+        fresh = ks.flight.evaluate(t, sd.GetODE2Coordinates(), sd.GetODE2Coordinates_t(), sd.GetODE1Coordinates())
+        seen.append(np.array_equal(fresh.generalised_forces, ks.flight.last_pass().generalised_forces)
+                    and np.array_equal(fresh.rates, ks.flight.last_pass().rates))
+        return True
+
+    ks.mbs.SetPostStepUserFunction(post)
+    with exudyn_output_to():
+        assert ks.solve(0.1)
+    assert len(seen) == 51 and all(seen)
