@@ -678,26 +678,49 @@ class FlightLoads:
                          f"the ground (z must be > 0)")
 
     def _result(self, ws) -> LoadPass:
+        """The LoadPass of a work buffer ``ws`` (L,), or of a stack of them (n, L): then every field has a leading
+        sample axis and the scalars are (n,) arrays."""
         i = self._ints
-        out = ws[i[23]:i[23] + 3 * ROWS].reshape(ROWS, 3).copy()
-        S = ws[i[24]:i[24] + 40].reshape(4, 10).copy()
-        rates = ws[i[25]:i[25] + self.n_ode1].copy()
-        gen = ws[i[26]:i[26] + i[11]].copy()
-        lp = LoadPass(r_f=out[0], A_f=out[1:4], v_f=out[4], omega_f=out[5], torque=out[38], rates=rates,
-                      generalised_forces=gen, roll_d=float(out[86, 0]), theta_d=float(out[86, 1]),
-                      yaw_d=float(out[86, 2]), winch_force=float(out[87, 0]))
+        ws = np.asarray(ws)
+        lead = ws.shape[:-1]
+        one = not lead
+        out = ws[..., i[23]:i[23] + 3 * ROWS].reshape(lead + (ROWS, 3)).copy()
+        S = ws[..., i[24]:i[24] + 40].reshape(lead + (4, 10)).copy()
+        rates = ws[..., i[25]:i[25] + self.n_ode1].copy()
+        gen = ws[..., i[26]:i[26] + i[11]].copy()
+
+        def scalar(a):
+            return float(a) if one else a
+
+        o = out.swapaxes(0, -2) if not one else out           # rows first: o[k] is row k of every sample
+        Sr = S.swapaxes(0, -2) if not one else S
+        lp = LoadPass(r_f=o[0], A_f=out[..., 1:4, :], v_f=o[4], omega_f=o[5], torque=o[38], rates=rates,
+                      generalised_forces=gen, roll_d=scalar(o[86][..., 0]), theta_d=scalar(o[86][..., 1]),
+                      yaw_d=scalar(o[86][..., 2]), winch_force=scalar(o[87][..., 0]))
         if self.aero:
-            F = out[46:56]
-            lp.points, lp.wind_points, lp.point_velocities = out[6:16], out[16:26], out[26:36]
-            lp.aero = AeroResult(F, out[56:66], S[0], S[1], out[66:76], out[76:86], S[2], S[3])
-            lp.point_forces, lp.body_force, lp.aero_torque = F, out[36], out[37]
+            F = out[..., 46:56, :]
+            lp.points, lp.wind_points, lp.point_velocities = out[..., 6:16, :], out[..., 16:26, :], out[..., 26:36, :]
+            lp.aero = AeroResult(F, out[..., 56:66, :], Sr[0], Sr[1], out[..., 66:76, :], out[..., 76:86, :], Sr[2], Sr[3])
+            lp.point_forces, lp.body_force, lp.aero_torque = F, o[36], o[37]
         if self.control:
-            lp.tau_f, lp.xi_t, lp.C_da = out[39], out[40], out[88:91]
+            lp.tau_f, lp.xi_t, lp.C_da = o[39], o[40], out[..., 88:91, :]
         if self.tether:
-            lp.tension, lp.drum_force, lp.stretch = (float(v) for v in out[44])
-            lp.stretch_rate, lp.s, lp.s_t = (float(v) for v in out[45])
-            lp.tether_force, lp.r_com, lp.v_com = out[43], out[41], out[42]
+            lp.tension, lp.drum_force, lp.stretch = (scalar(o[44][..., k]) for k in range(3))
+            lp.stretch_rate, lp.s, lp.s_t = (scalar(o[45][..., k]) for k in range(3))
+            lp.tether_force, lp.r_com, lp.v_com = o[43], o[41], o[42]
         return lp
+
+    def last_fuselage(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r_f, v_f, omega_f) of the latest pass (copies): the cheap part of :meth:`last_pass`."""
+        return self._out[0].copy(), self._out[4].copy(), self._out[5].copy()
+
+    def snapshot(self) -> np.ndarray:
+        """A copy of the latest pass's work buffer (cheap: one array copy); :meth:`passes` unpacks a stack."""
+        return self._ws.copy()
+
+    def passes(self, snapshots) -> LoadPass:
+        """passes(snapshots (n, L)) -> LoadPass whose fields carry a leading sample axis (n, ...)."""
+        return self._result(np.asarray(snapshots))
 
     def _x(self, x):
         return np.asarray(x, float) if self.n_ode1 else np.zeros(1)

@@ -87,114 +87,94 @@ class _Stop(Exception):
 
 
 class _Sampler:
-    """Gathers channels (and the 3-D scene) from the flight loads at the converged state of a step."""
+    """Gathers channels (and the 3-D scene) at the converged state of a step.
+
+    :meth:`record` keeps what only the live system knows (the flight loads' pass of the step's last Newton
+    residual, which is at exactly the converged state; the ODE2 coordinates; Exudyn's kinetic energies);
+    :meth:`take` turns a batch of records into channel columns and scene arrays with vectorised numpy.
+    """
 
     def __init__(self, ks, wind, exaggeration: float):
         from .aero import LOAD_POINT_NAMES
+        import exudyn as exu
         self.ks, self.wind = ks, wind
         self.fl = ks.flight
         self.names = LOAD_POINT_NAMES
-        self.cols: dict[str, list] = {}
-        self.scene: dict[str, list] = {}
-        wr, wl = ks.wings["right"], ks.wings["left"]
-        self.tip_r = wr.plate.basis.values(*wr.mesh_xy[wr.tip_le_node])[0]
-        self.tip_l = wl.plate.basis.values(*wl.mesh_xy[wl.tip_le_node])[0]
-        import exudyn as exu
         self._O = exu.OutputVariableType
         self.g = ks.model.environment.gravity_m_s2
-        self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
-        self.grid = {}
         mbs = ks.mbs
+        self.iq = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
+        self.tip = {s: wb.plate.basis.values(*wb.mesh_xy[wb.tip_le_node])[0] for s, wb in ks.wings.items()}
+        self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
         self.wing_ref = {s: (mbs.GetNodeODE2Index(wb.node_ref),
                              np.asarray(mbs.GetNodeParameter(wb.node_ref, "referenceCoordinates"), float))
                          for s, wb in ks.wings.items()}
-        self.iq = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
+        self.grid = {}
         for side, wb in ks.wings.items():
-            g = wb.grid_nodes.ravel()
-            xy = wb.mesh_xy[g]
-            self.grid[side] = (np.column_stack([xy, np.zeros(len(g))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
+            xy = wb.mesh_xy[wb.grid_nodes.ravel()]
+            self.grid[side] = (np.column_stack([xy, np.zeros(len(xy))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
+        self._t, self._ws, self._q, self._kin = [], [], [], []
 
-    def sample(self, t: float) -> dict:
-        """Channels and scene at the converged state of the step that ends at t: the flight loads' pass of
-        the step's last Newton residual (:meth:`FlightLoads.last_pass`, at exactly that state)."""
-        from .frames import ep_kinematics, euler_from_dcm
-        fl, ks = self.fl, self.ks
-        q = ks.mbs.systemData.GetODE2Coordinates()
-        out = fl.last_pass()
-        A_f, w_f, r_f, v_f = out.A_f, out.omega_f, out.r_f, out.v_f
-        roll, pitch, yaw = euler_from_dcm(A_f.T)
-        ch = {"time_s": t, "r_x_m": r_f[0], "r_y_m": r_f[1], "r_z_m": r_f[2],
-              "v_x_m_s": v_f[0], "v_y_m_s": v_f[1], "v_z_m_s": v_f[2],
-              "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": out.theta_d}
-        iq, N = self.iq, fl.N
-        qe = {side: q[iq[side]:iq[side] + N] for side in ("right", "left")}
-        ch["wingtip_deflection_m"] = float(self.tip_r @ qe["right"])
-        ch["left_wingtip_deflection_m"] = float(self.tip_l @ qe["left"])
-        res = out.aero
-        for k, name in enumerate(self.names):
-            ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[k]
-        r_com, v_com = out.r_com, out.v_com
-        wind = self.wind.velocity(t, r_com[None, :])[0]
-        ch.update(wind_x_m_s=wind[0], wind_y_m_s=wind[1], wind_z_m_s=wind[2],
-                  airspeed_m_s=float(np.linalg.norm(v_com - wind)),
-                  tension_N=out.tension, winch_force_N=out.winch_force, reel_out_speed_m_s=out.s_t,
-                  tether_length_m=out.s)
-        p_t = out.tension * out.s_t
-        p_a = -float(out.tau_f @ w_f)
-        ch.update(p_tether_W=p_t, p_attitude_W=p_a, p_net_W=p_t + p_a)
-        # energy balance: power of every load on the kite, and its mechanical energy
-        ch["p_aero_W"] = float(np.einsum("ij,ij->", res.force_N, out.point_velocities))
-        ch["p_tether_kite_W"] = float(out.tether_force @ v_com)
-        ch["p_control_W"] = float(out.tau_f @ w_f)
-        ch["e_mech_J"] = self.mechanical_energy(r_f[2], qe)
-        self.last = out
-        for k, v in ch.items():
-            self.cols.setdefault(k, []).append(float(v))
-        # scene
-        sc = self.scene
-        sc.setdefault("fuselage_position", []).append(r_f)
-        sc.setdefault("C_af", []).append(A_f)
-        for side in ("right", "left"):
-            j, refw = self.wing_ref[side]
-            A_w = np.array(ep_kinematics(*(refw[3:] + q[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0]).reshape(3, 3)
-            r_w = refw[:3] + q[j:j + 3]
-            X0, Phi = self.grid[side]
-            u = X0.copy()
-            u[:, 2] = Phi @ qe[side]
-            sc.setdefault(f"wing_{side}", []).append(r_w + u @ A_w.T)
-            sc.setdefault(f"wing_{side}_0", []).append(r_w + X0 @ A_w.T)
-        sc.setdefault("load_points", []).append(out.points)
-        sc.setdefault("lift_N", []).append(res.lift_N)
-        sc.setdefault("drag_N", []).append(res.drag_N)
-        sc.setdefault("wind_at_kite_m_s", []).append(wind)
-        sc.setdefault("tether_end", []).append(r_com)
-        return ch
-
-    def mechanical_energy(self, z_f: float, qe: dict) -> float:
-        """Kinetic + wing strain + gravity potential of the kiteplane (J), from Exudyn's own outputs (its
-        KineticEnergy of the three bodies, 1/2 q^T K_e q, m g z of the fuselage and of the wings' deformed centres
-        of mass); equal to the paper's closed forms (kite_exudyn.energy) to rounding (validate)."""
-        ks, O, g = self.ks, self._O, self.g
-        mbs = ks.mbs
-        e = mbs.GetObjectOutputBody(ks.body_fuselage, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
-        e += ks.model.fuselage_mass_kg * g * z_f
-        for side, wb in ks.wings.items():
-            e += mbs.GetObjectOutputBody(wb.obj, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
-            e += 0.5 * qe[side] @ self.K[side] @ qe[side]
-            e += wb.plate.mass_kg * g * mbs.GetMarkerOutput(wb.marker_com, O.Position)[2]
-        return float(e)
+    def record(self, t: float) -> None:
+        """Keep the sample of the converged state at time t (a few microseconds)."""
+        fl, mbs, O = self.fl, self.ks.mbs, self._O
+        self._t.append(t)
+        self._ws.append(fl.snapshot())
+        self._q.append(mbs.systemData.GetODE2Coordinates())
+        kin = mbs.GetObjectOutputBody(self.ks.body_fuselage, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
+        pot = 0.0
+        for wb in self.ks.wings.values():
+            kin += mbs.GetObjectOutputBody(wb.obj, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
+            pot += wb.plate.mass_kg * mbs.GetMarkerOutput(wb.marker_com, O.Position)[2]
+        self._kin.append((kin, pot))
 
     def take(self):
-        """Pop the buffered samples: (channels {name: array}, scene dict of arrays)."""
-        cols = {k: np.asarray(v, float) for k, v in self.cols.items()}
-        sc = self.scene
-        scene = None
-        if sc:
-            scene = {k: np.asarray(sc[k]) for k in ("fuselage_position", "C_af", "load_points", "lift_N", "drag_N",
-                                                     "wind_at_kite_m_s", "tether_end")}
-            scene["wing_vertices"] = {s: np.asarray(sc[f"wing_{s}"]) for s in ("right", "left")}
-            scene["wing_vertices_undeformed"] = {s: np.asarray(sc[f"wing_{s}_0"]) for s in ("right", "left")}
-        self.cols, self.scene = {}, {}
+        """Pop the recorded samples: (channels {name: array}, scene dict of arrays), or ({}, None)."""
+        from .frames import ep_kinematics, euler_from_dcm
+        if not self._t:
+            return {}, None
+        t = np.array(self._t)
+        lp = self.fl.passes(np.array(self._ws))
+        Q = np.array(self._q)
+        kin = np.array(self._kin)
+        self._t, self._ws, self._q, self._kin = [], [], [], []
+        N, g = self.fl.N, self.g
+        qe = {s: Q[:, i:i + N] for s, i in self.iq.items()}
+        roll, pitch, yaw = euler_from_dcm(lp.A_f.swapaxes(-1, -2))
+        ch = {"time_s": t, "r_x_m": lp.r_f[:, 0], "r_y_m": lp.r_f[:, 1], "r_z_m": lp.r_f[:, 2],
+              "v_x_m_s": lp.v_f[:, 0], "v_y_m_s": lp.v_f[:, 1], "v_z_m_s": lp.v_f[:, 2],
+              "roll_rad": roll, "pitch_rad": pitch, "yaw_rad": yaw, "pitch_desired_rad": lp.theta_d,
+              "wingtip_deflection_m": qe["right"] @ self.tip["right"],
+              "left_wingtip_deflection_m": qe["left"] @ self.tip["left"]}
+        res = lp.aero
+        for k, name in enumerate(self.names):
+            ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[:, k]
+        wind = np.array([self.wind.velocity(tk, r[None, :])[0] for tk, r in zip(t, lp.r_com)])
+        p_t = lp.tension * lp.s_t
+        p_c = np.einsum("ij,ij->i", lp.tau_f, lp.omega_f)
+        ch.update(wind_x_m_s=wind[:, 0], wind_y_m_s=wind[:, 1], wind_z_m_s=wind[:, 2],
+                  airspeed_m_s=np.linalg.norm(lp.v_com - wind, axis=1),
+                  tension_N=lp.tension, winch_force_N=lp.winch_force, reel_out_speed_m_s=lp.s_t,
+                  tether_length_m=lp.s, p_tether_W=p_t, p_attitude_W=-p_c, p_net_W=p_t - p_c,
+                  # energy balance: power of every load on the kite, and its mechanical energy (kinetic from
+                  # Exudyn, wing strain 1/2 q^T K_e q, gravity m g z of the fuselage and the deformed wings)
+                  p_aero_W=np.einsum("nij,nij->n", res.force_N, lp.point_velocities),
+                  p_tether_kite_W=np.einsum("ij,ij->i", lp.tether_force, lp.v_com), p_control_W=p_c,
+                  e_mech_J=kin[:, 0] + g * (kin[:, 1] + self.ks.model.fuselage_mass_kg * lp.r_f[:, 2])
+                  + sum(0.5 * np.einsum("ni,ij,nj->n", qe[s], self.K[s], qe[s]) for s in qe))
+        cols = {k: np.asarray(v, dtype=float) for k, v in ch.items()}
+        scene = {"fuselage_position": lp.r_f, "C_af": lp.A_f, "load_points": lp.points, "lift_N": res.lift_N,
+                 "drag_N": res.drag_N, "wind_at_kite_m_s": wind, "tether_end": lp.r_com,
+                 "wing_vertices": {}, "wing_vertices_undeformed": {}}
+        for side in ("right", "left"):
+            j, refw = self.wing_ref[side]
+            A_w = np.array([ep_kinematics(*(refw[3:] + q[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0] for q in Q]).reshape(-1, 3, 3)
+            r_w = refw[:3] + Q[:, j:j + 3]
+            X0, Phi = self.grid[side]
+            U = np.broadcast_to(X0, (len(t),) + X0.shape).copy()
+            U[:, :, 2] = qe[side] @ Phi.T
+            scene["wing_vertices"][side] = r_w[:, None, :] + np.einsum("nij,nvj->nvi", A_w, U)
+            scene["wing_vertices_undeformed"][side] = r_w[:, None, :] + np.einsum("nij,vj->nvi", A_w, X0)
         return cols, scene
 
 
@@ -304,14 +284,13 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             if not np.all(np.isfinite(vec)):
                 bad = int(np.flatnonzero(~np.isfinite(vec))[0])
                 raise _Stop(f"NaN/inf in {name} (index {bad}) at t = {t:.4f} s")
-        out = sampler.last
-        r, v = out.r_f, out.v_f
+        r, v, w = sampler.fl.last_fuselage()
         if not r[2] > 0:
             raise _Stop(f"kiteplane hit the ground (z = {r[2]:.2f} m) at t = {t:.4f} s")
         if np.linalg.norm(v) > 300.0:
             raise _Stop(f"fuselage speed {np.linalg.norm(v):.1f} m/s > 300 m/s at t = {t:.4f} s")
-        if np.max(np.abs(out.omega_f)) > 200.0:
-            raise _Stop(f"fuselage angular rate {np.max(np.abs(out.omega_f)):.1f} rad/s > 200 rad/s at t = {t:.4f} s")
+        if np.max(np.abs(w)) > 200.0:
+            raise _Stop(f"fuselage angular rate {np.max(np.abs(w)):.1f} rad/s > 200 rad/s at t = {t:.4f} s")
         q = sd.GetODE2Coordinates()
         for side, wb in ks.wings.items():
             i = ks.mbs.GetNodeODE2Index(wb.node_modal)
@@ -327,7 +306,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             t = state["k"] * h           # the converged state at the end of step k (t_solver, on the exact grid)
             state["t"] = t
             if state["k"] % stride == 0:
-                sampler.sample(t)
+                sampler.record(t)
                 check(t)
                 if t >= state["next_flush"] - 1e-9:
                     state["next_flush"] += FLUSH_EVERY_S
@@ -362,7 +341,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
 
     old = signal.signal(signal.SIGINT, on_sigint) if _main_thread() else None
     ks.flight.apply(0.0)                # loads at the start (the solver's initial accelerations)
-    sampler.sample(0.0)
+    sampler.record(0.0)
     try:
         ks.mbs.SetPostStepUserFunction(post_step)
         s = ks.simulation_settings
