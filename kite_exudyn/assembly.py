@@ -408,7 +408,7 @@ def _add_flight_items(ks: KiteSystem) -> None:
                                                            referenceCoordinates=[0.0] * n_ode1,
                                                            initialCoordinates=list(x0), name="aero_control_states")))
         ks.obj_ode1 = int(mbs.AddObject(eii.ObjectGenericODE1(nodeNumbers=[ks.node_ode1],
-                                                              systemMatrix=np.zeros((n_ode1, n_ode1)),
+                                                              systemMatrix=[],
                                                               rhsVector=[0.0] * n_ode1, name="aero_control_rhs")))
     nodes = [ks.node_fuselage]
     for side in ("right", "left"):

@@ -854,14 +854,18 @@ class FlightLoads:
             current(t)
             return self._gen.tolist()
 
+        def rates(mbs_, t, item, x):
+            current(t)
+            return self._rates[:self.n_ode1].tolist()
+
+        #: the reference path's user functions (e.g. for timing them): object -> (parameter, function)
+        self.reference_functions = {ks.obj_flight_loads: ("forceUserFunction", forces)}
         mbs.SetObjectParameter(ks.obj_flight_loads, "forceVector", np.zeros(len(self.coordinates)))
-        mbs.SetObjectParameter(ks.obj_flight_loads, "forceUserFunction", forces)
         if self.n_ode1:
-            def rates(mbs_, t, item, x):
-                current(t)
-                return self._rates[:self.n_ode1].tolist()
+            self.reference_functions[ks.obj_ode1] = ("rhsUserFunction", rates)
             mbs.SetObjectParameter(ks.obj_ode1, "rhsVector", np.zeros(self.n_ode1))
-            mbs.SetObjectParameter(ks.obj_ode1, "rhsUserFunction", rates)
+        for obj, (name, f) in self.reference_functions.items():
+            mbs.SetObjectParameter(obj, name, f)
         ti = ks.simulation_settings.timeIntegration
         ti.newton.numericalDifferentiation.doSystemWideDifferentiation = True
         ti.computeLoadsJacobian = 0
