@@ -50,22 +50,59 @@ def logging_overhead_real(duration_s: float = 10.0) -> dict:
             "overhead_percent": 100 * (on.summary["wall_s"] / off.summary["wall_s"] - 1)}
 
 
+def three_cycle_flight(trajectory_path: str) -> dict:
+    """The main job's long flight alone: 3 cycles (120 s) with gusts and the recording, one process."""
+    from kite_exudyn import load_model, simulate
+    from optim import read_trajectory
+    with tempfile.TemporaryDirectory() as tmp:
+        res = simulate(load_model(), trajectory=read_trajectory(trajectory_path), cycles=3, seed=0, logs_dir=tmp,
+                       record=True, show_progress=False, trajectory_path=trajectory_path)
+    s = res.summary
+    return {"status": s["status"], "wall_s": s["wall_s"], "duration_s": s["duration_s"],
+            "real_time_factor": s["real_time_factor"], "average_net_power_W": s["average_net_power_W"]}
+
+
+def main_job() -> dict:
+    """``kite-exudyn run`` (the README's main job) in a fresh process on this machine: wall time."""
+    import subprocess
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "run", "--logs", tmp, "--json"], capture_output=True,
+                           text=True)
+        wall = time.perf_counter() - t0
+        d = json.loads(r.stdout) if r.returncode == 0 else {}
+    return {"returncode": r.returncode, "wall_s": wall, "stages_s": d.get("wall_s_per_stage", {}),
+            "status": d.get("status")}
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quick = "--quick" in argv
     rows, raw = [], {"machine": machine()}
-    from bench import sim_speed
-    r = sim_speed.run(duration_s=5.0 if quick else 20.0)
-    raw["sim_speed"] = r
-    rows.append(("simulation speed (sim s / wall s)", f"full model {r['full']['speed']:.2f}x",
-                 f"structure only {r['structure']['speed']:.2f}x", f"{r['ratio']:.3f}", ">= 5x real time and >= 0.5"))
-    rows.append(("simulation speed (sim s / CPU s)", f"full model {r['full']['speed_cpu']:.2f}x",
-                 f"structure only {r['structure']['speed_cpu']:.2f}x",
-                 f"{r['full']['speed_cpu'] / r['structure']['speed_cpu']:.3f}",
-                 f"Newton it./step {r['full']['newton_per_step']:.2f} vs {r['structure']['newton_per_step']:.2f}"))
-    from bench import planner
+    from bench import planner, sim_speed
     p = planner.run(segments=None)
     raw["planner"] = p
+    with tempfile.TemporaryDirectory() as tmp:
+        from kite_exudyn import load_model
+        from optim import write_trajectory
+        traj = sim_speed.plan_trajectory(load_model())          # the planned cycle all flights below fly
+        traj_path = str(Path(tmp) / "trajectory.json")
+        write_trajectory(traj_path, traj.to_dict())
+        r = sim_speed.run(duration_s=10.0 if quick else 40.0, trajectory=traj)
+        raw["sim_speed"] = r
+        f, st, ref = r["full"], r["structure"], r["reference"]
+        rows.append(("pumping flight (planned cycle, gusts), sim s / wall s", f"fast path {f['speed']:.2f}x",
+                     f"structure only {st['speed']:.2f}x", f"{r['ratio']:.3f}", ">= 10x real time and >= 0.5"))
+        rows.append(("same, per step", f"{f['newton_per_step']:.2f} Newton it., {f['jacobians_per_step']:.4f} Jac., "
+                     f"{f['python_us_per_residual']:.1f} us Python/residual",
+                     f"reference path {ref['newton_per_step']:.2f} it., {ref['jacobians_per_step']:.4f} Jac., "
+                     f"{ref['python_calls_per_step']:.0f} Python calls", f"{r['speedup_over_reference']:.2f} (fast/ref. CPU)",
+                     "Newton it./step near the structure's"))
+        if not quick:
+            tc = three_cycle_flight(traj_path)
+            raw["three_cycles"] = tc
+            rows.append(("120 s three-cycle flight (gusts, recording)", f"{tc['wall_s']:.1f} s wall",
+                         f"{tc['duration_s']:.0f} s simulated", f"{tc['real_time_factor']:.2f}x", "<= 12 s"))
     rows.append(("planner wall time", f"SCP {p['scp']['wall_s']:.1f} s", f"NLP {p['nlp']['wall_s']:.1f} s",
                  f"{p['wall_ratio_nlp_over_scp']:.2f} (NLP/SCP)", ">= 5"))
     rows.append(("planner energy", f"SCP {p['scp']['energy_J'] / 1e3:.2f} kJ", f"NLP {p['nlp']['energy_J'] / 1e3:.2f} kJ",
@@ -80,6 +117,11 @@ def main(argv=None) -> int:
     rows.append(("recorder loop, synthetic", f"recorded {ls['recorded_loop_s']:.2f} s", f"bare {ls['baseline_loop_s']:.2f} s",
                  f"{ls['logging_us_per_sample']:.0f} us/sample", "per 120 s run: "
                  f"{ls['per_120s_run_s']:.2f} s"))
+    if not quick:
+        mj = main_job()
+        raw["main_job"] = mj
+        rows.append(("main job, kite-exudyn run (2 cores)", f"{mj['wall_s']:.1f} s wall", f"status {mj['status']}",
+                     "", "<= 45 s"))
     head = ("benchmark", "measured", "baseline (same run)", "ratio", "target")
     w = [max(len(str(x[i])) for x in [head] + rows) for i in range(5)]
     table = "\n".join(["| " + " | ".join(str(c).ljust(w[i]) for i, c in enumerate(r)) + " |"
