@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = [
-    "ModelError", "Model", "load_model", "default_model_path", "model_to_dict",
+    "ModelError", "Model", "load_model", "default_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "Wind",
     "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
 ]
@@ -44,21 +44,42 @@ class Kiteplane:
     span_m: float = _f("tip-to-tip span", gt=0)
 
 
+#: The two readings of the wing's clamp (SPEC "Wing clamp: two readings"), see :class:`Wing`.
+WING_CLAMP_READINGS = ("paper", "root")
+
+
 @dataclass(frozen=True)
 class Wing:
+    """One wing (the left is the right turned 180 deg about the plate normal), SPEC §3, §8.
+
+    ``clamp`` chooses which edge is the plate's clamped edge x = 0 (SPEC "Wing clamp: two readings"):
+    ``"paper"`` the literal §II-III frames (x along the chord, y along the span, clamped along the whole
+    span: trailing edge of the right wing, leading edge of the left; a chordwise cantilever of length c),
+    ``"root"`` the root chord (x along the span, y along the chord; a spanwise cantilever of length l).
+    ``basis_x``/``basis_y`` count the Ritz functions along the plate's own x and y, whichever reading.
+    """
+
     span_m: float = _f("span l of one wing, root to tip", gt=0)
     chord_m: float = _f("chord c", gt=0)
     thickness_m: float = _f("plate thickness h", gt=0)
     youngs_modulus_Pa: float = _f("Young's modulus E", gt=0)
     poisson_ratio: float = _f("Poisson ratio nu", gt=-1.0, lt=0.5)
     mass_kg: float = _f("mass of one wing", gt=0)
-    basis_spanwise: int = _f("number n of spanwise Ritz functions x^2..x^(n+1)", ge=1, le=8)
-    basis_chordwise: int = _f("number m of chordwise Ritz functions 1..y^(m-1)", ge=1, le=8)
+    clamp: str = field(metadata={"description": "clamped edge x = 0 of the plate: 'paper' (the whole span "
+                                                "long: trailing edge right, leading edge left) or 'root' "
+                                                "(the root chord)", "choices": WING_CLAMP_READINGS})
+    basis_x: int = _f("number n of Ritz functions x^2..x^(n+1) along the plate's x (away from the clamp)", ge=1, le=8)
+    basis_y: int = _f("number m of Ritz functions 1..y^(m-1) along the plate's y (along the clamp)", ge=1, le=8)
     leading_edge_position_m: float = _f("f2 coordinate of the root leading edge")
     lift_slope_per_rad: float = _f("lift-curve slope C2", gt=0)
     added_mass_coefficient: float = _f("added-mass coefficient C1 (on alpha_dot b / U)", ge=0)
     drag_a: float = _f("zero-lift drag coefficient a of C_D = a + b C_L^2", ge=0)
     drag_b: float = _f("induced drag factor b of C_D = a + b C_L^2", ge=0)
+
+    def __post_init__(self):
+        if not isinstance(self.clamp, str) or self.clamp not in WING_CLAMP_READINGS:
+            raise ModelError(f"wing.clamp: expected one of {', '.join(map(repr, WING_CLAMP_READINGS))}, "
+                             f"got {self.clamp!r}")
 
     @property
     def area_m2(self) -> float:
@@ -72,6 +93,16 @@ class Wing:
     def flexural_rigidity_N_m(self) -> float:
         """Plate bending stiffness D = E h^3 / (12 (1 - nu^2)) (SPEC §3)."""
         return self.youngs_modulus_Pa * self.thickness_m ** 3 / (12 * (1 - self.poisson_ratio ** 2))
+
+    @property
+    def plate_extents_m(self) -> tuple[float, float]:
+        """(extent along the plate's x, along its y) in m: (c, l) for the paper's clamp, (l, c) for the root's."""
+        return (self.chord_m, self.span_m) if self.clamp == "paper" else (self.span_m, self.chord_m)
+
+    @property
+    def clamp_to_free_edge_m(self) -> float:
+        """Cantilever length from the clamped edge to the opposite free edge (m): c (paper) or l (root)."""
+        return self.plate_extents_m[0]
 
 
 @dataclass(frozen=True)

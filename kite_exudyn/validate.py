@@ -133,7 +133,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
     for side, ws in st.wings.items():
         pm = ks.wings[side].plate
         lam, modes = scipy.linalg.eigh(pm.K_e, pm.F)
-        tip = pm.basis.values([pm.basis.l_m], [pm.basis.c_m])[0]
+        tip = pm.basis.values([pm.basis.length_x_m], [pm.basis.length_y_m])[0]
         # free vibration in the three lowest clamped modes (1.3-10.8 Hz, resolved by the step): first
         # bending with a 0.3 m (right) / 0.2 m (left) tip deflection, plus second bending and torsion rates.
         # Higher modes (up to 258 Hz, omega h > 1) are deliberately left unexcited: generalized-alpha damps
@@ -282,7 +282,7 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     w = model.wing
     wing = {"span_m": w.span_m, "chord_m": w.chord_m, "thickness_m": w.thickness_m,
             "youngs_modulus_Pa": w.youngs_modulus_Pa, "poisson_ratio": w.poisson_ratio, "mass_kg": w.mass_kg,
-            "basis": [w.basis_spanwise, w.basis_chordwise]}
+            "clamp": w.clamp, "basis": [w.basis_x, w.basis_y]}
     rep = ValidationReport(checks, wing, [float(x) for x in f_wing], extra)
     rep._series = series
     return rep

@@ -41,7 +41,7 @@ def test_every_field_of_the_file_has_a_unit_and_a_reason_comment():
     ("wing", "poisson_ratio", 0.5, "wing.poisson_ratio: expected a value < 0.5"),
     ("wing", "poisson_ratio", -1.0, "wing.poisson_ratio: expected a value > -1"),
     ("wing", "thickness_m", 0.75, "wing.thickness_m: expected a value < chord_m"),
-    ("wing", "basis_spanwise", 2.5, "wing.basis_spanwise: expected an integer"),
+    ("wing", "basis_x", 2.5, "wing.basis_x: expected an integer"),
     ("wing", "youngs_modulus_Pa", "100 MPa", "wing.youngs_modulus_Pa: expected a number"),
     ("tether", "stiffness_N_m", float("nan"), "tether.stiffness_N_m: expected a finite number"),
     ("initial", "position_m", [0.0, 1.0], "initial.position_m: expected a list of 3 numbers"),

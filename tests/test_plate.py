@@ -26,7 +26,8 @@ CONVERGED_WING = (7, 5)          # largest spanwise x chordwise order that still
 
 
 def _wing():
-    return load_model().wing
+    """The default wing read with the root clamp (x = span, y = chord), whatever the default file's reading."""
+    return load_model().replace(wing__clamp="root").wing
 
 
 def _plate(w, n, m):
@@ -228,11 +229,11 @@ def test_first_bending_matches_euler_bernoulli(order):
 def _antisymmetric_fraction(basis, vec):
     """Fraction of int w^2 dA carried by the part of w antisymmetric about the mid-chord."""
     gx, _ = np.polynomial.legendre.leggauss(16)
-    x = 0.5 * (gx + 1) * basis.l_m
-    y = np.linspace(0, basis.c_m, 21)
+    x = 0.5 * (gx + 1) * basis.length_x_m
+    y = np.linspace(0, basis.length_y_m, 21)
     X, Y = np.meshgrid(x, y, indexing="ij")
     w = (basis.values(X.ravel(), Y.ravel()) @ vec).reshape(X.shape)
-    w_mirror = (basis.values(X.ravel(), basis.c_m - Y.ravel()) @ vec).reshape(X.shape)
+    w_mirror = (basis.values(X.ravel(), basis.length_y_m - Y.ravel()) @ vec).reshape(X.shape)
     anti = 0.5 * (w - w_mirror)
     return np.sum(anti ** 2) / np.sum(w ** 2)
 
@@ -295,7 +296,7 @@ def test_square_cantilever_plate_matches_published_frequency_parameters(material
 
 def test_paper_basis_versus_converged_default_wing():
     w = _wing()
-    assert (w.basis_spanwise, w.basis_chordwise) == (3, 3)
+    assert (w.basis_x, w.basis_y) == (3, 3)
     f3 = clamped_frequencies_hz(wing_matrices(w))[:5]
     fc = clamped_frequencies_hz(_plate(w, *CONVERGED_WING))[:5]
     rel = f3 / fc - 1
