@@ -282,7 +282,7 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     w = model.wing
     wing = {"span_m": w.span_m, "chord_m": w.chord_m, "thickness_m": w.thickness_m,
             "youngs_modulus_Pa": w.youngs_modulus_Pa, "poisson_ratio": w.poisson_ratio, "mass_kg": w.mass_kg,
-            "clamp": w.clamp, "basis": [w.basis_x, w.basis_y]}
+            "basis": [w.basis_x, w.basis_y]}
     rep = ValidationReport(checks, wing, [float(x) for x in f_wing], extra)
     rep._series = series
     return rep
