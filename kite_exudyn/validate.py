@@ -16,6 +16,13 @@ validate``). The checks:
 - ``free_free_frequencies``: the assembled, jointed kiteplane's free-free frequencies from Exudyn
   (constraint null-space projection) vs an independent numpy linearisation by the paper's null-space
   method (SPEC §4: nu = Upsilon nu_hat; mass S^T M S from the closed-form M blocks).
+- plate level, for both clamp readings (SPEC "Wing clamp: two readings"; no Exudyn):
+  ``plate_same_space_<reading>``: :mod:`kite_exudyn.plate`'s frequencies vs :func:`cfff_plate_frequencies_hz`
+  in the same Ritz space (an independent Legendre basis and Gauss quadrature: equal up to round-off);
+  ``plate_converged_<reading>``: the model's basis's first frequency vs a converged independent solve
+  (the paper's 3 x 3 basis: +0.31 % for the paper's clamp, +1.4 % for the root's). The report's
+  ``wing_clamp`` and ``wing_readings`` entries carry, per reading, the frequencies, the clamp-to-free-edge
+  length and the load per wing at which the linear strip is 10 % off (:mod:`kite_exudyn.elastica`).
 """
 
 from __future__ import annotations
@@ -33,7 +40,8 @@ from .frames import cross
 from .params import Model
 from .plate import clamped_frequencies_hz
 
-__all__ = ["Check", "ValidationReport", "run_checks", "cli_main", "free_free_reference_hz"]
+__all__ = ["Check", "ValidationReport", "run_checks", "cli_main", "free_free_reference_hz", "cfff_plate_frequencies_hz",
+           "check_plate_readings"]
 
 
 @dataclass
@@ -261,6 +269,89 @@ def check_free_free(model: Model):
                  f"{len(f_ref_el)} elastic modes, largest rigid-body |f| {zeros:.1e} Hz"), f_ref_el
 
 
+# -- plate level (no Exudyn): both clamp readings ------------------------------------------------
+
+def cfff_plate_frequencies_hz(length_x_m: float, length_y_m: float, D_N_m: float, poisson_ratio: float,
+                              areal_density_kg_m2: float, n: int = 14, m: int = 12) -> np.ndarray:
+    """cfff_plate_frequencies_hz(a, b, D, nu, mu, n=14, m=12) -> Hz: a C-F-F-F Kirchhoff plate, independently.
+
+    Rayleigh-Ritz on 0 <= x <= a (clamped at x = 0: w = w_x = 0), 0 <= y <= b, free elsewhere, written apart
+    from :mod:`kite_exudyn.plate`: basis xi^2 P_i(2 xi - 1) (i < n) times P_j(2 eta - 1) (j < m), P the Legendre
+    polynomials (numpy.polynomial.Legendre), every integral by Gauss-Legendre quadrature exact for its degree,
+    energy density D [w_xx^2 + w_yy^2 + 2 nu w_xx w_yy + 2 (1 - nu) w_xy^2] (SPEC §3), mass mu w^2.
+    At (n, m) = (3, 3) it spans the paper's basis; 14 x 12 is converged for the lowest modes: 20 x 16 moves the
+    first five by < 3e-4 relative (the first by < 1e-4) on the 0.75 m x 3 m wing, either way round.
+    """
+    from numpy.polynomial import Legendre, Polynomial
+    a, b = float(length_x_m), float(length_y_m)
+    xi2 = Polynomial([0.0, 0.0, 1.0]).convert(kind=Legendre, domain=[0.0, 1.0])
+    X = [xi2 * Legendre.basis(i, domain=[0.0, 1.0]) for i in range(n)]
+    Y = [Legendre.basis(j, domain=[0.0, 1.0]) for j in range(m)]
+    g, wg = np.polynomial.legendre.leggauss(max(n + 2, m) + 2)     # exact for products of degree <= 2(n+1)
+    t, w = 0.5 * (g + 1.0), 0.5 * wg
+
+    def table(B, d, L):            # d-th derivative in the physical coordinate at the quadrature nodes
+        return np.array([(p.deriv(d) if d else p)(t) for p in B]) / L ** d
+
+    Xd = [table(X, d, a) for d in range(3)]
+    Yd = [table(Y, d, b) for d in range(3)]
+
+    def I(A, B):                   # int_0^1 A B dt over the unit interval
+        return (A * w) @ B.T
+
+    k = np.kron
+    K = D_N_m * a * b * (k(I(Xd[2], Xd[2]), I(Yd[0], Yd[0])) + k(I(Xd[0], Xd[0]), I(Yd[2], Yd[2]))
+                         + poisson_ratio * (k(I(Xd[2], Xd[0]), I(Yd[0], Yd[2])) + k(I(Xd[0], Xd[2]), I(Yd[2], Yd[0])))
+                         + 2.0 * (1.0 - poisson_ratio) * k(I(Xd[1], Xd[1]), I(Yd[1], Yd[1])))
+    M = areal_density_kg_m2 * a * b * k(I(Xd[0], Xd[0]), I(Yd[0], Yd[0]))
+    lam = scipy.linalg.eigh(0.5 * (K + K.T), 0.5 * (M + M.T), eigvals_only=True)
+    return np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
+
+
+#: converged-basis tolerance per reading: the paper's 3 x 3 basis is +0.31 % (paper's clamp) and +1.41 %
+#: (root clamp) above the converged first frequency of the default wing; the issue asks 1 % for the paper's
+#: reading; the root reading's known excess (3 x 3 cannot take the anticlastic bending near the clamped root)
+#: gets 2 %.
+PLATE_CONVERGED_TOLERANCE = {"paper": 0.01, "root": 0.02}
+
+
+def check_plate_readings(model: Model) -> tuple[list[Check], dict]:
+    """Plate-level checks and facts for both clamp readings of the model's wing (no Exudyn)."""
+    from .elastica import linear_limit_load_N, wing_strip
+    from .plate import wing_layout, wing_matrices
+    checks, info = [], {}
+    for reading in ("paper", "root"):
+        wing = model.replace(wing__clamp=reading).wing if reading != model.wing.clamp else model.wing
+        pm = wing_matrices(wing)
+        a, b = pm.basis.length_x_m, pm.basis.length_y_m
+        mu = pm.mass_kg / (a * b)
+        f = clamped_frequencies_hz(pm)
+        f_same = cfff_plate_frequencies_hz(a, b, pm.D_N_m, pm.poisson_ratio, mu, pm.basis.n, pm.basis.m)
+        # Same Ritz space, two bases: equal eigenvalues; round-off ~ cond(F) eps relative in lambda (F the
+        # Jacobi-scaled monomial mass matrix, cond ~2e6 at 3 x 3): tolerance 100 cond eps on f, at least 1e-10.
+        s = 1.0 / np.sqrt(np.diag(pm.F))
+        cond = float(np.linalg.cond(pm.F * s[:, None] * s[None, :]))
+        tol_same = max(1e-10, 100.0 * cond * np.finfo(float).eps)
+        rel_same = float(np.max(np.abs(f - f_same) / f_same))
+        checks.append(Check(f"plate_same_space_{reading}", bool(rel_same <= tol_same), rel_same, float(tol_same), "relative",
+                            f"{pm.basis.n} x {pm.basis.m} plate module vs independent Legendre basis, all modes"))
+        f_conv = cfff_plate_frequencies_hz(a, b, pm.D_N_m, pm.poisson_ratio, mu)
+        rel = float(f[0] / f_conv[0] - 1.0)
+        tol = PLATE_CONVERGED_TOLERANCE[reading]
+        checks.append(Check(f"plate_converged_{reading}", bool(0.0 <= rel + 1e-12 and rel <= tol), rel, tol,
+                            "relative (Ritz upper bound: >= 0)",
+                            f"first frequency {f[0]:.5g} Hz vs converged 14 x 12 Legendre {f_conv[0]:.5g} Hz, "
+                            f"{a:g} m x {b:g} m C-F-F-F plate clamped along its {b:g} m edge"))
+        info[reading] = {
+            "clamp_to_free_edge_m": float(wing_layout(model, "right", reading).clamp_to_free_edge_m),
+            "frequencies_hz": [float(x) for x in f],
+            "converged_frequencies_hz": [float(x) for x in f_conv[:5]],
+            "strip_EI_N_m2": wing_strip(model, "right", reading).EI_N_m2,
+            "linear_limit_load_N": {side: linear_limit_load_N(model, side, reading) for side in ("right", "left")},
+        }
+    return checks, info
+
+
 def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.0, log=None) -> ValidationReport:
     """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list."""
     log = log or (lambda msg: None)
@@ -276,6 +367,11 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     log(f"validate: energy conservation, {conservation_s:g} s at three step sizes ...")
     cc, drifts, series = check_conservation(model, conservation_s)
     checks += cc
+    log("validate: plate frequencies and linear range, both clamp readings ...")
+    pc, readings = check_plate_readings(model)
+    checks += pc
+    extra["wing_clamp"] = model.wing.clamp
+    extra["wing_readings"] = readings
     extra["free_free_frequencies_hz"] = [float(x) for x in f_ff]
     extra["conservation_drift_J"] = drifts
     extra["wall_s"] = time.perf_counter() - t0
