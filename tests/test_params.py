@@ -3,11 +3,14 @@
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
 import pytest
 
 from kite_exudyn import ModelError, default_model_path, load_model
-from kite_exudyn.params import model_from_dict
+from kite_exudyn.params import WING_CLAMP_READINGS, model_from_dict, model_to_dict
+
+MODEL_FILES = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
 
 
 def _raw():
@@ -24,8 +27,9 @@ def test_default_model_loads_and_matches_paper():
     assert len(m.sha256) == 64
 
 
-def test_every_field_of_the_file_has_a_unit_and_a_reason_comment():
-    for line in default_model_path().read_text().splitlines():
+@pytest.mark.parametrize("path", MODEL_FILES, ids=lambda p: p.name)
+def test_every_field_of_the_file_has_a_unit_and_a_reason_comment(path):
+    for line in path.read_text().splitlines():
         s = line.strip()
         if not s or s.startswith("#") or s.startswith("["):
             continue
@@ -92,3 +96,69 @@ def test_cli_bad_model_file_is_one_line_exit_2(tmp_path):
     r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", str(tmp_path / "nope.toml")],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "cannot be read" in r.stderr
+
+
+def test_wing_clamp_accepts_the_two_readings_and_names_them_when_wrong():
+    m = load_model()
+    assert WING_CLAMP_READINGS == ("paper", "root")
+    for reading in WING_CLAMP_READINGS:
+        assert m.replace(wing__clamp=reading).wing.clamp == reading
+    for bad in ("tip", "Paper", 1, None):
+        raw = _raw()
+        raw["wing"]["clamp"] = bad
+        with pytest.raises(ModelError) as e:
+            model_from_dict(raw)
+        msg = str(e.value)
+        assert msg.count("\n") == 0
+        assert msg.startswith("wing.clamp: expected one of 'paper', 'root'") and repr(bad) in msg
+    raw = _raw()
+    del raw["wing"]["clamp"]
+    with pytest.raises(ModelError, match=r"wing\.clamp: missing field"):
+        model_from_dict(raw)
+
+
+def test_clamp_reading_sets_the_plate_extents():
+    w = load_model().wing
+    paper, root = (load_model().replace(wing__clamp=r).wing for r in ("paper", "root"))
+    assert paper.plate_extents_m == (w.chord_m, w.span_m) and paper.clamp_to_free_edge_m == w.chord_m
+    assert root.plate_extents_m == (w.span_m, w.chord_m) and root.clamp_to_free_edge_m == w.span_m
+
+
+# The variants (issue 11) are full copies of the default; they may differ from it only in these [wing] values,
+# and must have exactly these values there (whatever reading the default uses).
+VARIANTS = {
+    "caverly2018_root_clamp.toml": {"clamp": "root", "youngs_modulus_Pa": 1.0e8},
+    "caverly2018_root_clamp_stiff.toml": {"clamp": "root", "youngs_modulus_Pa": 1.0e10},
+}
+
+
+@pytest.mark.parametrize("name", sorted(VARIANTS))
+def test_variant_model_files_differ_from_the_default_only_where_they_say(name):
+    path = default_model_path().parent / name
+    variant, default = model_to_dict(load_model(path)), model_to_dict(load_model())
+    allowed = VARIANTS[name]
+    for section, table in default.items():
+        for key, value in table.items():
+            if section == "wing" and key in allowed:
+                assert variant[section][key] == allowed[key], f"{name}: wing.{key}"
+            else:
+                assert variant[section][key] == value, f"{name}: {section}.{key} differs from the default"
+    # every value that differs is marked "variant" in its comment
+    for line in path.read_text().splitlines():
+        key = line.split("=")[0].strip()
+        if "=" in line and not line.lstrip().startswith("#") and key in allowed and \
+                default["wing"][key] != allowed[key]:
+            assert "variant" in line.split("#", 1)[1], f"{name}: wing.{key} differs without a 'variant' reason"
+
+
+def test_stiff_root_variant_is_linear_at_500_N():
+    """The reason written in the stiff variant's header, recomputed: at the 500 N tether tension carried as
+    250 N per wing, the root-clamped strip's load parameter P L^2/EI is below 0.5 and its linear free-edge
+    deflection below 0.1 of the span (the paper's E: 42)."""
+    from kite_exudyn.elastica import linear_error, wing_strip
+    stiff = wing_strip(load_model(default_model_path().parent / "caverly2018_root_clamp_stiff.toml"), "right")
+    paper_E = wing_strip(load_model(default_model_path().parent / "caverly2018_root_clamp.toml"), "right")
+    assert stiff.clamp == paper_E.clamp == "root" and stiff.length_m == 3.0
+    assert stiff.load_parameter(250.0) < 0.5 < 40.0 < paper_E.load_parameter(250.0)
+    assert stiff.rr_deflection_m_per_N * 250.0 / stiff.length_m < 0.1
+    assert linear_error(stiff.load_parameter(250.0), stiff.stations, stiff.fractions) < 0.005
