@@ -312,3 +312,185 @@ def test_paper_basis_versus_converged_default_wing():
     # (+5 %), third bending 43.43 vs 22.96 Hz (+89 %; Euler-Bernoulli 23.7 Hz): x^2..x^4 cannot
     # represent the third bending shape. Documented, not a defect.
     assert rel[3] > 0.2
+
+
+# --------------------------------------------------------------------------------------------
+# The paper's clamp (SPEC "Wing clamp: two readings"): a 0.75 m x 3 m plate clamped along its long edge
+# --------------------------------------------------------------------------------------------
+
+def _paper_wing():
+    return load_model().replace(wing__clamp="paper").wing
+
+
+def test_wing_matrices_follow_the_clamp_reading():
+    w = load_model().wing
+    for reading, (a, b) in (("paper", (w.chord_m, w.span_m)), ("root", (w.span_m, w.chord_m))):
+        pm = wing_matrices(load_model().replace(wing__clamp=reading).wing)
+        assert (pm.basis.length_x_m, pm.basis.length_y_m) == (a, b)
+        # the paper's r_cm = [c/2, l/2, 0] (paper's clamp: x along the chord), [l/2, c/2, 0] (root clamp)
+        np.testing.assert_allclose(pm.c0 / pm.mass_kg, [a / 2, b / 2, 0.0], rtol=1e-14)
+
+
+def test_paper_clamp_frequencies_match_an_independent_solve_and_the_notes():
+    from kite_exudyn.validate import cfff_plate_frequencies_hz
+    w = _paper_wing()
+    pm = wing_matrices(w)
+    f = clamped_frequencies_hz(pm)
+    a, b = w.chord_m, w.span_m
+    mu = w.mass_kg / (a * b)
+    # same Ritz space, independent basis (Legendre) and integrals (Gauss): equal to round-off. cond of the
+    # Jacobi-scaled 3 x 3 monomial mass matrix ~2e6 -> ~1e-9 relative on the eigenvalues; 1e-8 leaves margin.
+    np.testing.assert_allclose(f, cfff_plate_frequencies_hz(a, b, pm.D_N_m, w.poisson_ratio, mu, 3, 3), rtol=1e-8)
+    # EXUDYN_NOTES (measured with Exudyn's eigen-solver and an independent RR solve, printed to 5 digits:
+    # rounding <= 0.5 in the last digit / 21.586 = 2.3e-5 relative)
+    np.testing.assert_allclose(f[:5], [21.586, 25.409, 37.256, 136.50, 141.34], rtol=4e-5)
+    # issue 11 "done when": within 1 % of a converged independent RR solve (measured +0.30 %; Ritz upper bound)
+    fc = cfff_plate_frequencies_hz(a, b, pm.D_N_m, w.poisson_ratio, mu)
+    assert 0.0 <= f[0] / fc[0] - 1.0 < 0.01
+    # Wide plate clamped along its long edge: cylindrical bending, bracketed by the Euler-Bernoulli strip of
+    # length a with plane-strain EI = D b (anticlastic curvature suppressed) and plane-stress EI = E h^3 b / 12.
+    # The 3 x 3 basis holds the cylindrical mode in x^2..x^4 (Ritz error of the beam mode +3.0e-4) and lowers it
+    # by 1.5e-4 through y, y^2: within 5e-4 of plane strain. Converged: 0.32 % below (the free ends soften).
+    f_strain = BETA1_L ** 2 / (2 * np.pi) * np.sqrt(pm.D_N_m / (mu * a ** 4))
+    assert f[0] / f_strain == pytest.approx(1.0, abs=5e-4)
+    assert f_strain * np.sqrt(1 - w.poisson_ratio ** 2) < fc[0] < f[0]
+
+
+def test_independent_cfff_solve_converges_and_reproduces_the_root_clamp_references():
+    """The validate reference is itself checked: monotone (Ritz) convergence, and the root-clamp plate's
+    converged first frequency against the exact-arithmetic 11 x 7 value quoted above (1.30756 Hz)."""
+    from kite_exudyn.validate import cfff_plate_frequencies_hz
+    w = _wing()
+    mu = w.mass_kg / (w.span_m * w.chord_m)
+    D = _D(w.youngs_modulus_Pa, w.thickness_m, w.poisson_ratio)
+    f = [cfff_plate_frequencies_hz(w.span_m, w.chord_m, D, w.poisson_ratio, mu, n, m)[:3]
+         for n, m in ((3, 3), (6, 6), (10, 8), (14, 12))]
+    for f0, f1 in zip(f[:-1], f[1:]):
+        assert np.all(f1 <= f0 * (1 + 1e-9))          # nested spaces: eigenvalues only decrease
+    # 14 x 12 must lie below the 11 x 7 monomial solve (a smaller space) and within 0.05 % of it
+    assert f[-1][0] < 1.30756 and f[-1][0] / 1.30756 > 0.9995
+    np.testing.assert_allclose(f[0], clamped_frequencies_hz(wing_matrices(w))[:3], rtol=1e-8)
+
+
+# --------------------------------------------------------------------------------------------
+# Wing layout: both readings describe the same physical wing on the fuselage (SPEC §2, §5)
+# --------------------------------------------------------------------------------------------
+
+READINGS_SIDES = [(r, s) for r in ("paper", "root") for s in ("right", "left")]
+
+
+@pytest.mark.parametrize("reading,side", READINGS_SIDES)
+def test_layout_frames_are_rotations_at_the_paper_corners(reading, side):
+    from kite_exudyn.plate import wing_layout
+    model = load_model()
+    w, R = model.wing, model.fuselage.radius_m
+    lay = wing_layout(model, side, reading)
+    C = lay.C_fw
+    np.testing.assert_allclose(C.T @ C, np.eye(3), atol=1e-15)
+    assert np.linalg.det(C) == pytest.approx(1.0, abs=1e-15)
+    sgn = 1.0 if side == "right" else -1.0
+    # SPEC §2: right origin at the root/trailing-edge corner, left at the root/leading-edge corner
+    corner = [R, w.leading_edge_position_m - w.chord_m, 0.0] if side == "right" else [-R, w.leading_edge_position_m, 0.0]
+    np.testing.assert_allclose(lay.r_fw_f, corner, atol=1e-15)
+    # the plate covers the wing's planform whatever the reading
+    a, b = lay.extents_m
+    P = lay.to_fuselage(lay.grid_xy(5, 4).reshape(-1, 2))
+    assert P[:, 0].min() * sgn == pytest.approx(R if side == "right" else R + w.span_m)
+    np.testing.assert_allclose(sorted([abs(P[:, 0]).min(), abs(P[:, 0]).max()]), [R, R + w.span_m], atol=1e-14)
+    np.testing.assert_allclose([P[:, 1].min(), P[:, 1].max()],
+                               [w.leading_edge_position_m - w.chord_m, w.leading_edge_position_m], atol=1e-14)
+    np.testing.assert_allclose(P[:, 2], 0.0, atol=1e-15)
+    # axes: span axis = +f1 on both wings (the aero law's 1_1), chord axis toward the leading edge = +f2
+    np.testing.assert_allclose(C @ lay.span_axis_w, [1, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(C @ lay.outboard_axis_w, [sgn, 0, 0], atol=1e-15)
+    np.testing.assert_allclose(C @ lay.chord_axis_w, [0, 1, 0], atol=1e-15)
+    for v in (lay.span_axis_w, lay.chord_axis_w, lay.outboard_axis_w):
+        assert v[2] == 0.0                          # in the plate's plane
+    # plate normal: up for the root reading; x = chord (toward the LE), y = outward span -> z = x cross y = down
+    assert lay.normal_up == (1.0 if reading == "root" else -1.0)
+    np.testing.assert_allclose(C @ lay.normal_w, [0, 0, lay.normal_up], atol=1e-15)
+    # the clamped edge x = 0: root chord (root reading); trailing edge right / leading edge left (paper)
+    edge = lay.to_fuselage(np.column_stack([np.zeros(3), np.linspace(0, b, 3)]))
+    if reading == "root":
+        np.testing.assert_allclose(edge[:, 0], sgn * R, atol=1e-15)
+    else:
+        y_edge = w.leading_edge_position_m - (w.chord_m if side == "right" else 0.0)
+        np.testing.assert_allclose(edge[:, 1], y_edge, atol=1e-15)
+    assert lay.clamp_to_free_edge_m == (w.span_m if reading == "root" else w.chord_m) == a
+
+
+@pytest.mark.parametrize("reading,side", READINGS_SIDES)
+def test_layout_points_are_the_same_physical_points_in_both_readings(reading, side):
+    from kite_exudyn.plate import wing_layout
+    model = load_model()
+    w, R = model.wing, model.fuselage.radius_m
+    lay = wing_layout(model, side, reading)
+    sgn = 1.0 if side == "right" else -1.0
+    s = w.span_m * np.array([1, 3, 5]) / 6                  # centres of the span thirds (SPEC §5)
+    y_le = w.leading_edge_position_m
+    np.testing.assert_allclose(lay.to_fuselage(lay.quarter_chord_xy),
+                               np.column_stack([sgn * (R + s), np.full(3, y_le - w.chord_m / 4), np.zeros(3)]), atol=1e-14)
+    np.testing.assert_allclose(lay.to_fuselage(lay.mid_chord_xy),
+                               np.column_stack([sgn * (R + s), np.full(3, y_le - w.chord_m / 2), np.zeros(3)]), atol=1e-14)
+    np.testing.assert_allclose(lay.to_fuselage(lay.tip_le_xy)[0], [sgn * (R + w.span_m), y_le, 0.0], atol=1e-14)
+    # the paper's w(c, l) is the far corner: the right wing's leading-edge tip, the left wing's trailing-edge tip
+    far = lay.to_fuselage(lay.tip_far_xy)[0]
+    np.testing.assert_allclose(far, [sgn * (R + w.span_m), y_le - (0.0 if side == "right" else w.chord_m), 0.0],
+                               atol=1e-14)
+    # plate centroid (pm.c0 / m) is the planform's centre
+    pm = wing_matrices(model.replace(wing__clamp=reading).wing)
+    np.testing.assert_allclose(lay.to_fuselage((pm.c0 / pm.mass_kg)[:2])[0],
+                               [sgn * (R + w.span_m / 2), y_le - w.chord_m / 2, 0.0], atol=1e-14)
+    # only the left wing under the paper's clamp has its leading-edge tip on the clamp (w = 0 there always)
+    assert lay.tip_le_on_clamp == (reading == "paper" and side == "left")
+    if lay.tip_le_on_clamp:
+        assert np.all(pm.basis.values(*lay.tip_le_xy) == 0.0)
+
+
+@pytest.mark.parametrize("reading", ["paper", "root"])
+def test_left_frame_is_the_right_one_turned_half_a_turn_about_the_plate_normal(reading):
+    from kite_exudyn.plate import wing_layout
+    model = load_model()
+    r, l = wing_layout(model, "right", reading), wing_layout(model, "left", reading)
+    half_turn = np.diag([-1.0, -1.0, 1.0])       # 180 deg about the wing z axis, in wing components
+    np.testing.assert_allclose(l.C_fw, r.C_fw @ half_turn, atol=1e-15)
+    np.testing.assert_array_equal(l.extents_m, r.extents_m)
+
+
+@pytest.mark.parametrize("reading,side", READINGS_SIDES)
+def test_directional_slopes_are_derivatives_along_the_wing_axes_in_the_fuselage_frame(reading, side):
+    """d_along(span_axis_w) q = dw/d(f1), d_along(chord_axis_w) q = dw/d(f2), by central differences of the
+    deflection field evaluated through the layout's F_f -> plate map. w is a polynomial of degree <= 4 in the
+    plate coordinates: the central-difference error is h^2/6 w''' ~ 1e-8 |w| / a^2 at h = 1e-4 m, and the
+    rounding ~ eps |w| / h ~ 1e-12; tolerance 1e-6 of the slope scale max|w| / a."""
+    from kite_exudyn.plate import wing_layout
+    model = load_model()
+    lay = wing_layout(model, side, reading)
+    pm = wing_matrices(model.replace(wing__clamp=reading).wing)
+    q = np.random.default_rng(3).normal(size=pm.basis.size)
+    pts = lay.quarter_chord_xy
+    h = 1e-4
+
+    def w_at_f(p_f):     # deflection at an in-plane F_f point
+        xy = ((p_f - lay.r_fw_f) @ lay.C_fw)[:, :2]
+        return pm.basis.values(xy[:, 0], xy[:, 1]) @ q
+
+    P = lay.to_fuselage(pts)
+    scale = np.abs(pm.basis.values(*lay.tip_far_xy) @ q).max() / lay.extents_m[0] + 1.0
+    for axis_w, e_f in ((lay.span_axis_w, [1.0, 0, 0]), (lay.chord_axis_w, [0, 1.0, 0])):
+        fd = (w_at_f(P + h * np.array(e_f)) - w_at_f(P - h * np.array(e_f))) / (2 * h)
+        np.testing.assert_allclose(pm.basis.d_along(pts[:, 0], pts[:, 1], axis_w) @ q, fd, rtol=0, atol=1e-6 * scale)
+
+
+def test_validity_probe_closed_form():
+    """w = (x/a)^2 (the first function): max |w| = 1 at the free edge, max slope 2/a there."""
+    from kite_exudyn.plate import ValidityProbe
+    pm = wing_matrices(_paper_wing())
+    a = pm.basis.length_x_m
+    q = np.zeros(pm.basis.size)
+    q[0] = 0.05
+    ratio, slope = ValidityProbe.of(pm).probe(q)
+    assert ratio == pytest.approx(0.05 / a, rel=1e-14)
+    assert slope == pytest.approx(np.arctan(0.1 / a), rel=1e-14)
+    hist = ValidityProbe.of(pm).probe(np.vstack([q, -2 * q]))      # a history (T, N)
+    np.testing.assert_allclose(hist[0], [0.05 / a, 0.1 / a], rtol=1e-14)
