@@ -213,7 +213,7 @@ class BeamSolution:
 
 
 def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elements: int = 16,
-                      load_steps: int = 10, axial_over_bending: float = 1e5) -> BeamSolution:
+                      load_steps: int = 10, axial_over_bending: float = 1e6) -> BeamSolution:
     """exudyn_cantilever(length_m, EI_N_m2, point_loads=[(s_m, P_N), ...], elements=16, load_steps=10)
 
     Static cantilever from ``ObjectANCFCable2D`` elements (Exudyn's geometrically exact planar cable: cubic
@@ -221,7 +221,9 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
     every load station; clamped (x, y and the slope's y component fixed) at s = 0. Each load is a
     ``LoadForceVector`` in +y (global, so its direction is fixed: a dead load), raised in ``load_steps`` equal
     static steps. EA = axial_over_bending * EI / L^2 makes the cable nearly inextensible, like the elastica:
-    axial strain <= P / EA = alpha / 1e5 = 1e-4 at alpha = P L^2 / EI = 10, the same order in the deflection. Example: ``exudyn_cantilever(1.0, 1.0, [(1.0, 1.0)]).tip_deflection_m``.
+    axial strain <= P / EA = alpha / 1e6 = 1e-5 at alpha = P L^2 / EI = 10, the same order in the deflection.
+    Full Gauss integration (``useReducedOrderIntegration=0``); its membrane locking grows with EA, so 1e6 is the
+    compromise: at alpha = 10 the tip error is -1.6e-2, -2.9e-3, -3.1e-4 with 4, 8, 16 elements. Example: ``exudyn_cantilever(1.0, 1.0, [(1.0, 1.0)]).tip_deflection_m``.
     """
     import exudyn as exu
     import exudyn.itemInterface as eii
@@ -237,9 +239,9 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
     nodes = [mbs.AddNode(eii.NodePoint2DSlope1(referenceCoordinates=[float(s), 0.0, 1.0, 0.0])) for s in pts]
     EA = axial_over_bending * EI / L ** 2
     for n0, n1, s0, s1 in zip(nodes[:-1], nodes[1:], pts[:-1], pts[1:]):
-        mbs.AddObject(eii.ObjectANCFCable2D(nodeNumbers=[n0, n1], physicsLength=float(s1 - s0),
-                                            physicsMassPerLength=1.0, physicsBendingStiffness=EI,
-                                            physicsAxialStiffness=EA, useReducedOrderIntegration=0))
+        mbs.AddObject(eii.ObjectANCFCable2D(nodeNumbers=[n0, n1], length=float(s1 - s0),
+                                            massPerLength=1.0, bendingStiffness=EI,
+                                            axialStiffness=EA, useReducedOrderIntegration=0))
     n_gc = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0, 0, 0]))
     m_gc = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n_gc, coordinate=0))
     for coord in (0, 1, 3):          # x, y and the slope's y component r'_y: the clamp
@@ -254,12 +256,12 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
     st.staticSolver.numberOfLoadSteps = int(load_steps)
     st.staticSolver.verboseMode = 0
     # Newton stops when the residual (N) drops by 1e-10 or below an absolute floor: internal forces carry
-    # round-off ~ EA eps, so the floor is 100 EA eps (a displacement error ~ 100 EA eps L^3 / EI = 1e7 eps L
-    # ~ 2e-9 L, far below any deflection compared here), or 1e-12 of the load if that is larger.
+    # round-off ~ EA eps, so the floor is 100 EA eps (a displacement error ~ 100 EA eps L^3 / EI = 1e8 eps L
+    # ~ 2e-8 L, far below any deflection compared here), or 1e-12 of the load if that is larger.
     st.staticSolver.newton.relativeTolerance = 1e-10
     st.staticSolver.newton.absoluteTolerance = max(100.0 * EA * np.finfo(float).eps,
                                                    1e-12 * sum(abs(p) for _, p in loads))
-    st.solutionSettings.writeSolutionToFile = False
+    st.solution.file.write = False
     st.linearSolver.solverType = exu.LinearSolverType.EXUdense
     ok = bool(mbs.SolveStatic(st))
     P = np.array([mbs.GetNodeOutput(n, exu.OutputVariableType.Position) for n in nodes])
