@@ -200,7 +200,6 @@ class BeamSolution:
     s_m: np.ndarray
     x_m: np.ndarray
     y_m: np.ndarray
-    converged: bool
 
     @property
     def tip_deflection_m(self) -> float:
@@ -218,7 +217,8 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
 
     Static cantilever from ``ObjectANCFCable2D`` elements (Exudyn's geometrically exact planar cable: cubic
     Hermite positions and slopes, exact Green strain and curvature), nodes at ``elements`` equal divisions plus
-    every load station; clamped (x, y and the slope's y component fixed) at s = 0. Each load is a
+    every load station; clamped (x, y and the slope's y component fixed) at s = 0. Raises RuntimeError if the
+    static solve fails. Each load is a
     ``LoadForceVector`` in +y (global, so its direction is fixed: a dead load), raised in ``load_steps`` equal
     static steps. EA = axial_over_bending * EI / L^2 makes the cable nearly inextensible, like the elastica:
     axial strain <= P / EA = alpha / 1e6 = 1e-5 at alpha = P L^2 / EI = 10, the same order in the deflection.
@@ -263,9 +263,16 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
                                                    1e-12 * sum(abs(p) for _, p in loads))
     st.solution.file.write = False
     st.linearSolver.solverType = exu.LinearSolverType.EXUdense
-    ok = bool(mbs.SolveStatic(st))
+    try:
+        ok = bool(mbs.SolveStatic(st))
+    except exu.SolverError:
+        ok = False
+    if not ok:
+        alpha = sum(abs(p) for _, p in loads) * L ** 2 / EI
+        raise RuntimeError(f"exudyn_cantilever: the static solve did not converge (P L^2/EI = {alpha:.3g}, "
+                           f"{load_steps} load steps, {len(pts) - 1} elements); try more load_steps")
     P = np.array([mbs.GetNodeOutput(n, exu.OutputVariableType.Position) for n in nodes])
-    return BeamSolution(pts, P[:, 0], P[:, 1], ok)
+    return BeamSolution(pts, P[:, 0], P[:, 1])
 
 
 # ------------------------------------------------------------------------------------------------

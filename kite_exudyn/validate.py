@@ -315,8 +315,12 @@ def cfff_plate_frequencies_hz(length_x_m: float, length_y_m: float, D_N_m: float
 PLATE_CONVERGED_TOLERANCE = {"paper": 0.01, "root": 0.02}
 
 
-def check_plate_readings(model: Model) -> tuple[list[Check], dict]:
-    """Plate-level checks and facts for both clamp readings of the model's wing (no Exudyn)."""
+def check_plate_readings(model: Model, *, linear_limits: bool = True) -> tuple[list[Check], dict]:
+    """check_plate_readings(model) -> (checks, facts): plate-level checks for both clamp readings (no Exudyn).
+
+    facts[reading]: clamp_to_free_edge_m, frequencies_hz (model's basis), converged_frequencies_hz (first five),
+    strip_EI_N_m2 and, with ``linear_limits``, linear_limit_load_N per side (N per wing; ~0.35 s each).
+    """
     from .elastica import linear_limit_load_N, wing_strip
     from .plate import wing_layout, wing_matrices
     checks, info = [], {}
@@ -347,8 +351,10 @@ def check_plate_readings(model: Model) -> tuple[list[Check], dict]:
             "frequencies_hz": [float(x) for x in f],
             "converged_frequencies_hz": [float(x) for x in f_conv[:5]],
             "strip_EI_N_m2": wing_strip(model, "right", reading).EI_N_m2,
-            "linear_limit_load_N": {side: linear_limit_load_N(model, side, reading) for side in ("right", "left")},
         }
+        if linear_limits:
+            info[reading]["linear_limit_load_N"] = {side: linear_limit_load_N(model, side, reading)
+                                                    for side in ("right", "left")}
     return checks, info
 
 

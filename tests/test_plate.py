@@ -494,3 +494,24 @@ def test_validity_probe_closed_form():
     assert slope == pytest.approx(np.arctan(0.1 / a), rel=1e-14)
     hist = ValidityProbe.of(pm).probe(np.vstack([q, -2 * q]))      # a history (T, N)
     np.testing.assert_allclose(hist[0], [0.05 / a, 0.1 / a], rtol=1e-14)
+
+
+def test_validate_plate_checks_pass_for_both_readings_and_report_them():
+    import json
+    from kite_exudyn.validate import check_plate_readings
+    model = load_model()
+    checks, info = check_plate_readings(model)
+    assert {c.name for c in checks} == {f"plate_{k}_{r}" for k in ("same_space", "converged") for r in ("paper", "root")}
+    assert all(c.passed for c in checks), [c for c in checks if not c.passed]
+    json.dumps({"checks": [c.__dict__ for c in checks], "readings": info})      # plain JSON types only
+    w = model.wing
+    assert info["paper"]["clamp_to_free_edge_m"] == w.chord_m and info["root"]["clamp_to_free_edge_m"] == w.span_m
+    for reading in ("paper", "root"):
+        f = info[reading]["frequencies_hz"]
+        assert f == sorted(f) and len(f) == w.basis_x * w.basis_y
+        assert info[reading]["frequencies_hz"][0] >= info[reading]["converged_frequencies_hz"][0]   # Ritz bound
+        assert set(info[reading]["linear_limit_load_N"]) == {"right", "left"}
+    # a failing reading is reported as failing: a coarser basis (1 x 1) misses the converged frequency by > 2 %
+    bad = model.replace(wing__basis_x=1, wing__basis_y=1)
+    assert not all(c.passed for c in check_plate_readings(bad, linear_limits=False)[0]
+                   if c.name.startswith("plate_converged"))
