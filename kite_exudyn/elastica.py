@@ -117,7 +117,7 @@ def elastica_cantilever(length_m: float, EI_N_m2: float, point_loads=(), uniform
     """elastica_cantilever(length_m, EI_N_m2, point_loads=[(s_m, P_N), ...], uniform_N_m=0.0, stations_m=None)
 
     Exact inextensible elastica of a clamped-free beam under dead loads perpendicular to its undeformed axis
-    (+y): point loads P at arc lengths s and a uniform load q per unit length. Shoots on the tip slope theta_L:
+    (+y): point loads P at arc lengths s and a uniform load q per unit length, all of one sign. Shoots on the tip slope theta_L:
     integrate EI theta' = m, m' = -cos(theta) n_y(s) (n_y = loads beyond s) from the tip (m = 0) to the clamp
     and require theta(0) = 0 (DOP853, rtol 1e-12, restarted at every load point).
     Example: ``elastica_cantilever(1.0, 1.0, [(1.0, 2.0)]).tip_deflection_m`` -> 0.4935.
@@ -127,6 +127,9 @@ def elastica_cantilever(length_m: float, EI_N_m2: float, point_loads=(), uniform
         raise ValueError(f"length_m, EI_N_m2: expected values > 0, got {length_m!r}, {EI_N_m2!r}")
     loads = _check_loads(L, point_loads)
     q = float(uniform_N_m)
+    signs = {np.sign(p) for _, p in loads if p} | ({np.sign(q)} if q else set())
+    if len(signs) > 1:
+        raise ValueError("point_loads, uniform_N_m: expected loads of one sign (the shooting bracket assumes it)")
     knots = sorted({L, 0.0, *(s for s, _ in loads)}, reverse=True)      # L ... 0, integrate downward
 
     def segment_rhs(P_beyond):

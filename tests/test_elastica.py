@@ -160,3 +160,15 @@ def test_strip_sweep_linear_elastica_and_exudyn():
     assert 250.0 < sw.linear_limit_load_N < 1000.0
     d = sw.to_json()
     assert set(d) >= {"strip", "load_N", "linear_m", "elastica_m", "exudyn_m", "linear_error", "linear_limit_load_N"}
+
+
+@pytest.mark.parametrize("stations,fractions", [((1.0,), (1.0,)), ((1 / 6, 1 / 2, 5 / 6), (1 / 3,) * 3),
+                                                ((0.75,), (1.0,)), ((0.25,), (1.0,))])
+def test_a_tenth_of_the_length_keeps_the_linear_answer_within_one_percent(stations, fractions):
+    """The basis of a linear-validity threshold "free-edge deflection <= 0.1 of the clamp-to-free length"
+    (issue 11 item 2): for each wing load pattern, at a linear deflection of 0.1 L the linear answer is at most
+    ~1 % high (measured 0.6 - 1.0 %), and it is 10 % off only beyond 0.3 L (measured 0.33 - 0.42 L)."""
+    loads = list(zip(stations, fractions))
+    per_alpha = linear_cantilever_deflection(1.0, 1.0, loads)            # delta_lin / L per unit alpha
+    assert 0.0 < linear_error(0.1 / per_alpha, stations, fractions) < 0.0105
+    assert linear_error(0.3 / per_alpha, stations, fractions) < 0.10
