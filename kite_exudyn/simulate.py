@@ -267,7 +267,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         from .recording import SimRecorder
         rec = SimRecorder(run.path, run.run_id, exaggeration=exaggeration,
                           wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
-        rec.log_static(fuselage_length_m=model.fuselage.length_m, fuselage_radius_m=model.fuselage.radius_m)
+        rec.log_static(model=model)
 
     out_dt = model.simulation.output_step_s
     stride = max(1, int(round(out_dt / h)))

@@ -325,3 +325,400 @@ def test_transform_and_tether_columns_match_rerun_semantics(tmp_path):
     np.testing.assert_allclose(np.array(strips[2][0]), [[0, 0, 0], scene["tether_end"][2]], atol=1e-4)
     lift = column("/world/aero/lift", "Arrows3D:vectors")
     assert len(lift) == 4 and len(lift[0]) == 10
+
+
+# -- what the viewer is told to show: the stored default blueprint, read back from the file ---------
+
+def read_blueprint_parts(path: Path) -> dict[str, dict]:
+    """The recording's stored default blueprint as {blueprint entity: {component: last value}},
+    read with ``RrdReader(...).blueprints()`` (no viewer)."""
+    import rerun as rr
+    reader = rr.chunk.RrdReader(str(path))
+    stores = reader.blueprints()
+    assert len(stores) == 1, stores
+    parts: dict[str, dict] = {}
+    for chunk in reader.stream(store=stores[0]):
+        b = chunk.to_record_batch()
+        d = parts.setdefault(b.schema.metadata[b"rerun:entity_path"].decode(), {})
+        for name in b.schema.names:
+            if ":" in name:
+                rows = [r for r in b.column(name).to_pylist() if r is not None]
+                if rows:
+                    d[name] = rows[-1]
+    return parts
+
+
+def read_blueprint(path: Path) -> list[dict]:
+    """The views of the recording's stored default blueprint: [{id, class, name, origin, contents, props}].
+
+    ``props`` maps a view property archetype (``EyeControls3D``, ``PlotLegend``, ...) to its
+    components {component: value}.
+    """
+    parts = read_blueprint_parts(path)
+    views = []
+    for ep, d in parts.items():
+        if ep.startswith("/view/") and ep.count("/") == 2:
+            props = {sub.rsplit("/", 1)[1]: {k.split(":", 1)[1]: v for k, v in comps.items()}
+                     for sub, comps in parts.items() if sub.startswith(ep + "/")}
+            views.append({"id": ep, "class": d["ViewBlueprint:class_identifier"][0],
+                          "name": d["ViewBlueprint:display_name"][0], "origin": d["ViewBlueprint:space_origin"][0],
+                          "contents": props.get("ViewContents", {}).get("query", ["$origin/**"]), "props": props})
+    return views
+
+
+def shown_entities(view: dict, paths) -> set[str]:
+    """The entities a view's contents select, by rerun's entity path filter rules (an independent
+    reading of its documentation): ``+ p`` / ``- p`` (a bare path is ``+``), ``p/**`` is p and its
+    subtree, ``$origin`` is the view's origin, and of the rules matching a path the most specific
+    wins (the deepest path; at equal depth the exact rule over the subtree rule)."""
+    rules = []
+    for r in view["contents"]:
+        r = r.strip()
+        effect = r[0] if r[0] in "+-" else "+"
+        p = (r[1:] if r[0] in "+-" else r).strip().replace("$origin", view["origin"]).rstrip("/")
+        recursive = p.endswith("/**")
+        p = p[:-3] if recursive else p
+        rules.append((effect, p or "/", recursive))
+    out = set()
+    for e in paths:
+        best = None
+        for effect, p, recursive in rules:
+            match = e == p or (recursive and (p == "/" or e.startswith(p + "/")))
+            if match:
+                key = (len(p), not recursive)
+                if best is None or key >= best[0]:
+                    best = (key, effect)
+        if best is not None and best[1] == "+":
+            out.add(e)
+    return out
+
+
+def component_rows(path: Path, entity: str, component: str) -> list:
+    """All non-null rows of one component of an entity, in time order (static rows first)."""
+    import rerun as rr
+    rows = []
+    for chunk in rr.chunk.RrdReader(str(path)).stream().filter(content=entity, components=component):
+        b = chunk.to_record_batch()
+        names = b.schema.names
+        t = (b.column(names.index("sim_time")).cast("int64").to_pylist() if "sim_time" in names
+             else [None] * b.num_rows)
+        rows += [(ti, r) for ti, r in zip(t, b.column(names.index(component)).to_pylist()) if r is not None]
+    rows.sort(key=lambda x: -1 if x[0] is None else x[0])
+    return [r for _, r in rows]
+
+
+@pytest.fixture(scope="module")
+def model():
+    from kite_exudyn.params import load_model
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def flight_rrd(model, tmp_path_factory):
+    """A real 0.2 s flight of the paper's model, recorded (about 3 s)."""
+    from kite_exudyn.simulate import simulate
+    res = simulate(model, duration_s=0.2, logs_dir=tmp_path_factory.mktemp("flight"), show_progress=False)
+    return res.run_dir / "recording.rrd"
+
+
+def _entities(path: Path) -> set[str]:
+    import rerun as rr
+    return set(str(p) for p in rr.chunk.RrdReader(str(path)).store().schema().entity_paths())
+
+
+def test_close_up_view_rides_with_the_kite_without_the_ground(flight_rrd, model):
+    paths = _entities(flight_rrd)
+    views = read_blueprint(flight_rrd)
+    close = [v for v in views if v["class"] == "3D" and v["origin"] == "/world/fuselage"]
+    assert len(close) == 1, [(v["name"], v["origin"]) for v in views]
+    close = close[0]
+    shown = shown_entities(close, paths)
+    ground = {"/world/axes", "/world/winch", "/world/tether", "/world/fuselage/marker"} | \
+        {p for p in paths if p.startswith("/world/trail/")}
+    assert ground & paths == ground                      # they are in the recording ...
+    assert not shown & ground, shown & ground           # ... but not in the close-up
+    kite = {"/world/fuselage/hull", "/world/fuselage/nose", "/world/fuselage/stabilisers/htail_r",
+            "/world/fuselage/stabilisers/htail_l", "/world/fuselage/stabilisers/fin", "/world/wing/right",
+            "/world/wing/left", "/world/load_points", "/world/aero/lift", "/world/aero/drag", "/world/wind",
+            "/world/fuselage/force_scale"}
+    assert kite <= shown, kite - shown
+    # the origin is the kite: its transform carries the fuselage centre of every sample, which is
+    # where the flight's tether ends (tether attachment at the fuselage centre of mass: within the
+    # wings' share of the c.o.m. offset, < 0.5 m, of the fuselage centre)
+    trans = np.array([r[0] for r in component_rows(flight_rrd, "/world/fuselage", "Transform3D:translation")])
+    tether = np.array([r[0][1] for r in component_rows(flight_rrd, "/world/tether", "LineStrips3D:strips")])
+    assert trans.shape == tether.shape and trans.shape[0] >= 10
+    assert np.max(np.linalg.norm(trans - tether, axis=1)) < 0.5
+    np.testing.assert_allclose(trans[0], model.initial.position_m, atol=0.05)   # 0.2 s from the start
+    # default eye: behind (-f2) and above (+f3) at a few spans, looking at the fuselage centre
+    eye = close["props"]["EyeControls3D"]
+    d = np.array(eye["position"][0]) - np.array(eye["look_target"][0])
+    np.testing.assert_allclose(eye["look_target"][0], [0, 0, 0], atol=1e-6)
+    assert d[1] < 0 < d[2]
+    assert 1.0 <= np.linalg.norm(d) / model.kiteplane.span_m <= 4.0
+    assert close["props"]["LineGrid3D"]["visible"] == [False]   # no grid through the wing plane
+
+
+def test_overview_shows_line_trail_and_a_screen_sized_kite_marker(flight_rrd, model):
+    paths = _entities(flight_rrd)
+    over = [v for v in read_blueprint(flight_rrd) if v["class"] == "3D" and v["origin"] == "/world"]
+    assert len(over) == 1
+    shown = shown_entities(over[0], paths)
+    assert {"/world/tether", "/world/trail/00000", "/world/fuselage/marker", "/world/winch"} <= shown
+    assert not {"/world/load_points", "/world/aero/lift", "/world/wind"} & shown   # no clutter at 900 m
+    # marker: radius in UI points (negative in rerun), labelled; load-point labels off
+    assert component_rows(flight_rrd, "/world/fuselage/marker", "Points3D:radii")[0][0] < 0
+    assert component_rows(flight_rrd, "/world/fuselage/marker", "Points3D:show_labels")[0] == [True]
+    assert component_rows(flight_rrd, "/world/load_points", "Points3D:show_labels")[0] == [False]
+    # the camera looks at a point between the winch and the kite, from the side (+x), with both in
+    # front of it
+    eye = over[0]["props"]["EyeControls3D"]
+    pos, target = np.array(eye["position"][0]), np.array(eye["look_target"][0])
+    kite0 = np.asarray(model.initial.position_m)
+    s = target @ kite0 / (kite0 @ kite0)
+    assert 0.2 < s < 0.8 and pos[0] > 0.5 * np.linalg.norm(kite0)
+    view_dir = (target - pos) / np.linalg.norm(target - pos)
+    for p in (np.zeros(3), kite0):
+        assert (p - pos) @ view_dir > 0
+
+
+def test_fuselage_along_the_nose_and_tail_surfaces_where_the_loads_act(flight_rrd, model):
+    from scipy.spatial.transform import Rotation
+    rot = component_rows(flight_rrd, "/world/fuselage/hull", "Cylinders3D:rotation_axis_angles")[0][0]
+    # rerun's cylinder axis is +z in its entity frame; after the rotation it must be f2 (the nose).
+    # Axis and angle are stored as float32: the rotated axis is exact to ~1e-7
+    axis = Rotation.from_rotvec(np.array(rot["axis"]) * rot["angle"]).apply([0.0, 0.0, 1.0])
+    np.testing.assert_allclose(axis, [0.0, 1.0, 0.0], atol=1e-6)
+    assert component_rows(flight_rrd, "/world/fuselage/hull", "Cylinders3D:lengths")[0] == [model.fuselage.length_m]
+    nose = component_rows(flight_rrd, "/world/fuselage/nose", "Ellipsoids3D:centers")[0][0]
+    np.testing.assert_allclose(nose, [0.0, model.fuselage.length_m / 2, 0.0], atol=1e-6)
+    # the simulator's tail load points (from assembly), brought into F_f with the recorded C_af,
+    # lie on the drawn surfaces at the quarter chord and mid-span
+    C = np.array(component_rows(flight_rrd, "/world/fuselage", "Transform3D:mat3x3")[0][0]).reshape(3, 3).T
+    r = np.array(component_rows(flight_rrd, "/world/fuselage", "Transform3D:translation")[0][0])
+    P = np.array(component_rows(flight_rrd, "/world/load_points", "Points3D:positions")[0])
+    body = (P - r) @ C          # C is body->ground, row-major after the transpose (column-major storage)
+    R = model.fuselage.radius_m
+    for k, name in ((6, "htail_r"), (7, "htail_l"), (8, "fin")):
+        st = model.vertical_stabiliser if name == "fin" else model.horizontal_stabiliser
+        c = st.area_m2 / st.span_m
+        quad = np.array(component_rows(flight_rrd, f"/world/fuselage/stabilisers/{name}", "Mesh3D:vertex_positions")[0])
+        tri = np.array(component_rows(flight_rrd, f"/world/fuselage/stabilisers/{name}", "Mesh3D:triangle_indices")[0])
+        area = sum(0.5 * np.linalg.norm(np.cross(quad[b] - quad[a], quad[cc] - quad[a])) for a, b, cc in tri)
+        np.testing.assert_allclose(area, st.area_m2, rtol=1e-5)       # float32 corners of ~2 m: 1e-7 relative
+        span_axis = 2 if name == "fin" else 0
+        reach = np.abs(quad[:, span_axis])
+        np.testing.assert_allclose([reach.min(), reach.max()], [R, R + st.span_m], atol=1e-6)
+        np.testing.assert_allclose([quad[:, 1].max(), quad[:, 1].min()],
+                                   [st.quarter_chord_position_m + c / 4, st.quarter_chord_position_m - 3 * c / 4],
+                                   atol=1e-6)
+        # the load point: on the plane of the surface, at its quarter chord, mid-span. Positions are
+        # float32 at ~900 m from the winch (ulp 6e-5 m): 1e-3 m covers the round trip through F_a
+        normal = np.cross(quad[1] - quad[0], quad[3] - quad[0])
+        normal /= np.linalg.norm(normal)
+        assert abs((body[k] - quad[0]) @ normal) < 1e-3
+        np.testing.assert_allclose(body[k][1], st.quarter_chord_position_m, atol=1e-3)
+        np.testing.assert_allclose(abs(body[k][span_axis]), R + st.span_m / 2, atol=1e-3)
+
+
+def test_force_arrows_on_the_scale_stated_under_meta(tmp_path):
+    import re
+    rec = make_sim_recorder(tmp_path)
+    ch, scene = fake_batch(5, 0.0)
+    scene["lift_N"] = scene["lift_N"] * np.linspace(1, 14, 10)[None, :, None]   # 10 ... 140 N
+    rec.add_samples(ch, scene)
+    rec.close()
+    path = tmp_path / "recording.rrd"
+    about = component_rows(path, "/meta/about", "TextDocument:text")[0][0]
+    m = re.search(r"1 m = ([0-9.]+) N", about)
+    assert m, about
+    n_per_m = float(m.group(1))
+    assert 20.0 <= n_per_m <= 200.0          # 140 N at the wing roots stays within ~one wing span
+    lift = np.array(component_rows(path, "/world/aero/lift", "Arrows3D:vectors")[-1])
+    np.testing.assert_allclose(lift, scene["lift_N"][-1] / n_per_m, rtol=1e-6, atol=1e-6)   # float32
+    bar = component_rows(path, "/world/fuselage/force_scale", "Arrows3D:vectors")[0]
+    label = component_rows(path, "/world/fuselage/force_scale", "Arrows3D:labels")[0][0]
+    force = float(label.split()[0])
+    np.testing.assert_allclose(np.linalg.norm(bar[0]), force / n_per_m, rtol=1e-6)
+    # the wind arrow ends above the kite and is the wind speed on its stated scale
+    m = re.search(r"1 m = ([0-9.]+) m/s", about)
+    ms_per_m = float(m.group(1))
+    o = np.array(component_rows(path, "/world/wind", "Arrows3D:origins")[-1][0])
+    v = np.array(component_rows(path, "/world/wind", "Arrows3D:vectors")[-1][0])
+    np.testing.assert_allclose(v, scene["wind_at_kite_m_s"][-1] / ms_per_m, rtol=1e-6)
+    above = o + v - scene["fuselage_position"][-1]
+    np.testing.assert_allclose(above[:2], 0.0, atol=1e-3)     # float32 at ~900 m
+    assert 0.5 < above[2] < 5.0
+    # /meta is shown: a text view of /meta/about
+    assert any(v["class"] == "TextDocument" and v["origin"] == "/meta/about" for v in read_blueprint(path))
+
+
+def _colour_distance(a, b) -> float:
+    return float(np.linalg.norm(np.asarray(a[:3], float) - np.asarray(b[:3], float)))
+
+
+def _rgba(packed: int) -> tuple[int, int, int, int]:
+    return tuple(int(packed) >> s & 0xFF for s in (24, 16, 8, 0))
+
+
+def test_every_plot_one_unit_distinct_colours_readable_legend(flight_rrd):
+    from kite_exudyn.channels import CHANNELS
+    paths = _entities(flight_rrd)
+    plots = [v for v in read_blueprint(flight_rrd) if v["class"] == "TimeSeries"]
+    assert len(plots) >= 10
+    seen_alpha = {}
+    for v in plots:
+        shown = sorted(shown_entities(v, paths))
+        assert shown, f"{v['name']}: shows nothing"
+        units = set()
+        colours = []
+        for e in shown:
+            name = e.rsplit("/", 1)[1]
+            label = component_rows(flight_rrd, e, "SeriesLines:names")[0][0]
+            units.add(CHANNELS[name].unit if name in CHANNELS else label.rsplit("[", 1)[1].rstrip("]"))
+            colours.append(_rgba(component_rows(flight_rrd, e, "SeriesLines:colors")[0][0]))
+            if name.startswith("alpha_"):
+                seen_alpha[name] = v["name"]
+        assert len(units) == 1, (v["name"], units)
+        assert f"[{units.pop()}]" in v["name"]                  # the plot's name says the unit
+        # explicit colours, pairwise far apart: 60 of the 441 of the RGB cube's diagonal is well past
+        # what the eye confuses on a thin line (the palette's closest pair, purple and grey, is 74)
+        for i in range(len(colours)):
+            for j in range(i):
+                assert _colour_distance(colours[i], colours[j]) > 60, (v["name"], shown[i], shown[j])
+        legend = v["props"]["PlotLegend"]["visible"][0]
+        assert legend == (len(shown) > 1), v["name"]          # one series: the name says it all
+    # angles of attack: the six wing points in one plot, the four tail/body points in another
+    wing = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINTS if p.startswith("wing_")}
+    tail = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINTS if not p.startswith("wing_")}
+    assert len(wing) == 1 and len(tail) == 1 and wing != tail
+
+
+def test_attitude_shown_in_degrees_equals_the_radian_channels(flight_rrd):
+    for name in ("roll", "pitch", "yaw", "pitch_desired"):
+        deg = np.array([r[0] for r in component_rows(flight_rrd, f"/kite/attitude_deg/{name}", "Scalars:scalars")])
+        rad = np.array([r[0] for r in component_rows(flight_rrd, f"/kite/{name}_rad", "Scalars:scalars")])
+        assert deg.shape == rad.shape and deg.size >= 10
+        np.testing.assert_allclose(deg, np.degrees(rad), rtol=1e-12, atol=1e-12)   # one multiplication
+
+
+def _plan_time_rows(path: Path, entity: str) -> np.ndarray:
+    """(t [s], value) of a scalar entity on the plan_time timeline."""
+    import rerun as rr
+    out = []
+    for chunk in rr.chunk.RrdReader(str(path)).stream().filter(content=entity, components="Scalars:scalars"):
+        b = chunk.to_record_batch()
+        t = b.column(b.schema.get_field_index("plan_time")).cast("int64").to_numpy() * 1e-9
+        out.append(np.column_stack([t, [r[0] for r in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]]))
+    return np.vstack(out) if out else np.zeros((0, 2))
+
+
+@pytest.fixture(scope="module")
+def plan_rrd(model, tmp_path_factory):
+    """A planner recording of a synthetic pumping loop (two iterations and a final plan)."""
+    from kite_exudyn.recording import PlannerRecorder
+    from optim import PointMassModel
+    d = tmp_path_factory.mktemp("plan")
+    pm = PointMassModel.from_model(model).to_dict()
+    t = np.linspace(0.0, 40.0, 41)
+    ph = 2 * np.pi * t / 40
+    traj = {"t_s": t, "y_m": -800 + 40 * np.sin(ph), "z_m": 400 + 120 * (1 - np.cos(ph)),
+            "ydot_m_s": 40 * np.cos(ph) * 2 * np.pi / 40, "zdot_m_s": 120 * np.sin(ph) * 2 * np.pi / 40,
+            "theta_rad": 0.6 * np.cos(ph), "tension_N": 250 + 200 * np.cos(ph), "energy_J": 19000.0,
+            "average_power_W": 475.0, "point_mass_model": pm}
+    p = PlannerRecorder(d, "plan-2")
+    for i, scale in enumerate((0.5, 0.9)):
+        p.log_iteration({"iteration": i, "t_s": t, "y_m": -800 + scale * 40 * np.sin(ph),
+                         "z_m": 400 + scale * 120 * (1 - np.cos(ph)), "theta_rad": traj["theta_rad"],
+                         "tension_N": traj["tension_N"], "energy_J": 1e4 * (i + 1), "violation": 10.0 ** (2 - 4 * i),
+                         "trust_radius": 1.0, "subproblem_s": 0.1, "worst_constraint": "alpha", "start": "x"})
+    p.log_final(traj)
+    p.close()
+    return d / "recording.rrd", traj
+
+
+def test_final_plan_is_scalar_series_on_plan_time(plan_rrd):
+    path, traj = plan_rrd
+    t = traj["t_s"]
+    th = _plan_time_rows(path, "/planner/final/theta_deg")
+    np.testing.assert_allclose(th[:, 0], t, atol=1e-9)
+    np.testing.assert_allclose(th[:, 1], np.degrees(traj["theta_rad"]), rtol=1e-12)
+    np.testing.assert_allclose(_plan_time_rows(path, "/planner/final/tension_N")[:, 1], traj["tension_N"], rtol=1e-12)
+    # angle of attack (SPEC §7) from its geometric meaning, independent of optim's code: pitch minus
+    # the direction of the air-relative velocity (y' + U(z), z'), U(z) = U_ref (z / z_ref)^p (SPEC §5)
+    pm = traj["point_mass_model"]
+    U = pm["wind_reference_m_s"] * (traj["z_m"] / pm["wind_reference_height_m"]) ** pm["wind_exponent"]
+    alpha = traj["theta_rad"] - np.arctan2(traj["zdot_m_s"], traj["ydot_m_s"] + U)
+    got = _plan_time_rows(path, "/planner/final/alpha_deg")[:, 1]
+    np.testing.assert_allclose(got, np.degrees(alpha), atol=1e-9)   # a few float64 roundings of O(1) angles
+    P = traj["tension_N"] * (traj["y_m"] * traj["ydot_m_s"] + traj["z_m"] * traj["zdot_m_s"]) / \
+        np.hypot(traj["y_m"], traj["z_m"])
+    np.testing.assert_allclose(_plan_time_rows(path, "/planner/final/power_W")[:, 1], P, rtol=1e-9)
+    # the kite marker of the y-z view follows the plan on plan_time
+    pts = component_rows(path, "/planner/yz/kite", "Points2D:positions")
+    assert len(pts) == t.size
+
+
+def test_planner_views_are_2d_plots_and_a_2d_path_with_axes(plan_rrd):
+    path, traj = plan_rrd
+    parts = read_blueprint_parts(path)
+    assert parts["/time_panel"]["TimePanelBlueprint:timeline"] == ["plan_time"]
+    views = read_blueprint(path)
+    paths = _entities(path)
+    series = {e for v in views if v["class"] == "TimeSeries" for e in shown_entities(v, paths)}
+    assert {"/planner/final/theta_deg", "/planner/final/tension_N", "/planner/final/alpha_deg",
+            "/planner/final/power_W", "/planner/energy/energy_J", "/planner/violation_log10"} <= series
+    assert not [v for v in views if v["class"] == "3D" and v["origin"].startswith("/planner/profiles")]
+    yz = [v for v in views if v["class"] == "2D"]
+    assert len(yz) == 1 and yz[0]["origin"] == "/planner/yz"
+    shown = shown_entities(yz[0], paths)
+    assert {"/planner/yz/final", "/planner/yz/iteration", "/planner/yz/axes/labels", "/planner/yz/axes/grid",
+            "/planner/yz/terminal_box"} <= shown
+    # the path as drawn: x = y, screen-down = -z (float32 at ~800 m: ulp 6e-5 m)
+    strip = np.array(component_rows(path, "/planner/yz/final", "LineStrips2D:strips")[0][0])
+    np.testing.assert_allclose(strip, np.column_stack([traj["y_m"], -traj["z_m"]]), atol=1e-3)
+    # tick labels: evenly spaced round numbers that enclose the path on both axes (the axes are
+    # logged again, static, with the final plan: the last static row is the one shown)
+    pos = np.array(component_rows(path, "/planner/yz/axes/labels", "Points2D:positions")[-1])
+    labels = component_rows(path, "/planner/yz/axes/labels", "Points2D:labels")[-1]
+    assert "y [m]" in labels and "z [m]" in labels
+    ticks = [(p, float(l)) for p, l in zip(pos, labels) if l not in ("y [m]", "z [m]")]
+    ys = sorted(v for p, v in ticks if abs(p[0] - v) < 1e-3)          # a y tick sits at x = its value
+    zs = sorted(v for p, v in ticks if abs(p[1] + v) < 1e-3)          # a z tick at screen y = -value
+    for vals, data in ((ys, traj["y_m"]), (zs, traj["z_m"])):
+        steps = np.diff(vals)
+        assert len(vals) >= 3 and np.allclose(steps, steps[0])
+        mant = steps[0] / 10 ** np.floor(np.log10(steps[0]))
+        assert min(abs(mant - m) for m in (1, 2, 5)) < 1e-9
+        assert vals[0] <= data.min() and vals[-1] >= data.max()
+
+
+def test_convergence_on_the_iteration_timeline(plan_rrd):
+    import rerun as rr
+    path, _ = plan_rrd
+    got = []
+    for chunk in rr.chunk.RrdReader(str(path)).stream().filter(content="/planner/violation_log10",
+                                                                 components="Scalars:scalars"):
+        b = chunk.to_record_batch()
+        got += list(zip(b.column(b.schema.get_field_index("iteration")).to_pylist(),
+                        [r[0] for r in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]))
+    assert sorted(got) == [(0, pytest.approx(2.0, abs=1e-12)), (1, pytest.approx(-2.0, abs=1e-12))]
+
+
+def test_validation_energies_one_plot_per_kind_and_checks_as_a_table(tmp_path):
+    from kite_exudyn.recording import ValidationRecorder
+    v = ValidationRecorder(tmp_path, "val-2")
+    v.log_checks("check   value\nenergy  1e-9   pass")
+    t = np.linspace(0, 1, 11)
+    names = ["fuselage_kinetic", "wing_left_kinetic", "wing_left_strain", "fuselage_gravity", "total"]
+    v.log_energy_series(t, {n: (i + 1) * t for i, n in enumerate(names)})
+    v.close()
+    path = tmp_path / "recording.rrd"
+    text = component_rows(path, "/validation/checks", "TextDocument:text")[0][0]
+    assert text.startswith("```") and "energy  1e-9   pass" in text          # fixed width kept
+    paths = _entities(path)
+    plots = {v["name"]: shown_entities(v, paths) for v in read_blueprint(path) if v["class"] == "TimeSeries"}
+    by_kind = {kind: {n for n in names if n.endswith(kind)} for kind in ("kinetic", "strain", "gravity", "total")}
+    for kind, members in by_kind.items():
+        holding = [name for name, shown in plots.items() if {f"/validation/energy/{n}" for n in members} == shown]
+        assert len(holding) == 1 and kind in holding[0], (kind, plots)
