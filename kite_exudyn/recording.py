@@ -159,7 +159,7 @@ _C_SCALE = (235, 235, 235)
 
 #: Default camera of the kite close-up in F_f, in spans of the kiteplane: behind (-f2), above (+f3)
 #: and to the right (+f1) of the fuselage centre, looking at it.
-CLOSE_UP_EYE_SPANS = (0.9, -1.2, 0.7)
+CLOSE_UP_EYE_SPANS = (0.75, -1.0, 0.6)
 
 
 def stabiliser_corners_m(model) -> dict[str, np.ndarray]:
@@ -214,7 +214,7 @@ def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5):
     Left: an **overview** of the whole line from the side (+x; ground grid every 100 m; tether, trail,
     a kite marker of constant screen size, labels only on the kite and winch), the **kite close-up**
     whose origin is the fuselage frame ``/world/fuselage`` (the camera rides with the kite: behind,
-    above and to the right at 1.65 spans, :data:`CLOSE_UP_EYE_SPANS`; ground frame, winch,
+    above and to the right at 1.4 spans, :data:`CLOSE_UP_EYE_SPANS`; ground frame, winch,
     tether and trail excluded) and the ``/meta/about`` text (scales and colours). Right: the
     time-series plots of :data:`SIM_PLOTS`, one unit per plot. ``kite_position_m`` (the initial
     position) aims the overview; ``span_m`` sizes the close-up camera distance.
@@ -253,7 +253,7 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
     Left: the **y-z path** as a 2-D view with drawn axes (the planned path, the path of the
     iteration at the time cursor, the terminal box and, on ``plan_time``, the kite at the cursor),
     above an **x-y-z path** 3-D view (the same paths, generic for a crosswind plan; seen from +x at
-    about twice ``path_size_m`` (at least 0.6 of the distance from the winch) from
+    about 1.5 ``path_size_m`` (at least 0.45 of the distance from the winch) from
     ``path_centre_m`` when given). Right, two tabs of 2 x 2 plots:
     ``plan`` — θ [deg], T [N], α [deg] and power [W] of the final plan on the ``plan_time`` timeline;
     ``convergence`` — energy, log10 violation, trust radius and subproblem time on the ``iteration``
@@ -277,7 +277,7 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
     eye = None
     if path_centre_m is not None:
         c = np.asarray(path_centre_m, dtype=float)
-        d = 2.0 * max(float(path_size_m), 0.3 * float(np.linalg.norm(c)), 50.0)
+        d = 1.5 * max(float(path_size_m), 0.3 * float(np.linalg.norm(c)), 50.0)
         eye = rrb.EyeControls3D(position=c + np.array([d, -0.3 * d, 0.3 * d]), look_target=c, eye_up=[0.0, 0.0, 1.0])
     path3d = rrb.Spatial3DView(
         name="x-y-z path [m]", origin="/planner",
@@ -293,24 +293,39 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
         *_panels(timeline=timeline))
 
 
-#: How validation energies are grouped into plots: by the last word of the component name.
-_ENERGY_KINDS = (("total", "total energy [J]"), ("kinetic", "kinetic energy [J]"),
-                 ("strain", "strain energy [J]"), ("gravity", "gravity potential energy [J]"))
+#: How validation energies are grouped into plots: by the last word of the component name
+#: (kind, plot name, legend corner: kinetic energy grows from zero, gravity potential falls).
+_ENERGY_KINDS = (("total", "total energy [J]", ""), ("kinetic", "kinetic energy [J]", "LeftTop"),
+                 ("strain", "strain energy [J]", "RightTop"), ("gravity", "gravity potential energy [J]", "RightTop"))
 
 
-def _energy_groups(names) -> list[tuple[str, list[str]]]:
-    groups: dict[str, list[str]] = {title: [] for _, title in _ENERGY_KINDS}
+def _energy_groups(names) -> list[tuple[str, list[str], str]]:
+    """[(plot name, component names, legend corner)] for the validation energies."""
+    groups: dict[str, list[str]] = {title: [] for _, title, _ in _ENERGY_KINDS}
     other = []
     for n in names:
-        for kind, title in _ENERGY_KINDS:
+        for kind, title, _ in _ENERGY_KINDS:
             if n == kind or n.endswith("_" + kind):
                 groups[title].append(n)
                 break
         else:
             other.append(n)
-    out = [(t, v) for t, v in groups.items() if v]
+    corner = {title: c for _, title, c in _ENERGY_KINDS}
+    out = [(t, v, corner[t] if len(v) > 1 else "") for t, v in groups.items() if v]
     if other:
-        out.append(("other energies [J]", other))
+        out.append(("other energies [J]", other, "RightTop" if len(other) > 1 else ""))
+    return out
+
+
+def _energy_colours(names) -> dict[str, tuple[int, int, int]]:
+    """One colour per body part (the name without its kind), the same in every energy plot."""
+    parts: list[str] = []
+    out = {}
+    for n in names:
+        part = next((n[: -len(k) - 1] for k, _, _ in _ENERGY_KINDS if n.endswith("_" + k)), n)
+        if part not in parts:
+            parts.append(part)
+        out[n] = PALETTE[parts.index(part) % len(PALETTE)]
     return out
 
 
@@ -321,8 +336,8 @@ def validation_blueprint(energy_names=()):
     (total, kinetic, strain, gravity; the total alone so that its drift is visible).
     """
     import rerun.blueprint as rrb
-    plots = [_plot(title, [f"/validation/energy/{n}" for n in names], "LeftTop" if len(names) > 1 else "")
-             for title, names in _energy_groups(energy_names)]
+    plots = [_plot(title, [f"/validation/energy/{n}" for n in names], corner)
+             for title, names, corner in _energy_groups(energy_names)]
     checks = rrb.TextDocumentView(name="checks", origin="/validation/checks")
     if not plots:
         plots = [rrb.TimeSeriesView(name="energies [J]", origin="/validation/energy")]
@@ -557,7 +572,7 @@ class SimRecorder(_Recorder):
         rec.log("/world/fuselage/hull", rr.Cylinders3D(
             lengths=[L], radii=[R], centers=[[0.0, 0.0, 0.0]],
             rotation_axis_angles=[rr.RotationAxisAngle(axis=[1.0, 0.0, 0.0], degrees=-90.0)],
-            colors=[_C_HULL]), static=True)
+            colors=[_C_HULL], fill_mode="solid"), static=True)
         rec.log("/world/fuselage/nose", rr.Ellipsoids3D(centers=[[0.0, 0.5 * L, 0.0]], half_sizes=[[R, 2 * R, R]],
                                                         colors=[_C_HULL], fill_mode="solid"), static=True)
         rec.log("/world/fuselage/axes", rr.TransformAxes3D(axis_length=1.0), static=True)
@@ -1056,10 +1071,10 @@ class ValidationRecorder(_Recorder):
         rec = self.rec
         import rerun as rr
         self._send_checks()
-        groups = {n: i for _, names in _energy_groups(comps) for i, n in enumerate(names)}
+        colours = _energy_colours(comps)
         for name, vals in comps.items():
             path = f"/validation/energy/{name}"
-            colour = PALETTE[groups.get(name, 0) % len(PALETTE)]
+            colour = colours[name]
             rec.log(path, rr.SeriesLines(names=[f"{name} [J]"], colors=[colour], widths=[1.5]), static=True)
             _scalar_columns(rec, path, t, vals)
         rec.flush()

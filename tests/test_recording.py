@@ -722,3 +722,8 @@ def test_validation_energies_one_plot_per_kind_and_checks_as_a_table(tmp_path):
     for kind, members in by_kind.items():
         holding = [name for name, shown in plots.items() if {f"/validation/energy/{n}" for n in members} == shown]
         assert len(holding) == 1 and kind in holding[0], (kind, plots)
+    # one colour per body part in every plot, so fuselage and wing read the same everywhere
+    colour = {n: _rgba(component_rows(path, f"/validation/energy/{n}", "SeriesLines:colors")[0][0]) for n in names}
+    assert colour["fuselage_kinetic"] == colour["fuselage_gravity"]
+    assert colour["wing_left_kinetic"] == colour["wing_left_strain"]
+    assert _colour_distance(colour["fuselage_kinetic"], colour["wing_left_kinetic"]) > 60
