@@ -5,7 +5,8 @@ angle-of-attack ranges.
 
     python bench/reproduce.py [--seeds 0 1 2 3 4] [--trajectory FILE] [--logs DIR] [--json]
 
-Flights run two at a time (two processes). Writes nothing but run folders under --logs (default logs/).
+Flights run two at a time on the campaigns' executor (two local dask workers): two campaigns (1 and 3 cycles)
+under --logs (default logs/).
 """
 
 from __future__ import annotations
@@ -15,7 +16,6 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -23,21 +23,16 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 
-def _fly(job):
-    from kite_exudyn import load_model, simulate
-    from optim import read_trajectory
-    traj_path, cycles, seed, logs = job
-    res = simulate(load_model(), trajectory=read_trajectory(traj_path), cycles=cycles, seed=seed, logs_dir=logs,
-                   record=False, show_progress=False, trajectory_path=traj_path)
-    return res.summary
-
-
-def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs") -> dict:
+def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs", model_path=None) -> dict:
+    """The planned cycle flown 1 and 3 cycles for each seed: two campaigns on the one flight executor
+    (:func:`kite_exudyn.campaign.campaign`), their samples tables and statistics."""
     from kite_exudyn import load_model
+    from kite_exudyn.campaign import campaign
     from optim import plan, write_trajectory
+    model = load_model(model_path)
     t0 = time.perf_counter()
     if trajectory is None:
-        res = plan(load_model(), method="scp", verbose=False)
+        res = plan(model, method="scp", verbose=False)
         trajectory = str(Path(logs) / "reproduce_trajectory.json")
         Path(logs).mkdir(parents=True, exist_ok=True)
         write_trajectory(trajectory, res.to_json())
@@ -45,25 +40,27 @@ def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs") -> dict:
     else:
         planned = json.loads(Path(trajectory).read_text())
         planned = {"energy_J": planned["energy_J"], "average_power_W": planned["average_power_W"]}
-    jobs = [(trajectory, c, s, logs) for s in seeds for c in (1, 3)]
-    import multiprocessing as mp
-    with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
-        summaries = list(pool.map(_fly, jobs))
-    out = {"planned": planned, "flights": [], "wall_s": 0.0}
-    for (tr, c, s, _), sm in zip(jobs, summaries):
-        out["flights"].append({"seed": s, "cycles": c, "status": sm["status"], "average_net_power_W": sm["average_net_power_W"],
-                               "energy_per_cycle_J": sm["energy_per_cycle_J"], "average_tether_power_W": sm["average_tether_power_W"],
-                               "average_attitude_power_W": sm["average_attitude_power_W"],
-                               "wingtip_deflection_range_m": sm["wingtip_deflection_range_m"],
-                               "alpha_wing_range_deg": [math.degrees(a) for a in sm["alpha_wing_range_rad"]],
-                               "real_time_factor": sm["real_time_factor"], "wall_s": sm["wall_s"], "run_dir": sm["run_dir"]})
+    out = {"planned": planned, "flights": [], "campaigns": {}, "wall_s": 0.0}
     for c, paper in ((1, 447.0), (3, 490.0)):
+        camp = campaign(model, seeds=seeds, trajectory=trajectory, cycles=c, logs_dir=logs, workers=2)
+        out["campaigns"][c] = str(camp.folder)
+        for r in sorted(camp.samples.to_pylist(), key=lambda r: r["seed"]):
+            sm = json.loads((Path(r["run_dir"]) / "summary.json").read_text())
+            out["flights"].append({"seed": r["seed"], "cycles": c, "status": sm["status"],
+                                   "average_net_power_W": sm["average_net_power_W"],
+                                   "energy_per_cycle_J": sm["energy_per_cycle_J"],
+                                   "average_tether_power_W": sm["average_tether_power_W"],
+                                   "average_attitude_power_W": sm["average_attitude_power_W"],
+                                   "wingtip_deflection_range_m": sm["wingtip_deflection_range_m"],
+                                   "alpha_wing_range_deg": [math.degrees(a) for a in sm["alpha_wing_range_rad"]],
+                                   "real_time_factor": sm["real_time_factor"], "wall_s": sm["wall_s"],
+                                   "run_dir": sm["run_dir"]})
+        st = camp.statistics[0]["average_net_power_W"]
         p = [f["average_net_power_W"] for f in out["flights"] if f["cycles"] == c and f["status"] == "completed"]
         if p:
-            mean = sum(p) / len(p)
-            sd = (sum((x - mean) ** 2 for x in p) / max(1, len(p) - 1)) ** 0.5
-            out[f"cycles_{c}"] = {"mean_W": mean, "std_W": sd, "min_W": min(p), "max_W": max(p), "paper_W": paper,
-                                  "relative_difference": (mean - paper) / paper}
+            out[f"cycles_{c}"] = {"mean_W": st["mean"], "std_W": st["std"] or 0.0, "ci95_W": st["ci95"],
+                                  "min_W": min(p), "max_W": max(p), "paper_W": paper,
+                                  "relative_difference": (st["mean"] - paper) / paper}
     out["wall_s"] = time.perf_counter() - t0
     return out
 
@@ -73,9 +70,10 @@ def main(argv=None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--trajectory", default=None)
     ap.add_argument("--logs", default="logs")
+    ap.add_argument("--model", default=None, help="model file (default: the built-in model)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    r = run(tuple(a.seeds), a.trajectory, a.logs)
+    r = run(tuple(a.seeds), a.trajectory, a.logs, a.model)
     if a.json:
         print(json.dumps(r, indent=1))
         return 0

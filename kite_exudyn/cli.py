@@ -117,6 +117,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, metavar="DIR", help="output folder (default: the run folder)")
     p.add_argument("--json", action="store_true", help="print exactly one JSON object on stdout")
 
+    p = sub.add_parser("campaign", help="Monte-Carlo flights over seeds and swept parameters on dask.distributed")
+    _add_model(p)
+    p.add_argument("--seeds", default="0:20", metavar="A:B", help="gust seeds A..B-1 (or a comma list; default 0:20)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--trajectory", default=None, metavar="FILE", help="trajectory file to fly (from optimize)")
+    g.add_argument("--plan", action="store_true", help="plan the pumping cycle once and fly it")
+    p.add_argument("--cycles", type=int, default=1, help="cycles per flight (default 1)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="simulated time per flight in s")
+    p.add_argument("--sweep", default=None, metavar="SWEEP.toml", help="model field paths and values to cross")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing Dask cluster (tcp://host:8786)")
+    p.add_argument("--resume", default=None, metavar="DIR", help="complete the campaign in this folder")
+    p.add_argument("--record", action="store_true", help="write each sample's rerun recording")
+    p.add_argument("--logs", default="logs", help="folder that receives the campaign folder (default: logs)")
+
     p = sub.add_parser("run", help="the main job: plan, fly 1 and 3 cycles, record, figures, table")
     _add_model(p)
     p.add_argument("--seed", type=int, default=0, help="gust seed of both flights (default 0)")
@@ -135,6 +150,8 @@ def _dispatch(args) -> int:
         from .simulate import cli_main
     elif args.command == "figures":
         from .figures import cli_main
+    elif args.command == "campaign":
+        from .campaign_cli import cli_main
     elif args.command == "run":
         from .mainjob import cli_main
     else:  # pragma: no cover - argparse restricts the choices

@@ -5,7 +5,8 @@ Entry points: :func:`run_main_job` -> :class:`MainJobResult`; :func:`cli_main`; 
 One parent folder ``logs/<run-id>/`` holds a stage folder per step (``plan/``, ``fly_1cycle/``,
 ``fly_<N>cycles/``), each a complete run folder of its own (summary, channels or trajectory,
 recording), the paper's figures under ``figures/``, and a combined ``summary.json`` with the comparison
-table. The two flights run in two worker processes at once (the machine has two cores). A stage that
+table. The two flights run in two worker processes at once (the machine has two cores), on the campaigns'
+executor (:class:`kite_exudyn.campaign.FlightExecutor`). A stage that
 finished stays valid if a later one fails or is interrupted; the combined summary says which.
 """
 
@@ -13,7 +14,6 @@ from __future__ import annotations
 
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -133,15 +133,19 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
         dN = None if fly_duration_s is None else fly_duration_s * cycles
         jobs = {"fly_1cycle": (model, traj, 1, seed, parent, "fly_1cycle", record, True, d1),
                 f"fly_{cycles}cycles": (model, traj, cycles, seed, parent, f"fly_{cycles}cycles", record, True, dN)}
-        import multiprocessing as mp
-        with ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
-            futures = {name: pool.submit(_fly, a) for name, a in jobs.items()}
-            for name, fut in futures.items():
-                s = fut.result()
-                stages[name] = s
-                walls[name] = s["wall_s"]
-                log(f"run:       {name}: {s['status']} {s['average_net_power_W']:.0f} W average net power, "
-                    f"{s['wall_s']:.0f} s wall ({s['real_time_factor']:.2f}x real time)")
+        from .campaign import FlightExecutor
+
+        def done(job, s, error):
+            name = job[5]
+            if error is not None:
+                raise RuntimeError(f"{name}: {type(error).__name__}: {error}")
+            stages[name] = s
+            walls[name] = s["wall_s"]
+            log(f"run:       {name}: {s['status']} {s['average_net_power_W']:.0f} W average net power, "
+                f"{s['wall_s']:.0f} s wall ({s['real_time_factor']:.2f}x real time)")
+
+        with FlightExecutor(workers=2) as ex:          # the campaigns' executor: a local two-process cluster
+            ex.run(_fly, list(jobs.values()), done, keys=list(jobs))
         fly1, flyN = stages.get("fly_1cycle"), stages.get(f"fly_{cycles}cycles")
         walls["flights (parallel)"] = time.perf_counter() - t0
         bad = [n for n in ("fly_1cycle", f"fly_{cycles}cycles") if stages[n]["status"] != "completed"]

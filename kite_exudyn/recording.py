@@ -1081,3 +1081,56 @@ class ValidationRecorder(_Recorder):
 
     def _before_close(self) -> None:
         self._send_checks()
+
+
+class CampaignRecorder(_Recorder):
+    """Recording of a campaign's statistics (:mod:`kite_exudyn.campaign`), on a ``sample`` timeline (samples in
+    completion order): ``/campaign/set<i>/power_W`` the average net power of each completed sample,
+    ``/campaign/set<i>/mean_W`` and ``ci_low_W`` / ``ci_high_W`` the running mean and its 95 % interval, and a
+    bar chart ``/campaign/set<i>/histogram`` of the powers; ``/campaign/summary`` the statistics as text."""
+
+    def _blueprint(self):
+        import rerun.blueprint as rrb
+        return rrb.Blueprint(rrb.Horizontal(
+            rrb.TimeSeriesView(name="average net power per sample [W]", origin="/campaign"),
+            rrb.Vertical(rrb.BarChartView(name="power histogram", origin="/campaign/set00/histogram"),
+                         rrb.TextDocumentView(name="statistics", origin="/campaign/summary"))),
+            collapse_panels=True)
+
+    def log_campaign(self, rows, stats, sets) -> None:
+        rec = self.rec
+        if rec is None:
+            return
+        import rerun as rr
+        from .campaign import _mean_ci
+        done = [r for r in rows if r["status"] == "completed"]
+        for i, ps in enumerate(sets):
+            mine = [r["average_net_power_W"] for r in done if r["set_index"] == i]
+            base = f"/campaign/set{i:02d}"
+            colour = PALETTE[i % len(PALETTE)]
+            label = ", ".join(f"{k} = {v:g}" for k, v in ps.items()) or "model"
+            rec.log(f"{base}/power_W", rr.SeriesPoints(names=[f"{label} [W]"], colors=[colour], marker_sizes=[3.0]),
+                    static=True)
+            rec.log(f"{base}/mean_W", rr.SeriesLines(names=[f"mean, {label} [W]"], colors=[colour], widths=[2.0]),
+                    static=True)
+            for k, p in enumerate(mine):
+                rec.set_time("sample", sequence=k)
+                rec.log(f"{base}/power_W", rr.Scalars(p))
+                ci = _mean_ci(mine[:k + 1])
+                rec.log(f"{base}/mean_W", rr.Scalars(ci["mean"]))
+                if ci["ci95"][0] is not None:
+                    rec.log(f"{base}/ci_low_W", rr.Scalars(ci["ci95"][0]))
+                    rec.log(f"{base}/ci_high_W", rr.Scalars(ci["ci95"][1]))
+            if mine:
+                counts, _ = np.histogram(mine, bins=min(20, max(3, len(mine) // 2)))
+                rec.log(f"{base}/histogram", rr.BarChart(counts.astype(np.float64)), static=True)
+        lines = ["| set | parameters | completed | diverged | failed | mean power [W] | 95 % CI [W] |",
+                 "|---|---|---|---|---|---|---|"]
+        for s in stats:
+            p = s["average_net_power_W"]
+            ci = "" if p["ci95"][0] is None else f"{p['ci95'][0]:.1f} .. {p['ci95'][1]:.1f}"
+            mean = "" if p["mean"] is None else f"{p['mean']:.1f}"
+            par = ", ".join(f"{k} = {v:g}" for k, v in s["parameters"].items()) or "-"
+            lines.append(f"| {s['set_index']} | {par} | {s['completed']} | {s['diverged']} | {s['failed']} | {mean} | {ci} |")
+        rec.log("/campaign/summary", rr.TextDocument("\n".join(lines), media_type="text/markdown"), static=True)
+        rec.flush()

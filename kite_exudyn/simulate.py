@@ -390,6 +390,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         "energy_per_cycle_J": per_cycle,
         "average_tether_power_W": float(ch["e_tether_J"][-1]) / sim_t if sim_t > 0 else 0.0,
         "average_attitude_power_W": float(ch["e_attitude_J"][-1]) / sim_t if sim_t > 0 else 0.0,
+        "peak_tension_N": float(ch["tension_N"].max()) if len(t) else 0.0,
         "wingtip_deflection_range_m": [float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())] if len(t) else [],
         "alpha_wing_range_rad": [float(min(ch[f"alpha_{n}_rad"].min() for n in ("wing_r1", "wing_r2", "wing_r3"))),
                                  float(max(ch[f"alpha_{n}_rad"].max() for n in ("wing_r1", "wing_r2", "wing_r3")))] if len(t) else [],
