@@ -31,7 +31,7 @@ if str(REPO) not in sys.path:
 
 def _campaign(n: int, workers: int, duration_s: float, logs: str, trajectory=None) -> dict:
     from kite_exudyn import load_model
-    from kite_exudyn.campaign import campaign
+    from kite_exudyn.campaigns import campaign
     res = campaign(load_model(), seeds=range(n), duration_s=duration_s, workers=workers, logs_dir=logs,
                    trajectory=trajectory)
     s = res.summary

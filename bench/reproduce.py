@@ -25,9 +25,9 @@ if str(REPO) not in sys.path:
 
 def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs", model_path=None) -> dict:
     """The planned cycle flown 1 and 3 cycles for each seed: two campaigns on the one flight executor
-    (:func:`kite_exudyn.campaign.campaign`), their samples tables and statistics."""
+    (:func:`kite_exudyn.campaigns.campaign`), their samples tables and statistics."""
     from kite_exudyn import load_model
-    from kite_exudyn.campaign import campaign
+    from kite_exudyn.campaigns import campaign
     from optim import plan, write_trajectory
     model = load_model(model_path)
     t0 = time.perf_counter()

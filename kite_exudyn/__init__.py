@@ -9,6 +9,8 @@ Public API for scripts, grouped by role (each a documented function or class):
 - validation: :func:`run_checks` -> :class:`ValidationReport` (analytic energies vs Exudyn);
 - flight: :func:`simulate` -> :class:`SimulationResult` (``.summary``, ``.channels`` arrays by name);
 - main job: :func:`run_main_job` -> :class:`MainJobResult`;
+- campaigns: :func:`campaign` (Monte-Carlo flights over seeds and swept parameters, dask.distributed) ->
+  :class:`CampaignResult`;
 - environment: :class:`Wind`; planning lives in the sibling package :mod:`optim` (``optim.plan``).
 
 Example::
@@ -26,8 +28,10 @@ from .validate import ValidationReport, run_checks
 from .simulate import SimulationResult, simulate
 from .mainjob import MainJobResult, run_main_job
 from .wind import Wind
+from .campaigns import CampaignResult, campaign
 
 __version__ = "0.1.0"
 __all__ = ["Model", "ModelError", "default_model_path", "load_model", "plate_matrices", "wing_matrices",
            "clamped_frequencies_hz", "BuildOptions", "KiteSystem", "build", "ValidationReport", "run_checks",
-           "SimulationResult", "simulate", "MainJobResult", "run_main_job", "Wind", "__version__"]
+           "SimulationResult", "simulate", "MainJobResult", "run_main_job", "Wind", "campaign", "CampaignResult",
+           "__version__"]

@@ -45,7 +45,7 @@ def format_statistics(summary: dict) -> str:
 
 
 def cli_main(args) -> int:
-    from .campaign import campaign, read_sweep
+    from .campaigns import campaign, read_sweep
     from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
     from .params import load_model
     from .runs import check_logs_writable

@@ -6,7 +6,7 @@ One parent folder ``logs/<run-id>/`` holds a stage folder per step (``plan/``, `
 ``fly_<N>cycles/``), each a complete run folder of its own (summary, channels or trajectory,
 recording), the paper's figures under ``figures/``, and a combined ``summary.json`` with the comparison
 table. The two flights run in two worker processes at once (the machine has two cores), on the campaigns'
-executor (:class:`kite_exudyn.campaign.FlightExecutor`). A stage that
+executor (:class:`kite_exudyn.campaigns.FlightExecutor`). A stage that
 finished stays valid if a later one fails or is interrupted; the combined summary says which.
 """
 
@@ -133,7 +133,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
         dN = None if fly_duration_s is None else fly_duration_s * cycles
         jobs = {"fly_1cycle": (model, traj, 1, seed, parent, "fly_1cycle", record, True, d1),
                 f"fly_{cycles}cycles": (model, traj, cycles, seed, parent, f"fly_{cycles}cycles", record, True, dN)}
-        from .campaign import FlightExecutor
+        from .campaigns import FlightExecutor
 
         def done(job, s, error):
             name = job[5]

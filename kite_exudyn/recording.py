@@ -1084,7 +1084,7 @@ class ValidationRecorder(_Recorder):
 
 
 class CampaignRecorder(_Recorder):
-    """Recording of a campaign's statistics (:mod:`kite_exudyn.campaign`), on a ``sample`` timeline (samples in
+    """Recording of a campaign's statistics (:mod:`kite_exudyn.campaigns`), on a ``sample`` timeline (samples in
     completion order): ``/campaign/set<i>/power_W`` the average net power of each completed sample,
     ``/campaign/set<i>/mean_W`` and ``ci_low_W`` / ``ci_high_W`` the running mean and its 95 % interval, and a
     bar chart ``/campaign/set<i>/histogram`` of the powers; ``/campaign/summary`` the statistics as text."""
@@ -1102,7 +1102,7 @@ class CampaignRecorder(_Recorder):
         if rec is None:
             return
         import rerun as rr
-        from .campaign import _mean_ci
+        from .campaigns import _mean_ci
         done = [r for r in rows if r["status"] == "completed"]
         for i, ps in enumerate(sets):
             mine = [r["average_net_power_W"] for r in done if r["set_index"] == i]
