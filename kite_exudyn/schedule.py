@@ -96,12 +96,20 @@ class Schedule:
         """Schedule.from_trajectory(traj) -> the planned nodal pitch, tension (and roll, yaw if the trajectory
         carries them), repeated with the trajectory's duration (an :class:`optim.Trajectory`)."""
         t = np.asarray(traj.t_s, dtype=float)
+
+        def nodal(name, default):
+            v = getattr(traj, name, None)
+            return np.asarray(default if v is None else v, dtype=float)
+
         zero = np.zeros_like(t)
-        roll = np.asarray(getattr(traj, "roll_rad", None) if getattr(traj, "roll_rad", None) is not None else zero)
-        yaw = np.asarray(getattr(traj, "yaw_rad", None) if getattr(traj, "yaw_rad", None) is not None else zero)
+        # angles unwrapped, so that linear interpolation between nodes takes the short way round
+        roll = np.unwrap(nodal("roll_rad", zero))
+        pitch = np.unwrap(nodal("pitch_rad", traj.theta_rad))
+        yaw = np.unwrap(nodal("yaw_rad", zero))
         tension = np.maximum(0.0, np.asarray(traj.tension_N, dtype=float))
-        return cls(np.column_stack([t, roll, np.asarray(traj.theta_rad, dtype=float), yaw, tension]), periodic,
-                   "trajectory")
+        pattern = getattr(traj, "pattern", "planar")
+        return cls(np.column_stack([t, roll, pitch, yaw, tension]), periodic,
+                   "trajectory" if pattern == "planar" else f"trajectory ({pattern})")
 
     @property
     def cycle_s(self) -> float | None:
