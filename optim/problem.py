@@ -31,7 +31,7 @@ import scipy.sparse as sp
 
 from .pointmass import PointMassModel, trim
 
-__all__ = ["PumpingCycleProblem", "Evaluation", "reintegrate", "RADAU_A", "RADAU_C"]
+__all__ = ["PumpingCycleProblem", "Evaluation", "Linearisation", "reintegrate", "RADAU_A", "RADAU_C"]
 
 _S6 = np.sqrt(6.0)
 RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
@@ -60,6 +60,27 @@ class Evaluation:
     violations: dict
     max_violation: float
     worst: str
+
+
+@dataclass
+class Linearisation:
+    """First-order model of the discrete problem in the nodal controls U (n = 2 (N+1) entries, theta/T
+    interleaved as in ``U.ravel()``), about a trajectory that satisfies the collocation equations.
+
+    ``dX_dU[P, 4, n]``: state sensitivities (implicit-function theorem on the collocation equations);
+    ``alpha[P]`` (rad) and ``G_alpha[P, n]``; ``energy_J`` and ``g_energy[n]`` (J per unit of U);
+    ``terminal[2]`` = (y, z) at t1 (m) and ``G_terminal[2, n]``; ``defect`` = largest collocation
+    defect of the trajectory (m, m/s).
+    """
+
+    alpha: np.ndarray
+    G_alpha: np.ndarray
+    energy_J: float
+    g_energy: np.ndarray
+    terminal: np.ndarray
+    G_terminal: np.ndarray
+    dX_dU: np.ndarray
+    defect: float
 
 
 class PumpingCycleProblem:
@@ -106,6 +127,7 @@ class PumpingCycleProblem:
         self.S = sp.csr_matrix((np.ones(mask.sum()), (r[mask], start_rows[mask])), shape=(self.P, self.P))
         self.first = ~mask                            # points whose interval starts at x0
         self.D = sp.kron(sp.identity(self.M), sp.csr_matrix(RADAU_A)).tocsr()
+        self._Ld = self.L.toarray()
         self.x0 = pm.x0
 
     # ------------------------------------------------------------------ helpers
@@ -135,6 +157,66 @@ class PumpingCycleProblem:
     def energy(self, X, U):
         """Net energy E (J), Radau quadrature of T d|r|/dt (SPEC §7)."""
         return float(self.weights @ self.pm.radial_power(X, self.point_controls(U)))
+
+    def _stage_blocks(self, Jx):
+        """Per collocation interval, B_j = I - h (A (x) I) blockdiag(df/dx at its 3 stages): (M, 12, 12)."""
+        M = self.M
+        J = Jx.reshape(M, 3, 4, 4)
+        B = np.zeros((M, 3, 4, 3, 4))
+        for i in range(3):
+            for k in range(3):
+                B[:, i, :, k, :] = -self.h * RADAU_A[i, k] * J[:, k]
+        B = B.reshape(M, 12, 12)
+        B += np.eye(12)[None]
+        return B
+
+    def _forward(self, Binv, R):
+        """Solve the block-bidiagonal collocation system: dZ_j = B_j^-1 (R_j + E dZ_{j-1}[last stage]).
+
+        ``R`` is (M, 12) or (M, 12, n); returns the solution with the same shape. E repeats the
+        previous interval's end state at the three stages (the coupling of the Radau intervals).
+        """
+        out = np.empty_like(R)
+        prev = np.zeros(R.shape[2:]) if R.ndim == 3 else np.zeros(())
+        for j in range(self.M):
+            r = R[j]
+            if j > 0:
+                r = r + np.concatenate([prev, prev, prev], axis=0) if R.ndim == 3 else r + np.tile(prev, 3)
+            out[j] = Binv[j] @ r
+            prev = out[j][8:12]
+        return out
+
+    def linearise(self, X, U) -> Linearisation:
+        """linearise(X[P, 4], U[N+1, 2]) -> Linearisation (the first-order model in U).
+
+        With G(X, U) = 0 the collocation equations, dX/dU = -G_X^-1 G_U; G_X is block-bidiagonal
+        over the collocation intervals, so this is one forward substitution with n right-hand sides.
+        alpha, the energy and the terminal position are then differentiated through X(U) (chain
+        rule, central differences of the pointwise laws).
+        """
+        pm = self.pm
+        Up = self.point_controls(U)
+        F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
+        Ld = self._Ld
+        n = 2 * (self.N + 1)
+        # dF/dU at each point (P, 4, n): Ju (P, 4, 2) times the interpolation rows
+        dFdU = np.zeros((self.P, 4, n))
+        dFdU[:, :, 0::2] = Ju[:, :, 0, None] * Ld[:, None, :]
+        dFdU[:, :, 1::2] = Ju[:, :, 1, None] * Ld[:, None, :]
+        R = self.h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, 4, n)).reshape(self.M, 12, n)
+        Binv = np.linalg.inv(self._stage_blocks(Jx))
+        dX = self._forward(Binv, R).reshape(self.P, 4, n)
+        al, ax, au = pm.jacobian(pm.alpha, X, Up)
+        G_alpha = np.einsum("pm,pmn->pn", ax[:, 0, :], dX)
+        G_alpha[:, 0::2] += au[:, 0, 0][:, None] * Ld
+        Pw, px, pu = pm.jacobian(pm.radial_power, X, Up)
+        w = self.weights
+        g = np.einsum("p,pm,pmn->n", w, px[:, 0, :], dX)
+        g[1::2] += (w * pu[:, 0, 1]) @ Ld
+        defect = X - self.starts(X) - self.h * (self.D @ F)
+        return Linearisation(alpha=al[:, 0], G_alpha=G_alpha, energy_J=float(w @ Pw[:, 0]), g_energy=g,
+                             terminal=X[-1, :2].copy(), G_terminal=dX[-1, :2, :].copy(), dX_dU=dX,
+                             defect=float(np.max(np.abs(defect))))
 
     # ------------------------------------------------------------------ evaluation
     def tolerance_scales(self) -> dict:
@@ -203,19 +285,13 @@ class PumpingCycleProblem:
     def simulate_from(self, U, X_guess, tol: float = 1e-11, max_newton: int = 8):
         """simulate_from(U, X_guess) -> X: :meth:`simulate` by Newton on all intervals at once.
 
-        Starts from ``X_guess`` (e.g. the SCP subproblem's states) and solves every collocation
-        equation together with a sparse Jacobian; falls back to :meth:`simulate` if Newton does not
-        reach ``tol`` in ``max_newton`` iterations.
+        Starts from ``X_guess`` (e.g. the SCP subproblem's predicted states); each Newton step is
+        one forward substitution through the block-bidiagonal collocation Jacobian. Falls back to
+        :meth:`simulate` if Newton does not reach ``tol`` in ``max_newton`` iterations.
         """
-        from scipy.sparse.linalg import spsolve
-
         pm = self.pm
         Up = self.point_controls(U)
         X = np.array(X_guess, dtype=float)
-        if not hasattr(self, "_S4"):
-            self._S4 = sp.kron(self.S, sp.identity(4)).tocsr()
-            self._D4 = sp.kron(self.D, sp.identity(4)).tocsr()
-            self._I4P = sp.identity(4 * self.P, format="csr")
         for _ in range(max_newton):
             F, Jx, _ = pm.jacobian(pm.rhs, X, Up)
             G = X - self.starts(X) - self.h * (self.D @ F)
@@ -223,9 +299,8 @@ class PumpingCycleProblem:
                 break
             if np.max(np.abs(G)) < tol:
                 return X
-            BD = sp.block_diag(list(Jx), format="csr")
-            J = self._I4P - self._S4 - self.h * (self._D4 @ BD)
-            X = X - spsolve(J.tocsc(), G.ravel()).reshape(self.P, 4)
+            Binv = np.linalg.inv(self._stage_blocks(Jx))
+            X = X - self._forward(Binv, G.reshape(self.M, 12)).reshape(self.P, 4)
         return self.simulate(U, tol=tol)
 
     # ------------------------------------------------------------------ guesses
