@@ -1,39 +1,61 @@
-"""Sequential convex programming (SCP) for the pumping-cycle problem, in cvxpy (DPP).
+"""Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem, in cvxpy (DPP).
 
-Entry points: :func:`solve_scp` (plain front end, starts from the paper's equilibrium guess and
-runs the deterministic multistart from the equilibrium documented there), :class:`SCPSolver` (one SCP run
-from a given trajectory: ``SCPSolver(problem, options).run(X, U)``), :class:`SCPOptions`,
-:class:`SCPResult`.
+Entry points: :func:`solve_scp` (front end: one local run from a start, or the globalised plan of
+:mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
+:class:`SCPOptions`, :class:`SCPResult`, :func:`project_controls`.
 
-Method (one iteration, about the current iterate z = (X, U) of the Radau collocation of
-:mod:`optim.problem`):
+One iteration, about the current controls U whose states X = X(U) solve the Radau collocation of
+:mod:`optim.problem` (every iterate is re-solved, so it is a trajectory: defect <= 1e-10)::
 
-- the dynamics f and the angle of attack alpha are linearised at every collocation point (central
-  differences of :mod:`optim.pointmass`); the collocation defects get virtual controls ``nu`` and the
-  alpha / terminal / cyclic constraints slacks, so a linearisation is never infeasible;
-- the energy (SPEC §7, J) is linearised, and the convex model gets curvature from the PSD part of
-  the Hessian of the bilinear integrand ``T v_r`` (``-dT dv_r = 1/4[(dT/a - a dv_r)^2 - (dT/a + a
-  dv_r)^2]``, the first square is kept) plus a small proximal term in scaled variables;
-- a box trust region ``|dz_i| <= r s_i`` in scaled variables (s = typical ranges) bounds the step;
-- the subproblem minimises ``m(z) = -E_lin/E_s + mu (sum|nu| + slacks) + curvature + proximal``,
-  a QP solved by cvxpy (Clarabel by default). The problem is built once with cvxpy Parameters
-  (DPP) and re-solved each iteration;
-- the step is judged with the exact-penalty merit ``phi(z) = -E/E_s + mu * V(z)`` (V = L1 sum of
-  scaled nonlinear constraint violations): ratio = actual / predicted reduction; accept if
-  ratio > eta0; the radius shrinks (x0.5) if ratio < eta1, grows (x2) if ratio > eta2 and the
-  step reached the box.
+    minimise   -(E + dE)/E_s + 1/2 du' H du + prox + mu (sum s_alpha + s_y + s_z)
+    over       dx[P, 4], du[N+1, 2] (deviations, scaled), buffers s >= 0
+    s.t.       linearised collocation equations in (dx, du)                   (hard)
+               |alpha_p + dalpha_p| <= alpha_max + eps_alpha s_alpha,p       (every collocation point)
+               |y_T + dy_T - y0| <= dy + s_y,  |z_T + dz_T - z0| <= dz + s_z  (terminal box)
+               input bounds, |theta(0)| <= alpha_max, cyclic inputs            (linear: exact, hard)
+               |du| <= r,  |dx| <= r                                          (box trust region, scaled)
 
-Stop criterion (documented, :class:`SCPOptions`): the predicted merit reduction of a subproblem
-with trust radius >= ``radius0`` is below ``pred_tol (1 + |phi|)`` (the convex model sees no gain:
-first-order stationarity of the merit), or the trust radius falls below ``radius_min``. When an
-accepted step is small (scaled size below ``step_tol`` or merit change below
-``merit_tol (1 + |phi|)``) the radius is reset to ``radius0`` to test stationarity; after
-``max_confirmations`` such resets without meeting the test the method stops as converged. The result is
-``optimal`` if every constraint group meets its tolerance (:meth:`PumpingCycleProblem.evaluate`
-``max_violation <= 1``); otherwise the penalty ``mu`` is raised (x10, up to ``mu_max``) and the
-method continues; if it still cannot meet them, ``infeasible`` naming the constraint group that
-is violated. ``max_iterations`` bounds the total number of subproblems (status
-``max_iterations`` if feasible, ``infeasible`` if not).
+- Scaling: du in half input ranges (0.70 rad, 250 N), dx in (10 m, 10 m, 2 m/s, 2 m/s).
+- Virtual controls: the linearised dynamics are hard equalities. They are always feasible (du = 0,
+  dx = 0 satisfies them, since the linearisation point is a trajectory), so a virtual control on them
+  would stay zero; the SCvx buffers sit where artificial infeasibility can arise: on the nonconvex
+  alpha and terminal-box constraints (s above). They are penalised by mu and driven to zero
+  (``virtual_control_norm`` = sum of the buffers, per iteration and in the result).
+- Curvature H: the exact reduced Hessian of the Lagrangian
+  L = -E/E_s + y . G(X, U) + lambda_alpha . alpha with the subproblem's multipliers (G the collocation
+  equations): each law (accelerations, alpha, power) is pointwise in (x_p, u_p), so its Hessian is a
+  6 x 6 block per collocation point (central differences, :meth:`PointMassModel.hessian`); the blocks
+  are mapped to the controls by the sensitivities Z_p = d(x_p, u_p)/dU
+  (:meth:`PumpingCycleProblem.linearise`), H = sum_p Z_p' H_p Z_p, and H is projected to PSD
+  (negative eigenvalues set to 0): the subproblem is a convex QP (Clarabel by default). Measured on
+  the default problem from the 16 s switch guess: 37 iterations to 31.23 kJ, against 104 for a
+  Hessian of the power's bilinear part only and a crawl for BFGS or a block-wise PSD projection
+  (which over-estimates the reduced curvature by large, cancelling dynamics terms).
+- Merit: phi(U) = -E(U)/E_s + mu V(U), V = sum_p max(0, |alpha_p| - alpha_max)/eps_alpha + the
+  terminal-box excess (m). Predicted reduction pred = phi(U) - m(d); ratio rho = (phi(U) - phi(U+))/pred.
+- Second-order correction (Maratos effect: full steps along the active terminal box and alpha
+  bounds are rejected by the L1 merit): when rho < eta1, the QP is solved once more with its alpha
+  and terminal rows shifted by the nonlinear residuals of the trial point; the better of the two
+  trials is judged.
+
+Trust-region rule: accept if rho > eta0; r <- r/2 if rho < eta1 (or the trial has no trajectory);
+r <- min(2 r, radius_max) if rho > eta2 and the step reached the boundary (scaled infinity norm of
+(du, dx) >= 0.9 r); otherwise unchanged.
+
+Stopping test, after every iteration (``SCPResult.stop`` names the condition that ended the run):
+
+1. ``'converged'``: the trajectory meets every constraint group within its tolerance
+   (:meth:`PumpingCycleProblem.evaluate` ``max_violation <= 1``), the buffers are below
+   ``buffer_tol``, and the predicted merit reduction is below ``pred_tol (1 + |phi|)`` (first-order
+   stationarity of the merit) or the last accepted step is below ``step_tol``;
+2. ``'trust_region'``: the radius fell below ``radius_min``;
+3. ``'iteration_limit'``: ``max_iterations`` subproblems were solved;
+4. ``'solver_error'``: the QP solver failed three times in a row.
+
+A stop at 1. or 2. at an infeasible point raises mu (x10, up to ``mu_max``) and continues; with mu
+at ``mu_max`` the run ends ``infeasible``, naming the violated constraint group. Result status:
+``'optimal'`` (stopped at 1. or 2., feasible), ``'max_iterations'`` (feasible at the limit),
+``'infeasible'`` or ``'solver_error'``.
 """
 
 from __future__ import annotations
@@ -41,70 +63,64 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from .problem import PumpingCycleProblem
 
-__all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "DEFAULT_BOX_CONTINUATION_M", "DEFAULT_SWITCH_FRACTIONS"]
-
-#: terminal-box half-widths (m) of the homotopy stages of :func:`solve_scp`
-DEFAULT_BOX_CONTINUATION_M = (1000.0, 100.0, 30.0)
-#: switch times (fractions of t1) of the multistart guesses of :func:`solve_scp`
-DEFAULT_SWITCH_FRACTIONS = (0.3, 0.4, 0.5)
+__all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
 
 
 @dataclass
 class SCPOptions:
-    """Options of the SCP method (all have defaults; units in names).
+    """Options of one local SCP run (all have defaults; units in names).
 
-    solver: cvxpy solver name of the subproblems (CLARABEL, ECOS, SCS, ...).
+    solver: cvxpy solver of the subproblems (CLARABEL; ECOS or SCS if installed).
     max_iterations: bound on the number of subproblems of one run.
-    mu: initial exact-penalty weight (merit units per unit of scaled violation); mu_max: its cap.
-    energy_scale_J: E_s, energy unit of the merit.
-    radius0, radius_min, radius_max: trust-region radius (scaled box) start, floor, cap.
-    eta0, eta1, eta2: acceptance, shrink and grow thresholds of the actual/predicted ratio.
+    mu, mu_max: initial and largest exact-penalty weight (merit units per unit of scaled violation).
+    energy_scale_J: E_s, the energy unit of the merit.
+    alpha_scale_rad: eps_alpha, the unit of one alpha buffer (and of its merit term).
+    radius0, radius_min, radius_max: trust radius (scaled box, see the module docstring).
+    eta0, eta1, eta2: acceptance, shrink and grow thresholds of the ratio rho.
     prox_weight: weight of the proximal term (per scaled variable squared, merit units).
-    project: after each subproblem, re-solve the collocation equations for the new controls
-        (states = :meth:`PumpingCycleProblem.simulate`), so every iterate satisfies the dynamics
-        and the merit is not dominated by second-order defects (Maratos effect); falls back to the
-        subproblem's states if the Newton solve fails.
-    curvature: keep the PSD part of the energy Hessian (True) or use a linear objective (False).
-    pred_tol, step_tol, merit_tol, max_confirmations: stop criterion (see module docstring).
-    verbose: per-iteration progress line on stderr.
+    second_order_correction: re-solve with shifted constraint rows when rho < eta1.
+    pred_tol, step_tol, buffer_tol: stopping test (module docstring).
+    verbose: one line per iteration on stderr.
     """
 
     solver: str = "CLARABEL"
-    max_iterations: int = 150
+    max_iterations: int = 100
     mu: float = 10.0
     mu_max: float = 1e4
     energy_scale_J: float = 1000.0
+    alpha_scale_rad: float = 0.01
     radius0: float = 0.5
     radius_min: float = 1e-6
-    radius_max: float = 4.0
+    radius_max: float = 2.0
     eta0: float = 1e-4
     eta1: float = 0.25
     eta2: float = 0.5
-    prox_weight: float = 1e-3
-    curvature: bool = True
-    project: bool = True
-    pred_tol: float = 2e-5
-    step_tol: float = 1e-5
-    merit_tol: float = 5e-5
-    max_confirmations: int = 10
-    verbose: bool = True
+    prox_weight: float = 1e-4
+    second_order_correction: bool = True
+    pred_tol: float = 1e-5
+    step_tol: float = 1e-6
+    buffer_tol: float = 1e-6
+    verbose: bool = False
 
 
 @dataclass
 class SCPResult:
     """Result of an SCP run: states X[P, 4] at the collocation points, nodal controls U[N+1, 2].
 
-    status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; message names the
-    violated constraint for 'infeasible'. energy_J (J), max_violation (tolerance units, <= 1 is
-    feasible), violations (per group, own units), iterations (subproblems solved), wall_s (s),
-    history (one dict per iteration).
+    status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; stop: the condition that
+    ended the run ('converged', 'trust_region', 'iteration_limit', 'solver_error', 'infeasible');
+    message in words. energy_J (J), max_violation (tolerance units, <= 1 is feasible), violations
+    (per group, own units), iterations (subproblems solved), wall_s (s), subproblem_s (s per
+    iteration), virtual_control_norm (sum of the last subproblem's buffers, scaled units), history
+    (one dict per iteration), start (name of the start), starts (records of every start of a
+    globalised plan).
     """
 
     X: np.ndarray
@@ -119,375 +135,398 @@ class SCPResult:
     history: list = field(default_factory=list)
     start: str = ""
     starts: list = field(default_factory=list)
-
-
-# the nonlinear constraint groups of the merit and their scales (unit of one scaled violation)
-_DEFECT_SCALE = np.array([1.0, 1.0, 1.0, 1.0])     # m, m, m/s, m/s
-_ALPHA_SCALE = 0.01                                 # rad
-_TERM_SCALE = np.array([1.0, 1.0, 0.01, 1.0])       # m, m, rad, N
-
-
-class SCPSolver:
-    """SCPSolver(problem, options=None): the DPP cvxpy subproblem, built once; :meth:`run` iterates."""
-
-    def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
-        import cvxpy as cp
-
-        self.pr = problem
-        self.opt = options or SCPOptions()
-        pm = problem.pm
-        P, N = problem.P, problem.N
-        self.xs = np.array([10.0, 10.0, 2.0, 2.0])
-        self.us = np.array([max(pm.theta_max_rad - pm.theta_min_rad, 1e-3) / 2,
-                            max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2])
-        X = cp.Variable((P, 4), name="X")
-        U = cp.Variable((N + 1, 2), name="U")
-        nu = cp.Variable((P, 4), name="nu")
-        sa = cp.Variable(P, nonneg=True, name="s_alpha")
-        st = cp.Variable(4, nonneg=True, name="s_term")
-        self.v = dict(X=X, U=U, nu=nu, sa=sa, st=st)
-        par = {}
-
-        def p(name, shape, **kw):
-            par[name] = cp.Parameter(shape, name=name, **kw)
-            return par[name]
-
-        Xb, Ub = p("Xbar", (P, 4)), p("Ubar", (N + 1, 2))
-        r = p("radius", (), nonneg=True)
-        mu = p("mu", (), nonneg=True)
-        Up = problem.L @ U                                   # (P, 2) point controls, affine
-        cons = []
-        # linearised accelerations: F_r = c_r + sum_m Jx[r, m] X_m + sum_m Ju[r, m] u_m
-        Frows = [X[:, 2], X[:, 3]]
-        for rr in (2, 3):
-            e = p(f"c{rr}", P)
-            for m in range(4):
-                e = e + cp.multiply(p(f"Jx{rr}{m}", P), X[:, m])
-            for m in range(2):
-                e = e + cp.multiply(p(f"Ju{rr}{m}", P), Up[:, m])
-            Frows.append(e)
-        x0 = problem.x0
-        first = problem.first.astype(float)
-        for m in range(4):
-            d = X[:, m] - problem.S @ X[:, m] - x0[m] * first - problem.h * (problem.D @ Frows[m])
-            cons.append(d == _DEFECT_SCALE[m] * nu[:, m])
-        # angle of attack, linearised, at every collocation point; exact at t = 0 (at rest)
-        a = p("ca", P)
-        for m in range(4):
-            a = a + cp.multiply(p(f"ga{m}", P), X[:, m])
-        a = a + cp.multiply(p("gth", P), Up[:, 0])
-        am = pm.alpha_max_rad
-        cons += [a <= am + _ALPHA_SCALE * sa, -a <= am + _ALPHA_SCALE * sa, cp.abs(U[0, 0]) <= am]
-        # inputs (hard), terminal box and cyclic inputs (slacked)
-        cons += [U[:, 0] >= pm.theta_min_rad, U[:, 0] <= pm.theta_max_rad,
-                 U[:, 1] >= pm.tension_min_N, U[:, 1] <= pm.tension_max_N]
-        self.box = [pm.terminal_y_tol_m, pm.terminal_z_tol_m]
-        tol_y, tol_z = p("tol_y", (), nonneg=True), p("tol_z", (), nonneg=True)
-        tol_y.value, tol_z.value = self.box
-        cons += [cp.abs(X[-1, 0] - pm.y0_m) <= tol_y + _TERM_SCALE[0] * st[0],
-                 cp.abs(X[-1, 1] - pm.z0_m) <= tol_z + _TERM_SCALE[1] * st[1],
-                 cp.abs(U[-1, 0] - U[0, 0]) <= pm.cyclic_theta_tol_rad + _TERM_SCALE[2] * st[2],
-                 cp.abs(U[-1, 1] - U[0, 1]) <= pm.cyclic_tension_tol_N + _TERM_SCALE[3] * st[3]]
-        # trust region (scaled box)
-        cons += [cp.abs(U - Ub) <= r * np.tile(self.us, (N + 1, 1)),
-                 cp.abs(X - Xb) <= r * np.tile(self.xs, (P, 1))]
-        # linearised energy (J): sum_p w_p (gx_p . X_p + gT_p T_p) + const
-        E = p("cE", ())
-        for m in range(4):
-            E = E + cp.sum(cp.multiply(p(f"gE{m}", P), X[:, m]))
-        E = E + cp.sum(cp.multiply(p("gET", P), Up[:, 1]))
-        obj = -E / self.opt.energy_scale_J
-        obj = obj + mu * (cp.sum(cp.abs(nu)) + cp.sum(sa) + cp.sum(st))
-        self.E_lin = E
-        if self.opt.curvature:
-            # PSD part of the Hessian of -w T v_r: 1/4 w (dT/a - a dv_r)^2, in units of E_s
-            self.a_bal = math.sqrt(self.us[1] / 10.0)
-            dv = p("cv", P)
-            for m in range(4):
-                dv = dv + cp.multiply(p(f"gv{m}", P), X[:, m])
-            sw = np.sqrt(problem.weights / self.opt.energy_scale_J) / 2
-            dT = Up[:, 1] - problem.L @ Ub[:, 1]
-            obj = obj + cp.sum_squares(cp.multiply(sw, dT / self.a_bal - self.a_bal * dv))
-        if self.opt.prox_weight > 0:
-            w = self.opt.prox_weight
-            obj = obj + w * (cp.sum_squares(cp.multiply(1 / np.tile(self.us, (N + 1, 1)), U - Ub))
-                             + cp.sum_squares(cp.multiply(1 / np.tile(self.xs, (P, 1)), X - Xb)))
-        self.par = par
-        self.prob = cp.Problem(cp.Minimize(obj), cons)
-        assert self.prob.is_dcp(dpp=True)
-
-    def set_terminal_box(self, tol_y_m: float, tol_z_m: float) -> None:
-        """Terminal box half-widths used by the subproblem and the merit (continuation)."""
-        self.box = [float(tol_y_m), float(tol_z_m)]
-        self.par["tol_y"].value, self.par["tol_z"].value = self.box
-
-    # ------------------------------------------------------------------ nonlinear merit
-    def _violation_terms(self, X, U):
-        pr, pm = self.pr, self.pr.pm
-        d = pr.defects(X, U)
-        Up = pr.point_controls(U)
-        al = pm.alpha(X, Up)
-        sa = np.maximum(0.0, np.abs(al) - pm.alpha_max_rad) / _ALPHA_SCALE
-        st = np.array([max(0.0, abs(X[-1, 0] - pm.y0_m) - self.box[0]),
-                       max(0.0, abs(X[-1, 1] - pm.z0_m) - self.box[1]),
-                       max(0.0, abs(U[-1, 0] - U[0, 0]) - pm.cyclic_theta_tol_rad),
-                       max(0.0, abs(U[-1, 1] - U[0, 1]) - pm.cyclic_tension_tol_N)]) / _TERM_SCALE
-        return float(np.sum(np.abs(d) / _DEFECT_SCALE) + np.sum(sa) + np.sum(st))
-
-    def merit(self, X, U, mu):
-        """phi = -E/E_s + mu V (exact L1 penalty, see module docstring)."""
-        return -self.pr.energy(X, U) / self.opt.energy_scale_J + mu * self._violation_terms(X, U)
-
-    # ------------------------------------------------------------------ linearisation
-    def _linearise(self, X, U):
-        pr, pm, par = self.pr, self.pr.pm, self.par
-        Up = pr.point_controls(U)
-        F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
-        for rr in (2, 3):
-            c = F[:, rr] - np.einsum("pm,pm->p", Jx[:, rr, :], X) - np.einsum("pm,pm->p", Ju[:, rr, :], Up)
-            par[f"c{rr}"].value = c
-            for m in range(4):
-                par[f"Jx{rr}{m}"].value = Jx[:, rr, m]
-            for m in range(2):
-                par[f"Ju{rr}{m}"].value = Ju[:, rr, m]
-        al, gx, gu = pm.jacobian(pm.alpha, X, Up)
-        gx, gu = gx[:, 0, :], gu[:, 0, :]
-        par["ca"].value = al[:, 0] - np.einsum("pm,pm->p", gx, X) - gu[:, 0] * Up[:, 0]
-        for m in range(4):
-            par[f"ga{m}"].value = gx[:, m]
-        par["gth"].value = gu[:, 0]
-        Pw, px, pu = pm.jacobian(pm.radial_power, X, Up)
-        w = pr.weights
-        gE = w[:, None] * px[:, 0, :]
-        gT = w * pu[:, 0, 1]
-        par["cE"].value = float(w @ Pw[:, 0] - np.sum(gE * X) - gT @ Up[:, 1])
-        for m in range(4):
-            par[f"gE{m}"].value = gE[:, m]
-        par["gET"].value = gT
-        if self.opt.curvature:
-            _, vx, _ = pm.jacobian(lambda x, u: pm.radial_speed(x), X, Up)
-            vx = vx[:, 0, :] / 10.0 * 10.0   # dv_r/dx (1/s, unitless)
-            par["cv"].value = -np.einsum("pm,pm->p", vx, X)
-            for m in range(4):
-                par[f"gv{m}"].value = vx[:, m]
-        par["Xbar"].value = X
-        par["Ubar"].value = U
-
-    # ------------------------------------------------------------------ iterations
-    def run(self, X, U, on_iteration: Callable[[dict], None] | None = None, label: str = "",
-            final: bool = True) -> SCPResult:
-        """run(X[P, 4], U[N+1, 2]) -> SCPResult: SCP iterations from the given trajectory."""
-        import cvxpy as cp
-
-        opt, pr, pm = self.opt, self.pr, self.pr.pm
-        t_start = time.perf_counter()
-        X = np.array(X, dtype=float)
-        U = np.array(U, dtype=float)
-        U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
-        U[:, 1] = np.clip(U[:, 1], pm.tension_min_N, pm.tension_max_N)
-        if opt.project:
-            try:
-                X = pr.simulate(U)
-            except (FloatingPointError, np.linalg.LinAlgError):
-                pass
-        radius, mu = opt.radius0, opt.mu
-        radius_cap = opt.radius0
-        confirms = 0
-        phi = self.merit(X, U, mu)
-        history = []
-        status, message = "max_iterations", "iteration limit reached"
-        it = 0
-        need_lin = True
-        while it < opt.max_iterations:
-            it += 1
-            if need_lin:
-                self._linearise(X, U)
-            self.par["radius"].value = radius
-            self.par["mu"].value = mu
-            t0 = time.perf_counter()
-            try:
-                self.prob.solve(solver=opt.solver, warm_start=True)
-            except cp.error.SolverError as exc:
-                status, message = "solver_error", f"subproblem solver {opt.solver} failed: {exc}"
-                break
-            sub_s = time.perf_counter() - t0
-            if self.prob.status not in ("optimal", "optimal_inaccurate"):
-                status, message = "solver_error", f"subproblem status {self.prob.status}"
-                break
-            Xn = np.asarray(self.v["X"].value)
-            Un = np.asarray(self.v["U"].value).copy()
-            Un[:, 0] = np.clip(Un[:, 0], pm.theta_min_rad, pm.theta_max_rad)
-            Un[:, 1] = np.clip(Un[:, 1], pm.tension_min_N, pm.tension_max_N)
-            if opt.project:
-                try:
-                    Xn = pr.simulate_from(Un, Xn)
-                except (FloatingPointError, np.linalg.LinAlgError):
-                    pass
-            pred = phi - float(self.prob.value)
-            phin = self.merit(Xn, Un, mu)
-            actual = phi - phin
-            ratio = actual / pred if pred > 0 else (1.0 if actual >= 0 else -1.0)
-            step = max(float(np.max(np.abs(Xn - X) / self.xs)), float(np.max(np.abs(Un - U) / self.us)))
-            accepted = ratio > opt.eta0 and actual > -1e-12
-            # stationarity: the convex model sees (almost) no gain in a trust region at least radius0
-            converged = pred <= opt.pred_tol * (1 + abs(phi)) and radius >= min(opt.radius0, radius_cap)
-            small = False
-            if accepted:
-                X, U = Xn, Un
-                merit_change = actual
-                phi = phin
-                need_lin = True
-                small = step < opt.step_tol or abs(merit_change) < opt.merit_tol * (1 + abs(phi))
-            else:
-                need_lin = False
-            old_radius = radius
-            if ratio < opt.eta1:
-                radius = max(radius * 0.5, 0.0)
-            elif ratio > opt.eta2 and step >= 0.99 * radius:
-                radius = min(radius * 2.0, opt.radius_max)
-            if small and not converged:
-                # small progress: confirm stationarity with a full-size trust region next time
-                confirms += 1
-                if confirms > opt.max_confirmations:
-                    converged = True
-                else:
-                    radius = max(radius, opt.radius0)
-            ev = pr.evaluate(X, U)
-            info = self._info(it, X, U, ev, old_radius, sub_s, accepted, ratio, mu, label)
-            history.append({k: v for k, v in info.items() if not isinstance(v, np.ndarray)})
-            if opt.verbose:
-                sys.stderr.write(
-                    f"scp{label} it {it:3d}  E {ev.energy_J:10.1f} J  viol {ev.max_violation:9.3g} ({ev.worst})  "
-                    f"r {old_radius:8.2e}  ratio {ratio:7.3f} {'acc' if accepted else 'rej'}  "
-                    f"mu {mu:g}  sub {sub_s * 1e3:6.1f} ms\n")
-            if on_iteration is not None:
-                on_iteration(info)
-            if (converged or radius < opt.radius_min) and not final:
-                status, message = "stage", "continuation stage converged"
-                break
-            if converged or radius < opt.radius_min:
-                if ev.max_violation <= 1.0:
-                    status, message = "optimal", "converged"
-                    break
-                if mu < opt.mu_max:
-                    mu = min(mu * 10, opt.mu_max)
-                    radius = max(radius, opt.radius0)
-                    phi = self.merit(X, U, mu)
-                    need_lin = True
-                    continue
-                status = "infeasible"
-                message = (f"constraint '{ev.worst}' cannot be met: violation {ev.violations[ev.worst]:.4g} "
-                           f"({_UNITS[ev.worst]}) after {it} iterations")
-                break
-        ev = pr.evaluate(X, U)
-        if status == "max_iterations" and ev.max_violation > 1.0:
-            status = "infeasible"
-            message = (f"constraint '{ev.worst}' not met within {opt.max_iterations} iterations: violation "
-                       f"{ev.violations[ev.worst]:.4g} ({_UNITS[ev.worst]})")
-        return SCPResult(X=X, U=U, energy_J=ev.energy_J, max_violation=ev.max_violation,
-                         violations=ev.violations, status=status, message=message, iterations=it,
-                         wall_s=time.perf_counter() - t_start, history=history, start=label)
-
-    def _info(self, it, X, U, ev, radius, sub_s, accepted, ratio, mu, label):
-        nodes = self.pr.node_states(X)
-        return {"iteration": it, "t_s": self.pr.t_nodes.copy(), "y_m": nodes[:, 0], "z_m": nodes[:, 1],
-                "theta_rad": U[:, 0].copy(), "tension_N": U[:, 1].copy(), "energy_J": ev.energy_J,
-                "violation": ev.max_violation, "worst_constraint": ev.worst, "trust_radius": radius,
-                "subproblem_s": sub_s, "accepted": bool(accepted), "ratio": float(ratio), "mu": mu,
-                "start": label}
+    stop: str = ""
+    subproblem_s: list = field(default_factory=list)
+    virtual_control_norm: float = 0.0
 
 
 _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "terminal_y": "m outside the box",
           "terminal_z": "m outside the box", "cyclic_theta": "rad over the tolerance",
           "cyclic_tension": "N over the tolerance", "theta_bounds": "rad", "tension_bounds": "N"}
 
+_X_SCALE = np.array([10.0, 10.0, 2.0, 2.0])       # m, m, m/s, m/s per unit of dx
+
+
+def project_controls(pm, U) -> np.ndarray:
+    """project_controls(pm, U[N+1, 2]) -> U meeting every linear input constraint of SPEC §7.
+
+    Clips to the input bounds, |theta(0)| to alpha_max (at rest alpha = theta) and the last node
+    into the cyclic tolerance around the first.
+    """
+    U = np.array(U, dtype=float)
+    U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
+    U[:, 1] = np.clip(U[:, 1], pm.tension_min_N, pm.tension_max_N)
+    U[0, 0] = np.clip(U[0, 0], -pm.alpha_max_rad, pm.alpha_max_rad)
+    U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
+    U[-1, 1] = np.clip(U[-1, 1], U[0, 1] - pm.cyclic_tension_tol_N, U[0, 1] + pm.cyclic_tension_tol_N)
+    return U
+
+
+class _Subproblem:
+    """The DPP cvxpy QP of the module docstring for one discretised problem, built once."""
+
+    def __init__(self, pr: PumpingCycleProblem, opt: SCPOptions, us2):
+        import cvxpy as cp
+
+        pm = pr.pm
+        P, N = pr.P, pr.N
+        n = 2 * (N + 1)
+        xs = _X_SCALE
+        self.par = par = {}
+
+        def p(name, shape=(), **kw):
+            par[name] = cp.Parameter(shape, name=name, **kw)
+            return par[name]
+
+        self.dx = dx = cp.Variable((P, 4), name="dx")
+        self.du = du = cp.Variable((N + 1, 2), name="du")
+        self.sa = sa = cp.Variable(P, nonneg=True, name="s_alpha")
+        self.st = st = cp.Variable(2, nonneg=True, name="s_terminal")
+        r, mu = p("radius", nonneg=True), p("mu", nonneg=True)
+        # few stacked parameters (each assignment is validated by cvxpy): columns documented inline
+        jac = p("jac", (P, 12))          # [d a_y/dx (4), d a_y/du (2), d a_z/dx (4), d a_z/du (2)], scaled
+        dfc = p("defect", (P, 4))        # -(collocation defects) / x_scale
+        gal = p("g_alpha", (P, 5))       # [d alpha/dx (4), d alpha/dtheta], scaled
+        gen = p("g_energy", (P, 5))      # [w dP/dx (4), w dP/dT] / E_s, scaled
+        vec = p("scalars", 5)            # [theta(0), theta(t1) - theta(0), T(t1) - T(0), y_T - y0, z_T - z0]
+        dup = pr.L @ du                                         # scaled point-control deviations
+        dF = [dx[:, 2] * (xs[2] / xs[0]), dx[:, 3] * (xs[3] / xs[1])]
+        for c0 in (0, 6):
+            e = 0
+            for m in range(4):
+                e = e + cp.multiply(jac[:, c0 + m], dx[:, m])
+            for k in range(2):
+                e = e + cp.multiply(jac[:, c0 + 4 + k], dup[:, k])
+            dF.append(e)
+        self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(4)]
+        a = p("alpha", P)
+        for m in range(4):
+            a = a + cp.multiply(gal[:, m], dx[:, m])
+        a = a + cp.multiply(gal[:, 4], dup[:, 0])
+        self.alpha_lin = a
+        am, ea = pm.alpha_max_rad, opt.alpha_scale_rad
+        self.c_alpha_hi = a <= am + ea * sa
+        self.c_alpha_lo = -a <= am + ea * sa
+        tol = np.array([pm.terminal_y_tol_m, pm.terminal_z_tol_m])
+        e = vec[3:5] + cp.multiply(xs[:2], dx[-1, :2])
+        self.terminal_lin = e
+        self.c_term_hi = e <= tol + st
+        self.c_term_lo = -e <= tol + st
+        cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
+                             cp.abs(vec[0] + us2[0] * du[0, 0]) <= am,
+                             du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
+                             cp.abs(vec[1] + us2[0] * (du[-1, 0] - du[0, 0])) <= pm.cyclic_theta_tol_rad,
+                             cp.abs(vec[2] + us2[1] * (du[-1, 1] - du[0, 1])) <= pm.cyclic_tension_tol_N,
+                             cp.abs(du) <= r, cp.abs(dx) <= r]
+        E = gen[:, 4] @ dup[:, 1]
+        for m in range(4):
+            E = E + gen[:, m] @ dx[:, m]
+        obj = (-E + 0.5 * cp.sum_squares(p("R", (n, n)) @ cp.vec(du, order="C"))
+               + opt.prox_weight * (cp.sum_squares(du) + cp.sum_squares(dx))
+               + mu * (cp.sum(sa) + cp.sum(st)))
+        self.prob = cp.Problem(cp.Minimize(obj), cons)
+        assert self.prob.is_dcp(dpp=True)
+
+
+def _laws(pm):
+    """Pointwise laws whose curvature enters the Lagrangian: (a_y, a_z, alpha, power)."""
+    def f(x, u):
+        a = pm.rhs(x, u)
+        return np.stack([a[..., 2], a[..., 3], pm.alpha(x, u), pm.radial_power(x, u)], axis=-1)
+    return f
+
+
+class SCPSolver:
+    """SCPSolver(problem, options=None): SCP runs on one discretised problem (module docstring).
+
+    :meth:`run` iterates from given controls; the QP is a cvxpy problem built once and re-solved
+    with new parameter values (DPP).
+    """
+
+    def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
+        self.pr = problem
+        self.opt = options or SCPOptions()
+        pm = problem.pm
+        self.n = 2 * (problem.N + 1)
+        self.us2 = np.array([max(pm.theta_max_rad - pm.theta_min_rad, 1e-3) / 2,
+                             max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2])
+        self.us = np.tile(self.us2, problem.N + 1)
+        self._sub: _Subproblem | None = None
+        self._laws = _laws(pm)
+
+    @property
+    def sub(self) -> _Subproblem:
+        if self._sub is None:
+            self._sub = _Subproblem(self.pr, self.opt, self.us2)
+        return self._sub
+
+    # ------------------------------------------------------------------ nonlinear merit
+    def violation(self, X, U) -> float:
+        """V(U): L1 sum of the scaled nonlinear-constraint excesses (alpha, terminal box)."""
+        pr, pm = self.pr, self.pr.pm
+        al = pm.alpha(X, pr.point_controls(U))
+        va = np.maximum(0.0, np.abs(al) - pm.alpha_max_rad) / self.opt.alpha_scale_rad
+        vt = (max(0.0, abs(X[-1, 0] - pm.y0_m) - pm.terminal_y_tol_m)
+              + max(0.0, abs(X[-1, 1] - pm.z0_m) - pm.terminal_z_tol_m))
+        return float(np.sum(va) + vt)
+
+    def merit(self, X, U, mu) -> float:
+        """phi = -E/E_s + mu V (exact L1 penalty, module docstring)."""
+        return -self.pr.energy(X, U) / self.opt.energy_scale_J + mu * self.violation(X, U)
+
+    # ------------------------------------------------------------------ model
+    def _set_linearisation(self, X, U):
+        pr, pm, par, xs, us2 = self.pr, self.pr.pm, self.sub.par, _X_SCALE, self.us2
+        Up = pr.point_controls(U)
+        F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
+        jac = np.empty((pr.P, 12))
+        for c0, rr in ((0, 2), (6, 3)):
+            jac[:, c0:c0 + 4] = Jx[:, rr, :] * xs[None, :] / xs[rr]
+            jac[:, c0 + 4:c0 + 6] = Ju[:, rr, :] * us2[None, :] / xs[rr]
+        par["jac"].value = jac
+        d = X - pr.starts(X) - pr.h * (pr.D @ F)
+        par["defect"].value = -d / xs[None, :]
+        al, gx, gu = pm.jacobian(pm.alpha, X, Up)
+        par["alpha"].value = al[:, 0]
+        par["g_alpha"].value = np.column_stack([gx[:, 0, :] * xs[None, :], gu[:, 0, 0] * us2[0]])
+        _, px, pu = pm.jacobian(pm.radial_power, X, Up)
+        w, Es = pr.weights, self.opt.energy_scale_J
+        par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, 1] * us2[1]]) / Es
+        par["scalars"].value = np.array([U[0, 0], U[-1, 0] - U[0, 0], U[-1, 1] - U[0, 1],
+                                         X[-1, 0] - pm.y0_m, X[-1, 1] - pm.z0_m])
+        lo = np.array([pm.theta_min_rad, pm.tension_min_N])
+        hi = np.array([pm.theta_max_rad, pm.tension_max_N])
+        par["lo"].value = np.minimum((lo - U) / us2, 0.0)
+        par["hi"].value = np.maximum((hi - U) / us2, 0.0)
+        return float(np.max(np.abs(d)))
+
+    def reduced_hessian(self, X, U, y_dyn, lam_alpha) -> np.ndarray:
+        """R[n, n] with R'R = the reduced Hessian of the Lagrangian in scaled controls, projected to PSD.
+
+        ``y_dyn[P, 4]`` are the multipliers of the (scaled) collocation rows, ``lam_alpha[P]`` those
+        of alpha (module docstring).
+        """
+        pr, pm = self.pr, self.pr.pm
+        Up = pr.point_controls(U)
+        Hl = pm.hessian(self._laws, X, Up)                            # (P, 4, 6, 6)
+        c = np.empty((pr.P, 4))
+        for i, m in enumerate((2, 3)):
+            c[:, i] = -(pr.h / _X_SCALE[m]) * (pr.D.T @ y_dyn[:, m])
+        c[:, 2] = lam_alpha
+        c[:, 3] = -pr.weights / self.opt.energy_scale_J
+        Hq = np.einsum("pk,pkij->pij", c, Hl)
+        lin = pr.linearise(X, U)
+        Z = np.empty((pr.P, 6, self.n))
+        Z[:, :4, :] = lin.dX_dU
+        Z[:, 4:, :] = 0.0
+        Ld = pr._Ld
+        Z[:, 4, 0::2] = Ld
+        Z[:, 5, 1::2] = Ld
+        Z *= self.us[None, None, :]
+        Y = np.matmul(Hq, Z)
+        H = Z.reshape(-1, self.n).T @ Y.reshape(-1, self.n)
+        w, V = np.linalg.eigh(0.5 * (H + H.T))
+        return np.sqrt(np.maximum(w, 0.0))[:, None] * V.T
+
+    def _set_hessian(self, R):
+        self.sub.par["R"].value = R
+
+    def _solve(self):
+        import cvxpy as cp
+        sub = self.sub
+        try:
+            sub.prob.solve(solver=self.opt.solver, warm_start=True)
+        except cp.error.SolverError:
+            return False
+        return sub.prob.status in ("optimal", "optimal_inaccurate") and sub.du.value is not None
+
+    def _trial(self, X, U, mu):
+        sub = self.sub
+        Un = project_controls(self.pr.pm, U + np.asarray(sub.du.value) * self.us2)
+        Xn = self._states(Un, X + np.asarray(sub.dx.value) * _X_SCALE)
+        return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
+
+    # ------------------------------------------------------------------ iterations
+    def run(self, X, U, on_iteration: Callable[[dict], None] | None = None, label: str = "",
+            final: bool = True, info_extra: dict | None = None) -> SCPResult:
+        """run(X, U[N+1, 2]) -> SCPResult: SCP iterations from the given controls.
+
+        ``U`` is first projected onto the linear input constraints (:func:`project_controls`); ``X``
+        serves only as a Newton guess (the states are always X(U)). ``info_extra`` is merged into
+        every ``on_iteration`` dict (e.g. stage and start index).
+        """
+        opt, pr, pm = self.opt, self.pr, self.pr.pm
+        t_start = time.perf_counter()
+        U = project_controls(pm, U)
+        X = self._states(U, X)
+        if X is None:
+            raise FloatingPointError("the starting controls give no collocation solution")
+        sub = self.sub
+        radius, mu = opt.radius0, opt.mu
+        phi = self.merit(X, U, mu)
+        H = self.reduced_hessian(X, U, np.zeros((pr.P, 4)), np.zeros(pr.P))
+        defect = self._set_linearisation(X, U)
+        history, sub_times = [], []
+        status, stop, message = "max_iterations", "iteration_limit", "iteration limit reached"
+        it, fails, last_step, buffers = 0, 0, math.inf, 0.0
+        while it < opt.max_iterations:
+            it += 1
+            self._set_hessian(H)
+            sub.par["radius"].value = radius
+            sub.par["mu"].value = mu
+            t0 = time.perf_counter()
+            ok = self._solve()
+            sub_s = time.perf_counter() - t0
+            sub_times.append(sub_s)
+            if not ok:
+                fails += 1
+                if fails >= 3:
+                    status, stop = "solver_error", "solver_error"
+                    message = f"subproblem solver {opt.solver} failed 3 times in a row ({sub.prob.status})"
+                    break
+                radius *= 0.5
+                continue
+            fails = 0
+            buffers = float(np.sum(sub.sa.value) + np.sum(sub.st.value))
+            pred = phi - (float(sub.prob.value) - pr.energy(X, U) / opt.energy_scale_J)
+            duals = ([np.asarray(c.dual_value) for c in sub.c_dyn],
+                     np.asarray(sub.c_alpha_hi.dual_value) - np.asarray(sub.c_alpha_lo.dual_value))
+            step = max(float(np.max(np.abs(sub.du.value))), float(np.max(np.abs(sub.dx.value))))
+            Un, Xn, phin = self._trial(X, U, mu)
+            ratio = (phi - phin) / pred if pred > 0 else (1.0 if phin <= phi else -1.0)
+            soc = False
+            if ratio < opt.eta1 and Xn is not None and opt.second_order_correction and pred > 0:
+                Us, Xs, phis = self._second_order_correction(X, U, Xn, Un, mu)
+                if Xs is not None and phis < phin:
+                    Un, Xn, phin, soc = Us, Xs, phis, True
+                    ratio = (phi - phin) / pred
+            accepted = bool(ratio > opt.eta0 and Xn is not None and phin < phi + 1e-12)
+            old_radius = radius
+            if accepted:
+                last_step = float(np.max(np.abs((Un - U) / self.us2)))
+                X, U, phi = Xn, Un, phin
+                y_dyn = np.stack(duals[0], axis=1)
+                H = self.reduced_hessian(X, U, y_dyn, duals[1])
+                defect = self._set_linearisation(X, U)
+            if ratio < opt.eta1 or Xn is None:
+                radius *= 0.5
+            elif ratio > opt.eta2 and step >= 0.9 * radius:
+                radius = min(2.0 * radius, opt.radius_max)
+            ev = pr.evaluate(X, U)
+            info = self._info(it, X, U, ev, old_radius, sub_s, accepted, ratio, mu, label, buffers, defect, soc)
+            if info_extra:
+                info.update(info_extra)
+            history.append({k: v for k, v in info.items() if not isinstance(v, np.ndarray)})
+            if opt.verbose:
+                sys.stderr.write(
+                    f"scp{label} it {it:3d}  E {ev.energy_J:10.1f} J  viol {ev.max_violation:9.3g} ({ev.worst})  "
+                    f"r {old_radius:8.2e}  ratio {ratio:7.3f} {'acc' if accepted else 'rej'}{' soc' if soc else '    '}  "
+                    f"buffers {buffers:8.2e}  mu {mu:g}  sub {sub_s * 1e3:6.1f} ms\n")
+            if on_iteration is not None:
+                on_iteration(info)
+            stationary = pred <= opt.pred_tol * (1 + abs(phi))
+            small = accepted and last_step < opt.step_tol
+            stop_now = None
+            if (stationary or small) and buffers <= opt.buffer_tol * max(1.0, mu):
+                stop_now = "converged"
+            elif radius < opt.radius_min:
+                stop_now = "trust_region"
+            if stop_now is None:
+                continue
+            if ev.max_violation <= 1.0:
+                status, stop = "optimal", stop_now
+                message = (f"converged: predicted merit reduction {max(pred, 0.0):.2g} <= {opt.pred_tol:g} (1 + |phi|) "
+                           f"or step {last_step:.2g} <= {opt.step_tol:g}; buffers {buffers:.2g}"
+                           if stop_now == "converged" else
+                           f"trust radius {radius:.2g} below {opt.radius_min:g} at a feasible point")
+                break
+            if mu < opt.mu_max:
+                mu = min(mu * 10.0, opt.mu_max)
+                radius = max(radius, opt.radius0)
+                phi = self.merit(X, U, mu)
+                continue
+            status, stop = "infeasible", "infeasible"
+            message = (f"constraint '{ev.worst}' cannot be met: violation {ev.violations[ev.worst]:.4g} "
+                       f"({_UNITS[ev.worst]}) after {it} iterations")
+            break
+        ev = pr.evaluate(X, U)
+        if status == "max_iterations" and ev.max_violation > 1.0:
+            status, stop = "infeasible", "iteration_limit"
+            message = (f"constraint '{ev.worst}' not met within {opt.max_iterations} iterations: violation "
+                       f"{ev.violations[ev.worst]:.4g} ({_UNITS[ev.worst]})")
+        return SCPResult(X=X, U=U, energy_J=ev.energy_J, max_violation=ev.max_violation,
+                         violations=ev.violations, status=status, message=message, iterations=it,
+                         wall_s=time.perf_counter() - t_start, history=history, start=label, stop=stop,
+                         subproblem_s=sub_times, virtual_control_norm=buffers)
+
+    def _second_order_correction(self, X, U, Xn, Un, mu):
+        """Re-solve with the alpha and terminal rows shifted by the trial's nonlinear residuals."""
+        pr, pm, sub = self.pr, self.pr.pm, self.sub
+        par = sub.par
+        a_lin = np.asarray(sub.alpha_lin.value)
+        e_lin = np.asarray(sub.terminal_lin.value)
+        a_n = pm.alpha(Xn, pr.point_controls(Un))
+        e_n = Xn[-1, :2] - np.array([pm.y0_m, pm.z0_m])
+        a0, v0 = par["alpha"].value.copy(), par["scalars"].value.copy()
+        v = v0.copy()
+        v[3:5] += e_n - e_lin
+        par["alpha"].value = a0 + (a_n - a_lin)
+        par["scalars"].value = v
+        ok = self._solve()
+        par["alpha"].value, par["scalars"].value = a0, v0
+        if not ok:
+            return None, None, math.inf
+        return self._trial(X, U, mu)
+
+    def _states(self, U, X_guess=None):
+        """X(U) by the collocation solve (global Newton from the guess, else interval by interval)."""
+        try:
+            if X_guess is not None and np.all(np.isfinite(X_guess)):
+                X = self.pr.simulate_from(U, X_guess)
+            else:
+                X = self.pr.simulate(U)
+        except (FloatingPointError, np.linalg.LinAlgError, RuntimeError, ValueError):
+            return None
+        if not np.all(np.isfinite(X)) or np.max(np.abs(self.pr.defects(X, U))) > 1e-8:
+            return None
+        return X
+
+    def _info(self, it, X, U, ev, radius, sub_s, accepted, ratio, mu, label, buffers, defect, soc):
+        nodes = self.pr.node_states(X)
+        return {"iteration": it, "t_s": self.pr.t_nodes.copy(), "y_m": nodes[:, 0], "z_m": nodes[:, 1],
+                "theta_rad": U[:, 0].copy(), "tension_N": U[:, 1].copy(), "energy_J": ev.energy_J,
+                "violation": ev.max_violation, "worst_constraint": ev.worst, "trust_radius": radius,
+                "subproblem_s": sub_s, "accepted": bool(accepted), "ratio": float(ratio), "mu": mu,
+                "start": label, "virtual_control_norm": buffers, "dynamics_defect": defect,
+                "second_order_correction": bool(soc), "segments": self.pr.N}
+
 
 def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, warm_start=None,
-              on_iteration: Callable[[dict], None] | None = None, start: str = "multistart",
-              switch_fractions=DEFAULT_SWITCH_FRACTIONS, equilibrium_iterations: int = 10,
-              box_continuation_m=DEFAULT_BOX_CONTINUATION_M, stage_iterations: int = 40) -> SCPResult:
-    """solve_scp(problem, options=None, warm_start=None, on_iteration=None, start='multistart') -> SCPResult
+              on_iteration: Callable[[dict], None] | None = None, start: str = "global", **global_options) -> SCPResult:
+    """solve_scp(problem, options=None, warm_start=None, on_iteration=None, start='global') -> SCPResult
 
-    With ``warm_start=(X, U)`` (X may be None: states simulated): one SCP run from it. Otherwise a
-    deterministic start that begins at the paper's equilibrium guess (theta_eq, T_eq, kite at rest).
-    Plain SCP from the equilibrium alone stops near the trivial stationary point where the kite
-    drifts to the edge of the terminal box (< 1 kJ; the linearised energy there is T_eq times the
-    terminal reel-out), so:
-
-    - ``start='multistart'`` (default): SCP from the equilibrium guess (at most
-      ``equilibrium_iterations``), then from each reel-out/reel-in perturbation of it
-      (:meth:`PumpingCycleProblem.switch_guess`: trim inputs at t = 0 and t1, at rest at (y0, z0),
-      tension and pitch switched at t_s = f t1 for f in ``switch_fractions``); the feasible result
-      with the largest energy wins (``start`` names it). ``options.max_iterations`` bounds each run;
-      ``iterations`` and ``wall_s`` are totals.
-    - ``start='homotopy'``: from the equilibrium guess, SCP with the terminal box widened to each
-      half-width of ``box_continuation_m`` (default 1000, 100, 30 m; at most ``stage_iterations``
-      each), then with the model file's box. Converges, but to a poorer local optimum (11.6 kJ in
-      198 iterations on the default problem, against 31.2 kJ for the multistart).
-    - ``start='equilibrium'``: SCP from the equilibrium guess only (496 J after 150 iterations on
-      the default problem: the trap).
+    - ``warm_start=(X, U)`` (X may be None): one local SCP run from it (``start`` = 'warm start').
+    - ``start='equilibrium'``: one local run from the paper's equilibrium guess (trim inputs held).
+    - ``start='global'`` (default): the globalised plan of :func:`optim.globalise.plan_global` from
+      the equilibrium guess (``global_options`` go there); the best run is returned, with every
+      start's record in ``starts``.
     """
     opt = options or SCPOptions()
-    solver = SCPSolver(problem, opt)
-    pm = problem.pm
     t0 = time.perf_counter()
     if warm_start is not None:
         X, U = warm_start
         U = np.asarray(U, dtype=float)
-        if X is None:
-            X = problem.simulate(U)
-        res = solver.run(X, U, on_iteration, label="[warm]")
+        res = SCPSolver(problem, opt).run(X, U, on_iteration, label="[warm]")
         res.start = "warm start"
+        res.wall_s = time.perf_counter() - t0
         return res
-    if start == "homotopy":
-        return _homotopy(solver, problem, opt, on_iteration, box_continuation_m, stage_iterations, t0)
-    if start not in ("multistart", "equilibrium"):
-        raise ValueError(f"start: expected 'multistart', 'homotopy' or 'equilibrium', got {start!r}")
-    runs = [("equilibrium", problem.equilibrium_guess(),
-             opt.max_iterations if start == "equilibrium" else min(equilibrium_iterations, opt.max_iterations))]
-    if start == "multistart":
-        for f in switch_fractions:
-            runs.append((f"equilibrium + switch {f * problem.duration_s:g} s",
-                         problem.switch_guess(f * problem.duration_s), opt.max_iterations))
-    results = []
-    for name, (X, U), cap in runs:
-        solver.opt = SCPOptions(**{**asdict(opt), "max_iterations": cap})
-        r = solver.run(X, U, on_iteration, label=f"[{name}]")
-        r.start = name
-        results.append(r)
-    solver.opt = opt
-    feas = [r for r in results if r.max_violation <= 1.0]
-    best = max(feas, key=lambda r: r.energy_J) if feas else min(results, key=lambda r: r.max_violation)
-    if best.status == "max_iterations" and best.start == "equilibrium" and start == "multistart":
-        best.status = "optimal" if best.max_violation <= 1.0 else best.status
-    best.starts = [{"start": r.start, "energy_J": r.energy_J, "violation": r.max_violation, "status": r.status,
-                    "iterations": r.iterations, "wall_s": r.wall_s} for r in results]
-    best.iterations = sum(r.iterations for r in results)
-    best.wall_s = time.perf_counter() - t0
-    best.history = [h for r in results for h in r.history]
-    return best
-
-
-def _homotopy(solver, problem, opt, on_iteration, box_continuation_m, stage_iterations, t0):
-    pm = problem.pm
-    X, U = problem.equilibrium_guess()
-    history, total = [], 0
-    for b in box_continuation_m:
-        budget = min(stage_iterations, opt.max_iterations - total - 1)
-        if budget <= 0:
-            break
-        solver.opt = SCPOptions(**{**asdict(opt), "max_iterations": budget})
-        solver.set_terminal_box(max(b, pm.terminal_y_tol_m), max(b, pm.terminal_z_tol_m))
-        r = solver.run(X, U, on_iteration, label=f"[box {b:g} m]", final=False)
-        X, U = r.X, r.U
-        total += r.iterations
-        history += r.history
-    solver.opt = SCPOptions(**{**asdict(opt), "max_iterations": max(1, opt.max_iterations - total)})
-    solver.set_terminal_box(pm.terminal_y_tol_m, pm.terminal_z_tol_m)
-    res = solver.run(X, U, on_iteration, label="[final]")
-    solver.opt = opt
-    res.iterations += total
-    res.history = history + res.history
-    res.wall_s = time.perf_counter() - t0
-    res.start = "equilibrium + terminal-box homotopy " + ", ".join(f"{b:g}" for b in box_continuation_m) + " m"
-    return res
+    if start == "equilibrium":
+        X, U = problem.equilibrium_guess()
+        res = SCPSolver(problem, opt).run(X, U, on_iteration, label="[equilibrium]")
+        res.start = "equilibrium"
+        return res
+    if start == "global":
+        from .globalise import plan_global
+        return plan_global(problem.pm, method="scp", segments=problem.N, intervals_per_segment=problem.K,
+                           scp_options=opt, on_iteration=on_iteration, **global_options).best_scp
+    raise ValueError(f"start: expected 'global', 'equilibrium' or a warm_start, got {start!r}")
