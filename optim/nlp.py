@@ -8,8 +8,9 @@ direct multiple shooting on the N control segments (unknowns: nodal controls and
 nodes 1..N), each segment integrated by its own fixed-step 2-stage Radau IIA scheme (order 3,
 L-stable, ``steps`` steps per segment, Newton) with the energy E' = T d|r|/dt as an extra
 state; Jacobians by forward differences batched over all segments. |alpha| <= alpha_max is imposed
-at both stages of every step and at t = 0. Starting guesses (deterministic): the paper's equilibrium
-guess and reel-out/reel-in guesses with tension switch times ``switch_fractions`` x t1.
+at both stages of every step and at t = 0. :func:`solve_nlp` is the local solver: from the given
+guesses (default the paper's equilibrium guess alone); the globalisation, shared with the SCP, is
+:func:`optim.globalise.plan_global` (``optim.plan(model, method='nlp')``).
 """
 
 from __future__ import annotations
@@ -240,12 +241,14 @@ def _guesses(pm: PointMassModel, N: int, switch_fractions):
 
 
 def solve_nlp(pm: PointMassModel, segments: int | None = None, steps: int | None = None, max_iterations: int = 300,
-              switch_fractions=(0.5, 0.7), guesses=None, tol: float = 1e-8, verbose: bool = False) -> NLPResult:
-    """solve_nlp(pm, segments=None, steps=6, max_iterations=300) -> NLPResult (best of the starts)
+              switch_fractions=(), guesses=None, tol: float = 1e-8, verbose: bool = False) -> NLPResult:
+    """solve_nlp(pm, segments=None, steps=None, max_iterations=300, guesses=None) -> NLPResult (best of the starts)
 
-    SLSQP on the multiple-shooting NLP (module docstring) from each starting guess (the equilibrium
-    guess first); ``steps`` Radau steps per segment (default: h <= 0.1 s); ``guesses`` may replace them by a list of (name, U[N+1, 2]). The result with the
-    largest energy among those meeting the constraints (violation <= 1e-4) is returned.
+    SLSQP on the multiple-shooting NLP (module docstring) from each starting guess: ``guesses`` a
+    list of (name, U[N+1, 2]); default the equilibrium guess (plus reel-out/reel-in guesses switched
+    at ``switch_fractions`` x t1, none by default). ``steps`` Radau steps per segment (default:
+    h <= 0.1 s). The result with the largest energy among those meeting the constraints
+    (violation <= 1e-4) is returned; ``max_iterations`` bounds each start.
     """
     import sys
     from scipy.optimize import minimize

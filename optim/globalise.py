@@ -1,0 +1,360 @@
+"""Globalisation of the pumping-cycle planner: explore on a coarse grid, refine the best (issue 12).
+
+Entry points: :func:`plan_global` (``plan_global(pm, method='scp') -> GlobalResult``),
+:class:`GlobalOptions`, :class:`GlobalResult`, :class:`RunRecord`, and the start generators
+:func:`random_start`, :func:`sobol_starts`, :func:`resample`.
+
+The strategy (the same for the SCP and for the NLP cross-check; only the local solver differs)::
+
+    explore   grid of ``levels[0]`` segments (default 8): one local run from the given start
+              (default the paper's equilibrium guess) and from each of ``explore_starts`` scrambled
+              Sobol points of the input box (theta, T at the grid's nodes; seeded, so deterministic)
+    refine    the ``keep[0]`` best distinct feasible results, resampled to ``levels[1]`` segments
+              (default 20), local runs from them; then the ``keep[1]`` best of those on the
+              problem's grid (default 40 segments); the best feasible result is the plan
+
+A local run never sees anything of this problem's answer: the starts are the model's equilibrium
+and a low-discrepancy cover of the input box, the selection is by energy. Why this and not the
+alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
+
+- the local optima differ in when and how often the kite switches from reel-out to reel-in, and
+  they persist on every grid: from 19 starts, 5 to 7 distinct optima at 5, 8 and 10 segments
+  alike, so neither a homotopy from one start nor a finer grid removes them, while a coarse grid
+  makes each local run 3 to 8 times cheaper than the 40-segment one;
+- the order of the coarse optima survives refinement: the best 10-segment optimum (22.8 kJ)
+  refines to the best 40-segment optimum found by any start (32.2 kJ; a switch-time scan of 58 runs
+  on the full grid found nothing better than 32.26 kJ), the second best coarse to a 29.1 kJ one;
+- the equilibrium start alone ends at 8.9 kJ (10 segments) or near the trivial point (40), so
+  the start cannot be trusted to be in the right basin; a cover of the whole input box can.
+
+Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
+BLAS thread each); ``workers=1`` runs everything in this process (the default where a pool does not
+pay, see bench/planner_robustness.py).
+
+Progress: ``on_progress(info)`` after every local run, with keys ``method, stage ('explore' |
+'refine'), level, segments, start_index, starts, start, energy_J, feasible, status, iterations,
+wall_s, best_energy_J, elapsed_s``. ``on_iteration(info)`` receives every SCP iteration (with
+``stage``, ``start_index`` and ``segments`` added); from worker processes they are replayed
+when the run returns.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .pointmass import PointMassModel, trim
+from ._threads import WORKER_ENV, single_threaded_blas
+
+__all__ = ["GlobalOptions", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
+           "resample", "equilibrium_start"]
+
+
+@dataclass(frozen=True)
+class GlobalOptions:
+    """Options of the globalised plan (module docstring); all have defaults.
+
+    levels: segments of the explore grid and of the refinement grids before the problem's own
+        (the problem's grid is always last).
+    explore_starts: number of Sobol starts on the explore grid (besides the given start).
+    keep: how many distinct results go on from each level to the next.
+    seed: seed of the scrambled Sobol sequence (the plan is deterministic for a given seed).
+    distinct_rel: two results are the same optimum when their energies differ by less than this.
+    max_iterations: cap of each local run per level (None: the local solver's default).
+    workers: processes for the local runs of a stage (1: this process only).
+    """
+
+    levels: tuple = (5, 20)
+    explore_starts: int = 15
+    keep: tuple = (3, 1)
+    seed: int = 0
+    distinct_rel: float = 1e-3
+    max_iterations: tuple | None = None
+    workers: int = 1
+
+    def __post_init__(self):
+        if not self.levels or any(int(n) < 1 for n in self.levels):
+            raise ValueError(f"levels: expected segment counts >= 1, got {self.levels}")
+        if len(self.keep) != len(self.levels):
+            raise ValueError(f"keep: expected {len(self.levels)} counts (one per level), got {self.keep}")
+        if any(int(k) < 1 for k in self.keep):
+            raise ValueError(f"keep: expected counts >= 1, got {self.keep}")
+        if self.explore_starts < 0:
+            raise ValueError(f"explore_starts: expected >= 0, got {self.explore_starts}")
+        if self.workers < 1:
+            raise ValueError(f"workers: expected >= 1, got {self.workers}")
+
+
+@dataclass
+class RunRecord:
+    """One local run of the plan: stage, grid, start, outcome (energy J, status, iterations, wall s)."""
+
+    stage: str
+    level: int
+    segments: int
+    start_index: int
+    start: str
+    energy_J: float
+    max_violation: float
+    feasible: bool
+    status: str
+    stop: str
+    iterations: int
+    wall_s: float
+    subproblem_s: float = 0.0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class GlobalResult:
+    """Result of :func:`plan_global`: the best local result on the problem's grid (``best``, an
+    :class:`~optim.scp.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals."""
+
+    method: str
+    best: object
+    best_record: RunRecord
+    records: list
+    iterations: int
+    wall_s: float
+    options: GlobalOptions
+
+    @property
+    def best_scp(self):
+        """The best result as an SCPResult, with the plan's totals and records filled in."""
+        b = self.best
+        b.iterations = self.iterations
+        b.wall_s = self.wall_s
+        b.start = self.best_record.start
+        b.starts = [r.to_dict() for r in self.records]
+        return b
+
+
+# ---------------------------------------------------------------------------------------- starts
+def equilibrium_start(pm: PointMassModel, segments: int) -> np.ndarray:
+    """U[segments+1, 2]: the paper's initial guess, trim inputs (theta_eq, T_eq) held."""
+    tr = trim(pm)
+    return np.tile([tr.theta_rad, tr.tension_N], (segments + 1, 1))
+
+
+def _box(pm):
+    lo = np.array([pm.theta_min_rad, pm.tension_min_N])
+    hi = np.array([pm.theta_max_rad, pm.tension_max_N])
+    return lo, hi
+
+
+def sobol_starts(pm: PointMassModel, count: int, segments: int, seed: int = 0) -> list:
+    """[U[segments+1, 2]] * count: scrambled Sobol points of the input box (theta, T at every node)."""
+    if count <= 0:
+        return []
+    from scipy.stats import qmc
+    m = int(math.ceil(math.log2(max(count, 2))))
+    pts = qmc.Sobol(d=2 * (segments + 1), scramble=True, seed=seed).random_base2(m)[:count]
+    lo, hi = _box(pm)
+    return [lo + (hi - lo) * p.reshape(-1, 2) for p in pts]
+
+
+def random_start(pm: PointMassModel, seed: int, segments: int = 8) -> np.ndarray:
+    """U[segments+1, 2]: a seeded random start, theta and T uniform in their bounds at every node."""
+    rng = np.random.default_rng(seed)
+    lo, hi = _box(pm)
+    return lo + (hi - lo) * rng.random((segments + 1, 2))
+
+
+def resample(U, segments: int, duration_s: float = 1.0) -> np.ndarray:
+    """resample(U[M+1, 2], N) -> U[N+1, 2]: the piecewise-linear control evaluated at N+1 equal nodes."""
+    U = np.asarray(U, dtype=float)
+    tc = np.linspace(0.0, duration_s, len(U))
+    tf = np.linspace(0.0, duration_s, segments + 1)
+    return np.stack([np.interp(tf, tc, U[:, 0]), np.interp(tf, tc, U[:, 1])], axis=1)
+
+
+# ---------------------------------------------------------------------------------------- local runs
+_SOLVERS: dict = {}
+
+
+def _local(job):
+    """One local run (in this process or a worker): returns (RunRecord, result, iteration infos)."""
+    (method, pm, segments, K, U0, name, stage, level, index, cap, scp_opt, nlp_kw, replay) = job
+    t0 = time.perf_counter()
+    infos = []
+    if method == "scp":
+        from .problem import PumpingCycleProblem
+        from .scp import SCPOptions, SCPSolver
+        key = (pm, segments, K, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
+        if key not in _SOLVERS:
+            _SOLVERS.clear() if len(_SOLVERS) > 8 else None
+            opt = SCPOptions(**asdict(scp_opt)) if scp_opt is not None else SCPOptions()
+            _SOLVERS[key] = SCPSolver(PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K), opt)
+        solver = _SOLVERS[key]
+        base = solver.opt
+        if cap is not None:
+            from dataclasses import replace
+            solver.opt = replace(base, max_iterations=int(cap))
+        try:
+            res = solver.run(None, resample(U0, segments), on_iteration=infos.append if replay else None,
+                             label=f"[{stage} {segments} seg: {name}]",
+                             info_extra={"stage": stage, "start_index": index, "segments": segments})
+        except FloatingPointError as exc:
+            solver.opt = base
+            rec = RunRecord(stage, level, segments, index, name, -math.inf, math.inf, False, "no_trajectory",
+                            "no_trajectory", 0, time.perf_counter() - t0)
+            return rec, None, infos, str(exc)
+        solver.opt = base
+        rec = RunRecord(stage, level, segments, index, name, float(res.energy_J), float(res.max_violation),
+                        bool(res.max_violation <= 1.0 and res.status in ("optimal", "max_iterations")),
+                        res.status, res.stop, int(res.iterations), time.perf_counter() - t0,
+                        float(sum(res.subproblem_s)))
+        return rec, res, infos, ""
+    from .nlp import solve_nlp
+    kw = dict(nlp_kw or {})
+    if cap is not None:
+        kw["max_iterations"] = int(cap)
+    res = solve_nlp(pm, segments=segments, guesses=[(name, resample(U0, segments))], **kw)
+    feasible = res.status == "optimal"
+    rec = RunRecord(stage, level, segments, index, name, float(res.energy_J), float(res.max_violation), feasible,
+                    res.status, "converged" if feasible else res.status, int(res.iterations),
+                    time.perf_counter() - t0)
+    return rec, res, infos, ""
+
+
+def _worker_init():
+    os.environ.update(WORKER_ENV)
+
+
+class _Runner:
+    """Runs the local jobs of a stage serially or on a process pool."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.pool = None
+
+    def __enter__(self):
+        if self.workers > 1:
+            import multiprocessing as mp
+            from concurrent.futures import ProcessPoolExecutor
+            saved = {k: os.environ.get(k) for k in WORKER_ENV}
+            os.environ.update(WORKER_ENV)            # inherited by the spawned workers at start
+            try:
+                self.pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=mp.get_context("spawn"),
+                                                initializer=_worker_init)
+                # start the workers now, while the environment holds
+                list(self.pool.map(_noop, range(self.workers)))
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
+        return self
+
+    def __exit__(self, *exc):
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+    def map(self, jobs, callback):
+        if self.pool is None:
+            for j in jobs:
+                callback(j, _local(j))
+            return
+        futures = [(j, self.pool.submit(_local, j)) for j in jobs]
+        for j, f in futures:
+            callback(j, f.result())
+
+
+def _noop(_):
+    return None
+
+
+# ---------------------------------------------------------------------------------------- the plan
+def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = None, intervals_per_segment: int = 2,
+                start=None, start_name: str = "equilibrium", options: GlobalOptions | None = None,
+                scp_options=None, nlp_options: dict | None = None,
+                on_iteration: Callable[[dict], None] | None = None,
+                on_progress: Callable[[dict], None] | None = None) -> GlobalResult:
+    """plan_global(pm, method='scp', segments=None, start=None, options=None, ...) -> GlobalResult
+
+    The globalised plan of the module docstring with the local solver ``method`` ('scp' or 'nlp').
+    ``segments`` is the problem's grid (default the model file's); ``start`` a U[M+1, 2] on any
+    grid (default the paper's equilibrium guess), named ``start_name``. ``scp_options``
+    (:class:`~optim.scp.SCPOptions`) and ``nlp_options`` (keywords of :func:`~optim.nlp.solve_nlp`)
+    configure the local runs.
+    """
+    if method not in ("scp", "nlp"):
+        raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
+    opt = options or GlobalOptions()
+    N = int(pm.segments if segments is None else segments)
+    grid = sorted({int(n) for n in opt.levels if int(n) < N}) + [N]
+    keep = [int(opt.keep[min(i, len(opt.keep) - 1)]) for i in range(len(grid) - 1)]
+    caps = list(opt.max_iterations) if opt.max_iterations is not None else [None] * len(grid)
+    caps = (caps + [caps[-1]] * len(grid))[: len(grid)]
+    t0 = time.perf_counter()
+    U_start = equilibrium_start(pm, N) if start is None else np.asarray(start, dtype=float)
+    starts = [(start_name, U_start)] + [(f"sobol {i + 1}", U) for i, U in
+                                        enumerate(sobol_starts(pm, opt.explore_starts, grid[0], seed=opt.seed))]
+    records: list[RunRecord] = []
+    state = {"best": -math.inf}
+
+    def progress(stage, level, rec, total):
+        if rec.feasible and rec.energy_J > state["best"]:
+            state["best"] = rec.energy_J
+        if on_progress is not None:
+            on_progress({"method": method, "stage": stage, "level": level, "segments": rec.segments,
+                         "start_index": rec.start_index, "starts": total, "start": rec.start,
+                         "energy_J": rec.energy_J, "feasible": rec.feasible, "status": rec.status,
+                         "iterations": rec.iterations, "wall_s": rec.wall_s,
+                         "best_energy_J": state["best"], "elapsed_s": time.perf_counter() - t0})
+
+    results = []          # (record, result) of the current level
+    with single_threaded_blas(), _Runner(opt.workers) as runner:
+        for level, n in enumerate(grid):
+            stage = "explore" if level == 0 else "refine"
+            if level == 0:
+                sources = starts
+            else:
+                chosen = _distinct_best(results, keep[level - 1], opt.distinct_rel)
+                if not chosen:          # nothing feasible: refine the least violated
+                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:keep[level - 1]]
+                sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
+            jobs = [(method, pm, n, intervals_per_segment, U, name, stage, level, i, caps[level], scp_options,
+                     nlp_options, on_iteration is not None) for i, (name, U) in enumerate(sources)]
+            results = []
+
+            def done(job, out, stage=stage, level=level, total=len(jobs)):
+                rec, res, infos, _ = out
+                records.append(rec)
+                results.append((rec, res))
+                if on_iteration is not None:
+                    for info in infos:
+                        on_iteration(info)
+                progress(stage, level, rec, total)
+
+            runner.map(jobs, done)
+    final = [rr for rr in results if rr[1] is not None]
+    feas = [rr for rr in final if rr[0].feasible]
+    best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
+    return GlobalResult(method=method, best=best[1], best_record=best[0], records=records,
+                        iterations=int(sum(r.iterations for r in records)), wall_s=time.perf_counter() - t0,
+                        options=opt)
+
+
+def _controls(res):
+    return np.asarray(res.U, dtype=float)
+
+
+def _distinct_best(results, k, rel):
+    """The k best feasible results whose energies differ pairwise by more than ``rel``."""
+    feas = sorted((rr for rr in results if rr[0].feasible and rr[1] is not None), key=lambda rr: -rr[0].energy_J)
+    out = []
+    for rr in feas:
+        if all(abs(rr[0].energy_J - o[0].energy_J) > rel * max(abs(o[0].energy_J), 1.0) for o in out):
+            out.append(rr)
+        if len(out) == k:
+            break
+    return out
