@@ -1,7 +1,8 @@
 """optim SCP and NLP: independent re-integration, SCP vs scipy NLP, warm start, infeasible problem.
 
 Reduced configuration (N = 10 segments over the full 40 s) so that the file runs in about a minute;
-the default N = 40 comparison lives in bench/planner.py.
+the default N = 40 comparison lives in bench/planner.py, the robustness over starts and models in
+bench/planner_robustness.py.
 """
 
 import numpy as np
@@ -97,15 +98,21 @@ def test_scp_matches_the_best_nlp_optimum(pm, scp, nlp):
     assert v_s <= max(v_n, 0.02)
 
 
-def test_scp_starts_from_the_equilibrium(scp):
-    assert scp.starts[0]["start"] == "equilibrium"
-    assert scp.starts[0]["energy_J"] < 1000          # the trap the multistart gets out of
-    assert "equilibrium" in scp.start
+def test_scp_plan_starts_from_the_equilibrium_and_records_every_run(scp):
+    # the globalised plan's first run is the paper's equilibrium start; every run is recorded
+    assert scp.starts[0]["start"] == "equilibrium" and scp.starts[0]["stage"] == "explore"
+    assert {r["stage"] for r in scp.starts} == {"explore", "refine"}
+    final = [r for r in scp.starts if r["segments"] == N and r["feasible"]]
+    best = max(final, key=lambda r: r["energy_J"])
+    assert best["energy_J"] == scp.energy_J and best["start"] == scp.start and scp.stop == "converged"
+    assert scp.iterations == sum(r["iterations"] for r in scp.starts)
+    assert len(scp.subproblem_s) == best["iterations"] and min(scp.subproblem_s) > 0
 
 
-def test_nlp_default_guesses_include_the_equilibrium(pm):
-    names = [g[0] for g in _guesses(pm, N, (0.5, 0.7))]
-    assert names[0] == "equilibrium" and len(names) >= 3
+def test_nlp_default_start_is_the_equilibrium_alone(pm):
+    # no tuned switch-time grid any more: the globalisation supplies the other starts
+    names = [g[0] for g in _guesses(pm, N, ())]
+    assert names == ["equilibrium"]
 
 
 def test_warm_start_from_the_optimum_converges_at_once(model, scp):
