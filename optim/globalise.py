@@ -277,14 +277,17 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                 start=None, start_name: str = "equilibrium", options: GlobalOptions | None = None,
                 scp_options=None, nlp_options: dict | None = None,
                 on_iteration: Callable[[dict], None] | None = None,
-                on_progress: Callable[[dict], None] | None = None) -> GlobalResult:
+                on_progress: Callable[[dict], None] | None = None, cache: dict | None = None) -> GlobalResult:
     """plan_global(pm, method='scp', segments=None, start=None, options=None, ...) -> GlobalResult
 
     The globalised plan of the module docstring with the local solver ``method`` ('scp' or 'nlp').
     ``segments`` is the problem's grid (default the model file's); ``start`` a U[M+1, 2] on any
     grid (default the paper's equilibrium guess), named ``start_name``. ``scp_options``
     (:class:`~optim.scp.SCPOptions`) and ``nlp_options`` (keywords of :func:`~optim.nlp.solve_nlp`)
-    configure the local runs.
+    configure the local runs. ``cache`` (a dict kept by the caller) memoises local runs across calls:
+    a run is a deterministic function of (method, model, grid, start controls, options), so a
+    benchmark that plans from many starts re-uses the runs they share (records keep their own wall
+    time, so a plan's summed wall time is that of a stand-alone plan).
     """
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
@@ -335,13 +338,36 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                         on_iteration(info)
                 progress(stage, level, rec, total)
 
-            runner.map(jobs, done)
+            if cache is None:
+                runner.map(jobs, done)
+            else:
+                todo = []
+                for j in jobs:
+                    key = _cache_key(j)
+                    if key in cache:
+                        rec, res = cache[key]
+                        rec = RunRecord(**{**rec.to_dict(), "stage": stage, "level": level, "start_index": j[8],
+                                           "start": j[5]})
+                        done(j, (rec, res, [], ""))
+                    else:
+                        todo.append(j)
+
+                def done_and_store(job, out):
+                    cache[_cache_key(job)] = (out[0], out[1])
+                    done(job, out)
+
+                runner.map(todo, done_and_store)
     final = [rr for rr in results if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
     return GlobalResult(method=method, best=best[1], best_record=best[0], records=records,
                         iterations=int(sum(r.iterations for r in records)), wall_s=time.perf_counter() - t0,
                         options=opt)
+
+
+def _cache_key(job):
+    method, pm, n, K, U, name, stage, level, index, cap, scp_opt, nlp_kw, replay = job
+    return (method, pm, n, K, np.asarray(U, dtype=float).tobytes(), cap, repr(scp_opt), repr(nlp_kw))
 
 
 def _controls(res):

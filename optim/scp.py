@@ -15,7 +15,10 @@ One iteration, about the current controls U whose states X = X(U) solve the Rada
                input bounds, |theta(0)| <= alpha_max, cyclic inputs            (linear: exact, hard)
                |du| <= r,  |dx| <= r                                          (box trust region, scaled)
 
-- Scaling: du in half input ranges (0.70 rad, 250 N), dx in (10 m, 10 m, 2 m/s, 2 m/s).
+- Scaling: du in half input ranges (0.70 rad, 250 N), dx in (10 m, 10 m, 2 m/s, 2 m/s). The radius
+  may grow to 8 (80 m of state change per iteration): a random start that ends hundreds of metres
+  outside the terminal box walks back in a few iterations instead of 20 m at a time (measured on 16
+  starts at 5 segments: 332 iterations in all at radius_max 8, 457 at 2).
 - Virtual controls: the linearised dynamics are hard equalities. They are always feasible (du = 0,
   dx = 0 satisfies them, since the linearisation point is a trajectory), so a virtual control on them
   would stay zero; the SCvx buffers sit where artificial infeasibility can arise: on the nonconvex
@@ -98,7 +101,7 @@ class SCPOptions:
     alpha_scale_rad: float = 0.01
     radius0: float = 0.5
     radius_min: float = 1e-6
-    radius_max: float = 2.0
+    radius_max: float = 8.0
     eta0: float = 1e-4
     eta1: float = 0.25
     eta2: float = 0.5
