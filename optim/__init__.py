@@ -85,6 +85,13 @@ class PlanResult:
              "max_constraint_violation": float(self.max_constraint_violation), "status": self.status,
              "message": self.message, "start": self.start, "starts": self.starts,
              "point_mass_model": self.point_mass_model, "stop": self.stop, "pattern": self.pattern}
+        if self.pattern == "planar":
+            # the planned body attitude of a planar plan: wings level, nose pitched by theta (C_fa = C_1(theta))
+            from .pointmass3d import dcm_from_euler
+            z = np.zeros_like(self.theta_rad)
+            d.update({"x_m": z.tolist(), "xdot_m_s": z.tolist(), "roll_rad": z.tolist(),
+                      "pitch_rad": self.theta_rad.tolist(), "yaw_rad": z.tolist(),
+                      "C_fa": dcm_from_euler(z, self.theta_rad, z).tolist()})
         d.update(self.extra)
         return d
 

@@ -129,6 +129,8 @@ class PumpingCycleProblem:
         self.D = sp.kron(sp.identity(self.M), sp.csr_matrix(RADAU_A)).tocsr()
         self._Ld = self.L.toarray()
         self.x0 = pm.x0
+        self.nx = int(getattr(pm, "nx", 4))          # state and input sizes (4, 2 planar; 6, 3 in 3-D)
+        self.nu = int(getattr(pm, "nu", 2))
 
     # ------------------------------------------------------------------ helpers
     def point_controls(self, U):
@@ -161,19 +163,20 @@ class PumpingCycleProblem:
     def _stage_blocks(self, Jx):
         """Per collocation interval, B_j = I - h (A (x) I) blockdiag(df/dx at its 3 stages): (M, 12, 12)."""
         M = self.M
-        J = Jx.reshape(M, 3, 4, 4)
-        B = np.zeros((M, 3, 4, 3, 4))
+        nx = self.nx
+        J = Jx.reshape(M, 3, nx, nx)
+        B = np.zeros((M, 3, nx, 3, nx))
         for i in range(3):
             for k in range(3):
                 B[:, i, :, k, :] = -self.h * RADAU_A[i, k] * J[:, k]
-        B = B.reshape(M, 12, 12)
-        B += np.eye(12)[None]
+        B = B.reshape(M, 3 * nx, 3 * nx)
+        B += np.eye(3 * nx)[None]
         return B
 
     def _forward(self, Binv, R):
         """Solve the block-bidiagonal collocation system: dZ_j = B_j^-1 (R_j + E dZ_{j-1}[last stage]).
 
-        ``R`` is (M, 12) or (M, 12, n); returns the solution with the same shape. E repeats the
+        ``R`` is (M, 3 nx) or (M, 3 nx, n); returns the solution with the same shape. E repeats the
         previous interval's end state at the three stages (the coupling of the Radau intervals).
         """
         out = np.empty_like(R)
@@ -183,7 +186,7 @@ class PumpingCycleProblem:
             if j > 0:
                 r = r + np.concatenate([prev, prev, prev], axis=0) if R.ndim == 3 else r + np.tile(prev, 3)
             out[j] = Binv[j] @ r
-            prev = out[j][8:12]
+            prev = out[j][2 * self.nx:3 * self.nx]
         return out
 
     def linearise(self, X, U) -> Linearisation:
@@ -198,24 +201,28 @@ class PumpingCycleProblem:
         Up = self.point_controls(U)
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
         Ld = self._Ld
-        n = 2 * (self.N + 1)
-        # dF/dU at each point (P, 4, n): Ju (P, 4, 2) times the interpolation rows
-        dFdU = np.zeros((self.P, 4, n))
-        dFdU[:, :, 0::2] = Ju[:, :, 0, None] * Ld[:, None, :]
-        dFdU[:, :, 1::2] = Ju[:, :, 1, None] * Ld[:, None, :]
-        R = self.h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, 4, n)).reshape(self.M, 12, n)
+        nx, nu = self.nx, self.nu
+        n = nu * (self.N + 1)
+        # dF/dU at each point (P, nx, n): Ju (P, nx, nu) times the interpolation rows
+        dFdU = np.zeros((self.P, nx, n))
+        for k in range(nu):
+            dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
+        R = self.h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
         Binv = np.linalg.inv(self._stage_blocks(Jx))
-        dX = self._forward(Binv, R).reshape(self.P, 4, n)
+        dX = self._forward(Binv, R).reshape(self.P, nx, n)
         al, ax, au = pm.jacobian(pm.alpha, X, Up)
         G_alpha = np.einsum("pm,pmn->pn", ax[:, 0, :], dX)
-        G_alpha[:, 0::2] += au[:, 0, 0][:, None] * Ld
+        for k in range(nu):
+            G_alpha[:, k::nu] += au[:, 0, k][:, None] * Ld
         Pw, px, pu = pm.jacobian(pm.radial_power, X, Up)
         w = self.weights
         g = np.einsum("p,pm,pmn->n", w, px[:, 0, :], dX)
-        g[1::2] += (w * pu[:, 0, 1]) @ Ld
+        for k in range(nu):
+            g[k::nu] += (w * pu[:, 0, k]) @ Ld
         defect = X - self.starts(X) - self.h * (self.D @ F)
+        npos = nx // 2
         return Linearisation(alpha=al[:, 0], G_alpha=G_alpha, energy_J=float(w @ Pw[:, 0]), g_energy=g,
-                             terminal=X[-1, :2].copy(), G_terminal=dX[-1, :2, :].copy(), dX_dU=dX,
+                             terminal=X[-1, :npos].copy(), G_terminal=dX[-1, :npos, :].copy(), dX_dU=dX,
                              defect=float(np.max(np.abs(defect))))
 
     # ------------------------------------------------------------------ evaluation
@@ -260,7 +267,8 @@ class PumpingCycleProblem:
         """
         pm = self.pm
         Up = self.point_controls(U)
-        X = np.empty((self.P, 4))
+        nx = self.nx
+        X = np.empty((self.P, nx))
         x = self.x0.copy()
         A = RADAU_A
         for j in range(self.M):
@@ -271,11 +279,11 @@ class PumpingCycleProblem:
                 G = (Z - x[None, :] - self.h * A @ F).ravel()
                 if np.max(np.abs(G)) < tol:
                     break
-                Jg = np.eye(12)
+                Jg = np.eye(3 * nx)
                 for i in range(3):
                     for k in range(3):
-                        Jg[4 * i:4 * i + 4, 4 * k:4 * k + 4] -= self.h * A[i, k] * Jx[k]
-                Z = Z - np.linalg.solve(Jg, G).reshape(3, 4)
+                        Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= self.h * A[i, k] * Jx[k]
+                Z = Z - np.linalg.solve(Jg, G).reshape(3, nx)
                 if not np.all(np.isfinite(Z)):
                     raise FloatingPointError(f"collocation Newton diverged in interval {j}")
             X[3 * j: 3 * j + 3] = Z
@@ -300,7 +308,7 @@ class PumpingCycleProblem:
             if np.max(np.abs(G)) < tol:
                 return X
             Binv = np.linalg.inv(self._stage_blocks(Jx))
-            X = X - self._forward(Binv, G.reshape(self.M, 12)).reshape(self.P, 4)
+            X = X - self._forward(Binv, G.reshape(self.M, 3 * self.nx)).reshape(self.P, self.nx)
         return self.simulate(U, tol=tol)
 
     # ------------------------------------------------------------------ guesses

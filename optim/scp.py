@@ -256,6 +256,7 @@ class SCPSolver:
         self.us = np.tile(self.us2, problem.N + 1)
         self._sub: _Subproblem | None = None
         self._laws = _laws(pm)
+        self._x_scale = _X_SCALE
 
     @property
     def sub(self) -> _Subproblem:
@@ -303,13 +304,25 @@ class SCPSolver:
         par["hi"].value = np.maximum((hi - U) / us2, 0.0)
         return float(np.max(np.abs(d)))
 
-    def reduced_hessian(self, X, U, y_dyn, lam_alpha) -> np.ndarray:
+    def _project(self, U):
+        return project_controls(self.pr.pm, U)
+
+    def _buffers(self) -> float:
+        return float(np.sum(self.sub.sa.value) + np.sum(self.sub.st.value))
+
+    def _duals(self):
+        sub = self.sub
+        return (np.stack([np.asarray(c.dual_value) for c in sub.c_dyn], axis=1),
+                np.asarray(sub.c_alpha_hi.dual_value) - np.asarray(sub.c_alpha_lo.dual_value))
+
+    def reduced_hessian(self, X, U, duals) -> np.ndarray:
         """R[n, n] with R'R = the reduced Hessian of the Lagrangian in scaled controls, projected to PSD.
 
-        ``y_dyn[P, 4]`` are the multipliers of the (scaled) collocation rows, ``lam_alpha[P]`` those
-        of alpha (module docstring).
+        ``duals`` = (y_dyn[P, 4], lam_alpha[P]): the multipliers of the (scaled) collocation rows and
+        of alpha (module docstring); None for zero multipliers (the first iteration).
         """
         pr, pm = self.pr, self.pr.pm
+        y_dyn, lam_alpha = duals if duals is not None else (np.zeros((pr.P, 4)), np.zeros(pr.P))
         Up = pr.point_controls(U)
         Hl = pm.hessian(self._laws, X, Up)                            # (P, 4, 6, 6)
         c = np.empty((pr.P, 4))
@@ -345,8 +358,8 @@ class SCPSolver:
 
     def _trial(self, X, U, mu):
         sub = self.sub
-        Un = project_controls(self.pr.pm, U + np.asarray(sub.du.value) * self.us2)
-        Xn = self._states(Un, X + np.asarray(sub.dx.value) * _X_SCALE)
+        Un = self._project(U + np.asarray(sub.du.value) * self.us2)
+        Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
         return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
 
     # ------------------------------------------------------------------ iterations
@@ -360,14 +373,14 @@ class SCPSolver:
         """
         opt, pr, pm = self.opt, self.pr, self.pr.pm
         t_start = time.perf_counter()
-        U = project_controls(pm, U)
+        U = self._project(U)
         X = self._states(U, X)
         if X is None:
             raise FloatingPointError("the starting controls give no collocation solution")
         sub = self.sub
         radius, mu = opt.radius0, opt.mu
         phi = self.merit(X, U, mu)
-        H = self.reduced_hessian(X, U, np.zeros((pr.P, 4)), np.zeros(pr.P))
+        H = self.reduced_hessian(X, U, None)
         defect = self._set_linearisation(X, U)
         history, sub_times = [], []
         status, stop, message = "max_iterations", "iteration_limit", "iteration limit reached"
@@ -390,10 +403,9 @@ class SCPSolver:
                 radius *= 0.5
                 continue
             fails = 0
-            buffers = float(np.sum(sub.sa.value) + np.sum(sub.st.value))
+            buffers = self._buffers()
             pred = phi - (float(sub.prob.value) - pr.energy(X, U) / opt.energy_scale_J)
-            duals = ([np.asarray(c.dual_value) for c in sub.c_dyn],
-                     np.asarray(sub.c_alpha_hi.dual_value) - np.asarray(sub.c_alpha_lo.dual_value))
+            duals = self._duals()
             step = max(float(np.max(np.abs(sub.du.value))), float(np.max(np.abs(sub.dx.value))))
             Un, Xn, phin = self._trial(X, U, mu)
             ratio = (phi - phin) / pred if pred > 0 else (1.0 if phin <= phi else -1.0)
@@ -408,8 +420,7 @@ class SCPSolver:
             if accepted:
                 last_step = float(np.max(np.abs((Un - U) / self.us2)))
                 X, U, phi = Xn, Un, phin
-                y_dyn = np.stack(duals[0], axis=1)
-                H = self.reduced_hessian(X, U, y_dyn, duals[1])
+                H = self.reduced_hessian(X, U, duals)
                 defect = self._set_linearisation(X, U)
             if ratio < opt.eta1 or Xn is None:
                 radius *= 0.5

@@ -8,6 +8,23 @@ rad and N; ``periodic=True`` repeats the cycle for multi-cycle flights).
 Fields: ``t_s``, ``theta_rad``, ``tension_N`` (N+1 nodal controls), ``y_m``, ``z_m``, ``ydot_m_s``,
 ``zdot_m_s`` (states at the nodes), ``energy_J``, ``average_power_W``, ``method``, ``iterations``,
 ``wall_s``, ``max_constraint_violation``, ``status``, ``point_mass_model`` (parameters and bounds).
+
+Optional fields (issue 13; files without them read as planar, with the defaults in brackets), one
+value per node unless said otherwise:
+
+- ``pattern``: 'planar' or 'crosswind' ['planar'];
+- ``x_m``, ``xdot_m_s``: crosswind position and velocity in F_a (a1, right of the wind) [0];
+- ``roll_rad``, ``pitch_rad``, ``yaw_rad``: the planned attitude of the kite body, in the convention of
+  kite_exudyn/frames.py: C_fa = C_2(roll) C_1(pitch) C_3(yaw), fuselage axes f1 = right span,
+  f2 = nose, f3 = up; at zero attitude the nose points to +y (toward the winch) and the span along
+  +x [roll = yaw = 0, pitch = theta_rad: a planar plan flies wings level, nose pitched by theta];
+- ``C_fa``: the same attitude as a DCM per node, [N+1][3][3], rows f1, f2, f3 in F_a components
+  (v_f = C_fa v_a) [C_1(theta)];
+- ``bank_rad``, ``alpha_rad``: the 3-D planner's bank about the apparent wind and angle of attack.
+
+:meth:`Trajectory.attitude_at` interpolates roll, pitch and (unwrapped) yaw linearly between nodes
+and returns C_fa; ``theta_rad`` stays the pitch command of today's simulator (for a crosswind plan it
+equals ``pitch_rad``).
 """
 
 from __future__ import annotations
@@ -23,6 +40,7 @@ __all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "write_trajectory
 
 _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s")
 _SCALARS = ("energy_J", "average_power_W", "iterations", "wall_s", "max_constraint_violation")
+_OPTIONAL_ARRAYS = ("x_m", "xdot_m_s", "roll_rad", "pitch_rad", "yaw_rad", "bank_rad", "alpha_rad")
 
 
 class TrajectoryError(ValueError):
@@ -48,6 +66,31 @@ class Trajectory:
     max_constraint_violation: float
     status: str
     point_mass_model: dict
+    pattern: str = "planar"
+    x_m: np.ndarray | None = None
+    xdot_m_s: np.ndarray | None = None
+    roll_rad: np.ndarray | None = None
+    pitch_rad: np.ndarray | None = None
+    yaw_rad: np.ndarray | None = None
+    bank_rad: np.ndarray | None = None
+    alpha_rad: np.ndarray | None = None
+    C_fa: np.ndarray | None = None
+
+    def __post_init__(self):
+        n = len(self.t_s)
+        zeros = np.zeros(n)
+        for k in ("x_m", "xdot_m_s", "roll_rad", "yaw_rad", "bank_rad"):
+            if getattr(self, k) is None:
+                object.__setattr__(self, k, zeros.copy())
+        if self.pitch_rad is None:
+            object.__setattr__(self, "pitch_rad", np.asarray(self.theta_rad, dtype=float).copy())
+        if self.C_fa is None:
+            object.__setattr__(self, "C_fa", _dcm(self.roll_rad, self.pitch_rad, self.yaw_rad))
+
+    def attitude_at(self, t, periodic: bool = False) -> np.ndarray:
+        """attitude_at(t) -> C_fa (3x3, or [..., 3, 3]): roll, pitch, yaw linear between nodes."""
+        return _dcm(self._at(self.roll_rad, t, periodic), self._at(self.pitch_rad, t, periodic),
+                    self._at(np.unwrap(self.yaw_rad), t, periodic))
 
     @property
     def duration_s(self) -> float:
@@ -69,9 +112,15 @@ class Trajectory:
 
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        for k in _ARRAYS:
+        for k in _ARRAYS + _OPTIONAL_ARRAYS + ("C_fa",):
             d[k] = np.asarray(d[k]).tolist()
         return d
+
+
+def _dcm(roll, pitch, yaw) -> np.ndarray:
+    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) (kite_exudyn/frames.py convention), vectorised."""
+    from .pointmass3d import dcm_from_euler
+    return dcm_from_euler(roll, pitch, yaw)
 
 
 def write_trajectory(path, traj: dict) -> Path:
@@ -131,10 +180,33 @@ def _validate(d: dict, where: str) -> Trajectory:
             raise TrajectoryError(f"{where}: field '{k}' must be a string")
     if not isinstance(d.get("point_mass_model"), dict):
         raise TrajectoryError(f"{where}: field 'point_mass_model' must be an object")
+    opt = {}
+    for k in _OPTIONAL_ARRAYS:
+        if k in d and d[k] is not None:
+            try:
+                a = np.asarray(d[k], dtype=float)
+            except (TypeError, ValueError):
+                raise TrajectoryError(f"{where}: field '{k}' must be a list of numbers") from None
+            if a.shape != (n,) or not np.all(np.isfinite(a)):
+                raise TrajectoryError(f"{where}: field '{k}' must be {n} finite numbers (like t_s)")
+            opt[k] = a
+    if d.get("C_fa") is not None:
+        try:
+            C = np.asarray(d["C_fa"], dtype=float)
+        except (TypeError, ValueError):
+            raise TrajectoryError(f"{where}: field 'C_fa' must be [N+1][3][3] numbers") from None
+        if C.shape != (n, 3, 3) or not np.all(np.isfinite(C)):
+            raise TrajectoryError(f"{where}: field 'C_fa' must be {n} 3x3 matrices (like t_s)")
+        if np.max(np.abs(C @ np.transpose(C, (0, 2, 1)) - np.eye(3))) > 1e-6:
+            raise TrajectoryError(f"{where}: field 'C_fa' must hold rotation matrices (C C^T = 1 to 1e-6)")
+        opt["C_fa"] = C
+    pattern = d.get("pattern", "planar")
+    if pattern not in ("planar", "crosswind"):
+        raise TrajectoryError(f"{where}: field 'pattern' must be 'planar' or 'crosswind', got {pattern!r}")
     return Trajectory(**arrays, energy_J=sc["energy_J"], average_power_W=sc["average_power_W"],
                       method=d["method"], iterations=int(sc["iterations"]), wall_s=sc["wall_s"],
                       max_constraint_violation=sc["max_constraint_violation"], status=d["status"],
-                      point_mass_model=dict(d["point_mass_model"]))
+                      point_mass_model=dict(d["point_mass_model"]), pattern=pattern, **opt)
 
 
 def read_trajectory(path) -> Trajectory:

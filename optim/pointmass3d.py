@@ -1,0 +1,202 @@
+"""The 3-D point-mass kite beside the planar one of SPEC §7 (issue 13), sharing its aerodynamics.
+
+Entry points: :class:`PointMass3D` (``PointMass3D(pm)`` from a planar :class:`PointMassModel`),
+its vectorised laws :meth:`~PointMass3D.rhs`, :meth:`~PointMass3D.alpha`,
+:meth:`~PointMass3D.radial_power`, :meth:`~PointMass3D.elevation`, :meth:`~PointMass3D.body_dcm`,
+and the central-difference :meth:`~PointMass3D.jacobian` / :meth:`~PointMass3D.hessian`.
+
+State ``x = [x, y, z, xdot, ydot, zdot]`` in F_a (m, m/s; a1 = x crosswind, a2 = y toward the
+winch side, a3 = z up, winch at the origin), input ``u = [theta, phi, T]`` (rad, rad, N)::
+
+    m r'' = f_L + f_D + f_T + f_g,   v = r' + U(z) a2           (kite velocity relative to the air)
+    gamma = atan2(v_z, sqrt(v_x^2 + v_y^2)),  alpha = theta - gamma   (pitch above the apparent-wind heading)
+    l0 = (a1 x v)/|a1 x v|,  l = cos(phi) l0 + sin(phi) (v/|v| x l0)  (lift direction, banked by phi about v)
+    f_L = q C_La alpha |v|^2 l,   f_D = -q (a + b C_La^2 alpha^2) |v| v,   f_T = -T r/|r|,  f_g = -m g a3
+
+with q = 1/2 rho S, the shear law U(z), mass, lift and drag laws of :class:`PointMassModel`. The kite
+has no sideslip: its nose follows the horizontal heading of the apparent wind; theta is its pitch
+above that heading and phi its bank about the apparent wind.
+
+Reduction to the planar model: for motion in the y-z plane (x = xdot = 0) with phi = 0 and
+v_y > 0 (the apparent wind blows from ahead: v_y = ydot + U(z) > 0 on every planar trajectory of
+interest, U ~ 14.5 m/s), sqrt(v_x^2 + v_y^2) = v_y, so gamma = atan2(v_z, v_y) and alpha is the
+planar alpha = atan2(-v_f3, v_f2) = theta - gamma; a1 x v = (0, -v_z, v_y), so f_L and f_D are the
+planar forces, and no force has an x component: the y-z motion is the planar model's exactly
+(tests/test_optim_crosswind.py checks it to rounding).
+
+Body attitude (:meth:`body_dcm`, rows = fuselage axes f1 right span, f2 nose, f3 up, in F_a
+components, the C_fa of kite_exudyn.frames): the nose is the apparent-velocity direction turned up
+by alpha toward the lift, f2 = cos(alpha) v/|v| + sin(alpha) l, f3 = -sin(alpha) v/|v| + cos(alpha) l,
+f1 = f2 x f3. At the planar trim (v = U a2, phi = 0) C_fa = C_1(theta): the nose points to +y, toward
+the winch, pitched up by theta (SPEC §2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .pointmass import PointMassModel
+
+__all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler"]
+
+
+def _fd_jacobian(fun, x, u, nx, eps=1e-6):
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    w = np.concatenate([x, u], axis=1)
+    P, n = w.shape
+    h = eps * np.maximum(1.0, np.abs(w))
+    W = np.repeat(w[None, :, :], 2 * n + 1, axis=0)
+    for i in range(n):
+        W[1 + 2 * i, :, i] += h[:, i]
+        W[2 + 2 * i, :, i] -= h[:, i]
+    F = np.asarray(fun(W[..., :nx], W[..., nx:]))
+    if F.ndim == 2:
+        F = F[..., None]
+    J = np.empty((P, F.shape[-1], n))
+    for i in range(n):
+        J[:, :, i] = (F[1 + 2 * i] - F[2 + 2 * i]) / (2 * h[:, i, None])
+    return F[0], J[:, :, :nx], J[:, :, nx:]
+
+
+def _fd_hessian(fun, x, u, nx, eps=1e-4):
+    x = np.atleast_2d(np.asarray(x, dtype=float))
+    u = np.atleast_2d(np.asarray(u, dtype=float))
+    w = np.concatenate([x, u], axis=1)
+    P, n = w.shape
+    h = eps * np.maximum(1.0, np.abs(w))
+    pairs = [(i, j) for i in range(n) for j in range(i, n)]
+    W = np.repeat(w[None, :, :], 1 + 4 * len(pairs), axis=0)
+    for k, (i, j) in enumerate(pairs):
+        for q, (si, sj) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+            W[1 + 4 * k + q, :, i] += si * h[:, i]
+            W[1 + 4 * k + q, :, j] += sj * h[:, j]
+    F = np.asarray(fun(W[..., :nx], W[..., nx:]))
+    if F.ndim == 2:
+        F = F[..., None]
+    H = np.empty((P, F.shape[-1], n, n))
+    for k, (i, j) in enumerate(pairs):
+        d = (F[1 + 4 * k] - F[2 + 4 * k] - F[3 + 4 * k] + F[4 + 4 * k]) / (4 * h[:, i, None] * h[:, j, None])
+        H[:, :, i, j] = d
+        H[:, :, j, i] = d
+    return H
+
+
+def dcm_from_euler(roll, pitch, yaw):
+    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) (the convention of kite_exudyn/frames.py), vectorised."""
+    roll, pitch, yaw = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
+
+    def c1(t):
+        c, s = np.cos(t), np.sin(t)
+        o, z = np.ones_like(t), np.zeros_like(t)
+        return np.stack([np.stack([o, z, z], -1), np.stack([z, c, s], -1), np.stack([z, -s, c], -1)], -2)
+
+    def c2(t):
+        c, s = np.cos(t), np.sin(t)
+        o, z = np.ones_like(t), np.zeros_like(t)
+        return np.stack([np.stack([c, z, -s], -1), np.stack([z, o, z], -1), np.stack([s, z, c], -1)], -2)
+
+    def c3(t):
+        c, s = np.cos(t), np.sin(t)
+        o, z = np.ones_like(t), np.zeros_like(t)
+        return np.stack([np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, o], -1)], -2)
+
+    return c2(roll) @ c1(pitch) @ c3(yaw)
+
+
+def euler_from_dcm(C):
+    """(roll, pitch, yaw) from C_fa = C_2(roll) C_1(pitch) C_3(yaw) (kite_exudyn/frames.py), vectorised."""
+    C = np.asarray(C, dtype=float)
+    pitch = np.arcsin(np.clip(C[..., 1, 2], -1.0, 1.0))
+    roll = np.arctan2(-C[..., 0, 2], C[..., 2, 2])
+    yaw = np.arctan2(-C[..., 1, 0], C[..., 1, 1])
+    return roll, pitch, yaw
+
+
+@dataclass(frozen=True)
+class PointMass3D:
+    """PointMass3D(pm): the 3-D point-mass laws (module docstring) on the parameters of ``pm``."""
+
+    pm: PointMassModel
+    nx: int = 6
+    nu: int = 3
+
+    @property
+    def x0(self) -> np.ndarray:
+        """At rest at (0, y0, z0), the paper's initial position."""
+        return np.array([0.0, self.pm.y0_m, self.pm.z0_m, 0.0, 0.0, 0.0])
+
+    def _air(self, x, u):
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        v = x[..., 3:6].copy()
+        v[..., 1] += self.pm.wind_speed(x[..., 2])
+        speed = np.sqrt(np.sum(v * v, axis=-1))
+        gamma = np.arctan2(v[..., 2], np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2))
+        alpha = u[..., 0] - gamma
+        # l0 = a1 x v / |a1 x v| = (0, -v_z, v_y) / sqrt(v_y^2 + v_z^2)
+        nyz = np.sqrt(v[..., 1] ** 2 + v[..., 2] ** 2)
+        l0 = np.stack([np.zeros_like(nyz), -v[..., 2] / nyz, v[..., 1] / nyz], axis=-1)
+        vh = v / speed[..., None]
+        side = np.cross(vh, l0)
+        phi = u[..., 1]
+        lift_dir = np.cos(phi)[..., None] * l0 + np.sin(phi)[..., None] * side
+        return v, speed, alpha, lift_dir, vh
+
+    def alpha(self, x, u):
+        """alpha(x, u) -> angle of attack (rad), theta - gamma (module docstring)."""
+        return self._air(x, u)[2]
+
+    def rhs(self, x, u):
+        """rhs(x[..., 6], u[..., 3]) -> xdot[..., 6] (SI), the 3-D equations of motion."""
+        x = np.asarray(x, dtype=float)
+        u = np.asarray(u, dtype=float)
+        pm = self.pm
+        v, speed, alpha, ld, _ = self._air(x, u)
+        cl = pm.lift_slope_per_rad * alpha
+        cd = pm.drag_a + pm.drag_b * cl * cl
+        q = pm.q_m2_kg_m3
+        r = x[..., 0:3]
+        rn = np.sqrt(np.sum(r * r, axis=-1))
+        f = (q * cl * speed * speed)[..., None] * ld - (q * cd * speed)[..., None] * v \
+            - (u[..., 2] / rn)[..., None] * r
+        f[..., 2] -= pm.mass_kg * pm.gravity_m_s2
+        return np.concatenate([x[..., 3:6], f / pm.mass_kg], axis=-1)
+
+    def radial_speed(self, x):
+        """d|r|/dt = r . r'/|r| (m/s, reel-out positive)."""
+        x = np.asarray(x, dtype=float)
+        r = x[..., 0:3]
+        return np.sum(r * x[..., 3:6], axis=-1) / np.sqrt(np.sum(r * r, axis=-1))
+
+    def radial_power(self, x, u):
+        """P = T d|r|/dt (W): the integrand of the net energy."""
+        return np.asarray(u, dtype=float)[..., 2] * self.radial_speed(x)
+
+    def elevation(self, x, u=None):
+        """Tether elevation asin(z/|r|) (rad)."""
+        x = np.asarray(x, dtype=float)
+        return np.arcsin(x[..., 2] / np.sqrt(np.sum(x[..., 0:3] ** 2, axis=-1)))
+
+    def body_dcm(self, x, u):
+        """C_fa[..., 3, 3]: rows f1 (right span), f2 (nose), f3 (up) in F_a (module docstring)."""
+        _, _, alpha, ld, vh = self._air(x, u)
+        ca, sa = np.cos(alpha)[..., None], np.sin(alpha)[..., None]
+        f2 = ca * vh + sa * ld
+        f3 = -sa * vh + ca * ld
+        f1 = np.cross(f2, f3)
+        return np.stack([f1, f2, f3], axis=-2)
+
+    def jacobian(self, fun, x, u, eps: float = 1e-6):
+        """jacobian(fun, x[P, 6], u[P, 3]) -> (value[P, k], d/dx[P, k, 6], d/du[P, k, 3]), central differences."""
+        return _fd_jacobian(fun, x, u, self.nx, eps)
+
+    def hessian(self, fun, x, u, eps: float = 1e-4):
+        """hessian(fun, x[P, 6], u[P, 3]) -> H[P, k, 9, 9], central differences (as PointMassModel.hessian)."""
+        return _fd_hessian(fun, x, u, self.nx, eps)
+
+    def wind_speed(self, z):
+        return self.pm.wind_speed(z)
+
