@@ -2,9 +2,11 @@
 
 Entry points: :func:`run` ``(segments=None) -> dict``; as a script ``python bench/planner.py [--json]``.
 
-Both solve SPEC §7 with the model file's values (N = 40, t1 = 40 s): the SCP (cvxpy + Clarabel,
-multistart from the paper's equilibrium guess, :func:`optim.solve_scp`) and the scipy SLSQP
-multiple-shooting NLP (equilibrium guess + two switch-time guesses, :func:`optim.solve_nlp`).
+Both solve SPEC §7 with the model file's values (N = 40, t1 = 40 s) through the same globalisation
+(:func:`optim.plan_global`: coarse exploration from the paper's equilibrium guess and a Sobol cover
+of the inputs, refinement of the best): the SCP (cvxpy + Clarabel, :mod:`optim.scp`) and the scipy
+SLSQP multiple-shooting NLP (:func:`optim.solve_nlp`). The robustness over starts and models is
+bench/planner_robustness.py.
 Reported for each: energy (J, own discretisation and re-integrated with solve_ivp Radau),
 average power, constraint violation, iterations, wall time; then the ratios SCP/NLP energy
 (target >= 0.995) and NLP/SCP wall time (target >= 5), and the comparison with the paper's
@@ -80,8 +82,8 @@ def main(argv=None) -> int:
     for name, e in (("SCP", s), ("NLP", n)):
         print(f"{name} local optima by start: " + "; ".join(
             f"{st['start']}: {st['energy_J'] / 1e3:.2f} kJ" for st in e["starts"]))
-    print(f"paper: 19.6 kJ (490 W); SCP/paper = {res['scp_over_paper']:.3f}. The optima differ mainly in the "
-          f"reel-out -> reel-in switch time (PLANNER_NOTES); a late-switch local optimum is close to the paper's figure.")
+    print(f"paper: 19.6 kJ (490 W); SCP/paper = {res['scp_over_paper']:.3f}. The local optima differ mainly in the "
+          f"reel-out -> reel-in switch time (PLANNER_NOTES); the runs above are the plan's explore and refine stages.")
     return 0
 
 

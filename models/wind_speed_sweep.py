@@ -1,7 +1,9 @@
 """Sweep the wind's reference speed and print the planner's optimal average power (Python API example).
 
 Changes one model-file field in code (``wind.reference_speed_m_s``), plans the pumping cycle on the
-point-mass model with the SCP planner for each value, and prints energy and average power.
+point-mass model with the globalised SCP planner for each value (no tuning per wind speed: the
+planner explores from the equilibrium and a Sobol cover of the inputs), and prints energy and
+average power.
 
     python models/wind_speed_sweep.py            # 5, 6.15 (paper), 7.5 m/s
     python models/wind_speed_sweep.py --quick    # 2 speeds, 8 segments, few iterations (the test)
