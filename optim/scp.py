@@ -348,10 +348,14 @@ class SCPSolver:
         self.sub.par["R"].value = R
 
     def _solve(self):
+        import warnings
         import cvxpy as cp
         sub = self.sub
         try:
-            sub.prob.solve(solver=self.opt.solver, warm_start=True)
+            with warnings.catch_warnings():
+                # 'optimal_inaccurate' QPs are accepted and then judged by the merit like any step
+                warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+                sub.prob.solve(solver=self.opt.solver, warm_start=True)
         except cp.error.SolverError:
             return False
         return sub.prob.status in ("optimal", "optimal_inaccurate") and sub.du.value is not None
