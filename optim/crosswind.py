@@ -403,10 +403,16 @@ def figure_eight_guess(pm: PointMassModel, limits: CrosswindLimits, segments: in
     return U
 
 
-def from_planar(theta_rad, tension_N) -> np.ndarray:
-    """U[N+1, 3] of the planar controls lifted to 3-D (bank 0): the same trajectory, in the y-z plane."""
+def from_planar(theta_rad, tension_N, bank_swing_rad: float = 0.0, period_s: float = 10.0,
+                duration_s: float = 40.0) -> np.ndarray:
+    """U[N+1, 3] of the planar controls lifted to 3-D: the same trajectory, in the y-z plane, when
+    ``bank_swing_rad`` = 0; else with the bank swung by +-bank_swing_rad (period ``period_s``, zero at
+    both ends) to break the left/right symmetry that makes bank = 0 a stationary point."""
     theta_rad = np.asarray(theta_rad, dtype=float)
-    return np.column_stack([theta_rad, np.zeros_like(theta_rad), np.asarray(tension_N, dtype=float)])
+    t = np.linspace(0.0, duration_s, len(theta_rad))
+    bank = bank_swing_rad * np.sin(2 * np.pi * t / period_s)
+    bank[0] = bank[-1] = 0.0
+    return np.column_stack([theta_rad, bank, np.asarray(tension_N, dtype=float)])
 
 
 def power_bound_W(pm: PointMassModel, z_max_m: float) -> float:
@@ -424,12 +430,14 @@ def _resample(U, segments):
 # ---------------------------------------------------------------------------------------- plan
 def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_iterations=None, warm_start=None,
                    on_iteration=None, on_progress=None, verbose=False, limits: CrosswindLimits | None = None,
-                   levels=(10, 20), planar_start=True, start=None, global_options=None, intervals_per_segment=2,
-                   nlp_steps=None):
+                   levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=6.0,
+                   swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None):
     """plan_crosswind(model, ...) -> optim.PlanResult with pattern 'crosswind' (module docstring).
 
     ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run; ``planar_start`` adds the
-    planar plan (optim.plan) lifted to 3-D as a second start. Only method 'scp'.
+    planar plan (optim.plan) lifted to 3-D with a bank swing of ``bank_swing_deg`` (period
+    ``swing_period_s``; measured on the default model: 2 deg / 10 s -> 54.4 kJ, 6 deg / 20 s ->
+    57.9 kJ, 15 deg: no collocation solution) as a second start. Only method 'scp'.
     """
     from . import PlanResult
     if method != "scp":
@@ -449,11 +457,17 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     if warm_start is not None:
         starts.append(("warm start", np.asarray(warm_start, dtype=float), [N]))
     else:
-        starts.append(("figure eight", figure_eight_guess(pm, lim, grid[0]), grid))
+        if figure_eight:
+            starts.append(("figure eight", figure_eight_guess(pm, lim, grid[0]), grid))
         if planar_start:
             from . import plan
             pl = plan(model, method="scp", segments=N, solver=solver, max_iterations=max_iterations)
+            # the planar optimum itself is a feasible 3-D point (a stationary one: the energy is even in
+            # the bank), so the plan is never worse than the planar one
             starts.append(("planar optimum", from_planar(pl.theta_rad, pl.tension_N), [N]))
+            starts.append((f"planar optimum + {bank_swing_deg:g} deg bank swing",
+                           from_planar(pl.theta_rad, pl.tension_N, math.radians(bank_swing_deg), swing_period_s,
+                                       pm.duration_s), [N]))
     records, finals, best_so_far = [], [], -math.inf
     for name, U, chain in starts:
         res = None

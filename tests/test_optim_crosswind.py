@@ -113,3 +113,26 @@ def test_attitude_fields_are_validated(tmp_path):
     p.write_text(json.dumps(d))
     with pytest.raises(TrajectoryError, match="C_fa"):
         read_trajectory(p)
+
+
+def test_planar_optimum_is_feasible_in_3d_and_the_crosswind_plan_is_never_worse():
+    from optim import PointMassModel, SCPOptions, plan
+    from optim.crosswind import CrosswindProblem, CrosswindSCP, from_planar
+    model = load_model()
+    pm = PointMassModel.from_model(model)
+    planar = plan(model, segments=10)
+    pr = CrosswindProblem(pm, segments=10)
+    U3 = from_planar(planar.theta_rad, planar.tension_N)
+    X3 = pr.simulate(U3)
+    ev = pr.evaluate(X3, U3)
+    # the lifted planar plan is a 3-D trajectory in the y-z plane meeting every 3-D constraint
+    assert ev.max_violation <= 1.0 and np.max(np.abs(X3[:, [0, 3]])) == 0.0
+    # same discretisation and quadrature, same numbers up to the rounding of the 3-D formulas
+    # (64 eps per acceleration, above) accumulated through 60 collocation points: 1e-9 relative
+    assert ev.energy_J == pytest.approx(planar.energy_J, rel=1e-9)
+    cw = plan(model, pattern="crosswind", segments=10, max_iterations=40)
+    assert cw.pattern == "crosswind" and cw.status in ("optimal", "max_iterations")
+    assert cw.energy_J >= planar.energy_J * (1 - 1e-9)
+    d = cw.to_json()
+    assert d["fraction_of_bound"] < 1.0 and len(d["C_fa"]) == 11 and len(d["x_m"]) == 11
+    assert d["power_bound_W"] == pytest.approx(pm.tension_max_N * float(pm.wind_speed(d["max_height_m"])), rel=1e-12)
