@@ -1,13 +1,22 @@
 """Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13, planning half).
 
-STATUS: experimental, does not reach issue 13's targets yet. Measured: from the planar optimum lifted
-to 3-D the SCP stops at once (bank = 0 is a symmetric stationary point: the energy is even in the
-bank, so its gradient vanishes there); from the figure-eight guess or the planar optimum with a
-15 deg bank swing, the open-loop 3-D point mass tumbles (alpha > 1 rad, v_y < 0), so the projection
-step of :mod:`optim.scp` (every iterate re-simulated from its controls) finds no collocation
-solution for most trial steps. What is needed: SCvx iterations without projection (virtual
-controls on the collocation rows, a merit with the defect penalty, states updated from the QP) and a
-guess of states as well as controls (a geometric figure eight at the start's elevation).
+STATUS: experimental, does not reach issue 13's targets. Measured on the default model:
+
+- from the planar optimum lifted to 3-D the SCP stops at once: bank = 0 is a stationary point (the
+  energy is even in the bank); with a bank swing of 2 deg (period 10 s) it climbs to 54.4 kJ
+  (1.36 kW), with 6 deg / 20 s to 57.9 kJ (1.45 kW, 1.8x the planar 32.26 kJ, about 19 % of the
+  7.7 kW bound); 15 deg, or the figure-eight guess, give no collocation solution: the open-loop
+  kite tumbles (alpha > 1 rad, v_y < 0), and the projection step of :mod:`optim.scp` (every iterate
+  re-simulated from its controls) fails;
+- the planned crosswind arcs are not re-integrable with solve_ivp (bench/crosswind.py fails in the
+  7th segment): the linearised 3-D point mass has unstable modes up to +22.6 1/s there, which the
+  L-stable Radau collocation at h = 0.5 s damps instead of resolving. The planar model's modes are
+  all stable (fastest -400 1/s), which is why the same discretisation is exact enough there.
+
+What is needed: a formulation whose open-loop dynamics are stable or resolved (a course-angle /
+tether-frame kinematic turn model as in the AWE literature, or the DCM PID closing the loop inside
+the plan), SCvx iterations without the projection step (virtual controls on the collocation rows,
+a merit with the defect penalty), and a guess of states as well as controls.
 
 Entry points: :func:`plan_crosswind` (``optim.plan(model, pattern='crosswind')`` calls it),
 :class:`CrosswindLimits`, :class:`CrosswindProblem` (the discretised problem),
