@@ -60,7 +60,7 @@ import numpy as np
 
 from .pointmass import PointMassModel, trim
 from .pointmass3d import PointMass3D, euler_from_dcm
-from .problem import Evaluation, PumpingCycleProblem
+from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
@@ -144,13 +144,6 @@ class CrosswindProblem(PumpingCycleProblem):
             "bank_bounds": float(max(0.0, np.max(np.abs(U[:, 1])) - lim.bank_max_rad)),
             "tension_bounds": float(max(0.0, np.max(U[:, 2] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 2]))),
         }
-
-    def evaluate(self, X, U) -> Evaluation:
-        v = self.violations(X, U)
-        sc = self.tolerance_scales()
-        scaled = {k: v[k] / sc[k] for k in v}
-        worst = max(scaled, key=scaled.get)
-        return Evaluation(energy_J=self.energy(X, U), violations=v, max_violation=scaled[worst], worst=worst)
 
     def project(self, U) -> np.ndarray:
         """U meeting every linear input constraint (bounds, |theta(0)| <= alpha_max at rest, cyclic)."""

@@ -26,6 +26,8 @@ from dataclasses import dataclass, asdict
 
 import numpy as np
 
+from ._fd import fd_hessian, fd_jacobian
+
 __all__ = ["PointMassModel", "TrimResult", "trim"]
 
 
@@ -161,49 +163,14 @@ class PointMassModel:
         Central differences of a pointwise law ``fun(x, u)`` (``rhs``, ``alpha``, ...), vectorised
         over the P points; steps scaled to each variable (relative error ~1e-9).
         """
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        u = np.atleast_2d(np.asarray(u, dtype=float))
-        w = np.concatenate([x, u], axis=1)
-        P, n = w.shape
-        h = eps * np.maximum(1.0, np.abs(w))
-        W = np.repeat(w[None, :, :], 2 * n + 1, axis=0)
-        for i in range(n):
-            W[1 + 2 * i, :, i] += h[:, i]
-            W[2 + 2 * i, :, i] -= h[:, i]
-        F = np.asarray(fun(W[..., :4], W[..., 4:]))
-        if F.ndim == 2:
-            F = F[..., None]
-        val = F[0]
-        J = np.empty((P, F.shape[-1], n))
-        for i in range(n):
-            J[:, :, i] = (F[1 + 2 * i] - F[2 + 2 * i]) / (2 * h[:, i, None])
-        return val, J[:, :, :4], J[:, :, 4:]
+        return fd_jacobian(fun, x, u, 4, eps)
 
     def hessian(self, fun, x, u, eps: float = 1e-4):
         """hessian(fun, x[P, 4], u[P, 2]) -> H[P, k, 6, 6]: second derivatives of each output of a
         pointwise law in w = (x, u), by central differences (steps eps * max(1, |w_i|); truncation
         and rounding errors both ~1e-8 relative), vectorised over the P points.
         """
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        u = np.atleast_2d(np.asarray(u, dtype=float))
-        w = np.concatenate([x, u], axis=1)
-        P, n = w.shape
-        h = eps * np.maximum(1.0, np.abs(w))
-        pairs = [(i, j) for i in range(n) for j in range(i, n)]
-        W = np.repeat(w[None, :, :], 1 + 4 * len(pairs), axis=0)
-        for k, (i, j) in enumerate(pairs):
-            for q, (si, sj) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-                W[1 + 4 * k + q, :, i] += si * h[:, i]
-                W[1 + 4 * k + q, :, j] += sj * h[:, j]
-        F = np.asarray(fun(W[..., :4], W[..., 4:]))
-        if F.ndim == 2:
-            F = F[..., None]
-        H = np.empty((P, F.shape[-1], n, n))
-        for k, (i, j) in enumerate(pairs):
-            d = (F[1 + 4 * k] - F[2 + 4 * k] - F[3 + 4 * k] + F[4 + 4 * k]) / (4 * h[:, i, None] * h[:, j, None])
-            H[:, :, i, j] = d
-            H[:, :, j, i] = d
-        return H
+        return fd_hessian(fun, x, u, 4, eps)
 
 
 @dataclass(frozen=True)

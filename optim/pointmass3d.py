@@ -37,51 +37,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._fd import fd_hessian, fd_jacobian
 from .pointmass import PointMassModel
 
 __all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler"]
-
-
-def _fd_jacobian(fun, x, u, nx, eps=1e-6):
-    x = np.atleast_2d(np.asarray(x, dtype=float))
-    u = np.atleast_2d(np.asarray(u, dtype=float))
-    w = np.concatenate([x, u], axis=1)
-    P, n = w.shape
-    h = eps * np.maximum(1.0, np.abs(w))
-    W = np.repeat(w[None, :, :], 2 * n + 1, axis=0)
-    for i in range(n):
-        W[1 + 2 * i, :, i] += h[:, i]
-        W[2 + 2 * i, :, i] -= h[:, i]
-    F = np.asarray(fun(W[..., :nx], W[..., nx:]))
-    if F.ndim == 2:
-        F = F[..., None]
-    J = np.empty((P, F.shape[-1], n))
-    for i in range(n):
-        J[:, :, i] = (F[1 + 2 * i] - F[2 + 2 * i]) / (2 * h[:, i, None])
-    return F[0], J[:, :, :nx], J[:, :, nx:]
-
-
-def _fd_hessian(fun, x, u, nx, eps=1e-4):
-    x = np.atleast_2d(np.asarray(x, dtype=float))
-    u = np.atleast_2d(np.asarray(u, dtype=float))
-    w = np.concatenate([x, u], axis=1)
-    P, n = w.shape
-    h = eps * np.maximum(1.0, np.abs(w))
-    pairs = [(i, j) for i in range(n) for j in range(i, n)]
-    W = np.repeat(w[None, :, :], 1 + 4 * len(pairs), axis=0)
-    for k, (i, j) in enumerate(pairs):
-        for q, (si, sj) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
-            W[1 + 4 * k + q, :, i] += si * h[:, i]
-            W[1 + 4 * k + q, :, j] += sj * h[:, j]
-    F = np.asarray(fun(W[..., :nx], W[..., nx:]))
-    if F.ndim == 2:
-        F = F[..., None]
-    H = np.empty((P, F.shape[-1], n, n))
-    for k, (i, j) in enumerate(pairs):
-        d = (F[1 + 4 * k] - F[2 + 4 * k] - F[3 + 4 * k] + F[4 + 4 * k]) / (4 * h[:, i, None] * h[:, j, None])
-        H[:, :, i, j] = d
-        H[:, :, j, i] = d
-    return H
 
 
 def dcm_from_euler(roll, pitch, yaw):
@@ -191,11 +150,11 @@ class PointMass3D:
 
     def jacobian(self, fun, x, u, eps: float = 1e-6):
         """jacobian(fun, x[P, 6], u[P, 3]) -> (value[P, k], d/dx[P, k, 6], d/du[P, k, 3]), central differences."""
-        return _fd_jacobian(fun, x, u, self.nx, eps)
+        return fd_jacobian(fun, x, u, self.nx, eps)
 
     def hessian(self, fun, x, u, eps: float = 1e-4):
         """hessian(fun, x[P, 6], u[P, 3]) -> H[P, k, 9, 9], central differences (as PointMassModel.hessian)."""
-        return _fd_hessian(fun, x, u, self.nx, eps)
+        return fd_hessian(fun, x, u, self.nx, eps)
 
     def wind_speed(self, z):
         return self.pm.wind_speed(z)
