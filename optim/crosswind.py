@@ -1,22 +1,14 @@
 """Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13, planning half).
 
-STATUS: experimental, does not reach issue 13's targets. Measured on the default model:
-
-- from the planar optimum lifted to 3-D the SCP stops at once: bank = 0 is a stationary point (the
-  energy is even in the bank); with a bank swing of 2 deg (period 10 s) it climbs to 54.4 kJ
-  (1.36 kW), with 6 deg / 20 s to 57.9 kJ (1.45 kW, 1.8x the planar 32.26 kJ, about 19 % of the
-  7.7 kW bound); 15 deg, or the figure-eight guess, give no collocation solution: the open-loop
-  kite tumbles (alpha > 1 rad, v_y < 0), and the projection step of :mod:`optim.scp` (every iterate
-  re-simulated from its controls) fails;
-- the planned crosswind arcs are not re-integrable with solve_ivp (bench/crosswind.py fails in the
-  7th segment): the linearised 3-D point mass has unstable modes up to +22.6 1/s there, which the
-  L-stable Radau collocation at h = 0.5 s damps instead of resolving. The planar model's modes are
-  all stable (fastest -400 1/s), which is why the same discretisation is exact enough there.
-
-What is needed: a formulation whose open-loop dynamics are stable or resolved (a course-angle /
-tether-frame kinematic turn model as in the AWE literature, or the DCM PID closing the loop inside
-the plan), SCvx iterations without the projection step (virtual controls on the collocation rows,
-a merit with the defect penalty), and a guess of states as well as controls.
+STATUS: works, below issue 13's power target. Measured on the default model (bench/crosswind.py,
+load 3.2): 75.41 kJ, 1885 W = 2.34x the planar 32.26 kJ, 25.1 % of the 7.51 kW bound (500 N x
+U(519 m)); re-integrated by solve_ivp within +0.009 %, end point 0.2 m outside the x box, |alpha|
+0.05 deg over its limit (the discretisation error); planning 71 s. The best start is the planar
+optimum with a 6 deg / 20 s bank swing (bank = 0 itself is a stationary point: the energy is even
+in the bank); bank swings of 2 to 30 deg and periods of 10 or 20 s all end near 75-77 kJ, the
+figure-eight guess at 67.8 kJ on 10 segments. The optima found reel out with a lateral swing of
++-40 to +-90 m rather than wide figure eights; a cover of more structured guesses (several loop
+counts and sizes) is the next step towards the 2.4 kW target.
 
 Entry points: :func:`plan_crosswind` (``optim.plan(model, pattern='crosswind')`` calls it),
 :class:`CrosswindLimits`, :class:`CrosswindProblem` (the discretised problem),

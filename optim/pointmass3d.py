@@ -10,7 +10,8 @@ winch side, a3 = z up, winch at the origin), input ``u = [theta, phi, T]`` (rad,
 
     m r'' = f_L + f_D + f_T + f_g,   v = r' + U(z) a2           (kite velocity relative to the air)
     gamma = atan2(v_z, sqrt(v_x^2 + v_y^2)),  alpha = theta - gamma   (pitch above the apparent-wind heading)
-    l0 = (a1 x v)/|a1 x v|,  l = cos(phi) l0 + sin(phi) (v/|v| x l0)  (lift direction, banked by phi about v)
+    s0 = (v x a3)/|v x a3|,  l0 = s0 x v/|v|                       (wings level: span horizontal, normal to v)
+    l = cos(phi) l0 + sin(phi) s0                                    (lift direction, banked by phi about v)
     f_L = q C_La alpha |v|^2 l,   f_D = -q (a + b C_La^2 alpha^2) |v| v,   f_T = -T r/|r|,  f_g = -m g a3
 
 with q = 1/2 rho S, the shear law U(z), mass, lift and drag laws of :class:`PointMassModel`. The kite
@@ -20,9 +21,12 @@ above that heading and phi its bank about the apparent wind.
 Reduction to the planar model: for motion in the y-z plane (x = xdot = 0) with phi = 0 and
 v_y > 0 (the apparent wind blows from ahead: v_y = ydot + U(z) > 0 on every planar trajectory of
 interest, U ~ 14.5 m/s), sqrt(v_x^2 + v_y^2) = v_y, so gamma = atan2(v_z, v_y) and alpha is the
-planar alpha = atan2(-v_f3, v_f2) = theta - gamma; a1 x v = (0, -v_z, v_y), so f_L and f_D are the
-planar forces, and no force has an x component: the y-z motion is the planar model's exactly
-(tests/test_optim_crosswind.py checks it to rounding).
+planar alpha = atan2(-v_f3, v_f2) = theta - gamma; s0 = a1 and l0 = a1 x v/|v| = (0, -v_z, v_y)/|v|,
+so f_L and f_D are the planar forces, and no force has an x component: the y-z motion is the planar
+model's exactly (tests/test_optim_crosswind.py checks it to rounding). The wings-level reference is
+singular only for a vertical apparent wind (v_x = v_y = 0). (A first version took l0 = a1 x v/|a1 x v|,
+singular when the apparent wind blows along a1: on crosswind arcs its linearisation had modes of
++22.6 1/s, an artefact of the reference, not of the kite.)
 
 Body attitude (:meth:`body_dcm`, rows = fuselage axes f1 right span, f2 nose, f3 up, in F_a
 components, the C_fa of kite_exudyn.frames): the nose is the apparent-velocity direction turned up
@@ -95,13 +99,16 @@ class PointMass3D:
         speed = np.sqrt(np.sum(v * v, axis=-1))
         gamma = np.arctan2(v[..., 2], np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2))
         alpha = u[..., 0] - gamma
-        # l0 = a1 x v / |a1 x v| = (0, -v_z, v_y) / sqrt(v_y^2 + v_z^2)
-        nyz = np.sqrt(v[..., 1] ** 2 + v[..., 2] ** 2)
-        l0 = np.stack([np.zeros_like(nyz), -v[..., 2] / nyz, v[..., 1] / nyz], axis=-1)
+        # wings level: span s0 = (v x a3)/|v x a3| horizontal and normal to v; l0 = s0 x v/|v|
+        #   = (-v_x v_z, -v_y v_z, v_x^2 + v_y^2) / (|v_h| |v|),  |v_h| = sqrt(v_x^2 + v_y^2)
+        vh2 = v[..., 0] ** 2 + v[..., 1] ** 2
+        nh = np.sqrt(vh2)
+        den = nh * speed
+        l0 = np.stack([-v[..., 0] * v[..., 2] / den, -v[..., 1] * v[..., 2] / den, vh2 / den], axis=-1)
+        s0 = np.stack([v[..., 1] / nh, -v[..., 0] / nh, np.zeros_like(nh)], axis=-1)
         vh = v / speed[..., None]
-        side = np.cross(vh, l0)
         phi = u[..., 1]
-        lift_dir = np.cos(phi)[..., None] * l0 + np.sin(phi)[..., None] * side
+        lift_dir = np.cos(phi)[..., None] * l0 + np.sin(phi)[..., None] * s0
         return v, speed, alpha, lift_dir, vh
 
     def alpha(self, x, u):
