@@ -145,7 +145,10 @@ class SCPResult:
 
 _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "terminal_y": "m outside the box",
           "terminal_z": "m outside the box", "cyclic_theta": "rad over the tolerance",
-          "cyclic_tension": "N over the tolerance", "theta_bounds": "rad", "tension_bounds": "N"}
+          "cyclic_tension": "N over the tolerance", "theta_bounds": "rad", "tension_bounds": "N",
+          "terminal_x": "m outside the box", "height": "m below the lowest height",
+          "elevation": "rad outside the elevation range", "cyclic_bank": "rad over the tolerance",
+          "bank_bounds": "rad"}
 
 _X_SCALE = np.array([10.0, 10.0, 2.0, 2.0])       # m, m, m/s, m/s per unit of dx
 
