@@ -1,14 +1,16 @@
 """Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13, planning half).
 
-STATUS: works, below issue 13's power target. Measured on the default model (bench/crosswind.py,
-load 3.2): 75.41 kJ, 1885 W = 2.34x the planar 32.26 kJ, 25.1 % of the 7.51 kW bound (500 N x
-U(519 m)); re-integrated by solve_ivp within +0.009 %, end point 0.2 m outside the x box, |alpha|
-0.05 deg over its limit (the discretisation error); planning 71 s. The best start is the planar
-optimum with a 6 deg / 20 s bank swing (bank = 0 itself is a stationary point: the energy is even
-in the bank); bank swings of 2 to 30 deg and periods of 10 or 20 s all end near 75-77 kJ, the
-figure-eight guess at 67.8 kJ on 10 segments. The optima found reel out with a lateral swing of
-+-40 to +-90 m rather than wide figure eights; a cover of more structured guesses (several loop
-counts and sizes) is the next step towards the 2.4 kW target.
+STATUS: works, below issue 13's power target. Measured on the default model (``python
+bench/crosswind.py``, load 2.5): 78.12 kJ, 1953 W = 2.42x the planar 32.26 kJ, 26.3 % of the 7.44 kW
+bound (500 N x U(484 m)); re-integrated by solve_ivp (Radau, rtol 1e-10) within +0.020 %, end point
+0.02 m outside the y box (discretisation error), |alpha| <= 19.0 deg, height >= 348 m, elevation
+25.4..27.9 deg; planning 31.6 s. Other starts end lower: the planar optimum with a bank swing of 2
+to 30 deg (periods 10, 20 s) near 75-77 kJ (bank = 0 itself is a stationary point: the energy is
+even in the bank), a 50 deg / 8 s / 60 % reel-out guess fails to converge on 40 segments; the
+landscape is rugged (a 0.5 deg change of the guess's swing gave 72.2 kJ). The optima found swing
+laterally by about 100 m at nearly constant elevation instead of flying wide figure eights; a
+cover of structured guesses (several loop counts, sizes and elevations, as the planar plan's Sobol
+cover) is the next step towards 2.4 kW.
 
 Entry points: :func:`plan_crosswind` (``optim.plan(model, pattern='crosswind')`` calls it),
 :class:`CrosswindLimits`, :class:`CrosswindProblem` (the discretised problem),
@@ -67,14 +69,16 @@ CROSSWIND_CONSTRAINTS = ("dynamics", "alpha", "height", "elevation", "terminal_x
 class CrosswindLimits:
     """Limits of the crosswind problem beyond the model file's optimisation table (units in names).
 
-    bank_max_rad: |phi| bound (60 deg: a kiteplane banks like a glider, not like a tethered foil).
+    bank_max_rad: |phi| bound, 85 deg. phi is measured from wings level (span horizontal): flying
+        crosswind on a tether at elevation el, the lift points along the tether only at a bank of
+        about 90 deg - el (63 deg at the start's 26.6 deg), so a glider-like 60 deg would forbid it.
     height_min_m: lowest point above ground (100 m: 16 wingspans, clear of the ground's shear layer).
     elevation_min_rad, elevation_max_rad: tether elevation range (10..80 deg: the tether stays well
         above the ground and the kite short of the zenith, where the pull along the tether vanishes).
     cyclic_bank_tol_rad: |phi(t1) - phi(0)| (the planar pitch tolerance, 5.7 deg).
     """
 
-    bank_max_rad: float = math.radians(60.0)
+    bank_max_rad: float = math.radians(85.0)
     height_min_m: float = 100.0
     elevation_min_rad: float = math.radians(10.0)
     elevation_max_rad: float = math.radians(80.0)
@@ -378,20 +382,23 @@ class CrosswindSCP(SCPSolver):
 
 # ---------------------------------------------------------------------------------------- guesses
 def figure_eight_guess(pm: PointMassModel, limits: CrosswindLimits, segments: int, duration_s: float | None = None):
-    """U[N+1, 3]: a generic figure-eight pumping guess from the model alone.
+    """U[N+1, 3]: a generic crosswind pumping guess from the model alone.
 
-    Reel-out for 60 % of the cycle at half the tension limit with alpha near 10 deg (theta = 10 deg
-    at rest), the bank swinging +-(0.6 phi_max) twice per reel-out (a figure eight across the
-    wind), then reel-in at a tenth of the limit, wings level and pitch 0; first and last node at
-    the trim inputs (cyclic).
+    Reel-out for 70 % of the cycle at half the tension limit with theta = 10 deg, the bank swinging
+    +-min(60 deg, 0.9 phi_max) with a 12 s period (the kite crosses the wind to and fro, a figure
+    eight on the tether sphere), then reel-in at a tenth of the limit, wings level, pitch 0; first
+    and last node at the trim inputs (cyclic). Measured on the default model, 10 -> 20 -> 40
+    segments: 71.2, 76.0, 78.1 kJ (the 6 deg bank swing on the planar optimum: 75.4 kJ; a 50 deg /
+    8 s / 60 % variant failed to converge on 40 segments).
     """
     t1 = pm.duration_s if duration_s is None else duration_s
     t = np.linspace(0.0, t1, segments + 1)
     tr = trim(pm)
-    out = t < 0.6 * t1
+    out = t < 0.7 * t1
+    amp = min(math.radians(60.0), 0.9 * limits.bank_max_rad)
     U = np.empty((segments + 1, 3))
     U[:, 0] = np.where(out, math.radians(10.0), 0.0)
-    U[:, 1] = np.where(out, 0.6 * limits.bank_max_rad * np.sin(2 * np.pi * 2 * t / (0.6 * t1)), 0.0)
+    U[:, 1] = np.where(out, amp * np.sin(2 * np.pi * t / 12.0), 0.0)
     U[:, 2] = np.where(out, 0.5 * pm.tension_max_N, 0.1 * pm.tension_max_N)
     U[0] = U[-1] = [tr.theta_rad, 0.0, tr.tension_N]
     return U
@@ -424,14 +431,15 @@ def _resample(U, segments):
 # ---------------------------------------------------------------------------------------- plan
 def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_iterations=None, warm_start=None,
                    on_iteration=None, on_progress=None, verbose=False, limits: CrosswindLimits | None = None,
-                   levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=6.0,
+                   levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=0.0,
                    swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None):
     """plan_crosswind(model, ...) -> optim.PlanResult with pattern 'crosswind' (module docstring).
 
-    ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run; ``planar_start`` adds the
-    planar plan (optim.plan) lifted to 3-D with a bank swing of ``bank_swing_deg`` (period
-    ``swing_period_s``; measured on the default model: 2 deg / 10 s -> 54.4 kJ, 6 deg / 20 s ->
-    57.9 kJ, 15 deg: no collocation solution) as a second start. Only method 'scp'.
+    Starts: the figure-eight guess refined 10 -> 20 -> 40 segments, and (``planar_start``) the planar
+    plan (optim.plan) lifted to 3-D, a feasible stationary point, so the plan is never worse than
+    the planar one; ``bank_swing_deg`` > 0 adds the planar plan with a bank swing (period
+    ``swing_period_s``; 6 deg / 20 s -> 75.4 kJ on the default model). ``warm_start`` (U[N+1, 3])
+    replaces the guesses by one local run. Only method 'scp'.
     """
     from . import PlanResult
     if method != "scp":
@@ -459,9 +467,10 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
             # the planar optimum itself is a feasible 3-D point (a stationary one: the energy is even in
             # the bank), so the plan is never worse than the planar one
             starts.append(("planar optimum", from_planar(pl.theta_rad, pl.tension_N), [N]))
-            starts.append((f"planar optimum + {bank_swing_deg:g} deg bank swing",
-                           from_planar(pl.theta_rad, pl.tension_N, math.radians(bank_swing_deg), swing_period_s,
-                                       pm.duration_s), [N]))
+            if bank_swing_deg:
+                starts.append((f"planar optimum + {bank_swing_deg:g} deg bank swing",
+                               from_planar(pl.theta_rad, pl.tension_N, math.radians(bank_swing_deg), swing_period_s,
+                                           pm.duration_s), [N]))
     records, finals, best_so_far = [], [], -math.inf
     for name, U, chain in starts:
         res = None
