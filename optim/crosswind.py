@@ -457,6 +457,11 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
                for n in grid}
     starts = []
     if warm_start is not None:
+        if hasattr(warm_start, "bank_rad"):          # a crosswind trajectory file
+            t = solvers[N].pr.t_nodes
+            th = warm_start.to_dict().get("controls_theta_rad")
+            warm_start = np.column_stack([warm_start.theta_at(t), np.interp(t, warm_start.t_s, warm_start.bank_rad),
+                                          warm_start.tension_at(t)]) if th is None else warm_start
         starts.append(("warm start", np.asarray(warm_start, dtype=float), [N]))
     else:
         if figure_eight:
