@@ -6,12 +6,13 @@ Entry points: :func:`plan_global` (``plan_global(pm, method='scp') -> GlobalResu
 
 The strategy (the same for the SCP and for the NLP cross-check; only the local solver differs)::
 
-    explore   grid of ``levels[0]`` segments (default 8): one local run from the given start
-              (default the paper's equilibrium guess) and from each of ``explore_starts`` scrambled
-              Sobol points of the input box (theta, T at the grid's nodes; seeded, so deterministic)
-    refine    the ``keep[0]`` best distinct feasible results, resampled to ``levels[1]`` segments
-              (default 20), local runs from them; then the ``keep[1]`` best of those on the
-              problem's grid (default 40 segments); the best feasible result is the plan
+    explore   grid of ``levels[0]`` segments (default 5): one local run from the given start
+              (default the paper's equilibrium guess) and from each of ``explore_starts`` (15)
+              scrambled Sobol points of the input box (theta, T at the grid's nodes; seeded, so
+              deterministic)
+    refine    the ``keep[0]`` (3) best distinct feasible results, resampled to ``levels[1]`` (20)
+              segments, local runs from them; then the ``keep[1]`` (1) best of those on the
+              problem's grid (40 segments); the best feasible result is the plan
 
 A local run never sees anything of this problem's answer: the starts are the model's equilibrium
 and a low-discrepancy cover of the input box, the selection is by energy. Why this and not the
@@ -20,16 +21,22 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
 - the local optima differ in when and how often the kite switches from reel-out to reel-in, and
   they persist on every grid: from 19 starts, 5 to 7 distinct optima at 5, 8 and 10 segments
   alike, so neither a homotopy from one start nor a finer grid removes them, while a coarse grid
-  makes each local run 3 to 8 times cheaper than the 40-segment one;
-- the order of the coarse optima survives refinement: the best 10-segment optimum (22.8 kJ)
-  refines to the best 40-segment optimum found by any start (32.2 kJ; a switch-time scan of 58 runs
-  on the full grid found nothing better than 32.26 kJ), the second best coarse to a 29.1 kJ one;
-- the equilibrium start alone ends at 8.9 kJ (10 segments) or near the trivial point (40), so
-  the start cannot be trusted to be in the right basin; a cover of the whole input box can.
+  makes each local run 3 to 8 times cheaper than the 40-segment one; the local SCP alone on 40
+  segments reaches the best optimum from 1 of 21 starts (bench/results_planner.md);
+- the order of the coarse optima survives refinement: the best 5-segment optimum (11.7 kJ, reached
+  from 3 of 16 explore starts, the equilibrium among them) refines to 29.2 kJ on 20 and 32.26 kJ on
+  40 segments, the best any run of either solver found (a 58-run switch-time scan on the full grid
+  found 32.26 kJ too); exploring on 8 or 10 segments hit the best basin from fewer starts (2 of 16);
+- the cost is that of about 16 short coarse runs and 4 refinements: 392 iterations, 11.4 s for the
+  whole planning stage at load 0.5 (from 21 starts: 353 to 392 iterations);
+- where it falls short (bench/results_planner.md): optima within 1 % of each other are not always
+  ranked right by the coarse grids (area 3.5 m^2: 27.10 kJ against 27.37 kJ found by two local runs;
+  refining through 10 segments finds that one but misses wind 5 m/s by 0.55 %).
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
-BLAS thread each); ``workers=1`` runs everything in this process (the default where a pool does not
-pay, see bench/planner_robustness.py).
+BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
+spawning, imports and a cvxpy compile per worker against runs of 0.5 s), so the default is
+``workers=1``: everything in this process.
 
 Progress: ``on_progress(info)`` after every local run, with keys ``method, stage ('explore' |
 'refine'), level, segments, start_index, starts, start, energy_J, feasible, status, iterations,
