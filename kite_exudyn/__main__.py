@@ -2,6 +2,6 @@
 
 import sys
 
-from kite_exudyn.cli import main
+from kite_exudyn.commands import main
 
 sys.exit(main())

@@ -40,7 +40,14 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .params import Model, ModelError, model_to_dict
+from optim import Trajectory, read_trajectory, write_trajectory
+from optim import plan as plan_cycle
+
+from .figures import campaign_figures
+from .params import Model, ModelError, load_model, model_to_dict
+from .recording import CampaignRecorder
+from .runs import RunDir, check_logs_writable, provenance, write_json_atomic
+from .simulate import simulate
 
 __all__ = ["campaign", "CampaignResult", "FlightExecutor", "read_sweep", "parameter_sets", "statistics",
            "sample_id", "SAMPLE_COLUMNS"]
@@ -190,9 +197,6 @@ def _worker_name() -> str:
 def run_sample(job: dict) -> dict:
     """One flight of a campaign, in a worker: into ``samples/.tmp-<id>-<hex>/``, renamed to ``samples/<id>/``
     when it has ended (completed, diverged or interrupted). Returns its row of samples.parquet."""
-    from .params import load_model
-    from .runs import RunDir, write_json_atomic
-    from .simulate import simulate
     samples = Path(job["folder"]) / "samples"
     final = samples / job["sample_id"]
     if (final / "summary.json").is_file():              # complete (a retried task after the rename)
@@ -200,7 +204,6 @@ def run_sample(job: dict) -> dict:
     model = apply_parameters(load_model(job["model_file"]), job["parameters"])
     traj = None
     if job.get("trajectory_file"):
-        from optim import read_trajectory
         traj = read_trajectory(job["trajectory_file"])
     tmp_name = f".tmp-{job['sample_id']}-{os.urandom(3).hex()}"
     parent = RunDir(run_id=f"{job['campaign_id']}/samples", path=samples)
@@ -313,7 +316,6 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
     complete (its own specification is used). ``progress``: a callable receiving one status line per finished
     sample (default: none).
     """
-    from .runs import check_logs_writable, provenance, write_json_atomic
     seeds = [int(s) for s in seeds]
     if resume is not None:
         folder = Path(resume)
@@ -321,7 +323,6 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
         if not spec_file.is_file():
             raise ModelError(f"resume {str(folder)!r}: not a campaign folder (no campaign.json)")
         spec = json.loads(spec_file.read_text())
-        from .params import load_model
         model = load_model(folder / "model.toml") if (folder / "model.toml").is_file() else model
     else:
         if cycles < 1:
@@ -332,7 +333,6 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
         logs = check_logs_writable(logs_dir)
         traj_text = None
         if trajectory is not None:
-            from optim import Trajectory, write_trajectory
             if isinstance(trajectory, Trajectory):
                 tmp = logs / f".trajectory-{os.getpid()}.json"
                 write_trajectory(tmp, trajectory.to_dict())
@@ -367,7 +367,6 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
     traj_file = folder / "trajectory.json"
     if spec["plan"] and not traj_file.is_file():
         say("campaign: planning the pumping cycle (SCP) ...")
-        from optim import plan as plan_cycle, write_trajectory
         write_trajectory(traj_file, plan_cycle(model, method="scp", verbose=False).to_json())
     model_file = folder / "model.toml"
     if not model_file.is_file():                # a model changed in code: rebuild it in the workers from JSON
@@ -430,12 +429,8 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
                "samples_run_now": len(jobs), "sample_wall_s_total": float(sum(r["wall_s"] for r in ran)),
                "samples_table": str(folder / "samples.parquet"), **provenance(model, None)}
     write_json_atomic(folder / "summary.json", summary)
-    try:
-        from .figures import campaign_figures
-        summary["figures"] = [str(p) for p in campaign_figures(folder, rows, stats, sets)]
-        write_json_atomic(folder / "summary.json", summary)
-    except ImportError:                                     # pragma: no cover - matplotlib is a dependency
-        pass
+    summary["figures"] = [str(p) for p in campaign_figures(folder, rows, stats, sets)]
+    write_json_atomic(folder / "summary.json", summary)
     _record_statistics(folder, campaign_id, rows, stats, sets)
     return CampaignResult(folder, table, stats, summary, sets)
 
@@ -472,10 +467,23 @@ def _write_tables(folder: Path, rows: list[dict], sets: list[dict]):
 
 def _record_statistics(folder: Path, run_id: str, rows: list[dict], stats: list[dict], sets: list[dict]) -> None:
     """A rerun recording of the statistics: the power of every sample and each set's running mean with its
-    95 % interval, in completion order."""
-    try:
-        from .recording import CampaignRecorder
-    except ImportError:                                     # pragma: no cover
-        return
+    95 % interval, in completion order, and the statistics table."""
+    done = [r for r in rows if r["status"] == "completed"]
+    series = []
+    for i, ps in enumerate(sets):
+        powers = [r["average_net_power_W"] for r in done if r["set_index"] == i]
+        running = [_mean_ci(powers[:k + 1]) for k in range(len(powers))]
+        counts = np.histogram(powers, bins=min(20, max(3, len(powers) // 2)))[0] if powers else []
+        series.append({"label": ", ".join(f"{k} = {v:g}" for k, v in ps.items()) or "model", "power_W": powers,
+                       "mean_W": [c["mean"] for c in running], "ci_low_W": [c["ci95"][0] for c in running],
+                       "ci_high_W": [c["ci95"][1] for c in running], "histogram": counts})
+    lines = ["| set | parameters | completed | diverged | failed | mean power [W] | 95 % CI [W] |",
+             "|---|---|---|---|---|---|---|"]
+    for s in stats:
+        p = s["average_net_power_W"]
+        ci = "" if p["ci95"][0] is None else f"{p['ci95'][0]:.1f} .. {p['ci95'][1]:.1f}"
+        mean = "" if p["mean"] is None else f"{p['mean']:.1f}"
+        par = ", ".join(f"{k} = {v:g}" for k, v in s["parameters"].items()) or "-"
+        lines.append(f"| {s['set_index']} | {par} | {s['completed']} | {s['diverged']} | {s['failed']} | {mean} | {ci} |")
     with CampaignRecorder(folder, run_id) as rec:
-        rec.log_campaign(rows, stats, sets)
+        rec.log_campaign(series, "\n".join(lines))

@@ -1,7 +1,8 @@
 """The paper's figures (matplotlib, Agg) from a run folder: ``kite-exudyn figures RUN_DIR [--out DIR]``.
 
-Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what the CLI calls),
-:func:`render_simulation`, :func:`render_planner`, :func:`cli_main` (the ``figures`` subcommand).
+Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what ``kite-exudyn figures`` calls),
+:func:`render_simulation`, :func:`render_planner`, :func:`campaign_figures`. A folder that cannot be read raises
+:class:`kite_exudyn.errors.RunFolderError` naming the file.
 
 - Simulation folder (``channels.parquet`` + ``summary.json``): one cycle -> ``fig4_states.png``
   (y, z; wingtip deflection w(c, l); roll/pitch/yaw; wind; angle of attack of the wing points),
@@ -27,7 +28,9 @@ from typing import Mapping
 
 import numpy as np
 
-__all__ = ["render_run", "render_simulation", "render_planner", "cli_main", "FIGSIZE_IN", "DPI",
+from .errors import RunFolderError
+
+__all__ = ["render_run", "render_simulation", "render_planner", "campaign_figures", "FIGSIZE_IN", "DPI",
            "SIM_FIGURES", "CYCLE_FIGURES", "PLANNER_FIGURES"]
 
 DPI = 100
@@ -51,8 +54,7 @@ WING_POINTS = ("wing_r1", "wing_r2", "wing_r3", "wing_l1", "wing_l2", "wing_l3")
 
 
 def _usage(msg: str) -> Exception:
-    from .cli import UsageError
-    return UsageError(msg)
+    return RunFolderError(msg)
 
 
 def _plt():
@@ -412,7 +414,7 @@ def _kinds(d: Path) -> tuple[bool, bool]:
 def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
     """All figures of a run folder (simulation and/or planner; else its stage subfolders).
 
-    Raises UsageError (exit 2) for a missing folder or one without renderable results.
+    Raises RunFolderError for a missing folder or one without renderable results.
     """
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
@@ -433,15 +435,6 @@ def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]
     for d in stages:
         paths += render_run(d, None if base is None else base / d.name)
     return paths
-
-
-def cli_main(args) -> int:
-    """``kite-exudyn figures RUN_DIR [--out DIR] [--json]``: render, then emit ``{"figures": [...]}``."""
-    from .cli import emit, progress
-    paths = render_run(args.run_dir, getattr(args, "out", None))
-    progress(f"figures: {len(paths)} file(s) from {args.run_dir}")
-    emit(args, {"figures": [str(p) for p in paths]}, "\n".join(str(p) for p in paths))
-    return 0
 
 
 # -- campaigns ------------------------------------------------------------------------------------

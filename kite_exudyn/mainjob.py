@@ -12,14 +12,14 @@ finished stays valid if a later one fails or is interrupted; the combined summar
 
 from __future__ import annotations
 
-import sys
+
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from .params import Model
 
-__all__ = ["PAPER", "MainJobResult", "run_main_job", "cli_main", "comparison_rows", "format_table"]
+__all__ = ["PAPER", "MainJobResult", "run_main_job", "comparison_rows", "format_table"]
 
 #: the paper's reference results (SPEC §10)
 PAPER = {"plan_energy_J": 19600.0, "plan_power_W": 490.0, "fly1_power_W": 447.0, "fly1_energy_J": 17880.0,
@@ -90,7 +90,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
     ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests).
     """
     from optim import read_trajectory
-    from optim.cli import plan_stage
+    from .planning import plan_stage
     from .runs import new_run, provenance
 
     t_start = time.perf_counter()
@@ -167,29 +167,3 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
     write(status)
     log("run: [4/4] comparison with the paper (SPEC §10)")
     return MainJobResult(summary, parent.path)
-
-
-def cli_main(args) -> int:
-    from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
-    from .params import load_model
-    from .runs import check_logs_writable
-
-    if args.cycles < 1:
-        raise UsageError(f"--cycles: expected an integer >= 1, got {args.cycles}")
-    if args.segments is not None and args.segments < 1:
-        raise UsageError(f"--segments: expected an integer >= 1, got {args.segments}")
-    model = load_model(args.model)
-    check_logs_writable(args.logs)
-    res = run_main_job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
-                       record=not args.no_rerun, log=progress)
-    s = res.summary
-    table = format_table(s["comparison"], s["wall_s_per_stage"])
-    rec = "\n".join(f"  rerun {p}" for p in s.get("recordings", {}).values())
-    text = (f"kite-exudyn run: {s['status']} {s['message']}\n\n{table}\n\ntotal wall time {s['wall_s']:.1f} s\n"
-            f"run folder: {res.run_dir}\nopen the recordings:\n{rec}")
-    emit(args, s, text)
-    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(s["status"], EXIT_FAILED)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(0)

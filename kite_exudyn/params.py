@@ -20,6 +20,8 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .errors import ModelError
+
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "Wind",
@@ -27,8 +29,6 @@ __all__ = [
 ]
 
 
-class ModelError(ValueError):
-    """A model file or parameter set is invalid; the message names field, expected and given."""
 
 
 def _f(description: str, *, gt: float | None = None, ge: float | None = None,

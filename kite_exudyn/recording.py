@@ -1097,40 +1097,30 @@ class CampaignRecorder(_Recorder):
                          rrb.TextDocumentView(name="statistics", origin="/campaign/summary"))),
             collapse_panels=True)
 
-    def log_campaign(self, rows, stats, sets) -> None:
+    def log_campaign(self, series: list[dict], table_markdown: str) -> None:
+        """``series``: per parameter set ``label``, ``power_W`` (completed samples in completion order),
+        ``mean_W``, ``ci_low_W``, ``ci_high_W`` (running, same length; None where undefined) and ``histogram``
+        (counts); ``table_markdown``: the statistics table."""
         rec = self.rec
         if rec is None:
             return
         import rerun as rr
-        from .campaigns import _mean_ci
-        done = [r for r in rows if r["status"] == "completed"]
-        for i, ps in enumerate(sets):
-            mine = [r["average_net_power_W"] for r in done if r["set_index"] == i]
+        for i, ser in enumerate(series):
             base = f"/campaign/set{i:02d}"
             colour = PALETTE[i % len(PALETTE)]
-            label = ", ".join(f"{k} = {v:g}" for k, v in ps.items()) or "model"
+            label = ser["label"]
             rec.log(f"{base}/power_W", rr.SeriesPoints(names=[f"{label} [W]"], colors=[colour], marker_sizes=[3.0]),
                     static=True)
             rec.log(f"{base}/mean_W", rr.SeriesLines(names=[f"mean, {label} [W]"], colors=[colour], widths=[2.0]),
                     static=True)
-            for k, p in enumerate(mine):
+            for k, p in enumerate(ser["power_W"]):
                 rec.set_time("sample", sequence=k)
                 rec.log(f"{base}/power_W", rr.Scalars(p))
-                ci = _mean_ci(mine[:k + 1])
-                rec.log(f"{base}/mean_W", rr.Scalars(ci["mean"]))
-                if ci["ci95"][0] is not None:
-                    rec.log(f"{base}/ci_low_W", rr.Scalars(ci["ci95"][0]))
-                    rec.log(f"{base}/ci_high_W", rr.Scalars(ci["ci95"][1]))
-            if mine:
-                counts, _ = np.histogram(mine, bins=min(20, max(3, len(mine) // 2)))
-                rec.log(f"{base}/histogram", rr.BarChart(counts.astype(np.float64)), static=True)
-        lines = ["| set | parameters | completed | diverged | failed | mean power [W] | 95 % CI [W] |",
-                 "|---|---|---|---|---|---|---|"]
-        for s in stats:
-            p = s["average_net_power_W"]
-            ci = "" if p["ci95"][0] is None else f"{p['ci95'][0]:.1f} .. {p['ci95'][1]:.1f}"
-            mean = "" if p["mean"] is None else f"{p['mean']:.1f}"
-            par = ", ".join(f"{k} = {v:g}" for k, v in s["parameters"].items()) or "-"
-            lines.append(f"| {s['set_index']} | {par} | {s['completed']} | {s['diverged']} | {s['failed']} | {mean} | {ci} |")
-        rec.log("/campaign/summary", rr.TextDocument("\n".join(lines), media_type="text/markdown"), static=True)
+                rec.log(f"{base}/mean_W", rr.Scalars(ser["mean_W"][k]))
+                if ser["ci_low_W"][k] is not None:
+                    rec.log(f"{base}/ci_low_W", rr.Scalars(ser["ci_low_W"][k]))
+                    rec.log(f"{base}/ci_high_W", rr.Scalars(ser["ci_high_W"][k]))
+            if len(ser["histogram"]):
+                rec.log(f"{base}/histogram", rr.BarChart(np.asarray(ser["histogram"], dtype=np.float64)), static=True)
+        rec.log("/campaign/summary", rr.TextDocument(table_markdown, media_type="text/markdown"), static=True)
         rec.flush()

@@ -1,6 +1,8 @@
 """Run folders: ``logs/<run-id>/`` with a time-sortable unique id, input copies and provenance.
 
-Entry points: :func:`new_run` -> :class:`RunDir`; :func:`provenance`; :func:`write_json_atomic`.
+Entry points: :func:`new_run` -> :class:`RunDir` (``copy_model``, ``write_summary``); :func:`provenance`;
+:func:`dumps` and :func:`write_json_atomic`, the project's one JSON writer and one atomic writer (the planner's
+trajectory files use them too).
 Every command that runs something (validate, optimize, simulate, run) makes one run folder,
 copies its inputs into it, and writes ``summary.json`` atomically (write to a temporary file,
 then rename), so a reader never sees a half-written summary.
@@ -10,6 +12,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import json
+import math
 import os
 import platform
 import secrets
@@ -19,9 +22,13 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-__all__ = ["RunDir", "new_run", "provenance", "write_json_atomic", "package_versions", "git_revision"]
+from .errors import RunFolderError
 
-_PACKAGES = ("kite-exudyn", "exudyn", "numpy", "scipy", "cvxpy", "clarabel", "rerun-sdk", "pyarrow")
+__all__ = ["RunDir", "new_run", "provenance", "dumps", "write_json_atomic", "package_versions", "git_revision",
+           "check_logs_writable"]
+
+_PACKAGES = ("kite-exudyn", "exudyn", "numpy", "scipy", "numba", "cvxpy", "clarabel", "rerun-sdk", "pyarrow", "dask",
+             "distributed")
 
 
 def package_versions() -> dict[str, str]:
@@ -61,13 +68,43 @@ def provenance(model=None, seed: int | None = None) -> dict:
     }
 
 
-def write_json_atomic(path: Path, obj: dict) -> None:
-    """Write ``obj`` as JSON to ``path`` via a temporary file and an atomic rename."""
-    from .cli import dumps
+def _json_default(obj):
+    import numpy as np
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Path):
+        return str(obj)
+    if hasattr(obj, "to_json"):
+        return obj.to_json()
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+
+
+def _clean(obj):
+    """Non-finite floats -> None, so the output is strict JSON."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def dumps(obj, indent: int | None = 2) -> str:
+    """The project's one JSON writer: strict JSON (numpy scalars and arrays allowed, NaN/inf -> null)."""
+    return json.dumps(_clean(json.loads(json.dumps(obj, default=_json_default))), indent=indent, allow_nan=False)
+
+
+def write_json_atomic(path: str | Path, obj, indent: int | None = 2) -> Path:
+    """The project's one atomic writer: ``obj`` as JSON (:func:`dumps`) to a temporary file beside ``path``,
+    then renamed over it, so a reader never sees a half-written file."""
     path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(dumps(obj) + "\n")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(dumps(obj, indent) + "\n")
     os.replace(tmp, path)
+    return path
 
 
 @dataclass
@@ -85,6 +122,14 @@ class RunDir:
         shutil.copyfile(src, dst)
         return dst
 
+    def copy_model(self, model) -> Path:
+        """The run's model, beside its results: ``model.toml`` (a copy of the model file it was loaded from),
+        or ``model.json`` (its parameters) for a model changed in code."""
+        if Path(model.source).is_file():
+            return self.copy_input(model.source, "model.toml")
+        from .params import model_to_dict
+        return write_json_atomic(self.path / "model.json", model_to_dict(model), indent=1)
+
     def write_summary(self, summary: dict, name: str = "summary.json") -> Path:
         p = self.path / name
         write_json_atomic(p, summary)
@@ -95,8 +140,7 @@ class RunDir:
 
 
 def check_logs_writable(logs_dir: str | Path) -> Path:
-    """Create ``logs_dir`` if needed and prove it is writable, else raise UsageError (exit 2)."""
-    from .cli import UsageError
+    """Create ``logs_dir`` if needed and prove it is writable, else raise :class:`RunFolderError`."""
     logs = Path(logs_dir)
     try:
         logs.mkdir(parents=True, exist_ok=True)
@@ -104,7 +148,7 @@ def check_logs_writable(logs_dir: str | Path) -> Path:
         probe.write_text("ok")
         probe.unlink()
     except OSError as exc:
-        raise UsageError(f"--logs {str(logs)!r}: folder cannot be written ({exc.strerror or exc})") from None
+        raise RunFolderError(f"--logs {str(logs)!r}: folder cannot be written ({exc.strerror or exc})") from None
     return logs
 
 

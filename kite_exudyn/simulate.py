@@ -30,7 +30,7 @@ import numpy as np
 from .params import Model
 from .schedule import Schedule
 
-__all__ = ["SimulationResult", "simulate", "cli_main", "trim_schedule", "trajectory_schedule"]
+__all__ = ["SimulationResult", "simulate", "trim_schedule", "trajectory_schedule"]
 
 FLUSH_EVERY_S = 2.0
 
@@ -427,38 +427,3 @@ def _diagnose(fl, t: float) -> str:
 def _main_thread() -> bool:
     import threading
     return threading.current_thread() is threading.main_thread()
-
-
-def cli_main(args) -> int:
-    from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
-    from .params import load_model
-    from .runs import check_logs_writable
-
-    model = load_model(args.model)
-    if args.cycles < 1:
-        raise UsageError(f"--cycles: expected an integer >= 1, got {args.cycles}")
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError(f"--duration: expected a time > 0 s, got {args.duration}")
-    if not args.exaggeration > 0:
-        raise UsageError(f"--exaggeration: expected a factor > 0, got {args.exaggeration}")
-    traj = None
-    if args.trajectory is not None:
-        from optim import TrajectoryError, read_trajectory
-        try:
-            traj = read_trajectory(args.trajectory)
-        except (TrajectoryError, OSError, ValueError) as exc:
-            raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
-    check_logs_writable(args.logs)
-    progress("simulate: building the model ...")
-    res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
-                   gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
-                   exaggeration=args.exaggeration, trajectory_path=args.trajectory)
-    s = res.summary
-    text = (f"status: {s['status']} {s['message']}\n"
-            f"simulated {s['duration_s']:.2f} s in {s['wall_s']:.1f} s wall ({s['real_time_factor']:.2f}x real time)\n"
-            f"average net power {s['average_net_power_W']:.1f} W (tether {s['average_tether_power_W']:.1f} W, "
-            f"attitude {s['average_attitude_power_W']:.1f} W); net energy {s['net_energy_J']:.0f} J\n"
-            f"energy per cycle (J): {', '.join(f'{e:.0f}' for e in s['energy_per_cycle_J'])}\n"
-            f"run folder: {s['run_dir']}\nopen the recording: rerun {Path(s['run_dir']) / 'recording.rrd'}")
-    emit(args, s, text)
-    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(s["status"], EXIT_FAILED)

@@ -27,20 +27,23 @@ validate``). The checks:
 
 from __future__ import annotations
 
-import sys
 import time
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 import scipy.linalg
 
-from .assembly import BuildOptions, build, engine_energies, fuselage_inertia, get_state, set_state
+from .assembly import BuildOptions, build, engine_energies, exudyn_output_to, fuselage_inertia, get_state, set_state
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
 from .frames import cross
 from .params import Model
 from .plate import clamped_frequencies_hz
+from .recording import ValidationRecorder
+from .runs import new_run, provenance
 
-__all__ = ["Check", "ValidationReport", "run_checks", "cli_main", "free_free_reference_hz", "cfff_plate_frequencies_hz",
+__all__ = ["Check", "ValidationReport", "ValidationRun", "run_checks", "run_validation", "free_free_reference_hz",
+           "cfff_plate_frequencies_hz",
            "check_plate_readings"]
 
 
@@ -390,39 +393,39 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     return rep
 
 
-def cli_main(args) -> int:
-    from .cli import EXIT_FAILED, EXIT_OK, emit, progress
-    from .params import load_model
-    from .runs import new_run, provenance
+@dataclass
+class ValidationRun:
+    """A validation run: the report, the summary written to the run folder, the folder."""
 
-    model = load_model(args.model)
-    run = new_run(args.logs, kind="validate")
-    run.copy_input(model.source, "model.toml")
-    progress(f"validate: run folder {run.path}")
-    rec = None
+    report: ValidationReport
+    summary: dict
+    run_dir: Path
+
+
+def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool = True, log=None) -> ValidationRun:
+    """run_validation(model, logs_dir="logs", record=True, log=None) -> ValidationRun
+
+    :func:`run_checks` as a run: ``<logs_dir>/<run-id>/`` with the model copy, ``summary.json`` and the rerun
+    recording of the check table and the conservation run's energies (``record``). ``log``: progress lines.
+    """
+    run = new_run(logs_dir, kind="validate")
+    run.copy_model(model)
+    if log is not None:
+        log(f"validate: run folder {run.path}")
+    rec = ValidationRecorder(run.path, run.run_id) if record else None
     try:
-        from .assembly import exudyn_output_to
         with exudyn_output_to():
-            rep = run_checks(model, log=progress)
+            rep = run_checks(model, log=log or (lambda msg: None))
         summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": "completed", **rep.to_json(),
                    **provenance(model)}
         run.write_summary(summary)
-        if not getattr(args, "no_rerun", False):
-            try:
-                from .recording import ValidationRecorder
-            except ImportError:
-                ValidationRecorder = None
-            if ValidationRecorder is not None:
-                rec = ValidationRecorder(run.path, run.run_id)
-                rec.log_checks(rep.table())
-                t, comps = rep._series
-                rec.log_energy_series(np.asarray(t), {k: np.array([c[k] for c in comps]) for k in comps[0]})
+        if rec is not None:
+            rec.log_checks(rep.table())
+            t, comps = rep._series
+            rec.log_energy_series(np.asarray(t), {k: np.array([c[k] for c in comps]) for k in comps[0]})
     finally:
         if rec is not None:
             rec.close()
-    emit(args, summary, rep.table() + f"\nrun folder: {run.path}")
-    return EXIT_OK if rep.passed else EXIT_FAILED
+    return ValidationRun(rep, summary, run.path)
 
 
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(0)

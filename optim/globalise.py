@@ -56,6 +56,7 @@ from typing import Callable
 import numpy as np
 
 from .pointmass import PointMassModel, trim
+from .scp import SCPOptions, SCPSolver
 from ._threads import WORKER_ENV, single_threaded_blas
 
 __all__ = ["GlobalOptions", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
@@ -193,7 +194,6 @@ def _local(job):
     infos = []
     if method == "scp":
         from .problem import PumpingCycleProblem
-        from .scp import SCPOptions, SCPSolver
         key = (pm, segments, K, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
         if key not in _SOLVERS:
             _SOLVERS.clear() if len(_SOLVERS) > 8 else None

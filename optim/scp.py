@@ -1,7 +1,7 @@
 """Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem, in cvxpy (DPP).
 
-Entry points: :func:`solve_scp` (front end: one local run from a start, or the globalised plan of
-:mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
+Entry points: :func:`solve_scp` (front end: one local run from a start; the globalised plan of many
+starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
 :class:`SCPOptions`, :class:`SCPResult`, :func:`project_controls`.
 
 One iteration, about the current controls U whose states X = X(U) solve the Radau collocation of
@@ -523,14 +523,12 @@ class SCPSolver:
 
 
 def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, warm_start=None,
-              on_iteration: Callable[[dict], None] | None = None, start: str = "global", **global_options) -> SCPResult:
-    """solve_scp(problem, options=None, warm_start=None, on_iteration=None, start='global') -> SCPResult
+              on_iteration: Callable[[dict], None] | None = None, start: str = "equilibrium") -> SCPResult:
+    """solve_scp(problem, options=None, warm_start=None, on_iteration=None, start='equilibrium') -> SCPResult
 
-    - ``warm_start=(X, U)`` (X may be None): one local SCP run from it (``start`` = 'warm start').
-    - ``start='equilibrium'``: one local run from the paper's equilibrium guess (trim inputs held).
-    - ``start='global'`` (default): the globalised plan of :func:`optim.globalise.plan_global` from
-      the equilibrium guess (``global_options`` go there); the best run is returned, with every
-      start's record in ``starts``.
+    One local SCP run: from ``warm_start=(X, U)`` (X may be None; ``start`` = 'warm start'), or from the paper's
+    equilibrium guess (trim inputs held). The globalised plan from many starts is
+    :func:`optim.globalise.plan_global` (what :func:`optim.plan` uses).
     """
     opt = options or SCPOptions()
     t0 = time.perf_counter()
@@ -546,8 +544,5 @@ def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, w
         res = SCPSolver(problem, opt).run(X, U, on_iteration, label="[equilibrium]")
         res.start = "equilibrium"
         return res
-    if start == "global":
-        from .globalise import plan_global
-        return plan_global(problem.pm, method="scp", segments=problem.N, intervals_per_segment=problem.K,
-                           scp_options=opt, on_iteration=on_iteration, **global_options).best_scp
-    raise ValueError(f"start: expected 'global', 'equilibrium' or a warm_start, got {start!r}")
+    raise ValueError(f"start: expected 'equilibrium' or a warm_start (the globalised plan is "
+                     f"optim.globalise.plan_global), got {start!r}")

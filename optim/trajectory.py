@@ -36,6 +36,8 @@ from pathlib import Path
 
 import numpy as np
 
+from kite_exudyn.runs import write_json_atomic
+
 __all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "write_trajectory"]
 
 _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s")
@@ -127,20 +129,8 @@ def write_trajectory(path, traj: dict) -> Path:
     """write_trajectory(path, dict) -> Path: validate and write the trajectory JSON (atomic rename)."""
     if isinstance(traj, Trajectory):
         traj = traj.to_dict()
-    _validate(traj, str(path))
-    path = Path(path)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-
-    def default(o):
-        if isinstance(o, np.generic):
-            return o.item()
-        if isinstance(o, np.ndarray):
-            return o.tolist()
-        raise TypeError(type(o).__name__)
-
-    tmp.write_text(json.dumps(traj, indent=1, default=default, allow_nan=False) + "\n")
-    tmp.replace(path)
-    return path
+    _validate(traj, str(path))                  # every array and number finite: the JSON is exact
+    return write_json_atomic(path, traj, indent=1)
 
 
 def _validate(d: dict, where: str) -> Trajectory:

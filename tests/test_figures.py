@@ -14,7 +14,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_recording import write_fake_run  # noqa: E402
 
-from kite_exudyn.cli import main  # noqa: E402
+from kite_exudyn.commands import main  # noqa: E402
 from kite_exudyn.figures import CYCLE_FIGURES, DPI, FIGSIZE_IN, PLANNER_FIGURES, SIM_FIGURES  # noqa: E402
 
 

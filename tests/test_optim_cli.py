@@ -1,10 +1,10 @@
-"""``kite-exudyn optimize`` (optim.cli): run folder, trajectory file, exit statuses."""
+"""``kite-exudyn optimize`` (kite_exudyn.commands.optimize): run folder, trajectory file, exit statuses."""
 
 import json
 
 import pytest
 
-from kite_exudyn.cli import main
+from kite_exudyn.commands import main
 from optim.trajectory import read_trajectory
 
 

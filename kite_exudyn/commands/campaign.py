@@ -1,4 +1,4 @@
-"""``kite-exudyn campaign``: Monte-Carlo flights on dask.distributed (entry point :func:`cli_main`).
+"""``kite-exudyn campaign``: Monte-Carlo flights on dask.distributed.
 
 Prints the statistics table (or, with ``--json``, the campaign summary); exit status 0 when every sample
 completed or diverged, 1 when a sample failed, 2 for bad input, 130 when interrupted.
@@ -7,6 +7,31 @@ completed or diverged, 1 when a sample failed, 2 for bad input, 130 when interru
 from __future__ import annotations
 
 from pathlib import Path
+
+from optim import TrajectoryError, read_trajectory
+
+from ..campaigns import campaign, read_sweep
+from ..params import load_model
+from ..runs import check_logs_writable
+from .common import UsageError, add_model, emit, exit_status, positive_float, positive_int, progress
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("campaign", help="Monte-Carlo flights over seeds and swept parameters on dask.distributed")
+    add_model(p)
+    p.add_argument("--seeds", default="0:20", metavar="A:B", help="gust seeds A..B-1 (or a comma list; default 0:20)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--trajectory", default=None, metavar="FILE", help="trajectory file to fly (from optimize)")
+    g.add_argument("--plan", action="store_true", help="plan the pumping cycle once and fly it")
+    p.add_argument("--cycles", type=int, default=1, help="cycles per flight (default 1)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="simulated time per flight in s")
+    p.add_argument("--sweep", default=None, metavar="SWEEP.toml", help="model field paths and values to cross")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster (tcp://host:8786)")
+    p.add_argument("--resume", default=None, metavar="DIR", help="complete the campaign in this folder")
+    p.add_argument("--record", action="store_true", help="write each sample's rerun recording")
+    p.add_argument("--logs", default="logs", help="folder that receives the campaign folder (default: logs)")
 
 
 def parse_seeds(text: str) -> list[int]:
@@ -45,23 +70,14 @@ def format_statistics(summary: dict) -> str:
 
 
 def cli_main(args) -> int:
-    from .campaigns import campaign, read_sweep
-    from .cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, UsageError, emit, progress
-    from .params import load_model
-    from .runs import check_logs_writable
-
     try:
         seeds = parse_seeds(args.seeds)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    if args.cycles < 1:
-        raise UsageError(f"--cycles: expected an integer >= 1, got {args.cycles}")
-    if args.duration is not None and not args.duration > 0:
-        raise UsageError(f"--duration: expected a time > 0 s, got {args.duration}")
-    if args.workers is not None and args.workers < 1:
-        raise UsageError(f"--workers: expected an integer >= 1, got {args.workers}")
+    positive_int("--cycles", args.cycles, allow_none=False)
+    positive_float("--duration", args.duration, "a time")
+    positive_int("--workers", args.workers)
     if args.trajectory is not None:
-        from optim import TrajectoryError, read_trajectory
         try:
             read_trajectory(args.trajectory)
         except (TrajectoryError, OSError) as exc:
@@ -80,4 +96,4 @@ def cli_main(args) -> int:
             f"on {s['workers']} workers\n\n{format_statistics(s)}\n\ncampaign folder: {res.folder}\n"
             f"samples table: {s['samples_table']}\nopen the statistics: rerun {res.folder / 'recording.rrd'}")
     emit(args, s, text)
-    return {"completed": EXIT_OK, "interrupted": EXIT_INTERRUPTED}.get(s["status"], EXIT_FAILED)
+    return exit_status(s["status"])

@@ -1,0 +1,57 @@
+"""``kite-exudyn simulate``: fly the high-fidelity model (over a trajectory, or holding the full-model trim).
+
+Exit status 0 when the flight completed, 1 when it diverged, 130 when interrupted, 2 for bad input.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from optim import TrajectoryError, read_trajectory
+
+from ..params import load_model
+from ..runs import check_logs_writable
+from ..simulate import simulate
+from .common import UsageError, add_model, add_run_folder, emit, exit_status, positive_float, positive_int, progress
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("simulate", help="fly the high-fidelity model")
+    add_model(p)
+    p.add_argument("--trajectory", default=None, metavar="FILE", help="trajectory file (JSON) from optimize")
+    p.add_argument("--cycles", type=int, default=1, help="repeat the trajectory N times (default 1)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulated time in s (default: cycles x trajectory duration; 40 s without one)")
+    p.add_argument("--seed", type=int, default=0, help="gust seed (default 0)")
+    p.add_argument("--no-gusts", action="store_true", help="shear wind only")
+    add_run_folder(p)
+    p.add_argument("--exaggeration", type=float, default=1.0, help="wing deflection scale in the 3-D view")
+
+
+def summary_text(s: dict) -> str:
+    return (f"status: {s['status']} {s['message']}\n"
+            f"simulated {s['duration_s']:.2f} s in {s['wall_s']:.1f} s wall ({s['real_time_factor']:.2f}x real time)\n"
+            f"average net power {s['average_net_power_W']:.1f} W (tether {s['average_tether_power_W']:.1f} W, "
+            f"attitude {s['average_attitude_power_W']:.1f} W); net energy {s['net_energy_J']:.0f} J\n"
+            f"energy per cycle (J): {', '.join(f'{e:.0f}' for e in s['energy_per_cycle_J'])}\n"
+            f"run folder: {s['run_dir']}\nopen the recording: rerun {Path(s['run_dir']) / 'recording.rrd'}")
+
+
+def cli_main(args) -> int:
+    model = load_model(args.model)
+    positive_int("--cycles", args.cycles, allow_none=False)
+    positive_float("--duration", args.duration, "a time")
+    positive_float("--exaggeration", args.exaggeration, "a factor", allow_none=False)
+    traj = None
+    if args.trajectory is not None:
+        try:
+            traj = read_trajectory(args.trajectory)
+        except (TrajectoryError, OSError, ValueError) as exc:
+            raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
+    check_logs_writable(args.logs)
+    progress("simulate: building the model ...")
+    res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
+                   gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
+                   exaggeration=args.exaggeration, trajectory_path=args.trajectory)
+    emit(args, res.summary, summary_text(res.summary))
+    return exit_status(res.summary["status"])

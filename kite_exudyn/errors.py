@@ -1,0 +1,56 @@
+"""The library's typed errors: what a caller can catch, and what the command layer turns into exit codes.
+
+Entry points: :class:`KiteExudynError` (base), :class:`InputError` (bad input: exit status 2 at the command
+line) with :class:`ModelError` (a model file or parameter) and :class:`RunFolderError` (a run folder that
+cannot be written or read); the outcomes of a run that did not succeed, each carrying the run's typed result
+as ``.result``: :class:`FlightDiverged`, :class:`PlanInfeasible`, :class:`ChecksFailed` (exit status 1) and
+:class:`Interrupted` (exit status 130).
+
+Runs return typed results whatever their outcome (a diverged flight still has its channels); a result's
+``raise_for_status()`` raises the matching error for callers that prefer exceptions.
+"""
+
+from __future__ import annotations
+
+__all__ = ["KiteExudynError", "InputError", "ModelError", "RunFolderError", "RunFailed", "FlightDiverged",
+           "PlanInfeasible", "ChecksFailed", "Interrupted"]
+
+
+class KiteExudynError(Exception):
+    """Base of every error the library raises on purpose."""
+
+
+class InputError(KiteExudynError, ValueError):
+    """Bad input: the message is one line naming what is wrong and what was expected."""
+
+
+class ModelError(InputError):
+    """A model file or parameter set is invalid; the message names field, expected and given."""
+
+
+class RunFolderError(InputError):
+    """A run folder (or the logs folder) cannot be written, or holds nothing that can be read."""
+
+
+class RunFailed(KiteExudynError):
+    """A run ended without success; ``result`` is its typed result (files are written)."""
+
+    def __init__(self, message: str, result=None):
+        super().__init__(message)
+        self.result = result
+
+
+class FlightDiverged(RunFailed):
+    """The flight stopped on a non-finite or runaway state, or the solver failed."""
+
+
+class PlanInfeasible(RunFailed):
+    """The planner found no plan that meets every constraint (or its solver failed)."""
+
+
+class ChecksFailed(RunFailed):
+    """A validation check did not pass."""
+
+
+class Interrupted(RunFailed):
+    """The run was interrupted (Ctrl-C or a stop request); what it had done is kept."""
