@@ -52,6 +52,8 @@ from .simulate import simulate
 __all__ = ["campaign", "CampaignResult", "FlightExecutor", "read_sweep", "parameter_sets", "statistics",
            "sample_id", "SAMPLE_COLUMNS"]
 
+#: the campaign's model as one standalone file, in its folder (what every sample loads)
+RESOLVED_MODEL = "model.resolved.toml"
 #: columns of samples.parquet besides the swept parameters
 SAMPLE_COLUMNS = ("sample_id", "set_index", "seed", "status", "message", "average_net_power_W",
                   "mean_energy_per_cycle_J", "net_energy_J", "peak_tension_N", "peak_wingtip_deflection_m",
@@ -323,7 +325,7 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
         if not spec_file.is_file():
             raise ModelError(f"resume {str(folder)!r}: not a campaign folder (no campaign.json)")
         spec = json.loads(spec_file.read_text())
-        model = load_model(folder / "model.toml") if (folder / "model.toml").is_file() else model
+        model = load_model(folder / RESOLVED_MODEL)
     else:
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
@@ -340,9 +342,8 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
                 tmp.unlink()
             else:
                 traj_text = Path(trajectory).read_text()
-        model_text = Path(model.source).read_text() if Path(model.source).is_file() else None
-        spec = {"model_sha256": model.sha256 or hashlib.sha256(json.dumps(model_to_dict(model)).encode()).hexdigest(),
-                "model_file": model.source, "model": None if model_text else model_to_dict(model),
+        spec = {"model_parameters_sha256": hashlib.sha256(json.dumps(model_to_dict(model), sort_keys=True).encode()).hexdigest(),
+                "model_file": model.source, "model_bases": [b for b, _ in model.bases],
                 "sweep": {k: list(v) for k, v in (sweep or {}).items()}, "sets": sets, "seeds": seeds,
                 "trajectory_sha256": hashlib.sha256(traj_text.encode()).hexdigest() if traj_text else None,
                 "plan": bool(plan), "cycles": int(cycles), "duration_s": duration_s, "record": bool(record)}
@@ -350,10 +351,8 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
         fresh = not folder.exists()
         (folder / "samples").mkdir(parents=True, exist_ok=True)
         if fresh:
-            if model_text:
-                (folder / "model.toml").write_text(model_text)
-            else:
-                (folder / "model.json").write_text(json.dumps(model_to_dict(model), indent=1))
+            RunDir(folder.name, folder).copy_model(model)                       # the user's file(s), for reference
+            _model_toml(folder, model)                                          # what the workers load
             if traj_text:
                 (folder / "trajectory.json").write_text(traj_text)
             if sweep:
@@ -368,9 +367,7 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
     if spec["plan"] and not traj_file.is_file():
         say("campaign: planning the pumping cycle (SCP) ...")
         write_trajectory(traj_file, plan_cycle(model, method="scp", verbose=False).to_json())
-    model_file = folder / "model.toml"
-    if not model_file.is_file():                # a model changed in code: rebuild it in the workers from JSON
-        model_file = _model_toml(folder, model)
+    model_file = folder / RESOLVED_MODEL
     jobs, rows = [], []
     for i, ps in enumerate(sets):
         for seed in spec["seeds"]:
@@ -436,14 +433,14 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
 
 
 def _model_toml(folder: Path, model: Model) -> Path:
-    """A model changed in code, written as a model file the workers can load (values only, no comments)."""
+    """The campaign's model as one standalone model file the workers load (values only: no comments, no base)."""
     lines = []
     for sec, table in model_to_dict(model).items():
         lines.append(f"[{sec}]")
         for k, v in table.items():
             lines.append(f"{k} = {json.dumps(v) if not isinstance(v, bool) else str(v).lower()}")
         lines.append("")
-    p = folder / "model.toml"
+    p = folder / RESOLVED_MODEL
     p.write_text("\n".join(lines))
     return p
 

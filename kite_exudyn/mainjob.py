@@ -95,8 +95,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
 
     t_start = time.perf_counter()
     parent = new_run(logs_dir, kind="run")
-    if Path(model.source).is_file():
-        parent.copy_input(model.source, "model.toml")
+    parent.copy_model(model)
     walls, stages, status, message = {}, {}, "completed", ""
     plan_summary = fly1 = flyN = None
     summary, figs = {}, []

@@ -23,7 +23,7 @@ from pathlib import Path
 from .errors import ModelError
 
 __all__ = [
-    "ModelError", "Model", "load_model", "default_model_path", "model_to_dict", "WING_CLAMP_READINGS",
+    "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "Wind",
     "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
 ]
@@ -229,6 +229,8 @@ class Model:
     simulation: Simulation
     source: str = field(default="<in memory>", compare=False)
     sha256: str = field(default="", compare=False)
+    #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
+    bases: tuple[tuple[str, str], ...] = field(default=(), compare=False)
 
     @property
     def fuselage_mass_kg(self) -> float:
@@ -255,7 +257,7 @@ class Model:
 
 
 _SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
-                              if name not in ("source", "sha256")}
+                              if name not in ("source", "sha256", "bases")}
 
 
 def _resolve_types(cls) -> dict[str, typing.Any]:
@@ -343,7 +345,8 @@ def _check_model(m: Model) -> None:
                          f"got {m.simulation.output_step_s!r}")
 
 
-def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = "") -> Model:
+def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = "",
+                    bases: tuple[tuple[str, str], ...] = ()) -> Model:
     """Build and validate a :class:`Model` from a nested dict (the parsed TOML)."""
     if not isinstance(data, dict):
         raise ModelError(f"model: expected a table of sections, got {type(data).__name__}")
@@ -355,7 +358,7 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
         if name not in data:
             raise ModelError(f"{name}: missing section")
         sections[name] = _build_section(name, cls, data[name])
-    model = Model(**sections, source=source, sha256=sha256)
+    model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases))
     _check_model(model)
     return model
 
@@ -378,22 +381,68 @@ def default_model_path() -> Path:
     return Path(str(resources.files("kite_exudyn._models").joinpath("caverly2018.toml")))
 
 
-def load_model(path: str | Path | None = None) -> Model:
-    """load_model(path=None) -> Model
+def builtin_model_path(name: str) -> Path:
+    """The built-in model file ``models/<name>.toml`` (source tree or installed wheel)."""
+    return default_model_path().with_name(f"{name}.toml")
 
-    Read and validate a TOML model file; ``None`` loads the built-in default.
-    Raises :class:`ModelError` (one line: field, expected, given) on any problem.
-    """
-    p = default_model_path() if path is None else Path(path)
+
+def _read_toml(p: Path, where: str) -> tuple[dict, bytes]:
     try:
         raw = p.read_bytes()
     except OSError as exc:
-        raise ModelError(f"model file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
+        raise ModelError(f"{where} {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        return tomllib.loads(raw.decode("utf-8")), raw
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelError(f"model file {str(p)!r}: not valid TOML ({exc})") from None
-    return model_from_dict(data, source=str(p), sha256=hashlib.sha256(raw).hexdigest())
+        raise ModelError(f"{where} {str(p)!r}: not valid TOML ({exc})") from None
+
+
+def _resolve_base(base, child: Path) -> Path:
+    """``base = "caverly2018"`` names a built-in model; anything with a slash or ending in .toml is a path,
+    relative to the file that names it."""
+    if not isinstance(base, str) or not base:
+        raise ModelError(f"{child}: base: expected a model name (e.g. \"caverly2018\") or a path, got {base!r}")
+    if "/" in base or base.endswith(".toml"):
+        p = Path(base)
+        return p if p.is_absolute() else child.parent / p
+    return builtin_model_path(base)
+
+
+def _merged(p: Path, chain: list[Path]) -> tuple[dict, list[tuple[str, str]]]:
+    """The tables of model file ``p`` over those of its bases (recursively); its bases (path, sha256)."""
+    if any(p.resolve() == q.resolve() for q in chain):
+        raise ModelError(f"model file {str(p)!r}: base: circular inheritance "
+                         f"({' -> '.join(str(q) for q in chain + [p])})")
+    data, raw = _read_toml(p, "model file" if not chain else "base model file")
+    base = data.pop("base", None)
+    if base is None:
+        return data, []
+    bp = _resolve_base(base, p)
+    if not bp.is_file():
+        raise ModelError(f"{p}: base: no model file {str(bp)!r} (expected a built-in model name or a path)")
+    parent, bases = _merged(bp, chain + [p])
+    braw = bp.read_bytes()
+    for key, table in data.items():
+        if key in parent and isinstance(parent[key], dict) and isinstance(table, dict):
+            parent[key] = {**parent[key], **table}
+        else:
+            parent[key] = table
+    return parent, [(str(bp), hashlib.sha256(braw).hexdigest())] + bases
+
+
+def load_model(path: str | Path | None = None) -> Model:
+    """load_model(path=None) -> Model
+
+    Read and validate a TOML model file; ``None`` loads the built-in default. A file may inherit: ``base =
+    "caverly2018"`` (a built-in model) or ``base = "other.toml"`` (a path relative to it) at its top, and then
+    list only the tables and values it changes; its keys are checked like any model file's. The model records
+    its file (``source``, ``sha256``) and the files it inherits from (``bases``).
+    Raises :class:`ModelError` (one line: field, expected, given) on any problem.
+    """
+    p = default_model_path() if path is None else Path(path)
+    data, bases = _merged(p, [])
+    raw = p.read_bytes()
+    return model_from_dict(data, source=str(p), sha256=hashlib.sha256(raw).hexdigest(), bases=tuple(bases))
 
 
 _UNITS = (("_kg_m3", "kg/m^3"), ("_N_m_s", "N m s"), ("_N_s_m", "N s/m"), ("_N_m", "N m"), ("_m_s2", "m/s^2"),

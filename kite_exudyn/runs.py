@@ -63,6 +63,7 @@ def provenance(model=None, seed: int | None = None) -> dict:
         "seed": seed,
         "model_file": getattr(model, "source", None),
         "model_sha256": getattr(model, "sha256", None),
+        "model_bases": [list(b) for b in getattr(model, "bases", ())],
         "package_versions": package_versions(),
         "git_revision": git_revision(),
     }
@@ -123,12 +124,18 @@ class RunDir:
         return dst
 
     def copy_model(self, model) -> Path:
-        """The run's model, beside its results: ``model.toml`` (a copy of the model file it was loaded from),
-        or ``model.json`` (its parameters) for a model changed in code."""
-        if Path(model.source).is_file():
-            return self.copy_input(model.source, "model.toml")
+        """The run's model, beside its results: ``model.toml`` (a copy of the model file it was loaded from);
+        for a file that inherits, also its bases (``model.base1.toml``, ...) and the merged parameters
+        (``model.json``); for a model changed in code, ``model.json`` only. Returns the main file."""
         from .params import model_to_dict
-        return write_json_atomic(self.path / "model.json", model_to_dict(model), indent=1)
+        if not Path(model.source).is_file():
+            return write_json_atomic(self.path / "model.json", model_to_dict(model), indent=1)
+        main = self.copy_input(model.source, "model.toml")
+        for k, (base, _) in enumerate(getattr(model, "bases", ()), start=1):
+            self.copy_input(base, f"model.base{k}.toml")
+        if getattr(model, "bases", ()):
+            write_json_atomic(self.path / "model.json", model_to_dict(model), indent=1)
+        return main
 
     def write_summary(self, summary: dict, name: str = "summary.json") -> Path:
         p = self.path / name

@@ -220,12 +220,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         raise ValueError(f"duration_s: expected a value > 0, got {duration_s!r}")
     h = step_s or model.simulation.step_s
     run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
-    if Path(model.source).is_file():
-        run.copy_input(model.source, "model.toml")
-    else:                               # a model changed in code: keep its parameters as JSON
-        import json
-        from .params import model_to_dict
-        run.file("model.json").write_text(json.dumps(model_to_dict(model), indent=1))
+    run.copy_model(model)
     if trajectory_path is not None:
         run.copy_input(trajectory_path, "trajectory.json")
     elif trajectory is not None:
