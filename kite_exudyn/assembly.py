@@ -29,9 +29,13 @@ Skeleton (Exudyn's own): SystemContainer -> add items -> Assemble -> simulation 
   ``ObjectGenericODE1`` (``rhsVector``) for the 30 aerodynamic and 3 controller-integral states. Their values
   come from :class:`kite_exudyn.loads.FlightLoads`.
 
-Geometry in F_f (f1 right span, f2 nose, f3 up): right wing root frame F_r at the root/trailing-edge
-corner (R, y_le - c, 0) with axes (f1, f2, f3); left wing frame F_l at the root/leading-edge corner
-(-R, y_le, 0) with axes (-f1, -f2, f3): the same plate turned 180 deg about f3 (SPEC §2).
+Geometry in F_f (f1 right span, f2 nose, f3 up), from :func:`kite_exudyn.plate.wing_layout` for the model's
+``wing.clamp`` (SPEC §2, "Wing clamp: two readings"): right wing frame F_r at the root/trailing-edge corner
+(R, y_le - c, 0), left wing frame F_l at the root/leading-edge corner (-R, y_le, 0), the left frame the right
+one turned 180 deg about the plate normal. ``"paper"``: x along the chord, y along the span, z = -f3 (right
+axes (f2, f1, -f3), left (-f2, -f1, -f3)), each plate clamped along its x = 0 edge the whole span long
+(right: trailing edge, left: leading edge); ``"root"``: right axes (f1, f2, f3), left (-f1, -f2, f3), clamped
+along the root chord. Load points, mid-chord points, the deflection tip and the drawing grid are the layout's.
 """
 
 from __future__ import annotations
@@ -42,7 +46,7 @@ from typing import Callable
 import numpy as np
 
 from .params import Model
-from .plate import PlateMatrices, gauss_mass_nodes, wing_matrices
+from .plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
 
 __all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia"]
 
@@ -89,13 +93,10 @@ def fuselage_inertia(mass_kg: float, radius_m: float, length_m: float) -> np.nda
 
 
 def wing_geometry(model: Model, side: str) -> tuple[np.ndarray, np.ndarray]:
-    """(C_fw, r_fw_f): wing-frame axes as columns in F_f, and the wing-frame origin in F_f (m)."""
-    w, R = model.wing, model.fuselage.radius_m
-    if side == "right":
-        return np.eye(3), np.array([R, w.leading_edge_position_m - w.chord_m, 0.0])
-    if side == "left":
-        return np.diag([-1.0, -1.0, 1.0]), np.array([-R, w.leading_edge_position_m, 0.0])
-    raise ValueError(f"side: expected 'right' or 'left', got {side!r}")
+    """(C_fw, r_fw_f): wing-frame axes as columns in F_f, and the wing-frame origin in F_f (m), for the model's
+    ``wing.clamp`` reading (:func:`kite_exudyn.plate.wing_layout`)."""
+    lay = wing_layout(model, side)
+    return lay.C_fw, lay.r_fw_f
 
 
 @dataclass
@@ -111,10 +112,13 @@ class WingBody:
     node_masses: np.ndarray          # their masses (kg)
     load_nodes: np.ndarray           # 3 quarter-chord load points, inboard -> outboard
     midchord_nodes: np.ndarray       # the 3 mid-chord points at the same stations
-    tip_le_node: int                 # leading-edge wing tip (wingtip deflection w(c, l) for the right wing)
-    grid_nodes: np.ndarray           # (gs, gc) drawing grid
+    tip_node: int                    # the deflection tip: the leading-edge wingtip (right wing: the paper's w(c, l)),
+                                     # except the left wing under the paper's clamp, whose leading edge is clamped
+                                     # (w = 0 there): its trailing-edge tip, the far corner (a, b) of its plate
+    grid_nodes: np.ndarray           # (gs, gc) drawing grid, span index root -> tip
     grid_triangles: np.ndarray       # (T, 3) into grid_nodes.ravel()
-    span_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))   # wing frame, ~f1
+    layout: WingLayout               # where the plate sits (kite_exudyn.plate.wing_layout)
+    span_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))   # wing frame, ~ +f1
     chord_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))  # wing frame, to the LE
     node_ref: int = -1               # Exudyn rigid reference node (NodeRigidBodyEP)
     node_modal: int = -1             # Exudyn NodeGenericODE2 of the 9 modal coordinates
@@ -129,23 +133,24 @@ class WingBody:
         """RR shape-function table (P, N) at all mesh nodes."""
         return self.plate.basis.values(self.mesh_xy[:, 0], self.mesh_xy[:, 1])
 
+    @property
+    def tip_shape(self) -> np.ndarray:
+        """(N,) the upward (+f3 at rest) elastic deflection of the tip node per modal coordinate (m per unit q):
+        ``normal_up`` times the shape functions there, so ``tip_shape @ q`` is positive when the tip bends up."""
+        return self.layout.normal_up * self.plate.basis.values(*self.mesh_xy[self.tip_node])[0]
+
 
 def _wing_mesh(model: Model, side: str, grid: tuple[int, int]):
-    w = model.wing
-    l, c = w.span_m, w.chord_m
-    pm = wing_matrices(w)
+    """Mesh nodes of one wing in plate coordinates: Gauss mass nodes, then the layout's 3 quarter-chord load
+    points, 3 mid-chord points, the deflection tip (:attr:`WingBody.tip_node`) and the (gs x gc) drawing grid
+    (span-major)."""
+    pm = wing_matrices(model.wing)
+    lay = wing_layout(model, side)
     gauss_xy, masses = gauss_mass_nodes(pm.basis, pm.mass_kg)
-    stations = l * (np.arange(3) + 0.5) / 3          # centres of the three thirds of the span
-    # quarter chord: 3c/4 from the trailing edge (right wing, y from TE), c/4 from the LE (left wing)
-    y_qc = 0.75 * c if side == "right" else 0.25 * c
-    y_le = c if side == "right" else 0.0
-    load_xy = np.column_stack([stations, np.full(3, y_qc)])
-    mid_xy = np.column_stack([stations, np.full(3, 0.5 * c)])
-    tip_xy = np.array([[l, y_le]])
     gs, gc = grid
-    gx, gy = np.meshgrid(np.linspace(0, l, gs), np.linspace(0, c, gc), indexing="ij")
-    grid_xy = np.column_stack([gx.ravel(), gy.ravel()])
-    xy = np.vstack([gauss_xy, load_xy, mid_xy, tip_xy, grid_xy])
+    tip_xy = lay.tip_far_xy if lay.tip_le_on_clamp else lay.tip_le_xy
+    xy = np.vstack([gauss_xy, lay.quarter_chord_xy, lay.mid_chord_xy, tip_xy[None, :],
+                    lay.grid_xy(gs, gc).reshape(-1, 2)])
     n0 = len(gauss_xy)
     idx = np.arange(len(xy))
     grid_nodes = idx[n0 + 7:].reshape(gs, gc)
@@ -154,7 +159,8 @@ def _wing_mesh(model: Model, side: str, grid: tuple[int, int]):
         for j in range(gc - 1):
             a, b, cc, d = i * gc + j, (i + 1) * gc + j, (i + 1) * gc + j + 1, i * gc + j + 1
             tris += [(a, b, cc), (a, cc, d)]
-    return pm, xy, idx[:n0], masses, idx[n0:n0 + 3], idx[n0 + 3:n0 + 6], int(n0 + 6), grid_nodes, np.array(tris)
+    return (pm, lay, xy, idx[:n0], masses, idx[n0:n0 + 3], idx[n0 + 3:n0 + 6], int(n0 + 6), grid_nodes,
+            np.array(tris))
 
 
 @dataclass
@@ -260,8 +266,8 @@ def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, 
     from exudyn.FEM import FEMinterface, ObjectFFRFreducedOrderInterface
     from scipy.sparse import csr_matrix
 
-    C_fw, r_fw_f = wing_geometry(model, side)
-    pm, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris = _wing_mesh(model, side, grid)
+    pm, lay, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris = _wing_mesh(model, side, grid)
+    C_fw, r_fw_f = lay.C_fw, lay.r_fw_f
     P = len(xy)
     fem = FEMinterface()
     fem.nodes = {"Position": np.column_stack([xy, np.zeros(P)])}
@@ -283,13 +289,12 @@ def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, 
     items = cms.AddObjectFFRFreducedOrder(mbs, positionRef=list(r_wa), initialVelocity=list(v_w),
                                           rotationMatrixRef=C_aw, initialAngularVelocity=list(omega_a),
                                           gravity=[0, 0, 0], name=f"wing_{side}")
+    # undeformed span axis (+f1 on both wings, the aero law's 1_1) and chord axis (toward the leading edge, +f2)
+    # in wing-frame components, from the layout
     wb = WingBody(side, C_fw, r_fw_f, pm, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris,
+                  lay, span_axis=lay.span_axis_w.copy(), chord_axis=lay.chord_axis_w.copy(),
                   node_ref=int(items["nRigidBody"]), node_modal=int(items["nGenericODE2"]),
                   obj=int(items["oFFRFreducedOrder"]))
-    # undeformed span axis (pointing to the right, ~f1) and chord axis (toward the leading edge, ~f2) in
-    # wing-frame components: the right frame has the axes of F_f, the left one is turned 180 deg about f3
-    sgn = 1.0 if side == "right" else -1.0
-    wb.span_axis, wb.chord_axis = np.array([sgn, 0.0, 0.0]), np.array([0.0, sgn, 0.0])
     wb.marker_root = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=wb.node_ref, name=f"wing_{side}_root"))
     wb.marker_com = mbs.AddMarker(eii.MarkerSuperElementPosition(
         bodyNumber=wb.obj, meshNodeNumbers=[int(i) for i in mass_nodes],

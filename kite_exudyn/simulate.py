@@ -104,7 +104,7 @@ class _Sampler:
         self.g = ks.model.environment.gravity_m_s2
         mbs = ks.mbs
         self.iq = {s: mbs.GetNodeODE2Index(wb.node_modal) for s, wb in ks.wings.items()}
-        self.tip = {s: wb.plate.basis.values(*wb.mesh_xy[wb.tip_le_node])[0] for s, wb in ks.wings.items()}
+        self.tip = {s: wb.tip_shape for s, wb in ks.wings.items()}      # upward deflection at WingBody.tip_node
         self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
         self.wing_ref = {s: (mbs.GetNodeODE2Index(wb.node_ref),
                              np.asarray(mbs.GetNodeParameter(wb.node_ref, "referenceCoordinates"), float))

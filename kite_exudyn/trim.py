@@ -50,8 +50,8 @@ class FullTrim:
     integral_state: np.ndarray        # xi with K_i xi = tau_c
     aero_state: np.ndarray            # (10, 3) steady Jones / filter states
     alpha_rad: np.ndarray             # (10,) angles of attack
-    tip_deflection_m: float           # right wing, leading-edge tip, w(c, l)
-    left_tip_deflection_m: float
+    tip_deflection_m: float           # right wing, leading-edge tip (the paper's w(c, l)), upward (+f3) deflection
+    left_tip_deflection_m: float      # left wing tip (WingBody.tip_node: the trailing-edge tip under the paper's clamp)
     residual_all: dict = field(default_factory=dict)   # also x-force and the moments not used as equations
     success: bool = True
     message: str = ""
@@ -80,16 +80,15 @@ class _Evaluator:
     """Loads of the kite at rest at pitch theta with wing deflections (q_r, q_l), from FlightLoads.evaluate."""
 
     def __init__(self, ks):
-        from .assembly import wing_geometry
         self.ks = ks
         self.fl = ks.flight
         self.g = ks.model.environment.gravity_m_s2
         self.r_f = np.asarray(ks.model.initial.position_m, float)
-        self.geom = {s: wing_geometry(ks.model, s) for s in ks.wings}
+        self.geom = {s: (wb.C_fw, wb.r_fw_f) for s, wb in ks.wings.items()}
         self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
         self.Phi_load = {s: wb.plate.basis.values(*wb.mesh_xy[wb.load_nodes].T) for s, wb in ks.wings.items()}
         self.Phi_mass = {s: wb.plate.basis.values(*wb.mesh_xy[wb.mass_nodes].T) for s, wb in ks.wings.items()}
-        self.tip = {s: wb.plate.basis.values(*wb.mesh_xy[wb.tip_le_node])[0] for s, wb in ks.wings.items()}
+        self.tip = {s: wb.tip_shape for s, wb in ks.wings.items()}      # upward deflection at the tip node
         self.m_tot = ks.model.kiteplane.total_mass_kg
         self.idx = {"right": slice(0, 3), "left": slice(3, 6)}
 

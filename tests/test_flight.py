@@ -32,23 +32,48 @@ def _flying(model, **kw):
     return build(model, BuildOptions(**opts))
 
 
-def test_symmetric_flight_has_no_side_force_or_rolling_moment(model):
-    ks = _flying(model)
+def _mirror_deflection(ks, q_right):
+    """The left wing's modal coordinates whose deflection field is the mirror image (x_f -> -x_f) of the right
+    wing's q_right, by least squares on a grid of plate points mapped through the layouts (exact when the mirror
+    image lies in the left basis' span). Returns (q_left, largest residual of the fit relative to the largest w)."""
+    wr, wl = ks.wings["right"], ks.wings["left"]
+    lay_r, lay_l = wr.layout, wl.layout
+    a, b = lay_r.extents_m
+    xs, ys = np.meshgrid(np.linspace(0.0, a, 7), np.linspace(0.0, b, 7), indexing="ij")
+    xy_r = np.column_stack([xs.ravel(), ys.ravel()])
+    P_f = lay_r.to_fuselage(xy_r) * np.array([-1.0, 1.0, 1.0])           # the mirror points on the left wing
+    xy_l = ((P_f - lay_l.r_fw_f) @ lay_l.C_fw)[:, :2]
+    # the same physical (upward) deflection: w_up = normal_up * w on both wings
+    target = lay_r.normal_up * (wr.plate.basis.values(xy_r[:, 0], xy_r[:, 1]) @ q_right) * lay_l.normal_up
+    A = wl.plate.basis.values(xy_l[:, 0], xy_l[:, 1])
+    q_left = np.linalg.lstsq(A, target, rcond=None)[0]
+    return q_left, float(np.abs(A @ q_left - target).max() / max(np.abs(target).max(), 1e-300))
+
+
+@pytest.mark.parametrize("reading", ["paper", "root"])
+def test_symmetric_flight_has_no_side_force_or_rolling_moment(model, reading):
+    """A mirror-symmetric state (fuselage velocity in the symmetry plane, mirror-image wing deflections and rates)
+    gives no side force and no rolling or yawing moment, to round-off.
+
+    Root clamp: every right deflection has a mirror image in the left basis. Paper's clamp: the right wing is
+    clamped along its trailing edge, the left along its leading edge, so only deflections that vanish with their
+    slope on both chord edges have mirror images: x^2 (c - x)^2 = c^2 x^2 - 2 c x^3 + x^4 times 1, y, y^2 (in
+    the span of the paper's basis x^2, x^3, x^4): the random state is drawn from that subspace."""
+    m = model.replace(wing__clamp=reading)
+    ks = _flying(m)
     st = get_state(ks)
     rng = np.random.default_rng(2)
-    qe = rng.normal(size=9) * 0.05
-    qe_t = rng.normal(size=9) * 0.2
-    # mirror-symmetric deformation: the left wing frame is the right one turned about f3, so the same
-    # q_e with the chordwise-odd terms (y^1) sign-flipped and shifted is not needed: evaluate the mirror
-    # image by reflecting the right wing's deflection field w(x, y_r) -> w(x, c - y_l)
-    wr = ks.wings["right"]
-    b = wr.plate.basis
-    xs, ys = np.meshgrid(np.linspace(0.1, 3, 6), np.linspace(0, 0.75, 4), indexing="ij")
-    xs, ys = xs.ravel(), ys.ravel()
-    Pr = b.values(xs, ys)
-    Pl = b.values(xs, 0.75 - ys)
-    ql = np.linalg.lstsq(Pl, Pr @ qe, rcond=None)[0]
-    qlt = np.linalg.lstsq(Pl, Pr @ qe_t, rcond=None)[0]
+    N = ks.wings["right"].plate.basis.size
+    if reading == "root":
+        qe, qe_t = rng.normal(size=N) * 0.05, rng.normal(size=N) * 0.2
+    else:                       # coefficients of (x/c)^2, (x/c)^3, (x/c)^4 in (x/c)^2 (1 - x/c)^2 = [1, -2, 1]
+        S = np.kron(np.array([1.0, -2.0, 1.0])[:, None], np.eye(3))      # (9, 3): x-major ordering k = i m + j
+        qe, qe_t = S @ (rng.normal(size=3) * 0.05), S @ (rng.normal(size=3) * 0.2)
+    ql, fit = _mirror_deflection(ks, qe)
+    qlt, fit_t = _mirror_deflection(ks, qe_t)
+    # the mirror image is in the left wing's basis: the fit's relative residual is rounding, ~cond(A) eps with
+    # cond(A) < 1e4 for this 49 x 9 monomial table (2e-12); a deflection outside the span leaves O(0.1-1)
+    assert fit < 1e-9 and fit_t < 1e-9
     st.wings["right"].q, st.wings["right"].q_t = qe, qe_t
     st.wings["left"].q, st.wings["left"].q_t = ql, qlt
     st.v_f = np.array([0.0, 4.0, -2.0])

@@ -155,7 +155,7 @@ def test_loads_equal_the_laws_fed_with_exudyns_state(model):
             wb = ks.wings[side]
             _, C_aw, _, _, qe, _ = ks.wing_state(side)
             xy = wb.mesh_xy[wb.load_nodes]
-            slope = wb.plate.basis.dx(xy[:, 0], xy[:, 1]) * wb.span_axis[0] @ qe
+            slope = wb.plate.basis.d_along(xy[:, 0], xy[:, 1], wb.span_axis) @ qe     # dw along the span axis
             for k in range(3):
                 es = wb.span_axis + np.array([0.0, 0.0, slope[k]])
                 ES.append(C_aw @ (es / np.linalg.norm(es)))
@@ -244,11 +244,24 @@ def test_jacobian_equals_exudyns_system_wide_numerical_jacobian(model):
     The reference is a forward difference with Exudyn's relative step 1e-7: its error is ~1e-7 of each entry
     plus the rounding of the residual over the step (1e-16 |r| / 1e-7 ~ 1e-9 of the block's scale); the kernel's
     central differences are ~1e-10. The issue's bound, 1e-5 of each block's largest entry, is two orders above.
+
+    Exudyn's own structure Jacobians differ between its two modes (per object vs system-wide) by up to 1.2e-5 of
+    the ODE2 block's scale with the paper's clamp (3.5e-6 with the root clamp), in the wing reference nodes'
+    Euler-parameter rows: measured on the structure alone (no flight loads) at the same state and removed, so
+    that the comparison is of the loads' part.
     """
     h = model.simulation.step_s
     fast, ref = _flying(model), _flying(model)
     ref.flight.install_reference()
+    structure = {mode: build(model, BuildOptions(tether=False)) for mode in ("object", "system")}
+    for mode, ks in structure.items():
+        ti = ks.simulation_settings.timeIntegration
+        ti.newton.numericalDifferentiation.doSystemWideDifferentiation = mode == "system"
+        ti.computeLoadsJacobian = fast.simulation_settings.timeIntegration.computeLoadsJacobian
     n2, n1 = fast.mbs.systemData.ODE2Size(), fast.mbs.systemData.ODE1Size()
+    i_drum = fast.mbs.GetNodeODE2Index(fast.node_drum)
+    keep = np.array([i for i in range(n2) if i != i_drum])         # the structure's coordinates (no drum)
+    assert structure["object"].mbs.systemData.ODE2Size() == n2 - 1
     blocks = {"ODE2/ODE2": (slice(0, n2), slice(0, n2)), "ODE2/ODE1": (slice(0, n2), slice(n2, n2 + n1)),
               "ODE1/ODE2": (slice(n2, n2 + n1), slice(0, n2)), "ODE1/ODE1": (slice(n2, n2 + n1), slice(n2, n2 + n1))}
     rng = np.random.default_rng(3)
@@ -258,6 +271,11 @@ def test_jacobian_equals_exudyns_system_wide_numerical_jacobian(model):
             _set(ks, q, qt, x)
         fast.flight.apply(0.0)
         Jf, Jr = _newton_jacobian(fast, h), _newton_jacobian(ref, h)
+        for ks in structure.values():
+            _set(ks, q[keep], qt[keep], [])
+        Js = {mode: _newton_jacobian(ks, h) for mode, ks in structure.items()}
+        Jr = Jr.copy()
+        Jr[np.ix_(keep, keep)] += (Js["object"] - Js["system"])[:n2 - 1, :n2 - 1]     # ODE2 rows and columns
         for name, (a, b) in blocks.items():
             scale = np.abs(Jr[a, b]).max()
             assert scale > 0, name
