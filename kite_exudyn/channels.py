@@ -84,8 +84,19 @@ def _builtin() -> None:
         ("pitch_rad", "rad", "pitch angle, derived from C_fa (plot output only)", k),
         ("yaw_rad", "rad", "yaw angle, derived from C_fa (plot output only)", k),
         ("pitch_desired_rad", "rad", "desired pitch of the attitude controller (from the trajectory)", k),
-        ("wingtip_deflection_m", "m", "right wing leading-edge tip deflection w(c, l)", k),
-        ("left_wingtip_deflection_m", "m", "left wing leading-edge tip deflection", k),
+        ("wingtip_deflection_m", "m", "right wing: elastic deflection of its leading-edge tip (the paper's w(c, l)), "
+         "positive upward (along +f3 of the undeformed wing; the paper's clamp has the wing frame's z = -f3, so this "
+         "is -w there)", k),
+        ("left_wingtip_deflection_m", "m", "left wing: elastic deflection of its tip, positive upward: the trailing-edge "
+         "tip under the paper's clamp (its leading edge is the clamped edge, w = 0 there), the leading-edge tip under "
+         "the root clamp", k),
+        ("wing_deflection_ratio", "-", "linear-validity monitor: largest elastic |w| over both wings' plates (9 x 9 "
+         "grid with the free corners) / the clamp-to-free-edge length (0.75 m paper clamp, 3 m root clamp); linear "
+         "plate theory is trusted to 0.1 (kite_exudyn.validity)", k),
+        ("wing_slope_rad", "rad", "linear-validity monitor: largest elastic slope arctan |grad w| over both wings' "
+         "plates", k),
+        ("wing_load_N", "N", "aerodynamic load across the plate (along the wing's normal, positive upward at rest), "
+         "summed over a wing's three load points, of the wing with the larger |load|", k),
         ("airspeed_m_s", "m/s", "kite speed relative to the air at the fuselage centre", k),
         ("wind_x_m_s", "m/s", "wind velocity at the kite, x component in F_a", "wind"),
         ("wind_y_m_s", "m/s", "wind velocity at the kite, y component in F_a", "wind"),

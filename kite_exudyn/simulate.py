@@ -109,6 +109,10 @@ class _Sampler:
         self.wing_ref = {s: (mbs.GetNodeODE2Index(wb.node_ref),
                              np.asarray(mbs.GetNodeParameter(wb.node_ref, "referenceCoordinates"), float))
                          for s, wb in ks.wings.items()}
+        from .validity import WingValidityMonitor
+        self.validity = WingValidityMonitor.of(ks)       # linear-validity monitor (issue 11)
+        self.warning = None                              # its stderr line, once, the first time a wing leaves the range
+        self._warned = False
         self.grid = {}
         for side, wb in ks.wings.items():
             xy = wb.mesh_xy[wb.grid_nodes.ravel()]
@@ -140,6 +144,12 @@ class _Sampler:
         self._t, self._ws, self._q, self._kin = [], [], [], []
         N, g = self.fl.N, self.g
         qe = {s: Q[:, i:i + N] for s, i in self.iq.items()}
+        A_w, r_w = {}, {}                                # wing frames (F_a) and origins at each sample
+        for side in ("right", "left"):
+            j, refw = self.wing_ref[side]
+            A_w[side] = np.array([ep_kinematics(*(refw[3:] + q[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0]
+                                  for q in Q]).reshape(-1, 3, 3)
+            r_w[side] = refw[:3] + Q[:, j:j + 3]
         roll, pitch, yaw = euler_from_dcm(lp.A_f.swapaxes(-1, -2))
         ch = {"time_s": t, "r_x_m": lp.r_f[:, 0], "r_y_m": lp.r_f[:, 1], "r_z_m": lp.r_f[:, 2],
               "v_x_m_s": lp.v_f[:, 0], "v_y_m_s": lp.v_f[:, 1], "v_z_m_s": lp.v_f[:, 2],
@@ -149,6 +159,12 @@ class _Sampler:
         res = lp.aero
         for k, name in enumerate(self.names):
             ch[f"alpha_{name}_rad"] = res.alpha_qc_rad[:, k]
+        ratio, slope = self.validity.deflection_and_slope(qe)
+        ch.update(wing_deflection_ratio=ratio, wing_slope_rad=slope,
+                  wing_load_N=self.validity.wing_load_N(A_w, res.force_N))
+        if not self._warned:
+            self.warning = self.validity.warning(t, ratio, qe)
+            self._warned = self.warning is not None
         wind = np.array([self.wind.velocity(tk, r[None, :])[0] for tk, r in zip(t, lp.r_com)])
         p_t = lp.tension * lp.s_t
         p_c = np.einsum("ij,ij->i", lp.tau_f, lp.omega_f)
@@ -167,14 +183,11 @@ class _Sampler:
                  "drag_N": res.drag_N, "wind_at_kite_m_s": wind, "tether_end": lp.r_com,
                  "wing_vertices": {}, "wing_vertices_undeformed": {}}
         for side in ("right", "left"):
-            j, refw = self.wing_ref[side]
-            A_w = np.array([ep_kinematics(*(refw[3:] + q[j + 3:j + 7]), 0.0, 0.0, 0.0, 0.0)[0] for q in Q]).reshape(-1, 3, 3)
-            r_w = refw[:3] + Q[:, j:j + 3]
             X0, Phi = self.grid[side]
             U = np.broadcast_to(X0, (len(t),) + X0.shape).copy()
             U[:, :, 2] = qe[side] @ Phi.T
-            scene["wing_vertices"][side] = r_w[:, None, :] + np.einsum("nij,nvj->nvi", A_w, U)
-            scene["wing_vertices_undeformed"][side] = r_w[:, None, :] + np.einsum("nij,vj->nvi", A_w, X0)
+            scene["wing_vertices"][side] = r_w[side][:, None, :] + np.einsum("nij,nvj->nvi", A_w[side], U)
+            scene["wing_vertices_undeformed"][side] = r_w[side][:, None, :] + np.einsum("nij,vj->nvi", A_w[side], X0)
         return cols, scene
 
 
@@ -270,6 +283,11 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             else:
                 cols[e_name] = _trapz_cumulative(t, cols[p_name], last[e_name], last["time_s"], last[p_name])
         state["last"] = {k: float(v[-1]) for k, v in cols.items()}
+        if sampler.warning:                 # the linear-validity warning, once per flight (issue 11)
+            sys.stderr.write(("\n" if show_progress else "") + (f"{progress_label}: " if progress_label else "")
+                             + sampler.warning + "\n")
+            sys.stderr.flush()
+            sampler.warning = None
         writer.append(cols)
         state["rows"] += len(t)
         if rec is not None:
@@ -373,6 +391,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
             sys.stderr.write("\n")
     wall = time.perf_counter() - wall0
     from .channels import read_channels
+    from .validity import validity_summary
     ch = read_channels(run.file("channels.parquet"))
     t = ch["time_s"]
     sim_t = float(t[-1]) if len(t) else 0.0
@@ -393,6 +412,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         "wingtip_deflection_range_m": [float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())] if len(t) else [],
         "alpha_wing_range_rad": [float(min(ch[f"alpha_{n}_rad"].min() for n in ("wing_r1", "wing_r2", "wing_r3"))),
                                  float(max(ch[f"alpha_{n}_rad"].max() for n in ("wing_r1", "wing_r2", "wing_r3")))] if len(t) else [],
+        "wing_clamp": model.wing.clamp, **validity_summary(ch, model),
         "samples": int(len(t)), "step_s": h, "wall_s": wall, "real_time_factor": sim_t / wall if wall > 0 else 0.0,
         **{k: v for k, v in provenance(model, seed).items() if k != "seed"},
     }
