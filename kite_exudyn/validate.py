@@ -8,11 +8,12 @@ validate``). The checks:
   (:mod:`kite_exudyn.energy`) equal Exudyn's own (KineticEnergy output, its stored stiffness, its
   mass-weighted wing markers) — worst relative difference over all components.
 - ``conservation_drift``: free flight + free vibration with gravity, no aerodynamics/damping/control/
-  tether, 10 s: |E(t) - E(0)| max over the run relative to the initial kinetic + strain energy, at the
-  default step; ``conservation_order``: the observed convergence order of the drift when the step is
-  halved twice (generalized-alpha is second order).
-- ``clamped_wing_frequencies``: Exudyn's eigen-solver on the wing with its reference frame held vs
-  scipy ``eigh(K_e, M_e)``.
+  tether: |E(t) - E(0)| max over the run relative to the initial kinetic + strain energy, at a step that
+  resolves the excited wing modes (:func:`conservation_step_s`: the model's step / 10 for the paper's clamp,
+  / 3 for the root clamp; 5000 steps); ``conservation_order``: the observed convergence order of the drift when
+  the step is halved twice (generalized-alpha is second order).
+- ``clamped_wing_frequencies``: Exudyn's eigen-solver on each wing with every other coordinate held vs
+  scipy ``eigh(K_e, M_e)``, for the model's ``wing.clamp`` reading.
 - ``free_free_frequencies``: the assembled, jointed kiteplane's free-free frequencies from Exudyn
   (constraint null-space projection) vs an independent numpy linearisation by the paper's null-space
   method (SPEC §4: nu = Upsilon nu_hat; mass S^T M S from the closed-form M blocks).
@@ -22,7 +23,8 @@ validate``). The checks:
   ``plate_converged_<reading>``: the model's basis's first frequency vs a converged independent solve
   (the paper's 3 x 3 basis: +0.31 % for the paper's clamp, +1.4 % for the root's). The report's
   ``wing_clamp`` and ``wing_readings`` entries carry, per reading, the frequencies, the clamp-to-free-edge
-  length and the load per wing at which the linear strip is 10 % off (:mod:`kite_exudyn.elastica`).
+  length and the load per wing at which the linear strip is 10 % off (:mod:`kite_exudyn.elastica`); ``linear_range``
+  repeats the latter for the model's own reading next to a reference load per wing (half the tension bound).
 """
 
 from __future__ import annotations
@@ -38,9 +40,10 @@ from .assembly import BuildOptions, build, engine_energies, fuselage_inertia, ge
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
 from .frames import cross
 from .params import Model
-from .plate import clamped_frequencies_hz
+from .plate import clamped_frequencies_hz, wing_matrices
 
 __all__ = ["Check", "ValidationReport", "run_checks", "cli_main", "free_free_reference_hz", "cfff_plate_frequencies_hz",
+           "conservation_step_s", "CONSERVATION_OMEGA_H",
            "check_plate_readings"]
 
 
@@ -77,7 +80,13 @@ class ValidationReport:
         lines = ["  ".join(r[i].ljust(w[i]) for i in range(5)) for r in rows]
         lines.insert(1, "  ".join("-" * x for x in w))
         lines.append("")
-        lines.append("clamped wing frequencies (Hz): " + ", ".join(f"{f:.4g}" for f in self.wing_frequencies_hz))
+        lines.append(f"wing clamp: {self.extra.get('wing_clamp', '?')!r}; clamped wing frequencies (Hz): "
+                     + ", ".join(f"{f:.4g}" for f in self.wing_frequencies_hz))
+        lr = self.extra.get("linear_range")
+        if lr:
+            lim = ", ".join(f"{s} {v:.4g} N" for s, v in lr["linear_limit_load_N"].items())
+            lines.append(f"linear plate 10 % off above a wing load of {lim} (reference load per wing "
+                         f"{lr['reference_wing_load_N']:.4g} N; clamp to free edge {lr['clamp_to_free_edge_m']:g} m)")
         lines.append("all checks passed" if self.passed else "SOME CHECKS FAILED")
         return "\n".join(lines)
 
@@ -133,6 +142,24 @@ def check_energies(model: Model, n_states: int = 100, seed: int = 0) -> Check:
                  f"{n_states} random states incl. near-180-deg rotations; worst at {where}")
 
 
+#: Largest omega h of the excited wing modes in the conservation run. Generalized-alpha (spectral radius 0.8)
+#: dissipates a mode by design; per step its amplitude shrinks by 1 - r(omega h), r ~ 1 - 7e-7 (omega h)^4 at
+#: small omega h (Chung-Hulbert amplification matrix): at omega h = 0.05 that is 4.4e-9 per step, 4.4e-5 of the
+#: elastic energy over 5000 steps, within the 1e-4 drift tolerance. The paper's clamp (third mode 37 Hz) needs
+#: h = 0.2 ms for it, the root clamp (10.8 Hz) 0.67 ms: the model's 2 ms step dissipates 3.6 % of the paper
+#: wing's first-mode energy in 10 s (a damping ratio of 1.4e-5: harmless in flight, see the step study of
+#: issue 11, but no test of conservation).
+CONSERVATION_OMEGA_H = 0.05
+
+
+def conservation_step_s(model: Model) -> float:
+    """The conservation run's step: the model's step divided by the smallest integer that brings omega h of the
+    highest excited clamped mode (the third) to :data:`CONSERVATION_OMEGA_H` or below."""
+    f3 = clamped_frequencies_hz(wing_matrices(model.wing))[2]
+    h0 = model.simulation.step_s
+    return h0 / max(1, int(np.ceil(2 * np.pi * f3 * h0 / CONSERVATION_OMEGA_H - 1e-9)))
+
+
 def _conservation_run(model: Model, step_s: float, duration_s: float):
     """Energy history of free flight + free vibration (gravity only) from an elastic initial state."""
     ks = build(model, BuildOptions(tether=False, initial_velocity_m_s=(1.0, 12.0, 4.0),
@@ -142,12 +169,14 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
         pm = ks.wings[side].plate
         lam, modes = scipy.linalg.eigh(pm.K_e, pm.F)
         tip = pm.basis.values([pm.basis.length_x_m], [pm.basis.length_y_m])[0]
-        # free vibration in the three lowest clamped modes (1.3-10.8 Hz, resolved by the step): first
-        # bending with a 0.3 m (right) / 0.2 m (left) tip deflection, plus second bending and torsion rates.
-        # Higher modes (up to 258 Hz, omega h > 1) are deliberately left unexcited: generalized-alpha damps
-        # them numerically by design (spectral radius < 1), which is dissipation, not a conservation error.
-        amp = 0.3 if side == "right" else 0.2
-        ws.q = modes[:, 0] * amp / abs(tip @ modes[:, 0]) + modes[:, 1] * 0.02 / abs(tip @ modes[:, 1])
+        # free vibration in the three lowest clamped modes, resolved by the step (conservation_step_s): first
+        # bending with a free-corner deflection of 0.1 (right) / 0.067 (left) of the clamp-to-free-edge length L
+        # (0.3 / 0.2 m root clamp, 0.075 / 0.05 m paper clamp), second mode L / 150, and a third-mode rate. Higher
+        # modes (omega h > 1 at the model's step) are left unexcited: generalized-alpha damps them by design
+        # (spectral radius < 1), which is dissipation, not a conservation error.
+        L = pm.basis.length_x_m
+        amp = L / 10 if side == "right" else L / 15
+        ws.q = modes[:, 0] * amp / abs(tip @ modes[:, 0]) + modes[:, 1] * (L / 150) / abs(tip @ modes[:, 1])
         ws.q_t = modes[:, 2] * 0.01
     import exudyn as exu
     set_state(ks, st, configuration=exu.ConfigurationType.Initial)
@@ -159,7 +188,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
     h = step_s
     n = int(round(duration_s / h))
     s.timeIntegration.numberOfSteps = n
-    s.timeIntegration.endTime = duration_s
+    s.timeIntegration.endTime = n * h
     s.timeIntegration.startTime = 0.0
 
     def record(mbs, t):
@@ -170,7 +199,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
         return True
 
     e0 = kite_energies(model, plates, J_f, get_state(ks))
-    stride = max(1, int(round(0.01 / h)))
+    stride = max(1, int(round(duration_s / 1000 / h)))      # ~1000 samples of the energy
     counter = {"k": 0}
 
     def pre(mbs, t):
@@ -181,7 +210,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
 
     ks.mbs.SetPreStepUserFunction(pre)
     ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
-    record(ks.mbs, duration_s)
+    record(ks.mbs, n * h)
     E = np.array(energies)
     scale = sum(v for k, v in e0.items() if k.endswith("kinetic") or k.endswith("strain"))
     drift = float(np.max(np.abs(E - e0["total"])))
@@ -189,18 +218,23 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
 
 
 def check_conservation(model: Model, duration_s: float = 10.0):
-    h0 = model.simulation.step_s
+    """Energy conservation of free flight + free vibration at the step :func:`conservation_step_s` and at its
+    halves; ``duration_s`` is scaled by that step over the model's (the same 5000 steps at the model's 2 ms and
+    10 s): 10 s x 1/3 for the root clamp, x 1/10 for the paper's."""
+    h0 = conservation_step_s(model)
+    T = duration_s * h0 / model.simulation.step_s
     drifts = []
     series = None
     for i, h in enumerate((h0, h0 / 2, h0 / 4)):
-        ok, drift, scale, t, comps = _conservation_run(model, h, duration_s)
+        ok, drift, scale, t, comps = _conservation_run(model, h, T)
         drifts.append(drift)
         if i == 0:
             series = (t, comps)
             rel = drift / scale
     order = float(np.log2(drifts[0] / drifts[1]) + np.log2(drifts[1] / drifts[2])) / 2
     checks = [Check("conservation_drift", rel <= 1e-4, rel, 1e-4, "relative to kinetic+strain",
-                    f"{duration_s:g} s free flight + vibration, h = {h0:g} s; E0(kin+strain) = {scale:.4g} J; "
+                    f"{T:.4g} s free flight + vibration, h = {h0:.4g} s (omega h <= {CONSERVATION_OMEGA_H:g} for the "
+                    f"excited wing modes; model step {model.simulation.step_s:g} s); E0(kin+strain) = {scale:.4g} J; "
                     f"drift {drifts[0]:.3e}, {drifts[1]:.3e}, {drifts[2]:.3e} J at h, h/2, h/4"),
               Check("conservation_order", order >= 1.8, order, 1.8, "observed order (>=)",
                     "log2 of successive drift ratios when halving the step twice; generalized-alpha is 2nd order")]
@@ -208,18 +242,21 @@ def check_conservation(model: Model, duration_s: float = 10.0):
 
 
 def check_clamped_frequencies(model: Model):
+    """Each wing alone (every other coordinate held) in Exudyn's eigensolver vs scipy eigh(K_e, M_e) (Hz)."""
     ks = build(model, BuildOptions(gravity=False, tether=False))
-    wb = ks.wings["right"]
-    i0 = ks.mbs.GetNodeODE2Index(wb.node_modal)
-    N = wb.plate.basis.size
     nq = len(ks.mbs.systemData.GetODE2Coordinates())
-    fixed = [i for i in range(nq) if not i0 <= i < i0 + N]
-    lam, _ = ks.mbs.ComputeODE2Eigenvalues(constrainedCoordinates=fixed, ignoreAlgebraicEquations=True)
-    f_exu = np.sqrt(np.abs(np.sort(np.asarray(lam)))) / (2 * np.pi)
-    f_ref = clamped_frequencies_hz(wb.plate)
-    rel = float(np.max(np.abs(f_exu - f_ref) / f_ref))
+    rel = 0.0
+    for wb in ks.wings.values():
+        i0 = ks.mbs.GetNodeODE2Index(wb.node_modal)
+        N = wb.plate.basis.size
+        fixed = [i for i in range(nq) if not i0 <= i < i0 + N]
+        lam, _ = ks.mbs.ComputeODE2Eigenvalues(constrainedCoordinates=fixed, ignoreAlgebraicEquations=True)
+        f_exu = np.sqrt(np.abs(np.sort(np.asarray(lam)))) / (2 * np.pi)
+        f_ref = clamped_frequencies_hz(wb.plate)
+        rel = max(rel, float(np.max(np.abs(f_exu - f_ref) / f_ref)))
     return Check("clamped_wing_frequencies", rel <= 1e-9, rel, 1e-9, "relative",
-                 "Exudyn ComputeODE2Eigenvalues (wing reference frame held) vs scipy eigh(K_e, M_e)"), f_ref
+                 f"Exudyn ComputeODE2Eigenvalues (each wing's modal coordinates free, all else held) vs scipy "
+                 f"eigh(K_e, M_e); wing clamp {model.wing.clamp!r}"), f_ref
 
 
 def free_free_reference_hz(ks) -> np.ndarray:
@@ -370,7 +407,7 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     checks.append(c)
     c, f_ff = check_free_free(model)
     checks.append(c)
-    log(f"validate: energy conservation, {conservation_s:g} s at three step sizes ...")
+    log("validate: energy conservation at three step sizes ...")
     cc, drifts, series = check_conservation(model, conservation_s)
     checks += cc
     log("validate: plate frequencies and linear range, both clamp readings ...")
@@ -378,6 +415,15 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     checks += pc
     extra["wing_clamp"] = model.wing.clamp
     extra["wing_readings"] = readings
+    # the linear range of the model's wing and clamp (issue 11): the load per wing at which the linear answer is
+    # 10 % off, next to a reference flight load (each flight summary has its own peak_wing_load_N next to it)
+    lim = readings[model.wing.clamp]["linear_limit_load_N"]
+    extra["linear_range"] = {
+        "wing_clamp": model.wing.clamp, "clamp_to_free_edge_m": readings[model.wing.clamp]["clamp_to_free_edge_m"],
+        "linear_limit_load_N": lim,
+        "reference_wing_load_N": 0.5 * model.optimisation.tension_max_N,
+        "reference": "half the planner's tension bound: the lift each wing carries at the peak tether tension; "
+                     "every flight's summary.json has its own peak_wing_load_N next to linear_limit_load_N"}
     extra["free_free_frequencies_hz"] = [float(x) for x in f_ff]
     extra["conservation_drift_J"] = drifts
     extra["wall_s"] = time.perf_counter() - t0

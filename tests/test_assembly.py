@@ -12,9 +12,13 @@ import sys
 import numpy as np
 import pytest
 
-from kite_exudyn import load_model
+from kite_exudyn import default_model_path, load_model
 from kite_exudyn.assembly import BuildOptions, build, get_state, wing_geometry
 from kite_exudyn import validate as V
+
+
+ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
+READINGS = {"paper": None, "root": ROOT_MODEL}      # the default model reads the paper literally (issue 11)
 
 
 @pytest.fixture(scope="module")
@@ -22,24 +26,56 @@ def model():
     return load_model()
 
 
-def test_geometry_matches_the_paper(model):
+@pytest.fixture(scope="module", params=sorted(READINGS))
+def any_model(request):
+    """The model under each wing-clamp reading (SPEC "Wing clamp: two readings")."""
+    m = load_model(READINGS[request.param])
+    assert m.wing.clamp == request.param
+    return m
+
+
+def test_default_model_reads_the_paper_literally(model):
+    assert model.wing.clamp == "paper"
+
+
+def test_geometry_matches_the_paper(any_model):
+    model = any_model
     ks = build(model)
-    # wings meet the fuselage surface, span 6.5 m tip to tip, left wing is the right one turned about f3
+    w, R = model.wing, model.fuselage.radius_m
+    # wings meet the fuselage surface, span 6.5 m tip to tip; each wing frame at its paper corner (SPEC §2)
     C_r, r_r = wing_geometry(model, "right")
     C_l, r_l = wing_geometry(model, "left")
-    tip_r = r_r + C_r @ [model.wing.span_m, 0, 0]
-    tip_l = r_l + C_l @ [model.wing.span_m, 0, 0]
-    assert tip_r[0] - tip_l[0] == pytest.approx(6.5)
-    assert np.allclose(C_l, np.diag([-1, -1, 1])) and np.linalg.det(C_l) == pytest.approx(1)
+    np.testing.assert_allclose(r_r, [R, w.leading_edge_position_m - w.chord_m, 0.0], atol=1e-15)   # root/TE corner
+    np.testing.assert_allclose(r_l, [-R, w.leading_edge_position_m, 0.0], atol=1e-15)             # root/LE corner
+    span_r, span_l = (np.linalg.norm(C @ ks.wings[s].span_axis) for s, C in (("right", C_r), ("left", C_l)))
+    tip_r = r_r + C_r @ np.r_[ks.wings["right"].mesh_xy[ks.wings["right"].tip_node], 0.0]
+    tip_l = r_l + C_l @ np.r_[ks.wings["left"].mesh_xy[ks.wings["left"].tip_node], 0.0]
+    assert span_r == span_l == pytest.approx(1.0)
+    assert tip_r[0] - tip_l[0] == pytest.approx(6.5, abs=1e-14)
+    # the deflection tips: the right wing's leading-edge tip; the left wing's leading-edge tip, or its
+    # trailing-edge tip when its leading edge is the clamped edge (paper's reading)
+    assert tip_r[1] == pytest.approx(w.leading_edge_position_m, abs=1e-15)
+    assert tip_l[1] == pytest.approx(w.leading_edge_position_m - (w.chord_m if w.clamp == "paper" else 0.0), abs=1e-15)
+    # the left wing frame is the right one turned half a turn about the plate normal; both are rotations
+    np.testing.assert_allclose(C_l, C_r @ np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
+    assert np.linalg.det(C_l) == pytest.approx(1) and np.linalg.det(C_r) == pytest.approx(1)
+    # the plate normal (wing z): up for the root clamp; x = chord, y = span -> z = x cross y = down (paper)
+    assert C_r[2, 2] == (1.0 if w.clamp == "root" else -1.0)
+    # the mesh's load points are on the quarter-chord line at the span thirds (SPEC §5), in F_f
+    for side, sgn in (("right", 1.0), ("left", -1.0)):
+        wb = ks.wings[side]
+        P = wb.r_fw_f + np.column_stack([wb.mesh_xy[wb.load_nodes], np.zeros(3)]) @ wb.C_fw.T
+        np.testing.assert_allclose(P, np.column_stack([sgn * (R + w.span_m * np.array([1, 3, 5]) / 6),
+                                                       np.full(3, w.leading_edge_position_m - w.chord_m / 4),
+                                                       np.zeros(3)]), atol=1e-14)
     # whole-kite mass equals the paper's 1 kg (fuselage body + two Exudyn wing bodies)
-    import exudyn as exu
     m = ks.mbs.GetObjectParameter(ks.body_fuselage, "mass")
     m += sum(ks.mbs.GetObjectParameter(wb.obj, "mass") for wb in ks.wings.values())
     assert m == pytest.approx(1.0, rel=1e-12)
 
 
-def test_energies_equal_paper_closed_forms_at_random_states(model):
-    c = V.check_energies(model, n_states=100, seed=3)
+def test_energies_equal_paper_closed_forms_at_random_states(any_model):
+    c = V.check_energies(any_model, n_states=100, seed=3)
     assert c.passed, c
     assert c.value < 1e-9
 
@@ -53,19 +89,33 @@ def test_free_fall_is_exact(model):
     assert np.abs(st.wings["right"].q).max() < 1e-9
 
 
-def test_clamped_and_free_free_frequencies(model):
-    c, f = V.check_clamped_frequencies(model)
+def test_clamped_and_free_free_frequencies(any_model):
+    c, f = V.check_clamped_frequencies(any_model)
     assert c.passed, c
-    c, f_ff = V.check_free_free(model)
+    c, f_ff = V.check_free_free(any_model)
     assert c.passed, c
     assert len(f_ff) == 18     # 9 elastic coordinates per wing, Table I
 
 
-def test_energy_conservation_and_order(model):
-    checks, drifts, _ = V.check_conservation(model, duration_s=10.0)
-    for c in checks:
-        assert c.passed, c
-    assert drifts[0] > drifts[1] > drifts[2]
+def test_paper_clamp_first_frequency_matches_an_independent_cfff_plate(model):
+    """Issue 11: the default wing's first clamped frequency (Exudyn's eigensolver, checked against eigh above)
+    within 1 % of an independent Rayleigh-Ritz solve (Legendre basis, converged 14 x 12) of a 0.75 m x 3 m C-F-F-F
+    plate clamped along its long edge; the 3 x 3 basis is a Ritz upper bound."""
+    _, f = V.check_clamped_frequencies(model)
+    w = model.wing
+    ref = V.cfff_plate_frequencies_hz(0.75, 3.0, w.flexural_rigidity_N_m, w.poisson_ratio, w.mass_kg / 2.25)[0]
+    assert 0.0 <= f[0] / ref - 1.0 < 0.01
+    assert f[0] == pytest.approx(21.586, abs=1e-3)          # EXUDYN_NOTES, the paper's clamp
+
+
+def test_conservation_step_resolves_the_excited_wing_modes(any_model):
+    """omega h of the third clamped mode at the conservation step is at most CONSERVATION_OMEGA_H, and the step
+    is the model's divided by an integer (the same time grid)."""
+    h = V.conservation_step_s(any_model)
+    f3 = V.clamped_frequencies_hz(V.wing_matrices(any_model.wing))[2]
+    assert 2 * np.pi * f3 * h <= V.CONSERVATION_OMEGA_H * (1 + 1e-12)
+    k = any_model.simulation.step_s / h
+    assert k == pytest.approx(round(k), abs=1e-9) and k >= 1
 
 
 def test_tether_pulls_but_never_pushes(model):
@@ -90,12 +140,21 @@ def test_tether_pulls_but_never_pushes(model):
     assert np.allclose(taut.tether_force, -taut.tension * r / np.linalg.norm(r), rtol=0, atol=1e-12 * taut.tension)
 
 
-def test_validate_cli_json(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", "--json", "--logs", str(tmp_path),
+@pytest.mark.parametrize("reading", sorted(READINGS))
+def test_validate_cli_json(tmp_path, reading):
+    """``kite-exudyn validate --json`` passes under both clamp readings (energies, conservation, Exudyn's clamped
+    and free-free frequencies, plate checks) and reports the reading, the frequencies and the linear range."""
+    path = [] if READINGS[reading] is None else [str(READINGS[reading])]
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "validate", *path, "--json", "--logs", str(tmp_path),
                         "--no-rerun"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     d = json.loads(r.stdout)
-    assert d["passed"] is True
+    assert d["passed"] is True, [c for c in d["checks"] if not c["passed"]]
+    assert d["wing_clamp"] == reading and d["linear_range"]["wing_clamp"] == reading
+    assert d["linear_range"]["linear_limit_load_N"] == d["wing_readings"][reading]["linear_limit_load_N"]
+    assert d["wing_frequencies_hz"] == pytest.approx(d["wing_readings"][reading]["frequencies_hz"], rel=1e-12)
+    drifts = d["conservation_drift_J"]
+    assert drifts[0] > drifts[1] > drifts[2]
     assert {"name", "passed", "value", "tolerance", "unit"} <= set(d["checks"][0])
     assert set(d["wing"]) == {"span_m", "chord_m", "thickness_m", "youngs_modulus_Pa", "poisson_ratio",
                               "mass_kg", "basis"}

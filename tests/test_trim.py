@@ -1,19 +1,26 @@
 """Trim of the full kiteplane (issue 3): the steady state at rest at (y, z) = (-800, 400), checked by
 Exudyn's own residual and by flying from it; compared with the paper's simplified-model trim (0.65 deg, 61 N).
 
-Why the full model needs more pitch and tension than the point mass (measured, printed below):
+Why the full model needs more tension than the point mass (measured, printed below):
 - tension: the tether's horizontal pull balances the drag of *every* surface. Wings 4.5 m^2 (the point mass
   uses S = 4.25 m^2 tuned to the paper's 61 N), plus horizontal tail 0.45, fin 0.225 and fuselage 0.196 m^2,
   all with C_D >= a = 0.1. That is ~26 % more drag area -> T = 77.1 N (drag of the tail, fin and fuselage
   alone ~11 N -> ~13 N of tension; 4.5 vs 4.25 m^2 wing ~3.4 N of drag -> ~4 N of tension).
 - pitch: more lift is needed (weight + the larger tension's vertical component, 44.3 N vs 37.1 N), but the
   lifting area grows too (tail and fuselage lift, slope x area 30.9 m^2 vs 25.5 m^2): a rigid-wing full model
-  trims at ~0.64 deg. The wing's static deflection (tip ~0.97 m up on a 3 m span) tilts the outer strips
-  (dihedral): their angle of attack is alpha ~ theta cos(Gamma) and their lift leans inboard, so the
-  flexible wings lift 10 % less per radian -> 0.70 deg (T unchanged: 77.08 -> 77.10 N).
-- pitching moment: the deflected wings' drag acts 0.05-0.75 m above the fuselage centre (+22 N m nose-up);
-  with wing lift (+11.7), tail lift (-7.2), fin drag, fuselage lift and the tether (-3.1) the controller must
-  hold -26.3 N m about f1 in steady flight: the integral state xi = -6.6e-3 (K_i xi = tau).
+  trims at 0.639 deg. The paper's clamp (default, issue 11) bends each wing chordwise by a few millimetres
+  (right leading-edge tip 6.3 mm up): the span axis stays straight, so the flexible trim is the rigid one
+  (0.639 deg). The root clamp at the paper's E (models/caverly2018_root_clamp.toml) bends each wing spanwise
+  (tip ~0.97 m up on a 3 m span) and tilts the outer strips (dihedral): their angle of attack is
+  alpha ~ theta cos(Gamma) and their lift leans inboard, so those wings lift 10 % less per radian -> 0.70 deg
+  (T unchanged: 77.08 -> 77.10 N).
+- pitching moment: the controller holds what the loads leave (the integral state, K_i xi = tau): -5.3 N m
+  about f1 with the paper's clamp; -26.3 N m with the root clamp, whose deflected wings' drag acts 0.05-0.75 m
+  above the fuselage centre (+22 N m nose-up).
+- symmetry: the root clamp's wings are mirror images, so side force, rolling and yawing moments vanish to
+  round-off. The paper's clamp is asymmetric (right wing clamped along its trailing edge, left along its
+  leading edge): the wings deflect differently, which leaves rolling and yawing moments of ~1e-4 N m for the
+  controller (see test_trim_residuals_vanish_and_symmetry).
 """
 
 import dataclasses
@@ -21,11 +28,14 @@ import dataclasses
 import numpy as np
 import pytest
 
-from kite_exudyn import load_model
+from kite_exudyn import default_model_path, load_model
 from kite_exudyn.assembly import exudyn_output_to
 from kite_exudyn.trim import build_at_trim, trim_full_model, trim_load_breakdown
 
 PAPER_THETA_DEG, PAPER_T_N = 0.65, 61.0
+
+
+ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
 
 
 @pytest.fixture(scope="module")
@@ -38,22 +48,57 @@ def trim(model):
     return trim_full_model(model)
 
 
+@pytest.fixture(scope="module")
+def root_model():
+    return load_model(ROOT_MODEL)
+
+
+@pytest.fixture(scope="module")
+def root_trim(root_model):
+    return trim_full_model(root_model)
+
+
 def _residual(ks):
     from kite_exudyn.assembly import ode2_residual
     return ode2_residual(ks)
 
 
-def test_trim_residuals_vanish_and_symmetry(trim):
+def _common_trim_checks(trim):
     assert trim.success
     assert np.abs(trim.residual).max() < 1e-9
-    assert np.abs(trim.residual_all["force_N"]).max() < 1e-9                 # x too, by symmetry
-    assert np.abs(trim.residual_all["rolling_yawing_moment_N_m"]).max() < 1e-9
-    assert trim.tip_deflection_m == pytest.approx(trim.left_tip_deflection_m, abs=1e-9)   # mirror image
     assert 0.0 < trim.theta_rad < np.radians(2.0) and 50.0 < trim.tension_N < 120.0
-    assert trim.tip_deflection_m > 0.3                                       # lift bends the wings up
     ki = 4000.0
-    assert trim.control_torque_f_N_m[0] == pytest.approx(ki * trim.integral_state[0])
+    np.testing.assert_allclose(trim.control_torque_f_N_m, ki * trim.integral_state, rtol=1e-12)
     np.testing.assert_allclose(trim.position_m, [0.0, -800.0, 400.0])
+
+
+def test_trim_residuals_vanish_and_symmetry(model, trim):
+    """Paper's clamp (default). Side force: each wing's deflection is symmetric about its mid-span (plate,
+    loads and the 1, y, y^2 basis are all symmetric under y -> l - y), so the span-axis tilts at its outer and inner
+    points are equal and opposite and their lift's f1 components cancel: round-off (1e-9 N). Rolling and yawing
+    moments do not vanish: the right wing's quarter-chord points (0.75 c from its clamp) rise ~4 mm, the left's
+    (0.25 c from its clamp) ~0.2 mm, so (a) in the sheared wind (d ln U^2 / dz = 2 / (7 z)) the right wing's
+    lift and drag are larger by 2/7 x 4e-3 / 400 = 3e-6 of ~20 N and ~29 N, at arms ~1.75 m: ~1e-4 N m; (b) the
+    span axes tilt differently (slopes ~1e-3), changing lift by (1 - cos) ~ 1e-6 relative: ~1e-5 N m. Asserted
+    below 1e-3 N m (a factor 5 on the estimate), and: without shear only (b) remains."""
+    _common_trim_checks(trim)
+    assert np.abs(trim.residual_all["force_N"]).max() < 1e-9                 # x too, by the mid-span symmetry
+    moments = np.abs(trim.residual_all["rolling_yawing_moment_N_m"])
+    assert 1e-7 < moments.max() < 1e-3
+    # lift bends both wings up; the right wing's load line is 0.75 c from its clamp, the left's only 0.25 c
+    assert 0.0 < trim.left_tip_deflection_m < trim.tip_deflection_m < 0.1 * model.wing.chord_m
+    U = model.wind.reference_speed_m_s * (400.0 / model.wind.reference_height_m) ** model.wind.exponent
+    flat = trim_full_model(model.replace(wind__exponent=0.0, wind__reference_speed_m_s=U))
+    assert np.abs(flat.residual_all["rolling_yawing_moment_N_m"]).max() < 0.3 * moments.max()
+
+
+def test_root_clamp_trim_is_mirror_symmetric(root_trim):
+    """The root clamp's wings are mirror images: side force, rolling and yawing moments vanish to round-off."""
+    _common_trim_checks(root_trim)
+    assert np.abs(root_trim.residual_all["force_N"]).max() < 1e-9
+    assert np.abs(root_trim.residual_all["rolling_yawing_moment_N_m"]).max() < 1e-9
+    assert root_trim.tip_deflection_m == pytest.approx(root_trim.left_tip_deflection_m, abs=1e-9)   # mirror image
+    assert root_trim.tip_deflection_m > 0.3                                  # lift bends the wings up
 
 
 def test_trim_is_an_equilibrium_of_the_exudyn_model(model, trim):
@@ -116,7 +161,7 @@ def test_flight_from_trim_stays_put(model, trim):
     assert drift2 > 1e-3
 
 
-def test_report_against_the_paper(model, trim):
+def test_report_against_the_paper(model, trim, root_trim):
     """Full-model trim next to the paper's simplified model, and what makes the difference."""
     from optim import PointMassModel
     from optim import trim as pm_trim
@@ -135,10 +180,11 @@ def test_report_against_the_paper(model, trim):
         f"{'point mass, S = 4.5 m^2 (wing area)':38s} {np.degrees(pm45.theta_rad):11.3f} {pm45.tension_N:8.2f}",
         f"{'full model, rigid (undeformed) wings':38s} {rigid.theta_deg:11.3f} {rigid.tension_N:8.2f}",
         f"{'full model, flexible wings (trim)':38s} {trim.theta_deg:11.3f} {trim.tension_N:8.2f}",
+        f"{'  the same, root clamp (paper E)':38s} {root_trim.theta_deg:11.3f} {root_trim.tension_N:8.2f}",
         f"drag (N): wings {drag_wing:.2f}, tail+fin+fuselage {drag_rest:.2f} (-> {drag_rest / cos_y:.2f} N of T)",
         f"lift (N): wings {b['wings_lift_N'][2]:.2f}, tail {b['htail_lift_N'][2]:.2f}, fuselage "
         f"{b['fuselage_lift_N'][2]:.2f}; weight 9.81 + tether {-b['tether_N'][2]:.2f}",
-        f"wing tip deflection {trim.tip_deflection_m:.3f} m; wing alpha (deg) "
+        f"wing tip deflection {trim.tip_deflection_m:.4f} m (root clamp {root_trim.tip_deflection_m:.3f} m); wing alpha (deg) "
         f"{np.round(np.degrees(trim.alpha_rad[:3]), 3)} vs theta {trim.theta_deg:.3f}",
         f"steady control torque {trim.control_torque_f_N_m[0]:.2f} N m about f1 (integral xi = "
         f"{trim.integral_state[0]:.3e} rad s)",
@@ -149,7 +195,11 @@ def test_report_against_the_paper(model, trim):
     # the tension difference is the drag of the extra surfaces and the larger wing
     assert trim.tension_N * cos_y == pytest.approx(drag_wing + drag_rest, rel=1e-9)
     assert drag_rest / cos_y > 10.0
-    # the pitch difference is the wing deflection: rigid wings trim at the point-mass pitch
+    # rigid wings trim at the point-mass pitch; the paper's clamp bends the wings chordwise by millimetres and keeps
+    # the span axis straight: its trim is the rigid one (1e-3 deg). The root clamp's spanwise bending (dihedral)
+    # costs lift per radian: +0.06 deg
     assert abs(rigid.theta_deg - PAPER_THETA_DEG) < 0.03
-    assert trim.theta_deg - rigid.theta_deg > 0.03
-    assert abs(trim.tension_N - rigid.tension_N) < 1.0
+    assert abs(trim.theta_deg - rigid.theta_deg) < 1e-3
+    assert root_trim.theta_deg - rigid.theta_deg > 0.03
+    for tr in (trim, root_trim):
+        assert abs(tr.tension_N - rigid.tension_N) < 1.0
