@@ -4,6 +4,7 @@ Entry points: :class:`WingValidityMonitor` (built from an assembled system's win
 :meth:`~WingValidityMonitor.deflection_and_slope`, :meth:`~WingValidityMonitor.wing_load_N`,
 :meth:`~WingValidityMonitor.first_exceedance`), :func:`validity_summary` (the summary keys of a flight from its
 channels), :func:`linear_limit_loads_N` (cached :func:`kite_exudyn.elastica.linear_limit_load_N` per wing),
+:func:`linear_error_at` (how far the linear answer is off at a given deflection ratio),
 :data:`LINEAR_DEFLECTION_RATIO`.
 
 What is monitored (SPEC §3 is a linear, small-deflection Kirchhoff plate):
@@ -33,7 +34,8 @@ import numpy as np
 
 from .plate import ValidityProbe
 
-__all__ = ["LINEAR_DEFLECTION_RATIO", "WingValidityMonitor", "validity_summary", "linear_limit_loads_N"]
+__all__ = ["LINEAR_DEFLECTION_RATIO", "WingValidityMonitor", "validity_summary", "linear_limit_loads_N",
+           "linear_error_at"]
 
 #: Largest elastic deflection / clamp-to-free-edge length for which the linear wing is trusted (module docstring).
 LINEAR_DEFLECTION_RATIO = 0.1
@@ -45,6 +47,28 @@ def linear_limit_loads_N(model) -> dict[str, float]:
     (:func:`kite_exudyn.elastica.linear_limit_load_N`, ~0.2 s per side), cached per (frozen, hashable) model."""
     from .elastica import linear_limit_load_N
     return {side: linear_limit_load_N(model, side) for side in ("right", "left")}
+
+
+@lru_cache(maxsize=16)
+def _strip_patterns(model) -> tuple:
+    """((stations, fractions, linear free-edge deflection / L per unit load parameter), ...) of both wings' strips."""
+    from .elastica import linear_cantilever_deflection, wing_strip
+    out = []
+    for side in ("right", "left"):
+        st = wing_strip(model, side)
+        out.append((st.stations, st.fractions,
+                    linear_cantilever_deflection(1.0, 1.0, list(zip(st.stations, st.fractions)))))
+    return tuple(out)
+
+
+def linear_error_at(model, ratio: float) -> float:
+    """How far the linear wing is off (delta_linear / delta_exact - 1, the larger of the two wings' load patterns)
+    when its linear free-edge deflection is ``ratio`` of the clamp-to-free-edge length: the exact elastica of the
+    wing's strip (:mod:`kite_exudyn.elastica`) at the load parameter that gives that linear deflection."""
+    from .elastica import linear_error
+    if not ratio > 0:
+        return 0.0
+    return max(linear_error(ratio / per, stations, fractions) for stations, fractions, per in _strip_patterns(model))
 
 
 @dataclass(frozen=True)
@@ -113,12 +137,15 @@ class WingValidityMonitor:
 def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION_RATIO) -> dict:
     """The summary keys of a flight (issue 11): ``max_wing_deflection_ratio``, ``max_wing_slope_rad``,
     ``linear_wing_valid`` (max ratio <= ``threshold``), ``linear_wing_threshold_ratio``, ``linear_wing_note``
-    (empty when valid; else when and how far it left the range), ``peak_wing_load_N`` (max |wing_load_N|) and
-    ``linear_limit_load_N`` (the smaller of the two wings' 10 %-off loads, :func:`linear_limit_loads_N`)."""
+    (empty when valid; else when and how far it left the range), ``linear_error_at_peak`` (how far the linear
+    answer is off at the peak ratio, :func:`linear_error_at`), ``peak_wing_load_N`` (max |wing_load_N|) and
+    ``linear_limit_load_N`` (the smaller of the two wings' 10 %-off loads, :func:`linear_limit_loads_N`).
+    The monitor sees the channel samples (50 Hz): a peak between two samples (the wing's 21.6 Hz ringing in a
+    start transient) can be higher."""
     t = np.asarray(channels.get("time_s", []), float)
     if not len(t):
         return {"max_wing_deflection_ratio": None, "max_wing_slope_rad": None, "linear_wing_valid": None,
-                "linear_wing_threshold_ratio": threshold, "linear_wing_note": "no samples",
+                "linear_wing_threshold_ratio": threshold, "linear_wing_note": "no samples", "linear_error_at_peak": None,
                 "peak_wing_load_N": None, "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
     ratio = np.asarray(channels["wing_deflection_ratio"], float)
     r_max = float(ratio.max())
@@ -126,9 +153,12 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     note = ""
     if not valid:
         k = int(np.flatnonzero(ratio > threshold)[0])
+        above = float(np.mean(ratio > threshold))
         note = (f"wing deflection exceeded {threshold:g} of the clamp-to-free-edge length from t = {t[k]:.2f} s "
-                f"(peak {r_max:.3g} at t = {t[int(np.argmax(ratio))]:.2f} s): outside linear plate theory")
+                f"({100 * above:.0f} % of the samples; peak {r_max:.3g} at t = {t[int(np.argmax(ratio))]:.2f} s, where "
+                f"the linear answer is {100 * linear_error_at(model, r_max):.3g} % high): outside linear plate theory")
     return {"max_wing_deflection_ratio": r_max, "max_wing_slope_rad": float(np.max(channels["wing_slope_rad"])),
             "linear_wing_valid": valid, "linear_wing_threshold_ratio": threshold, "linear_wing_note": note,
+            "linear_error_at_peak": linear_error_at(model, r_max),
             "peak_wing_load_N": float(np.max(np.abs(channels["wing_load_N"]))),
             "linear_limit_load_N": min(linear_limit_loads_N(model).values())}

@@ -77,6 +77,22 @@ def test_summary_threshold_and_limit_load():
     bad = validity_summary({**base, "wing_deflection_ratio": np.array([0.0, 0.05, 0.2, 0.3, 0.0])}, model)
     assert bad["linear_wing_valid"] is False and bad["max_wing_deflection_ratio"] == 0.3
     assert "t = 0.50 s" in bad["linear_wing_note"] and "t = 0.75 s" in bad["linear_wing_note"]
+    assert "40 % of the samples" in bad["linear_wing_note"] and 0.01 < bad["linear_error_at_peak"] < 0.10
+
+
+def test_linear_error_at_a_deflection_ratio():
+    """At the linear deflection of 0.1 L the linear answer is ~1 % high (the threshold's reason); at the deflection
+    the weaker wing's strip reaches at its 10 %-off load (elastica.linear_limit_load_N) it is 10 % high (brentq's
+    1e-10 on alpha: 1e-6 here); it grows with the ratio."""
+    from kite_exudyn.elastica import wing_strip
+    from kite_exudyn.validity import linear_error_at
+    model = load_model()
+    assert 0.005 < linear_error_at(model, LINEAR_DEFLECTION_RATIO) < 0.0105
+    strip = wing_strip(model, "right")            # the paper's right wing: load line 0.75 c from its clamp
+    ratio = strip.rr_deflection_m_per_N * linear_limit_load_N(model, "right") / strip.length_m
+    assert linear_error_at(model, ratio) == pytest.approx(0.10, abs=1e-6)
+    e = [linear_error_at(model, r) for r in (0.05, 0.1, 0.2, 0.3)]
+    assert e == sorted(e) and linear_error_at(model, 0.0) == 0.0
 
 
 def test_flights_carry_the_monitor_and_the_root_clamp_says_it_left_the_range(tmp_path, capsys):
@@ -91,7 +107,8 @@ def test_flights_carry_the_monitor_and_the_root_clamp_says_it_left_the_range(tmp
         err = capsys.readouterr().err
         s, c = res.summary, res.channels
         for key in ("max_wing_deflection_ratio", "max_wing_slope_rad", "linear_wing_valid", "peak_wing_load_N",
-                    "linear_limit_load_N", "linear_wing_threshold_ratio", "linear_wing_note", "wing_clamp"):
+                    "linear_limit_load_N", "linear_wing_threshold_ratio", "linear_wing_note", "wing_clamp",
+                    "linear_error_at_peak"):
             assert key in s, key
         assert s["wing_clamp"] == model.wing.clamp and s["status"] == "completed"
         a = model.wing.clamp_to_free_edge_m
