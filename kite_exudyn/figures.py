@@ -4,7 +4,8 @@ Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what the
 :func:`render_simulation`, :func:`render_planner`, :func:`cli_main` (the ``figures`` subcommand).
 
 - Simulation folder (``channels.parquet`` + ``summary.json``): one cycle -> ``fig4_states.png``
-  (y, z; wingtip deflection w(c, l); roll/pitch/yaw; wind; angle of attack of the wing points),
+  (y, z; upward wingtip deflection (the right wing's w(c, l)) with the linear-validity threshold 0.1 L;
+  roll/pitch/yaw; wind; angle of attack of the wing points),
   ``fig5_power.png`` (net power, tension, reel-out rate), ``fig6_path_yz.png``; several cycles
   (summary ``cycles`` > 1, cycle length = ``duration_s / cycles``) -> ``fig7_states_cycles.png``,
   ``fig8_power_cycles.png``, ``fig9_path_yz_cycles.png``, ``fig10_path_3d.png`` (cycles coloured,
@@ -146,10 +147,17 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
             a.plot(t, y, style, label=label, color=colour)
 
     _positions(ax[0], t, ch["r_y_m"], ch["r_z_m"], idx, colours)
-    line(ax[1], "wingtip_deflection_m", None if multi else "right w(c, l)")
+    # upward elastic deflection of the right wing's leading-edge tip (the paper's w(c, l), sign: up) and of the left
+    # wing's tip (its trailing-edge tip under the paper's clamp, whose leading edge is clamped)
+    line(ax[1], "wingtip_deflection_m", None if multi else "right LE tip")
     if "left_wingtip_deflection_m" in ch:
-        ax[1].plot(t, ch["left_wingtip_deflection_m"], "--", color="0.5", linewidth=0.9, label="left wingtip")
-    ax[1].set_ylabel("wingtip deflection [m]")
+        left = "left TE tip" if summary.get("wing_clamp") == "paper" else "left LE tip"
+        ax[1].plot(t, ch["left_wingtip_deflection_m"], "--", color="0.5", linewidth=0.9, label=left)
+    L, thr = summary.get("wing_clamp_to_free_edge_m"), summary.get("linear_wing_threshold_ratio")
+    if L and thr:                        # the linear-validity threshold (kite_exudyn.validity), in metres
+        ax[1].axhline(thr * L, color="tab:red", linestyle=":", linewidth=0.9,
+                      label=f"{thr:g} L = {thr * L:.3g} m (linear range)")
+    ax[1].set_ylabel("wingtip deflection, up [m]")
     for key, lab, st in (("roll_rad", "roll", "-"), ("pitch_rad", "pitch", "-"), ("yaw_rad", "yaw", "-")):
         if key in ch:
             ax[2].plot(t, np.degrees(ch[key]), st, label=lab)

@@ -138,7 +138,8 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     """The summary keys of a flight (issue 11): ``max_wing_deflection_ratio``, ``max_wing_slope_rad``,
     ``linear_wing_valid`` (max ratio <= ``threshold``), ``linear_wing_threshold_ratio``, ``linear_wing_note``
     (empty when valid; else when and how far it left the range), ``linear_error_at_peak`` (how far the linear
-    answer is off at the peak ratio, :func:`linear_error_at`), ``peak_wing_load_N`` (max |wing_load_N|) and
+    answer is off at the peak ratio, :func:`linear_error_at`), ``wing_clamp_to_free_edge_m`` (L),
+    ``peak_wing_load_N`` (max |wing_load_N|) and
     ``linear_limit_load_N`` (the smaller of the two wings' 10 %-off loads, :func:`linear_limit_loads_N`).
     The monitor sees the channel samples (50 Hz): a peak between two samples (the wing's 21.6 Hz ringing in a
     start transient) can be higher."""
@@ -146,6 +147,7 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     if not len(t):
         return {"max_wing_deflection_ratio": None, "max_wing_slope_rad": None, "linear_wing_valid": None,
                 "linear_wing_threshold_ratio": threshold, "linear_wing_note": "no samples", "linear_error_at_peak": None,
+                "wing_clamp_to_free_edge_m": float(model.wing.clamp_to_free_edge_m),
                 "peak_wing_load_N": None, "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
     ratio = np.asarray(channels["wing_deflection_ratio"], float)
     r_max = float(ratio.max())
@@ -160,5 +162,6 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     return {"max_wing_deflection_ratio": r_max, "max_wing_slope_rad": float(np.max(channels["wing_slope_rad"])),
             "linear_wing_valid": valid, "linear_wing_threshold_ratio": threshold, "linear_wing_note": note,
             "linear_error_at_peak": linear_error_at(model, r_max),
+            "wing_clamp_to_free_edge_m": float(model.wing.clamp_to_free_edge_m),
             "peak_wing_load_N": float(np.max(np.abs(channels["wing_load_N"]))),
             "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
