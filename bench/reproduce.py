@@ -4,10 +4,10 @@ the paper's 447 W (1 cycle) and 490 W (3 cycles), the spread over seeds, wingtip
 angle-of-attack ranges, and the wing's linear-validity monitor (issue 11: peak deflection over the
 clamp-to-free-edge length, the flag, the peak wing load next to the 10 %-off load).
 
-    python bench/reproduce.py [MODEL] [--seeds 0 1 2 3 4] [--trajectory FILE] [--logs DIR] [--json]
+    python bench/reproduce.py [--model FILE] [--seeds 0 1 2 3 4] [--trajectory FILE] [--logs DIR] [--json]
 
-MODEL defaults to the built-in model (the paper's clamp); e.g. ``models/caverly2018_root_clamp.toml`` for the
-root-clamped variant.
+``--model`` defaults to the built-in model (the paper's clamp); e.g. ``models/caverly2018_root_clamp.toml`` for
+the root-clamped variant.
 
 Flights run two at a time (two processes). Writes nothing but run folders under --logs (default logs/).
 """
@@ -89,10 +89,10 @@ def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs", model_path=None) ->
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("model", nargs="?", default=None, help="model file (default: the built-in model)")
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--trajectory", default=None)
     ap.add_argument("--logs", default="logs")
+    ap.add_argument("--model", default=None, help="model file (default: the built-in model)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     r = run(tuple(a.seeds), a.trajectory, a.logs, a.model)

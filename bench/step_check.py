@@ -1,7 +1,7 @@
 """Accuracy of the integration step: the planned 40 s pumping cycle (gusts, seed 0) flown at several steps
 against the finest (issue 11 item 4: the paper's wing, first mode 21.6 Hz, higher modes to 750 Hz).
 
-    python bench/step_check.py [MODEL] [--steps 0.002 0.001 0.0005] [--trajectory FILE] [--output-step S] [--json]
+    python bench/step_check.py [--model FILE] [--steps 0.002 0.001 0.0005] [--trajectory FILE] [--output-step S] [--json]
 
 In one run: the planner's cycle (``optim.plan`` unless a trajectory file is given) flown by
 ``kite_exudyn.simulate`` at each step, two flights at a time (two processes); reported per step: tether energy,
@@ -65,7 +65,7 @@ def run(model_path=None, steps=(0.002, 0.001, 0.0005), trajectory=None, logs="lo
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("model", nargs="?", default=None)
+    ap.add_argument("--model", default=None, help="model file (default: the built-in model)")
     ap.add_argument("--steps", type=float, nargs="+", default=[0.002, 0.001, 0.0005])
     ap.add_argument("--trajectory", default=None)
     ap.add_argument("--logs", default="logs")
