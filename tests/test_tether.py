@@ -13,6 +13,7 @@ from kite_exudyn.tether import (dissipated_power, drum_acceleration, force_on_ki
 
 MODEL = load_model()
 TETHER = MODEL.tether
+EPS = np.finfo(float).eps
 
 
 @settings(max_examples=200, deadline=None)
@@ -20,46 +21,63 @@ TETHER = MODEL.tether
 def test_never_pushes(e, edot):
     f = tension(e, edot, TETHER)
     assert f >= 0.0
-    lin = TETHER.stiffness_N_m * e + TETHER.damping_N_s_m * edot
-    assert f == pytest.approx(max(lin, 0.0), abs=1e-12)
-    assert dissipated_power(e, edot, TETHER) >= -1e-12
+    k_e, c_edot = TETHER.stiffness_N_m * e, TETHER.damping_N_s_m * edot
+    lin = k_e + c_edot
+    # two products and a sum, each rounded once (or fused by a compiler): <= 2 eps (|k e| + |c e'|)
+    assert f == pytest.approx(max(lin, 0.0), rel=0, abs=2 * EPS * (abs(k_e) + abs(c_edot)))
+    # P_diss = (f - k e) e' >= 0: f - fl(k e) is c e' rounded onto the grid of k e (same sign), unless a compiler
+    # fused k e + c e' (then it can be off by half an ulp of k e): bound eps |k e| |e'|
+    assert dissipated_power(e, edot, TETHER) >= -EPS * abs(k_e * edot)
 
 
 def test_static_stretch_and_winch():
     T = 61.0
     e = T / TETHER.stiffness_N_m
-    assert tension(e, 0.0, TETHER) == pytest.approx(T)
-    assert drum_acceleration(tension(e, 0.0, TETHER), T, TETHER) == pytest.approx(0.0, abs=1e-12)
-    assert winch_power(T, 2.0) == 122.0
-    assert winch_torque(T, TETHER) == pytest.approx(T * TETHER.drum_radius_m)
+    # k (T / k): a division and a product, <= 2 eps relative; the drum's f - T then <= 2 eps T
+    assert tension(e, 0.0, TETHER) == pytest.approx(T, rel=2 * EPS, abs=0)
+    assert drum_acceleration(tension(e, 0.0, TETHER), T, TETHER) == pytest.approx(0.0, abs=4 * EPS * T / TETHER.mass_kg)
+    assert winch_power(T, 2.0) == 122.0                              # a product by 2: exact
+    assert winch_torque(T, TETHER) == pytest.approx(T * TETHER.drum_radius_m, rel=EPS, abs=0)
     r = np.array([0.0, -800.0, 400.0])
-    fv, f = force_on_kite(r, np.zeros(3), np.linalg.norm(r) - e, 0.0, TETHER)
-    assert f == pytest.approx(T)
-    assert np.allclose(fv, -T * r / np.linalg.norm(r))          # pulls toward the winch
+    L = np.linalg.norm(r)
+    fv, f = force_on_kite(r, np.zeros(3), L - e, 0.0, TETHER)
+    # e = |r| - s with s = |r| - e: |r| ~ 894 m is rounded to eps |r| in both, so e carries ~2 eps L: relative
+    # 2 eps L / e ~ 2e-12 (894 m minus 894 m - 0.17 m loses log10(L / e) = 3.7 digits); 4 eps L / e with margin
+    cancel = 4 * EPS * L / e
+    assert f == pytest.approx(T, rel=cancel, abs=0)
+    assert np.allclose(fv, -T * r / L, rtol=0, atol=cancel * T)     # pulls toward the winch
     assert tension(np.array([-1.0, 0.1]), np.zeros(2), TETHER).shape == (2,)
 
 
 def test_stretch_rate_is_derivative_of_stretch():
+    """Central difference with h = 1e-3: truncation h^2/6 |d3L/dh3| <= h^2/6 x 3 |v|^3 / L^2 ~ 8e-11 m/s; rounding of
+    the two stretches of ~783 m, 2 eps L each, over 2 h: 3.5e-10 m/s. Against |de/dt| = 6 m/s: 7e-11 relative (measured
+    4e-12); asserted 1e-9. (At h = 1e-6 the rounding alone is 3.5e-7 m/s, 6e-8 relative.)"""
     r0, v = np.array([3.0, -700.0, 350.0]), np.array([1.0, 4.0, -2.0])
-    s0, sdot, h = 780.0, 1.5, 1e-6
+    s0, sdot, h = 780.0, 1.5, 1e-3
     fd = (stretch(r0 + h * v, s0 + h * sdot) - stretch(r0 - h * v, s0 - h * sdot)) / (2 * h)
-    assert stretch_rate(r0, v, sdot) == pytest.approx(fd, rel=1e-7)
+    assert stretch_rate(r0, v, sdot) == pytest.approx(fd, rel=1e-9)
 
 
 @pytest.mark.parametrize("damping", [TETHER.damping_N_s_m, 5.0])
 def test_step_response_with_fixed_kite_is_damped_oscillator(damping):
-    """Kite held at distance L, winch force step T0: m e'' + c e' + k e = T0 from rest, e(0) = 0."""
+    """Kite held at distance L, winch force step T0: m e'' + c e' + k e = T0 from rest, e(0) = 0.
+
+    The drum coordinate is integrated relative to L (u = s - L = -e, the kite fixed): integrating s ~ 894 m itself
+    would let the solver's rtol 1e-10 x 894 m = 9e-8 m per step swamp the 0.23 m stretch. Local error <= 1e-12 +
+    1e-10 |u| <= 5e-11 m per step; over DOP853's < 300 steps the global error stays below 1.5e-8 m = 7e-8 T0/k
+    (measured 2e-10 T0/k). Asserted 1e-6 T0/k."""
     tether = dataclasses.replace(TETHER, damping_N_s_m=damping)
-    L, T0 = 894.0, 80.0
+    T0 = 80.0
 
     def rhs(t, y):
-        s, sdot = y
-        f = tension(L - s, -sdot, tether)
-        return [sdot, drum_acceleration(f, T0, tether)]
+        u, udot = y                        # stretch e = L - s = -u, its rate -udot
+        return [udot, drum_acceleration(tension(-u, -udot, tether), T0, tether)]
 
     t = np.linspace(0, 3.0, 301)
-    sol = solve_ivp(rhs, (0, 3.0), [L, 0.0], t_eval=t, rtol=1e-10, atol=1e-12, method="DOP853")
-    e = L - sol.y[0]
+    sol = solve_ivp(rhs, (0, 3.0), [0.0, 0.0], t_eval=t, rtol=1e-10, atol=1e-12, method="DOP853")
+    assert sol.nfev < 300 * 12                                       # DOP853: 12 evaluations per step
+    e = -sol.y[0]
     m, c, k = tether.mass_kg, tether.damping_N_s_m, tether.stiffness_N_m
     wn, zeta = np.sqrt(k / m), c / (2 * np.sqrt(k * m))
     wd = wn * np.sqrt(1 - zeta ** 2)
@@ -108,4 +126,6 @@ def test_energy_bookkeeping_random_kite_motion():
     W_kite, W_gen, E_diss = sol.y[2, -1], sol.y[3, -1], sol.y[4, -1]
     balance = W_gen + (energy(-1) - energy(0)) + E_diss
     assert E_diss > 0
-    assert W_kite == pytest.approx(balance, rel=1e-6, abs=1e-6 * abs(W_gen))
+    # DOP853's local error <= rtol |y| ~ 3.6e-7 J per step on the ~3.6 kJ work integrals, over >= 400 steps
+    # (max_step 0.02 s): <= 1.5e-4 J = 4e-8 relative, plus what the slack kinks cost (measured 1.1e-8 in all): 1e-6
+    assert W_kite == pytest.approx(balance, rel=1e-6)
