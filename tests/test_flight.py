@@ -18,6 +18,8 @@ from kite_exudyn.schedule import Schedule
 from kite_exudyn.simulate import simulate
 from kite_exudyn.wind import Wind
 
+EPS = np.finfo(float).eps
+
 
 @pytest.fixture(scope="module")
 def model():
@@ -95,25 +97,100 @@ def short_run(model, tmp_path_factory):
     return simulate(model, duration_s=2.0, seed=3, logs_dir=logs, show_progress=False)
 
 
-def test_energy_balance_over_a_run(short_run):
-    """Change of the kite's mechanical energy = work of aero + tether + control (gravity is in E_mech)."""
-    c = short_run.channels
+@pytest.fixture(scope="module")
+def balance_run(model, tmp_path_factory):
+    """2 s of gusty flight under a smooth pitch and winch-force programme (0.0113 + 0.05 sin(pi t) rad, 61 + 40 sin(pi t)
+    N, 41 nodes), sampled at every integration step (output step = step), so that the trapezoidal sums below are on
+    the integrator's own grid. The controller, the winch and the aerodynamics all do work of a few joules."""
+    from optim.trajectory import read_trajectory, write_trajectory
+    d = tmp_path_factory.mktemp("balance")
+    n = np.linspace(0.0, 2.0, 41)
+    k = len(n)
+    traj = read_trajectory(write_trajectory(d / "programme.json", {
+        "t_s": n.tolist(), "theta_rad": (0.0113 + 0.05 * np.sin(np.pi * n)).tolist(),
+        "tension_N": (61.0 + 40.0 * np.sin(np.pi * n)).tolist(), "y_m": [-800.0] * k, "z_m": [400.0] * k,
+        "ydot_m_s": [0.0] * k, "zdot_m_s": [0.0] * k, "energy_J": 0.0, "average_power_W": 0.0, "method": "test",
+        "iterations": 0, "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal", "point_mass_model": {}}))
+    dense = model.replace(simulation__output_step_s=model.simulation.step_s)
+    res = simulate(dense, trajectory=traj, duration_s=2.0, seed=3, logs_dir=d, record=False)
+    assert res.status == "completed"
+    return res
+
+
+# The kite starts at rest, untrimmed: the first 0.1 s excite the 47 Hz closed-loop pitch mode and the wings' modes,
+# whose energy the generalized-alpha integrator (spectral radius 0.8) damps numerically. Over the whole flight that
+# leaves a balance residual of 0.99 / 0.25 / 0.063 J at h = 2 / 1 / 0.5 ms (second order, measured); from T0_S on
+# the motion is smooth and the residual is 5e-5 J at h = 2 ms (1.3e-5 J at 1 ms, second order again; windows
+# starting 0.2-1 s). BALANCE_TOL_J is 20x that. Rounding is far below: E_mech ~ 3.9e3 J (gravity) carries
+# eps x 3.9e3 = 1e-12 J, and the sums over ~1e3 samples of powers <= 2e2 W x 2 ms: 1e3 x eps x 0.4 J ~ 1e-13 J.
+T0_S = 0.2
+BALANCE_TOL_J = 1e-3
+
+
+def _window(c, t0_s=T0_S):
+    i = int(np.searchsorted(c["time_s"], t0_s - 1e-9))
+    return {k: v[i:] for k, v in c.items()}
+
+
+def test_energy_balance_over_a_run(balance_run):
+    """Change of the kite's mechanical energy (Exudyn's kinetic energies + 1/2 q^T K_e q + gravity) = work of the
+    aerodynamic loads + the tether + the control torque, each power from its own force and velocity."""
+    c = _window(balance_run.channels)
     t = c["time_s"]
     work = {k: np.trapezoid(c[k], t) for k in ("p_aero_W", "p_tether_kite_W", "p_control_W")}
     dE = c["e_mech_J"][-1] - c["e_mech_J"][0]
-    largest = max([abs(v) for v in work.values()] + [abs(dE)])
-    assert abs(dE - sum(work.values())) <= 0.01 * largest, (dE, work)
+    assert abs(dE - sum(work.values())) <= BALANCE_TOL_J, (dE, work)
+    # every term is large against the tolerance, so a wrong sign, frame or factor in any of them fails
+    assert min(abs(w) for w in work.values()) > 1e3 * BALANCE_TOL_J, work
+
+
+def _drum_work(c, model):
+    """Work the winch takes (integral of T_w ds/dt) plus the drum's kinetic energy change, from the winch force and
+    the drum's own speed: by the drum's equation m_t s'' = f - T_w this is the work of the tension f on the drum."""
+    t, sdot = c["time_s"], c["reel_out_speed_m_s"]
+    return np.trapezoid(c["winch_force_N"] * sdot, t) + 0.5 * model.tether.mass_kg * (sdot[-1] ** 2 - sdot[0] ** 2)
+
+
+def test_tether_power_is_the_work_of_the_tension_on_the_drum(model, balance_run):
+    """p_tether_W (tension at the kite x reel-out speed) integrates to the winch's work plus the drum's kinetic energy,
+    which Exudyn integrated from the drum's equation of motion.
+
+    Residual measured 4.1e-5 J at h = 2 ms, 1.0e-5 J at 1 ms (second order: the trapezoidal sum against the
+    integrator's update of the drum speed); the terms are ~3-7 J. Tolerance BALANCE_TOL_J (25x)."""
+    c = balance_run.channels
+    p_tether = np.trapezoid(c["p_tether_W"], c["time_s"])
+    drum = _drum_work(c, model)
+    assert abs(p_tether - drum) <= BALANCE_TOL_J, (p_tether, drum)
+    assert abs(drum) > 1e3 * BALANCE_TOL_J
+
+
+def test_attitude_and_net_energy_close_the_energy_balance(model, balance_run):
+    """The energies the summary adds up, against what the energy balance leaves for them: the attitude-control
+    energy (e_attitude_J, from -tau_c . omega_f) is minus the work the kite's energy balance assigns to the control
+    (change of E_mech - aerodynamic work - tether work), and the net energy (e_net_J) is the drum's work (previous
+    test) plus that. Over the smooth part of the flight (T0_S on); tolerance: the two balances' (2 BALANCE_TOL_J)."""
+    c = _window(balance_run.channels)
+    t = c["time_s"]
+    control_by_balance = (c["e_mech_J"][-1] - c["e_mech_J"][0] - np.trapezoid(c["p_aero_W"], t)
+                          - np.trapezoid(c["p_tether_kite_W"], t))
+    e_attitude = c["e_attitude_J"][-1] - c["e_attitude_J"][0]
+    e_net = c["e_net_J"][-1] - c["e_net_J"][0]
+    assert abs(e_attitude + control_by_balance) <= BALANCE_TOL_J, (e_attitude, control_by_balance)
+    assert abs(e_net - (_drum_work(c, model) - control_by_balance)) <= 2 * BALANCE_TOL_J
+    assert abs(control_by_balance) > 1e3 * BALANCE_TOL_J
 
 
 def test_power_channels_and_summary_agree(short_run):
     c, s = short_run.channels, short_run.summary
     t = c["time_s"]
-    assert np.allclose(c["p_net_W"], c["p_tether_W"] + c["p_attitude_W"])
-    assert np.allclose(c["p_tether_W"], c["tension_N"] * c["reel_out_speed_m_s"])
-    assert np.allclose(c["p_attitude_W"], -c["p_control_W"])
-    assert s["net_energy_J"] == pytest.approx(np.trapezoid(c["p_net_W"], t), rel=1e-9, abs=1e-9)
-    assert s["average_net_power_W"] == pytest.approx(s["net_energy_J"] / s["duration_s"])
-    assert s["status"] == "completed" and s["duration_s"] == pytest.approx(2.0)
+    # the summary's energy is the running trapezoidal integral the sampler carries across its flushes; numpy's
+    # trapezoid over the whole record is an independent sum of the same ~1e2 terms: they differ by the rounding of
+    # the sums, ~N eps x the integral of |p| (N = samples): 8 N eps bounds it
+    scale = np.trapezoid(np.abs(c["p_net_W"]), t)
+    assert s["net_energy_J"] == pytest.approx(np.trapezoid(c["p_net_W"], t), rel=0, abs=8 * len(t) * EPS * scale)
+    assert s["average_net_power_W"] == pytest.approx(s["net_energy_J"] / s["duration_s"], rel=2 * EPS, abs=0)   # 1 division
+    # the end time is Exudyn's sum of 1000 steps of 2 ms: rounding <= 1000 eps x 2 s
+    assert s["status"] == "completed" and s["duration_s"] == pytest.approx(2.0, rel=1e3 * EPS, abs=0)
     assert np.all(c["tension_N"] >= 0)                      # a tether only pulls
     for key in ("run_id", "run_dir", "status", "message", "duration_s", "cycles", "seed", "average_net_power_W",
                 "net_energy_J", "energy_per_cycle_J", "average_tether_power_W", "average_attitude_power_W",
