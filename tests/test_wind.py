@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 
 from kite_exudyn.params import load_model
-from kite_exudyn.wind import Wind, gaussian_filter_taps
+from kite_exudyn.wind import Wind, gaussian_filter_taps, sample_gusts
 
 MODEL = load_model()
 SIGMA = MODEL.wind.gust_std_m_s
 ELL = MODEL.wind.gust_time_s
 H = MODEL.wind.gust_grid_step_s
+EPS = np.finfo(float).eps
 
 
 def kernel(tau):
@@ -47,10 +48,13 @@ def test_gust_statistics_match_kernel_over_many_seeds():
 def test_sampler_autocorrelation_is_the_se_kernel_on_the_grid():
     """Deterministic: the filter's autocorrelation equals exp(-tau^2 / (2 l^2)) (Poisson summation)."""
     G = gaussian_filter_taps(H, ELL)
-    assert np.dot(G, G) == pytest.approx(1.0, rel=1e-14)
+    # sums of len(G) = 227 positive products: rounding <= len(G) eps (pairwise summation: far less); the aliasing
+    # error of the Poisson sum is exp(-pi^2 s^2 / h^2) < 1e-300 and the cut tail exp(-64 / 2) ~ 1e-14 relative
+    n = len(G)
+    assert np.dot(G, G) == pytest.approx(1.0, rel=n * EPS, abs=0)
     for m in range(0, 80, 5):
         ac = np.dot(G[:len(G) - m], G[m:])
-        assert ac == pytest.approx(np.exp(-(m * H) ** 2 / (2 * ELL ** 2)), abs=1e-13)
+        assert ac == pytest.approx(np.exp(-(m * H) ** 2 / (2 * ELL ** 2)), abs=n * EPS + 1e-13)
 
 
 def test_same_seed_bit_identical_different_seed_differs():
@@ -65,15 +69,23 @@ def test_same_seed_bit_identical_different_seed_differs():
     vc = np.array([c.velocity(t, pts) for t in ts])
     assert np.array_equal(va, vb)
     assert not np.allclose(va, vc)
-    assert np.allclose(a.gust_many(ts), np.array([a.gust(t) for t in ts]), rtol=0, atol=1e-13)
+    assert np.array_equal(a.gust_many(ts), np.array([a.gust(t) for t in ts]))    # one law, the same numbers
 
 
 def test_spline_passes_through_samples_and_is_smooth():
+    """The gusts interpolate the documented samples: sample_gusts(default_rng(seed), n, h, l, sigma) on the grid
+    t_min + k h (public attributes and function; the grid starts at t_min_s and has the model's step)."""
     w = Wind.from_model(MODEL, seed=3, duration_s=10.0)
-    assert np.allclose(w.gust_many(w._grid_t[5:-5]), w._grid_g[5:-5], atol=1e-12)
+    n = int(round((w.t_max_s - w.t_min_s) / H)) + 1
+    grid = w.t_min_s + H * np.arange(n)
+    samples = sample_gusts(np.random.default_rng(3), n, H, ELL, SIGMA)
+    # at a node the spline's Horner step on dt = t - t_node ~ eps |t| (|t| <= 16 s) times |g'| <= 3 m/s: ~1e-14 m/s,
+    # plus the spline's own coefficients solving through the samples: ~1e2 eps x sigma; 1e-12 m/s
+    assert np.allclose(w.gust_many(grid[5:-5]), samples[5:-5], rtol=0, atol=1e-12)
     t = np.linspace(0, 10, 100001)
     g = w.gust_many(t)
-    assert np.max(np.abs(np.diff(g, axis=0))) < 1e-3                # no jumps (|g'| ~ sigma / l)
+    # no jumps: |g'| <= ~4 sigma / l = 4 m/s^2 for this kernel, so steps of 1e-4 s move < 4e-4 m/s; 1e-3
+    assert np.max(np.abs(np.diff(g, axis=0))) < 1e-3
 
 
 def test_shear_profile_exact_and_gust_added():
@@ -82,13 +94,15 @@ def test_shear_profile_exact_and_gust_added():
     pts = np.column_stack([np.zeros(4), -800 * np.ones(4), z])
     v = calm.velocity(12.3, pts)
     expect = MODEL.wind.reference_speed_m_s * (z / MODEL.wind.reference_height_m) ** (1 / 7)
-    assert np.allclose(v[:, 1], -expect, rtol=1e-14)
+    # U_ref (z / z_ref)^p against (U_ref / z_ref^p) z^p: a power (libm, < 1 ulp), a product, a quotient: ~4 eps; 1e-14
+    assert np.allclose(v[:, 1], -expect, rtol=1e-14, atol=0)
     assert np.all(v[:, [0, 2]] == 0)
-    assert v[2, 1] == pytest.approx(-6.15 * 400 ** (1 / 7), rel=1e-14)
+    assert v[2, 1] == pytest.approx(-6.15 * 400 ** (1 / 7), rel=1e-14, abs=0)
     gusty = Wind.from_model(MODEL, seed=1, duration_s=20.0)
-    assert np.allclose(gusty.velocity(5.0, pts) - v, gusty.gust(5.0), atol=1e-14)
+    # (gust - shear) + shear: the shear speed ~13 m/s rounds the sum to eps x 13 = 3e-15; 1e-14
+    assert np.allclose(gusty.velocity(5.0, pts) - v, gusty.gust(5.0), rtol=0, atol=1e-14)
     const = Wind.from_model(MODEL, gusts=False, shear=False)
-    assert np.allclose(const.velocity(0.0, pts)[:, 1], -MODEL.wind.reference_speed_m_s)
+    assert np.array_equal(const.velocity(0.0, pts)[:, 1], np.full(4, -MODEL.wind.reference_speed_m_s))   # no arithmetic
 
 
 @pytest.mark.parametrize("z", [0.0, -5.0])
