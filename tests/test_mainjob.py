@@ -2,6 +2,8 @@
 
 import json
 import re
+import shutil
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +14,7 @@ from kite_exudyn.channels import read_channels
 from kite_exudyn.mainjob import PAPER, format_table, run_main_job
 
 ROOT = Path(__file__).resolve().parents[1]
+EPS = np.finfo(float).eps
 
 
 @pytest.fixture(scope="module")
@@ -48,13 +51,16 @@ def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
     assert rows["1 cycle, average net power"]["value"] == fly1["average_net_power_W"]
     assert rows["1 cycle, average net power"]["paper"] == PAPER["fly1_power_W"]
     r = rows["2 cycles, average net power"]
-    assert r["relative_difference"] == pytest.approx((r["value"] - r["paper"]) / r["paper"])
+    assert r["relative_difference"] == pytest.approx((r["value"] - r["paper"]) / r["paper"], rel=4 * EPS, abs=4 * EPS)
     for name in ("fly_1cycle", "fly_2cycles"):
         st = s["stages"][name]
         c = read_channels(Path(st["run_dir"]) / "channels.parquet")
         e = np.trapezoid(c["p_net_W"], c["time_s"])
-        assert st["net_energy_J"] == pytest.approx(e, rel=1e-9, abs=1e-9)
-        assert st["average_net_power_W"] == pytest.approx(e / c["time_s"][-1], rel=1e-9)
+        # the sampler's running trapezoidal sum (carried across flushes) against numpy's over the record: the same
+        # N terms summed in another order, <= N eps x the integral of |p| apart; 8 N eps
+        tol = 8 * len(c["time_s"]) * EPS * np.trapezoid(np.abs(c["p_net_W"]), c["time_s"])
+        assert st["net_energy_J"] == pytest.approx(e, rel=0, abs=tol)
+        assert st["average_net_power_W"] == pytest.approx(e / c["time_s"][-1], rel=0, abs=tol / c["time_s"][-1])
         on_disk = json.loads((Path(st["run_dir"]) / "summary.json").read_text())
         assert on_disk["net_energy_J"] == st["net_energy_J"]
     table = format_table(s["comparison"], s["wall_s_per_stage"])
@@ -66,7 +72,7 @@ def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
     assert ("yes" if fly1["linear_wing_valid"] else "no") in table
 
 
-def test_readme_quickstart_is_what_ci_runs():
+def test_readme_quickstart_block_installs_runs_and_tests():
     readme = (ROOT / "README.md").read_text()
     block = re.search(r"<!-- quickstart:begin -->\n```bash\n(.*?)```\n<!-- quickstart:end -->", readme, re.S)
     assert block, "README quick-start block with markers"
@@ -74,10 +80,31 @@ def test_readme_quickstart_is_what_ci_runs():
     assert len(lines) == 2, "exactly two quick-start commands"
     assert "pip install" in lines[0] and "kite-exudyn run" in lines[0]
     assert "pytest" in lines[1]
-    ci = (ROOT / ".ci" / "run").read_text()
-    # .ci/run executes the README block's two lines verbatim (it extracts them between the markers)
-    assert "quickstart:begin" in ci and "quickstart:end" in ci
-    assert 'bash -c "set -euo pipefail; $install_cmd"' in ci and 'bash -c "set -euo pipefail; $test_cmd"' in ci
+
+
+def _run_ci_on(tmp_path, install_cmd, test_cmd):
+    """Run the real .ci/run in a copy of the checkout's layout (the script and a README whose quick-start block holds
+    the two given commands); returns the completed process."""
+    (tmp_path / ".ci").mkdir(parents=True)
+    shutil.copy(ROOT / ".ci" / "run", tmp_path / ".ci" / "run")
+    (tmp_path / ".venv").mkdir()                                 # a stale environment, which CI must remove first
+    (tmp_path / "README.md").write_text("# a project\n\ntext\n<!-- quickstart:begin -->\n```bash\n"
+                                        f"{install_cmd}\n{test_cmd}\n```\n<!-- quickstart:end -->\n\nmore text\n")
+    return subprocess.run(["bash", str(tmp_path / ".ci" / "run")], cwd="/", capture_output=True, text=True, timeout=60)
+
+
+def test_ci_runs_the_readme_quickstart_block(tmp_path):
+    """CI runs exactly the README block's two commands, in order, from the checkout's root, after removing any old
+    .venv, and fails when either fails (checked by running .ci/run itself on a stand-in README)."""
+    ok = _run_ci_on(tmp_path / "ok", "test ! -e .venv && pwd > installed.txt",
+                    "test -e installed.txt && echo tested > tested.txt")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert (tmp_path / "ok" / "installed.txt").read_text().strip() == str(tmp_path / "ok")
+    assert (tmp_path / "ok" / "tested.txt").read_text().strip() == "tested"
+    failing_tests = _run_ci_on(tmp_path / "tests", "true", "exit 3")
+    assert failing_tests.returncode != 0
+    failing_install = _run_ci_on(tmp_path / "install", "false", "echo tested > tested.txt")
+    assert failing_install.returncode != 0 and not (tmp_path / "install" / "tested.txt").exists()
 
 
 def test_readme_model_reference_is_the_generated_table():
