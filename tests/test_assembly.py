@@ -19,6 +19,7 @@ from kite_exudyn import validate as V
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
 READINGS = {"paper": None, "root": ROOT_MODEL}      # the default model reads the paper literally (issue 11)
+EPS = np.finfo(float).eps
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +43,9 @@ def test_geometry_matches_the_paper(any_model):
     model = any_model
     ks = build(model)
     w, R = model.wing, model.fuselage.radius_m
-    # wings meet the fuselage surface, span 6.5 m tip to tip; each wing frame at its paper corner (SPEC §2)
+    # wings meet the fuselage surface, span 6.5 m tip to tip; each wing frame at its paper corner (SPEC §2). Positions
+    # are sums and products of the model's lengths (<= 3.25 m, ulp 4.4e-16): 1e-15 / 1e-14 allow a few to ~20 ulps;
+    # rotation entries are 0 and +-1 (exact)
     C_r, r_r = wing_geometry(model, "right")
     C_l, r_l = wing_geometry(model, "left")
     np.testing.assert_allclose(r_r, [R, w.leading_edge_position_m - w.chord_m, 0.0], atol=1e-15)   # root/TE corner
@@ -50,7 +53,7 @@ def test_geometry_matches_the_paper(any_model):
     span_r, span_l = (np.linalg.norm(C @ ks.wings[s].span_axis) for s, C in (("right", C_r), ("left", C_l)))
     tip_r = r_r + C_r @ np.r_[ks.wings["right"].mesh_xy[ks.wings["right"].tip_node], 0.0]
     tip_l = r_l + C_l @ np.r_[ks.wings["left"].mesh_xy[ks.wings["left"].tip_node], 0.0]
-    assert span_r == span_l == pytest.approx(1.0)
+    assert span_r == span_l == pytest.approx(1.0, rel=4 * EPS, abs=0)      # the norm of a unit axis
     assert tip_r[0] - tip_l[0] == pytest.approx(6.5, abs=1e-14)
     # the deflection tips: the right wing's leading-edge tip; the left wing's leading-edge tip, or its
     # trailing-edge tip when its leading edge is the clamped edge (paper's reading)
@@ -58,7 +61,8 @@ def test_geometry_matches_the_paper(any_model):
     assert tip_l[1] == pytest.approx(w.leading_edge_position_m - (w.chord_m if w.clamp == "paper" else 0.0), abs=1e-15)
     # the left wing frame is the right one turned half a turn about the plate normal; both are rotations
     np.testing.assert_allclose(C_l, C_r @ np.diag([-1.0, -1.0, 1.0]), atol=1e-15)
-    assert np.linalg.det(C_l) == pytest.approx(1) and np.linalg.det(C_r) == pytest.approx(1)
+    for C in (C_l, C_r):
+        assert np.linalg.det(C) == pytest.approx(1, rel=8 * EPS, abs=0)       # entries 0, +-1: a few roundings
     # the plate normal (wing z): up for the root clamp; x = chord, y = span -> z = x cross y = down (paper)
     assert C_r[2, 2] == (1.0 if w.clamp == "root" else -1.0)
     # the mesh's load points are on the quarter-chord line at the span thirds (SPEC §5), in F_f
@@ -71,12 +75,14 @@ def test_geometry_matches_the_paper(any_model):
     # whole-kite mass equals the paper's 1 kg (fuselage body + two Exudyn wing bodies)
     m = ks.mbs.GetObjectParameter(ks.body_fuselage, "mass")
     m += sum(ks.mbs.GetObjectParameter(wb.obj, "mass") for wb in ks.wings.values())
-    assert m == pytest.approx(1.0, rel=1e-12)
+    assert m == pytest.approx(1.0, rel=1e-12)                  # a sum of three masses: 2 eps
 
 
 def test_energies_equal_paper_closed_forms_at_random_states(any_model):
     c = V.check_energies(any_model, n_states=100, seed=3)
     assert c.passed, c
+    # relative difference of Exudyn's energies and the closed forms: the wing's mass matrix has cond ~2e6 (scaled
+    # basis, EXUDYN_NOTES), so eps x cond = 4e-10 bounds the rounding of either side (measured 3e-15); 1e-9
     assert c.value < 1e-9
 
 
@@ -85,6 +91,8 @@ def test_free_fall_is_exact(model):
     ks = build(model, BuildOptions(tether=False))
     ks.solve(1.0)
     st = get_state(ks)
+    # generalized-alpha integrates a constant acceleration exactly: only rounding is left, 500 steps x eps x 400 m
+    # = 4e-11 m (measured 1e-11); the wings' coordinates see the rounding of the FFRF inertia terms (measured 1e-11)
     assert st.r_f[2] == pytest.approx(400 - 0.5 * model.environment.gravity_m_s2, abs=1e-9)
     assert np.abs(st.wings["right"].q).max() < 1e-9
 
@@ -104,8 +112,9 @@ def test_paper_clamp_first_frequency_matches_an_independent_cfff_plate(model):
     _, f = V.check_clamped_frequencies(model)
     w = model.wing
     ref = V.cfff_plate_frequencies_hz(0.75, 3.0, w.flexural_rigidity_N_m, w.poisson_ratio, w.mass_kg / 2.25)[0]
-    assert 0.0 <= f[0] / ref - 1.0 < 0.01
-    assert f[0] == pytest.approx(21.586, abs=1e-3)          # EXUDYN_NOTES, the paper's clamp
+    assert 0.0 <= f[0] / ref - 1.0 < 0.01                  # Ritz upper bound; measured +0.30 %
+    # EXUDYN_NOTES, the paper's clamp, printed to 5 digits (rounding <= 5e-4 Hz): 1e-3
+    assert f[0] == pytest.approx(21.586, abs=1e-3)
 
 
 def test_conservation_step_resolves_the_excited_wing_modes(any_model):
@@ -113,9 +122,9 @@ def test_conservation_step_resolves_the_excited_wing_modes(any_model):
     is the model's divided by an integer (the same time grid)."""
     h = V.conservation_step_s(any_model)
     f3 = V.clamped_frequencies_hz(V.wing_matrices(any_model.wing))[2]
-    assert 2 * np.pi * f3 * h <= V.CONSERVATION_OMEGA_H * (1 + 1e-12)
+    assert 2 * np.pi * f3 * h <= V.CONSERVATION_OMEGA_H * (1 + 1e-12)      # slack for the rounding of the product
     k = any_model.simulation.step_s / h
-    assert k == pytest.approx(round(k), abs=1e-9) and k >= 1
+    assert k == pytest.approx(round(k), abs=1e-12) and k >= 1            # a quotient of h = step / k: a few eps of k
 
 
 def test_tether_pulls_but_never_pushes(model):
@@ -152,6 +161,7 @@ def test_validate_cli_json(tmp_path, reading):
     assert d["passed"] is True, [c for c in d["checks"] if not c["passed"]]
     assert d["wing_clamp"] == reading and d["linear_range"]["wing_clamp"] == reading
     assert d["linear_range"]["linear_limit_load_N"] == d["wing_readings"][reading]["linear_limit_load_N"]
+    # the same eigenvalue solve reported twice (through JSON's 17 significant digits): equal to rounding
     assert d["wing_frequencies_hz"] == pytest.approx(d["wing_readings"][reading]["frequencies_hz"], rel=1e-12)
     drifts = d["conservation_drift_J"]
     assert drifts[0] > drifts[1] > drifts[2]
