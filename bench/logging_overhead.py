@@ -26,7 +26,8 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
-from kite_exudyn.channels import CHANNELS, LOAD_POINTS, ChannelWriter  # noqa: E402
+from kite_exudyn.aero import LOAD_POINT_NAMES  # noqa: E402
+from kite_exudyn.channels import CHANNELS, ChannelWriter  # noqa: E402
 
 SIM_BUDGET_S = 30.0        # wall time of a 120 s simulation (the brief's estimate)
 RUN_SAMPLES = 6000         # 120 s at 50 Hz
@@ -52,7 +53,7 @@ def _loop(n, batch, nx, ny, sink):
           "drag_N": np.empty((batch, 10, 3)), "wind_at_kite_m_s": np.empty((batch, 3)),
           "tether_end": np.empty((batch, 3))}
     row = np.arange(len(names), dtype=float)
-    lp_offsets = np.linspace(-1, 1, len(LOAD_POINTS))[:, None] * np.array([0, 1.0, 0])
+    lp_offsets = np.linspace(-1, 1, len(LOAD_POINT_NAMES))[:, None] * np.array([0, 1.0, 0])
     j = 0
     for i in range(n):
         t = 0.02 * i

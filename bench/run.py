@@ -43,8 +43,8 @@ def logging_overhead_real(duration_s: float = 10.0) -> dict:
     from kite_exudyn import load_model, simulate
     m = load_model()
     with tempfile.TemporaryDirectory() as tmp:
-        off = simulate(m, duration_s=duration_s, seed=0, logs_dir=tmp, record=False, show_progress=False)
-        on = simulate(m, duration_s=duration_s, seed=0, logs_dir=tmp, record=True, show_progress=False)
+        off = simulate(m, duration_s=duration_s, seed=0, logs_dir=tmp, record=False)
+        on = simulate(m, duration_s=duration_s, seed=0, logs_dir=tmp, record=True)
     return {"duration_s": duration_s, "wall_without_rerun_s": off.summary["wall_s"],
             "wall_with_rerun_s": on.summary["wall_s"],
             "overhead_percent": 100 * (on.summary["wall_s"] / off.summary["wall_s"] - 1)}
@@ -56,7 +56,7 @@ def three_cycle_flight(trajectory_path: str) -> dict:
     from optim import read_trajectory
     with tempfile.TemporaryDirectory() as tmp:
         res = simulate(load_model(), trajectory=read_trajectory(trajectory_path), cycles=3, seed=0, logs_dir=tmp,
-                       record=True, show_progress=False, trajectory_path=trajectory_path)
+                       record=True, trajectory_path=trajectory_path)
     s = res.summary
     return {"status": s["status"], "wall_s": s["wall_s"], "duration_s": s["duration_s"],
             "real_time_factor": s["real_time_factor"], "average_net_power_W": s["average_net_power_W"]}

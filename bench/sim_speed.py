@@ -36,8 +36,8 @@ if str(REPO) not in sys.path:
 
 
 def _solve(ks, duration_s: float) -> dict:
-    from kite_exudyn.assembly import exudyn_output_to
-    with exudyn_output_to():            # Exudyn's console output off: the report is all we print
+    from kite_exudyn.assembly import exudyn_quiet
+    with exudyn_quiet():            # Exudyn's console output off: the report is all we print
         c0, w0 = time.process_time(), time.perf_counter()
         ok = ks.solve(duration_s)
         wall, cpu = time.perf_counter() - w0, time.process_time() - c0

@@ -4,7 +4,7 @@ against the finest (issue 11 item 4: the paper's wing, first mode 21.6 Hz, highe
     python bench/step_check.py [--model FILE] [--steps 0.002 0.001 0.0005] [--trajectory FILE] [--output-step S] [--json]
 
 In one run: the planner's cycle (``optim.plan`` unless a trajectory file is given) flown by
-``kite_exudyn.simulate`` at each step, two flights at a time (two processes); reported per step: tether energy,
+``kite_exudyn.simulation`` at each step, two flights at a time (two processes); reported per step: tether energy,
 attitude-control energy and net energy (J), each relative to the finest step's, the largest wing deflection
 ratio and the real-time factor. Writes run folders under ``--logs`` (default logs/) and nothing else.
 """
@@ -31,7 +31,7 @@ def _fly(job):
     if output_step_s is not None:
         model = model.replace(simulation__output_step_s=output_step_s)
     res = simulate(model, trajectory=read_trajectory(traj_path), cycles=1, seed=0, logs_dir=logs,
-                   record=False, show_progress=False, step_s=step_s, trajectory_path=traj_path)
+                   record=False, step_s=step_s, trajectory_path=traj_path)
     s = res.summary
     return {"step_s": step_s, "status": s["status"], "e_tether_J": s["average_tether_power_W"] * s["duration_s"],
             "e_attitude_J": s["average_attitude_power_W"] * s["duration_s"], "e_net_J": s["net_energy_J"],

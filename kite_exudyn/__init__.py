@@ -7,11 +7,13 @@ Public API for scripts, grouped by role (each a documented function or class):
 - structure: :func:`build` (Exudyn system from a model) -> :class:`KiteSystem`, :class:`BuildOptions`,
   :func:`plate_matrices` / :func:`clamped_frequencies_hz` (Rayleigh-Ritz wing);
 - validation: :func:`run_checks` -> :class:`ValidationReport` (analytic energies vs Exudyn);
-- flight: :func:`simulate` -> :class:`SimulationResult` (``.summary``, ``.channels`` arrays by name);
-- main job: :func:`run_main_job` -> :class:`MainJobResult`;
+- flight: :func:`simulate` -> :class:`SimulationResult` (``.summary`` a :class:`FlightSummary`, ``.channels``
+  arrays by name), :class:`Flight` (the back end: build, fly into a folder), :class:`FlightCallbacks` (progress,
+  warnings, stop);
 - campaigns: :func:`campaign` (Monte-Carlo flights over seeds and swept parameters, dask.distributed) ->
   :class:`CampaignResult`;
-- environment: :class:`Wind`; planning lives in the sibling package :mod:`optim` (``optim.plan``).
+- environment: :class:`Wind`; planning lives in the sibling package :mod:`optim` (``optim.plan``); the
+  commands (and the main job, :func:`kite_exudyn.commands.run.run_main_job`) in :mod:`kite_exudyn.commands`.
 
 Example::
 
@@ -21,17 +23,33 @@ Example::
     print(res.summary["average_net_power_W"], res.channels["wingtip_deflection_m"].max())
 """
 
-from .params import Model, ModelError, default_model_path, load_model
-from .plate import clamped_frequencies_hz, plate_matrices, wing_matrices
-from .assembly import BuildOptions, KiteSystem, build
-from .validate import ValidationReport, run_checks
-from .simulate import SimulationResult, simulate
-from .mainjob import MainJobResult, run_main_job
-from .wind import Wind
-from .campaigns import CampaignResult, campaign
+import importlib
 
 __version__ = "0.1.0"
-__all__ = ["Model", "ModelError", "default_model_path", "load_model", "plate_matrices", "wing_matrices",
-           "clamped_frequencies_hz", "BuildOptions", "KiteSystem", "build", "ValidationReport", "run_checks",
-           "SimulationResult", "simulate", "MainJobResult", "run_main_job", "Wind", "campaign", "CampaignResult",
-           "__version__"]
+
+#: public name -> the module that defines it. Loaded on first use (PEP 562), so that importing one module of the
+#: package (``kite_exudyn.runs``, which :mod:`optim` uses) does not import the whole library and, through
+#: :mod:`kite_exudyn.simulation`, :mod:`optim` itself again.
+_EXPORTS = {
+    "Model": "params", "ModelError": "params", "default_model_path": "params", "load_model": "params",
+    "plate_matrices": "plate", "wing_matrices": "plate", "clamped_frequencies_hz": "plate",
+    "BuildOptions": "assembly", "KiteSystem": "assembly", "build": "assembly",
+    "ValidationReport": "validate", "run_checks": "validate",
+    "Flight": "flight", "FlightCallbacks": "flight",
+    "FlightSummary": "simulation", "SimulationResult": "simulation", "simulate": "simulation",
+    "Wind": "wind", "campaign": "campaigns", "CampaignResult": "campaigns",
+}
+__all__ = [*_EXPORTS, "__version__"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'kite_exudyn' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -4,7 +4,7 @@ Entry points: :func:`build` (model + :class:`BuildOptions`) -> :class:`KiteSyste
 names every node, marker, object and load; :meth:`KiteSystem.solve`. This module creates every Exudyn item;
 the state-dependent flight loads are evaluated by :mod:`kite_exudyn.loads` (``ks.flight``), which writes
 them into the plain load items made here, once per Newton residual. Those two modules and the run
-drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.simulate`) are the ones that
+drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.simulation`) are the ones that
 talk to Exudyn; the laws (:mod:`aero`, :mod:`wind`, :mod:`tether`, :mod:`control`, :mod:`plate`,
 :mod:`energy`) never do.
 
@@ -45,8 +45,13 @@ from typing import Callable
 
 import numpy as np
 
+from .aero import AeroSurfaces
+from .energy import KiteState, WingState
+from .frames import dcm_from_euler
+from .loads import FlightLoads
 from .params import Model
 from .plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
+from .tether import stretch, tether_energy
 
 __all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia"]
 
@@ -186,6 +191,7 @@ class KiteSystem:
     obj_ode1: int = -1
     flight: "FlightLoads | None" = None   # the flight-load evaluator (kite_exudyn.loads), if any
     frozen_wing_connectors: list = field(default_factory=list)
+    last_solver_error: str = ""      # the message of the exception that ended the last solve, if any
 
     # -- state access (used by energies, channels and tests) --------------------------------
     def fuselage_state(self):
@@ -218,8 +224,17 @@ class KiteSystem:
         return (np.asarray(self.mbs.GetMarkerOutput(self.marker_kite_com, O.Position)),
                 np.asarray(self.mbs.GetMarkerOutput(self.marker_kite_com, O.Velocity)))
 
-    def solve(self, end_time_s: float, *, start_time_s: float = 0.0, step_s: float | None = None) -> bool:
-        """Integrate from the current state to ``end_time_s`` with implicit generalized-alpha."""
+    def solve(self, end_time_s: float, *, start_time_s: float = 0.0, step_s: float | None = None,
+              pre_step=None, post_step=None) -> bool:
+        """Integrate from the current state to ``end_time_s`` (s) with implicit generalized-alpha: the one place
+        that calls Exudyn's ``SolveDynamic`` (flights, checks and tests all come here).
+
+        ``pre_step(mbs, t)`` / ``post_step(mbs, t)`` are Exudyn's step user functions (return False to stop),
+        installed for this solve only. Exudyn's console output is muted (:class:`exudyn_quiet`). Returns False
+        when the solver stopped early: Newton failed (Exudyn raises on a failed step; that is not an error of
+        the caller's) or a step function returned False. A ``KeyboardInterrupt`` inside a user function, which
+        Exudyn wraps in its own exception, is raised again as ``KeyboardInterrupt``.
+        """
         import exudyn as exu
         s = self.simulation_settings
         sd = self.mbs.systemData
@@ -231,7 +246,25 @@ class KiteSystem:
         s.timeIntegration.numberOfSteps = max(1, int(round((end_time_s - start_time_s) / h)))
         if self.flight is not None:          # the loads at the start state (initial accelerations)
             self.flight.apply(start_time_s, exu.ConfigurationType.Initial)
-        return bool(self.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha))
+        if pre_step is not None:
+            self.mbs.SetPreStepUserFunction(pre_step)
+        if post_step is not None:
+            self.mbs.SetPostStepUserFunction(post_step)
+        try:
+            with exudyn_quiet():
+                return bool(self.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha))
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:     # Exudyn's own error type, raised when Newton fails or a user function raised
+            if "KeyboardInterrupt" in str(exc):
+                raise KeyboardInterrupt from None
+            self.last_solver_error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            return False
+        finally:
+            if pre_step is not None:
+                self.mbs.SetPreStepUserFunction(0)
+            if post_step is not None:
+                self.mbs.SetPostStepUserFunction(0)
 
 
 def _settings(model: Model, options: BuildOptions):
@@ -311,7 +344,6 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     import exudyn as exu
     import exudyn.itemInterface as eii
     from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
-    from .frames import dcm_from_euler
 
     options = options or BuildOptions()
     SC = exu.SystemContainer()
@@ -368,7 +400,6 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
         _add_flight_items(ks)
     mbs.Assemble()
     if options.flight:
-        from .loads import FlightLoads
         schedule = options.schedule
         if schedule is None and (options.pitch_schedule is not None or options.winch_force is not None):
             schedule = (options.pitch_schedule, options.winch_force)
@@ -403,7 +434,6 @@ def _add_flight_items(ks: KiteSystem) -> None:
     mbs, o = ks.mbs, ks.options
     n_ode1 = (30 if o.aero else 0) + (3 if o.control else 0)
     if n_ode1:
-        from .aero import AeroSurfaces
         x0 = np.zeros(n_ode1)
         if o.aero:
             x0[:30] = AeroSurfaces.from_model(ks.model).initial_state(0.0).ravel()
@@ -463,7 +493,6 @@ def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
 
 def get_state(ks: KiteSystem):
     """The current mechanical state as a :class:`kite_exudyn.energy.KiteState`."""
-    from .energy import KiteState, WingState
     r, C, v, w = ks.fuselage_state()
     wings = {side: WingState(*ks.wing_state(side)) for side in ks.wings}
     drum = ks.drum_state() if ks.node_drum >= 0 else None
@@ -486,7 +515,6 @@ def engine_energies(ks: KiteSystem) -> dict[str, float]:
         out[f"wing_{side}_strain"] = 0.5 * q @ K @ q
         out[f"wing_{side}_gravity"] = wb.plate.mass_kg * g * np.asarray(mbs.GetMarkerOutput(wb.marker_com, O.Position))[2]
     if ks.node_drum >= 0:
-        from .tether import stretch, tether_energy
         r, _ = ks.kite_com_state()
         s, st = ks.drum_state()
         out["tether_strain"] = tether_energy(stretch(r, s), 0.0, st, ks.model.tether).strain_J
@@ -510,16 +538,13 @@ def ode2_residual(ks: KiteSystem) -> np.ndarray:
     return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
 
 
-class exudyn_output_to(object):
-    """Context manager: Exudyn's console messages are suppressed, never printed on stdout.
+class exudyn_quiet:
+    """Context manager: Exudyn's console messages are muted (``exu.config.printToConsole`` off) inside it.
 
-    Commands promise exactly one JSON object on stdout with ``--json``; Exudyn prints solver banners
-    and warnings to the console, so every solve runs inside this. (``log_path`` is accepted for
-    symmetry with a future file sink; Exudyn 1.13's ``config.printFileName`` is read-only.)
+    Commands promise exactly one JSON object on stdout with ``--json``, and Exudyn prints solver banners and
+    warnings to the console, so :meth:`KiteSystem.solve` always runs inside this; the previous setting is
+    restored on exit (nesting is fine).
     """
-
-    def __init__(self, log_path=None):
-        self.log_path = log_path
 
     def __enter__(self):
         import exudyn as exu

@@ -47,7 +47,7 @@ from .figures import campaign_figures
 from .params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
 from .runs import RunDir, check_logs_writable, provenance, write_json_atomic
-from .simulate import simulate
+from .simulation import simulate
 
 __all__ = ["campaign", "CampaignResult", "FlightExecutor", "read_sweep", "parameter_sets", "statistics",
            "sample_id", "SAMPLE_COLUMNS"]
@@ -210,9 +210,8 @@ def run_sample(job: dict) -> dict:
     tmp_name = f".tmp-{job['sample_id']}-{os.urandom(3).hex()}"
     parent = RunDir(run_id=f"{job['campaign_id']}/samples", path=samples)
     res = simulate(model, trajectory=traj, cycles=job["cycles"], duration_s=job["duration_s"], seed=job["seed"],
-                   parent=parent, stage=tmp_name, record=job["record"], show_progress=False,
-                   trajectory_path=job.get("trajectory_file"))
-    s = dict(res.summary)
+                   parent=parent, stage=tmp_name, record=job["record"], trajectory_path=job.get("trajectory_file"))
+    s = res.summary.to_json()
     s.update(run_id=f"{job['campaign_id']}/samples/{job['sample_id']}", run_dir=str(final),
              campaign_parameters=job["parameters"], worker=_worker_name())
     write_json_atomic(res.run_dir / "summary.json", s)

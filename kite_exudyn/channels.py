@@ -25,12 +25,11 @@ from typing import Iterable, Mapping
 
 import numpy as np
 
-__all__ = ["ChannelSpec", "CHANNELS", "LOAD_POINTS", "GROUPS", "register_channel", "entity_path",
+from .aero import LOAD_POINT_NAMES
+
+__all__ = ["ChannelSpec", "CHANNELS", "GROUPS", "register_channel", "entity_path",
            "series_name", "ChannelWriter", "read_channels", "read_channel_metadata"]
 
-#: The 10 aerodynamic load points (SPEC §5), in the simulator's order.
-LOAD_POINTS: tuple[str, ...] = ("wing_r1", "wing_r2", "wing_r3", "wing_l1", "wing_l2", "wing_l3",
-                                "htail_r", "htail_l", "fin", "fuselage")
 #: Top-level groups; ``aero`` is always ``aero/<point>``.
 GROUPS: tuple[str, ...] = ("kite", "wind", "tether", "power", "aero")
 
@@ -111,9 +110,14 @@ def _builtin() -> None:
         ("e_tether_J", "J", "tether energy, integral of p_tether_W", "power"),
         ("e_attitude_J", "J", "attitude-control energy, integral of p_attitude_W", "power"),
         ("e_net_J", "J", "net energy, integral of p_net_W", "power"),
+        # the energy balance of the kiteplane: the power of each load on it, and its mechanical energy
+        ("p_aero_W", "W", "power of all aerodynamic loads on the kiteplane (sum f_k . v_k)", "power"),
+        ("p_tether_kite_W", "W", "power of the tether force on the kiteplane (f_T . v_com)", "power"),
+        ("p_control_W", "W", "power of the control torque on the fuselage (tau_c . omega_f)", "power"),
+        ("e_mech_J", "J", "kiteplane mechanical energy: kinetic + wing strain + gravity potential", "power"),
     ]:
         register_channel(name, unit, desc, group)
-    for p in LOAD_POINTS:
+    for p in LOAD_POINT_NAMES:
         register_channel(f"alpha_{p}_rad", "rad", f"effective angle of attack at load point {p} "
                          "(quarter chord)", f"aero/{p}")
 

@@ -36,6 +36,8 @@ import scipy.integrate
 import scipy.optimize
 import scipy.special
 
+from .plate import wing_layout, wing_matrices
+
 __all__ = ["TipElastica", "tip_load_elastica", "ElasticaSolution", "elastica_cantilever", "BeamSolution",
            "exudyn_cantilever", "linear_cantilever_deflection", "WingStrip", "wing_strip", "linear_limit_load_N",
            "StripSweep", "strip_sweep", "linear_error"]
@@ -354,7 +356,6 @@ def wing_strip(model, side: str = "right", clamp: str | None = None) -> WingStri
     (the plate's x): root clamp three stations l/6, l/2, 5l/6 with a third each; paper clamp one line at
     0.75 c (right) / 0.25 c (left) carrying all of it.
     """
-    from .plate import wing_layout, wing_matrices
     w = model.wing
     clamp = w.clamp if clamp is None else clamp
     wing = model.replace(wing__clamp=clamp).wing if clamp != w.clamp else w

@@ -29,7 +29,9 @@ from typing import Mapping
 
 import numpy as np
 
+from .channels import read_channels
 from .errors import RunFolderError
+from .recording import node_power_W
 
 __all__ = ["render_run", "render_simulation", "render_planner", "campaign_figures", "FIGSIZE_IN", "DPI",
            "SIM_FIGURES", "CYCLE_FIGURES", "PLANNER_FIGURES"]
@@ -81,7 +83,6 @@ def _save(fig, out: Path, name: str) -> Path:
 
 # -- simulation ---------------------------------------------------------------------------------
 def _load_sim(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
-    from .channels import read_channels
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError) as exc:
@@ -371,7 +372,6 @@ def _on_time(t: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def render_planner(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
     """Figure 2 of a planner run folder (``trajectory.json``); returns the paths."""
-    from .recording import node_power_W
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)

@@ -54,10 +54,11 @@ from typing import Mapping
 
 import numpy as np
 
-from .channels import CHANNELS, LOAD_POINTS, entity_path, series_name
+from .aero import LOAD_POINT_NAMES
+from .channels import CHANNELS, entity_path, series_name
 
 __all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "planner_blueprint",
-           "validation_blueprint", "stabiliser_corners_m", "node_power_W", "node_alpha_rad", "SIM_PLOTS",
+           "validation_blueprint", "stabiliser_corners_m", "node_power_W", "SIM_PLOTS",
            "DISPLAY_SERIES", "PALETTE", "CLOSE_UP_EYE_SPANS", "RECORDING_NAME", "APPLICATION_ID"]
 
 APPLICATION_ID = "kite_exudyn"
@@ -78,8 +79,8 @@ PALETTE: tuple[tuple[int, int, int], ...] = (
     (190, 190, 190),   # light grey
 )
 
-_WING_POINTS = tuple(p for p in LOAD_POINTS if p.startswith("wing_"))
-_BODY_POINTS = tuple(p for p in LOAD_POINTS if not p.startswith("wing_"))
+_WING_POINTS = tuple(p for p in LOAD_POINT_NAMES if p.startswith("wing_"))
+_BODY_POINTS = tuple(p for p in LOAD_POINT_NAMES if not p.startswith("wing_"))
 
 #: Display-only series of the flight recording: entity -> (channel, factor, legend label). The Euler
 #: angles are drawn in degrees: over a pumping cycle's +-0.6 rad the plot's 0.1 rad ticks are too
@@ -538,7 +539,7 @@ class SimRecorder(_Recorder):
     def log_static(self, winch_position=(0.0, 0.0, 0.0), fuselage_length_m: float = 4.0,
                    fuselage_radius_m: float = 0.25,
                    stabiliser_outlines: Mapping[str, np.ndarray] | None = None,
-                   load_point_names=LOAD_POINTS, *, model=None) -> None:
+                   load_point_names=LOAD_POINT_NAMES, *, model=None) -> None:
         """Ground axes, winch, the body-frame drawing of the kiteplane, wing triangles, /meta texts.
 
         With ``model`` (:class:`kite_exudyn.params.Model`) the fuselage, the stabiliser surfaces
@@ -800,30 +801,6 @@ def node_power_W(traj: Mapping) -> np.ndarray:
     return T * (y * yd + z * zd) / np.hypot(y, z)
 
 
-def node_alpha_rad(traj: Mapping) -> np.ndarray | None:
-    """Angle of attack at the trajectory nodes [rad] (SPEC §7), or None when it cannot be had.
-
-    ``traj["alpha_rad"]`` if given; else the point-mass model's law (``optim.PointMassModel.alpha``)
-    with the parameters in ``traj["point_mass_model"]``, the node states and the nodal pitch.
-    """
-    if traj.get("alpha_rad") is not None:
-        return np.asarray(traj["alpha_rad"], float)
-    pm = traj.get("point_mass_model")
-    keys = ("y_m", "z_m", "ydot_m_s", "zdot_m_s", "theta_rad", "tension_N")
-    if not isinstance(pm, Mapping) or not all(k in traj for k in keys):
-        return None
-    try:
-        from optim.pointmass import PointMassModel
-        model = PointMassModel(**pm)
-    except (ImportError, TypeError, ValueError):
-        return None
-    X = np.column_stack([np.asarray(traj[k], float) for k in keys[:4]])
-    U = np.column_stack([np.asarray(traj["theta_rad"], float), np.asarray(traj["tension_N"], float)])
-    if U.shape[0] != X.shape[0]:
-        return None
-    return np.asarray(model.alpha(X, U), float)
-
-
 class PlannerRecorder(_Recorder):
     """Recording of a planner run: convergence on ``iteration``, the final plan on ``plan_time``.
 
@@ -983,9 +960,8 @@ class PlannerRecorder(_Recorder):
             series["theta_deg"] = ("θ [deg]", np.degrees(th))
         if "tension_N" in trajectory:
             series["tension_N"] = ("T [N]", np.asarray(trajectory["tension_N"], float))
-        alpha = node_alpha_rad(trajectory)
-        if alpha is not None:
-            series["alpha_deg"] = ("α [deg]", np.degrees(alpha))
+        if trajectory.get("alpha_rad") is not None:        # the planner writes the nodes' angle of attack
+            series["alpha_deg"] = ("α [deg]", np.degrees(np.asarray(trajectory["alpha_rad"], float)))
         if all(k in trajectory for k in ("ydot_m_s", "zdot_m_s", "tension_N")):
             series["power_W"] = ("P [W]", node_power_W(trajectory))
         colours = {"theta_deg": PALETTE[1], "tension_N": PALETTE[0], "alpha_deg": PALETTE[2], "power_W": PALETTE[4]}

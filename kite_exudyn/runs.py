@@ -23,6 +23,7 @@ from importlib import metadata
 from pathlib import Path
 
 from .errors import RunFolderError
+from .params import model_to_dict
 
 __all__ = ["RunDir", "new_run", "provenance", "dumps", "write_json_atomic", "package_versions", "git_revision",
            "check_logs_writable"]
@@ -127,7 +128,6 @@ class RunDir:
         """The run's model, beside its results: ``model.toml`` (a copy of the model file it was loaded from);
         for a file that inherits, also its bases (``model.base1.toml``, ...) and the merged parameters
         (``model.json``); for a model changed in code, ``model.json`` only. Returns the main file."""
-        from .params import model_to_dict
         if not Path(model.source).is_file():
             return write_json_atomic(self.path / "model.json", model_to_dict(model), indent=1)
         main = self.copy_input(model.source, "model.toml")

@@ -30,8 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .assembly import BuildOptions, build, get_state, set_state
+from .frames import dcm_from_euler
 from .params import Model
 from .schedule import Schedule
+from .wind import Wind
 
 __all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown"]
 
@@ -64,8 +67,6 @@ class FullTrim:
 
 def _trim_system(model: Model, y: float, z: float, theta: float = 0.0, T: float = 0.0, xi=(0.0, 0.0, 0.0),
                  duration_s: float = 10.0, wind=None):
-    from .assembly import BuildOptions, build
-    from .wind import Wind
     m = model.replace(initial__position_m=[0.0, float(y), float(z)], initial__roll_rad=0.0,
                       initial__pitch_rad=float(theta), initial__yaw_rad=0.0)
     if wind is None:
@@ -94,8 +95,6 @@ class _Evaluator:
 
     def coordinates(self, theta, q):
         """Exudyn ODE2 coordinate vector of the kite at rest (pitch theta, wing coordinates q[side])."""
-        from .assembly import get_state, set_state
-        from .frames import dcm_from_euler
         ks = self.ks
         st = get_state(ks)
         C_af = dcm_from_euler(0.0, theta, 0.0).T

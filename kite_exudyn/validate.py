@@ -36,11 +36,12 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from .assembly import BuildOptions, build, engine_energies, exudyn_output_to, fuselage_inertia, get_state, set_state
+from .assembly import BuildOptions, build, engine_energies, exudyn_quiet, fuselage_inertia, get_state, set_state
+from .elastica import linear_limit_load_N, wing_strip
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
 from .frames import cross
 from .params import Model
-from .plate import clamped_frequencies_hz, wing_matrices
+from .plate import clamped_frequencies_hz, wing_layout, wing_matrices
 from .recording import ValidationRecorder
 from .runs import new_run, provenance
 
@@ -186,12 +187,8 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
     plates = {s: wb.plate for s, wb in ks.wings.items()}
     J_f = fuselage_inertia(model.fuselage_mass_kg, model.fuselage.radius_m, model.fuselage.length_m)
     times, energies, comps = [], [], []
-    s = ks.simulation_settings
     h = step_s
     n = int(round(duration_s / h))
-    s.timeIntegration.numberOfSteps = n
-    s.timeIntegration.endTime = n * h
-    s.timeIntegration.startTime = 0.0
 
     def record(mbs, t):
         e = kite_energies(model, plates, J_f, get_state(ks))
@@ -210,8 +207,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
             record(mbs, t)
         return True
 
-    ks.mbs.SetPreStepUserFunction(pre)
-    ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    ok = ks.solve(n * h, step_s=h, pre_step=pre)
     record(ks.mbs, n * h)
     E = np.array(energies)
     scale = sum(v for k, v in e0.items() if k.endswith("kinetic") or k.endswith("strain"))
@@ -360,8 +356,6 @@ def check_plate_readings(model: Model, *, linear_limits: bool = True) -> tuple[l
     facts[reading]: clamp_to_free_edge_m, frequencies_hz (model's basis), converged_frequencies_hz (first five),
     strip_EI_N_m2 and, with ``linear_limits``, linear_limit_load_N per side (N per wing; ~0.35 s each).
     """
-    from .elastica import linear_limit_load_N, wing_strip
-    from .plate import wing_layout, wing_matrices
     checks, info = [], {}
     for reading in ("paper", "root"):
         wing = model.replace(wing__clamp=reading).wing if reading != model.wing.clamp else model.wing
@@ -459,7 +453,7 @@ def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool 
         log(f"validate: run folder {run.path}")
     rec = ValidationRecorder(run.path, run.run_id) if record else None
     try:
-        with exudyn_output_to():
+        with exudyn_quiet():
             rep = run_checks(model, log=log or (lambda msg: None))
         summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": "completed", **rep.to_json(),
                    **provenance(model)}

@@ -32,6 +32,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .elastica import linear_cantilever_deflection, linear_error, linear_limit_load_N, wing_strip
 from .plate import ValidityProbe
 
 __all__ = ["LINEAR_DEFLECTION_RATIO", "WingValidityMonitor", "validity_summary", "linear_limit_loads_N",
@@ -45,14 +46,12 @@ LINEAR_DEFLECTION_RATIO = 0.1
 def linear_limit_loads_N(model) -> dict[str, float]:
     """{side: N}: the load per wing at which the linear strip is 10 % off the exact elastica
     (:func:`kite_exudyn.elastica.linear_limit_load_N`, ~0.2 s per side), cached per (frozen, hashable) model."""
-    from .elastica import linear_limit_load_N
     return {side: linear_limit_load_N(model, side) for side in ("right", "left")}
 
 
 @lru_cache(maxsize=16)
 def _strip_patterns(model) -> tuple:
     """((stations, fractions, linear free-edge deflection / L per unit load parameter), ...) of both wings' strips."""
-    from .elastica import linear_cantilever_deflection, wing_strip
     out = []
     for side in ("right", "left"):
         st = wing_strip(model, side)
@@ -65,7 +64,6 @@ def linear_error_at(model, ratio: float) -> float:
     """How far the linear wing is off (delta_linear / delta_exact - 1, the larger of the two wings' load patterns)
     when its linear free-edge deflection is ``ratio`` of the clamp-to-free-edge length: the exact elastica of the
     wing's strip (:mod:`kite_exudyn.elastica`) at the load parameter that gives that linear deflection."""
-    from .elastica import linear_error
     if not ratio > 0:
         return 0.0
     return max(linear_error(ratio / per, stations, fractions) for stations, fractions, per in _strip_patterns(model))

@@ -18,7 +18,7 @@ def main(factors=(1.0, 4.0, 16.0), duration_s: float = 10.0, logs_dir: str = "lo
     for f in factors:
         model = base.replace(wing__youngs_modulus_Pa=base.wing.youngs_modulus_Pa * f)
         freqs = kx.clamped_frequencies_hz(kx.wing_matrices(model.wing))
-        res = kx.simulate(model, duration_s=duration_s, seed=0, logs_dir=logs_dir, record=False, show_progress=False)
+        res = kx.simulate(model, duration_s=duration_s, seed=0, logs_dir=logs_dir, record=False)
         tip = res.channels["wingtip_deflection_m"]
         rows.append({"E_Pa": model.wing.youngs_modulus_Pa, "f1_Hz": float(freqs[0]), "f2_Hz": float(freqs[1]),
                      "tip_max_m": float(tip.max()), "average_net_power_W": res.summary["average_net_power_W"],

@@ -30,11 +30,12 @@ from .problem import PumpingCycleProblem, reintegrate
 from .scp import SCPOptions, SCPResult, SCPSolver, solve_scp
 from .nlp import NLPResult, solve_nlp
 from .globalise import GlobalOptions, GlobalResult, plan_global, random_start
-from .trajectory import Trajectory, TrajectoryError, read_trajectory, write_trajectory
+from .trajectory import Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory
 
 __all__ = ["PointMassModel", "TrimResult", "trim", "PumpingCycleProblem", "reintegrate", "SCPOptions",
            "SCPResult", "SCPSolver", "solve_scp", "NLPResult", "solve_nlp", "GlobalOptions", "GlobalResult",
-           "plan_global", "random_start", "Trajectory", "TrajectoryError", "read_trajectory", "write_trajectory",
+           "plan_global", "random_start", "Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict",
+           "write_trajectory",
            "PlanResult", "plan", "PAPER_ENERGY_J"]
 
 #: the paper's optimum on the simplified model (SPEC §10): 19.6 kJ over 40 s (490 W)
@@ -89,11 +90,18 @@ class PlanResult:
             # the planned body attitude of a planar plan: wings level, nose pitched by theta (C_fa = C_1(theta))
             from .pointmass3d import dcm_from_euler
             z = np.zeros_like(self.theta_rad)
+            U = np.column_stack([self.theta_rad, self.tension_N])
             d.update({"x_m": z.tolist(), "xdot_m_s": z.tolist(), "roll_rad": z.tolist(),
                       "pitch_rad": self.theta_rad.tolist(), "yaw_rad": z.tolist(),
-                      "C_fa": dcm_from_euler(z, self.theta_rad, z).tolist()})
+                      "C_fa": dcm_from_euler(z, self.theta_rad, z).tolist(),
+                      "alpha_rad": PointMassModel(**self.point_mass_model).alpha(X, U).tolist()})
         d.update(self.extra)
         return d
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The plan as the :class:`Trajectory` record that the file format and the simulator share."""
+        return trajectory_from_dict(self.to_json(), "plan")
 
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",

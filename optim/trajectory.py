@@ -20,7 +20,8 @@ value per node unless said otherwise:
   +x [roll = yaw = 0, pitch = theta_rad: a planar plan flies wings level, nose pitched by theta];
 - ``C_fa``: the same attitude as a DCM per node, [N+1][3][3], rows f1, f2, f3 in F_a components
   (v_f = C_fa v_a) [C_1(theta)];
-- ``bank_rad``, ``alpha_rad``: the 3-D planner's bank about the apparent wind and angle of attack.
+- ``bank_rad``: the 3-D planner's bank about the apparent wind; ``alpha_rad``: the angle of attack at the
+  nodes (both planners; for a planar plan the point-mass law alpha = atan2(-v_f3, v_f2), SPEC §7).
 
 :meth:`Trajectory.attitude_at` interpolates roll, pitch and (unwrapped) yaw linearly between nodes
 and returns C_fa; ``theta_rad`` stays the pitch command of today's simulator (for a crosswind plan it
@@ -38,7 +39,7 @@ import numpy as np
 
 from kite_exudyn.runs import write_json_atomic
 
-__all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "write_trajectory"]
+__all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory"]
 
 _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s")
 _SCALARS = ("energy_J", "average_power_W", "iterations", "wall_s", "max_constraint_violation")
@@ -197,6 +198,11 @@ def _validate(d: dict, where: str) -> Trajectory:
                       method=d["method"], iterations=int(sc["iterations"]), wall_s=sc["wall_s"],
                       max_constraint_violation=sc["max_constraint_violation"], status=d["status"],
                       point_mass_model=dict(d["point_mass_model"]), pattern=pattern, **opt)
+
+
+def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:
+    """The :class:`Trajectory` of a trajectory-file dict (validated; :class:`TrajectoryError` names the field)."""
+    return _validate(d, where)
 
 
 def read_trajectory(path) -> Trajectory:

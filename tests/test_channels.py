@@ -5,7 +5,8 @@ import pyarrow.parquet as pq
 import pytest
 
 from kite_exudyn import channels as ch
-from kite_exudyn.channels import (CHANNELS, LOAD_POINTS, ChannelWriter, entity_path, read_channel_metadata,
+from kite_exudyn.aero import LOAD_POINT_NAMES as LOAD_POINTS
+from kite_exudyn.channels import (CHANNELS, ChannelWriter, entity_path, read_channel_metadata,
                                   read_channels, register_channel, series_name)
 
 PROJECT_NAMES = ["time_s", "r_x_m", "r_y_m", "r_z_m", "roll_rad", "pitch_rad", "yaw_rad",

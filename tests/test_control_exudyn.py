@@ -20,7 +20,7 @@ import pytest
 import scipy.signal as sg
 
 from kite_exudyn import load_model
-from kite_exudyn.assembly import BuildOptions, build, exudyn_output_to, freeze_wings, fuselage_inertia
+from kite_exudyn.assembly import BuildOptions, build, exudyn_quiet, freeze_wings, fuselage_inertia
 from kite_exudyn.control import desired_dcm
 from kite_exudyn.frames import C1, dcm_from_euler, euler_from_dcm
 from kite_exudyn.schedule import Schedule
@@ -65,7 +65,7 @@ def fly(model, theta_d, t_end, *, roll=0.0, pitch=0.0, yaw=0.0, step_s=STEP_S):
 
     ks.mbs.SetPostStepUserFunction(post)
     post(ks.mbs, 0.0)
-    with exudyn_output_to():
+    with exudyn_quiet():
         assert ks.solve(t_end)
     t = np.array([r[0] for r in rec])
     ks.xi_history = np.array([r[3] for r in rec])        # the controller's integral states, per step (test record)

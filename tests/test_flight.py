@@ -15,7 +15,7 @@ from kite_exudyn import load_model
 from kite_exudyn.assembly import BuildOptions, build, get_state, set_state
 from kite_exudyn.channels import read_channels
 from kite_exudyn.schedule import Schedule
-from kite_exudyn.simulate import simulate
+from kite_exudyn.simulation import FlightCallbacks, simulate
 from kite_exudyn.wind import Wind
 
 
@@ -92,7 +92,7 @@ def test_symmetric_flight_has_no_side_force_or_rolling_moment(model, reading):
 @pytest.fixture(scope="module")
 def short_run(model, tmp_path_factory):
     logs = tmp_path_factory.mktemp("logs")
-    return simulate(model, duration_s=2.0, seed=3, logs_dir=logs, show_progress=False)
+    return simulate(model, duration_s=2.0, seed=3, logs_dir=logs)
 
 
 def test_energy_balance_over_a_run(short_run):
@@ -124,15 +124,15 @@ def test_power_channels_and_summary_agree(short_run):
 
 
 def test_same_seed_same_channels_other_seed_other_gusts(model, short_run, tmp_path):
-    again = simulate(model, duration_s=2.0, seed=3, logs_dir=tmp_path, record=False, show_progress=False)
+    again = simulate(model, duration_s=2.0, seed=3, logs_dir=tmp_path, record=False)
     for k, v in short_run.channels.items():
         assert np.array_equal(v, again.channels[k]), k
-    other = simulate(model, duration_s=0.5, seed=4, logs_dir=tmp_path, record=False, show_progress=False)
+    other = simulate(model, duration_s=0.5, seed=4, logs_dir=tmp_path, record=False)
     assert not np.allclose(other.channels["wind_x_m_s"], short_run.channels["wind_x_m_s"][:len(other.channels["wind_x_m_s"])])
 
 
 def test_interrupt_keeps_readable_partial_results(model, tmp_path):
-    res = simulate(model, duration_s=3.0, seed=0, logs_dir=tmp_path, show_progress=False, interrupt_at_s=0.7)
+    res = simulate(model, duration_s=3.0, seed=0, logs_dir=tmp_path, callbacks=FlightCallbacks(stop=lambda t: t >= 0.7))
     assert res.status == "interrupted"
     c = read_channels(res.run_dir / "channels.parquet")
     assert 0.6 <= c["time_s"][-1] <= 0.8
@@ -155,7 +155,7 @@ def test_divergence_is_reported_with_partial_results(model, tmp_path):
     real = W.Wind.from_model
     W.Wind.from_model = classmethod(lambda cls, *a, **k: W.Wind.from_function(bad_wind))
     try:
-        res = simulate(model, duration_s=2.0, logs_dir=tmp_path, record=False, show_progress=False)
+        res = simulate(model, duration_s=2.0, logs_dir=tmp_path, record=False)
     finally:
         W.Wind.from_model = real
     assert res.status == "diverged"
@@ -183,7 +183,7 @@ def test_simulate_cli_bad_input_exit_2(tmp_path):
 
 def test_without_a_trajectory_the_kite_holds_the_full_model_trim(model, tmp_path):
     """No trajectory, no gusts: the run starts in the full-model trim state and stays there."""
-    res = simulate(model, duration_s=2.0, gusts=False, logs_dir=tmp_path, record=False, show_progress=False)
+    res = simulate(model, duration_s=2.0, gusts=False, logs_dir=tmp_path, record=False)
     c = res.channels
     drift = np.hypot(c["r_y_m"] - c["r_y_m"][0], c["r_z_m"] - c["r_z_m"][0]).max()
     assert res.status == "completed" and drift < 1e-6

@@ -21,7 +21,7 @@ import exudyn.itemInterface as eii
 
 from kite_exudyn import load_model
 from kite_exudyn.aero import AeroSurfaces
-from kite_exudyn.assembly import BuildOptions, build, exudyn_output_to
+from kite_exudyn.assembly import BuildOptions, build, exudyn_quiet
 from kite_exudyn.schedule import Schedule
 from kite_exudyn.tether import force_on_kite
 from kite_exudyn.wind import Wind
@@ -232,7 +232,7 @@ def _newton_jacobian(ks, h):
     s.timeIntegration.numberOfSteps, s.timeIntegration.endTime = 10, 10 * h
     solver.InitializeSolver(ks.mbs, s)
     solver.it.currentStepSize = h
-    with exudyn_output_to():
+    with exudyn_quiet():
         solver.ComputeNewtonJacobian(ks.mbs, s)
     return np.array(solver.GetSystemJacobian())
 
@@ -323,7 +323,7 @@ def test_fast_path_flies_the_reference_path_with_as_few_newton_iterations(model)
         ks = _flying(model)
         if mode == "reference":
             ks.flight.install_reference()
-        with exudyn_output_to():
+        with exudyn_quiet():
             assert ks.solve(0.5)
         it = ks.mbs.sys["dynamicSolver"].it
         runs[mode] = (np.array(ks.mbs.systemData.GetODE2Coordinates()), it.newtonStepsCount / it.numberOfSteps)
@@ -348,6 +348,6 @@ def test_last_pass_after_a_step_is_the_pass_of_the_converged_state(model):
         return True
 
     ks.mbs.SetPostStepUserFunction(post)
-    with exudyn_output_to():
+    with exudyn_quiet():
         assert ks.solve(0.1)
     assert len(seen) == 51 and all(seen)

@@ -9,7 +9,8 @@ import pytest
 
 from kite_exudyn import load_model
 from kite_exudyn.channels import read_channels
-from kite_exudyn.mainjob import PAPER, format_table, run_main_job
+from kite_exudyn.commands.run import run_main_job
+from kite_exudyn.comparison import PAPER, format_table
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kite_exudyn.channels import CHANNELS, LOAD_POINTS, ChannelWriter, read_channels
+from kite_exudyn.aero import LOAD_POINT_NAMES
+from kite_exudyn.channels import CHANNELS, ChannelWriter, read_channels
 
 RERUN_CLI = Path(sys.executable).with_name("rerun")
 NV_SPAN, NV_CHORD = 6, 4
@@ -48,7 +49,7 @@ def fake_batch(k: int, t0: float, dt: float = 0.02, cycles_s: float = 40.0):
     ch["p_attitude_W"] = -5 * np.ones(k)
     ch["p_net_W"] = ch["p_tether_W"] + ch["p_attitude_W"]
     ch["e_net_J"] = np.cumsum(ch["p_net_W"]) * dt
-    for i, p in enumerate(LOAD_POINTS):
+    for i, p in enumerate(LOAD_POINT_NAMES):
         ch[f"alpha_{p}_rad"] = 0.05 + 0.01 * i + 0.03 * np.sin(ph + i)
     pos = np.column_stack([np.zeros(k), y, z])
     C = np.tile(np.eye(3), (k, 1, 1))
@@ -416,8 +417,8 @@ def model():
 @pytest.fixture(scope="module")
 def flight_rrd(model, tmp_path_factory):
     """A real 0.2 s flight of the paper's model, recorded (about 3 s)."""
-    from kite_exudyn.simulate import simulate
-    res = simulate(model, duration_s=0.2, logs_dir=tmp_path_factory.mktemp("flight"), show_progress=False)
+    from kite_exudyn.simulation import simulate
+    res = simulate(model, duration_s=0.2, logs_dir=tmp_path_factory.mktemp("flight"))
     return res.run_dir / "recording.rrd"
 
 
@@ -589,8 +590,8 @@ def test_every_plot_one_unit_distinct_colours_readable_legend(flight_rrd):
         legend = v["props"]["PlotLegend"]["visible"][0]
         assert legend == (len(shown) > 1), v["name"]          # one series: the name says it all
     # angles of attack: the six wing points in one plot, the four tail/body points in another
-    wing = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINTS if p.startswith("wing_")}
-    tail = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINTS if not p.startswith("wing_")}
+    wing = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINT_NAMES if p.startswith("wing_")}
+    tail = {seen_alpha[f"alpha_{p}_rad"] for p in LOAD_POINT_NAMES if not p.startswith("wing_")}
     assert len(wing) == 1 and len(tail) == 1 and wing != tail
 
 
@@ -626,6 +627,9 @@ def plan_rrd(model, tmp_path_factory):
             "ydot_m_s": 40 * np.cos(ph) * 2 * np.pi / 40, "zdot_m_s": 120 * np.sin(ph) * 2 * np.pi / 40,
             "theta_rad": 0.6 * np.cos(ph), "tension_N": 250 + 200 * np.cos(ph), "energy_J": 19000.0,
             "average_power_W": 475.0, "point_mass_model": pm}
+    # the planner writes the nodes' angle of attack (the point-mass law); the test below checks it in closed form
+    X = np.column_stack([traj[k] for k in ("y_m", "z_m", "ydot_m_s", "zdot_m_s")])
+    traj["alpha_rad"] = PointMassModel(**pm).alpha(X, np.column_stack([traj["theta_rad"], traj["tension_N"]]))
     p = PlannerRecorder(d, "plan-2")
     for i, scale in enumerate((0.5, 0.9)):
         p.log_iteration({"iteration": i, "t_s": t, "y_m": -800 + scale * 40 * np.sin(ph),

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from kite_exudyn import default_model_path, load_model
-from kite_exudyn.assembly import exudyn_output_to
+from kite_exudyn.assembly import exudyn_quiet
 from kite_exudyn.trim import build_at_trim, trim_full_model, trim_load_breakdown
 
 PAPER_THETA_DEG, PAPER_T_N = 0.65, 61.0
@@ -131,7 +131,7 @@ def test_flight_from_trim_stays_put(model, trim):
         return True
 
     ks.mbs.SetPostStepUserFunction(post)
-    with exudyn_output_to():
+    with exudyn_quiet():
         assert ks.solve(2.0)
     drift = max(np.linalg.norm(r[1] - trim.position_m) for r in rec)
     speed = max(np.linalg.norm(r[2]) for r in rec)
@@ -153,7 +153,7 @@ def test_flight_from_trim_stays_put(model, trim):
                                 q_right=np.zeros(9), q_left=np.zeros(9), integral_state=np.zeros(3),
                                 aero_state=AeroSurfaces.from_model(model).initial_state(pm.theta_rad))
     ks2 = build_at_trim(model, other, duration_s=2.0)
-    with exudyn_output_to():
+    with exudyn_quiet():
         assert ks2.solve(0.5)
     drift2 = np.linalg.norm(ks2.fuselage_state()[0] - trim.position_m)
     print(f"   from the point-mass trim ({np.degrees(pm.theta_rad):.3f} deg, {pm.tension_N:.2f} N): drift "

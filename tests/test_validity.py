@@ -11,7 +11,7 @@ import pytest
 from kite_exudyn import default_model_path, load_model
 from kite_exudyn.assembly import BuildOptions, build
 from kite_exudyn.elastica import linear_limit_load_N
-from kite_exudyn.simulate import simulate
+from kite_exudyn.simulation import FlightCallbacks, simulate
 from kite_exudyn.validity import LINEAR_DEFLECTION_RATIO, WingValidityMonitor, validity_summary
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
@@ -103,8 +103,10 @@ def test_flights_carry_the_monitor_and_the_root_clamp_says_it_left_the_range(tmp
     from kite_exudyn.trim import trim_full_model, trim_load_breakdown
     for path in (None, ROOT_MODEL):
         model = load_model(path)
-        res = simulate(model, duration_s=0.3, gusts=False, logs_dir=tmp_path, record=False, show_progress=False)
-        err = capsys.readouterr().err
+        said = []
+        res = simulate(model, duration_s=0.3, gusts=False, logs_dir=tmp_path, record=False,
+                       callbacks=FlightCallbacks(warning=said.append))
+        err = "\n".join(said)
         s, c = res.summary, res.channels
         for key in ("max_wing_deflection_ratio", "max_wing_slope_rad", "linear_wing_valid", "peak_wing_load_N",
                     "linear_limit_load_N", "linear_wing_threshold_ratio", "linear_wing_note", "wing_clamp",

@@ -1,15 +1,157 @@
 """``kite-exudyn run``: the main job — plan the pumping cycle, fly it 1 and N cycles, record, draw, compare.
 
-Prints the comparison with the paper (SPEC §10) and the wall time of each stage; exit status 0 when every stage
-completed, 1 when a stage failed, 130 when interrupted.
+Entry points: :func:`run_main_job` -> :class:`MainJobResult` (also usable from a script), :func:`cli_main`.
+
+One parent folder ``logs/<run-id>/`` holds a stage folder per step (``plan/``, ``fly_1cycle/``,
+``fly_<N>cycles/``), each a complete run folder of its own (summary, channels or trajectory, recording), the
+paper's figures under ``figures/``, and a combined ``summary.json`` with the comparison table
+(:mod:`kite_exudyn.comparison`). The two flights run in two worker processes at once (the machine has two cores)
+on the campaigns' executor (:class:`kite_exudyn.campaigns.FlightExecutor`). A stage that finished stays valid
+if a later one fails or is interrupted; the combined summary says which. Prints the comparison with the paper
+(SPEC §10) and the wall time of each stage; exit status 0 when every stage completed, 1 when a stage failed,
+130 when interrupted.
 """
 
 from __future__ import annotations
 
-from ..mainjob import format_table, run_main_job
-from ..params import load_model
-from ..runs import check_logs_writable
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..campaigns import FlightExecutor
+from ..comparison import comparison_rows, format_table
+from ..figures import render_run
+from ..params import Model, load_model
+from ..planning import plan_stage
+from ..reporting import ProgressLines
+from ..runs import check_logs_writable, new_run, provenance
+from ..simulation import FlightCallbacks, simulate
 from .common import add_model, add_run_folder, emit, exit_status, positive_int, progress
+
+__all__ = ["MainJobResult", "run_main_job", "add_parser", "cli_main"]
+
+
+@dataclass
+class MainJobResult:
+    """The main job's combined summary (``summary.json`` of the parent folder) and that folder."""
+
+    summary: dict
+    run_dir: Path
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    def to_json(self) -> dict:
+        return dict(self.summary)
+
+
+def _fly(args):
+    """Worker: one flight stage (runs in its own process); a progress line every 10 s on stderr."""
+    model, traj, cycles, seed, parent, stage, record, duration_s = args
+    lines = ProgressLines(f"run:       {stage}")
+    res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
+                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning))
+    return res.summary.to_json()
+
+
+class _MainJob:
+    """The stages of one main job and the combined summary they fill in (rewritten after every stage)."""
+
+    def __init__(self, model: Model, seed: int, cycles: int, logs_dir, record: bool, log):
+        self.model, self.seed, self.cycles, self.record, self.log = model, seed, cycles, record, log
+        self.t_start = time.perf_counter()
+        self.parent = new_run(logs_dir, kind="run")
+        self.parent.copy_model(model)
+        self.walls, self.stages, self.figures, self.message = {}, {}, [], ""
+        self.summary: dict = {}
+
+    def write(self, status: str) -> None:
+        st, n = self.stages, self.cycles
+        rows = comparison_rows(st.get("plan"), st.get("fly_1cycle"), st.get(f"fly_{n}cycles"), n)
+        recs = {k: str(Path(v["run_dir"]) / "recording.rrd") for k, v in st.items()
+                if self.record and (Path(v["run_dir"]) / "recording.rrd").is_file()}
+        self.summary = {"run_id": self.parent.run_id, "run_dir": str(self.parent.path), "status": status,
+                        "message": self.message, "seed": self.seed, "cycles": n, "stages": st, "comparison": rows,
+                        "wall_s_per_stage": self.walls, "wall_s": time.perf_counter() - self.t_start,
+                        "recordings": recs, "figures": self.figures, **provenance(self.model, self.seed)}
+        self.parent.write_summary(self.summary)
+
+    def plan(self, segments, max_iterations):
+        """Stage 1: plan the cycle (SCP); returns its trajectory, or raises when the planner failed."""
+        self.log("run: [1/4] planning the pumping cycle (SCP, cvxpy) ...")
+        t0 = time.perf_counter()
+        res, self.stages["plan"] = plan_stage(self.model, new_run(kind="plan", parent=self.parent), method="scp",
+                                              segments=segments, max_iterations=max_iterations, record=self.record)
+        self.walls["plan"] = time.perf_counter() - t0
+        self.log(f"run:       {res.status}: {res.energy_J / 1000:.2f} kJ ({res.average_power_W:.0f} W) "
+                 f"in {self.walls['plan']:.1f} s")
+        self.write("running")
+        if res.status not in ("optimal", "max_iterations"):
+            raise RuntimeError(f"planner ended with status {res.status}: {res.message}")
+        return res.trajectory
+
+    def fly(self, traj, fly_duration_s) -> str:
+        """Stages 2/3: fly 1 and N cycles in two processes; returns the status the flights leave."""
+        n = self.cycles
+        self.log(f"run: [2/4] flying 1 cycle and {n} cycles on the high-fidelity model (seed {self.seed}, "
+                 "two processes) ...")
+        t0 = time.perf_counter()
+        d1 = None if fly_duration_s is None else fly_duration_s
+        dN = None if fly_duration_s is None else fly_duration_s * n
+        names = ["fly_1cycle", f"fly_{n}cycles"]
+        jobs = [(self.model, traj, 1, self.seed, self.parent, names[0], self.record, d1),
+                (self.model, traj, n, self.seed, self.parent, names[1], self.record, dN)]
+
+        def done(job, s, error):
+            name = job[5]
+            if error is not None:
+                raise RuntimeError(f"{name}: {type(error).__name__}: {error}")
+            self.stages[name] = s
+            self.walls[name] = s["wall_s"]
+            self.log(f"run:       {name}: {s['status']} {s['average_net_power_W']:.0f} W average net power, "
+                     f"{s['wall_s']:.0f} s wall ({s['real_time_factor']:.2f}x real time)")
+
+        with FlightExecutor(workers=2) as ex:          # the campaigns' executor: a local two-process cluster
+            ex.run(_fly, jobs, done, keys=names)
+        self.walls["flights (parallel)"] = time.perf_counter() - t0
+        bad = [k for k in names if self.stages[k]["status"] != "completed"]
+        if not bad:
+            return "completed"
+        self.message = "; ".join(f"{k}: {self.stages[k]['status']} {self.stages[k]['message']}" for k in bad)
+        return "interrupted" if any(self.stages[k]["status"] == "interrupted" for k in bad) else "failed"
+
+    def draw(self) -> None:
+        """Stage 4: the paper's figures of every stage, under ``figures/<stage>/``."""
+        self.log("run: [3/4] rendering the paper's figures ...")
+        t0 = time.perf_counter()
+        for name, s in self.stages.items():
+            self.figures += [str(p) for p in render_run(Path(s["run_dir"]), self.parent.path / "figures" / name)]
+        self.walls["figures"] = time.perf_counter() - t0
+
+
+def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int | None = None,
+                 logs_dir: str | Path = "logs", record: bool = True, fly_duration_s: float | None = None,
+                 max_iterations: int | None = None, log=progress) -> MainJobResult:
+    """run_main_job(model, seed=0, cycles=3, ...) -> MainJobResult
+
+    Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper.
+    ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests); ``log`` receives the
+    progress lines.
+    """
+    job = _MainJob(model, seed, cycles, logs_dir, record, log)
+    status = "completed"
+    try:
+        traj = job.plan(segments, max_iterations)
+        status = job.fly(traj, fly_duration_s)
+        job.draw()
+    except KeyboardInterrupt:
+        status, job.message = "interrupted", "interrupted by the user"
+    except Exception as exc:      # a stage failed: keep what finished, say what did not
+        status, job.message = "failed", f"{type(exc).__name__}: {exc}"
+    job.write(status)
+    log("run: [4/4] comparison with the paper (SPEC §10)")
+    return MainJobResult(job.summary, job.parent.path)
 
 
 def add_parser(sub) -> None:

@@ -10,8 +10,9 @@ from pathlib import Path
 from optim import TrajectoryError, read_trajectory
 
 from ..params import load_model
+from ..reporting import ProgressBar, StopOnSigint
 from ..runs import check_logs_writable
-from ..simulate import simulate
+from ..simulation import FlightCallbacks, simulate
 from .common import UsageError, add_model, add_run_folder, emit, exit_status, positive_float, positive_int, progress
 
 
@@ -50,8 +51,14 @@ def cli_main(args) -> int:
             raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
     check_logs_writable(args.logs)
     progress("simulate: building the model ...")
-    res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
-                   gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
-                   exaggeration=args.exaggeration, trajectory_path=args.trajectory)
+    bar = ProgressBar()
+    with StopOnSigint() as stop:     # Ctrl-C: the flight stops at its next sample, files closed, exit 130
+        try:
+            res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
+                           gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
+                           exaggeration=args.exaggeration, trajectory_path=args.trajectory,
+                           callbacks=FlightCallbacks(progress=bar, warning=bar.warning, stop=stop))
+        finally:
+            bar.close()
     emit(args, res.summary, summary_text(res.summary))
     return exit_status(res.summary["status"])

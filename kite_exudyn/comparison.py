@@ -1,0 +1,71 @@
+"""The comparison with the paper's reference results (SPEC §10): rows and the printed table.
+
+Entry points: :data:`PAPER` (the paper's figures: Section VI, the planned cycle 19.6 kJ / 490 W, one simulated
+cycle 447 W / 17.88 kJ, the repeated cycles 490 W), :func:`comparison_rows` (plan and flight summaries -> rows of
+quantity, ours, paper, relative difference, unit), :func:`format_table` (rows + wall times -> text).
+"""
+
+from __future__ import annotations
+
+__all__ = ["PAPER", "comparison_rows", "format_table"]
+
+#: the paper's reference results (SPEC §10)
+PAPER = {"plan_energy_J": 19600.0, "plan_power_W": 490.0, "fly1_power_W": 447.0, "fly1_energy_J": 17880.0,
+         "flyN_power_W": 490.0, "flyN_energy_per_cycle_J": 19600.0}
+
+
+def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cycles: int) -> list[dict]:
+    """Rows (quantity, ours, paper, relative difference, unit) of the comparison table; the flights' wing rows
+    (peak deflection ratio, linear-validity flag) have no paper value (``paper`` None)."""
+    rows = []
+
+    def add(name, ours, paper, unit):
+        rel = (ours - paper) / paper if ours is not None and paper is not None else None
+        rows.append({"quantity": name, "value": ours, "paper": paper, "relative_difference": rel, "unit": unit})
+
+    def wing(label, fly):
+        """The linear-validity monitor of a flight (issue 11): no paper value."""
+        if "max_wing_deflection_ratio" not in fly:
+            return
+        add(f"{label}, peak wing deflection / clamp-to-free-edge length", fly["max_wing_deflection_ratio"], None, "")
+        add(f"{label}, linear wing (peak <= {fly['linear_wing_threshold_ratio']:g} L)", fly["linear_wing_valid"], None,
+            "")
+
+    if plan:
+        add("planner net energy per cycle", plan["energy_J"], PAPER["plan_energy_J"], "J")
+        add("planner average power", plan["average_power_W"], PAPER["plan_power_W"], "W")
+    if fly1:
+        add("1 cycle, average net power", fly1["average_net_power_W"], PAPER["fly1_power_W"], "W")
+        add("1 cycle, net energy", fly1["net_energy_J"], PAPER["fly1_energy_J"], "J")
+        wing("1 cycle", fly1)
+    if flyN:
+        per = flyN["energy_per_cycle_J"]
+        add(f"{cycles} cycles, average net power", flyN["average_net_power_W"], PAPER["flyN_power_W"], "W")
+        add(f"{cycles} cycles, mean energy per cycle", sum(per) / len(per) if per else None,
+            PAPER["flyN_energy_per_cycle_J"], "J")
+        wing(f"{cycles} cycles", flyN)
+    return rows
+
+
+def format_table(rows: list[dict], walls: dict[str, float]) -> str:
+    head = ("quantity", "ours", "paper", "difference")
+    body = []
+    for r in rows:
+        val = r["value"]
+        if val is None:
+            v = "n/a"
+        elif isinstance(val, bool):
+            v = "yes" if val else "no"
+        elif r["unit"]:
+            v = f"{val:.1f} {r['unit']}"
+        else:
+            v = f"{val:.3g}"
+        d = "n/a" if r["relative_difference"] is None else f"{100 * r['relative_difference']:+.1f} %"
+        p = "-" if r["paper"] is None else f"{r['paper']:.1f} {r['unit']}"
+        body.append((r["quantity"], v, p, d))
+    for stage, w in walls.items():
+        body.append((f"wall time, {stage}", f"{w:.1f} s", "", ""))
+    w = [max(len(x[i]) for x in [head] + body) for i in range(4)]
+    lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
+    lines += ["  ".join(c.ljust(w[i]) for i, c in enumerate(row)) for row in body]
+    return "\n".join(lines)

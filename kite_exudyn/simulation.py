@@ -1,0 +1,186 @@
+"""High-fidelity flight of the kiteplane over a trajectory: the front end, one run folder per flight.
+
+Entry points: :func:`simulate` (model, trajectory, ...) -> :class:`SimulationResult` (``summary`` a
+:class:`FlightSummary`, ``channels`` arrays by name); :func:`flight_summary` (the summary of a flight's
+channels); :func:`trim_schedule` and :func:`trajectory_schedule` (from :mod:`kite_exudyn.flight`).
+
+:func:`simulate` makes the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``), copies its inputs
+(model, trajectory), flies one :class:`kite_exudyn.flight.Flight` into it and writes ``summary.json``, built from
+the channels in memory, on every exit path. It never prints, never installs signal handlers and never decides
+exit codes: progress, warnings and the stop request come in as :class:`FlightCallbacks`; a flight that did not
+complete is a result with ``status`` ``diverged`` or ``interrupted`` (``raise_for_status()`` turns it into
+:class:`~kite_exudyn.errors.FlightDiverged` / :class:`~kite_exudyn.errors.Interrupted`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from .errors import FlightDiverged, Interrupted
+from .flight import Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
+from .params import Model
+from .runs import new_run, provenance, write_json_atomic
+from .validity import validity_summary
+
+__all__ = ["FlightSummary", "SimulationResult", "simulate", "flight_summary", "FlightCallbacks", "trim_schedule",
+           "trajectory_schedule"]
+
+# the wing load points whose angle of attack makes the summary's alpha_wing_range_rad
+_WING_ALPHA = ("alpha_wing_r1_rad", "alpha_wing_r2_rad", "alpha_wing_r3_rad")
+
+
+@dataclass(frozen=True)
+class FlightSummary(Mapping):
+    """The summary of one flight (``summary.json``; its keys are these fields, in this order).
+
+    Energies are trapezoidal integrals of the sampled powers (J), so they equal the channels' integrals;
+    ``energy_per_cycle_J`` splits ``e_net_J`` at multiples of the cycle period. The ``*wing*`` and ``linear_*``
+    fields are the linear-validity monitor's (:func:`kite_exudyn.validity.validity_summary`); the last five the
+    reproducibility record (:func:`kite_exudyn.runs.provenance`). Reads like the JSON dict too
+    (``summary["status"]``, ``dict(summary)``).
+    """
+
+    run_id: str
+    run_dir: str
+    status: str                      # completed | diverged | interrupted
+    message: str
+    duration_s: float                # simulated time reached
+    cycles: int
+    seed: int
+    gusts: bool
+    schedule: str                    # where the attitude/winch schedule came from
+    average_net_power_W: float
+    net_energy_J: float
+    energy_per_cycle_J: list
+    average_tether_power_W: float
+    average_attitude_power_W: float
+    peak_tension_N: float
+    wingtip_deflection_range_m: list
+    alpha_wing_range_rad: list
+    wing_clamp: str
+    max_wing_deflection_ratio: float | None
+    max_wing_slope_rad: float | None
+    linear_wing_valid: bool | None
+    linear_wing_threshold_ratio: float
+    linear_wing_note: str
+    linear_error_at_peak: float | None
+    wing_clamp_to_free_edge_m: float
+    peak_wing_load_N: float | None
+    linear_limit_load_N: float
+    samples: int
+    step_s: float
+    wall_s: float
+    real_time_factor: float
+    model_file: str | None
+    model_sha256: str | None
+    model_bases: list
+    package_versions: dict
+    git_revision: str | None
+
+    def to_json(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    def __getitem__(self, key: str):
+        if key not in self.__dataclass_fields__:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self):
+        return iter(self.__dataclass_fields__)
+
+    def __len__(self) -> int:
+        return len(self.__dataclass_fields__)
+
+
+def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir: str | Path) -> FlightSummary:
+    """The :class:`FlightSummary` of a flown :class:`Flight` from its channels in memory."""
+    ch, model = outcome.channels, flight.model
+    t = ch.get("time_s", np.zeros(0))
+    n = len(t)
+    sim_t = outcome.sim_time_s
+    e_net = float(ch["e_net_J"][-1]) if n else 0.0
+    per_cycle = []
+    cyc = flight.cycle_s
+    for c in range(int(math.ceil(sim_t / cyc - 1e-9)) if n else 0):
+        a, b = c * cyc, min((c + 1) * cyc, sim_t)
+        per_cycle.append(float(np.interp(b, t, ch["e_net_J"]) - np.interp(a, t, ch["e_net_J"])))
+
+    def per_s(name):
+        return float(ch[name][-1]) / sim_t if sim_t > 0 else 0.0
+
+    prov = provenance(model, flight.seed)
+    return FlightSummary(
+        run_id=run_id, run_dir=str(run_dir), status=outcome.status, message=outcome.message, duration_s=sim_t,
+        cycles=flight.cycles, seed=flight.seed, gusts=flight.gusts, schedule=flight.schedule.source,
+        average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=per_cycle,
+        average_tether_power_W=per_s("e_tether_J"), average_attitude_power_W=per_s("e_attitude_J"),
+        peak_tension_N=float(ch["tension_N"].max()) if n else 0.0,
+        wingtip_deflection_range_m=([float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())]
+                                    if n else []),
+        alpha_wing_range_rad=([float(min(ch[a].min() for a in _WING_ALPHA)), float(max(ch[a].max() for a in _WING_ALPHA))]
+                              if n else []),
+        wing_clamp=model.wing.clamp, **validity_summary(ch, model),
+        samples=int(n), step_s=flight.step_s, wall_s=flight.build_s + outcome.wall_s,
+        real_time_factor=sim_t / (flight.build_s + outcome.wall_s),
+        **{k: v for k, v in prov.items() if k != "seed"})
+
+
+@dataclass
+class SimulationResult:
+    """Typed result of a flight: its :class:`FlightSummary`, run folder and channels (arrays by name)."""
+
+    summary: FlightSummary
+    run_dir: Path
+    channels: dict[str, np.ndarray] = field(repr=False)
+
+    @property
+    def status(self) -> str:
+        return self.summary.status
+
+    @property
+    def average_net_power_W(self) -> float:
+        return self.summary.average_net_power_W
+
+    def to_json(self) -> dict:
+        return self.summary.to_json()
+
+    def raise_for_status(self) -> "SimulationResult":
+        """Return self when the flight completed; else raise :class:`FlightDiverged` or :class:`Interrupted`
+        carrying this result."""
+        if self.status == "interrupted":
+            raise Interrupted(self.summary.message, self)
+        if self.status != "completed":
+            raise FlightDiverged(f"flight {self.status}: {self.summary.message}", self)
+        return self
+
+
+def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
+             gusts: bool = True, step_s: float | None = None, logs_dir: str | Path = "logs", parent=None,
+             stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
+             trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None) -> SimulationResult:
+    """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
+
+    Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
+    :class:`kite_exudyn.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
+    ``step_s``) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/`` under a
+    :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, recording.rrd (``record``;
+    ``exaggeration`` scales the drawn wing deflection), model.toml and trajectory.json (the file
+    ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
+    """
+    flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
+                    step_s=step_s)
+    run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
+    run.copy_model(model)
+    if trajectory_path is not None:
+        run.copy_input(trajectory_path, "trajectory.json")
+    elif trajectory is not None:
+        write_json_atomic(run.file("trajectory.json"), trajectory.to_dict(), indent=1)   # validated on creation
+    outcome = flight.fly(run.path, run.run_id, record=record, exaggeration=exaggeration, callbacks=callbacks)
+    summary = flight_summary(flight, outcome, run.run_id, run.path)
+    run.write_summary(summary.to_json())
+    return SimulationResult(summary, run.path, outcome.channels)
