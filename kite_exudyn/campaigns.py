@@ -46,7 +46,7 @@ from optim import plan as plan_cycle
 from .figures import campaign_figures
 from .params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
-from .runs import RunDir, check_logs_writable, provenance, write_json_atomic
+from .runs import RunDir, check_logs_writable, dumps, provenance, write_json_atomic
 from .simulation import simulate
 
 __all__ = ["campaign", "CampaignResult", "FlightExecutor", "read_sweep", "parameter_sets", "statistics",
@@ -317,117 +317,139 @@ def campaign(model: Model, *, seeds: Iterable[int] = range(20), sweep: dict | No
     complete (its own specification is used). ``progress``: a callable receiving one status line per finished
     sample (default: none).
     """
-    seeds = [int(s) for s in seeds]
     if resume is not None:
-        folder = Path(resume)
-        spec_file = folder / "campaign.json"
-        if not spec_file.is_file():
-            raise ModelError(f"resume {str(folder)!r}: not a campaign folder (no campaign.json)")
-        spec = json.loads(spec_file.read_text())
-        model = load_model(folder / RESOLVED_MODEL)
+        folder, spec, model = _resumed(Path(resume))
     else:
-        if cycles < 1:
-            raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
-        if not seeds:
-            raise ValueError("seeds: expected at least one seed")
-        sets = parameter_sets(model, sweep)
-        logs = check_logs_writable(logs_dir)
-        traj_text = None
-        if trajectory is not None:
-            if isinstance(trajectory, Trajectory):
-                tmp = logs / f".trajectory-{os.getpid()}.json"
-                write_trajectory(tmp, trajectory.to_dict())
-                traj_text = tmp.read_text()
-                tmp.unlink()
-            else:
-                traj_text = Path(trajectory).read_text()
-        spec = {"model_parameters_sha256": hashlib.sha256(json.dumps(model_to_dict(model), sort_keys=True).encode()).hexdigest(),
-                "model_file": model.source, "model_bases": [b for b, _ in model.bases],
-                "sweep": {k: list(v) for k, v in (sweep or {}).items()}, "sets": sets, "seeds": seeds,
-                "trajectory_sha256": hashlib.sha256(traj_text.encode()).hexdigest() if traj_text else None,
-                "plan": bool(plan), "cycles": int(cycles), "duration_s": duration_s, "record": bool(record)}
-        folder = logs / f"campaign-{_spec_hash({k: v for k, v in spec.items() if k != 'record'})}"
-        fresh = not folder.exists()
-        (folder / "samples").mkdir(parents=True, exist_ok=True)
-        if fresh:
-            RunDir(folder.name, folder).copy_model(model)                       # the user's file(s), for reference
-            _model_toml(folder, model)                                          # what the workers load
-            if traj_text:
-                (folder / "trajectory.json").write_text(traj_text)
-            if sweep:
-                (folder / "sweep.json").write_text(json.dumps(spec["sweep"], indent=1))
-            write_json_atomic(folder / "campaign.json", spec)
-    sets = spec["sets"]
-    campaign_id = folder.name
+        folder, spec = _new_folder(model, [int(s) for s in seeds], sweep, trajectory, plan, cycles, duration_s,
+                                   logs_dir, record)
     say = progress or (lambda line: None)
     t0 = time.perf_counter()
-    # the trajectory: given, planned once here (kept in the folder), or none
-    traj_file = folder / "trajectory.json"
+    traj_file = folder / "trajectory.json"       # given, planned once here (kept in the folder), or none
     if spec["plan"] and not traj_file.is_file():
         say("campaign: planning the pumping cycle (SCP) ...")
         write_trajectory(traj_file, plan_cycle(model, method="scp", verbose=False).to_json())
-    model_file = folder / RESOLVED_MODEL
+    jobs, rows = _jobs(folder, spec)
+    total = len(rows) + len(jobs)
+    status, message, n_workers = "completed", "", 0
+    if jobs:
+        say(f"campaign: {folder} — {len(jobs)} of {total} samples to run"
+            + (f" ({len(rows)} already complete)" if rows else ""))
+        status, message, n_workers = _fly_all(jobs, rows, total, folder, workers, scheduler, client, say, t0)
+    return _finish(folder, model, spec, rows, jobs, status, message, n_workers, t0)
+
+
+def _resumed(folder: Path):
+    """(folder, spec, model) of an existing campaign folder (its own specification and resolved model)."""
+    spec_file = folder / "campaign.json"
+    if not spec_file.is_file():
+        raise ModelError(f"resume {str(folder)!r}: not a campaign folder (no campaign.json)")
+    return folder, json.loads(spec_file.read_text()), load_model(folder / RESOLVED_MODEL)
+
+
+def _new_folder(model, seeds, sweep, trajectory, plan, cycles, duration_s, logs_dir, record):
+    """(folder, spec) of a new campaign: ``<logs>/campaign-<hash of the spec>/`` (the same folder again when the
+    same campaign was started before: it resumes), with the model, trajectory and sweep it flies."""
+    if cycles < 1:
+        raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
+    if not seeds:
+        raise ValueError("seeds: expected at least one seed")
+    sets = parameter_sets(model, sweep)
+    logs = check_logs_writable(logs_dir)
+    traj_text = None
+    if isinstance(trajectory, Trajectory):
+        traj_text = dumps(trajectory.to_dict(), indent=1) + "\n"
+    elif trajectory is not None:
+        traj_text = Path(trajectory).read_text()
+    spec = {"model_parameters_sha256": hashlib.sha256(json.dumps(model_to_dict(model), sort_keys=True).encode()).hexdigest(),
+            "model_file": model.source, "model_bases": [b for b, _ in model.bases],
+            "sweep": {k: list(v) for k, v in (sweep or {}).items()}, "sets": sets, "seeds": seeds,
+            "trajectory_sha256": hashlib.sha256(traj_text.encode()).hexdigest() if traj_text else None,
+            "plan": bool(plan), "cycles": int(cycles), "duration_s": duration_s, "record": bool(record)}
+    folder = logs / f"campaign-{_spec_hash({k: v for k, v in spec.items() if k != 'record'})}"
+    fresh = not folder.exists()
+    (folder / "samples").mkdir(parents=True, exist_ok=True)
+    if fresh:
+        RunDir(folder.name, folder).copy_model(model)                       # the user's file(s), for reference
+        _model_toml(folder, model)                                          # what the workers load
+        if traj_text:
+            (folder / "trajectory.json").write_text(traj_text)
+        if sweep:
+            (folder / "sweep.json").write_text(json.dumps(spec["sweep"], indent=1))
+        write_json_atomic(folder / "campaign.json", spec)
+    return folder, spec
+
+
+def _jobs(folder: Path, spec: dict):
+    """(jobs still to fly, rows of the samples already complete); removes leftovers of killed attempts."""
+    traj_file = folder / "trajectory.json"
     jobs, rows = [], []
-    for i, ps in enumerate(sets):
+    for i, ps in enumerate(spec["sets"]):
         for seed in spec["seeds"]:
             sid = sample_id(i, seed)
             done = folder / "samples" / sid / "summary.json"
-            job = {"folder": str(folder), "campaign_id": campaign_id, "sample_id": sid, "set_index": i, "seed": seed,
-                   "parameters": ps, "model_file": str(model_file), "cycles": spec["cycles"],
+            job = {"folder": str(folder), "campaign_id": folder.name, "sample_id": sid, "set_index": i, "seed": seed,
+                   "parameters": ps, "model_file": str(folder / RESOLVED_MODEL), "cycles": spec["cycles"],
                    "duration_s": spec["duration_s"], "record": spec["record"],
                    "trajectory_file": str(traj_file) if traj_file.is_file() else None}
             if done.is_file():
                 rows.append(_row(job, json.loads(done.read_text())))
             else:
                 jobs.append(job)
-    for stale in (folder / "samples").glob(".tmp-*"):        # leftovers of killed attempts
+    for stale in (folder / "samples").glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)
-    total = len(rows) + len(jobs)
+    return jobs, rows
+
+
+def _fly_all(jobs, rows, total, folder, workers, scheduler, client, say, t0):
+    """Fly the jobs on a :class:`FlightExecutor`, appending a row per finished sample to ``rows``; returns
+    (status, message, number of workers). Ctrl-C ends it ``interrupted`` with the finished samples kept."""
     counts = {"failed": 0, "diverged": sum(r["status"] == "diverged" for r in rows), "done": len(rows)}
-    status, message = "completed", ""
-    n_workers = 0
-    if jobs:
-        say(f"campaign: {folder} — {len(jobs)} of {total} samples to run"
-            + (f" ({len(rows)} already complete)" if rows else ""))
+    status, message, n_workers = "completed", "", 0
 
-        def on_done(job, result, error):
-            if error is not None:
-                result = {**_row(job, {"status": "failed", "message": f"{type(error).__name__}: {error}"}),
-                          "worker": ""}
-                counts["failed"] += 1
-            elif result["status"] == "diverged":
-                counts["diverged"] += 1
-            rows.append(result)
-            counts["done"] += 1
-            say(_progress_line(counts["done"], total, counts["failed"], counts["diverged"], t0))
+    def on_done(job, result, error):
+        if error is not None:
+            result = {**_row(job, {"status": "failed", "message": f"{type(error).__name__}: {error}"}), "worker": ""}
+            counts["failed"] += 1
+        elif result["status"] == "diverged":
+            counts["diverged"] += 1
+        rows.append(result)
+        counts["done"] += 1
+        say(_progress_line(counts["done"], total, counts["failed"], counts["diverged"], t0))
 
-        try:
-            with FlightExecutor(workers=workers, scheduler=scheduler, client=client) as ex:
-                n_workers = ex.n_workers
-                ex.run(run_sample, jobs, on_done, keys=[j["sample_id"] for j in jobs])
-        except KeyboardInterrupt:
-            status, message = "interrupted", f"interrupted after {counts['done']} of {total} samples"
-        if status == "completed":
-            for stale in (folder / "samples").glob(".tmp-*"):    # attempts whose worker was killed
-                shutil.rmtree(stale, ignore_errors=True)
+    try:
+        with FlightExecutor(workers=workers, scheduler=scheduler, client=client) as ex:
+            n_workers = ex.n_workers
+            ex.run(run_sample, jobs, on_done, keys=[j["sample_id"] for j in jobs])
+    except KeyboardInterrupt:
+        status, message = "interrupted", f"interrupted after {counts['done']} of {total} samples"
+    if status == "completed":
+        for stale in (folder / "samples").glob(".tmp-*"):    # attempts whose worker was killed
+            shutil.rmtree(stale, ignore_errors=True)
+    return status, message, n_workers
+
+
+def _finish(folder, model, spec, rows, jobs, status, message, n_workers, t0) -> CampaignResult:
+    """Statistics, samples.parquet, summary.json, figures and the recording of a campaign's rows."""
+    sets = spec["sets"]
     stats = statistics(rows, sets)
     if status == "completed" and any(r["status"] == "failed" for r in rows):
         status, message = "failed", f"{sum(r['status'] == 'failed' for r in rows)} sample(s) failed"
     table = _write_tables(folder, rows, sets)
-    wall = time.perf_counter() - t0
+    total = len(sets) * len(spec["seeds"])
     ran = [r for r in rows if np.isfinite(r["wall_s"])]
-    summary = {"campaign_id": campaign_id, "run_dir": str(folder), "status": status, "message": message,
+    summary = {"campaign_id": folder.name, "run_dir": str(folder), "status": status, "message": message,
                "samples": total, "completed": sum(r["status"] == "completed" for r in rows),
                "diverged": sum(r["status"] == "diverged" for r in rows),
                "failed": sum(r["status"] == "failed" for r in rows), "missing": total - len(rows),
                "parameter_sets": sets, "seeds": spec["seeds"], "cycles": spec["cycles"],
-               "duration_s": spec["duration_s"], "statistics": stats, "wall_s": wall, "workers": n_workers,
-               "samples_run_now": len(jobs), "sample_wall_s_total": float(sum(r["wall_s"] for r in ran)),
+               "duration_s": spec["duration_s"], "statistics": stats, "wall_s": time.perf_counter() - t0,
+               "workers": n_workers, "samples_run_now": len(jobs),
+               "sample_wall_s_total": float(sum(r["wall_s"] for r in ran)),
                "samples_table": str(folder / "samples.parquet"), **provenance(model, None)}
     write_json_atomic(folder / "summary.json", summary)
     summary["figures"] = [str(p) for p in campaign_figures(folder, rows, stats, sets)]
     write_json_atomic(folder / "summary.json", summary)
-    _record_statistics(folder, campaign_id, rows, stats, sets)
+    _record_statistics(folder, folder.name, rows, stats, sets)
     return CampaignResult(folder, table, stats, summary, sets)
 
 
