@@ -74,23 +74,23 @@ def attitude_power(tau_f, omega_f) -> float:
 
 @dataclass(frozen=True)
 class DcmPid:
-    """DCM PID gains (SPEC §6): ``kp_N_m``, ``kd_N_m_s``, ``ki_N_m_s`` (scalars or (3,) per axis)
+    """DCM PID gains (SPEC §6): ``kp_N_m``, ``kd_N_m_s``, ``ki_N_m_per_s`` (scalars or (3,) per axis)
     and ``k_s`` (s), the weight of omega_f in the integral."""
 
     kp_N_m: float | np.ndarray
     kd_N_m_s: float | np.ndarray
-    ki_N_m_s: float | np.ndarray
+    ki_N_m_per_s: float | np.ndarray
     k_s: float
 
     @classmethod
     def from_model(cls, model) -> "DcmPid":
         """DcmPid.from_model(model) -> DcmPid with the gains of ``model.control``."""
         c = model.control
-        return cls(c.kp_N_m, c.kd_N_m_s, c.ki_N_m_s, c.k_s)
+        return cls(c.kp_N_m, c.kd_N_m_s, c.ki_N_m_per_s, c.k_s)
 
     def gains(self) -> tuple:
         """(kp, kd, ki, k) as the 3-tuples and float that :func:`pid_law` takes."""
-        return _three(self.kp_N_m), _three(self.kd_N_m_s), _three(self.ki_N_m_s), float(self.k_s)
+        return _three(self.kp_N_m), _three(self.kd_N_m_s), _three(self.ki_N_m_per_s), float(self.k_s)
 
     def torque_and_rate(self, C_fa, C_da, omega_f, xi):
         """torque_and_rate(C_fa, C_da, omega_f, xi) -> (tau_f, d xi/dt), both (3,), by :func:`pid_law`."""

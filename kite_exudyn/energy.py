@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .frames import cross
+from .frames import skew
 from .plate import PlateMatrices
 from .tether import stretch, tether_energy
 
@@ -36,7 +36,7 @@ def wing_mass_matrix(pm: PlateMatrices, C_ar: np.ndarray, q: np.ndarray) -> np.n
     M = np.zeros((6 + N, 6 + N))
     c = pm.first_moment(q)
     M[:3, :3] = pm.mass_kg * np.eye(3)
-    M[:3, 3:6] = -C_ar @ cross(c)
+    M[:3, 3:6] = -C_ar @ skew(c)
     M[:3, 6:] = C_ar @ np.outer(_E3, pm.H)
     M[3:6, 3:6] = pm.second_moment(q)
     M[3:6, 6:] = pm.G

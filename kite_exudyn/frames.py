@@ -1,4 +1,4 @@
-"""Frames and attitude algebra on the DCM (SPEC §2): cross/vee, principal rotations, Euler angles.
+"""Frames and attitude algebra on the DCM (SPEC §2): skew/vee, principal rotations, Euler angles.
 
 Conventions: ``C_ba`` maps components, ``v_b = C_ba @ v_a``. The fuselage frame F_f has
 f1 = right-wing span axis, f2 = nose, f3 = up. Principal rotations are the paper's
@@ -21,18 +21,18 @@ import numpy as np
 
 from .compiled import jit
 
-__all__ = ["cross", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_dcm", "euler_from_dcm", "orthonormalise",
+__all__ = ["skew", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_dcm", "euler_from_dcm", "orthonormalise",
            "ep_kinematics"]
 
 
-def cross(a) -> np.ndarray:
+def skew(a) -> np.ndarray:
     """a^x, the skew matrix with a^x b = a x b (SPEC §2)."""
     a1, a2, a3 = a
     return np.array([[0.0, -a3, a2], [a3, 0.0, -a1], [-a2, a1, 0.0]])
 
 
 def vee(A) -> np.ndarray:
-    """(A)^v, inverse of :func:`cross` on the skew part: vee(cross(a)) = a."""
+    """(A)^v, inverse of :func:`skew` on the skew part: vee(skew(a)) = a."""
     return 0.5 * np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
 
 

@@ -24,7 +24,7 @@ from .errors import ModelError
 
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
-    "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "Wind",
+    "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
     "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
 ]
 
@@ -146,7 +146,9 @@ class Environment:
 
 
 @dataclass(frozen=True)
-class Wind:
+class WindParameters:
+    """The wind section of a model file: shear law and gust statistics (the field itself is kite_exudyn.wind.Wind)."""
+
     reference_speed_m_s: float = _f("shear law speed at the reference height", ge=0)
     reference_height_m: float = _f("reference height of the shear law", gt=0)
     exponent: float = _f("power-law exponent", ge=0, lt=1)
@@ -168,7 +170,7 @@ class Control:
     k_s: float = _f("weight k of omega in the integral term", ge=0)
     kp_N_m: float = _f("proportional gain k_p", ge=0)
     kd_N_m_s: float = _f("derivative gain k_d", ge=0)
-    ki_N_m_s: float = _f("integral gain k_i", ge=0)
+    ki_N_m_per_s: float = _f("integral gain k_i (N m per s of integrated attitude error)", ge=0)
 
 
 @dataclass(frozen=True)
@@ -220,7 +222,7 @@ class Model:
     vertical_stabiliser: Stabiliser
     aerodynamics: Aerodynamics
     environment: Environment
-    wind: Wind
+    wind: WindParameters
     tether: Tether
     control: Control
     initial: Initial
@@ -246,6 +248,7 @@ class Model:
         for key, value in sections.items():
             if "__" in key:
                 sec, name = key.split("__", 1)
+                name = RENAMED_KEYS.get((sec, name), name)
                 if sec not in data or name not in data[sec]:
                     raise ModelError(f"{sec}.{name}: unknown parameter")
                 data[sec][name] = value
@@ -293,9 +296,25 @@ def _check_value(where: str, value, tp, meta):
     return value
 
 
+#: keys renamed since a model file could hold them: (section, old key) -> new key. Old files keep loading.
+RENAMED_KEYS = {("control", "ki_N_m_s"): "ki_N_m_per_s"}   # k_i is N m per s; "_N_m_s" read as N m s (k_d's unit)
+
+
+def _renamed(name: str, table: dict) -> dict:
+    """The table with old key names replaced by the new ones (an error if a file gives both)."""
+    out = dict(table)
+    for (sec, old), new in RENAMED_KEYS.items():
+        if sec == name and old in out:
+            if new in out:
+                raise ModelError(f"{name}.{old}: renamed to {name}.{new}; give only one of them")
+            out[new] = out.pop(old)
+    return out
+
+
 def _build_section(name: str, cls, table) -> object:
     if not isinstance(table, dict):
         raise ModelError(f"{name}: expected a table, got {table!r}")
+    table = _renamed(name, table)
     hints = _resolve_types(cls)
     names = [f.name for f in dataclasses.fields(cls)]
     for key in table:
@@ -414,6 +433,7 @@ def _merged(p: Path, chain: list[Path]) -> tuple[dict, list[tuple[str, str]]]:
         raise ModelError(f"model file {str(p)!r}: base: circular inheritance "
                          f"({' -> '.join(str(q) for q in chain + [p])})")
     data, raw = _read_toml(p, "model file" if not chain else "base model file")
+    data = {k: _renamed(k, t) if isinstance(t, dict) else t for k, t in data.items()}   # old key names, per file
     base = data.pop("base", None)
     if base is None:
         return data, []
@@ -467,7 +487,7 @@ def model_reference_markdown(path: str | Path | None = None) -> str:
         key, rest = s.split("=", 1)
         value, _, comment = rest.partition("#")
         key = key.strip()
-        unit = {"ki_N_m_s": "N m/s", "k_s": "s", "exponent": "-"}.get(key) or \
+        unit = {"ki_N_m_per_s": "N m/s", "k_s": "s", "exponent": "-"}.get(key) or \
             next((u for suf, u in _UNITS if key.endswith(suf)), "-")
         comment = comment.strip()
         source = "paper" if comment.startswith("[paper]") else "chosen" if comment.startswith("[gap]") else ""

@@ -190,7 +190,7 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     pid = ks.flight.pid
     tau_a = -r["moment"]                       # the controller supplies what the loads do not balance
     tau_f = r["C_af"].T @ tau_a
-    xi = tau_f / np.asarray(pid.ki_N_m_s, float)
+    xi = tau_f / np.asarray(pid.ki_N_m_per_s, float)
     ok = bool(np.max(np.abs(residual)) < 1e-6)
     tr = FullTrim(theta_rad=th, tension_N=T, q_right=q["right"], q_left=q["left"], residual=residual,
                   position_m=np.array([0.0, y, z]), control_torque_f_N_m=tau_f, integral_state=xi,

@@ -39,7 +39,7 @@ import scipy.linalg
 from .assembly import BuildOptions, build, engine_energies, exudyn_quiet, fuselage_inertia, get_state, set_state
 from .elastica import linear_limit_load_N, wing_strip
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
-from .frames import cross
+from .frames import skew
 from .params import Model
 from .plate import clamped_frequencies_hz, wing_layout, wing_matrices
 from .recording import ValidationRecorder
@@ -278,7 +278,7 @@ def free_free_reference_hz(ks) -> np.ndarray:
         wb = ks.wings[side]
         S = np.zeros((6 + N, n))
         S[:3, :3] = np.eye(3)
-        S[:3, 3:6] = -C_af @ cross(wb.r_fw_f)
+        S[:3, 3:6] = -C_af @ skew(wb.r_fw_f)
         S[3:6, 3:6] = wb.C_fw.T
         S[6:, 6 + k * N:6 + (k + 1) * N] = np.eye(N)
         Mw = wing_mass_matrix(wb.plate, C_af @ wb.C_fw, np.zeros(N))

@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from kite_exudyn.control import DcmPid, attitude_power, desired_dcm
-from kite_exudyn.frames import C1, C2, cross, dcm_from_euler
+from kite_exudyn.frames import C1, C2, dcm_from_euler, skew
 from kite_exudyn.params import load_model
 
 MODEL = load_model()
@@ -28,7 +28,7 @@ def simulate(C0, C_da, t_end, disturbance=np.zeros(3), t_eval=None):
         w, xi = y[9:12], y[12:15]
         tau = PID.torque(C, C_da, w, xi) + disturbance
         wdot = Iinv @ (tau - np.cross(w, INERTIA @ w))
-        Cdot = -cross(w) @ C + 0.5 * 10.0 * (np.eye(3) - C @ C.T) @ C     # re-orthonormalisation
+        Cdot = -skew(w) @ C + 0.5 * 10.0 * (np.eye(3) - C @ C.T) @ C     # re-orthonormalisation
         return np.concatenate([Cdot.ravel(), wdot, PID.integral_rate(C, C_da, w)])
 
     y0 = np.concatenate([np.asarray(C0, float).ravel(), np.zeros(6)])
@@ -44,7 +44,7 @@ def test_error_closed_form_and_desired_dcm():
     assert np.allclose(e, [-2 * np.sin(th), 0, 0], atol=1e-15)
     tau = PID.torque(C1(th), np.eye(3), [0.1, 0.2, 0.3], [1.0, 2.0, 3.0])
     expect = MODEL.control.kp_N_m * e - MODEL.control.kd_N_m_s * np.array([0.1, 0.2, 0.3]) \
-        + MODEL.control.ki_N_m_s * np.array([1.0, 2.0, 3.0])
+        + MODEL.control.ki_N_m_per_s * np.array([1.0, 2.0, 3.0])
     assert np.allclose(tau, expect)
     assert np.allclose(PID.integral_rate(C1(th), np.eye(3), [0.1, 0.2, 0.3]),
                        e - MODEL.control.k_s * np.array([0.1, 0.2, 0.3]))

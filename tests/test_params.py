@@ -162,3 +162,20 @@ def test_stiff_root_variant_is_linear_at_500_N():
     assert stiff.load_parameter(250.0) < 0.5 < 40.0 < paper_E.load_parameter(250.0)
     assert stiff.rr_deflection_m_per_N * 250.0 / stiff.length_m < 0.1
     assert linear_error(stiff.load_parameter(250.0), stiff.stations, stiff.fractions) < 0.005
+
+
+def test_a_renamed_key_still_loads_and_both_names_are_refused(tmp_path):
+    """control.ki_N_m_s (read as N m s, k_d's unit) is now control.ki_N_m_per_s; old files keep loading."""
+    text = default_model_path().read_text()
+    assert "ki_N_m_per_s = " in text
+    old = tmp_path / "old.toml"
+    old.write_text(text.replace("ki_N_m_per_s = ", "ki_N_m_s = "))
+    assert load_model(old).control.ki_N_m_per_s == load_model().control.ki_N_m_per_s
+    both = tmp_path / "both.toml"
+    both.write_text(text.replace("ki_N_m_per_s = 4000.0", "ki_N_m_per_s = 4000.0\nki_N_m_s = 4000.0"))
+    with pytest.raises(ModelError, match="control.ki_N_m_s: renamed to control.ki_N_m_per_s"):
+        load_model(both)
+    assert load_model().replace(control__ki_N_m_s=10.0).control.ki_N_m_per_s == 10.0
+    child = tmp_path / "child.toml"                 # an old key over a base that has the new one
+    child.write_text('base = "caverly2018"\n[control]\nki_N_m_s = 12.0\n')
+    assert load_model(child).control.ki_N_m_per_s == 12.0
