@@ -473,7 +473,7 @@ _UNITS = (("_kg_m3", "kg/m^3"), ("_N_m_s", "N m s"), ("_N_s_m", "N s/m"), ("_N_m
 def model_reference_markdown(path: str | Path | None = None) -> str:
     """The model-file reference as a Markdown table: field, value, unit, source, reason (from the comments).
 
-    The README's model reference is this table for the default model (tests/test_readme checks it).
+    The README's model reference is this table for the default model (tests/test_mainjob.py checks it).
     """
     p = default_model_path() if path is None else Path(path)
     rows, section = [], ""

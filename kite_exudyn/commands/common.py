@@ -1,6 +1,6 @@
 """What every command shares: exit statuses, the one-line usage error, output on stdout/stderr, common flags.
 
-Conventions (DEVELOPERS.md): MODEL defaults to the built-in ``models/caverly2018.toml``; ``--json`` prints
+Conventions (README, "Command-line reference"): MODEL defaults to the built-in ``models/caverly2018.toml``; ``--json`` prints
 exactly one JSON object on stdout while progress goes to stderr; exit status 0 success, 1 the job ran but failed,
 2 bad input (one line), 130 interrupted.
 """
