@@ -43,6 +43,7 @@ import numpy as np
 from optim import Trajectory, read_trajectory, write_trajectory
 from optim import plan as plan_cycle
 
+from .errors import raise_for_status
 from .figures import campaign_figures
 from .params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
@@ -289,6 +290,11 @@ class CampaignResult:
 
     def to_json(self) -> dict:
         return dict(self.summary)
+
+    def raise_for_status(self) -> "CampaignResult":
+        """Self when every sample ran (diverged flights are results too); else raise :class:`RunFailed`
+        (samples failed) or :class:`Interrupted`."""
+        return raise_for_status(self, self.status, self.summary["message"])
 
 
 def _spec_hash(spec: dict) -> str:

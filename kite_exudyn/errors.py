@@ -13,7 +13,7 @@ Runs return typed results whatever their outcome (a diverged flight still has it
 from __future__ import annotations
 
 __all__ = ["KiteExudynError", "InputError", "ModelError", "RunFolderError", "RunFailed", "FlightDiverged",
-           "PlanInfeasible", "ChecksFailed", "Interrupted"]
+           "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status"]
 
 
 class KiteExudynError(Exception):
@@ -54,3 +54,14 @@ class ChecksFailed(RunFailed):
 
 class Interrupted(RunFailed):
     """The run was interrupted (Ctrl-C or a stop request); what it had done is kept."""
+
+
+def raise_for_status(result, status: str, message: str, failure: type = RunFailed):
+    """``result`` when ``status`` is ``completed``; else raise :class:`Interrupted` (status ``interrupted``) or
+    ``failure`` (any other status), each carrying ``result``. The one mapping behind every result's
+    ``raise_for_status()``."""
+    if status == "completed":
+        return result
+    if status == "interrupted":
+        raise Interrupted(message or "interrupted", result)
+    raise failure(f"{status}: {message}" if message else status, result)

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import FlightDiverged, Interrupted
+from .errors import FlightDiverged, raise_for_status
 from .flight import Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
 from .runs import new_run, provenance, write_json_atomic
@@ -152,11 +152,7 @@ class SimulationResult:
     def raise_for_status(self) -> "SimulationResult":
         """Return self when the flight completed; else raise :class:`FlightDiverged` or :class:`Interrupted`
         carrying this result."""
-        if self.status == "interrupted":
-            raise Interrupted(self.summary.message, self)
-        if self.status != "completed":
-            raise FlightDiverged(f"flight {self.status}: {self.summary.message}", self)
-        return self
+        return raise_for_status(self, self.status, self.summary.message, FlightDiverged)
 
 
 def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,

@@ -39,6 +39,7 @@ import scipy.linalg
 from .assembly import BuildOptions, build, engine_energies, exudyn_quiet, fuselage_inertia, get_state, set_state
 from .elastica import linear_limit_load_N, wing_strip
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
+from .errors import ChecksFailed, raise_for_status
 from .frames import skew
 from .params import Model
 from .plate import clamped_frequencies_hz, wing_layout, wing_matrices
@@ -439,6 +440,16 @@ class ValidationRun:
     report: ValidationReport
     summary: dict
     run_dir: Path
+
+    @property
+    def status(self) -> str:
+        """``completed`` when every check passed, else ``failed``."""
+        return "completed" if self.report.passed else "failed"
+
+    def raise_for_status(self) -> "ValidationRun":
+        """Self when every check passed, else raise :class:`ChecksFailed` naming the failed checks."""
+        bad = ", ".join(c.name for c in self.report.checks if not c.passed)
+        return raise_for_status(self, self.status, f"checks failed: {bad}", ChecksFailed)
 
 
 def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool = True, log=None) -> ValidationRun:

@@ -7,6 +7,7 @@ own failure contract. The load mapping (virtual work) and the loads' Jacobian ar
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,7 @@ from kite_exudyn import load_model
 from kite_exudyn.assembly import BuildOptions, build, get_state, set_state
 from kite_exudyn.channels import read_channels
 from kite_exudyn.schedule import Schedule
+from kite_exudyn.errors import FlightDiverged, Interrupted
 from kite_exudyn.simulation import FlightCallbacks, simulate
 from kite_exudyn.wind import Wind
 
@@ -134,6 +136,9 @@ def test_same_seed_same_channels_other_seed_other_gusts(model, short_run, tmp_pa
 def test_interrupt_keeps_readable_partial_results(model, tmp_path):
     res = simulate(model, duration_s=3.0, seed=0, logs_dir=tmp_path, callbacks=FlightCallbacks(stop=lambda t: t >= 0.7))
     assert res.status == "interrupted"
+    with pytest.raises(Interrupted) as err:
+        res.raise_for_status()
+    assert err.value.result is res
     c = read_channels(res.run_dir / "channels.parquet")
     assert 0.6 <= c["time_s"][-1] <= 0.8
     s = json.loads((res.run_dir / "summary.json").read_text())
@@ -160,6 +165,8 @@ def test_divergence_is_reported_with_partial_results(model, tmp_path):
         W.Wind.from_model = real
     assert res.status == "diverged"
     assert "t = 0.3" in res.summary["message"] and "NaN" in res.summary["message"]
+    with pytest.raises(FlightDiverged, match="NaN"):
+        res.raise_for_status()
     c = read_channels(res.run_dir / "channels.parquet")
     assert 0.25 <= c["time_s"][-1] <= 0.31
 
@@ -190,3 +197,25 @@ def test_without_a_trajectory_the_kite_holds_the_full_model_trim(model, tmp_path
     assert c["r_y_m"][0] == pytest.approx(-800.0) and c["r_z_m"][0] == pytest.approx(400.0)
     assert np.ptp(c["tension_N"]) < 1e-5 and c["tension_N"][0] > 61.0     # more drag than the point mass
     assert "full-model trim" in res.summary["schedule"]
+
+
+def test_ctrl_c_at_the_command_line_stops_the_flight_with_its_results_and_exit_130(tmp_path):
+    """SIGINT to `kite-exudyn simulate`: the flight ends at its next sample (the command's StopOnSigint), the
+    files are closed and readable, stdout holds the one JSON summary, and the exit status is 130."""
+    import signal
+    import time
+    proc = subprocess.Popen([sys.executable, "-m", "kite_exudyn", "simulate", "--duration", "60", "--json",
+                             "--logs", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 240
+    while not list(tmp_path.glob("*/channels.parquet")) and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert proc.poll() is None, proc.stderr.read()
+    time.sleep(1.0)                                   # a first batch is on disk (after 2 simulated seconds)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-500:]
+    s = json.loads(out)
+    assert s["status"] == "interrupted" and 0 < s["duration_s"] < 60
+    c = read_channels(Path(s["run_dir"]) / "channels.parquet")
+    assert c["time_s"][-1] == pytest.approx(s["duration_s"])
+    assert (Path(s["run_dir"]) / "recording.rrd").stat().st_size > 0

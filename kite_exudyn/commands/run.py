@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ..campaigns import FlightExecutor
 from ..comparison import comparison_rows, format_table
+from ..errors import raise_for_status
 from ..figures import render_run
 from ..params import Model, load_model
 from ..planning import plan_stage
@@ -44,6 +45,10 @@ class MainJobResult:
 
     def to_json(self) -> dict:
         return dict(self.summary)
+
+    def raise_for_status(self) -> "MainJobResult":
+        """Self when every stage completed; else raise :class:`RunFailed` or :class:`Interrupted`."""
+        return raise_for_status(self, self.status, self.summary["message"])
 
 
 def _fly(args):
