@@ -36,11 +36,13 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from .assembly import BuildOptions, build, engine_energies, exudyn_output_to, fuselage_inertia, get_state, set_state
+from .assembly import BuildOptions, build, engine_energies, exudyn_quiet, fuselage_inertia, get_state, set_state
+from .elastica import linear_limit_load_N, wing_strip
 from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
-from .frames import cross
+from .errors import ChecksFailed, raise_for_status
+from .frames import skew
 from .params import Model
-from .plate import clamped_frequencies_hz, wing_matrices
+from .plate import clamped_frequencies_hz, wing_layout, wing_matrices
 from .recording import ValidationRecorder
 from .runs import new_run, provenance
 
@@ -186,12 +188,8 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
     plates = {s: wb.plate for s, wb in ks.wings.items()}
     J_f = fuselage_inertia(model.fuselage_mass_kg, model.fuselage.radius_m, model.fuselage.length_m)
     times, energies, comps = [], [], []
-    s = ks.simulation_settings
     h = step_s
     n = int(round(duration_s / h))
-    s.timeIntegration.numberOfSteps = n
-    s.timeIntegration.endTime = n * h
-    s.timeIntegration.startTime = 0.0
 
     def record(mbs, t):
         e = kite_energies(model, plates, J_f, get_state(ks))
@@ -210,8 +208,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
             record(mbs, t)
         return True
 
-    ks.mbs.SetPreStepUserFunction(pre)
-    ok = ks.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    ok = ks.solve(n * h, step_s=h, pre_step=pre)
     record(ks.mbs, n * h)
     E = np.array(energies)
     scale = sum(v for k, v in e0.items() if k.endswith("kinetic") or k.endswith("strain"))
@@ -282,7 +279,7 @@ def free_free_reference_hz(ks) -> np.ndarray:
         wb = ks.wings[side]
         S = np.zeros((6 + N, n))
         S[:3, :3] = np.eye(3)
-        S[:3, 3:6] = -C_af @ cross(wb.r_fw_f)
+        S[:3, 3:6] = -C_af @ skew(wb.r_fw_f)
         S[3:6, 3:6] = wb.C_fw.T
         S[6:, 6 + k * N:6 + (k + 1) * N] = np.eye(N)
         Mw = wing_mass_matrix(wb.plate, C_af @ wb.C_fw, np.zeros(N))
@@ -360,8 +357,6 @@ def check_plate_readings(model: Model, *, linear_limits: bool = True) -> tuple[l
     facts[reading]: clamp_to_free_edge_m, frequencies_hz (model's basis), converged_frequencies_hz (first five),
     strip_EI_N_m2 and, with ``linear_limits``, linear_limit_load_N per side (N per wing; ~0.35 s each).
     """
-    from .elastica import linear_limit_load_N, wing_strip
-    from .plate import wing_layout, wing_matrices
     checks, info = [], {}
     for reading in ("paper", "root"):
         wing = model.replace(wing__clamp=reading).wing if reading != model.wing.clamp else model.wing
@@ -446,6 +441,16 @@ class ValidationRun:
     summary: dict
     run_dir: Path
 
+    @property
+    def status(self) -> str:
+        """``completed`` when every check passed, else ``failed``."""
+        return "completed" if self.report.passed else "failed"
+
+    def raise_for_status(self) -> "ValidationRun":
+        """Self when every check passed, else raise :class:`ChecksFailed` naming the failed checks."""
+        bad = ", ".join(c.name for c in self.report.checks if not c.passed)
+        return raise_for_status(self, self.status, f"checks failed: {bad}", ChecksFailed)
+
 
 def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool = True, log=None) -> ValidationRun:
     """run_validation(model, logs_dir="logs", record=True, log=None) -> ValidationRun
@@ -459,7 +464,7 @@ def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool 
         log(f"validate: run folder {run.path}")
     rec = ValidationRecorder(run.path, run.run_id) if record else None
     try:
-        with exudyn_output_to():
+        with exudyn_quiet():
             rep = run_checks(model, log=log or (lambda msg: None))
         summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": "completed", **rep.to_json(),
                    **provenance(model)}

@@ -6,7 +6,7 @@ from scipy.integrate import solve_ivp
 from scipy.spatial.transform import Rotation
 
 from kite_exudyn.control import DcmPid, attitude_power, desired_dcm
-from kite_exudyn.frames import C1, C2, cross, dcm_from_euler
+from kite_exudyn.frames import C1, C2, dcm_from_euler, skew
 from kite_exudyn.params import load_model
 
 MODEL = load_model()
@@ -29,7 +29,7 @@ def simulate(C0, C_da, t_end, disturbance=np.zeros(3), t_eval=None):
         w, xi = y[9:12], y[12:15]
         tau = PID.torque(C, C_da, w, xi) + disturbance
         wdot = Iinv @ (tau - np.cross(w, INERTIA @ w))
-        Cdot = -cross(w) @ C + 0.5 * 10.0 * (np.eye(3) - C @ C.T) @ C     # re-orthonormalisation
+        Cdot = -skew(w) @ C + 0.5 * 10.0 * (np.eye(3) - C @ C.T) @ C     # re-orthonormalisation
         return np.concatenate([Cdot.ravel(), wdot, PID.integral_rate(C, C_da, w)])
 
     y0 = np.concatenate([np.asarray(C0, float).ravel(), np.zeros(6)])
@@ -47,9 +47,9 @@ def test_error_closed_form_and_desired_dcm():
     tau = PID.torque(C1(th), np.eye(3), [0.1, 0.2, 0.3], [1.0, 2.0, 3.0])
     c = MODEL.control
     w, xi = np.array([0.1, 0.2, 0.3]), np.array([1.0, 2.0, 3.0])
-    expect = c.kp_N_m * e - c.kd_N_m_s * w + c.ki_N_m_s * xi
+    expect = c.kp_N_m * e - c.kd_N_m_s * w + c.ki_N_m_per_s * xi
     # three products and two sums per axis, in another order: <= 4 eps of the sum of the terms' sizes
-    terms = c.kp_N_m * np.abs(e) + c.kd_N_m_s * np.abs(w) + c.ki_N_m_s * np.abs(xi)
+    terms = c.kp_N_m * np.abs(e) + c.kd_N_m_s * np.abs(w) + c.ki_N_m_per_s * np.abs(xi)
     assert np.allclose(tau, expect, rtol=0, atol=4 * EPS * terms.max())
     assert np.allclose(PID.integral_rate(C1(th), np.eye(3), w), e - c.k_s * w, rtol=0, atol=4 * EPS)
     assert attitude_power([1.0, 2.0, 3.0], [0.5, -1.0, 2.0]) == -4.5      # small integers and halves: exact
