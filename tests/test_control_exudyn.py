@@ -93,7 +93,7 @@ def closed_form_inertia(model) -> np.ndarray:
 
 
 def linear_poles(J, pid):
-    return np.roots([J, pid.kd_N_m_s, 2 * pid.kp_N_m + pid.ki_N_m_s * pid.k_s, 2 * pid.ki_N_m_s])
+    return np.roots([J, pid.kd_N_m_s, 2 * pid.kp_N_m + pid.ki_N_m_per_s * pid.k_s, 2 * pid.ki_N_m_per_s])
 
 
 def test_rigid_inertia_and_closed_loop_poles(model):
@@ -121,7 +121,7 @@ def test_rigid_inertia_and_closed_loop_poles(model):
     # the slow pole, to first order in s (the J s^3 and k_d s^2 terms are k_d |s| / (2 k_p + k_i k) = 2.5e-4 of the
     # linear one): s = -2 k_i / (2 k_p + k_i k) = -0.0998 /s; 1e-3 relative
     slow = p[np.abs(p.imag) == 0].real
-    assert slow == pytest.approx(-2 * pid.ki_N_m_s / (2 * pid.kp_N_m + pid.ki_N_m_s * pid.k_s), rel=1e-3)
+    assert slow == pytest.approx(-2 * pid.ki_N_m_per_s / (2 * pid.kp_N_m + pid.ki_N_m_per_s * pid.k_s), rel=1e-3)
 
 
 def test_pitch_step_settles_without_steady_error(model):
@@ -132,7 +132,7 @@ def test_pitch_step_settles_without_steady_error(model):
     # linear reference step response
     J = rigid_inertia(ks)[0, 0]
     pid = ks.flight.pid
-    kp, kd, ki, k = pid.kp_N_m, pid.kd_N_m_s, pid.ki_N_m_s, pid.k_s
+    kp, kd, ki, k = pid.kp_N_m, pid.kd_N_m_s, pid.ki_N_m_per_s, pid.k_s
     sys = sg.TransferFunction([2 * kp, 2 * ki], [J, kd, 2 * kp + ki * k, 2 * ki])
     tu = np.linspace(0.0, t[-1], len(t))
     assert np.allclose(t, tu, rtol=0, atol=4 * len(t) * EPS * t[-1])     # Exudyn's time: a sum of N equal steps
@@ -181,7 +181,7 @@ def test_large_initial_attitudes_converge(model, roll_deg, pitch_deg):
     pid = ks.flight.pid
     e = pid.attitude_error(C[-1], C_da)
     xi = ks.xi_history[-1]
-    balance = np.linalg.norm(pid.kp_N_m * e + pid.ki_N_m_s * xi)
+    balance = np.linalg.norm(pid.kp_N_m * e + pid.ki_N_m_per_s * xi)
     print(f"   residual |e| = {np.linalg.norm(e):.2e} rad held by the integral: |K_p e + K_i xi| = {balance:.2f} N m "
           f"(K_p |e| = {pid.kp_N_m * np.linalg.norm(e):.0f} N m)")
     assert dist[0] > 1.4
