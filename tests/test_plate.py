@@ -23,6 +23,7 @@ BETA1_L = 1.875104068711961      # first root of cos(bL) cosh(bL) = -1 (clamped-
 BETA2_L = 4.694091132974175      # second root
 
 CONVERGED_WING = (7, 5)          # largest spanwise x chordwise order that still factorises well
+EPS = np.finfo(float).eps
 
 
 def _wing():
@@ -47,6 +48,8 @@ def test_stiffness_and_mass_are_symmetric_positive_definite(n, m):
     pm = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n, m)
     for A in (pm.K_e, pm.F):
         assert A.shape == (n * m, n * m)
+        # sums of Kronecker products of symmetric 1-D integral tables: symmetric but for the rounding of a few sums
+        # (a few eps of the largest entry; measured exactly symmetric); 1e-14 = 45 eps
         np.testing.assert_allclose(A, A.T, rtol=0, atol=1e-14 * np.abs(A).max())
         # Jacobi-scale first (the monomial basis is badly scaled), then factorise: must not raise.
         s = 1.0 / np.sqrt(np.diag(A))
@@ -62,6 +65,7 @@ def test_single_term_closed_form():
     """w = (x/l)^2 q: a uniform-curvature cantilever strip, V = 1/2 (4 D c / l^3) q^2, T-mass = m/5."""
     l, c, h, E, nu, mass = 2.0, 0.5, 0.01, 7e10, 0.33, 4.0
     pm = plate_matrices(l, c, h, E, nu, mass, 1, 1)
+    # a handful of products and quotients of the inputs in either code: <= ~10 eps (2.2e-15); 1e-14 / 1e-13
     assert pm.D_N_m == pytest.approx(_D(E, h, nu), rel=1e-14)
     assert pm.K_e[0, 0] == pytest.approx(4.0 * _D(E, h, nu) * c / l ** 3, rel=1e-13)
     assert pm.F[0, 0] == pytest.approx(mass / 5.0, rel=1e-14)       # mu l c int xi^4
@@ -83,12 +87,15 @@ def test_stiffness_equals_quadrature_of_spec_energy_density():
     K = D * (wxx.T @ (W[:, None] * wxx) + wyy.T @ (W[:, None] * wyy)
              + nu * (wxx.T @ (W[:, None] * wyy) + wyy.T @ (W[:, None] * wxx))
              + 2 * (1 - nu) * wxy.T @ (W[:, None] * wxy))
+    # 12 x 12 Gauss points integrate the degree <= 2 (n + m) - 4 = 12 integrands exactly: only rounding is left, sums
+    # of 144 products of the badly scaled monomial curvatures (entries up to cond ~1e4 apart): ~1e3 eps of the largest
+    # entry (measured 4e-16 relative, 3e-5 of the tolerance); 1e-11 = 45000 eps
     np.testing.assert_allclose(pm.K_e, K, rtol=1e-11, atol=1e-11 * np.abs(K).max())
     # the paper's equivalent form (w_xx + w_yy)^2 - 2(1-nu)(w_xx w_yy - w_xy^2) gives the same energy
     q = np.random.default_rng(0).normal(size=n * m)
     a, bb, cc = wxx @ q, wyy @ q, wxy @ q
     V_paper = 0.5 * D * np.sum(W * ((a + bb) ** 2 - 2 * (1 - nu) * (a * bb - cc ** 2)))
-    assert pm.strain_energy(q) == pytest.approx(V_paper, rel=1e-11)
+    assert pm.strain_energy(q) == pytest.approx(V_paper, rel=1e-11)        # the same sums, a positive form: as above
 
 
 def _closed_form_mass_integrals(l, c, mass, n, m):
@@ -111,19 +118,23 @@ def test_mass_integrals_closed_form_and_gauss_nodes_exact(n, m):
     l, c, mass = 3.0, 0.75, 0.35
     pm = plate_matrices(l, c, 0.02, 1e8, 0.3, mass, n, m)
     F, H, Hx, Hy = _closed_form_mass_integrals(l, c, mass, n, m)
+    # each entry is mu l c / (integer) times powers of l, c: a few roundings, ~4 eps (measured <= 3e-16); 1e-13
     for got, ref in ((pm.F, F), (pm.H, H), (pm.Hx, Hx), (pm.Hy, Hy)):
         np.testing.assert_allclose(got, ref, rtol=1e-13)
     np.testing.assert_allclose(pm.G, np.vstack([Hy, -Hx, np.zeros_like(H)]), rtol=1e-13)
     # rigid plate: c.o.m. at mid-plate, inertia of a uniform rectangle about its corner
     np.testing.assert_allclose(pm.c0, mass * np.array([l / 2, c / 2, 0.0]), rtol=1e-14)
-    np.testing.assert_allclose(np.diag(pm.I0), mass * np.array([c ** 2 / 3, l ** 2 / 3, (l ** 2 + c ** 2) / 3]))
-    assert pm.I0[0, 1] == pytest.approx(-mass * l * c / 4)
+    np.testing.assert_allclose(np.diag(pm.I0), mass * np.array([c ** 2 / 3, l ** 2 / 3, (l ** 2 + c ** 2) / 3]),
+                               rtol=1e-14)
+    assert pm.I0[0, 1] == pytest.approx(-mass * l * c / 4, rel=1e-14)
 
     nodes, masses = gauss_mass_nodes(pm.basis, mass)
-    assert masses.sum() == pytest.approx(mass, rel=1e-14)
+    assert masses.sum() == pytest.approx(mass, rel=1e-14)                # a sum of <= 48 positive weights
     assert np.all(masses > 0)
     assert np.all((nodes[:, 0] > 0) & (nodes[:, 0] < l) & (nodes[:, 1] > 0) & (nodes[:, 1] < c))
     phi = pm.basis.values(nodes[:, 0], nodes[:, 1])
+    # Gauss quadrature exact for these polynomial degrees: sums of <= 48 positive products, ~48 eps (measured 2e-15);
+    # 1e-12 leaves a margin for the BLAS kernels' summation orders
     np.testing.assert_allclose(phi.T @ (masses[:, None] * phi), F, rtol=1e-12)
     np.testing.assert_allclose(masses @ phi, H, rtol=1e-12)
     np.testing.assert_allclose((masses * nodes[:, 0]) @ phi, Hx, rtol=1e-12)
@@ -142,6 +153,8 @@ def test_mass_integrals_against_dblquad():
         i, j = divmod(k, m)                 # spanwise-major: k = (i-1) m + j
         return (x / l) ** (i + 2) * (y / c) ** j
 
+    # dblquad is asked for 1e-12 relative (QUADPACK's Gauss-Kronrod is exact for these polynomials but for rounding and
+    # its error estimate's conservatism; measured 3e-16): 1e-9
     for a, b in [(0, 0), (0, 8), (4, 5), (8, 8), (2, 6)]:
         val, _ = scipy.integrate.dblquad(lambda y, x: mu * phi(a, x, y) * phi(b, x, y), 0, l, 0, c,
                                          epsabs=0, epsrel=1e-12)
@@ -151,7 +164,7 @@ def test_mass_integrals_against_dblquad():
         assert pm.H[a] == pytest.approx(val, rel=1e-9)
     # my phi() is the module's basis (ordering and scaling)
     pts = np.array([[0.3, 0.1], [2.9, 0.7], [1.5, 0.4]])
-    np.testing.assert_allclose(basis.values(pts[:, 0], pts[:, 1]),
+    np.testing.assert_allclose(basis.values(pts[:, 0], pts[:, 1]),          # two quotients and two powers: ~6 eps
                                np.array([[phi(k, x, y) for k in range(n * m)] for x, y in pts]), rtol=1e-14)
 
 
@@ -174,6 +187,7 @@ def test_bases_are_nested():
         np.testing.assert_array_equal(b0.values(x, y), b1.values(x, y)[:, cols])
         # and the sub-block of K_e / F is the smaller basis's matrix (same Ritz functional)
         p0, p1 = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n0, m0), plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35, n1, m1)
+        # the same closed-form entries, reached through tables of another size: a few eps (measured equal)
         np.testing.assert_allclose(p1.K_e[np.ix_(cols, cols)], p0.K_e, rtol=1e-13)
         np.testing.assert_allclose(p1.F[np.ix_(cols, cols)], p0.F, rtol=1e-13)
 
@@ -190,7 +204,7 @@ def test_rayleigh_ritz_upper_bound_monotone_and_converging():
     # successive decrements shrink once every order is present (from (3, 3) on, index 4)
     f = np.array([fr[:3] for fr in freqs[4:]])
     steps = -np.diff(f, axis=0)            # >= 0 by the upper bound
-    assert np.all(steps >= -1e-8 * f[1:])
+    assert np.all(steps >= -1e-8 * f[1:])  # the same round-off bound as above, for the three lowest modes
     assert np.all(steps[-1] < steps[0])
     assert np.all(steps[-1] / f[-1] < 2e-3)  # last refinement moves each by < 0.2 %
 
@@ -386,6 +400,8 @@ def test_layout_frames_are_rotations_at_the_paper_corners(reading, side):
     w, R = model.wing, model.fuselage.radius_m
     lay = wing_layout(model, side, reading)
     C = lay.C_fw
+    # the layout's frames and points: entries 0 and +-1 and sums of the model's lengths (<= 3.25 m, ulp 4.4e-16):
+    # exact or a few ulps; 1e-15 (about 4 ulps of 1) and 1e-14 (about 20 ulps of 3.25 m)
     np.testing.assert_allclose(C.T @ C, np.eye(3), atol=1e-15)
     assert np.linalg.det(C) == pytest.approx(1.0, abs=1e-15)
     sgn = 1.0 if side == "right" else -1.0
@@ -395,7 +411,7 @@ def test_layout_frames_are_rotations_at_the_paper_corners(reading, side):
     # the plate covers the wing's planform whatever the reading
     a, b = lay.extents_m
     P = lay.to_fuselage(lay.grid_xy(5, 4).reshape(-1, 2))
-    assert P[:, 0].min() * sgn == pytest.approx(R if side == "right" else R + w.span_m)
+    assert P[:, 0].min() * sgn == pytest.approx(R if side == "right" else R + w.span_m, rel=0, abs=1e-14)
     np.testing.assert_allclose(sorted([abs(P[:, 0]).min(), abs(P[:, 0]).max()]), [R, R + w.span_m], atol=1e-14)
     np.testing.assert_allclose([P[:, 1].min(), P[:, 1].max()],
                                [w.leading_edge_position_m - w.chord_m, w.leading_edge_position_m], atol=1e-14)
@@ -428,6 +444,7 @@ def test_layout_points_are_the_same_physical_points_in_both_readings(reading, si
     sgn = 1.0 if side == "right" else -1.0
     s = w.span_m * np.array([1, 3, 5]) / 6                  # centres of the span thirds (SPEC §5)
     y_le = w.leading_edge_position_m
+    # points: sums and products of lengths <= 3.25 m through a rotation of 0/+-1 entries: 1e-14 ~ 20 ulps
     np.testing.assert_allclose(lay.to_fuselage(lay.quarter_chord_xy),
                                np.column_stack([sgn * (R + s), np.full(3, y_le - w.chord_m / 4), np.zeros(3)]), atol=1e-14)
     np.testing.assert_allclose(lay.to_fuselage(lay.mid_chord_xy),
@@ -490,6 +507,7 @@ def test_validity_probe_closed_form():
     q = np.zeros(pm.basis.size)
     q[0] = 0.05
     ratio, slope = ValidityProbe.of(pm).probe(q)
+    # the monomial at the free edge is 1 exactly; a quotient, a product and an arctan: a few eps; 1e-14
     assert ratio == pytest.approx(0.05 / a, rel=1e-14)
     assert slope == pytest.approx(np.arctan(0.1 / a), rel=1e-14)
     hist = ValidityProbe.of(pm).probe(np.vstack([q, -2 * q]))      # a history (T, N)
