@@ -65,11 +65,13 @@ def _residual(ks):
 
 def _common_trim_checks(trim):
     assert trim.success
+    # Levenberg-Marquardt at machine-level tolerances on the 20 steady-state equations: what is left is the rounding
+    # of force sums of ~80 N that cancel (~1e-13 N) and LM's last step (measured 1.7e-11 N): 1e-9 N
     assert np.abs(trim.residual).max() < 1e-9
     assert 0.0 < trim.theta_rad < np.radians(2.0) and 50.0 < trim.tension_N < 120.0
     ki = 4000.0
-    np.testing.assert_allclose(trim.control_torque_f_N_m, ki * trim.integral_state, rtol=1e-12)
-    np.testing.assert_allclose(trim.position_m, [0.0, -800.0, 400.0])
+    np.testing.assert_allclose(trim.control_torque_f_N_m, ki * trim.integral_state, rtol=1e-12)   # one product
+    np.testing.assert_allclose(trim.position_m, [0.0, -800.0, 400.0], rtol=0, atol=0)           # held, not solved
 
 
 def test_trim_residuals_vanish_and_symmetry(model, trim):
@@ -95,6 +97,8 @@ def test_trim_residuals_vanish_and_symmetry(model, trim):
 def test_root_clamp_trim_is_mirror_symmetric(root_trim):
     """The root clamp's wings are mirror images: side force, rolling and yawing moments vanish to round-off."""
     _common_trim_checks(root_trim)
+    # mirror images cancel to the rounding of ~20-80 N forces at arms of a few m (~1e-13 N m; measured 7e-15 N and
+    # 5e-13 N m) and the trim's 1e-11 N residual: 1e-9
     assert np.abs(root_trim.residual_all["force_N"]).max() < 1e-9
     assert np.abs(root_trim.residual_all["rolling_yawing_moment_N_m"]).max() < 1e-9
     assert root_trim.tip_deflection_m == pytest.approx(root_trim.left_tip_deflection_m, abs=1e-9)   # mirror image
@@ -106,6 +110,9 @@ def test_trim_is_an_equilibrium_of_the_exudyn_model(model, trim):
     ks = build_at_trim(model, trim, duration_s=3.0)
     R = _residual(ks)
     mbs = ks.mbs
+    # Exudyn's residual at the trim: the trim's own 1e-11 N plus Exudyn's rounding of its force sums (elastic forces
+    # K_e q of ~20 N, joint reactions of ~80 N that cancel between the bodies): ~1e-13 N; measured 7e-12 (wings),
+    # 2.5e-11 (net force), 1.9e-11 N (drum). 1e-9 / 1e-8 N
     for wb in ks.wings.values():
         i = mbs.GetNodeODE2Index(wb.node_modal)
         assert np.abs(R[i:i + 9]).max() < 1e-9
@@ -140,8 +147,11 @@ def test_flight_from_trim_stays_put(model, trim):
     print(f"\nflight from the trim, 2 s: max drift {drift:.1e} m, max speed {speed:.1e} m/s, "
           f"tension {tension.min():.6f}..{tension.max():.6f} N, tether stretch {stretch:.6f} m "
           f"(T/k = {trim.tension_N / model.tether.stiffness_N_m:.6f} m)")
-    assert drift < 1e-6 and speed < 1e-6
+    assert drift < 1e-6 and speed < 1e-6                       # measured 7e-10 m
+    # the tension follows the stretch: k_t x (drift) + c_t x (speed) <= 350 x 1e-6 + 37 x 1e-6 = 4e-4 N would be
+    # the bound the drift allows; measured 2.3e-8 N. 1e-6 N keeps the test sharp (a 3e-9 m stretch change)
     assert np.abs(tension - trim.tension_N).max() < 1e-6
+    # the stretch |r_com| - s: 894 m minus 894 m - 0.22 m, cancellation eps x 894 = 2e-13 m, plus the drift: 1e-9 m
     assert stretch == pytest.approx(trim.tension_N / model.tether.stiffness_N_m, abs=1e-9)
 
     # contrast: the simplified model's trim (its theta and T, undeformed wings) is not a steady state here
@@ -190,9 +200,10 @@ def test_report_against_the_paper(model, trim, root_trim):
         f"{trim.integral_state[0]:.3e} rad s)",
     ]
     print("\n".join(lines))
-    assert pm.tension_N == pytest.approx(PAPER_T_N, abs=0.5)
+    assert pm.tension_N == pytest.approx(PAPER_T_N, abs=0.5)                     # the paper's values, rounded
     assert np.degrees(pm.theta_rad) == pytest.approx(PAPER_THETA_DEG, abs=0.01)
-    # the tension difference is the drag of the extra surfaces and the larger wing
+    # the tension difference is the drag of the extra surfaces and the larger wing: the horizontal force balance of
+    # the trim, to its residual (1e-11 N of ~70 N) and the rounding of the breakdown's sums: 1e-9 relative
     assert trim.tension_N * cos_y == pytest.approx(drag_wing + drag_rest, rel=1e-9)
     assert drag_rest / cos_y > 10.0
     # rigid wings trim at the point-mass pitch; the paper's clamp bends the wings chordwise by millimetres and keeps
