@@ -119,6 +119,8 @@ def test_point_kinematics_equal_exudyns_own_outputs(model):
         assert np.allclose(lp.r_com, r, rtol=0, atol=1e-12 * np.abs(r).max())
         assert np.allclose(lp.v_com, v, rtol=0, atol=1e-12 * np.abs(v).max())
         r_f, C_af, v_f, w_f = ks.fuselage_state()
+        # rotation entries from unit Euler parameters: sums of products of four numbers <= 1, a few eps (measured
+        # 1.1e-16); 1e-14
         assert np.allclose(lp.A_f, C_af, rtol=0, atol=1e-14)
         assert np.allclose(lp.omega_f, w_f, rtol=0, atol=1e-12 * np.abs(w_f).max())
 
@@ -279,6 +281,7 @@ def test_jacobian_equals_exudyns_system_wide_numerical_jacobian(model):
         for name, (a, b) in blocks.items():
             scale = np.abs(Jr[a, b]).max()
             assert scale > 0, name
+            # measured up to 1.1e-6 of the block's scale (the reference's forward-difference truncation): 9x margin
             assert np.abs(Jf[a, b] - Jr[a, b]).max() <= 1e-5 * scale, name
 
 

@@ -34,6 +34,7 @@ def test_table_interpolation_equals_numpy(periodic):
 def test_constant_schedule_and_desired_dcm():
     s = Schedule.constant(0.05, 80.0, roll_rad=0.2, yaw_rad=-0.3)
     assert s.at(123.0) == (0.2, 0.05, -0.3, 80.0)
+    # three elementary rotations multiplied in either code: entries <= 1 to a few ulps (4.5 eps)
     assert np.allclose(s.desired_dcm(7.0), dcm_from_euler(0.2, 0.05, -0.3), rtol=0, atol=1e-15)
 
 
@@ -44,6 +45,7 @@ def test_from_trajectory_unwraps_the_yaw_and_uses_the_planned_attitude():
                            roll_rad=np.zeros(3), pitch_rad=np.array([0.1, 0.2, 0.3]), yaw_rad=yaw, pattern="crosswind")
     s = Schedule.from_trajectory(traj)
     r, p, y, T = s.at(0.5)
+    # the unwrapped node -3 + 2 pi and one interpolation step: a few ulps of ~3 rad (as the module docstring)
     assert y == pytest.approx(3.0 + 0.5 * (2 * np.pi - 6.0), rel=1e-12)
     assert p == pytest.approx(0.15, rel=1e-12) and T == pytest.approx(5.0, rel=1e-12)   # tensions clipped at 0
     assert s.periodic and "crosswind" in s.source
