@@ -158,7 +158,8 @@ def test_scalar_series_matches_parquet(fake_run):
     d, cols = fake_run
     got = read_scalars(d / "recording.rrd", "/power/p_net_W")
     assert got.shape[0] == cols["p_net_W"].shape[0] == 120
-    np.testing.assert_allclose(got[:, 0], cols["time_s"], atol=1e-9)
+    # rerun stores the timeline in integer nanoseconds (rounding <= 0.5 ns) and scalars as float64 (the same numbers)
+    np.testing.assert_allclose(got[:, 0], cols["time_s"], rtol=0, atol=1e-9)
     np.testing.assert_allclose(got[:, 1], cols["p_net_W"], rtol=1e-12)
 
 
@@ -218,7 +219,7 @@ def test_killed_process_keeps_flushed_batches(tmp_path, rrd_env):
     assert "flushed" in r.stdout and r.returncode == -9, r.stderr
     got = read_scalars(tmp_path / "recording.rrd", "/power/p_net_W")
     assert got.shape[0] == 75
-    np.testing.assert_allclose(got[-1, 0], 1.48, atol=1e-9)
+    np.testing.assert_allclose(got[-1, 0], 1.48, atol=1e-9)                # integer nanoseconds, as above
     # no footer: verify complains, optimize repairs it
     assert _rrd(rrd_env, "verify", tmp_path / "recording.rrd").returncode != 0
     fixed = tmp_path / "fixed.rrd"
@@ -318,6 +319,7 @@ def test_transform_and_tether_columns_match_rerun_semantics(tmp_path):
 
     mats = np.array([r[0] for r in column("/world/fuselage", "Transform3D:mat3x3")])
     expected = np.array(rr.components.TransformMat3x3Batch(list(C)).as_arrow_array().to_pylist())
+    # float32 storage: entries <= 1 carry 6e-8, positions of ~900 m 3e-5 m (half an ulp); 1e-6 / 1e-4
     np.testing.assert_allclose(mats, expected, atol=1e-6)
     trans = np.array([r[0] for r in column("/world/fuselage", "Transform3D:translation")])
     np.testing.assert_allclose(trans, scene["fuselage_position"], atol=1e-4)
@@ -454,7 +456,7 @@ def test_close_up_view_rides_with_the_kite_without_the_ground(flight_rrd, model)
     # default eye: behind (-f2) and above (+f3) at a few spans, looking at the fuselage centre
     eye = close["props"]["EyeControls3D"]
     d = np.array(eye["position"][0]) - np.array(eye["look_target"][0])
-    np.testing.assert_allclose(eye["look_target"][0], [0, 0, 0], atol=1e-6)
+    np.testing.assert_allclose(eye["look_target"][0], [0, 0, 0], atol=1e-6)     # float32 of an O(1) vector
     assert d[1] < 0 < d[2]
     assert 1.0 <= np.linalg.norm(d) / model.kiteplane.span_m <= 4.0
     assert close["props"]["LineGrid3D"]["visible"] == [False]   # no grid through the wing plane
@@ -492,7 +494,7 @@ def test_fuselage_along_the_nose_and_tail_surfaces_where_the_loads_act(flight_rr
     np.testing.assert_allclose(axis, [0.0, 1.0, 0.0], atol=1e-6)
     assert component_rows(flight_rrd, "/world/fuselage/hull", "Cylinders3D:lengths")[0] == [model.fuselage.length_m]
     nose = component_rows(flight_rrd, "/world/fuselage/nose", "Ellipsoids3D:centers")[0][0]
-    np.testing.assert_allclose(nose, [0.0, model.fuselage.length_m / 2, 0.0], atol=1e-6)
+    np.testing.assert_allclose(nose, [0.0, model.fuselage.length_m / 2, 0.0], atol=1e-6)   # float32 of 2 m: 1.2e-7
     # the simulator's tail load points (from assembly), brought into F_f with the recorded C_af,
     # lie on the drawn surfaces at the quarter chord and mid-span
     C = np.array(component_rows(flight_rrd, "/world/fuselage", "Transform3D:mat3x3")[0][0]).reshape(3, 3).T
@@ -509,6 +511,7 @@ def test_fuselage_along_the_nose_and_tail_surfaces_where_the_loads_act(flight_rr
         np.testing.assert_allclose(area, st.area_m2, rtol=1e-5)       # float32 corners of ~2 m: 1e-7 relative
         span_axis = 2 if name == "fin" else 0
         reach = np.abs(quad[:, span_axis])
+        # float32 corners of <= 2 m: half an ulp 1.2e-7 m; 1e-6
         np.testing.assert_allclose([reach.min(), reach.max()], [R, R + st.span_m], atol=1e-6)
         np.testing.assert_allclose([quad[:, 1].max(), quad[:, 1].min()],
                                    [st.quarter_chord_position_m + c / 4, st.quarter_chord_position_m - 3 * c / 4],
@@ -540,13 +543,13 @@ def test_force_arrows_on_the_scale_stated_under_meta(tmp_path):
     bar = component_rows(path, "/world/fuselage/force_scale", "Arrows3D:vectors")[0]
     label = component_rows(path, "/world/fuselage/force_scale", "Arrows3D:labels")[0][0]
     force = float(label.split()[0])
-    np.testing.assert_allclose(np.linalg.norm(bar[0]), force / n_per_m, rtol=1e-6)
+    np.testing.assert_allclose(np.linalg.norm(bar[0]), force / n_per_m, rtol=1e-6)   # float32: 6e-8 relative
     # the wind arrow ends above the kite and is the wind speed on its stated scale
     m = re.search(r"1 m = ([0-9.]+) m/s", about)
     ms_per_m = float(m.group(1))
     o = np.array(component_rows(path, "/world/wind", "Arrows3D:origins")[-1][0])
     v = np.array(component_rows(path, "/world/wind", "Arrows3D:vectors")[-1][0])
-    np.testing.assert_allclose(v, scene["wind_at_kite_m_s"][-1] / ms_per_m, rtol=1e-6)
+    np.testing.assert_allclose(v, scene["wind_at_kite_m_s"][-1] / ms_per_m, rtol=1e-6)   # float32: 6e-8 relative
     above = o + v - scene["fuselage_position"][-1]
     np.testing.assert_allclose(above[:2], 0.0, atol=1e-3)     # float32 at ~900 m
     assert 0.5 < above[2] < 5.0
@@ -645,8 +648,8 @@ def test_final_plan_is_scalar_series_on_plan_time(plan_rrd):
     path, traj = plan_rrd
     t = traj["t_s"]
     th = _plan_time_rows(path, "/planner/final/theta_deg")
-    np.testing.assert_allclose(th[:, 0], t, atol=1e-9)
-    np.testing.assert_allclose(th[:, 1], np.degrees(traj["theta_rad"]), rtol=1e-12)
+    np.testing.assert_allclose(th[:, 0], t, atol=1e-9)                           # integer nanoseconds
+    np.testing.assert_allclose(th[:, 1], np.degrees(traj["theta_rad"]), rtol=1e-12)   # one product, float64 scalars
     np.testing.assert_allclose(_plan_time_rows(path, "/planner/final/tension_N")[:, 1], traj["tension_N"], rtol=1e-12)
     # angle of attack (SPEC §7) from its geometric meaning, independent of optim's code: pitch minus
     # the direction of the air-relative velocity (y' + U(z), z'), U(z) = U_ref (z / z_ref)^p (SPEC §5)
@@ -657,7 +660,10 @@ def test_final_plan_is_scalar_series_on_plan_time(plan_rrd):
     np.testing.assert_allclose(got, np.degrees(alpha), atol=1e-9)   # a few float64 roundings of O(1) angles
     P = traj["tension_N"] * (traj["y_m"] * traj["ydot_m_s"] + traj["z_m"] * traj["zdot_m_s"]) / \
         np.hypot(traj["y_m"], traj["z_m"])
-    np.testing.assert_allclose(_plan_time_rows(path, "/planner/final/power_W")[:, 1], P, rtol=1e-9)
+    # T (y y' + z z') / |r|: the sum y y' + z z' cancels where the radial speed is small, so the rounding is
+    # ~4 eps T |v| (|r| |v| over |r|), not relative to P: atol 1e-12 x max T |v|, plus rtol for the rest
+    Tv = np.max(traj["tension_N"] * np.hypot(traj["ydot_m_s"], traj["zdot_m_s"]))
+    np.testing.assert_allclose(_plan_time_rows(path, "/planner/final/power_W")[:, 1], P, rtol=1e-12, atol=1e-12 * Tv)
     # the kite marker of the y-z view follows the plan on plan_time
     pts = component_rows(path, "/planner/yz/kite", "Points2D:positions")
     assert len(pts) == t.size
@@ -691,7 +697,8 @@ def test_planner_views_are_2d_plots_and_a_2d_path_with_axes(plan_rrd):
     zs = sorted(v for p, v in ticks if abs(p[1] + v) < 1e-3)          # a z tick at screen y = -value
     for vals, data in ((ys, traj["y_m"]), (zs, traj["z_m"])):
         steps = np.diff(vals)
-        assert len(vals) >= 3 and np.allclose(steps, steps[0])
+        # tick labels are printed round numbers read back: equal steps to the rounding of the label text (~1e-12)
+        assert len(vals) >= 3 and np.allclose(steps, steps[0], rtol=1e-9, atol=0)
         mant = steps[0] / 10 ** np.floor(np.log10(steps[0]))
         assert min(abs(mant - m) for m in (1, 2, 5)) < 1e-9
         assert vals[0] <= data.min() and vals[-1] >= data.max()
@@ -706,6 +713,7 @@ def test_convergence_on_the_iteration_timeline(plan_rrd):
         b = chunk.to_record_batch()
         got += list(zip(b.column(b.schema.get_field_index("iteration")).to_pylist(),
                         [r[0] for r in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]))
+    # log10 of 1e2 and 1e-2 (the logged violations): libm's log10 is exact or within an ulp at powers of ten
     assert sorted(got) == [(0, pytest.approx(2.0, abs=1e-12)), (1, pytest.approx(-2.0, abs=1e-12))]
 
 
