@@ -71,6 +71,8 @@ def test_local_two_worker_campaign_of_four_samples(four):
     m, s, (lo, hi) = _ci([x["average_net_power_W"] for x in sums])
     st = res.statistics[0]["average_net_power_W"]
     assert st["n"] == 4
+    # the same 4-term mean, standard deviation and t quantile in another order: a few eps of the mean; the std
+    # subtracts the mean (cancellation mean/std ~ 1e2 at most here): 1e-12 relative holds both
     assert st["mean"] == pytest.approx(m, rel=1e-12, abs=1e-12) and st["std"] == pytest.approx(s, rel=1e-12)
     assert st["ci95"] == pytest.approx([lo, hi], rel=1e-12, abs=1e-12)
     e = [np.mean(x["energy_per_cycle_J"]) for x in sums]
@@ -159,7 +161,9 @@ def test_statistics_count_statuses_and_use_only_completed_flights():
     s = statistics(rows, [{}])[0]
     assert (s["completed"], s["diverged"], s["failed"]) == (3, 1, 1)
     m, sd, ci = _ci([100.0, 120.0, 110.0])
-    assert s["average_net_power_W"]["mean"] == pytest.approx(m) and s["average_net_power_W"]["ci95"] == pytest.approx(ci)
+    # a 3-term mean and the t interval of integers: a few eps
+    assert s["average_net_power_W"]["mean"] == pytest.approx(m, rel=1e-12)
+    assert s["average_net_power_W"]["ci95"] == pytest.approx(ci, rel=1e-12)
 
 
 def _fails(job):

@@ -64,7 +64,7 @@ def test_roundtrip_units_metadata_and_row_groups(tmp_path):
     cols = read_channels(path)
     assert list(cols)[0] == "time_s" and set(cols) == set(CHANNELS)
     assert cols["time_s"].dtype == np.float64 and cols["time_s"].shape == (15,)
-    np.testing.assert_allclose(cols["time_s"][5:10], 0.1 + 0.02 * np.arange(5))
+    np.testing.assert_array_equal(cols["time_s"][5:10], 0.1 + 0.02 * np.arange(5))   # float64 through Parquet: exact
     meta = read_channel_metadata(path)
     assert meta["file"]["run_id"] == "r-1" and meta["file"]["seed"] == "3"
     assert meta["channels"]["tension_N"]["unit"] == "N"

@@ -27,4 +27,6 @@ def test_stiffer_wing_is_stiffer():
     m = kx.load_model()
     f1 = kx.clamped_frequencies_hz(kx.wing_matrices(m.wing))
     f4 = kx.clamped_frequencies_hz(kx.wing_matrices(m.replace(wing__youngs_modulus_Pa=4e8).wing))
+    # E x 4 (a power of two) scales K_e exactly, so the eigen-solve repeats the same arithmetic scaled: only the
+    # rounding of the few operations outside it (D, the square root) remains, ~4 eps; 1e-12
     assert f4 == pytest.approx(2 * f1, rel=1e-12)

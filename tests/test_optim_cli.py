@@ -18,7 +18,7 @@ def test_optimize_writes_run_folder_and_trajectory(tmp_path, capsys):
     assert (run / "model.toml").is_file() and (run / "summary.json").is_file()
     tr = read_trajectory(run / "trajectory.json")
     assert len(tr.t_s) == 5 and tr.method == "scp" and tr.status == summary["status"]
-    assert read_trajectory(out).energy_J == pytest.approx(summary["energy_J"])
+    assert read_trajectory(out).energy_J == pytest.approx(summary["energy_J"], rel=1e-15)   # one float, two JSON files
     pmm = tr.point_mass_model
     for k in ("mass_kg", "area_m2", "air_density_kg_m3", "lift_slope_per_rad", "drag_a", "drag_b", "gravity_m_s2",
               "wind_reference_m_s", "wind_exponent", "y0_m", "z0_m", "duration_s", "theta_min_rad",

@@ -19,10 +19,11 @@ def _traj(n=5):
 def test_roundtrip_and_interpolation(tmp_path):
     p = write_trajectory(tmp_path / "t.json", _traj())
     tr = read_trajectory(p)
-    assert tr.theta_at(5.0) == pytest.approx(0.05)
-    assert tr.tension_at(12.3) == pytest.approx(61.0)
-    assert tr.theta_at(45.0) == pytest.approx(0.4)                 # clamped
-    assert tr.theta_at(45.0, periodic=True) == pytest.approx(0.05)  # next cycle
+    # one linear interpolation step between nodes of linspace: a few ulps (1e-12 relative)
+    assert tr.theta_at(5.0) == pytest.approx(0.05, rel=1e-12)
+    assert tr.tension_at(12.3) == pytest.approx(61.0, rel=1e-12)
+    assert tr.theta_at(45.0) == pytest.approx(0.4, rel=1e-12)                 # clamped
+    assert tr.theta_at(45.0, periodic=True) == pytest.approx(0.05, rel=1e-12)  # next cycle
     assert tr.duration_s == 40.0 and tr.method == "scp"
 
 

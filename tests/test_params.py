@@ -21,9 +21,11 @@ def test_default_model_loads_and_matches_paper():
     m = load_model()
     assert m.kiteplane.total_mass_kg == 1.0
     assert m.wing.chord_m == 0.75 and m.wing.thickness_m == 0.02 and m.wing.youngs_modulus_Pa == 1e8
-    assert m.wing.area_m2 == pytest.approx(2.25)          # paper: 2.25 m^2 per wing
-    assert 2 * m.wing.span_m + 2 * m.fuselage.radius_m == pytest.approx(6.5)
-    assert m.fuselage_mass_kg + 2 * m.wing.mass_kg == pytest.approx(1.0)
+    # products and sums of the file's decimal values: one or two roundings each (4 eps)
+    eps = 2.220446049250313e-16
+    assert m.wing.area_m2 == pytest.approx(2.25, rel=4 * eps)          # paper: 2.25 m^2 per wing
+    assert 2 * m.wing.span_m + 2 * m.fuselage.radius_m == pytest.approx(6.5, rel=4 * eps)
+    assert m.fuselage_mass_kg + 2 * m.wing.mass_kg == pytest.approx(1.0, rel=4 * eps)
     assert len(m.sha256) == 64
 
 
