@@ -94,11 +94,17 @@ def test_hand_built_constant_trim_trajectory_has_zero_energy_and_drift(pm):
     X, U = pr.equilibrium_guess()
     ev = pr.evaluate(X, U)
     assert ev.energy_J == 0.0                         # exactly: the kite is at rest, d|r|/dt = 0
+    # the guess's collocation defects are the trim's accelerations (1e-14 m/s^2) times 5 s segments, in tolerance
+    # units: measured 1.8e-11; 1e-6
     assert ev.max_violation < 1e-6
     Xs = pr.simulate(U)                               # the collocation solve keeps it still
+    # drift from the trim's residual acceleration (~1e-14 m/s^2: 1/2 a t^2 = 8e-12 m over 40 s) plus Newton's defect
+    # tolerance 1e-11 on each of 8 segments: ~1e-10 m; energy T x that: 1e-8 J would be the bound, 1e-9 as measured 0
     assert np.max(np.abs(Xs - pm.x0)) < 1e-9
     assert abs(pr.energy(Xs, U)) < 1e-9
     r = reintegrate(pm, pr.t_nodes, U, samples=2)
+    # Radau at rtol = atol = 1e-10 on states of ~900 m: 9e-8 m per step allowed, the kite at rest keeps the steps few
+    # (measured 8e-17 m, 1e-12 J); 1e-6
     assert abs(r["energy_J"]) < 1e-6 and np.max(np.abs(r["final_state"] - pm.x0)) < 1e-6
 
 
@@ -106,5 +112,7 @@ def test_collocation_matches_solve_ivp_on_a_pumping_guess(pm):
     pr = PumpingCycleProblem(pm, segments=10)
     X, U = pr.switch_guess(16.0)
     r = reintegrate(pm, pr.t_nodes, U, samples=2)
+    # the collocation's discretisation error on 4 s segments of the stiff dynamics (PLANNER_NOTES: modes of
+    # -400 /s) against Radau at 1e-10: measured 1.2e-4 relative in energy, 0.039 m in position; 1e-3 and 0.1 m
     assert pr.energy(X, U) == pytest.approx(r["energy_J"], rel=1e-3)
     assert np.max(np.abs(pr.node_states(X)[:, :2] - r["node_states"][:, :2])) < 0.1

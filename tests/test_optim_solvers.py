@@ -10,8 +10,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from kite_exudyn.params import load_model
-from optim import PointMassModel, PumpingCycleProblem, SCPOptions, plan, solve_nlp, solve_scp
-from optim.nlp import _guesses
+from optim import PointMassModel, PumpingCycleProblem, SCPOptions, plan, solve_nlp, solve_scp, trim
 
 N = 10
 
@@ -31,12 +30,26 @@ def scp(model):
     return plan(model, method="scp", segments=N, verbose=False)
 
 
+def _switch_guesses(pm, n, fractions):
+    """Structured starts (name, U[n+1, 2]): reel out at 0.8 x the pitch bound and half the tension bound until
+    fraction x t1, then reel in at zero pitch and the least tension; both ends at the trim inputs (cyclic)."""
+    tr = trim(pm)
+    t = np.linspace(0, pm.duration_s, n + 1)
+    out = []
+    for f in fractions:
+        out_phase = t < f * pm.duration_s
+        U = np.column_stack([np.where(out_phase, 0.8 * min(pm.alpha_max_rad, pm.theta_max_rad), 0.0),
+                             np.where(out_phase, 0.5 * pm.tension_max_N, pm.tension_min_N)])
+        U[0] = U[-1] = [tr.theta_rad, tr.tension_N]
+        out.append((f"switch {f * pm.duration_s:g} s", U))
+    return out
+
+
 @pytest.fixture(scope="module")
 def nlp(pm):
-    # two of the default structured guesses (the equilibrium guess is slow and ends poorer; it is
-    # covered by test_nlp_default_guesses_include_the_equilibrium and by the bench)
-    guesses = [g for g in _guesses(pm, N, (0.4, 0.5)) if g[0] != "equilibrium"]
-    return solve_nlp(pm, segments=N, guesses=guesses)
+    # two structured starts (the equilibrium start is slow and ends poorer; it is covered by
+    # test_nlp_default_start_is_the_equilibrium_alone and by the bench)
+    return solve_nlp(pm, segments=N, guesses=_switch_guesses(pm, N, (0.4, 0.5)))
 
 
 def _resimulate(pm, t, theta, tension):
@@ -71,6 +84,8 @@ def _violation(pm, theta, tension, xe, amax):
 
 def _check(pm, t, theta, tension, energy):
     E, xe, amax = _resimulate(pm, np.asarray(t), np.asarray(theta), np.asarray(tension))
+    # the solvers' energies are their own discretisations' (collocation / Radau steps on 4 s segments) against this
+    # Radau at rtol 1e-10: measured 1.8e-4 relative (SCP); 5e-3 allows the sensitive dive below
     assert E == pytest.approx(energy, rel=5e-3)
     v = _violation(pm, np.asarray(theta), np.asarray(tension), xe, amax)
     # 0.2 m on the terminal box (0.5 mrad on alpha, 2 mrad / 0.2 N cyclic): the end point of these
@@ -110,9 +125,9 @@ def test_scp_plan_starts_from_the_equilibrium_and_records_every_run(scp):
 
 
 def test_nlp_default_start_is_the_equilibrium_alone(pm):
-    # no tuned switch-time grid any more: the globalisation supplies the other starts
-    names = [g[0] for g in _guesses(pm, N, ())]
-    assert names == ["equilibrium"]
+    # no tuned switch-time grid any more: the globalisation supplies the other starts (what ran is in the result)
+    r = solve_nlp(pm, segments=4, max_iterations=1)
+    assert [st["start"] for st in r.starts] == ["equilibrium"]
 
 
 def test_warm_start_from_the_optimum_converges_at_once(model, scp):
@@ -120,6 +135,8 @@ def test_warm_start_from_the_optimum_converges_at_once(model, scp):
     r = plan(model, method="scp", segments=N, warm_start=U, verbose=False)
     assert r.status == "optimal"
     assert r.iterations <= 2
+    # restarted at its own optimum, the SCP stops after at most two steps within its stopping tolerance (predicted
+    # gain 1e-5 (1 + |E|)) and the QP solver's gap (1e-8): measured 6e-6 relative; 1e-4
     assert r.energy_J == pytest.approx(scp.energy_J, rel=1e-4)
 
 
