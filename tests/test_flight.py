@@ -87,6 +87,10 @@ def test_symmetric_flight_has_no_side_force_or_rolling_moment(model, reading):
                              np.array(sd.GetODE1Coordinates()))
     F = out.point_forces
     P = out.points - out.r_f
+    # mirror-image loads cancel to the rounding of ten forces of mixed sign (10 eps of the largest) plus what the
+    # least-squares mirror deflection leaves (its relative residual, asserted < 1e-9 above and measured ~1e-14,
+    # carried into the forces through slopes of O(1) sensitivity): measured 7e-19 (force) and 4e-16 (moments, arms
+    # of ~3 m) of max|F|; 1e-9 is the fit's own bound
     assert abs(F[:, 0].sum()) < 1e-9 * np.abs(F).max()
     roll = np.cross(P, F).sum(axis=0) @ out.A_f[:, 1]           # moment about the nose axis f2
     yaw = np.cross(P, F).sum(axis=0) @ out.A_f[:, 2]
@@ -219,7 +223,7 @@ def test_interrupt_keeps_readable_partial_results(model, tmp_path):
     c = read_channels(res.run_dir / "channels.parquet")
     assert 0.6 <= c["time_s"][-1] <= 0.8
     s = json.loads((res.run_dir / "summary.json").read_text())
-    assert s["status"] == "interrupted" and s["duration_s"] == pytest.approx(c["time_s"][-1])
+    assert s["status"] == "interrupted" and s["duration_s"] == pytest.approx(c["time_s"][-1], rel=1e-15)   # one number
     import rerun as rr
     paths = set(str(p) for p in rr.chunk.RrdReader(str(res.run_dir / "recording.rrd")).store().schema().entity_paths())
     assert any("p_net_W" in p for p in paths)
@@ -270,8 +274,14 @@ def test_without_a_trajectory_the_kite_holds_the_full_model_trim(model, tmp_path
     res = simulate(model, duration_s=2.0, gusts=False, logs_dir=tmp_path, record=False)
     c = res.channels
     drift = np.hypot(c["r_y_m"] - c["r_y_m"][0], c["r_z_m"] - c["r_z_m"][0]).max()
+    # as tests/test_trim.py: the trim's 1e-11 N residual on 1 kg moves the kite by ~1e-11 m in 2 s, Newton's tolerance
+    # by ~1e-9 m (measured 7e-10 m there); 1e-6 m
     assert res.status == "completed" and drift < 1e-6
-    assert c["r_y_m"][0] == pytest.approx(-800.0) and c["r_z_m"][0] == pytest.approx(400.0)
+    # the first sample is the trim position itself, set through Exudyn's coordinates (reference + 0): exact to 1 ulp
+    assert c["r_y_m"][0] == pytest.approx(-800.0, rel=2 * EPS, abs=0)
+    assert c["r_z_m"][0] == pytest.approx(400.0, rel=2 * EPS, abs=0)
+    # the tension follows the stretch: k_t x 1e-6 m + c_t x 1e-6 m/s = 4e-4 N is what the drift bound allows;
+    # measured 3e-8 N. 1e-5 N keeps the test sharp
     assert np.ptp(c["tension_N"]) < 1e-5 and c["tension_N"][0] > 61.0     # more drag than the point mass
     assert "full-model trim" in res.summary["schedule"]
 
