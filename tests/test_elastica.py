@@ -68,6 +68,8 @@ def test_unloaded_outer_segment_stays_straight():
     moment, so it is straight at the tip slope: y(L) - y(a) = (L - a) sin(theta_L), exactly."""
     L, a = 0.75, 0.25 * 0.75
     sol = elastica_cantilever(L, 200.0, [(a, 2000.0)], stations_m=[a, L])
+    # the station at L and the tip are the same point of the same integration (rounding only); the straight-segment
+    # identities hold to the shooting's 1e-12 relative accuracy (docstring of the previous test): 1e-9
     assert sol.y_m[1] == pytest.approx(sol.tip_deflection_m, rel=1e-12)
     assert sol.y_m[1] - sol.y_m[0] == pytest.approx((L - a) * np.sin(sol.theta_tip_rad), rel=1e-9)
     assert sol.x_m[1] - sol.x_m[0] == pytest.approx((L - a) * np.cos(sol.theta_tip_rad), rel=1e-9)
@@ -130,9 +132,9 @@ def test_strip_stiffness_lies_between_plane_stress_and_plane_strain(reading, sid
     assert strip.EI_plane_stress_N_m2 < strip.EI_N_m2 <= strip.EI_plane_strain_N_m2 * (1 + 1e-9)
     w = load_model().wing
     assert strip.length_m == (w.span_m if reading == "root" else w.chord_m)
-    assert sum(strip.fractions) == pytest.approx(1.0, abs=1e-15)
+    assert sum(strip.fractions) == pytest.approx(1.0, abs=1e-15)         # three thirds (or one 1.0): <= 2 ulps
     expected = {"root": [1 / 6, 1 / 2, 5 / 6], "paper": [0.75 if side == "right" else 0.25]}[reading]
-    np.testing.assert_allclose(strip.stations, expected, rtol=1e-14)
+    np.testing.assert_allclose(strip.stations, expected, rtol=1e-14)     # quotients of the model's lengths
 
 
 def test_linear_limit_load_scales_with_stiffness_and_lever():
@@ -153,6 +155,7 @@ def test_linear_limit_load_scales_with_stiffness_and_lever():
 def test_strip_sweep_linear_elastica_and_exudyn():
     model = load_model()
     sw = strip_sweep(model, [1.0, 250.0, 1000.0], side="right", clamp="paper", exudyn=True)
+    # issue 11's 0.5 %: the ANCF beam's discretisation error (measured <= 8.7e-6 relative with its elements here)
     np.testing.assert_allclose(sw.exudyn_m, sw.elastica_m, rtol=0.005)
     # 1 N: alpha = 0.0026, the linear answer equals the elastica to ~1e-6 (0.1 alpha^2)
     assert sw.linear_error[0] == pytest.approx(0.0, abs=1e-5)

@@ -304,5 +304,5 @@ def test_ctrl_c_at_the_command_line_stops_the_flight_with_its_results_and_exit_1
     s = json.loads(out)
     assert s["status"] == "interrupted" and 0 < s["duration_s"] < 60
     c = read_channels(Path(s["run_dir"]) / "channels.parquet")
-    assert c["time_s"][-1] == pytest.approx(s["duration_s"])
+    assert c["time_s"][-1] == pytest.approx(s["duration_s"], rel=1e-15)       # one number, written twice
     assert (Path(s["run_dir"]) / "recording.rrd").stat().st_size > 0

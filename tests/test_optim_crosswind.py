@@ -135,4 +135,5 @@ def test_planar_optimum_is_feasible_in_3d_and_the_crosswind_plan_is_never_worse(
     assert cw.energy_J >= planar.energy_J * (1 - 1e-9)
     d = cw.to_json()
     assert d["fraction_of_bound"] < 1.0 and len(d["C_fa"]) == 11 and len(d["x_m"]) == 11
+    # one power law and a product, evaluated twice: a few eps
     assert d["power_bound_W"] == pytest.approx(pm.tension_max_N * float(pm.wind_speed(d["max_height_m"])), rel=1e-12)

@@ -40,7 +40,7 @@ def test_parameters_come_from_the_model_file(pm):
     assert pm.mass_kg == m.kiteplane.total_mass_kg == 1.0
     assert pm.lift_slope_per_rad == 6.0 and pm.drag_a == 0.1 and pm.drag_b == 0.00406
     assert (pm.y0_m, pm.z0_m) == (-800.0, 400.0)
-    assert pm.wind_exponent == pytest.approx(1 / 7)
+    assert pm.wind_exponent == pytest.approx(1 / 7, rel=EPS, abs=0)      # the file holds 1/7 to 17 digits
     assert pm.duration_s == 40.0 and pm.segments == 40
     assert pm.tension_max_N == 500.0 and pm.alpha_max_rad == pytest.approx(math.radians(20))
 

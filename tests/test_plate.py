@@ -301,6 +301,8 @@ def test_square_cantilever_plate_matches_published_frequency_parameters(material
     pm = plate_matrices(a, a, h, E, nu, mass, 6, 6)
     D = _D(E, h, nu)
     lam = 2 * np.pi * clamped_frequencies_hz(pm)[:5] * a ** 2 * np.sqrt(mass / a ** 2 / D)
+    # Barton's values are not converged (few terms, see above): the 6 x 6 float solve is -0.5 ... +0.5 % from them,
+    # so 2 % is the published table's own accuracy with margin, not rounding
     np.testing.assert_allclose(lam, BARTON_SQUARE_CFFF, rtol=0.02)
 
 
