@@ -69,8 +69,6 @@ def _common_trim_checks(trim):
     # of force sums of ~80 N that cancel (~1e-13 N) and LM's last step (measured 1.7e-11 N): 1e-9 N
     assert np.abs(trim.residual).max() < 1e-9
     assert 0.0 < trim.theta_rad < np.radians(2.0) and 50.0 < trim.tension_N < 120.0
-    ki = 4000.0
-    np.testing.assert_allclose(trim.control_torque_f_N_m, ki * trim.integral_state, rtol=1e-12)   # one product
     np.testing.assert_allclose(trim.position_m, [0.0, -800.0, 400.0], rtol=0, atol=0)           # held, not solved
 
 
@@ -133,8 +131,8 @@ def test_flight_from_trim_stays_put(model, trim):
     rec = []
 
     def post(mbs, t):
-        r, _, v, _ = ks.fuselage_state()
-        rec.append((t, r.copy(), v.copy(), ks.flight.last_pass().tension, ks.drum_state()[0]))
+        r, C_af, v, w = ks.fuselage_state()
+        rec.append((t, r.copy(), v.copy(), ks.flight.last_pass().tension, ks.drum_state()[0], C_af.copy(), w.copy()))
         return True
 
     ks.mbs.SetPostStepUserFunction(post)
@@ -153,6 +151,12 @@ def test_flight_from_trim_stays_put(model, trim):
     assert np.abs(tension - trim.tension_N).max() < 1e-6
     # the stretch |r_com| - s: 894 m minus 894 m - 0.22 m, cancellation eps x 894 = 2e-13 m, plus the drift: 1e-9 m
     assert stretch == pytest.approx(trim.tension_N / model.tether.stiffness_N_m, abs=1e-9)
+    # the attitude holds too: the controller's integral state K_i xi supplies the pitching moment the loads leave
+    # (-5.3 N m). Measured: attitude entries move by 4e-14, |omega| <= 2e-10 rad/s; with xi 1 % off (0.05 N m) they
+    # move by 7e-7 and 1.4e-4 rad/s. 1e-9 and 1e-7 rad/s sit between, with margins of ~1e4 and ~700
+    attitude = max(np.abs(r[5] - rec[0][5]).max() for r in rec)
+    rate = max(np.abs(r[6]).max() for r in rec)
+    assert attitude < 1e-9 and rate < 1e-7
 
     # contrast: the simplified model's trim (its theta and T, undeformed wings) is not a steady state here
     from kite_exudyn.aero import AeroSurfaces
