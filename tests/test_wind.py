@@ -79,9 +79,12 @@ def test_spline_passes_through_samples_and_is_smooth():
     n = int(round((w.t_max_s - w.t_min_s) / H)) + 1
     grid = w.t_min_s + H * np.arange(n)
     samples = sample_gusts(np.random.default_rng(3), n, H, ELL, SIGMA)
-    # at a node the spline's Horner step on dt = t - t_node ~ eps |t| (|t| <= 16 s) times |g'| <= 3 m/s: ~1e-14 m/s,
-    # plus the spline's own coefficients solving through the samples: ~1e2 eps x sigma; 1e-12 m/s
-    assert np.allclose(w.gust_many(grid[5:-5]), samples[5:-5], rtol=0, atol=1e-12)
+    # the spline holds the samples exactly at its nodes; the law finds a node's interval with the step h = t[1] - t[0],
+    # which differs from the grid's step by ~eps |t_min| (|t_min| = 6 s), so node k is met ~k eps |t_min| away in
+    # time, times |g'| <= 4 m/s^2: <= 4 n eps |t_min| x 4 m/s^2 = 1.3e-11 m/s for the n ~ 6e2 nodes (measured
+    # 1.8e-13 in every setting)
+    atol = 4 * n * EPS * abs(w.t_min_s) * 4.0
+    assert np.allclose(w.gust_many(grid[5:-5]), samples[5:-5], rtol=0, atol=atol)
     t = np.linspace(0, 10, 100001)
     g = w.gust_many(t)
     # no jumps: |g'| <= ~4 sigma / l = 4 m/s^2 for this kernel, so steps of 1e-4 s move < 4e-4 m/s; 1e-3
