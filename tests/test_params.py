@@ -34,6 +34,8 @@ def test_every_field_of_the_file_has_a_unit_and_a_reason_comment(path):
         if not s or s.startswith("#") or s.startswith("["):
             continue
         key = s.split("=")[0].strip()
+        if key == "base":                    # the file it inherits from, not a parameter
+            continue
         assert "#" in s, f"{key}: no comment"
         comment = s.split("#", 1)[1]
         assert "[paper]" in comment or "[gap]" in comment, f"{key}: neither [paper] nor [gap]"
@@ -124,7 +126,7 @@ def test_clamp_reading_sets_the_plate_extents():
     assert root.plate_extents_m == (w.span_m, w.chord_m) and root.clamp_to_free_edge_m == w.span_m
 
 
-# The variants (issue 11) are full copies of the default; they may differ from it only in these [wing] values,
+# The variants inherit the default (base = "caverly2018"); they may differ from it only in these [wing] values,
 # and must have exactly these values there (whatever reading the default uses).
 VARIANTS = {
     "caverly2018_root_clamp.toml": {"clamp": "root", "youngs_modulus_Pa": 1.0e8},
@@ -143,6 +145,7 @@ def test_variant_model_files_differ_from_the_default_only_where_they_say(name):
                 assert variant[section][key] == allowed[key], f"{name}: wing.{key}"
             else:
                 assert variant[section][key] == value, f"{name}: {section}.{key} differs from the default"
+    assert load_model(path).bases and load_model(path).bases[0][0] == str(default_model_path())
     # every value that differs is marked "variant" in its comment
     for line in path.read_text().splitlines():
         key = line.split("=")[0].strip()
