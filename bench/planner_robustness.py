@@ -1,4 +1,4 @@
-"""Benchmark: robustness of the globalised planner over starts and models (issue 12), not a test.
+"""Benchmark: robustness of the globalised planner over starts and models, not a test.
 
 Entry points: :func:`run` ``(models=..., methods=..., seeds=20) -> dict``; as a script
 ``python bench/planner_robustness.py [--quick] [--no-local] [--nlp-local] [--out FILE] [--json FILE]``.
@@ -155,7 +155,7 @@ def stage_timing(log=print) -> dict:
 
 
 def markdown(r: dict, timing: dict | None) -> str:
-    lines = ["# Planner robustness (issue 12): globalised SCP and NLP over starts and models", "",
+    lines = ["# Planner robustness: globalised SCP and NLP over starts and models", "",
              f"Machine: {r['machine']['platform']}, {r['machine']['cpus']} CPUs, Python {r['machine']['python']}. "
              f"Command: `nice -n 10 .venv/bin/python bench/planner_robustness.py --out bench/results_planner.md`. "
              f"Each plan from the equilibrium and 20 seeded random starts; 'within' = final energy within "

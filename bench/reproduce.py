@@ -1,7 +1,7 @@
-"""Reproduction of the paper's flights (issue 4): the planner's optimal cycle flown on the high-fidelity
+"""Reproduction of the paper's flights: the planner's optimal cycle flown on the high-fidelity
 model with gusts, 1 cycle and 3 cycles, for seeds 0-4; average net power and energy per cycle next to
 the paper's 447 W (1 cycle) and 490 W (3 cycles), the spread over seeds, wingtip-deflection and
-angle-of-attack ranges, and the wing's linear-validity monitor (issue 11: peak deflection over the
+angle-of-attack ranges, and the wing's linear-validity monitor (peak deflection over the
 clamp-to-free-edge length, the flag, the peak wing load next to the 10 %-off load).
 
     python bench/reproduce.py [--model FILE] [--seeds 0 1 2 3 4] [--trajectory FILE] [--logs DIR] [--json]

@@ -1,5 +1,5 @@
 """Accuracy of the integration step: the planned 40 s pumping cycle (gusts, seed 0) flown at several steps
-against the finest (issue 11 item 4: the paper's wing, first mode 21.6 Hz, higher modes to 750 Hz).
+against the finest (the paper's wing, first mode 21.6 Hz, higher modes to 750 Hz).
 
     python bench/step_check.py [--model FILE] [--steps 0.002 0.001 0.0005] [--trajectory FILE] [--output-step S] [--json]
 

@@ -561,7 +561,7 @@ class exudyn_quiet:
 def freeze_wings(ks: KiteSystem) -> list[int]:
     """freeze_wings(ks) -> connector indices: hold all elastic coordinates of both wings at zero.
 
-    The rigid kiteplane (issue 4 control tests, trim checks): one ``ObjectConnectorCoordinate`` per modal
+    The rigid kiteplane (control tests, trim checks): one ``ObjectConnectorCoordinate`` per modal
     coordinate between a ``MarkerNodeCoordinate`` on a ground node and that coordinate, then re-Assemble.
     The ODE2 coordinate numbering is unchanged (a ground node has none); the wings stay clamped to the
     fuselage by their joints, so the whole kite moves as one rigid body.

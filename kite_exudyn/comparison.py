@@ -24,7 +24,7 @@ def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cyc
         rows.append({"quantity": name, "value": ours, "paper": paper, "relative_difference": rel, "unit": unit})
 
     def wing(label, fly):
-        """The linear-validity monitor of a flight (issue 11): no paper value."""
+        """The linear-validity monitor of a flight: no paper value."""
         if "max_wing_deflection_ratio" not in fly:
             return
         add(f"{label}, peak wing deflection / clamp-to-free-edge length", fly["max_wing_deflection_ratio"], None, "")

@@ -14,7 +14,7 @@ Entry points:
 - :func:`linear_limit_load_N` — the load per wing at which the linear answer is 10 % off;
 - :func:`strip_sweep` -> :class:`StripSweep` — linear RR, exact elastica (and Exudyn beam) over a load sweep.
 
-Strips (issue 11): root clamp = beam of length l, width c, loads at the centres of the span thirds
+Strips: root clamp = beam of length l, width c, loads at the centres of the span thirds
 (each a third of the wing's load, spread across the chord); paper clamp = beam of length c, width l,
 loaded on the quarter-chord line (x = 0.75 c from the clamp for the right wing, 0.25 c for the left),
 spread along the span. Deflections are of the free edge, transverse to the undeformed strip, in the load
@@ -294,7 +294,7 @@ def linear_error(alpha: float, stations=(1.0,), fractions=(1.0,)) -> float:
 
 @dataclass(frozen=True)
 class WingStrip:
-    """The model's wing as a cantilever strip (issue 11), for one clamp reading and side.
+    """The model's wing as a cantilever strip, for one clamp reading and side.
 
     length_m        clamp to free edge (l root, c paper); width_m the clamp's length (c root, l paper)
     stations        load stations as fractions of the length from the clamp; fractions: share of the load

@@ -370,7 +370,7 @@ def wing_layout(model, side: str, clamp: str | None = None) -> WingLayout:
 
 @dataclass(frozen=True)
 class ValidityProbe:
-    """Largest elastic deflection and slope of a deformed plate, sampled on a grid (issue 11, item 2).
+    """Largest elastic deflection and slope of a deformed plate, sampled on a grid.
 
     ``probe(q)`` -> (max |w| / a, max |grad w| in rad as arctan): ``a`` the clamp-to-free-edge length. q may be
     (N,) or a history (T, N). The grid includes the free corners, where a cantilever's |w| peaks.

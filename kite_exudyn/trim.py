@@ -1,4 +1,4 @@
-"""Trim of the full (high-fidelity) kiteplane: the steady state that holds it at rest (issue 3).
+"""Trim of the full (high-fidelity) kiteplane: the steady state that holds it at rest.
 
 Entry points: :func:`trim_full_model` (model, y_m=None, z_m=None) -> :class:`FullTrim`;
 :func:`build_at_trim` (model, trim, ...) -> KiteSystem started in that steady state;

@@ -1,4 +1,4 @@
-"""Cross-validation of the Exudyn assembly against the paper's analytic model (issue 2, SPEC §3, §4).
+"""Cross-validation of the Exudyn assembly against the paper's analytic model (SPEC §3, §4).
 
 Entry points: :func:`run_checks` (model -> :class:`ValidationReport`), :func:`run_validation` (checks +
 run folder; the ``kite-exudyn validate`` command is :mod:`kite_exudyn.commands.validate`). The checks:
@@ -152,7 +152,7 @@ def check_energies(model: Model, n_states: int = 100, seed: int = 0) -> Check:
 #: elastic energy over 5000 steps, within the 1e-4 drift tolerance. The paper's clamp (third mode 37 Hz) needs
 #: h = 0.2 ms for it, the root clamp (10.8 Hz) 0.67 ms: the model's 2 ms step dissipates 3.6 % of the paper
 #: wing's first-mode energy in 10 s (a damping ratio of 1.4e-5: harmless in flight, see the step study of
-#: issue 11, but no test of conservation).
+#: bench/step_check.py, but no test of conservation).
 CONSERVATION_OMEGA_H = 0.05
 
 
@@ -412,7 +412,7 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
     checks += pc
     extra["wing_clamp"] = model.wing.clamp
     extra["wing_readings"] = readings
-    # the linear range of the model's wing and clamp (issue 11): the load per wing at which the linear answer is
+    # the linear range of the model's wing and clamp: the load per wing at which the linear answer is
     # 10 % off, next to a reference flight load (each flight summary has its own peak_wing_load_N next to it)
     lim = readings[model.wing.clamp]["linear_limit_load_N"]
     extra["linear_range"] = {

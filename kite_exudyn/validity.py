@@ -1,4 +1,4 @@
-"""Where the linear Rayleigh-Ritz wing holds during a flight: the linear-validity monitor (issue 11, item 2).
+"""Where the linear Rayleigh-Ritz wing holds during a flight: the linear-validity monitor.
 
 Entry points: :class:`WingValidityMonitor` (built from an assembled system's wings; vectorised over samples:
 :meth:`~WingValidityMonitor.deflection_and_slope`, :meth:`~WingValidityMonitor.wing_load_N`,
@@ -133,7 +133,7 @@ class WingValidityMonitor:
 
 
 def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION_RATIO) -> dict:
-    """The summary keys of a flight (issue 11): ``max_wing_deflection_ratio``, ``max_wing_slope_rad``,
+    """The summary keys of a flight: ``max_wing_deflection_ratio``, ``max_wing_slope_rad``,
     ``linear_wing_valid`` (max ratio <= ``threshold``), ``linear_wing_threshold_ratio``, ``linear_wing_note``
     (empty when valid; else when and how far it left the range), ``linear_error_at_peak`` (how far the linear
     answer is off at the peak ratio, :func:`linear_error_at`), ``wing_clamp_to_free_edge_m`` (L),

@@ -1,4 +1,4 @@
-"""Globalisation of the pumping-cycle planner: explore on a coarse grid, refine the best (issue 12).
+"""Globalisation of the pumping-cycle planner: explore on a coarse grid, refine the best.
 
 Entry points: :func:`plan_global` (``plan_global(pm, method='scp') -> GlobalResult``),
 :class:`GlobalOptions`, :class:`GlobalResult`, :class:`RunRecord`, and the start generators

@@ -1,4 +1,4 @@
-"""The 3-D point-mass kite beside the planar one of SPEC §7 (issue 13), sharing its aerodynamics.
+"""The 3-D point-mass kite beside the planar one of SPEC §7, sharing its aerodynamics.
 
 Entry points: :class:`PointMass3D` (``PointMass3D(pm)`` from a planar :class:`PointMassModel`),
 its vectorised laws :meth:`~PointMass3D.rhs`, :meth:`~PointMass3D.alpha`,

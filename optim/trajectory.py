@@ -9,7 +9,7 @@ Fields: ``t_s``, ``theta_rad``, ``tension_N`` (N+1 nodal controls), ``y_m``, ``z
 ``zdot_m_s`` (states at the nodes), ``energy_J``, ``average_power_W``, ``method``, ``iterations``,
 ``wall_s``, ``max_constraint_violation``, ``status``, ``point_mass_model`` (parameters and bounds).
 
-Optional fields (issue 13; files without them read as planar, with the defaults in brackets), one
+Optional fields (files without them read as planar, with the defaults in brackets), one
 value per node unless said otherwise:
 
 - ``pattern``: 'planar' or 'crosswind' ['planar'];

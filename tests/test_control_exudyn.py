@@ -73,7 +73,7 @@ def fly(model, theta_d, t_end, *, roll=0.0, pitch=0.0, yaw=0.0, step_s=STEP_S):
 
 
 def linear_poles(J, pid):
-    return np.roots([J, pid.kd_N_m_s, 2 * pid.kp_N_m + pid.ki_N_m_s * pid.k_s, 2 * pid.ki_N_m_s])
+    return np.roots([J, pid.kd_N_m_s, 2 * pid.kp_N_m + pid.ki_N_m_per_s * pid.k_s, 2 * pid.ki_N_m_per_s])
 
 
 def test_rigid_inertia_and_closed_loop_poles(model):
@@ -107,7 +107,7 @@ def test_pitch_step_settles_without_steady_error(model):
     # linear reference step response
     J = rigid_inertia(ks)[0, 0]
     pid = ks.flight.pid
-    kp, kd, ki, k = pid.kp_N_m, pid.kd_N_m_s, pid.ki_N_m_s, pid.k_s
+    kp, kd, ki, k = pid.kp_N_m, pid.kd_N_m_s, pid.ki_N_m_per_s, pid.k_s
     sys = sg.TransferFunction([2 * kp, 2 * ki], [J, kd, 2 * kp + ki * k, 2 * ki])
     tu = np.linspace(0.0, t[-1], len(t))
     assert np.allclose(t, tu, atol=1e-9)
@@ -150,7 +150,7 @@ def test_large_initial_attitudes_converge(model, roll_deg, pitch_deg):
     pid = ks.flight.pid
     e = pid.attitude_error(C[-1], C_da)
     xi = ks.xi_history[-1]
-    balance = np.linalg.norm(pid.kp_N_m * e + pid.ki_N_m_s * xi)
+    balance = np.linalg.norm(pid.kp_N_m * e + pid.ki_N_m_per_s * xi)
     print(f"   residual |e| = {np.linalg.norm(e):.2e} rad held by the integral: |K_p e + K_i xi| = {balance:.2f} N m "
           f"(K_p |e| = {pid.kp_N_m * np.linalg.norm(e):.0f} N m)")
     assert dist[0] > 1.4
