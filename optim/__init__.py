@@ -97,7 +97,10 @@ class PlanResult:
 
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",
-                 "intervals_per_segment", "nlp_steps", "start", "on_progress", "global_options", "pattern"}
+                 "intervals_per_segment", "nlp_steps", "start", "on_progress", "global_options", "pattern",
+                 "planar_plan", "guesses"}
+#: options only the crosswind planner takes (optim.crosswind.plan_crosswind)
+_CROSSWIND_ONLY = {"planar_plan", "guesses"}
 
 
 def plan(model, method: str = "scp", **options) -> PlanResult:
@@ -111,7 +114,8 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
     equilibrium guess, or, for 'scp', one local run from ``warm_start`` (a Trajectory or U[N+1, 2])
     or from the equilibrium alone (``start='equilibrium'``). ``max_iterations`` caps every local
     run. ``on_progress(info)`` is called after every local run (:func:`plan_global`).
-    ``pattern='crosswind'`` plans the 3-D crosswind cycle instead (:mod:`optim.crosswind`).
+    ``pattern='crosswind'`` plans the 3-D crosswind cycle instead (:mod:`optim.crosswind`; it also takes
+    ``planar_plan`` and ``guesses``, see :func:`optim.crosswind.plan_crosswind`).
     Unknown options raise TypeError.
     """
     unknown = set(options) - _PLAN_OPTIONS
@@ -123,6 +127,9 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         return plan_crosswind(model, method=method, **{k: v for k, v in options.items() if k != "pattern"})
     if pattern != "planar":
         raise ValueError(f"pattern: expected 'planar' or 'crosswind', got {pattern!r}")
+    extra = sorted(k for k in _CROSSWIND_ONLY if options.get(k) is not None)
+    if extra:
+        raise TypeError(f"plan(): option(s) {', '.join(extra)} need pattern='crosswind'")
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
     pm = PointMassModel.from_model(model)

@@ -1,21 +1,27 @@
-"""Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13, planning half).
+"""Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13).
 
-STATUS: works, below issue 13's power target. Measured on the default model (``python
-bench/crosswind.py``, load 2.5): 78.12 kJ, 1953 W = 2.42x the planar 32.26 kJ, 26.3 % of the 7.44 kW
-bound (500 N x U(484 m)); re-integrated by solve_ivp (Radau, rtol 1e-10) within +0.020 %, end point
-0.02 m outside the y box (discretisation error), |alpha| <= 19.0 deg, height >= 348 m, elevation
-25.4..27.9 deg; planning 31.6 s. Other starts end lower: the planar optimum with a bank swing of 2
-to 30 deg (periods 10, 20 s) near 75-77 kJ (bank = 0 itself is a stationary point: the energy is
-even in the bank), a 50 deg / 8 s / 60 % reel-out guess fails to converge on 40 segments; the
-landscape is rugged (a 0.5 deg change of the guess's swing gave 72.2 kJ). The optima found swing
-laterally by about 100 m at nearly constant elevation instead of flying wide figure eights; a
-cover of structured guesses (several loop counts, sizes and elevations, as the planar plan's Sobol
-cover) is the next step towards 2.4 kW.
+STATUS: works; issue 13's power target (3x the planar optimum, >= 2.4 kW) is out of this point mass's
+reach, and the plan is near what steady flight allows. Measured on the default model (``python
+bench/crosswind.py``): 78.12 kJ, 1953 W = 2.42x the planar 32.26 kJ; 26.3 % of the physical bound
+T_max U(z_max) = 7.44 kW and 94.6 % of the steady two-phase cycle estimate 2.06 kW
+(:func:`steady_cycle_estimate`); re-integrated by solve_ivp (Radau, rtol 1e-10) within +0.020 %, every
+constraint met (the end point 0.02 m outside the y box: discretisation), |alpha| <= 19.0 deg, height
+>= 348 m, elevation 25.4..27.9 deg; planning 31.6 to 37 s at load 2.5 (11 s of it the planar plan).
+
+Why not 2.4 kW: the net energy of a cycle is the length L paid out times (T_out - T_in). Reel-out
+speed is limited by the wind along the tether, u_r = U cos(el) = 12.9 m/s at the start (12.4 m/s at
+500 N after the aerodynamic slip), and the reel-in pays at least q a (u_r + v_in)^2: the parasitic drag
+C_D >= a = 0.1 of the whole 4.25 m^2 kite in the radial wind plus the reel-in speed (168 N at the best
+v_in = 12.5 m/s). Over 40 s that is 82.6 kJ = 2.06 kW at most in steady flight
+(:func:`steady_cycle_estimate`, derived from the point mass's exact energy balance and checked against
+its steady states in tests/test_optim_crosswind.py). Lower u_r for the reel-in (high elevation, far
+to the side) is out of reach within one 40 s cycle: along the ~0.9 km tether sphere the kite moves at
+10 to 20 m/s, 25 to 50 deg in a whole cycle, and climbing costs reel-out power.
 
 Entry points: :func:`plan_crosswind` (``optim.plan(model, pattern='crosswind')`` calls it),
 :class:`CrosswindLimits`, :class:`CrosswindProblem` (the discretised problem),
-:class:`CrosswindSCP` (the local SCP), :func:`figure_eight_guess`, :func:`power_bound_W`,
-:func:`from_planar`.
+:class:`CrosswindSCP` (the local SCP), :func:`figure_eight_guess`, :func:`guess_family`,
+:func:`power_bound_W`, :func:`steady_cycle_estimate`, :func:`from_planar`.
 
 Problem (same Radau IIA collocation, 40 segments over t1 = 40 s, controls piecewise linear)::
 
@@ -26,22 +32,39 @@ Problem (same Radau IIA collocation, 40 segments over t1 = 40 s, controls piecew
               |x(t1)| <= dx,  |y(t1) - y0| <= dy,  |z(t1) - z0| <= dz               (terminal box)
               |u(t1) - u(0)| <= (5.7 deg, 5.7 deg, 10 N)                            (cyclic inputs)
 
-The terminal box of the planar problem generalised to 3-D (x tolerance = the y one), not full
-state periodicity: the cycle starts at rest at the paper's initial state as the high-fidelity
-flight does, and the planar optimum stays a feasible point (a planar trajectory has x = 0 and
-meets the box), so the 3-D answer can never be worse than the planar one (a test checks it).
+End condition: the terminal box of the planar problem generalised to 3-D (x tolerance = the y one,
+5 m), not full state periodicity: the cycle starts at rest at the paper's initial state as the
+high-fidelity flight does, and the planar optimum stays a feasible point (a planar trajectory has
+x = 0 and meets the box), so the 3-D answer can never be worse than the planar one (a test checks
+it). The price: the first cycle's start from rest is planned (the kite reels in for its first 7 s while
+it gathers speed), and a multi-cycle flight repeats a cycle whose end velocity is not its start's.
+
+Limits (:class:`CrosswindLimits`, each with its reason there): bank |phi| <= 85 deg from wings level
+(crosswind flight on a 26.6 deg tether needs ~63 deg); height >= 100 m; tether elevation 10..80 deg;
+cyclic bank within the planar pitch tolerance, 5.7 deg. None of them is active at the plan: the 500 N
+tension limit and alpha <= 20 deg are (over the reel-out arcs), as the steady-cycle estimate says.
 
 Local solver: :class:`CrosswindSCP`, the SCP of :mod:`optim.scp` (same QP form, exact reduced
 curvature, second-order correction, stopping test and statuses) with the 3-D rows: buffers on
-alpha, height, elevation and the terminal box. Globalisation: the planar plan's coarse-to-fine
-refinement (10, 20, 40 segments) from a generic figure-eight guess built from the model alone
-(:func:`figure_eight_guess`: reel-out at a moderate tension while the bank swings the kite across
-the wind twice per 20 s, reel-in at low tension), and from the planar optimum lifted to 3-D
-(:func:`from_planar`); the better is the plan.
+alpha, height, elevation and the terminal box.
+
+Starts: the planar plan's coarse-to-fine refinement (10, 20, 40 segments) from one generic
+figure-eight guess built from the model alone (:func:`figure_eight_guess`: reel-out at a moderate
+tension while the bank swings the kite across the wind, reel-in at low tension), and the planar
+optimum lifted to 3-D (:func:`from_planar`; ``planar_plan=`` reuses one); the better is the plan.
+A structured family (:func:`guess_family`: 24 figure eights over loop period 8..24 s, swing 50..70 deg
+and reel-out fraction 60/70 %) was measured (``python bench/crosswind_guesses.py``,
+bench/results_planner.md) and is not the default: on 10 segments its optima span 13..71 kJ with the
+default member best (71.2 kJ, refined to 78.1 kJ); the next ones refine to 77.1 kJ (48 s on 40
+segments) or leave the terminal box on 40 segments (a resampled plan's open-loop trajectory diverges);
+short runs (10, 20, 30 iterations) rank the members differently from their converged optima, so no
+cheap criterion picked better than the default; and the whole family costs minutes, not the 60 s
+budget. ``guesses=guess_family(...)`` runs it.
 
 Bound (:func:`power_bound_W`): average power <= T_max x the largest wind speed the cycle meets
 (the shear law at its highest point), because the reel-out speed cannot exceed the wind speed
-along the tether. The plan is reported as a fraction of it; above 1 is a defect.
+along the tether. The plan is reported as a fraction of it (above 1 is a defect: a test) and of the
+steady-cycle estimate (an estimate, not a bound: transitions cost, a far reel-in could save).
 """
 
 from __future__ import annotations
@@ -58,7 +81,8 @@ from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
-           "power_bound_W", "from_planar", "CROSSWIND_CONSTRAINTS"]
+           "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",
+           "from_planar", "CROSSWIND_CONSTRAINTS"]
 
 CROSSWIND_CONSTRAINTS = ("dynamics", "alpha", "height", "elevation", "terminal_x", "terminal_y", "terminal_z",
                          "cyclic_theta", "cyclic_bank", "cyclic_tension", "theta_bounds", "bank_bounds",
@@ -381,27 +405,47 @@ class CrosswindSCP(SCPSolver):
 
 
 # ---------------------------------------------------------------------------------------- guesses
-def figure_eight_guess(pm: PointMassModel, limits: CrosswindLimits, segments: int, duration_s: float | None = None):
+def figure_eight_guess(pm: PointMassModel, limits: CrosswindLimits, segments: int, duration_s: float | None = None,
+                       period_s: float = 12.0, bank_deg: float = 60.0, reel_out_fraction: float = 0.7,
+                       pitch_out_deg: float = 10.0):
     """U[N+1, 3]: a generic crosswind pumping guess from the model alone.
 
-    Reel-out for 70 % of the cycle at half the tension limit with theta = 10 deg, the bank swinging
-    +-min(60 deg, 0.9 phi_max) with a 12 s period (the kite crosses the wind to and fro, a figure
-    eight on the tether sphere), then reel-in at a tenth of the limit, wings level, pitch 0; first
-    and last node at the trim inputs (cyclic). Measured on the default model, 10 -> 20 -> 40
-    segments: 71.2, 76.0, 78.1 kJ (the 6 deg bank swing on the planar optimum: 75.4 kJ; a 50 deg /
-    8 s / 60 % variant failed to converge on 40 segments).
+    Reel-out for ``reel_out_fraction`` of the cycle at half the tension limit with theta = ``pitch_out_deg``,
+    the bank swinging +-min(``bank_deg``, 0.9 phi_max) with period ``period_s`` (the kite crosses the wind to
+    and fro, a figure eight on the tether sphere), then reel-in at a tenth of the limit, wings level, pitch 0;
+    first and last node at the trim inputs (cyclic). The defaults (12 s, 60 deg, 70 %) are the plan's start;
+    measured on the default model, 10 -> 20 -> 40 segments: 71.2, 76.0, 78.1 kJ. :func:`guess_family` varies
+    period, swing and reel-out fraction.
     """
     t1 = pm.duration_s if duration_s is None else duration_s
     t = np.linspace(0.0, t1, segments + 1)
     tr = trim(pm)
-    out = t < 0.7 * t1
-    amp = min(math.radians(60.0), 0.9 * limits.bank_max_rad)
+    out = t < reel_out_fraction * t1
+    amp = min(math.radians(bank_deg), 0.9 * limits.bank_max_rad)
     U = np.empty((segments + 1, 3))
-    U[:, 0] = np.where(out, math.radians(10.0), 0.0)
-    U[:, 1] = np.where(out, amp * np.sin(2 * np.pi * t / 12.0), 0.0)
+    U[:, 0] = np.where(out, math.radians(pitch_out_deg), 0.0)
+    U[:, 1] = np.where(out, amp * np.sin(2 * np.pi * t / period_s), 0.0)
     U[:, 2] = np.where(out, 0.5 * pm.tension_max_N, 0.1 * pm.tension_max_N)
     U[0] = U[-1] = [tr.theta_rad, 0.0, tr.tension_N]
     return U
+
+
+#: the structured family of :func:`guess_family`: (bank period s, bank swing deg, reel-out fraction)
+GUESS_FAMILY = tuple((p, b, f) for p in (8.0, 12.0, 16.0, 24.0) for b in (50.0, 60.0, 70.0) for f in (0.6, 0.7))
+
+
+def guess_family(pm: PointMassModel, limits: CrosswindLimits, segments: int, family=GUESS_FAMILY) -> list:
+    """[(name, U[N+1, 3])]: :func:`figure_eight_guess` over bank periods (8..24 s: 1 to 3.5 loops of the
+    figure eight during reel-out), swings (50..70 deg: the loop's size) and reel-out fractions (60, 70 %).
+
+    Not the plan's default (module docstring, "Starts"): measured on the default model (``python
+    bench/crosswind_guesses.py``), their 10-segment optima span 13..71 kJ and the default member's is the best;
+    short runs rank them differently from their refined optima, and several refinements to 40 segments
+    leave the terminal box (the open-loop trajectory of a resampled plan diverges).
+    """
+    return [(f"figure eight {p:g} s / {b:g} deg / {100 * f:.0f} %",
+             figure_eight_guess(pm, limits, segments, period_s=p, bank_deg=b, reel_out_fraction=f))
+            for p, b, f in family]
 
 
 def from_planar(theta_rad, tension_N, bank_swing_rad: float = 0.0, period_s: float = 10.0,
@@ -421,6 +465,74 @@ def power_bound_W(pm: PointMassModel, z_max_m: float) -> float:
     return float(pm.tension_max_N * pm.wind_speed(z_max_m))
 
 
+@dataclass(frozen=True)
+class SteadyCycleEstimate:
+    """The steady two-phase pumping cycle of :func:`steady_cycle_estimate` (units in the names)."""
+
+    radial_wind_m_s: float
+    alpha_out_rad: float
+    reel_out_slip_m_s: float
+    reel_out_m_s: float
+    reel_in_m_s: float
+    reel_in_tension_N: float
+    reel_out_s: float
+    reel_in_s: float
+    energy_J: float
+    power_W: float
+
+
+def steady_cycle_estimate(pm: PointMassModel, z_m: float | None = None, elevation_rad: float | None = None,
+                          duration_s: float | None = None) -> SteadyCycleEstimate:
+    """steady_cycle_estimate(pm, z_m=z0, elevation_rad=el0) -> SteadyCycleEstimate: what a pumping cycle of this
+    point mass can harvest in steady flight, with the tether in one direction (default: the start's).
+
+    Energy balance of the point mass (exact; w the wind velocity, v_a = r' - w, u_r = w . r/|r| the wind
+    along the tether, D the drag): T (u_r - d|r|/dt) = D |v_a| + m g z' + m d/dt(|r'|^2/2) - m r''.w. In
+    steady flight (the inertial terms dropped; they integrate to a few hundred J over a cycle that starts at
+    rest) and with gravity neglected against the tension:
+
+    - reel-out at T_max: d|r|/dt = u_r - D|v_a|/T_max with |v_a|^2 = T_max/(q C_R), C_R = |(C_L, C_D)|; the
+      slip D|v_a|/T = C_D / C_R^1.5 sqrt(T_max / q) is smallest at alpha_max (0.54 m/s on the default model);
+    - reel-in at speed v_i: the radial relative wind u_r + v_i is part of |v_a| and C_D >= a, so
+      T >= q a (u_r + v_i)^2 (least with no lift and no sideways motion);
+    - the cycle pays out and hauls in the same length L: t_out v_out = t_in v_in, t_out + t_in = t1, and
+      E = L (T_max - T_in) = t1 v_out v_i (T_max - q a (u_r + v_i)^2) / (v_out + v_i), maximised over v_i.
+
+    Default model: u_r = 12.9 m/s, v_out = 12.4 m/s, v_i = 12.5 m/s at 168 N, 20.1 s out and 19.9 s in,
+    E = 82.6 kJ, 2.06 kW: below 3x the planar optimum (2.42 kW). An estimate, not a bound: transitions,
+    turns and the start at rest cost energy (the plan sits below it), while flying the reel-in high or far
+    to the side (smaller u_r) would save some if the cycle had time to get there (at ~10-20 m/s along the
+    tether sphere of ~0.9 km, 40 s move the kite by 25-50 deg at most, and climbing costs reel-out power).
+    """
+    from scipy.optimize import minimize_scalar
+    z = pm.z0_m if z_m is None else float(z_m)
+    el = math.atan2(pm.z0_m, -pm.y0_m) if elevation_rad is None else float(elevation_rad)
+    t1 = pm.duration_s if duration_s is None else float(duration_s)
+    q, Tm, a, b, cla = pm.q_m2_kg_m3, pm.tension_max_N, pm.drag_a, pm.drag_b, pm.lift_slope_per_rad
+    ur = float(pm.wind_speed(z)) * math.cos(el)
+
+    def slip(al):
+        cl = cla * al
+        cd = a + b * cl * cl
+        return cd / math.hypot(cl, cd) ** 1.5 * math.sqrt(Tm / q)
+
+    res = minimize_scalar(slip, bounds=(1e-3, pm.alpha_max_rad), method="bounded", options={"xatol": 1e-10})
+    al = float(res.x) if slip(res.x) < slip(pm.alpha_max_rad) else pm.alpha_max_rad
+    vo = ur - slip(al)
+
+    def energy(vi):
+        return t1 * vo * vi * (Tm - q * a * (ur + vi) ** 2) / (vo + vi)
+
+    vmax = math.sqrt(Tm / (q * a)) - ur          # reel-in faster than this needs more than T_max
+    r = minimize_scalar(lambda v: -energy(v), bounds=(1e-6, vmax), method="bounded", options={"xatol": 1e-9})
+    vi = float(r.x)
+    E = energy(vi)
+    return SteadyCycleEstimate(radial_wind_m_s=ur, alpha_out_rad=al, reel_out_slip_m_s=slip(al), reel_out_m_s=vo,
+                               reel_in_m_s=vi, reel_in_tension_N=q * a * (ur + vi) ** 2,
+                               reel_out_s=t1 * vi / (vo + vi), reel_in_s=t1 * vo / (vo + vi), energy_J=E,
+                               power_W=E / t1)
+
+
 def _resample(U, segments):
     U = np.asarray(U, dtype=float)
     tc = np.linspace(0.0, 1.0, len(U))
@@ -432,14 +544,18 @@ def _resample(U, segments):
 def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_iterations=None, warm_start=None,
                    on_iteration=None, on_progress=None, verbose=False, limits: CrosswindLimits | None = None,
                    levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=0.0,
-                   swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None):
+                   swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None,
+                   planar_plan=None, guesses=None):
     """plan_crosswind(model, ...) -> optim.PlanResult with pattern 'crosswind' (module docstring).
 
     Starts: the figure-eight guess refined 10 -> 20 -> 40 segments, and (``planar_start``) the planar
     plan (optim.plan) lifted to 3-D, a feasible stationary point, so the plan is never worse than
     the planar one; ``bank_swing_deg`` > 0 adds the planar plan with a bank swing (period
-    ``swing_period_s``; 6 deg / 20 s -> 75.4 kJ on the default model). ``warm_start`` (U[N+1, 3])
-    replaces the guesses by one local run. Only method 'scp'.
+    ``swing_period_s``; 6 deg / 20 s -> 75.4 kJ on the default model). ``planar_plan``: a planar
+    optim.PlanResult of the same model to lift instead of planning it here (saves its ~11 s when the caller
+    has one). ``guesses``: [(name, U)] to start from instead of the figure eight (e.g. :func:`guess_family`;
+    each refined through ``levels``). ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run. Only
+    method 'scp'.
     """
     from . import PlanResult
     if method != "scp":
@@ -464,11 +580,15 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
                                           warm_start.tension_at(t)]) if th is None else warm_start
         starts.append(("warm start", np.asarray(warm_start, dtype=float), [N]))
     else:
-        if figure_eight:
+        if guesses is not None:
+            starts += [(name, np.asarray(U, dtype=float), grid) for name, U in guesses]
+        elif figure_eight:
             starts.append(("figure eight", figure_eight_guess(pm, lim, grid[0]), grid))
         if planar_start:
             from . import plan
-            pl = plan(model, method="scp", segments=N, solver=solver, max_iterations=max_iterations)
+            pl = planar_plan
+            if pl is None or len(pl.t_s) != N + 1:
+                pl = plan(model, method="scp", segments=N, solver=solver, max_iterations=max_iterations)
             # the planar optimum itself is a feasible 3-D point (a stationary one: the energy is even in
             # the bank), so the plan is never worse than the planar one
             starts.append(("planar optimum", from_planar(pl.theta_rad, pl.tension_N), [N]))
@@ -521,11 +641,13 @@ def _plan_result(PlanResult, pm, pr: CrosswindProblem, r: SCPResult, name, recor
     zmax = float(np.max(r.X[:, 2]))
     bound = power_bound_W(pm, zmax)
     avg = r.energy_J / pr.duration_s
+    est = steady_cycle_estimate(pm, duration_s=pr.duration_s)
     planar_nodes = np.column_stack([nodes[:, 1], nodes[:, 2], nodes[:, 4], nodes[:, 5]])
     extra = {"x_m": nodes[:, 0].tolist(), "xdot_m_s": nodes[:, 3].tolist(), "roll_rad": roll.tolist(),
              "pitch_rad": pitch.tolist(), "yaw_rad": np.unwrap(yaw).tolist(), "C_fa": C.tolist(),
              "bank_rad": U[:, 1].tolist(), "alpha_rad": pr.m3.alpha(nodes, U).tolist(),
              "power_bound_W": bound, "fraction_of_bound": avg / bound, "max_height_m": zmax,
+             "steady_cycle_estimate_W": est.power_W, "fraction_of_estimate": avg / est.power_W,
              "max_wind_speed_m_s": float(pm.wind_speed(zmax)), "crosswind_limits": asdict(pr.limits)}
     viol = {k: float(v) for k, v in r.violations.items()}
     return PlanResult(t_s=pr.t_nodes, theta_rad=pitch, tension_N=U[:, 2], node_states=planar_nodes,

@@ -130,9 +130,102 @@ def test_planar_optimum_is_feasible_in_3d_and_the_crosswind_plan_is_never_worse(
     # same discretisation and quadrature, same numbers up to the rounding of the 3-D formulas
     # (64 eps per acceleration, above) accumulated through 60 collocation points: 1e-9 relative
     assert ev.energy_J == pytest.approx(planar.energy_J, rel=1e-9)
-    cw = plan(model, pattern="crosswind", segments=10, max_iterations=40)
+    cw = plan(model, pattern="crosswind", segments=10, max_iterations=40, planar_plan=planar)
     assert cw.pattern == "crosswind" and cw.status in ("optimal", "max_iterations")
     assert cw.energy_J >= planar.energy_J * (1 - 1e-9)
+    assert any(r["start"] == "planar optimum" for r in cw.starts)      # the given planar plan, lifted
     d = cw.to_json()
+    # the bound T_max U(z_max): average power above it would be a defect (reel-out faster than the wind)
     assert d["fraction_of_bound"] < 1.0 and len(d["C_fa"]) == 11 and len(d["x_m"]) == 11
     assert d["power_bound_W"] == pytest.approx(pm.tension_max_N * float(pm.wind_speed(d["max_height_m"])), rel=1e-12)
+    assert d["fraction_of_estimate"] == pytest.approx(cw.average_power_W / d["steady_cycle_estimate_W"], rel=1e-12)
+    with pytest.raises(TypeError, match="planar_plan"):
+        plan(model, segments=10, planar_plan=planar)        # a crosswind-only option on a planar plan
+
+
+def _random_states(pm, n=300, seed=3):
+    rng = np.random.default_rng(seed)
+    X = np.column_stack([rng.uniform(-300, 300, n), rng.uniform(-1100, -500, n), rng.uniform(150, 700, n),
+                         rng.uniform(-25, 25, n), rng.uniform(-25, 25, n), rng.uniform(-15, 15, n)])
+    U = np.column_stack([rng.uniform(pm.theta_min_rad, pm.theta_max_rad, n), rng.uniform(-1.4, 1.4, n),
+                         rng.uniform(0, pm.tension_max_N, n)])
+    return X, U
+
+
+def test_energy_balance_of_the_3d_point_mass(pm):
+    # the identity behind optim.crosswind.steady_cycle_estimate, for any state and input:
+    #   T (u_r - d|r|/dt) = D |v_a| + m g z' + m r'.r'' - m r''.w,   w = -U(z) a2 the wind, v_a = r' - w,
+    # u_r = w . r/|r|, D |v_a| = q C_D |v_a|^3 (lift does no work on v_a: it is normal to it)
+    m3 = PointMass3D(pm)
+    X, U = _random_states(pm)
+    acc = m3.rhs(X, U)[:, 3:]
+    r, v = X[:, :3], X[:, 3:]
+    w = np.zeros_like(v)
+    w[:, 1] = -pm.wind_speed(X[:, 2])
+    va = v - w
+    rn = np.linalg.norm(r, axis=1)
+    ur = np.sum(w * r, axis=1) / rn
+    cl = pm.lift_slope_per_rad * m3.alpha(X, U)
+    cd = pm.drag_a + pm.drag_b * cl ** 2
+    m, g, q, T = pm.mass_kg, pm.gravity_m_s2, pm.q_m2_kg_m3, U[:, 2]
+    lhs = T * (ur - m3.radial_speed(X))
+    rhs = q * cd * np.linalg.norm(va, axis=1) ** 3 + m * g * v[:, 2] + m * np.sum(v * acc, axis=1) - m * np.sum(acc * w, axis=1)
+    # each side is a sum of products of forces (<= F = lift + drag + T + m g) and speeds (<= V = |r'| + U);
+    # the accelerations carry a rounding of a few eps of F/m, so the sides agree to 64 eps F V (a margin of
+    # ~10 over the ~6 roundings per term)
+    F = q * (np.abs(cl) + cd) * np.linalg.norm(va, axis=1) ** 2 + T + m * g
+    V = np.linalg.norm(v, axis=1) + pm.wind_speed(X[:, 2])
+    assert np.all(np.abs(lhs - rhs) <= 64 * EPS * F * V)
+
+
+def test_steady_crosswind_flight_reels_out_as_the_estimate_says(pm):
+    # a steady crosswind state of the 3-D point mass at the start position, T = T_max, alpha = alpha_max
+    # (the estimate's reel-out point), bank 0.9 rad: velocity and pitch from r'' = 0 and alpha = 20 deg
+    from scipy.optimize import fsolve
+    from optim.crosswind import steady_cycle_estimate
+    m3 = PointMass3D(pm)
+    r = np.array([0.0, pm.y0_m, pm.z0_m])
+    T, bank = pm.tension_max_N, 0.9
+
+    def f(z):
+        x, u = np.r_[r, z[:3]], np.array([z[3], bank, T])
+        return np.r_[m3.rhs(x, u)[3:], 100.0 * (m3.alpha(x, u) - pm.alpha_max_rad)]
+
+    z0 = np.r_[12.0 * r / np.linalg.norm(r) + np.array([9.5, 0.0, 0.0]), 0.5]
+    z, _, ier, msg = fsolve(f, z0, full_output=True, xtol=1e-13)
+    assert ier == 1, msg
+    x = np.r_[r, z[:3]]
+    assert np.max(np.abs(m3.rhs(x, np.array([z[3], bank, T]))[3:])) < 1e-9        # steady (fsolve to 1e-13)
+    est = steady_cycle_estimate(pm)
+    assert est.alpha_out_rad == pytest.approx(pm.alpha_max_rad, abs=1e-8)        # least slip at alpha_max
+    # exactly, at a steady state: d|r|/dt = u_r - slip (|F|/T)^1.5 - m g z'/T with |F| = |T r/|r| + m g a3|
+    # (the aerodynamic force balances tension and weight); the estimate drops the weight (|F| = T, no m g z'),
+    # so it is off by at most slip ((1 + m g/T)^1.5 - 1) + m g |z'|/T (0.12 m/s here, of 12.4 m/s)
+    mg = pm.mass_kg * pm.gravity_m_s2
+    tol = est.reel_out_slip_m_s * ((1 + mg / T) ** 1.5 - 1) + mg * abs(z[2]) / T
+    assert abs(m3.radial_speed(x) - est.reel_out_m_s) <= tol
+    assert est.reel_out_m_s == pytest.approx(est.radial_wind_m_s - est.reel_out_slip_m_s, rel=1e-15)
+
+
+def test_steady_cycle_estimate_closes_its_cycle_and_is_the_best_reel_in_speed(pm):
+    from optim.crosswind import steady_cycle_estimate
+    e = steady_cycle_estimate(pm)
+    # the same length paid out and hauled in, within the cycle's duration
+    assert e.reel_out_s * e.reel_out_m_s == pytest.approx(e.reel_in_s * e.reel_in_m_s, rel=1e-12)
+    assert e.reel_out_s + e.reel_in_s == pytest.approx(pm.duration_s, rel=1e-12)
+    # reel-in tension: parasitic drag in the radial relative wind (the least any reel-in can pay)
+    assert e.reel_in_tension_N == pytest.approx(pm.q_m2_kg_m3 * pm.drag_a * (e.radial_wind_m_s + e.reel_in_m_s) ** 2,
+                                                rel=1e-12)
+    L = e.reel_out_s * e.reel_out_m_s
+    assert e.energy_J == pytest.approx(L * (pm.tension_max_N - e.reel_in_tension_N), rel=1e-12)
+
+    def energy(vi):            # the same cycle at another reel-in speed, written out here
+        ti = pm.duration_s * e.reel_out_m_s / (e.reel_out_m_s + vi)
+        return ti * vi * (pm.tension_max_N - pm.q_m2_kg_m3 * pm.drag_a * (e.radial_wind_m_s + vi) ** 2)
+
+    # the maximum (bounded scalar search to 1e-9 m/s): 0.5 m/s either side gives less
+    assert energy(e.reel_in_m_s) == pytest.approx(e.energy_J, rel=1e-12)
+    assert energy(e.reel_in_m_s - 0.5) < e.energy_J and energy(e.reel_in_m_s + 0.5) < e.energy_J
+    # the radial wind at the start: the shear law at z0 times cos(elevation)
+    assert e.radial_wind_m_s == pytest.approx(float(pm.wind_speed(pm.z0_m)) * -pm.y0_m / np.hypot(pm.y0_m, pm.z0_m),
+                                              rel=1e-14)
