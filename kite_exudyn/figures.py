@@ -12,6 +12,10 @@ Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what the
 - Planner folder (``trajectory.json``: t_s, theta_rad, tension_N, y_m, z_m, ydot_m_s, zdot_m_s,
   energy_J, average_power_W) -> ``fig2_optimal_trajectory.png`` (positions, pitch, tension, power
   P = T (y ẏ + z ż)/|r| at the nodes and its running average).
+- Crosswind (issue 13: ``trajectory.json`` with pattern 'crosswind'): a plan folder -> ``cw_plan.png``
+  (:func:`render_crosswind_plan`: 3-D path, bank, alpha, attitude, tension, 3-D power) instead of fig2; a
+  flight folder -> also ``cw_path_3d.png`` and ``cw_timeseries.png`` (:func:`render_crosswind`: flown path
+  against the plan, power, tension, bank, wingtip deflection).
 - A folder with neither but with such stage subfolders (the ``run`` job) -> each stage's figures
   into ``<out>/<stage>/``.
 
@@ -409,6 +413,13 @@ def _kinds(d: Path) -> tuple[bool, bool]:
     return (d / "channels.parquet").is_file() and (d / "summary.json").is_file(), (d / "trajectory.json").is_file()
 
 
+def _is_crosswind(d: Path) -> bool:
+    try:
+        return json.loads((d / "trajectory.json").read_text()).get("pattern") == "crosswind"
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
 def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
     """All figures of a run folder (simulation and/or planner; else its stage subfolders).
 
@@ -419,10 +430,13 @@ def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]
         raise _usage(f"run folder {str(run_dir)!r} does not exist")
     sim, plan = _kinds(run_dir)
     paths: list[Path] = []
+    crosswind = plan and _is_crosswind(run_dir)
     if plan:
-        paths += render_planner(run_dir, out)
+        paths += render_crosswind_plan(run_dir, out) if crosswind else render_planner(run_dir, out)
     if sim:
         paths += render_simulation(run_dir, out)
+        if crosswind:
+            paths += render_crosswind(run_dir, out)
     if sim or plan:
         return paths
     stages = sorted(d for d in run_dir.iterdir() if d.is_dir() and any(_kinds(d)))
@@ -489,4 +503,206 @@ def campaign_figures(folder: str | Path, rows, stats, sets) -> list[Path]:
         ax.set_title(f"power against {key}")
         fig.tight_layout()
         paths.append(_save(fig, out, f"campaign_power_vs_{key.replace('.', '_')}"))
+    return paths
+
+
+# -- crosswind (issue 13) -----------------------------------------------------------------------------
+FIGSIZE_IN["cw_plan"] = (10.0, 11.0)
+FIGSIZE_IN["cw_path_3d"] = (12.0, 8.0)
+FIGSIZE_IN["cw_timeseries"] = (10.0, 11.0)
+#: the crosswind figure set: of a plan folder, of a flight folder (the flight's trajectory.json is its plan)
+CROSSWIND_PLAN_FIGURES = ("cw_plan",)
+CROSSWIND_FIGURES = ("cw_path_3d", "cw_timeseries")
+__all__ += ["render_crosswind", "render_crosswind_plan", "CROSSWIND_FIGURES", "CROSSWIND_PLAN_FIGURES"]
+
+
+def _crosswind_traj(run_dir: Path):
+    """The run folder's crosswind trajectory (optim.Trajectory), or a UsageError naming what is wrong."""
+    from optim import TrajectoryError, read_trajectory
+    try:
+        tr = read_trajectory(run_dir / "trajectory.json")
+    except TrajectoryError as exc:
+        raise _usage(str(exc)) from None
+    if tr.pattern != "crosswind":
+        raise _usage(f"{run_dir / 'trajectory.json'}: expected a crosswind trajectory (pattern 'crosswind'), "
+                     f"got {tr.pattern!r}")
+    return tr
+
+
+def _node_power_3d(tr) -> np.ndarray:
+    """P = T d|r|/dt = T (x xdot + y ydot + z zdot)/|r| at the nodes (W), the 3-D planner's power."""
+    r = np.column_stack([tr.x_m, tr.y_m, tr.z_m])
+    v = np.column_stack([tr.xdot_m_s, tr.ydot_m_s, tr.zdot_m_s])
+    return tr.tension_N * np.sum(r * v, axis=1) / np.linalg.norm(r, axis=1)
+
+
+def _planned_fine(tr, n: int = 801):
+    from .crosswind import planned_path
+    t = np.linspace(tr.t_s[0], tr.t_s[-1], n)
+    return t, planned_path(tr, t, periodic=False)
+
+
+def render_crosswind_plan(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+    """``cw_plan.png`` of a crosswind plan folder (``trajectory.json`` with pattern 'crosswind'): the 3-D path
+    (Hermite between the nodes, nodes marked, winch at the origin), bank and angle of attack, pitch, tension and
+    the 3-D power T d|r|/dt with its running average. Returns the paths."""
+    run_dir = Path(run_dir)
+    out = Path(out) if out is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    tr = _crosswind_traj(run_dir)
+    plt = _plt()
+    fig = plt.figure(figsize=FIGSIZE_IN["cw_plan"], dpi=DPI)
+    gs = fig.add_gridspec(5, 2, width_ratios=(1.1, 1.0))
+    ax3 = fig.add_subplot(gs[0:3, 0], projection="3d")
+    tf, rf = _planned_fine(tr)
+    ax3.plot(rf[:, 0], rf[:, 1], rf[:, 2], color="C2", label="planned path")
+    ax3.scatter(tr.x_m, tr.y_m, tr.z_m, s=6, color="k", label="nodes")
+    ax3.scatter([tr.x_m[0]], [tr.y_m[0]], [tr.z_m[0]], color="g", marker="o", s=40, label="start (at rest)")
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    ax3.legend(fontsize=7)
+    axf = fig.add_subplot(gs[3:5, 0])
+    axf.plot(rf[:, 0], rf[:, 2], color="C2")
+    axf.plot(tr.x_m[0], tr.z_m[0], "go", markerfacecolor="none")
+    axf.set_xlabel("x [m] (crosswind)")
+    axf.set_ylabel("z [m]")
+    axf.set_title("seen from the winch", fontsize=9)
+    axf.set_aspect("equal", adjustable="datalim")
+    axs = [fig.add_subplot(gs[k, 1]) for k in range(5)]
+    t = tr.t_s
+    axs[0].plot(t, np.degrees(tr.bank_rad), ".-", label="bank φ")
+    axs[0].plot(t, np.degrees(tr.alpha_rad), ".-", label="angle of attack α")
+    axs[0].set_ylabel("[deg]")
+    for key, lab in (("roll_rad", "roll"), ("pitch_rad", "pitch"), ("yaw_rad", "yaw")):
+        axs[1].plot(t, np.degrees(getattr(tr, key)), label=lab)
+    axs[1].set_ylabel("body attitude [deg]")
+    axs[2].plot(t, tr.tension_N, ".-")
+    axs[2].set_ylabel("tension T [N]")
+    p = _node_power_3d(tr)
+    running = np.concatenate([[p[0]], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)) / (t[1:] - t[0])])
+    axs[3].plot(t, p, ".-", label="P = T d|r|/dt")
+    axs[3].plot(t, running, "k--", label="running average")
+    axs[3].set_ylabel("power [W]")
+    el = np.degrees(np.arcsin(tr.z_m / np.sqrt(tr.x_m ** 2 + tr.y_m ** 2 + tr.z_m ** 2)))
+    axs[4].plot(t, np.sqrt(tr.x_m ** 2 + tr.y_m ** 2 + tr.z_m ** 2), label="|r| [m]")
+    axe = axs[4].twinx()
+    axe.plot(t, el, "--", color="C1")
+    axe.set_ylabel("elevation [deg] (dashed)")
+    axs[4].set_ylabel("tether |r| [m]")
+    axs[4].set_xlabel("time [s]")
+    for a in axs:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=7, ncol=3)
+    parts = [f"Crosswind plan (3-D point mass): {tr.energy_J / 1000:.2f} kJ, {tr.average_power_W:.0f} W"]
+    d = json.loads((run_dir / "trajectory.json").read_text())
+    if isinstance(d.get("fraction_of_bound"), (int, float)):
+        parts.append(f"{100 * d['fraction_of_bound']:.1f} % of the bound {d['power_bound_W']:.0f} W")
+    fig.suptitle(" — ".join(parts), fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return [_save(fig, out, "cw_plan")]
+
+
+def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
+    """The crosswind figure set of a flight folder (channels, summary and the crosswind ``trajectory.json`` the
+    flight flew): ``cw_path_3d.png`` (the flown path by cycle against the planned one, in 3-D, seen from the
+    winch and from the side) and ``cw_timeseries.png`` (net power against the planned power, tension at the kite
+    with the winch force and T_max, bank flown and planned, wingtip deflections). Returns the paths."""
+    from .crosswind import flown_bank_alpha, planned_path
+    from optim.pointmass3d import dcm_from_euler
+    run_dir = Path(run_dir)
+    out = Path(out) if out is not None else run_dir
+    out.mkdir(parents=True, exist_ok=True)
+    ch, summary = _load_sim(run_dir)
+    tr = _crosswind_traj(run_dir)
+    t = ch["time_s"]
+    idx, cycles, _ = _cycle_index(t, summary)
+    colours = _cycle_colours(max(cycles, 1))
+    avg = _average_power(ch, summary)
+    plt = _plt()
+    # 1. paths
+    fig = plt.figure(figsize=FIGSIZE_IN["cw_path_3d"], dpi=DPI)
+    gs = fig.add_gridspec(2, 2, width_ratios=(1.4, 1.0))
+    ax3 = fig.add_subplot(gs[:, 0], projection="3d")
+    axw = fig.add_subplot(gs[0, 1])
+    axs = fig.add_subplot(gs[1, 1])
+    x, y, z = ch.get("r_x_m", np.zeros_like(t)), ch["r_y_m"], ch["r_z_m"]
+    tf, rf = _planned_fine(tr)
+    ax3.plot(rf[:, 0], rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
+    axw.plot(rf[:, 0], rf[:, 2], "k--", linewidth=1.2, label="plan")
+    axs.plot(rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
+    for c, col in enumerate(colours):
+        m = idx == c
+        if m.any():
+            lab = f"flown, cycle {c + 1}" if cycles > 1 else "flown"
+            ax3.plot(x[m], y[m], z[m], color=col, label=lab)
+            axw.plot(x[m], z[m], color=col, label=lab)
+            axs.plot(y[m], z[m], color=col, label=lab)
+    for a, (u, w) in ((axw, (x, z)), (axs, (y, z))):
+        a.plot(u[0], w[0], "go", markerfacecolor="none", markersize=8, label="start")
+        a.set_aspect("equal", adjustable="datalim")
+        a.grid(True, alpha=0.3)
+    ax3.scatter([x[0]], [y[0]], [z[0]], color="g", marker="o", s=40, label="start")
+    ax3.set_xlabel("x [m]")
+    ax3.set_ylabel("y [m]")
+    ax3.set_zlabel("z [m]")
+    ax3.legend(fontsize=7)
+    axw.set_xlabel("x [m] (crosswind)")
+    axw.set_ylabel("z [m]")
+    axw.set_title("seen from the winch", fontsize=9)
+    axw.legend(fontsize=7)
+    axs.set_xlabel("y [m] (wind toward -y)")
+    axs.set_ylabel("z [m]")
+    axs.set_title("seen from the side (+x)", fontsize=9)
+    err = np.linalg.norm(np.column_stack([x, y, z]) - planned_path(tr, t), axis=1)
+    fig.suptitle(f"Crosswind flight, {cycles} cycle{'s' if cycles > 1 else ''}: average net power {avg:.0f} W "
+                 f"(plan {tr.average_power_W:.0f} W); largest distance from the planned path {err.max():.0f} m",
+                 fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
+    paths = [_save(fig, out, "cw_path_3d")]
+    # 2. power, tension, bank, deflection
+    fig, axes = _figure("cw_timeseries", 4, 1, sharex=True)
+    ax = axes[:, 0]
+    cyc = float(tr.t_s[-1] - tr.t_s[0])
+    tp = tr.t_s[0] + np.mod(t - tr.t_s[0], cyc)
+    ax[0].plot(t, ch["p_net_W"], linewidth=0.8, label=f"net, flown (average {avg:.0f} W)")
+    ax[0].plot(t, np.interp(tp, tr.t_s, _node_power_3d(tr)), "k--", linewidth=1.0,
+               label=f"planned (average {tr.average_power_W:.0f} W)")
+    ax[0].set_ylabel("power [W]")
+    lo, hi = np.percentile(ch["p_net_W"], [0.5, 99.5])
+    pad = 0.1 * (hi - lo)
+    ax[0].set_ylim(lo - pad, hi + pad)          # the attitude jumps at the cycle wraps are single-sample spikes
+    ax[1].plot(t, ch["tension_N"], linewidth=0.9, label=f"at the kite (peak {ch['tension_N'].max():.0f} N)")
+    if "winch_force_N" in ch:
+        ax[1].plot(t, ch["winch_force_N"], "--", linewidth=0.8, label="winch force")
+    tmax = (tr.point_mass_model or {}).get("tension_max_N")
+    if isinstance(tmax, (int, float)):
+        ax[1].axhline(tmax, color="r", linewidth=0.8, linestyle=":", label=f"T_max {tmax:.0f} N")
+    ax[1].set_ylabel("tension [N]")
+    C = dcm_from_euler(ch["roll_rad"], ch["pitch_rad"], ch["yaw_rad"])
+    v_rel = np.column_stack([ch["v_x_m_s"] - ch["wind_x_m_s"], ch["v_y_m_s"] - ch["wind_y_m_s"],
+                             ch["v_z_m_s"] - ch["wind_z_m_s"]])
+    ok = np.hypot(v_rel[:, 0], v_rel[:, 1]) >= 1.0
+    bank = np.full(len(t), np.nan)
+    bank[ok] = flown_bank_alpha(C[ok], v_rel[ok])[0]
+    ax[2].plot(t, np.degrees(bank), linewidth=0.9, label="flown (body attitude, apparent wind at the kite)")
+    ax[2].plot(t, np.degrees(np.interp(tp, tr.t_s, tr.bank_rad)), "k--", linewidth=1.0, label="planned")
+    ax[2].set_ylabel("bank φ [deg]")
+    if "wingtip_deflection_m" in ch:
+        ax[3].plot(t, ch["wingtip_deflection_m"], label="right wingtip w(c, l)")
+    if "left_wingtip_deflection_m" in ch:
+        ax[3].plot(t, ch["left_wingtip_deflection_m"], "--", label="left wingtip")
+    ax[3].set_ylabel("deflection [m]")
+    ax[3].set_xlabel("time [s]")
+    for a in ax:
+        if cycles > 1:
+            _cycle_bounds(a, t, idx)
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=7, ncol=2)
+    fig.suptitle(f"Crosswind flight: power, tension, bank, wing deflection — {avg:.0f} W average "
+                 f"({100 * avg / tr.average_power_W:.0f} % of the plan)", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    paths.append(_save(fig, out, "cw_timeseries"))
     return paths
