@@ -1,17 +1,33 @@
-"""Benchmark: the 3-D crosswind plan on the default model, re-integrated with solve_ivp (issue 13).
+"""Benchmark: the 3-D crosswind cycle, planned, re-integrated with solve_ivp and flown 1 and 3 cycles (issue 13).
 
-As a script: ``python bench/crosswind.py``. Prints the plan's energy, average power, the physical
-bound T_max U(z_max) and the fraction of it, the planar optimum beside it, the planning wall time
-(with the load average), and an independent re-integration of the planned controls with
-scipy.integrate.solve_ivp (Radau, rtol 1e-10) of :class:`optim.pointmass3d.PointMass3D`: its energy,
-terminal offset, largest |alpha|, lowest height and elevation range.
+As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--drag-matched] [--logs DIR]``.
+
+1. Plans the planar cycle (``optim.plan``) and the crosswind cycle (``optim.plan(model, pattern='crosswind',
+   planar_plan=...)``: the planar plan is lifted, not planned twice), with their wall times and the load.
+2. Prints the crosswind plan's energy and power, the physical bound T_max U(z_max) and the fraction of it, the
+   steady two-phase cycle estimate (optim.crosswind.steady_cycle_estimate) and the fraction of it, the planar
+   optimum beside it, and an independent re-integration of the planned controls with scipy.integrate.solve_ivp
+   (Radau, rtol 1e-10) of :class:`optim.pointmass3d.PointMass3D`: energy, terminal offset, largest |alpha|,
+   lowest height, elevation range.
+3. Unless ``--no-fly``: flies the crosswind plan on the high-fidelity model 1 and 3 cycles with gusts (seed 0,
+   :func:`kite_exudyn.crosswind.fly_crosswind`, two processes, recordings and figures) and prints the
+   comparison table (kite_exudyn.crosswind.format_rows) and the flight metrics: power against the plan, tension
+   overshoot above 500 N and the drum's inertial force behind it, attitude and bank tracking, path error per
+   cycle, tether length at every cycle end.
+
+``--model`` flies (and plans on) another model file, e.g. models/caverly2018_root_clamp_stiff.toml (a wing stiff
+enough for linear plate theory); ``--drag-matched`` plans on :func:`optim.crosswind.full_model_drag_point_mass`
+(warm-started from the model's own crosswind plan). Run folders go to ``--logs`` (default: a temporary folder,
+deleted at the end).
 """
 
 from __future__ import annotations
 
+import argparse
 import math
 import os
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -56,35 +72,49 @@ def reintegrate3d(m3: PointMass3D, t_nodes, U, samples: int = 20) -> dict:
             "elevation_range_rad": (float(min(el)), float(max(el)))}
 
 
-def main() -> int:
-    model = load_model()
+def _controls(cw) -> np.ndarray:
+    d = cw.to_json()
+    return np.column_stack([d["controls_theta_rad"], d["bank_rad"], cw.tension_N])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--model", default=None, help="model file (default: the built-in model)")
+    ap.add_argument("--no-fly", action="store_true", help="plan and re-integrate only")
+    ap.add_argument("--drag-matched", action="store_true", help="plan on the point mass with the full kite's drag")
+    ap.add_argument("--logs", default=None, help="keep the run folders here (default: a temporary folder)")
+    args = ap.parse_args(argv)
+    model = load_model(args.model)
     pm = PointMassModel.from_model(model)
     l0 = os.getloadavg()[0]
     t0 = time.perf_counter()
-    cw = plan(model, pattern="crosswind")
+    planar = plan(model)
+    wall_planar = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    cw = plan(model, pattern="crosswind", planar_plan=planar)
     wall = time.perf_counter() - t0
-    np.save(Path(os.environ.get("TMPDIR", "/tmp")) / "crosswind_U.npy",
-            np.column_stack([cw.to_json()["controls_theta_rad"], cw.to_json()["bank_rad"], cw.tension_N]))
-    planar = next((r for r in cw.starts if r["start"] == "planar optimum"), None)
+    if args.drag_matched:
+        from optim.crosswind import full_model_drag_point_mass, plan_crosswind
+        pm = full_model_drag_point_mass(model)
+        t1 = time.perf_counter()
+        cw = plan_crosswind(model, point_mass=pm, warm_start=_controls(cw))
+        print(f"drag-matched point mass (drag_a {pm.drag_a:.4f}): warm start from the model's plan, "
+              f"{time.perf_counter() - t1:.1f} s more")
     d = cw.to_json()
-    U = np.column_stack([d["controls_theta_rad"], d["bank_rad"], cw.tension_N])
+    U = _controls(cw)
+    print(f"planar plan: {planar.status}, {planar.energy_J / 1e3:.2f} kJ, {planar.average_power_W:.0f} W, "
+          f"{wall_planar:.1f} s")
     print(f"crosswind plan: {cw.status} ({cw.stop}), E = {cw.energy_J / 1e3:.2f} kJ, {cw.average_power_W:.0f} W, "
-          f"start '{cw.start}', {cw.iterations} iterations, {wall:.1f} s (load {l0:.1f}); bound "
-          f"{d['power_bound_W']:.0f} W, fraction {100 * d['fraction_of_bound']:.1f} %", flush=True)
+          f"start '{cw.start}', {cw.iterations} iterations, {wall:.1f} s (planar plan lifted, not re-planned; "
+          f"load {l0:.1f} -> {os.getloadavg()[0]:.1f}); ratio to planar {cw.energy_J / planar.energy_J:.2f}")
+    print(f"bound T_max U(z_max) = {pm.tension_max_N:.0f} N x {d['max_wind_speed_m_s']:.2f} m/s (z_max "
+          f"{d['max_height_m']:.0f} m) = {d['power_bound_W']:.0f} W; plan at {100 * d['fraction_of_bound']:.1f} %")
+    print(f"steady two-phase cycle estimate {d['steady_cycle_estimate_W']:.0f} W; plan at "
+          f"{100 * d['fraction_of_estimate']:.1f} %; 3x planar would be {3 * planar.average_power_W:.0f} W")
     try:
         rr = reintegrate3d(PointMass3D(pm), cw.t_s, U)
     except FloatingPointError as exc:
-        rr = None
-        fail = str(exc)
-    print(f"crosswind plan: {cw.status} ({cw.stop}), E = {cw.energy_J / 1e3:.2f} kJ, {cw.average_power_W:.0f} W, "
-          f"start '{cw.start}', {cw.iterations} iterations, {wall:.1f} s (load {l0:.1f} -> {os.getloadavg()[0]:.1f})")
-    if planar:
-        print(f"planar optimum (same run): {planar['energy_J'] / 1e3:.2f} kJ, {planar['energy_J'] / 40:.0f} W; "
-              f"ratio {cw.energy_J / planar['energy_J']:.2f}")
-    print(f"bound T_max U(z_max) = {pm.tension_max_N:.0f} N x {d['max_wind_speed_m_s']:.2f} m/s (z_max "
-          f"{d['max_height_m']:.0f} m) = {d['power_bound_W']:.0f} W; plan at {100 * d['fraction_of_bound']:.1f} %")
-    if rr is None:
-        print(f"re-integration with solve_ivp FAILED: {fail}")
+        print(f"re-integration with solve_ivp FAILED: {exc}")
         return 1
     xe = rr["final_state"]
     print(f"re-integrated (solve_ivp Radau 1e-10): {rr['energy_J'] / 1e3:.3f} kJ "
@@ -93,7 +123,43 @@ def main() -> int:
           f"{math.degrees(rr['max_abs_alpha_rad']):.2f} deg, min height {rr['min_height_m']:.0f} m, elevation "
           f"{math.degrees(rr['elevation_range_rad'][0]):.1f}..{math.degrees(rr['elevation_range_rad'][1]):.1f} deg, "
           f"crosswind x {min(d['x_m']):.0f}..{max(d['x_m']):.0f} m, bank {math.degrees(min(d['bank_rad'])):.0f}.."
-          f"{math.degrees(max(d['bank_rad'])):.0f} deg")
+          f"{math.degrees(max(d['bank_rad'])):.0f} deg; violations {cw.extra['crosswind_violations']}")
+    if args.no_fly:
+        return 0
+    from kite_exudyn.crosswind import fly_crosswind, format_rows
+    tmp = None
+    logs = args.logs
+    if logs is None:
+        tmp = tempfile.TemporaryDirectory()
+        logs = tmp.name
+    try:
+        planar_d = {**planar.to_json(), "wall_s": wall_planar}
+        cw_plan = cw
+        cw_plan.wall_s = wall
+        res = fly_crosswind(model, cw_plan, planar=planar_d, cycles=3, seed=0, logs_dir=logs, log=print)
+        print()
+        print(format_rows(res.rows))
+        print()
+        for c, m in res.metrics.items():
+            ae, be = m["attitude_error_rad"], m["bank_error_rad"]
+            print(f"{c} cycle(s): {m['status']}, {m['average_net_power_W']:.0f} W = {100 * m['fraction_of_plan']:.1f} % "
+                  f"of the plan; energy per cycle {', '.join(f'{e / 1e3:.1f}' for e in m['energy_per_cycle_J'])} kJ")
+            print(f"  peak tension {m['peak_tension_N']:.1f} N at t = {m['peak_tension_time_s']:.2f} s: "
+                  f"{m['tension_overshoot_N']:.1f} N above T_max; winch force there {m['winch_force_at_peak_N']:.1f} N, "
+                  f"drum inertia m_t s'' {m['drum_inertia_at_peak_N']:.1f} N (drum-law residual of the 50 Hz samples "
+                  f"<= {m['drum_law_residual_N']:.1f} N)")
+            print(f"  attitude error rms {math.degrees(ae['rms']):.2f} deg, 95 % {math.degrees(ae['p95']):.2f} deg, "
+                  f"max {math.degrees(ae['max']):.1f} deg; bank error rms {math.degrees(be['rms']):.2f} deg, max "
+                  f"{math.degrees(be['max']):.1f} deg")
+            pe = ", ".join("%.0f / %.0f m" % (p["max"], p["rms"]) for p in m["path_error_m"])
+            tl = ", ".join("%.0f" % x for x in m.get("tether_length_at_cycle_end_m", []))
+            print(f"  path error per cycle (max / rms): {pe}; tether length at the cycle ends {tl} m; "
+                  f"wall {m['wall_s']:.1f} s")
+        print(f"\nflights and figures: {res.summary['wall_s']:.1f} s wall; run folder {res.run_dir}"
+              + (" (temporary)" if tmp is not None else ""))
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
     return 0
 
 

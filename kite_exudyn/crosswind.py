@@ -44,7 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CrosswindFlights", "fly_crosswind", "flight_model", "flight_metrics", "comparison_rows", "format_rows", "planned_path",
+__all__ = ["CrosswindFlights", "fly_crosswind", "flight_model", "flight_metrics", "comparison_rows", "format_rows",
+           "planned_path",
            "flown_bank_alpha", "attitude_error_rad"]
 
 

@@ -54,12 +54,13 @@ tension while the bank swings the kite across the wind, reel-in at low tension),
 optimum lifted to 3-D (:func:`from_planar`; ``planar_plan=`` reuses one); the better is the plan.
 A structured family (:func:`guess_family`: 24 figure eights over loop period 8..24 s, swing 50..70 deg
 and reel-out fraction 60/70 %) was measured (``python bench/crosswind_guesses.py``,
-bench/results_planner.md) and is not the default: on 10 segments its optima span 13..71 kJ with the
-default member best (71.2 kJ, refined to 78.1 kJ); the next ones refine to 77.1 kJ (48 s on 40
-segments) or leave the terminal box on 40 segments (a resampled plan's open-loop trajectory diverges);
-short runs (10, 20, 30 iterations) rank the members differently from their converged optima, so no
-cheap criterion picked better than the default; and the whole family costs minutes, not the 60 s
-budget. ``guesses=guess_family(...)`` runs it.
+bench/results_planner.md) and is not the default: 17 of the 24 guesses have a collocation solution,
+15 end feasible on 10 segments at 13.0..71.2 kJ, the default member best (71.2 kJ, refined to 78.1 kJ);
+the next two (69.1, 68.7 kJ) leave the terminal box when refined to 20 or 40 segments (the open-loop
+trajectory of a resampled plan diverges); short runs (10, 20, 30 iterations) rank the members
+differently from their converged optima (after 10 iterations the 24 s member leads), so no cheap
+criterion picked better than the default; and the family took 664 s, not the 60 s budget.
+``guesses=guess_family(...)`` runs it.
 
 Bound (:func:`power_bound_W`): average power <= T_max x the largest wind speed the cycle meets
 (the shear law at its highest point), because the reel-out speed cannot exceed the wind speed
@@ -82,7 +83,7 @@ from .scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",
-           "from_planar", "CROSSWIND_CONSTRAINTS"]
+           "from_planar", "full_model_drag_point_mass", "CROSSWIND_CONSTRAINTS"]
 
 CROSSWIND_CONSTRAINTS = ("dynamics", "alpha", "height", "elevation", "terminal_x", "terminal_y", "terminal_z",
                          "cyclic_theta", "cyclic_bank", "cyclic_tension", "theta_bounds", "bank_bounds",
@@ -439,9 +440,9 @@ def guess_family(pm: PointMassModel, limits: CrosswindLimits, segments: int, fam
     figure eight during reel-out), swings (50..70 deg: the loop's size) and reel-out fractions (60, 70 %).
 
     Not the plan's default (module docstring, "Starts"): measured on the default model (``python
-    bench/crosswind_guesses.py``), their 10-segment optima span 13..71 kJ and the default member's is the best;
-    short runs rank them differently from their refined optima, and several refinements to 40 segments
-    leave the terminal box (the open-loop trajectory of a resampled plan diverges).
+    bench/crosswind_guesses.py``), their 10-segment optima span 13.0..71.2 kJ and the default member's is the
+    best; short runs rank them differently from their refined optima, and the next-best members leave the
+    terminal box when refined (the open-loop trajectory of a resampled plan diverges).
     """
     return [(f"figure eight {p:g} s / {b:g} deg / {100 * f:.0f} %",
              figure_eight_guess(pm, limits, segments, period_s=p, bank_deg=b, reel_out_fraction=f))
@@ -533,6 +534,25 @@ def steady_cycle_estimate(pm: PointMassModel, z_m: float | None = None, elevatio
                                power_W=E / t1)
 
 
+def full_model_drag_point_mass(model) -> PointMassModel:
+    """full_model_drag_point_mass(model) -> the model's point mass with the zero-lift drag of the whole kiteplane.
+
+    The point mass carries C_D0 = a on S = 4.25 m^2 (the area that reproduces the paper's trim); the
+    high-fidelity kite has C_D0 on both wings, both tail halves, the fin and the fuselage's reference area:
+    0.537 against 0.425 m^2 on the default model, 26 % more (its trim needs 77 N where the point mass needs 61 N).
+    This point mass has drag_a scaled to that drag area, lift unchanged. A plan on it
+    (``plan_crosswind(model, point_mass=...)``) reels in at the tension the flown kite needs: measured on the
+    default plan's warm start, 68.1 kJ planned; flown 3 cycles on the stiff-wing variant at 92 % of it with the
+    tether length back within 47 m after 3 cycles (the model's own point-mass plan drifts out by 210 m there).
+    """
+    from dataclasses import replace
+    pm = PointMassModel.from_model(model)
+    w, h, f, fu = model.wing, model.horizontal_stabiliser, model.vertical_stabiliser, model.fuselage
+    area = (2 * w.span_m * w.chord_m * w.drag_a + 2 * h.area_m2 * h.drag_a + f.area_m2 * f.drag_a
+            + fu.reference_area_m2 * fu.drag_a)
+    return replace(pm, drag_a=area / pm.area_m2)
+
+
 def _resample(U, segments):
     U = np.asarray(U, dtype=float)
     tc = np.linspace(0.0, 1.0, len(U))
@@ -545,7 +565,7 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
                    on_iteration=None, on_progress=None, verbose=False, limits: CrosswindLimits | None = None,
                    levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=0.0,
                    swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None,
-                   planar_plan=None, guesses=None):
+                   planar_plan=None, guesses=None, point_mass: PointMassModel | None = None):
     """plan_crosswind(model, ...) -> optim.PlanResult with pattern 'crosswind' (module docstring).
 
     Starts: the figure-eight guess refined 10 -> 20 -> 40 segments, and (``planar_start``) the planar
@@ -554,14 +574,17 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     ``swing_period_s``; 6 deg / 20 s -> 75.4 kJ on the default model). ``planar_plan``: a planar
     optim.PlanResult of the same model to lift instead of planning it here (saves its ~11 s when the caller
     has one). ``guesses``: [(name, U)] to start from instead of the figure eight (e.g. :func:`guess_family`;
-    each refined through ``levels``). ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run. Only
-    method 'scp'.
+    each refined through ``levels``). ``point_mass``: plan on this point mass instead of the model's (e.g.
+    one with the high-fidelity kite's drag; the planar start then needs ``planar_plan`` on it, else it is
+    left out). ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run. Only method 'scp'.
     """
     from . import PlanResult
     if method != "scp":
         raise ValueError(f"method: the crosswind planner has the SCP only, got {method!r}")
     t0 = time.perf_counter()
-    pm = PointMassModel.from_model(model)
+    pm = point_mass if point_mass is not None else PointMassModel.from_model(model)
+    if point_mass is not None and planar_plan is None:
+        planar_start = False                     # the model's planar plan is not a plan of this point mass
     lim = limits or CrosswindLimits()
     N = int(segments or pm.segments)
     kw = {"solver": solver or "CLARABEL", "verbose": bool(verbose)}

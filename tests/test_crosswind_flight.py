@@ -91,7 +91,8 @@ def test_flight_metrics_against_closed_forms(tmp_path):
     t_n = np.linspace(0.0, 40.0, 41)
     pos = np.column_stack([50 * np.sin(2 * np.pi * t_n / 40), -800 + 20 * np.sin(2 * np.pi * t_n / 20),
                            400 + 10 * np.cos(2 * np.pi * t_n / 40)])
-    vel = np.column_stack([50 * 2 * np.pi / 40 * np.cos(2 * np.pi * t_n / 40), 20 * 2 * np.pi / 20 * np.cos(2 * np.pi * t_n / 20),
+    vel = np.column_stack([50 * 2 * np.pi / 40 * np.cos(2 * np.pi * t_n / 40),
+                           20 * 2 * np.pi / 20 * np.cos(2 * np.pi * t_n / 20),
                            -10 * 2 * np.pi / 40 * np.sin(2 * np.pi * t_n / 40)])
     roll, pitch, yaw = 0.6 * np.sin(t_n / 7), 0.3 * np.cos(t_n / 5), 1.2 * np.sin(t_n / 9)
     tr = read_trajectory(write_trajectory(tmp_path / "t.json", _fake_traj(t_n, pos, vel, roll_rad=roll.tolist(),
@@ -116,11 +117,14 @@ def test_flight_metrics_against_closed_forms(tmp_path):
     assert m["energy_per_cycle_J"] == pytest.approx([60_000.0, 60_000.0], rel=1e-12)
     # the commanded attitude flown exactly: only the rounding of rebuilding the DCMs from Euler angles
     assert m["attitude_error_rad"]["max"] <= 64 * EPS
-    # a constant offset from the plan: the distance is |offset| everywhere (positions ~900 m round to 1e-13)
+    # a constant offset from the plan: the distance is |offset| everywhere; it is a difference of coordinates of
+    # ~900 m (the same spline evaluated twice), so it rounds to a few eps of 1e3 m: 64 eps x 1e3
     for p in m["path_error_m"]:
-        assert p["max"] == pytest.approx(13.0, abs=1e-9) and p["rms"] == pytest.approx(13.0, abs=1e-9)
-    assert m["tether_length_at_cycle_end_m"] == pytest.approx([900.0, 900 + A * math.sin(40 * w), 900 + A * math.sin(80 * w)],
-                                                              abs=1e-9)
+        assert p["max"] == pytest.approx(13.0, abs=64 * EPS * 1e3)
+        assert p["rms"] == pytest.approx(13.0, abs=64 * EPS * 1e3)
+    # the cycle ends (40 s, 80 s) are sample times: the lengths there are the samples themselves (~900 m)
+    ends = [900.0, 900 + A * math.sin(40 * w), 900 + A * math.sin(80 * w)]
+    assert m["tether_length_at_cycle_end_m"] == pytest.approx(ends, abs=16 * EPS * 1e3)
     # drum law: numpy's central differences of the reel-out speed A w cos(w t) are off by h^2/6 |s''''| at most
     # (h = 0.02 s; s'''' = A w^4 sin), so the residual m_t |f - T_w - m_t s''| stays below m_t h^2 A w^4 / 6
     assert m["drum_law_residual_N"] <= m_t * 0.02 ** 2 * A * w ** 4 / 6 * 1.01

@@ -169,7 +169,8 @@ def test_energy_balance_of_the_3d_point_mass(pm):
     cd = pm.drag_a + pm.drag_b * cl ** 2
     m, g, q, T = pm.mass_kg, pm.gravity_m_s2, pm.q_m2_kg_m3, U[:, 2]
     lhs = T * (ur - m3.radial_speed(X))
-    rhs = q * cd * np.linalg.norm(va, axis=1) ** 3 + m * g * v[:, 2] + m * np.sum(v * acc, axis=1) - m * np.sum(acc * w, axis=1)
+    rhs = (q * cd * np.linalg.norm(va, axis=1) ** 3 + m * g * v[:, 2] + m * np.sum(v * acc, axis=1)
+           - m * np.sum(acc * w, axis=1))
     # each side is a sum of products of forces (<= F = lift + drag + T + m g) and speeds (<= V = |r'| + U);
     # the accelerations carry a rounding of a few eps of F/m, so the sides agree to 64 eps F V (a margin of
     # ~10 over the ~6 roundings per term)
