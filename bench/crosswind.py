@@ -1,6 +1,7 @@
 """Benchmark: the 3-D crosswind cycle, planned, re-integrated with solve_ivp and flown 1 and 3 cycles (issue 13).
 
-As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--drag-matched] [--logs DIR]``.
+As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--planar-flights] [--drag-matched]
+[--logs DIR]``.
 
 1. Plans the planar cycle (``optim.plan``) and the crosswind cycle (``optim.plan(model, pattern='crosswind',
    planar_plan=...)``: the planar plan is lifted, not planned twice), with their wall times and the load.
@@ -10,7 +11,8 @@ As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--drag-match
    (Radau, rtol 1e-10) of :class:`optim.pointmass3d.PointMass3D`: energy, terminal offset, largest |alpha|,
    lowest height, elevation range.
 3. Unless ``--no-fly``: flies the crosswind plan on the high-fidelity model 1 and 3 cycles with gusts (seed 0,
-   :func:`kite_exudyn.crosswind.fly_crosswind`, two processes, recordings and figures) and prints the
+   :func:`kite_exudyn.crosswind.fly_crosswind`, two processes, recordings and figures; ``--planar-flights``:
+   the planar plan too, from the model's initial state as the main job flies it) and prints the
    comparison table (kite_exudyn.crosswind.format_rows) and the flight metrics: power against the plan, tension
    overshoot above 500 N and the drum's inertial force behind it, attitude and bank tracking, path error per
    cycle, tether length at every cycle end.
@@ -83,6 +85,7 @@ def main(argv=None) -> int:
     ap.add_argument("--no-fly", action="store_true", help="plan and re-integrate only")
     ap.add_argument("--drag-matched", action="store_true", help="plan on the point mass with the full kite's drag")
     ap.add_argument("--logs", default=None, help="keep the run folders here (default: a temporary folder)")
+    ap.add_argument("--planar-flights", action="store_true", help="fly the planar plan too (the table's planar column)")
     args = ap.parse_args(argv)
     model = load_model(args.model)
     pm = PointMassModel.from_model(model)
@@ -133,21 +136,22 @@ def main(argv=None) -> int:
         tmp = tempfile.TemporaryDirectory()
         logs = tmp.name
     try:
-        planar_d = {**planar.to_json(), "wall_s": wall_planar}
-        cw_plan = cw
-        cw_plan.wall_s = wall
-        res = fly_crosswind(model, cw_plan, planar=planar_d, cycles=3, seed=0, logs_dir=logs, log=print)
+        res = fly_crosswind(model, cw, planar=planar, cycles=3, seed=0, logs_dir=logs, log=print,
+                            fly_planar=args.planar_flights)
         print()
         print(format_rows(res.rows))
         print()
-        for c, m in res.metrics.items():
+        flights = [("crosswind", c, m) for c, m in res.metrics.items()]
+        flights += [("planar", c, m) for c, m in res.planar_metrics.items()]
+        for kind, c, m in flights:
             ae, be = m["attitude_error_rad"], m["bank_error_rad"]
-            print(f"{c} cycle(s): {m['status']}, {m['average_net_power_W']:.0f} W = {100 * m['fraction_of_plan']:.1f} % "
+            print(f"{kind}, {c} cycle(s): {m['status']}, {m['average_net_power_W']:.0f} W = {100 * m['fraction_of_plan']:.1f} % "
                   f"of the plan; energy per cycle {', '.join(f'{e / 1e3:.1f}' for e in m['energy_per_cycle_J'])} kJ")
             print(f"  peak tension {m['peak_tension_N']:.1f} N at t = {m['peak_tension_time_s']:.2f} s: "
                   f"{m['tension_overshoot_N']:.1f} N above T_max; winch force there {m['winch_force_at_peak_N']:.1f} N, "
-                  f"drum inertia m_t s'' {m['drum_inertia_at_peak_N']:.1f} N (drum-law residual of the 50 Hz samples "
-                  f"<= {m['drum_law_residual_N']:.1f} N)")
+                  f"drum inertia m_t s'' {m['drum_inertia_at_peak_N']:.1f} N (drum-law residual of the 50 Hz samples: "
+                  f"99 % <= {m['drum_law_residual_N']['p99']:.1f} N, max {m['drum_law_residual_N']['max']:.1f} N "
+                  f"at a command jump)")
             print(f"  attitude error rms {math.degrees(ae['rms']):.2f} deg, 95 % {math.degrees(ae['p95']):.2f} deg, "
                   f"max {math.degrees(ae['max']):.1f} deg; bank error rms {math.degrees(be['rms']):.2f} deg, max "
                   f"{math.degrees(be['max']):.1f} deg")

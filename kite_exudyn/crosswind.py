@@ -114,8 +114,9 @@ def flight_metrics(channels: dict, traj, model, summary: dict | None = None) -> 
     an apparent wind of at least 1 m/s); ``path_error_m`` per cycle {max, rms}; ``tether_length_at_cycle_end_m``
     (first entry: the start); ``peak_tension_N``, ``peak_tension_time_s``, ``tension_overshoot_N`` (peak minus
     T_max, >= 0), ``winch_force_at_peak_N``, ``drum_inertia_at_peak_N`` (m_t s'' there, s'' from the sampled
-    reel-out speed), ``drum_law_residual_N`` (largest |f - T_w - m_t s''| over the samples: central differences
-    of the 50 Hz reel-out speed, so it carries their O(dt^2 s'''') error).
+    reel-out speed), ``drum_law_residual_N`` {max, p99} (|f - T_w - m_t s''| over the samples: central differences
+    of the 50 Hz reel-out speed, so it carries their O(dt^2 s'''') error, largest where the commands
+    have kinks or jumps: the nodes, the cycle wraps).
     """
     from optim.pointmass3d import dcm_from_euler
     from .schedule import Schedule
@@ -173,7 +174,8 @@ def flight_metrics(channels: dict, traj, model, summary: dict | None = None) -> 
     out.update(peak_tension_N=float(T[k]), peak_tension_time_s=float(t[k]), tension_max_N=Tmax,
                tension_overshoot_N=max(0.0, float(T[k]) - Tmax), winch_force_at_peak_N=float(Tw[k]),
                drum_inertia_at_peak_N=float(inertia[k]),
-               drum_law_residual_N=float(np.max(np.abs((T - Tw - inertia)[1:-1]))))
+               drum_law_residual_N={"max": float(np.max(np.abs((T - Tw - inertia)[1:-1]))),
+                                    "p99": float(np.percentile(np.abs((T - Tw - inertia)[1:-1]), 99))})
     return out
 
 
@@ -247,13 +249,14 @@ def format_rows(rows: list[dict]) -> str:
 class CrosswindFlights:
     """Result of :func:`fly_crosswind`: ``summary`` (also written as the parent folder's summary.json),
     ``rows`` (:func:`comparison_rows`), ``metrics`` {cycles: :func:`flight_metrics`}, ``figures`` (paths),
-    ``run_dir`` (the parent run folder)."""
+    ``run_dir`` (the parent run folder), ``planar_metrics`` {cycles: ...} of the planar flights (if flown)."""
 
     summary: dict
     rows: list
     metrics: dict
     figures: list = field(default_factory=list)
     run_dir: Path | None = None
+    planar_metrics: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return dict(self.summary)
@@ -296,19 +299,22 @@ def _plan_summary(p) -> dict:
 
 def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, logs_dir: str | Path = "logs",
                   parent=None, record: bool = True, figures: bool = True, workers: int = 2,
-                  duration_s: float | None = None, log=None) -> CrosswindFlights:
+                  duration_s: float | None = None, fly_planar: bool = False, log=None) -> CrosswindFlights:
     """fly_crosswind(model, plan, planar=None, cycles=3, seed=0, logs_dir='logs', ...) -> CrosswindFlights
 
     Fly a crosswind ``plan`` (an :class:`optim.PlanResult` with pattern 'crosswind', or an
     :class:`optim.Trajectory`) on the high-fidelity ``model`` for 1 and ``cycles`` cycles with gusts (``seed``),
     each a stage folder ``fly_1cycle/``, ``fly_<N>cycles/`` of one parent run folder (``parent``, a
-    :class:`kite_exudyn.runs.RunDir`, or a new one under ``logs_dir``) that also gets ``trajectory.json``, the
+    :class:`kite_exudyn.runs.RunDir`, or a new one under ``logs_dir``) that also gets ``crosswind_trajectory.json``, the
     figures (``figures/<stage>/``: the paper's set and the crosswind set of
     :func:`kite_exudyn.figures.render_crosswind`) and ``summary.json`` with the comparison rows. ``planar``: the
-    planar plan (PlanResult or summary) for the table's planar column. The two flights run side by side in
-    ``workers`` processes (1: one after the other in this process). ``duration_s`` shortens each cycle (tests).
-    ``log``: a function of one string for progress lines (default: none). The flights start at rest in the
-    plan's initial attitude (:func:`flight_model`), as the plan does.
+    planar plan (PlanResult or summary) for the table's planar column; with ``fly_planar`` (and a planar
+    PlanResult or Trajectory) it is flown too, 1 and ``cycles`` cycles in stages ``planar_fly_1cycle/``,
+    ``planar_fly_<N>cycles/`` (from the model's own initial state, as the main job flies it), so the table
+    has the planar flights of the same run beside. The flights run side by side in ``workers`` processes (1:
+    one after the other in this process). ``duration_s`` shortens each cycle (tests). ``log``: a function of
+    one string for progress lines (default: none). The crosswind flights start at rest in the plan's initial
+    attitude (:func:`flight_model`), as the plan does.
     """
     from optim import Trajectory, read_trajectory, write_trajectory
     from .runs import new_run, provenance
@@ -316,59 +322,77 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     say = log or (lambda s: None)
     t_start = time.perf_counter()
     run = parent if parent is not None else new_run(logs_dir, kind="crosswind")
+    # the flown plan at the top as crosswind_trajectory.json (each flight stage keeps its own trajectory.json;
+    # not trajectory.json here, so that ``kite-exudyn figures`` of this folder descends into the stages)
     if isinstance(plan, Trajectory):
         traj, plan_d = plan, _plan_summary(plan.to_dict())
+        write_trajectory(run.file("crosswind_trajectory.json"), traj.to_dict())
     else:
         plan_d = _plan_summary(plan)
-        write_trajectory(run.file("trajectory.json"), plan.to_json())
-        traj = read_trajectory(run.file("trajectory.json"))
+        write_trajectory(run.file("crosswind_trajectory.json"), plan.to_json())
+        traj = read_trajectory(run.file("crosswind_trajectory.json"))
     if traj.pattern != "crosswind":
         raise ValueError(f"plan: expected a crosswind plan (pattern 'crosswind'), got pattern {traj.pattern!r}")
-    if not run.file("trajectory.json").is_file():
-        write_trajectory(run.file("trajectory.json"), traj.to_dict())
-    stages = {1: "fly_1cycle", cycles: f"fly_{cycles}cycles"} if cycles > 1 else {1: "fly_1cycle"}
+    counts = [1, cycles] if cycles > 1 else [1]
+
+    def stage(c, prefix=""):
+        return f"{prefix}fly_{c}cycle{'s' if c > 1 else ''}"
+
     fm = flight_model(model, traj)
-    jobs = [(fm, traj, c, seed, run, name, record, None if duration_s is None else duration_s * c)
-            for c, name in stages.items()]
+    dur = (lambda c: None if duration_s is None else duration_s * c)
+    jobs = [(fm, traj, c, seed, run, stage(c), record, dur(c)) for c in counts]
+    planar_traj = None
+    if fly_planar and planar is not None and not isinstance(planar, dict):
+        if isinstance(planar, Trajectory):
+            planar_traj = planar
+        else:
+            write_trajectory(run.file("planar_trajectory.json"), planar.to_json())
+            planar_traj = read_trajectory(run.file("planar_trajectory.json"))
+        jobs += [(model, planar_traj, c, seed, run, stage(c, "planar_"), record, dur(c)) for c in counts]
     summaries = {}
     say(f"crosswind: flying 1{f' and {cycles}' if cycles > 1 else ''} cycle(s) of the crosswind plan "
-        f"({traj.average_power_W:.0f} W planned), seed {seed}")
+        f"({traj.average_power_W:.0f} W planned){' and of the planar plan' if planar_traj is not None else ''}, "
+        f"seed {seed}")
     if workers >= 2 and len(jobs) > 1:
         from .campaigns import FlightExecutor
 
         def done(job, s, error):
             if error is not None:
                 raise RuntimeError(f"{job[5]}: {type(error).__name__}: {error}")
-            summaries[job[2]] = s
+            summaries[job[5]] = s
 
         with FlightExecutor(workers=min(workers, len(jobs))) as ex:
             ex.run(_fly, jobs, done, keys=[j[5] for j in jobs])
     else:
         for job in jobs:
-            summaries[job[2]] = _fly(job)
+            summaries[job[5]] = _fly(job)
     from .channels import read_channels
-    metrics = {}
-    for c, s in sorted(summaries.items()):
-        metrics[c] = flight_metrics(read_channels(Path(s["run_dir"]) / "channels.parquet"), traj, model, s)
-        m = metrics[c]
-        say(f"crosswind: {stages[c]}: {s['status']} {s['message']}, {m['average_net_power_W']:.0f} W "
+    metrics, planar_metrics = {}, {}
+    for job in jobs:
+        name, c, tr = job[5], job[2], job[1]
+        s = summaries[name]
+        m = flight_metrics(read_channels(Path(s["run_dir"]) / "channels.parquet"), tr, model, s)
+        (planar_metrics if name.startswith("planar_") else metrics)[c] = m
+        say(f"crosswind: {name}: {s['status']} {s['message']}, {m['average_net_power_W']:.0f} W "
             f"({100 * (m['fraction_of_plan'] or 0):.1f} % of the plan), peak tension "
             f"{m.get('peak_tension_N', float('nan')):.1f} N, {s['wall_s']:.1f} s wall")
     planar_d = _plan_summary(planar)
-    rows = comparison_rows(plan_d, metrics, planar_d or None)
+    rows = comparison_rows(plan_d, metrics, planar_d or None, planar_metrics or None)
     figs = []
     if figures:
-        from .figures import render_crosswind, render_simulation
-        for c, s in sorted(summaries.items()):
-            out = run.path / "figures" / stages[c]
-            figs += [str(p) for p in render_simulation(Path(s["run_dir"]), out)]
-            figs += [str(p) for p in render_crosswind(Path(s["run_dir"]), out)]
+        from .figures import render_run
+        for job in jobs:
+            s = summaries[job[5]]
+            figs += [str(p) for p in render_run(Path(s["run_dir"]), run.path / "figures" / job[5])]
     status = "completed" if all(s["status"] == "completed" for s in summaries.values()) else "failed"
     summary = {"run_id": run.run_id, "run_dir": str(run.path), "status": status, "pattern": "crosswind", "seed": seed,
                "cycles": cycles, "plan": plan_d, "planar_plan": planar_d or None,
-               "flights": {stages[c]: m for c, m in metrics.items()}, "comparison": rows, "figures": figs,
-               "recordings": {stages[c]: str(Path(s["run_dir"]) / "recording.rrd") for c, s in summaries.items()
+               "flights": {stage(c): m for c, m in metrics.items()},
+               "planar_flights": {stage(c, "planar_"): m for c, m in planar_metrics.items()} or None,
+               "comparison": rows, "figures": figs,
+               "recordings": {name: str(Path(s["run_dir"]) / "recording.rrd") for name, s in summaries.items()
                               if record and (Path(s["run_dir"]) / "recording.rrd").is_file()},
                "wall_s": time.perf_counter() - t_start, **provenance(model, seed)}
     run.write_summary(summary)
-    return CrosswindFlights(summary=summary, rows=rows, metrics=metrics, figures=figs, run_dir=run.path)
+    return CrosswindFlights(summary=summary, rows=rows, metrics=metrics, figures=figs, run_dir=run.path,
+                            planar_metrics=planar_metrics)

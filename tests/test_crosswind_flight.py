@@ -127,8 +127,8 @@ def test_flight_metrics_against_closed_forms(tmp_path):
     assert m["tether_length_at_cycle_end_m"] == pytest.approx(ends, abs=16 * EPS * 1e3)
     # drum law: numpy's central differences of the reel-out speed A w cos(w t) are off by h^2/6 |s''''| at most
     # (h = 0.02 s; s'''' = A w^4 sin), so the residual m_t |f - T_w - m_t s''| stays below m_t h^2 A w^4 / 6
-    assert m["drum_law_residual_N"] <= m_t * 0.02 ** 2 * A * w ** 4 / 6 * 1.01
-    assert m["drum_law_residual_N"] > 0.5 * m_t * 0.02 ** 2 * A * w ** 4 / 6          # and that is what it measures
+    assert m["drum_law_residual_N"]["max"] <= m_t * 0.02 ** 2 * A * w ** 4 / 6 * 1.01
+    assert m["drum_law_residual_N"]["max"] > 0.5 * m_t * 0.02 ** 2 * A * w ** 4 / 6    # and that is what it measures
     k = int(np.argmax(ch["tension_N"]))
     assert m["peak_tension_N"] == ch["tension_N"][k] and m["winch_force_at_peak_N"] == Tw[k]
     assert m["tension_overshoot_N"] == max(0.0, ch["tension_N"][k] - 500.0)
@@ -161,7 +161,7 @@ def short_plan(tmp_path_factory):
 def test_a_short_crosswind_flight_tracks_the_planned_attitude(short_plan, tmp_path):
     import matplotlib.image as mpimg
     from kite_exudyn.crosswind import fly_crosswind
-    from kite_exudyn.figures import CROSSWIND_FIGURES, DPI, FIGSIZE_IN
+    from kite_exudyn.figures import CROSSWIND_FIGURES, CROSSWIND_PLAN_FIGURES, DPI, FIGSIZE_IN
     model = load_model()
     res = fly_crosswind(model, short_plan, cycles=1, duration_s=10.0, workers=1, logs_dir=tmp_path, record=True)
     s = res.summary
@@ -181,7 +181,7 @@ def test_a_short_crosswind_flight_tracks_the_planned_attitude(short_plan, tmp_pa
     assert sum(m["energy_per_cycle_J"]) == pytest.approx(float(ch["e_net_J"][-1]), rel=1e-12)
     # figures of the crosswind set at their pixel sizes; the summary names them and the comparison rows
     names = {Path(f).stem: Path(f) for f in s["figures"]}
-    for n in CROSSWIND_FIGURES:
+    for n in CROSSWIND_FIGURES + CROSSWIND_PLAN_FIGURES:
         img = mpimg.imread(names[n])
         w, h = FIGSIZE_IN[n]
         assert img.shape[:2] == (round(h * DPI), round(w * DPI)) and img[..., :3].std() > 0.01
