@@ -6,7 +6,8 @@ bench/crosswind.py``): 78.12 kJ, 1953 W = 2.42x the planar 32.26 kJ; 26.3 % of t
 T_max U(z_max) = 7.44 kW and 94.6 % of the steady two-phase cycle estimate 2.06 kW
 (:func:`steady_cycle_estimate`); re-integrated by solve_ivp (Radau, rtol 1e-10) within +0.020 %, every
 constraint met (the end point 0.02 m outside the y box: discretisation), |alpha| <= 19.0 deg, height
->= 348 m, elevation 25.4..27.9 deg; planning 31.6 to 37 s at load 2.5 (11 s of it the planar plan).
+>= 348 m, elevation 25.4..27.9 deg; planning 26.5 s with a planar plan given (``planar_plan=``), 32.6 to
+39.3 s when it plans the planar cycle too (2 cores shared, load 3 to 5).
 
 Why not 2.4 kW: the net energy of a cycle is the length L paid out times (T_out - T_in). Reel-out
 speed is limited by the wind along the tether, u_r = U cos(el) = 12.9 m/s at the start (12.4 m/s at
@@ -41,8 +42,9 @@ it gathers speed), and a multi-cycle flight repeats a cycle whose end velocity i
 
 Limits (:class:`CrosswindLimits`, each with its reason there): bank |phi| <= 85 deg from wings level
 (crosswind flight on a 26.6 deg tether needs ~63 deg); height >= 100 m; tether elevation 10..80 deg;
-cyclic bank within the planar pitch tolerance, 5.7 deg. None of them is active at the plan: the 500 N
-tension limit and alpha <= 20 deg are (over the reel-out arcs), as the steady-cycle estimate says.
+cyclic bank within the planar pitch tolerance, 5.7 deg. None of them is active at the plan (bank
+-60..61 deg, height >= 348 m, elevation 25.4..27.9 deg); the 500 N tension limit is, over the reel-out
+arcs, where alpha stays at 10 to 12 deg (19 deg in the turn), not at the estimate's 20 deg.
 
 Local solver: :class:`CrosswindSCP`, the SCP of :mod:`optim.scp` (same QP form, exact reduced
 curvature, second-order correction, stopping test and statuses) with the 3-D rows: buffers on
