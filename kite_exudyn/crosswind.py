@@ -279,12 +279,21 @@ def flight_model(model, traj):
 
 def _fly(job):
     """Worker: one flight stage (runs in its own process): (model, traj, cycles, seed, parent, stage, record,
-    duration_s) -> the flight's summary."""
+    duration_s) -> the flight's summary as a dict.
+
+    The package's :func:`kite_exudyn.simulate`, with its progress options only where its signature has them
+    (the flight front end is being restructured beside this module: both signatures work)."""
+    import inspect
+    from . import simulate
     model, traj, cycles, seed, parent, stage, record, duration_s = job
-    from .simulate import simulate
-    res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
-                   duration_s=duration_s, show_progress=False, progress_label=f"crosswind: {stage}")
-    return res.summary
+    kw = {"trajectory": traj, "cycles": cycles, "seed": seed, "parent": parent, "stage": stage, "record": record,
+          "duration_s": duration_s}
+    params = inspect.signature(simulate).parameters
+    if "show_progress" in params:
+        kw["show_progress"] = False
+    if "progress_label" in params:
+        kw["progress_label"] = f"crosswind: {stage}"
+    return dict(simulate(model, **kw).summary)
 
 
 def _plan_summary(p) -> dict:

@@ -81,9 +81,7 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
     return res, summary
 
 
-_SUMMARY_EXTRA = ("power_bound_W", "fraction_of_bound", "max_wind_speed_m_s", "max_height_m",
-                  "steady_cycle_estimate_W",
-                  "fraction_of_estimate")
+_SUMMARY_EXTRA = ("power_bound_W", "fraction_of_bound", "max_wind_speed_m_s", "max_height_m")
 
 
 def cli_main(args) -> int:
@@ -127,9 +125,6 @@ def cli_main(args) -> int:
     if "power_bound_W" in summary:
         bound = (f"\n  physical bound T_max x U(highest point) = {summary['power_bound_W']:.0f} W: "
                  f"plan at {100 * summary['fraction_of_bound']:.1f} % of it")
-    if "steady_cycle_estimate_W" in summary:
-        bound += (f"\n  steady two-phase cycle estimate {summary['steady_cycle_estimate_W']:.0f} W "
-                  f"(optim.crosswind.steady_cycle_estimate): plan at {100 * summary['fraction_of_estimate']:.1f} %")
     text = (f"optimize ({res.method}, {pattern}): {res.status} ({res.stop}) - E = {res.energy_J / 1000:.2f} kJ "
             f"({res.average_power_W:.0f} W; paper {PAPER_ENERGY_J / 1000:.1f} kJ), {res.iterations} iterations, "
             f"{res.wall_s:.1f} s, max violation {res.max_constraint_violation:.3g}{bound}\n  {res.message}\n"
