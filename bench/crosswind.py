@@ -1,4 +1,4 @@
-"""Benchmark: the 3-D crosswind cycle, planned, re-integrated with solve_ivp and flown 1 and 3 cycles (issue 13).
+"""Benchmark: the 3-D crosswind cycle, planned, re-integrated with solve_ivp and flown 1 and 3 cycles.
 
 As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--planar-flights] [--drag-matched]
 [--logs DIR]``.

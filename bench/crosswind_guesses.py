@@ -1,4 +1,4 @@
-"""Benchmark: the structured family of crosswind starting guesses (optim.crosswind.guess_family), issue 13.
+"""Benchmark: the structured family of crosswind starting guesses (optim.crosswind.guess_family).
 
 As a script: ``python bench/crosswind_guesses.py [--refine K] [--iterations N]``. Every member of the family
 (24 figure eights: bank period 8, 12, 16, 24 s x swing 50, 60, 70 deg x reel-out fraction 60, 70 %) is run

@@ -1,4 +1,4 @@
-"""Flying a three-dimensional crosswind plan on the high-fidelity kiteplane, and measuring the flight (issue 13).
+"""Flying a three-dimensional crosswind plan on the high-fidelity kiteplane, and measuring the flight.
 
 Entry points: :func:`fly_crosswind` (plan -> 1- and N-cycle flights with gusts, metrics, figures, the comparison
 rows) -> :class:`CrosswindFlights`; :func:`flight_metrics` (tracking errors, tension overshoot, energy per cycle of

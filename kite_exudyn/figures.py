@@ -12,7 +12,7 @@ Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what the
 - Planner folder (``trajectory.json``: t_s, theta_rad, tension_N, y_m, z_m, ydot_m_s, zdot_m_s,
   energy_J, average_power_W) -> ``fig2_optimal_trajectory.png`` (positions, pitch, tension, power
   P = T (y ẏ + z ż)/|r| at the nodes and its running average).
-- Crosswind (issue 13: ``trajectory.json`` with pattern 'crosswind'): a plan folder -> ``cw_plan.png``
+- Crosswind (``trajectory.json`` with pattern 'crosswind'): a plan folder -> ``cw_plan.png``
   (:func:`render_crosswind_plan`: 3-D path, bank, alpha, attitude, tension, 3-D power) instead of fig2; a
   flight folder -> also ``cw_path_3d.png`` and ``cw_timeseries.png`` (:func:`render_crosswind`: flown path
   against the plan, power, tension, bank, wingtip deflection).
@@ -506,7 +506,7 @@ def campaign_figures(folder: str | Path, rows, stats, sets) -> list[Path]:
     return paths
 
 
-# -- crosswind (issue 13) -----------------------------------------------------------------------------
+# -- crosswind -----------------------------------------------------------------------------------------
 FIGSIZE_IN["cw_plan"] = (10.0, 11.0)
 FIGSIZE_IN["cw_path_3d"] = (12.0, 8.0)
 FIGSIZE_IN["cw_timeseries"] = (10.0, 11.0)

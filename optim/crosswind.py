@@ -1,6 +1,6 @@
-"""Three-dimensional crosswind pumping cycles on the 3-D point mass (issue 13).
+"""Three-dimensional crosswind pumping cycles on the 3-D point mass.
 
-STATUS: works; issue 13's power target (3x the planar optimum, >= 2.4 kW) is out of this point mass's
+STATUS: works; the power target set for it (3x the planar optimum, >= 2.4 kW) is out of this point mass's
 reach, and the plan is near what steady flight allows. Measured on the default model (``python
 bench/crosswind.py``): 78.12 kJ, 1953 W = 2.42x the planar 32.26 kJ; 26.3 % of the physical bound
 T_max U(z_max) = 7.44 kW and 94.6 % of the steady two-phase cycle estimate 2.06 kW
