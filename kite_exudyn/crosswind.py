@@ -43,29 +43,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from optim import Trajectory, read_trajectory, write_trajectory
+from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
+from optim.trajectory import planned_path
+
+from .campaigns import FlightExecutor
+from .channels import read_channels
+from .figures import render_run
+from .reporting import ProgressLines
+from .runs import new_run, provenance
+from .schedule import Schedule
+from .simulation import FlightCallbacks, simulate
 
 __all__ = ["CrosswindFlights", "fly_crosswind", "flight_model", "flight_metrics", "comparison_rows", "format_rows",
            "planned_path",
            "flown_bank_alpha", "attitude_error_rad"]
-
-
-# -- the plan between its nodes ------------------------------------------------------------------------
-def planned_path(traj, t_s, periodic: bool = True) -> np.ndarray:
-    """planned_path(traj, t_s) -> r[n, 3] (m, F_a): the plan's position at times t_s (s).
-
-    Cubic Hermite between the nodes from the node positions and velocities (x, y, z and their rates: the plan's
-    own states), so the path is C1 and exact at the nodes; ``periodic`` maps t into the cycle (multi-cycle
-    flights repeat the plan).
-    """
-    from scipy.interpolate import CubicHermiteSpline
-    t_n = np.asarray(traj.t_s, dtype=float)
-    t = np.asarray(t_s, dtype=float)
-    if periodic:
-        t = t_n[0] + np.mod(t - t_n[0], t_n[-1] - t_n[0])
-        t = np.where(np.isclose(t, t_n[0]) & (np.asarray(t_s) > t_n[0]), t_n[-1], t)   # a cycle end is its end
-    pos = np.column_stack([traj.x_m, traj.y_m, traj.z_m])
-    vel = np.column_stack([traj.xdot_m_s, traj.ydot_m_s, traj.zdot_m_s])
-    return CubicHermiteSpline(t_n, pos, vel, axis=0)(np.clip(t, t_n[0], t_n[-1]))
 
 
 def attitude_error_rad(C_fa, C_da) -> np.ndarray:
@@ -79,28 +71,6 @@ def attitude_error_rad(C_fa, C_da) -> np.ndarray:
     v = 0.5 * np.stack([C[..., 2, 1] - C[..., 1, 2], C[..., 0, 2] - C[..., 2, 0], C[..., 1, 0] - C[..., 0, 1]], -1)
     s = np.linalg.norm(v, axis=-1)
     return np.where(c > math.cos(0.1), np.arcsin(np.clip(s, 0.0, 1.0)), np.arccos(c))
-
-
-def flown_bank_alpha(C_fa, v_rel) -> tuple[np.ndarray, np.ndarray]:
-    """flown_bank_alpha(C_fa[n, 3, 3], v_rel[n, 3]) -> (bank_rad, alpha_rad) of a flown attitude.
-
-    ``v_rel`` is the kite's velocity relative to the air (F_a). The planner's definitions
-    (:mod:`optim.pointmass3d`): alpha = atan2(-v_f3, v_f2) in the body frame; the lift direction l is the body
-    up axis f3 made normal to the apparent velocity, and the bank is its angle from the wings-level direction
-    l0 = s0 x v/|v| toward s0 = (v x a3)/|v x a3|: bank = atan2(l . s0, l . l0).
-    """
-    C = np.asarray(C_fa, float)
-    v = np.asarray(v_rel, float)
-    vb = np.einsum("nij,nj->ni", C, v)
-    alpha = np.arctan2(-vb[:, 2], vb[:, 1])
-    vh = v / np.linalg.norm(v, axis=1)[:, None]
-    f3 = C[:, 2, :]
-    lift = f3 - np.sum(f3 * vh, axis=1)[:, None] * vh
-    lift /= np.linalg.norm(lift, axis=1)[:, None]
-    s0 = np.cross(v, np.array([0.0, 0.0, 1.0]))
-    s0 /= np.linalg.norm(s0, axis=1)[:, None]
-    l0 = np.cross(s0, vh)
-    return np.arctan2(np.sum(lift * s0, axis=1), np.sum(lift * l0, axis=1)), alpha
 
 
 # -- one flight against its plan -------------------------------------------------------------------------
@@ -118,8 +88,6 @@ def flight_metrics(channels: dict, traj, model, summary: dict | None = None) -> 
     of the 50 Hz reel-out speed, so it carries their O(dt^2 s'''') error, largest where the commands
     have kinks or jumps: the nodes, the cycle wraps).
     """
-    from optim.pointmass3d import dcm_from_euler
-    from .schedule import Schedule
 
     t = np.asarray(channels["time_s"], float)
     cyc = float(traj.t_s[-1] - traj.t_s[0])
@@ -279,21 +247,12 @@ def flight_model(model, traj):
 
 def _fly(job):
     """Worker: one flight stage (runs in its own process): (model, traj, cycles, seed, parent, stage, record,
-    duration_s) -> the flight's summary as a dict.
-
-    The package's :func:`kite_exudyn.simulate`, with its progress options only where its signature has them
-    (the flight front end is being restructured beside this module: both signatures work)."""
-    import inspect
-    from . import simulate
+    duration_s) -> the flight's summary as a dict; a progress line every 10 s on stderr."""
     model, traj, cycles, seed, parent, stage, record, duration_s = job
-    kw = {"trajectory": traj, "cycles": cycles, "seed": seed, "parent": parent, "stage": stage, "record": record,
-          "duration_s": duration_s}
-    params = inspect.signature(simulate).parameters
-    if "show_progress" in params:
-        kw["show_progress"] = False
-    if "progress_label" in params:
-        kw["progress_label"] = f"crosswind: {stage}"
-    return dict(simulate(model, **kw).summary)
+    lines = ProgressLines(f"crosswind: {stage}")
+    res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
+                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning))
+    return res.summary.to_json()
 
 
 def _plan_summary(p) -> dict:
@@ -325,8 +284,6 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     one string for progress lines (default: none). The crosswind flights start at rest in the plan's initial
     attitude (:func:`flight_model`), as the plan does.
     """
-    from optim import Trajectory, read_trajectory, write_trajectory
-    from .runs import new_run, provenance
 
     say = log or (lambda s: None)
     t_start = time.perf_counter()
@@ -363,7 +320,6 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
         f"({traj.average_power_W:.0f} W planned){' and of the planar plan' if planar_traj is not None else ''}, "
         f"seed {seed}")
     if workers >= 2 and len(jobs) > 1:
-        from .campaigns import FlightExecutor
 
         def done(job, s, error):
             if error is not None:
@@ -375,7 +331,6 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     else:
         for job in jobs:
             summaries[job[5]] = _fly(job)
-    from .channels import read_channels
     metrics, planar_metrics = {}, {}
     for job in jobs:
         name, c, tr = job[5], job[2], job[1]
@@ -389,7 +344,6 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     rows = comparison_rows(plan_d, metrics, planar_d or None, planar_metrics or None)
     figs = []
     if figures:
-        from .figures import render_run
         for job in jobs:
             s = summaries[job[5]]
             figs += [str(p) for p in render_run(Path(s["run_dir"]), run.path / "figures" / job[5])]

@@ -33,6 +33,10 @@ from typing import Mapping
 
 import numpy as np
 
+from optim import TrajectoryError, read_trajectory
+from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
+from optim.trajectory import planned_path
+
 from .channels import read_channels
 from .errors import RunFolderError
 from .recording import node_power_W
@@ -519,7 +523,6 @@ __all__ += ["render_crosswind", "render_crosswind_plan", "CROSSWIND_FIGURES", "C
 
 def _crosswind_traj(run_dir: Path):
     """The run folder's crosswind trajectory (optim.Trajectory), or a UsageError naming what is wrong."""
-    from optim import TrajectoryError, read_trajectory
     try:
         tr = read_trajectory(run_dir / "trajectory.json")
     except TrajectoryError as exc:
@@ -538,7 +541,6 @@ def _node_power_3d(tr) -> np.ndarray:
 
 
 def _planned_fine(tr, n: int = 801):
-    from .crosswind import planned_path
     t = np.linspace(tr.t_s[0], tr.t_s[-1], n)
     return t, planned_path(tr, t, periodic=False)
 
@@ -610,8 +612,6 @@ def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list
     flight flew): ``cw_path_3d.png`` (the flown path by cycle against the planned one, in 3-D, seen from the
     winch and from the side) and ``cw_timeseries.png`` (net power against the planned power, tension at the kite
     with the winch force and T_max, bank flown and planned, wingtip deflections). Returns the paths."""
-    from .crosswind import flown_bank_alpha, planned_path
-    from optim.pointmass3d import dcm_from_euler
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
@@ -621,8 +621,12 @@ def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list
     idx, cycles, _ = _cycle_index(t, summary)
     colours = _cycle_colours(max(cycles, 1))
     avg = _average_power(ch, summary)
+    return [_cw_paths(ch, tr, t, idx, cycles, colours, avg, out), _cw_timeseries(ch, tr, t, idx, cycles, avg, out)]
+
+
+def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
+    """``cw_path_3d.png``: the flown path by cycle against the planned one (3-D, from the winch, from the side)."""
     plt = _plt()
-    # 1. paths
     fig = plt.figure(figsize=FIGSIZE_IN["cw_path_3d"], dpi=DPI)
     gs = fig.add_gridspec(2, 2, width_ratios=(1.4, 1.0))
     ax3 = fig.add_subplot(gs[:, 0], projection="3d")
@@ -661,8 +665,12 @@ def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list
                  f"(plan {tr.average_power_W:.0f} W); largest distance from the planned path {err.max():.0f} m",
                  fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
-    paths = [_save(fig, out, "cw_path_3d")]
-    # 2. power, tension, bank, deflection
+    return _save(fig, out, "cw_path_3d")
+
+
+def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
+    """``cw_timeseries.png``: net power against the planned, tension with the winch force and T_max, bank flown
+    and planned, wingtip deflections."""
     fig, axes = _figure("cw_timeseries", 4, 1, sharex=True)
     ax = axes[:, 0]
     cyc = float(tr.t_s[-1] - tr.t_s[0])
@@ -705,5 +713,4 @@ def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list
     fig.suptitle(f"Crosswind flight: power, tension, bank, wing deflection — {avg:.0f} W average "
                  f"({100 * avg / tr.average_power_W:.0f} % of the plan)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
-    paths.append(_save(fig, out, "cw_timeseries"))
-    return paths
+    return _save(fig, out, "cw_timeseries")

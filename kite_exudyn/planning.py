@@ -31,20 +31,22 @@ def progress_line(info: dict) -> str:
 
 
 def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iterations=None, warm_start=None,
-               record=True, output=None, on_progress=None, verbose=False, pattern="planar"):
+               record=True, output=None, on_progress=None, verbose=False, pattern="planar", planar_plan=None):
     """plan_stage(model, run: RunDir, ...) -> (PlanResult, summary dict)
 
     Plan into an existing run folder: copy of the model, ``trajectory.json`` (and ``output`` if given),
     the rerun recording of the iterations (unless ``record=False``) and ``summary.json``. Shared by
     ``kite-exudyn optimize`` and the planning stage of ``kite-exudyn run``. ``on_progress`` receives
     one dict per local run (:func:`progress_line` formats it); ``verbose`` prints every SCP iteration.
+    ``planar_plan``: for ``pattern="crosswind"``, a planar plan already made (lifted, not planned again).
     """
     run.copy_model(model)
     recorder = PlannerRecorder(run.path, run.run_id) if record else None
     try:
         res = plan(model, method=method, segments=segments, solver=solver, max_iterations=max_iterations,
                    warm_start=warm_start, on_iteration=recorder.log_iteration if recorder is not None else None,
-                   on_progress=on_progress, verbose=verbose, pattern=pattern)
+                   on_progress=on_progress, verbose=verbose, pattern=pattern,
+                   **({"planar_plan": planar_plan} if planar_plan is not None else {}))
         traj = res.to_json()
         write_trajectory(run.file("trajectory.json"), traj)
         if output:
@@ -67,4 +69,5 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
     return res, summary
 
 
-_SUMMARY_EXTRA = ("power_bound_W", "fraction_of_bound", "max_wind_speed_m_s", "max_height_m")
+_SUMMARY_EXTRA = ("power_bound_W", "fraction_of_bound", "max_wind_speed_m_s", "max_height_m", "steady_cycle_estimate_W",
+                  "fraction_of_estimate")

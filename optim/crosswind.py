@@ -81,6 +81,8 @@ import numpy as np
 from .pointmass import PointMassModel, trim
 from .pointmass3d import PointMass3D, euler_from_dcm
 from .problem import PumpingCycleProblem
+from .planar import plan_planar
+from .result import PlanResult
 from .scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
@@ -580,7 +582,6 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     one with the high-fidelity kite's drag; the planar start then needs ``planar_plan`` on it, else it is
     left out). ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run. Only method 'scp'.
     """
-    from . import PlanResult
     if method != "scp":
         raise ValueError(f"method: the crosswind planner has the SCP only, got {method!r}")
     t0 = time.perf_counter()
@@ -610,10 +611,9 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
         elif figure_eight:
             starts.append(("figure eight", figure_eight_guess(pm, lim, grid[0]), grid))
         if planar_start:
-            from . import plan
             pl = planar_plan
             if pl is None or len(pl.t_s) != N + 1:
-                pl = plan(model, method="scp", segments=N, solver=solver, max_iterations=max_iterations)
+                pl = plan_planar(model, method="scp", segments=N, solver=solver, max_iterations=max_iterations)
             # the planar optimum itself is a feasible 3-D point (a stationary one: the energy is even in
             # the bank), so the plan is never worse than the planar one
             starts.append(("planar optimum", from_planar(pl.theta_rad, pl.tension_N), [N]))
@@ -654,10 +654,10 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     feas = [f for f in finals if f[1].max_violation <= 1.0]
     name, best = max(feas, key=lambda f: f[1].energy_J) if feas else min(finals, key=lambda f: f[1].max_violation)
     pr = solvers[N].pr
-    return _plan_result(PlanResult, pm, pr, best, name, records, time.perf_counter() - t0)
+    return _plan_result(pm, pr, best, name, records, time.perf_counter() - t0)
 
 
-def _plan_result(PlanResult, pm, pr: CrosswindProblem, r: SCPResult, name, records, wall):
+def _plan_result(pm, pr: CrosswindProblem, r: SCPResult, name, records, wall):
     nodes = pr.node_states(r.X)
     U = r.U
     C = pr.m3.body_dcm(nodes, U)

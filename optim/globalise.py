@@ -55,7 +55,9 @@ from typing import Callable
 
 import numpy as np
 
+from .nlp import solve_nlp
 from .pointmass import PointMassModel, trim
+from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPSolver
 from ._threads import WORKER_ENV, single_threaded_blas
 
@@ -193,7 +195,6 @@ def _local(job):
     t0 = time.perf_counter()
     infos = []
     if method == "scp":
-        from .problem import PumpingCycleProblem
         key = (pm, segments, K, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
         if key not in _SOLVERS:
             _SOLVERS.clear() if len(_SOLVERS) > 8 else None
@@ -219,7 +220,6 @@ def _local(job):
                         res.status, res.stop, int(res.iterations), time.perf_counter() - t0,
                         float(sum(res.subproblem_s)))
         return rec, res, infos, ""
-    from .nlp import solve_nlp
     kw = dict(nlp_kw or {})
     if cap is not None:
         kw["max_iterations"] = int(cap)

@@ -44,7 +44,7 @@ import numpy as np
 from ._fd import fd_hessian, fd_jacobian
 from .pointmass import PointMassModel
 
-__all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler"]
+__all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler", "flown_bank_alpha"]
 
 
 def dcm_from_euler(roll, pitch, yaw):
@@ -166,3 +166,24 @@ class PointMass3D:
     def wind_speed(self, z):
         return self.pm.wind_speed(z)
 
+
+def flown_bank_alpha(C_fa, v_rel) -> tuple[np.ndarray, np.ndarray]:
+    """flown_bank_alpha(C_fa[n, 3, 3], v_rel[n, 3]) -> (bank_rad, alpha_rad) of a flown attitude.
+
+    ``v_rel`` is the kite's velocity relative to the air (F_a). The planner's definitions
+    (:mod:`optim.pointmass3d`): alpha = atan2(-v_f3, v_f2) in the body frame; the lift direction l is the body
+    up axis f3 made normal to the apparent velocity, and the bank is its angle from the wings-level direction
+    l0 = s0 x v/|v| toward s0 = (v x a3)/|v x a3|: bank = atan2(l . s0, l . l0).
+    """
+    C = np.asarray(C_fa, float)
+    v = np.asarray(v_rel, float)
+    vb = np.einsum("nij,nj->ni", C, v)
+    alpha = np.arctan2(-vb[:, 2], vb[:, 1])
+    vh = v / np.linalg.norm(v, axis=1)[:, None]
+    f3 = C[:, 2, :]
+    lift = f3 - np.sum(f3 * vh, axis=1)[:, None] * vh
+    lift /= np.linalg.norm(lift, axis=1)[:, None]
+    s0 = np.cross(v, np.array([0.0, 0.0, 1.0]))
+    s0 /= np.linalg.norm(s0, axis=1)[:, None]
+    l0 = np.cross(s0, vh)
+    return np.arctan2(np.sum(lift * s0, axis=1), np.sum(lift * l0, axis=1)), alpha

@@ -435,23 +435,8 @@ class SCPSolver:
                 radius = min(2.0 * radius, opt.radius_max)
             ev = pr.evaluate(X, U)
             info = self._info(it, X, U, ev, old_radius, sub_s, accepted, ratio, mu, label, buffers, defect, soc)
-            if info_extra:
-                info.update(info_extra)
-            history.append({k: v for k, v in info.items() if not isinstance(v, np.ndarray)})
-            if opt.verbose:
-                sys.stderr.write(
-                    f"scp{label} it {it:3d}  E {ev.energy_J:10.1f} J  viol {ev.max_violation:9.3g} ({ev.worst})  "
-                    f"r {old_radius:8.2e}  ratio {ratio:7.3f} {'acc' if accepted else 'rej'}{' soc' if soc else '    '}  "
-                    f"buffers {buffers:8.2e}  mu {mu:g}  sub {sub_s * 1e3:6.1f} ms\n")
-            if on_iteration is not None:
-                on_iteration(info)
-            stationary = pred <= opt.pred_tol * (1 + abs(phi))
-            small = accepted and last_step < opt.step_tol
-            stop_now = None
-            if (stationary or small) and buffers <= opt.buffer_tol * max(1.0, mu):
-                stop_now = "converged"
-            elif radius < opt.radius_min:
-                stop_now = "trust_region"
+            history.append(self._report(info, info_extra, on_iteration, ev, old_radius, sub_s, soc))
+            stop_now = self._stop_test(pred, phi, accepted, last_step, buffers, mu, radius)
             if stop_now is None:
                 continue
             if ev.max_violation <= 1.0:
@@ -479,6 +464,34 @@ class SCPSolver:
                          violations=ev.violations, status=status, message=message, iterations=it,
                          wall_s=time.perf_counter() - t_start, history=history, start=label, stop=stop,
                          subproblem_s=sub_times, virtual_control_norm=buffers)
+
+    def _report(self, info, info_extra, on_iteration, ev, radius, sub_s, soc) -> dict:
+        """One iteration's record: merged with ``info_extra``, printed (``verbose``), sent to ``on_iteration``;
+        returns its history entry (the scalars)."""
+        label = info["start"]
+        if info_extra:
+            info.update(info_extra)
+        if self.opt.verbose:
+            sys.stderr.write(
+                f"scp{label} it {info['iteration']:3d}  E {ev.energy_J:10.1f} J  viol {ev.max_violation:9.3g} "
+                f"({ev.worst})  r {radius:8.2e}  ratio {info['ratio']:7.3f} {'acc' if info['accepted'] else 'rej'}"
+                f"{' soc' if soc else '    '}  buffers {info['virtual_control_norm']:8.2e}  mu {info['mu']:g}  "
+                f"sub {sub_s * 1e3:6.1f} ms\n")
+        if on_iteration is not None:
+            on_iteration(info)
+        return {k: v for k, v in info.items() if not isinstance(v, np.ndarray)}
+
+    def _stop_test(self, pred, phi, accepted, last_step, buffers, mu, radius) -> str | None:
+        """'converged' (predicted merit reduction or accepted step below tolerance, virtual controls negligible),
+        'trust_region' (radius below its minimum) or None (go on)."""
+        opt = self.opt
+        stationary = pred <= opt.pred_tol * (1 + abs(phi))
+        small = accepted and last_step < opt.step_tol
+        if (stationary or small) and buffers <= opt.buffer_tol * max(1.0, mu):
+            return "converged"
+        if radius < opt.radius_min:
+            return "trust_region"
+        return None
 
     def _second_order_correction(self, X, U, Xn, Un, mu):
         """Re-solve with the alpha and terminal rows shifted by the trial's nonlinear residuals."""

@@ -36,10 +36,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 
 from kite_exudyn.runs import write_json_atomic
 
-__all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory"]
+from .pointmass3d import dcm_from_euler
+
+__all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory", "planned_path"]
 
 _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s")
 _SCALARS = ("energy_J", "average_power_W", "iterations", "wall_s", "max_constraint_violation")
@@ -122,7 +125,6 @@ class Trajectory:
 
 def _dcm(roll, pitch, yaw) -> np.ndarray:
     """C_fa = C_2(roll) C_1(pitch) C_3(yaw) (kite_exudyn/frames.py convention), vectorised."""
-    from .pointmass3d import dcm_from_euler
     return dcm_from_euler(roll, pitch, yaw)
 
 
@@ -215,3 +217,20 @@ def read_trajectory(path) -> Trajectory:
     except json.JSONDecodeError as exc:
         raise TrajectoryError(f"{p}: not valid JSON ({exc})") from None
     return _validate(d, str(p))
+
+
+def planned_path(traj, t_s, periodic: bool = True) -> np.ndarray:
+    """planned_path(traj, t_s) -> r[n, 3] (m, F_a): the plan's position at times t_s (s).
+
+    Cubic Hermite between the nodes from the node positions and velocities (x, y, z and their rates: the plan's
+    own states), so the path is C1 and exact at the nodes; ``periodic`` maps t into the cycle (multi-cycle
+    flights repeat the plan).
+    """
+    t_n = np.asarray(traj.t_s, dtype=float)
+    t = np.asarray(t_s, dtype=float)
+    if periodic:
+        t = t_n[0] + np.mod(t - t_n[0], t_n[-1] - t_n[0])
+        t = np.where(np.isclose(t, t_n[0]) & (np.asarray(t_s) > t_n[0]), t_n[-1], t)   # a cycle end is its end
+    pos = np.column_stack([traj.x_m, traj.y_m, traj.z_m])
+    vel = np.column_stack([traj.xdot_m_s, traj.ydot_m_s, traj.zdot_m_s])
+    return CubicHermiteSpline(t_n, pos, vel, axis=0)(np.clip(t, t_n[0], t_n[-1]))

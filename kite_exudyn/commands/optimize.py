@@ -59,6 +59,9 @@ def cli_main(args) -> int:
     if "power_bound_W" in summary:
         bound = (f"\n  physical bound T_max x U(highest point) = {summary['power_bound_W']:.0f} W: "
                  f"plan at {100 * summary['fraction_of_bound']:.1f} % of it")
+    if "steady_cycle_estimate_W" in summary:
+        bound += (f"\n  best steady two-phase cycle of this point mass {summary['steady_cycle_estimate_W']:.0f} W "
+                  f"(optim.crosswind.steady_cycle_estimate): plan at {100 * summary['fraction_of_estimate']:.1f} % of it")
     text = (f"optimize ({res.method}, {args.pattern}): {res.status} ({res.stop}) - E = {res.energy_J / 1000:.2f} kJ "
             f"({res.average_power_W:.0f} W; paper {summary['paper_energy_J'] / 1000:.1f} kJ), {res.iterations} "
             f"iterations, {res.wall_s:.1f} s, max violation {res.max_constraint_violation:.3g}{bound}\n"

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from ..campaigns import FlightExecutor
 from ..comparison import comparison_rows, format_table
+from ..crosswind import fly_crosswind, format_rows
 from ..errors import raise_for_status
 from ..figures import render_run
 from ..params import Model, load_model
@@ -159,9 +160,67 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
     return MainJobResult(job.summary, job.parent.path)
 
 
+def run_crosswind_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int | None = None,
+                      logs_dir: str | Path = "logs", record: bool = True, fly_duration_s: float | None = None,
+                      log=progress) -> MainJobResult:
+    """run_crosswind_job(model, seed=0, cycles=3, ...) -> MainJobResult (``kite-exudyn run --pattern crosswind``)
+
+    Plan the planar cycle (stage ``plan/``) and the 3-D crosswind cycle from it (``plan_crosswind/``), then fly
+    both 1 and ``cycles`` cycles with gusts (``fly_*``, ``planar_fly_*``: :func:`kite_exudyn.crosswind.fly_crosswind`,
+    the crosswind flights from the plan's initial attitude), with the figures and the comparison table of the
+    crosswind result beside the planar one (``summary["comparison"]``, :func:`kite_exudyn.crosswind.format_rows`).
+    """
+    t0 = time.perf_counter()
+    parent = new_run(logs_dir, kind="run-crosswind")
+    parent.copy_model(model)
+    stages, walls, status, message = {}, {}, "completed", ""
+    summary: dict = {}
+    try:
+        log("run: [1/3] planning the planar cycle (SCP, cvxpy) ...")
+        planar, stages["plan"] = plan_stage(model, new_run(kind="plan", parent=parent), segments=segments,
+                                            record=record)
+        walls["plan"] = time.perf_counter() - t0
+        log(f"run:       {planar.status}: {planar.energy_J / 1000:.2f} kJ ({planar.average_power_W:.0f} W)")
+        log("run: [2/3] planning the crosswind cycle from it ...")
+        t1 = time.perf_counter()
+        cw, stages["plan_crosswind"] = plan_stage(model, new_run(kind="plan_crosswind", parent=parent),
+                                                  segments=segments, record=record, pattern="crosswind",
+                                                  planar_plan=planar)
+        walls["plan_crosswind"] = time.perf_counter() - t1
+        log(f"run:       {cw.status}: {cw.energy_J / 1000:.2f} kJ ({cw.average_power_W:.0f} W, "
+            f"{cw.energy_J / planar.energy_J:.2f} x planar)")
+        for res in (planar, cw):
+            if res.status not in ("optimal", "max_iterations"):
+                raise RuntimeError(f"planner ended with status {res.status}: {res.message}")
+        log(f"run: [3/3] flying both plans 1 and {cycles} cycles (seed {seed}, two processes) ...")
+        t1 = time.perf_counter()
+        flights = fly_crosswind(model, cw, planar=planar, cycles=cycles, seed=seed, parent=parent, record=record,
+                                duration_s=fly_duration_s, fly_planar=True, log=log)
+        walls["flights and figures"] = time.perf_counter() - t1
+        summary = dict(flights.summary)
+        status = summary["status"]
+        if status != "completed":
+            message = "; ".join(f"{k}: {v['status']} {v['message']}" for k, v in
+                                {**summary["flights"], **(summary["planar_flights"] or {})}.items()
+                                if v.get("status") != "completed")
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user"
+    except Exception as exc:      # a stage failed: keep what finished, say what did not
+        status, message = "failed", f"{type(exc).__name__}: {exc}"
+    summary.update({"run_id": parent.run_id, "run_dir": str(parent.path), "status": status, "message": message,
+                    "pattern": "crosswind", "seed": seed, "cycles": cycles, "stages": stages,
+                    "wall_s_per_stage": walls, "wall_s": time.perf_counter() - t0})
+    summary.setdefault("comparison", [])
+    parent.write_summary(summary)
+    return MainJobResult(summary, parent.path)
+
+
 def add_parser(sub) -> None:
     p = sub.add_parser("run", help="the main job: plan, fly 1 and 3 cycles, record, figures, table")
     add_model(p)
+    p.add_argument("--pattern", choices=["planar", "crosswind"], default="planar",
+                   help="planar pumping cycle (default, the paper's) or a 3-D crosswind cycle flown beside the "
+                        "planar one")
     p.add_argument("--seed", type=int, default=0, help="gust seed of both flights (default 0)")
     p.add_argument("--cycles", type=int, default=3, help="cycles of the long flight (default 3)")
     p.add_argument("--segments", type=int, default=None, help="planner control segments (default 40)")
@@ -173,10 +232,15 @@ def cli_main(args) -> int:
     positive_int("--segments", args.segments)
     model = load_model(args.model)
     check_logs_writable(args.logs)
-    res = run_main_job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
-                       record=not args.no_rerun, log=progress)
+    job = run_crosswind_job if args.pattern == "crosswind" else run_main_job
+    res = job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
+              record=not args.no_rerun, log=progress)
     s = res.summary
-    table = format_table(s["comparison"], s["wall_s_per_stage"])
+    if args.pattern == "crosswind":
+        walls = "\n".join(f"wall time, {k}: {v:.1f} s" for k, v in s["wall_s_per_stage"].items())
+        table = (format_rows(s["comparison"]) + "\n\n" + walls) if s["comparison"] else walls
+    else:
+        table = format_table(s["comparison"], s["wall_s_per_stage"])
     rec = "\n".join(f"  rerun {p}" for p in s.get("recordings", {}).values())
     text = (f"kite-exudyn run: {s['status']} {s['message']}\n\n{table}\n\ntotal wall time {s['wall_s']:.1f} s\n"
             f"run folder: {res.run_dir}\nopen the recordings:\n{rec}")

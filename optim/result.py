@@ -1,0 +1,88 @@
+"""The planner's result: the plan (a :class:`optim.trajectory.Trajectory` through ``.trajectory``) and the record
+of the run that found it (method, iterations, starts, history, status).
+
+Entry points: :class:`PlanResult`, :data:`PAPER_ENERGY_J`, :func:`physical_violation`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .pointmass import PointMassModel
+from .pointmass3d import dcm_from_euler
+from .trajectory import Trajectory, trajectory_from_dict
+
+__all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]
+
+#: the paper's optimum on the simplified model (SPEC §10): 19.6 kJ over 40 s (490 W)
+PAPER_ENERGY_J = 19600.0
+
+
+@dataclass
+class PlanResult:
+    """Result of :func:`plan`: nodal controls and node states, energy (J), status, figures.
+
+    ``stop`` names the stopping condition of the final local run (:mod:`optim.scp`);
+    ``starts`` holds one record per local run of the globalised plan (stage, grid, start, energy,
+    status, iterations, wall time); ``subproblem_s`` the QP time per iteration of the final run.
+    ``to_json()`` returns the trajectory-file dict (:mod:`optim.trajectory`).
+    """
+
+    t_s: np.ndarray
+    theta_rad: np.ndarray
+    tension_N: np.ndarray
+    node_states: np.ndarray
+    energy_J: float
+    method: str
+    iterations: int
+    wall_s: float
+    max_constraint_violation: float
+    status: str
+    message: str
+    point_mass_model: dict
+    start: str = ""
+    history: list = field(default_factory=list)
+    starts: list = field(default_factory=list)
+    stop: str = ""
+    subproblem_s: list = field(default_factory=list)
+    pattern: str = "planar"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def average_power_W(self) -> float:
+        return self.energy_J / float(self.t_s[-1] - self.t_s[0])
+
+    def to_json(self) -> dict:
+        X = self.node_states
+        d = {"t_s": self.t_s.tolist(), "theta_rad": self.theta_rad.tolist(), "tension_N": self.tension_N.tolist(),
+             "y_m": X[:, 0].tolist(), "z_m": X[:, 1].tolist(), "ydot_m_s": X[:, 2].tolist(),
+             "zdot_m_s": X[:, 3].tolist(), "energy_J": float(self.energy_J),
+             "average_power_W": float(self.average_power_W), "method": self.method,
+             "iterations": int(self.iterations), "wall_s": float(self.wall_s),
+             "max_constraint_violation": float(self.max_constraint_violation), "status": self.status,
+             "message": self.message, "start": self.start, "starts": self.starts,
+             "point_mass_model": self.point_mass_model, "stop": self.stop, "pattern": self.pattern}
+        if self.pattern == "planar":
+            # the planned body attitude of a planar plan: wings level, nose pitched by theta (C_fa = C_1(theta))
+            z = np.zeros_like(self.theta_rad)
+            U = np.column_stack([self.theta_rad, self.tension_N])
+            d.update({"x_m": z.tolist(), "xdot_m_s": z.tolist(), "roll_rad": z.tolist(),
+                      "pitch_rad": self.theta_rad.tolist(), "yaw_rad": z.tolist(),
+                      "C_fa": dcm_from_euler(z, self.theta_rad, z).tolist(),
+                      "alpha_rad": PointMassModel(**self.point_mass_model).alpha(X, U).tolist()})
+        d.update(self.extra)
+        return d
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The plan as the :class:`Trajectory` record that the file format and the simulator share."""
+        return trajectory_from_dict(self.to_json(), "plan")
+
+
+
+
+def physical_violation(v: dict) -> float:
+    """Largest violation over the constraint groups, each in its own unit (m, m/s, rad, N)."""
+    return float(max(v.values())) if v else 0.0

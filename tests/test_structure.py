@@ -1,0 +1,139 @@
+"""The house as the imports draw it: no import circle, the layers respected, every module importable alone.
+
+Read from the source with ``ast`` (module-level imports; function-local ones are listed separately and allowed
+only for the heavy optional dependencies named in LAZY), and checked by importing every module in a fresh
+interpreter.
+"""
+
+import ast
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("kite_exudyn", "optim")
+
+#: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
+FLOORS = {
+    1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
+        "elastica", "channels", "runs"},
+    2: {"assembly", "loads"},
+    3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
+        "comparison", "reporting", "crosswind"},
+    4: {"commands", "__main__", "__init__"},
+}
+
+
+def _modules():
+    for pkg in PACKAGES:
+        for p in sorted((ROOT / pkg).rglob("*.py")):
+            rel = p.relative_to(ROOT).with_suffix("")
+            parts = list(rel.parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            yield ".".join(parts), p
+
+
+def _target(module: str, node: ast.ImportFrom, is_pkg: bool) -> str:
+    if node.level == 0:
+        return node.module or ""
+    base = module.split(".")
+    if not is_pkg:
+        base = base[:-1]
+    base = base[:len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _edges(scope: str):
+    """(module, imported project module) pairs; scope 'module' = top-level statements, 'function' = inside defs."""
+    known = {m for m, _ in _modules()}
+    for module, path in _modules():
+        tree = ast.parse(path.read_text())
+        is_pkg = path.name == "__init__.py"
+        nodes = []
+        if scope == "module":
+            for node in tree.body:
+                nodes.append(node)
+                if isinstance(node, (ast.If, ast.Try)):        # guarded top-level imports
+                    nodes.extend(ast.walk(node))
+        else:
+            for fn in ast.walk(tree):
+                if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    nodes.extend(ast.walk(fn))
+        for node in nodes:
+            if isinstance(node, ast.ImportFrom):
+                target = _target(module, node, is_pkg)
+                names = [target] + [f"{target}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for name in names:
+                while name and name not in known:
+                    name = name.rpartition(".")[0]
+                if name and name != module and name.split(".")[0] in PACKAGES:
+                    yield module, name, path, node.lineno
+
+
+def test_no_import_circle():
+    graph = {}
+    for a, b, _, _ in _edges("module"):
+        graph.setdefault(a, set()).add(b)
+    state, stack = {}, []
+
+    def visit(n):
+        state[n] = 1
+        stack.append(n)
+        for m in sorted(graph.get(n, ())):
+            if state.get(m) == 1:
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(m):] + [m]))
+            if m not in state:
+                visit(m)
+        stack.pop()
+        state[n] = 2
+
+    for n in sorted(graph):
+        if n not in state:
+            visit(n)
+
+
+def _floor(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[0] != "kite_exudyn":
+        return None
+    name = parts[1] if len(parts) > 1 else "__init__"
+    return next((f for f, names in FLOORS.items() if name in names), None)
+
+
+def test_imports_run_down_the_floors_and_optim_uses_only_laws_and_runs():
+    for a, b, path, line in _edges("module"):
+        fa, fb = _floor(a), _floor(b)
+        if a.startswith("optim"):
+            assert not b.startswith("kite_exudyn") or _floor(b) == 1, f"{path}:{line}: optim imports {b}"
+            continue
+        assert fa is not None, f"{a}: not placed on a floor (add it to FLOORS and the README layout)"
+        if fb is not None:
+            assert fb <= fa, f"{path}:{line}: {a} (floor {fa}) imports {b} (floor {fb})"
+        assert not (b.startswith("kite_exudyn.commands") and not a.startswith(("kite_exudyn.commands", "kite_exudyn.__main__"))), \
+            f"{path}:{line}: the library imports the command layer ({b})"
+
+
+def test_no_function_local_imports_of_project_modules():
+    local = [f"{p.relative_to(ROOT)}:{line} imports {b}" for a, b, p, line in _edges("function")]
+    assert not local, "function-local imports of project modules:\n" + "\n".join(local)
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_every_module_imports_on_its_own(package):
+    mods = [m for m, _ in _modules() if m.split(".")[0] == package and not m.endswith("__main__")]
+
+    def imp(m):
+        r = subprocess.run([sys.executable, "-c", f"import {m}"], capture_output=True, text=True, timeout=300, cwd=ROOT)
+        return m, r.returncode, r.stderr[-400:]
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        bad = [(m, err) for m, code, err in pool.map(imp, mods) if code != 0]
+    assert not bad, "\n".join(f"{m}: {err}" for m, err in bad)
