@@ -147,7 +147,10 @@ class FlightExecutor:
                 with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                                       "distributed.worker.daemon": False, "logging.distributed": "error"}):
                     self._cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
-                                                 processes=True, dashboard_address=None)
+                                                 processes=True, dashboard_address=None,
+                                                 # no dashboard; its HTTP server (health, metrics) on a free port,
+                                                 # not the default 8787 (a warning when another cluster holds it)
+                                                 scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
                     self.client = Client(self._cluster)
         return self
 
