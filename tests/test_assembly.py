@@ -1,4 +1,4 @@
-"""Exudyn assembly vs the paper's analytic model (issue 2 items 4-6).
+"""Exudyn assembly vs the paper's analytic model.
 
 References: the closed-form energies of SPEC §3 (kite_exudyn.energy, written without Exudyn), energy
 conservation of the free, undamped system, scipy eigh(K_e, M_e), and an independent numpy null-space
@@ -18,7 +18,7 @@ from kite_exudyn import validate as V
 
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
-READINGS = {"paper": None, "root": ROOT_MODEL}      # the default model reads the paper literally (issue 11)
+READINGS = {"paper": None, "root": ROOT_MODEL}      # the default model reads the paper literally
 EPS = np.finfo(float).eps
 
 

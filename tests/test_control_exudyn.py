@@ -1,4 +1,4 @@
-"""Closed-loop DCM attitude control on the rigid kiteplane in Exudyn (issue 4; SPEC §6).
+"""Closed-loop DCM attitude control on the rigid kiteplane in Exudyn (SPEC §6).
 
 The wings are frozen (:func:`kite_exudyn.assembly.freeze_wings`: the 18 elastic coordinates held at zero),
 no aerodynamics, no tether, no gravity: the fuselage torque tau_c is the only load, so the closed loop is

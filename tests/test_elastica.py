@@ -1,7 +1,7 @@
-"""Geometrically nonlinear reference for the wing (kite_exudyn/elastica.py, issue 11 item 3) against physics.
+"""Geometrically nonlinear reference for the wing (kite_exudyn/elastica.py) against physics.
 
 References independent of the module under test: the published elastica of a tip-loaded cantilever
-(Bisshopp & Drucker, Q. Appl. Math. 3 (1945) 272-275, as quoted in issue 11: delta / L = 0.3017, 0.4935,
+(Bisshopp & Drucker, Q. Appl. Math. 3 (1945) 272-275: delta / L = 0.3017, 0.4935,
 0.8106 at P L^2 / EI = 1, 2, 10), Euler-Bernoulli closed forms in the small-load limit, the elliptic-integral
 solution against the shooting solution (two formulations of one problem), the exact geometry of an unloaded
 beam segment (straight), and Exudyn's ANCF cable elements (a third implementation, finite elements).
@@ -46,7 +46,7 @@ def test_linear_answer_is_ten_percent_high_near_unit_load_parameter():
     assert linear_error(1.0) == pytest.approx((1 / 3) / 0.3017 - 1.0, abs=2e-4)   # table rounding 5e-5 / 0.3
     errs = [linear_error(a) for a in (0.1, 0.5, 1.0, 2.0, 6.0)]
     assert all(e > 0 for e in errs) and np.all(np.diff(errs) > 0)   # linear over-estimates, more with load
-    # issue 11's "at 6 it is 2.7x too large"
+    # "at P L^2/EI = 6 the linear answer is 2.7x too large"
     assert 1.0 + linear_error(6.0) == pytest.approx(2.7, abs=0.05)
 
 
@@ -155,7 +155,7 @@ def test_linear_limit_load_scales_with_stiffness_and_lever():
 def test_strip_sweep_linear_elastica_and_exudyn():
     model = load_model()
     sw = strip_sweep(model, [1.0, 250.0, 1000.0], side="right", clamp="paper", exudyn=True)
-    # issue 11's 0.5 %: the ANCF beam's discretisation error (measured <= 8.7e-6 relative with its elements here)
+    # the 0.5 % bound: the ANCF beam's discretisation error (measured <= 8.7e-6 relative with its elements here)
     np.testing.assert_allclose(sw.exudyn_m, sw.elastica_m, rtol=0.005)
     # 1 N: alpha = 0.0026, the linear answer equals the elastica to ~1e-6 (0.1 alpha^2)
     assert sw.linear_error[0] == pytest.approx(0.0, abs=1e-5)
@@ -169,7 +169,7 @@ def test_strip_sweep_linear_elastica_and_exudyn():
                                                 ((0.75,), (1.0,)), ((0.25,), (1.0,))])
 def test_a_tenth_of_the_length_keeps_the_linear_answer_within_one_percent(stations, fractions):
     """The basis of a linear-validity threshold "free-edge deflection <= 0.1 of the clamp-to-free length"
-    (issue 11 item 2): for each wing load pattern, at a linear deflection of 0.1 L the linear answer is at most
+   : for each wing load pattern, at a linear deflection of 0.1 L the linear answer is at most
     ~1 % high (measured 0.6 - 1.0 %), and it is 10 % off only beyond 0.3 L (measured 0.33 - 0.42 L)."""
     loads = list(zip(stations, fractions))
     per_alpha = linear_cantilever_deflection(1.0, 1.0, loads)            # delta_lin / L per unit alpha

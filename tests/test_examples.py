@@ -1,4 +1,4 @@
-"""The Python-API example scripts in models/ run (shortened) and print their tables (issue 7)."""
+"""The Python-API example scripts in models/ run (shortened) and print their tables."""
 
 import subprocess
 import sys

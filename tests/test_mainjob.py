@@ -66,7 +66,7 @@ def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
         assert on_disk["net_energy_J"] == st["net_energy_J"]
     table = format_table(s["comparison"], s["wall_s_per_stage"])
     assert f"{plan['energy_J']:.1f} J" in table and "19600.0 J" in table
-    # the linear-validity rows (issue 11): the flights' own summary values, no paper value
+    # the linear-validity rows: the flights' own summary values, no paper value
     r = rows["1 cycle, peak wing deflection / clamp-to-free-edge length"]
     assert r["value"] == fly1["max_wing_deflection_ratio"] and r["paper"] is None and r["relative_difference"] is None
     assert rows["2 cycles, linear wing (peak <= 0.1 L)"]["value"] is s["stages"]["fly_2cycles"]["linear_wing_valid"]

@@ -1,4 +1,4 @@
-"""Model file loading and validation (issue 2 item 2)."""
+"""Model file loading and validation."""
 
 import subprocess
 import sys

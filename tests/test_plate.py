@@ -360,7 +360,7 @@ def test_paper_clamp_frequencies_match_an_independent_solve_and_the_notes():
     # EXUDYN_NOTES (measured with Exudyn's eigen-solver and an independent RR solve, printed to 5 digits:
     # rounding <= 0.5 in the last digit / 21.586 = 2.3e-5 relative)
     np.testing.assert_allclose(f[:5], [21.586, 25.409, 37.256, 136.50, 141.34], rtol=4e-5)
-    # issue 11 "done when": within 1 % of a converged independent RR solve (measured +0.30 %; Ritz upper bound)
+    # acceptance: within 1 % of a converged independent RR solve (measured +0.30 %; Ritz upper bound)
     fc = cfff_plate_frequencies_hz(a, b, pm.D_N_m, w.poisson_ratio, mu)
     assert 0.0 <= f[0] / fc[0] - 1.0 < 0.01
     # Wide plate clamped along its long edge: cylindrical bending, bracketed by the Euler-Bernoulli strip of

@@ -1,4 +1,4 @@
-"""Trim of the full kiteplane (issue 3): the steady state at rest at (y, z) = (-800, 400), checked by
+"""Trim of the full kiteplane: the steady state at rest at (y, z) = (-800, 400), checked by
 Exudyn's own residual and by flying from it; compared with the paper's simplified-model trim (0.65 deg, 61 N).
 
 Why the full model needs more tension than the point mass (measured, printed below):
@@ -8,7 +8,7 @@ Why the full model needs more tension than the point mass (measured, printed bel
   alone ~11 N -> ~13 N of tension; 4.5 vs 4.25 m^2 wing ~3.4 N of drag -> ~4 N of tension).
 - pitch: more lift is needed (weight + the larger tension's vertical component, 44.3 N vs 37.1 N), but the
   lifting area grows too (tail and fuselage lift, slope x area 30.9 m^2 vs 25.5 m^2): a rigid-wing full model
-  trims at 0.639 deg. The paper's clamp (default, issue 11) bends each wing chordwise by a few millimetres
+  trims at 0.639 deg. The paper's clamp (default) bends each wing chordwise by a few millimetres
   (right leading-edge tip 6.3 mm up): the span axis stays straight, so the flexible trim is the rigid one
   (0.639 deg). The root clamp at the paper's E (models/caverly2018_root_clamp.toml) bends each wing spanwise
   (tip ~0.97 m up on a 3 m span) and tilts the outer strips (dihedral): their angle of attack is

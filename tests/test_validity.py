@@ -1,4 +1,4 @@
-"""The linear-validity monitor of the flexible wings (kite_exudyn.validity, issue 11 item 2).
+"""The linear-validity monitor of the flexible wings (kite_exudyn.validity).
 
 References: closed forms of single Ritz functions (w = q (x/a)^2: |w| = q at the free edge, slope 2 q / a), the
 trim's force breakdown projected on the plate normal by hand, the exact elastica's limit loads
