@@ -192,3 +192,22 @@ def test_a_short_crosswind_flight_tracks_the_planned_attitude(short_plan, tmp_pa
     paths = {str(p) for p in rr.chunk.RrdReader(s["recordings"]["fly_1cycle"]).store().schema().entity_paths()}
     assert {"/world/fuselage", "/world/tether", "/kite/r_x_m", "/tether/tension_N"} <= paths
     assert any(p.startswith("/world/trail") for p in paths)
+
+
+def test_simulate_cli_flies_a_crosswind_file_from_its_initial_attitude(short_plan, tmp_path):
+    """``kite-exudyn simulate --trajectory crosswind.json`` starts the kite in the plan's attitude at t = 0
+    (as fly_crosswind does), not level: the first sample is the plan's node-0 attitude."""
+    import subprocess
+    import sys
+    from kite_exudyn.channels import read_channels
+    path = write_trajectory(tmp_path / "cw.json", short_plan.to_dict())
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "simulate", "--trajectory", str(path), "--duration", "0.5",
+                        "--no-rerun", "--json", "--logs", str(tmp_path / "logs")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "starting in its initial attitude" in r.stderr
+    s = json.loads(r.stdout)
+    ch = read_channels(Path(s["run_dir"]) / "channels.parquet")
+    C0 = dcm_from_euler(ch["roll_rad"][0], ch["pitch_rad"][0], ch["yaw_rad"][0])
+    # the plan's node 0 is tens of degrees from level; Exudyn's normalised Euler parameters hold it to ~1e-15
+    assert attitude_error_rad(C0, short_plan.C_fa[0]) < 1e-6
+    assert attitude_error_rad(np.eye(3), short_plan.C_fa[0]) > 0.1

@@ -7,8 +7,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from optim import TrajectoryError, read_trajectory
 
+from ..crosswind import flight_model
 from ..params import load_model
 from ..reporting import ProgressBar, StopOnSigint
 from ..runs import check_logs_writable
@@ -49,6 +52,13 @@ def cli_main(args) -> int:
             traj = read_trajectory(args.trajectory)
         except (TrajectoryError, OSError, ValueError) as exc:
             raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
+        if traj.pattern == "crosswind":
+            # a crosswind plan starts in its own banked attitude; from the model's level one the PID's first
+            # torque is one Newton cannot follow (kite_exudyn.crosswind.flight_model): fly it as the main job does
+            model = flight_model(model, traj)
+            progress(f"simulate: crosswind trajectory, starting in its initial attitude (roll "
+                     f"{np.degrees(traj.roll_rad[0]):.1f}, pitch {np.degrees(traj.pitch_rad[0]):.1f}, yaw "
+                     f"{np.degrees(traj.yaw_rad[0]):.1f} deg)")
     check_logs_writable(args.logs)
     progress("simulate: building the model ...")
     bar = ProgressBar()
