@@ -257,8 +257,9 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
     about 1.5 ``path_size_m`` (at least 0.45 of the distance from the winch) from
     ``path_centre_m`` when given). Right, two tabs of 2 x 2 plots:
     ``plan`` — θ [deg], T [N], α [deg] and power [W] of the final plan on the ``plan_time`` timeline;
-    ``convergence`` — energy, log10 violation, trust radius and subproblem time on the ``iteration``
-    timeline; below them the summary text. Only the active timeline's series are drawn, so the
+    ``convergence`` — the best feasible energy so far (readable at the plan's scale: the explore runs'
+    infeasible iterates reach -200 kJ), the energy of every iterate, log10 violation, trust radius and
+    subproblem time on the ``iteration`` timeline; below them the summary text. Only the active timeline's series are drawn, so the
     time panel starts on ``timeline`` and the matching ``tab`` is shown.
     """
     import rerun.blueprint as rrb
@@ -269,11 +270,13 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
         _plot("power P = T ṙ [W]", ["/planner/final/power_W"]),
         grid_columns=2, name="plan (timeline plan_time)")
     conv = rrb.Grid(
-        _plot("net energy [J]", ["/planner/energy/energy_J", "/planner/energy/paper_J"], "RightBottom"),
+        _plot("best feasible energy so far [J]", ["/planner/energy/best_feasible_J", "/planner/energy/paper_J"],
+              "RightBottom"),
+        _plot("net energy, every iterate [J]", ["/planner/energy/energy_J", "/planner/energy/paper_J"], "RightBottom"),
         _plot("log10 constraint violation", ["/planner/violation_log10"]),
         _plot("trust radius", ["/planner/trust_radius"]),
         _plot("subproblem time [s]", ["/planner/subproblem_s"]),
-        grid_columns=2, name="convergence (timeline iteration)")
+        grid_columns=3, name="convergence (timeline iteration)")
     path2d = rrb.Spatial2DView(name="y-z path [m] (up = z; wind toward -y)", origin="/planner/yz")
     eye = None
     if path_centre_m is not None:
@@ -806,7 +809,9 @@ class PlannerRecorder(_Recorder):
 
     Per iteration (:meth:`log_iteration`): ``/planner/path`` (the y-z path as a 3-D strip in the
     x = 0 plane, F_a), ``/planner/yz/iteration`` (the same in the 2-D y-z view), scalars
-    ``/planner/energy/energy_J`` (with ``/planner/energy/paper_J``), ``/planner/violation`` and
+    ``/planner/energy/energy_J`` (with ``/planner/energy/paper_J``), ``/planner/energy/best_feasible_J`` (the
+    best energy of the iterates so far with ``violation <= 1``, the planner's feasibility in tolerance units;
+    logged from the first feasible iterate on), ``/planner/violation`` and
     ``/planner/violation_log10``, ``/planner/trust_radius``, ``/planner/subproblem_s``, and the
     profiles ``/planner/profiles/theta_deg``, ``/planner/profiles/tension_N`` (strips, x = t [s],
     z = value; T / 10). :meth:`log_final` adds ``/planner/final/*``: the path (3-D and
@@ -824,6 +829,7 @@ class PlannerRecorder(_Recorder):
         self._axes_logged = False
         self._first_path: tuple | None = None
         self.paper_energy_J = 19600.0
+        self._best_feasible_J = -math.inf
 
     def _blueprint(self):
         if self._first_path is None:
@@ -835,6 +841,7 @@ class PlannerRecorder(_Recorder):
         rec.log("/planner", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         for path, name, colour in (("/planner/energy/energy_J", "net energy [J]", PALETTE[0]),
                                    ("/planner/energy/paper_J", "paper, 19.6 kJ [J]", PALETTE[6]),
+                                   ("/planner/energy/best_feasible_J", "best feasible so far [J]", PALETTE[1]),
                                    ("/planner/violation", "constraint violation", PALETTE[3]),
                                    ("/planner/violation_log10", "log10 constraint violation", PALETTE[3]),
                                    ("/planner/trust_radius", "trust radius", PALETTE[2]),
@@ -917,6 +924,11 @@ class PlannerRecorder(_Recorder):
         v = info.get("violation")
         if v is not None and float(v) > 0 and math.isfinite(float(v)):
             rec.log("/planner/violation_log10", rr.Scalars(math.log10(float(v))))
+        e = info.get("energy_J")
+        if e is not None and v is not None and float(v) <= 1.0 and math.isfinite(float(e)):
+            self._best_feasible_J = max(self._best_feasible_J, float(e))
+        if math.isfinite(self._best_feasible_J):
+            rec.log("/planner/energy/best_feasible_J", rr.Scalars(self._best_feasible_J))
         rec.log("/planner/energy/paper_J", rr.Scalars(self.paper_energy_J))
         rec.reset_time()
         rec.flush()

@@ -669,6 +669,27 @@ def test_final_plan_is_scalar_series_on_plan_time(plan_rrd):
     assert len(pts) == t.size
 
 
+def test_planner_best_feasible_energy_ignores_infeasible_iterates(tmp_path):
+    """The convergence plot's 'best feasible so far': the running maximum of the energies of iterates with
+    violation <= 1 (the planner's feasibility, tolerance units); an infeasible iterate's larger energy is not
+    taken, and nothing is logged before the first feasible iterate. Exact: the values are copied, not computed."""
+    import rerun as rr
+    from kite_exudyn.recording import PlannerRecorder
+    t = np.linspace(0, 40, 41)
+    p = PlannerRecorder(tmp_path, "plan-best")
+    for i, (e, v) in enumerate([(5e4, 30.0), (1e3, 0.5), (9e4, 2.0), (3e3, 1.0), (2e3, 1e-9)]):
+        p.log_iteration({"iteration": i, "t_s": t, "y_m": -800 + 0 * t, "z_m": 400 + 0 * t, "energy_J": e,
+                         "violation": v})
+    p.close()
+    vals, its = [], []
+    for chunk in rr.chunk.RrdReader(str(tmp_path / "recording.rrd")).stream().filter(
+            content="/planner/energy/best_feasible_J", components="Scalars:scalars"):
+        b = chunk.to_record_batch()
+        its += b.column(b.schema.get_field_index("iteration")).to_pylist()
+        vals += [x[0] for x in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]
+    assert [v for _, v in sorted(zip(its, vals))] == [1e3, 1e3, 3e3, 3e3] and sorted(its) == [1, 2, 3, 4]
+
+
 def test_planner_views_are_2d_plots_and_a_2d_path_with_axes(plan_rrd):
     path, traj = plan_rrd
     parts = read_blueprint_parts(path)
