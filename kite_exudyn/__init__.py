@@ -23,9 +23,24 @@ Example::
     print(res.summary["average_net_power_W"], res.channels["wingtip_deflection_m"].max())
 """
 
+import contextlib
 import importlib
+import io
+import os
+import sys
 
 __version__ = "0.1.0"
+
+# Exudyn's build without range checks (exudynCPPfast, shipped in the wheel): the 40 s pumping flight 8-10 % faster,
+# the same trajectory to 4e-12 m (measured with EXUDYN_MODULE=fast against the regular build). Chosen here, before
+# any module imports exudyn, and imported at once: exudyn announces the fast build with a print on stdout, which
+# would break ``--json`` (one JSON object on stdout), so that line is swallowed here (the README says which build
+# runs). A choice the user made (sys.exudynFast, or EXUDYN_MODULE in the environment) or an exudyn already
+# imported is left alone.
+if "exudyn" not in sys.modules and not hasattr(sys, "exudynFast") and not os.environ.get("EXUDYN_MODULE"):
+    sys.exudynFast = True
+    with contextlib.redirect_stdout(io.StringIO()):
+        import exudyn  # noqa: F401
 
 #: public name -> the module that defines it. Loaded on first use (PEP 562), so that importing one module of the
 #: package (``kite_exudyn.runs``, which :mod:`optim` uses) does not import the whole library and, through

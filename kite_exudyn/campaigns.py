@@ -31,7 +31,9 @@ import json
 import math
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -58,7 +60,8 @@ RESOLVED_MODEL = "model.resolved.toml"
 #: columns of samples.parquet besides the swept parameters
 SAMPLE_COLUMNS = ("sample_id", "set_index", "seed", "status", "message", "average_net_power_W",
                   "mean_energy_per_cycle_J", "net_energy_J", "peak_tension_N", "peak_wingtip_deflection_m",
-                  "duration_s", "wall_s", "worker", "run_dir")
+                  "duration_s", "wall_s", "worker", "run_dir", "task_wall_s",
+                  "task_started_unix_s")
 
 
 # -- parameters ---------------------------------------------------------------------------------------------
@@ -144,15 +147,26 @@ class FlightExecutor:
             if self.scheduler:
                 self.client = Client(self.scheduler)
             else:
-                with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                                      "distributed.worker.daemon": False, "logging.distributed": "error"}):
-                    self._cluster = LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
-                                                 processes=True, dashboard_address=None,
-                                                 # no dashboard; its HTTP server (health, metrics) on a free port,
-                                                 # not the default 8787 (a warning when another cluster holds it)
-                                                 scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
-                    self.client = Client(self._cluster)
+                # the worker processes inherit an ignored SIGINT: Ctrl-C reaches this process, which cancels the
+                # samples and closes the cluster, instead of a traceback from every worker
+                ignore = threading.current_thread() is threading.main_thread()
+                previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if ignore else None
+                try:
+                    self._cluster = self._local_cluster(LocalCluster, dask)
+                finally:
+                    if ignore:
+                        signal.signal(signal.SIGINT, previous)
+                self.client = Client(self._cluster)
         return self
+
+    def _local_cluster(self, LocalCluster, dask):
+        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                              "distributed.worker.daemon": False, "logging.distributed": "error"}):
+            return LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
+                                processes=True, dashboard_address=None,
+                                # no dashboard; its HTTP server (health, metrics) on a free port,
+                                # not the default 8787 (a warning when another cluster holds it)
+                                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
 
     def __exit__(self, *exc):
         if self._own:
@@ -203,6 +217,7 @@ def _worker_name() -> str:
 def run_sample(job: dict) -> dict:
     """One flight of a campaign, in a worker: into ``samples/.tmp-<id>-<hex>/``, renamed to ``samples/<id>/``
     when it has ended (completed, diverged or interrupted). Returns its row of samples.parquet."""
+    t0, started = time.perf_counter(), time.time()
     samples = Path(job["folder"]) / "samples"
     final = samples / job["sample_id"]
     if (final / "summary.json").is_file():              # complete (a retried task after the rename)
@@ -218,6 +233,8 @@ def run_sample(job: dict) -> dict:
     s = res.summary.to_json()
     s.update(run_id=f"{job['campaign_id']}/samples/{job['sample_id']}", run_dir=str(final),
              campaign_parameters=job["parameters"], worker=_worker_name())
+    s["task_wall_s"] = time.perf_counter() - t0        # the whole sample on its worker: load, build, fly, write
+    s["task_started_unix_s"] = started                 # when the worker began it (the scheduler's gaps between tasks)
     write_json_atomic(res.run_dir / "summary.json", s)
     if final.exists():                                 # a partial earlier attempt (cannot be complete here)
         shutil.rmtree(final)
@@ -236,7 +253,9 @@ def _row(job: dict, s: dict) -> dict:
             "peak_tension_N": float(s.get("peak_tension_N", math.nan)),
             "peak_wingtip_deflection_m": float(max(abs(v) for v in defl)) if defl else math.nan,
             "duration_s": float(s.get("duration_s", math.nan)), "wall_s": float(s.get("wall_s", math.nan)),
-            "worker": s.get("worker", ""), "run_dir": s.get("run_dir", "")}
+            "worker": s.get("worker", ""), "run_dir": s.get("run_dir", ""),
+            "task_wall_s": float(s.get("task_wall_s", math.nan)),
+            "task_started_unix_s": float(s.get("task_started_unix_s", math.nan))}
 
 
 # -- statistics ---------------------------------------------------------------------------------------------
@@ -454,6 +473,7 @@ def _finish(folder, model, spec, rows, jobs, status, message, n_workers, t0) -> 
                "duration_s": spec["duration_s"], "statistics": stats, "wall_s": time.perf_counter() - t0,
                "workers": n_workers, "samples_run_now": len(jobs),
                "sample_wall_s_total": float(sum(r["wall_s"] for r in ran)),
+               "sample_task_wall_s_total": float(sum(r["task_wall_s"] for r in ran if np.isfinite(r["task_wall_s"]))),
                "samples_table": str(folder / "samples.parquet"), **provenance(model, None)}
     write_json_atomic(folder / "summary.json", summary)
     summary["figures"] = [str(p) for p in campaign_figures(folder, rows, stats, sets)]

@@ -66,6 +66,10 @@ def test_local_two_worker_campaign_of_four_samples(four):
     table = pq.read_table(res.folder / "samples.parquet")
     assert table.num_rows == 4 and set(table.column("status").to_pylist()) == {"completed"}
     assert len(set(table.column("worker").to_pylist())) >= 1
+    # a sample's time on its worker contains its flight, and it started within the campaign's own wall time
+    task, flight = table.column("task_wall_s").to_numpy(), table.column("wall_s").to_numpy()
+    started = table.column("task_started_unix_s").to_numpy()
+    assert np.all(task > flight) and np.all(np.ptp(started) < res.summary["wall_s"])
     # the statistics equal those computed from the samples' own summaries (rounding of a 4-term mean: 1e-12)
     sums = [json.loads((res.folder / "samples" / f / "summary.json").read_text()) for f in folders]
     m, s, (lo, hi) = _ci([x["average_net_power_W"] for x in sums])

@@ -132,8 +132,19 @@ def test_every_module_imports_on_its_own(package):
 
     def imp(m):
         r = subprocess.run([sys.executable, "-c", f"import {m}"], capture_output=True, text=True, timeout=300, cwd=ROOT)
-        return m, r.returncode, r.stderr[-400:]
+        return m, r.returncode, r.stderr[-400:] + r.stdout[-400:]
 
     with ThreadPoolExecutor(max_workers=2) as pool:
-        bad = [(m, err) for m, code, err in pool.map(imp, mods) if code != 0]
-    assert not bad, "\n".join(f"{m}: {err}" for m, err in bad)
+        # importing must also print nothing on stdout (--json owns it; exudyn announces its fast build there)
+        bad = [(m, out) for m, code, out in pool.map(imp, mods) if code != 0 or out.strip()]
+    assert not bad, "\n".join(f"{m}: {out}" for m, out in bad)
+
+
+@pytest.mark.parametrize("preset, module", [("", "exudynCPPfast"), ("import sys; sys.exudynFast = False; ", "exudynCPP")])
+def test_exudyn_build_is_the_fast_one_unless_the_user_chose(preset, module, monkeypatch):
+    """kite_exudyn loads Exudyn's build without range checks (same results, faster) unless the user chose one."""
+    monkeypatch.delenv("EXUDYN_MODULE", raising=False)
+    code = preset + "import kite_exudyn, exudyn, sys; print(sorted(k for k in sys.modules if k.startswith('exudyn.exudynCPP'))[0])"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == [f"exudyn.{module}"]
