@@ -75,10 +75,22 @@ def main_job() -> dict:
             "status": d.get("status")}
 
 
+def host_speed_s(n: int = 10_000_000) -> float:
+    """A fixed pure-Python loop (s): the host's speed at a moment. Measured at the start and at the end of the run:
+    on a shared virtual machine it drifts (measured here: by a factor 2 within an hour), and a ratio
+    is only trustworthy when its two sides ran at the same speed."""
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i * i
+    return time.perf_counter() - t0
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     quick = "--quick" in argv
     rows, raw = [], {"machine": machine()}
+    speed_start = host_speed_s()
     from bench import planner, sim_speed
     p = planner.run(segments=None)
     raw["planner"] = p
@@ -122,6 +134,10 @@ def main(argv=None) -> int:
         raw["main_job"] = mj
         rows.append(("main job, kite-exudyn run (2 cores)", f"{mj['wall_s']:.1f} s wall", f"status {mj['status']}",
                      "", "<= 45 s"))
+    speed_end = host_speed_s()
+    raw["host_speed_s"] = {"start": speed_start, "end": speed_end}
+    rows.append(("host speed, a fixed Python loop", f"end of run {speed_end:.2f} s", f"start {speed_start:.2f} s",
+                 f"{speed_end / speed_start:.2f}", "near 1 (else the ratios above mix host speeds)"))
     head = ("benchmark", "measured", "baseline (same run)", "ratio", "target")
     w = [max(len(str(x[i])) for x in [head] + rows) for i in range(5)]
     table = "\n".join(["| " + " | ".join(str(c).ljust(w[i]) for i, c in enumerate(r)) + " |"
