@@ -17,7 +17,7 @@ for the software renderer, and save the viewer's own rendering of the whole wind
 It installs nothing. It needs, on PATH: ``Xvfb`` (package xvfb), Mesa's software Vulkan driver
 (mesa-vulkan-drivers), and ``convert`` from ImageMagick to shrink the PNGs (optional)::
 
-    apt-get install -y xvfb mesa-vulkan-drivers imagemagick
+    apt-get install -y xvfb mesa-vulkan-drivers imagemagick xdotool
 
 Make the recordings with ``kite-exudyn optimize -o traj.json --logs L``, ``kite-exudyn simulate
 --trajectory traj.json --logs L`` and ``kite-exudyn validate --logs L``. The viewer and Xvfb are
@@ -124,6 +124,7 @@ class Viewer:
                 sys.exit(f"screenshots: {rrd} did not load within {LOAD_TIMEOUT_S:.0f} s")
             time.sleep(1.0)
         self.state = state
+        self.display = display
 
     def timeline(self, name: str):
         for tl in self.state.recordings[0].timelines:
@@ -142,7 +143,15 @@ class Viewer:
                 return
         raise SystemExit("screenshots: the layout has no tabs")
 
+    def _park_pointer(self) -> None:
+        """Move the X pointer onto the empty top bar: where it was, the viewer draws a hover tooltip into the shot."""
+        exe = shutil.which("xdotool")
+        if exe:
+            subprocess.run([exe, "mousemove", str(WIDTH // 3), "8"], env=dict(os.environ, DISPLAY=f":{self.display.number}"),
+                           capture_output=True, timeout=10)
+
     def shot(self, path: Path, settle_s: float = 6.0) -> Path:
+        self._park_pointer()
         time.sleep(settle_s)              # the software renderer needs a few frames
         png = self.client.take_screenshot()
         path.write_bytes(png)
