@@ -142,8 +142,7 @@ class FlightExecutor:
 
     def __enter__(self) -> "FlightExecutor":
         if self.client is None:
-            import dask
-            from dask.distributed import Client, LocalCluster
+            from dask.distributed import Client
             if self.scheduler:
                 self.client = Client(self.scheduler)
             else:
@@ -152,14 +151,16 @@ class FlightExecutor:
                 ignore = threading.current_thread() is threading.main_thread()
                 previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if ignore else None
                 try:
-                    self._cluster = self._local_cluster(LocalCluster, dask)
+                    self._cluster = self._local_cluster()
                 finally:
                     if ignore:
                         signal.signal(signal.SIGINT, previous)
                 self.client = Client(self._cluster)
         return self
 
-    def _local_cluster(self, LocalCluster, dask):
+    def _local_cluster(self):
+        import dask
+        from dask.distributed import LocalCluster
         with dask.config.set({"distributed.scheduler.allowed-failures": 1,
                               "distributed.worker.daemon": False, "logging.distributed": "error"}):
             return LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
