@@ -201,16 +201,28 @@ def _panels(**states):
             rrb.TimePanel(state=states.get("time", "collapsed"), timeline=states.get("timeline")))
 
 
-def _plot(name: str, contents, legend: str = "", origin: str = "/"):
-    """A time-series view of ``contents``; legend in ``legend`` corner, hidden when empty."""
+def _plot(name: str, contents, legend: str = "", origin: str = "/", y_range=None):
+    """A time-series view of ``contents``; legend in ``legend`` corner, hidden when empty; ``y_range`` (lo, hi)
+    fixes the visible y range (double-click in the viewer fits all data)."""
     import rerun.blueprint as rrb
     leg = rrb.PlotLegend(corner=getattr(rrb.Corner2D, legend), visible=True) if legend else \
         rrb.PlotLegend(visible=False)
-    return rrb.TimeSeriesView(name=name, origin=origin, contents=list(contents), plot_legend=leg)
+    axis = rrb.ScalarAxis(range=tuple(float(v) for v in y_range)) if y_range is not None else None
+    return rrb.TimeSeriesView(name=name, origin=origin, contents=list(contents), plot_legend=leg, axis_y=axis)
 
 
-def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5):
-    """sim_blueprint(kite_position_m=(0, -800, 400), span_m=6.5) -> rerun Blueprint of a flight.
+def power_range_W(model) -> tuple[float, float]:
+    """The power plot's visible range (W): a cycle's scale P = T_max U(z0) (the tension bound times the shear
+    wind at the start height), from -0.5 P to P. A one-step control-torque spike at a step of the desired pitch
+    (-58 kW on the default model, README "sampling artefact") lies outside it and no longer sets the scale."""
+    w = model.wind
+    u = w.reference_speed_m_s * (max(float(model.initial.position_m[2]), 1e-3) / w.reference_height_m) ** w.exponent
+    p = max(float(model.optimisation.tension_max_N) * u, 1.0)
+    return (-0.5 * p, p)
+
+
+def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5, power_range_W=None):
+    """sim_blueprint(kite_position_m=(0, -800, 400), span_m=6.5, power_range_W=None) -> rerun Blueprint of a flight.
 
     Left: an **overview** of the whole line from the side (+x; ground grid every 100 m; tether, trail,
     a kite marker of constant screen size, labels only on the kite and winch), the **kite close-up**
@@ -218,7 +230,8 @@ def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5):
     above and to the right at 1.4 spans, :data:`CLOSE_UP_EYE_SPANS`; ground frame, winch,
     tether and trail excluded) and the ``/meta/about`` text (scales and colours). Right: the
     time-series plots of :data:`SIM_PLOTS`, one unit per plot. ``kite_position_m`` (the initial
-    position) aims the overview; ``span_m`` sizes the close-up camera distance.
+    position) aims the overview; ``span_m`` sizes the close-up camera distance; ``power_range_W`` (lo, hi) fixes
+    the power plot's visible range (:func:`power_range_W`; None: fit the data).
     """
     import rerun.blueprint as rrb
     p = np.asarray(kite_position_m, dtype=float)
@@ -241,7 +254,8 @@ def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5):
                                  origin="/world/fuselage", contents=kite, eye_controls=close_eye,
                                  line_grid=rrb.LineGrid3D(visible=False))
     about = rrb.TextDocumentView(name="about these views", origin="/meta/about")
-    plots = [rrb.Vertical(*[_plot(name, paths, legend) for name, paths, legend in column]) for column in SIM_PLOTS]
+    plots = [rrb.Vertical(*[_plot(name, paths, legend, y_range=power_range_W if name == "power [W]" else None)
+                            for name, paths, legend in column]) for column in SIM_PLOTS]
     return rrb.Blueprint(
         rrb.Horizontal(rrb.Vertical(overview, close_up, about, row_shares=[3, 4, 1.2]),
                        rrb.Horizontal(*plots), column_shares=[2, 3.6]),
@@ -557,7 +571,7 @@ class SimRecorder(_Recorder):
             surfaces = stabiliser_corners_m(model)
             wing_span = model.wing.span_m
             self._view = {"kite_position_m": tuple(float(v) for v in model.initial.position_m),
-                          "span_m": float(model.kiteplane.span_m)}
+                          "span_m": float(model.kiteplane.span_m), "power_range_W": power_range_W(model)}
         rec = self.rec
         if rec is None:
             return
@@ -629,7 +643,14 @@ class SimRecorder(_Recorder):
             f"({self.wind_scale:g} m per m/s), ending {self.WIND_ARROW_HEIGHT_M:g} m above the kite.",
             f"Wings: right blue, left red, deflection drawn **x{self.exaggeration:g}**; tail orange; "
             "load points yellow; tether grey; trail purple.",
-        ])
+        ] + self._power_range_text())
+
+    def _power_range_text(self) -> list[str]:
+        r = self._view.get("power_range_W")
+        if r is None:
+            return []
+        return [f"**Power** plot: {r[0] / 1e3:.2g} to {r[1] / 1e3:.2g} kW (T_max x wind at the start); "
+                "double-click it for the one-step torque spikes."]
 
     # -- samples -------------------------------------------------------------------------------
     def add_samples(self, channels: Mapping[str, np.ndarray], scene: Mapping | None = None) -> None:
