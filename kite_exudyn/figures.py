@@ -188,10 +188,7 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
     if multi:
         for a in ax:
             _cycle_bounds(a, t, idx)
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=7, ncol=3)
+    _grid_and_legends(ax, ncol=3)
     fig.suptitle(f"{'Multi-cycle' if multi else 'One-cycle'} simulation states — average net power "
                  f"{avg:.0f} W", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
@@ -213,6 +210,14 @@ def _positions(ax, t, y, z, idx=None, colours=None):
         az.set_ylabel("z [m]", color="C1")
         ax.plot([], [], "--", color="C1", label="z")   # z in the left axis' legend
     return az
+
+
+def _grid_and_legends(axes, fontsize: float = 7, ncol: int = 1) -> None:
+    """A light grid on every axis, and a legend in its upper right corner where it has labelled lines."""
+    for a in axes:
+        a.grid(True, alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(loc="upper right", fontsize=fontsize, ncol=ncol)
 
 
 def _cycle_bounds(ax, t, idx):
@@ -265,10 +270,7 @@ def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
     ax[1].set_ylabel("tension [N]")
     ax[2].set_ylabel("reel-out rate [m/s]")
     ax[2].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=7, ncol=2)
+    _grid_and_legends(ax, ncol=2)
     energy = float(np.trapezoid(ch["p_net_W"], t))
     paper = PAPER["sim3_power_W"] if idx is not None else PAPER["sim1_power_W"]
     fig.suptitle(f"Net power: average {avg:.0f} W, {energy / 1000:.2f} kJ over {t[-1] - t[0]:.0f} s "
@@ -406,10 +408,7 @@ def render_planner(run_dir: str | Path, out: str | Path | None = None) -> list[P
             avg = float(running[-1])
     ax[3].set_ylabel("power [W]")
     ax[3].set_xlabel("time [s]")
-    for a in ax:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=8)
+    _grid_and_legends(ax, fontsize=8)
     e = tr.get("energy_J")
     parts = ["Optimal trajectory (point-mass model)"]
     if isinstance(avg, (int, float)) and math.isfinite(avg):
@@ -594,10 +593,7 @@ def render_crosswind_plan(run_dir: str | Path, out: str | Path | None = None) ->
     axe.set_ylabel("elevation [deg] (dashed)")
     axs[4].set_ylabel("tether |r| [m]")
     axs[4].set_xlabel("time [s]")
-    for a in axs:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=7, ncol=3)
+    _grid_and_legends(axs, ncol=3)
     parts = [f"Crosswind plan (3-D point mass): {tr.energy_J / 1000:.2f} kJ, {tr.average_power_W:.0f} W"]
     d = json.loads((run_dir / "trajectory.json").read_text())
     if isinstance(d.get("fraction_of_bound"), (int, float)):
@@ -707,9 +703,7 @@ def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
     for a in ax:
         if cycles > 1:
             _cycle_bounds(a, t, idx)
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=7, ncol=2)
+        _grid_and_legends([a], ncol=2)
     fig.suptitle(f"Crosswind flight: power, tension, bank, wing deflection — {avg:.0f} W average "
                  f"({100 * avg / tr.average_power_W:.0f} % of the plan)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))

@@ -24,6 +24,12 @@ def warn(message: str, label: str | None = None) -> None:
     sys.stderr.flush()
 
 
+def _rate_and_eta(t_s: float, duration_s: float, wall_s: float) -> tuple[float, float]:
+    """(real-time factor, seconds of wall time left at that rate) of a flight at ``t_s`` of ``duration_s``."""
+    rtf = t_s / max(wall_s, 1e-9)
+    return rtf, (duration_s - t_s) / max(rtf, 1e-9)
+
+
 class ProgressBar:
     """``progress(t_s, duration_s, wall_s)``: a ``[####----] t = 12.3/40 s  9.8x real time  ETA 3 s`` line on
     stderr, rewritten at most once per ``every_s`` of wall time; :meth:`close` ends the line."""
@@ -35,8 +41,7 @@ class ProgressBar:
         if wall_s < self._next:
             return
         self._next = wall_s + self.every_s
-        rtf = t_s / max(wall_s, 1e-9)
-        eta = (duration_s - t_s) / max(rtf, 1e-9)
+        rtf, eta = _rate_and_eta(t_s, duration_s, wall_s)
         n = int(30 * min(1.0, t_s / duration_s))
         sys.stderr.write(f"\r[{'#' * n}{'-' * (30 - n)}] t = {t_s:6.1f}/{duration_s:.0f} s  {rtf:5.2f}x real time  "
                          f"ETA {eta:5.0f} s")
@@ -66,8 +71,7 @@ class ProgressLines:
         if wall_s < self._next:
             return
         self._next = wall_s + self.every_s
-        rtf = t_s / max(wall_s, 1e-9)
-        eta = (duration_s - t_s) / max(rtf, 1e-9)
+        rtf, eta = _rate_and_eta(t_s, duration_s, wall_s)
         warn(f"t = {t_s:6.1f}/{duration_s:.0f} s, {rtf:4.2f}x real time, ETA {eta:4.0f} s", self.label)
 
     def warning(self, message: str) -> None:
