@@ -68,22 +68,17 @@ def _campaign(n: int, workers: int, duration_s: float, logs: str, trajectory=Non
             "scheduler_gap_s_per_sample": gaps["gap_s_per_sample"], "scheduler_gap_share": gaps["gap_share"]}
 
 
-def _spin(n: int = 20_000_000) -> float:
-    t0 = time.perf_counter()
-    x = 0
-    for i in range(n):
-        x += i * i
-    return time.perf_counter() - t0
-
-
 def cpu_ceiling() -> dict:
     """This machine's parallel ceiling: a pure-Python CPU loop alone, then two copies at once in two processes."""
     from concurrent.futures import ProcessPoolExecutor
+
+    from bench.run import host_speed_s             # the fixed loop python -m bench times the host with
+    n = 20_000_000
     with ProcessPoolExecutor(2) as pool:
-        list(pool.map(_spin, [1000] * 2))             # both processes started before the clocks run
-        alone = pool.submit(_spin).result()          # one loop, the other process idle
+        list(pool.map(host_speed_s, [1000] * 2))     # both processes started before the clocks run
+        alone = pool.submit(host_speed_s, n).result()  # one loop, the other process idle
         t0 = time.perf_counter()
-        list(pool.map(_spin, [20_000_000] * 2))
+        list(pool.map(host_speed_s, [n] * 2))
         pair = time.perf_counter() - t0
     return {"one_loop_s": alone, "two_loops_s": pair, "throughput_ratio": 2 * alone / pair}
 
