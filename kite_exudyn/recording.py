@@ -56,6 +56,7 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .channels import CHANNELS, entity_path, series_name
+from .wind import Wind
 
 __all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "planner_blueprint",
            "validation_blueprint", "stabiliser_corners_m", "node_power_W", "SIM_PLOTS",
@@ -215,8 +216,7 @@ def power_range_W(model) -> tuple[float, float]:
     """The power plot's visible range (W): a cycle's scale P = T_max U(z0) (the tension bound times the shear
     wind at the start height), from -0.5 P to P. A one-step control-torque spike at a step of the desired pitch
     (-58 kW on the default model, README "sampling artefact") lies outside it and no longer sets the scale."""
-    w = model.wind
-    u = w.reference_speed_m_s * (max(float(model.initial.position_m[2]), 1e-3) / w.reference_height_m) ** w.exponent
+    u = float(Wind.from_model(model, gusts=False).shear_speed(float(model.initial.position_m[2])))
     p = max(float(model.optimisation.tension_max_N) * u, 1.0)
     return (-0.5 * p, p)
 

@@ -600,14 +600,14 @@ def test_every_plot_one_unit_distinct_colours_readable_legend(flight_rrd):
 
 def test_power_plot_range_is_the_cycle_scale_stated_under_meta(flight_rrd, model):
     """The power plot's visible range is fixed at the scale of a cycle (a one-step control-torque spike no longer
-    sets it): its top is the tension bound times the wind at the start height, from the simulator's own shear
-    law (kite_exudyn.wind), and /meta/about states the range in kW."""
-    from kite_exudyn.wind import Wind
+    sets it): its top is the tension bound times the wind at the start height, the shear law's closed form
+    U_ref (z0 / z_ref)^p written here, and /meta/about states the range in kW."""
     power = [v for v in read_blueprint(flight_rrd) if v["class"] == "TimeSeries" and v["name"] == "power [W]"]
     assert len(power) == 1
     lo, hi = (float(x) for x in np.ravel(power[0]["props"]["ScalarAxis"]["range"]))
-    u0 = float(np.ravel(Wind.from_model(model, seed=0, duration_s=1.0).shear_speed(model.initial.position_m[2]))[0])
-    # the shear law in numpy against its closed form here: a few ulps of a 7 kW product
+    w = model.wind
+    u0 = w.reference_speed_m_s * (model.initial.position_m[2] / w.reference_height_m) ** w.exponent
+    # the compiled shear law against its closed form: a few ulps of the power and the 7 kW product
     assert hi == pytest.approx(model.optimisation.tension_max_N * u0, rel=1e-12) and lo == pytest.approx(-0.5 * hi)
     about = component_rows(flight_rrd, "/meta/about", "TextDocument:text")[0][0]
     assert f"{lo / 1e3:.2g} to {hi / 1e3:.2g} kW" in about
