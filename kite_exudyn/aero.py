@@ -5,7 +5,9 @@ Entry points: :class:`AeroSurfaces` (``AeroSurfaces.from_model(model, names=None
 :class:`AeroResult`,
 :data:`LOAD_POINT_NAMES`, :func:`jones_dimensional` (the dimensional state space),
 :func:`theodorsen_exact` (the exact Theodorsen function, for checks), :func:`jones_frequency_response`,
-:func:`wagner_jones`, :func:`quasi_steady_lift_coefficient`, :func:`effective_alpha`.
+:func:`wagner_jones`, :func:`quasi_steady_lift_coefficient`, :func:`effective_alpha`; the optional static
+stall: :func:`stall_law` (Kirchhoff / Beddoes-Leishman, blended into the flat plate), :func:`separation_point_law`,
+:func:`static_stall_coefficients`, :func:`stall_parameters`.
 
 No Exudyn. All vectors in global (F_a) components. The law of one load point is
 :func:`point_load`, a compiled function of plain floats (:mod:`kite_exudyn.compiled`) that the flight-load
@@ -41,11 +43,14 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from .compiled import jit
+from .params import STALL_MODELS
 
 __all__ = [
     "LOAD_POINT_NAMES", "JONES_A", "JONES_B", "JONES_C", "JONES_D", "U_MIN_M_S",
     "AeroSurfaces", "AeroResult", "effective_alpha", "effective_alpha_law", "point_load", "points_load", "jones_dimensional", "jones_frequency_response",
     "theodorsen_exact", "wagner_jones", "quasi_steady_lift_coefficient",
+    "STALL_MODELS", "STALL_OFF", "SEPARATION_F_BREAK", "SEPARATION_F_MIN", "separation_point_law", "stall_law",
+    "static_stall_coefficients", "stall_parameters",
 ]
 
 #: The 10 aerodynamic load points (SPEC §5), in state order.
@@ -121,14 +126,97 @@ def effective_alpha(alpha_rad):
     return out if out.ndim else float(out)
 
 
+# STALL_MODELS (kite_exudyn.params): the stall models of ``aerodynamics.stall``; the index is the compiled law's mode
+#: The stall parameters of the compiled law when stall is off: (mode 0, then unused).
+STALL_OFF = (0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
+#: The separation point at the break angle and fully separated (Leishman & Beddoes 1989's exponential fit).
+SEPARATION_F_BREAK, SEPARATION_F_MIN = 0.7, 0.04
+
+
+def stall_parameters(aerodynamics) -> tuple:
+    """(mode, alpha_1, S_1, S_2, alpha_blend_start, alpha_blend_end) of the compiled law (rad) from a
+    :class:`kite_exudyn.params.Aerodynamics`; mode 0 (``"none"``) is the paper's linear law."""
+    a = aerodynamics
+    if a.stall == "none":
+        return STALL_OFF
+    return (float(STALL_MODELS.index(a.stall)), float(a.stall_break_alpha_rad), float(a.stall_attached_width_rad),
+            float(a.stall_separated_width_rad), float(a.stall_flat_plate_start_rad), float(a.stall_flat_plate_end_rad))
+
+
 @jit
-def point_load(vq, vm, es, ec, x, area, C2, bC1, drag_a, drag_b, side, inv_b, half_rho, omega_f, u_min):
-    """point_load(vq, vm, es, ec, x, S, C2, b C1, a, b, side, 1/b, rho/2, omega_f, u_min) -> 16-tuple
+def separation_point_law(alpha_abs, alpha_1, s_1, s_2):
+    """separation_point_law(|alpha|, alpha_1, S_1, S_2) -> f: the trailing-edge separation point (x/c, 1 attached).
+
+    The Beddoes-Leishman exponential fit (Leishman & Beddoes 1989; Hansen, Gaunaa & Madsen, Risoe-R-1354, 2004):
+
+        f = 1 - 0.3 e^((|a| - a_1)/S_1) (1 - e^(-|a|/S_1)) / (1 - e^(-a_1/S_1))   for |a| <= a_1
+        f = 0.04 + 0.66 e^((a_1 - |a|)/S_2)                                    for |a| >  a_1
+
+    The factor (1 - e^(-|a|/S_1)) / (1 - e^(-a_1/S_1)) (1 at the break angle, > 0.99 for |a| > 5 S_1) makes
+    f(0) = 1 exactly, so the stall curve's slope at zero is the linear law's C_La. f is continuous at a_1
+    (0.7 on both sides) and non-increasing in |a|, to 0.04 fully separated.
+    """
+    if alpha_abs <= alpha_1:
+        g = math.exp((alpha_abs - alpha_1) / s_1) * (-math.expm1(-alpha_abs / s_1)) / (-math.expm1(-alpha_1 / s_1))
+        return 1.0 - (1.0 - SEPARATION_F_BREAK) * g
+    return SEPARATION_F_MIN + (SEPARATION_F_BREAK - SEPARATION_F_MIN) * math.exp((alpha_1 - alpha_abs) / s_2)
+
+
+@jit
+def stall_law(alpha, C_circ, C_added, C2, drag_a, drag_b, stall):
+    """stall_law(alpha, C_circ, C_added, C2, a, b, stall) -> (C_L, C_D): the Kirchhoff static stall polar.
+
+    ``alpha`` the geometric angle at the quarter chord (rad, (-pi, pi]); ``C_circ`` the Jones output
+    Cj x + D alpha_e (the Theodorsen-lagged circulatory angle, rad; alpha itself in steady flow);
+    ``C_added`` the added-mass term C1 (d alpha_mc/dt) b / U; ``stall`` = :func:`stall_parameters`.
+
+        a_n = alpha folded into [-pi/2, pi/2] (alpha -+ pi beyond: reverse flow is the plate seen from behind)
+        f   = separation_point_law(|a_n|),  K = ((1 + sqrt f) / 2)^2   (Kirchhoff; quasi-steady in alpha)
+        C_L,att = C2 C_circ K + C_added,   C_D,att = a + b C_L,att^2   (the paper's polar on the stalled lift)
+        w   = smoothstep of |a_n| from alpha_blend_start (0) to alpha_blend_end (1)
+        C_L = (1 - w) C_L,att + w 2 sin(alpha) cos(alpha),   C_D = (1 - w) C_D,att + w (a + 2 sin^2 alpha)
+
+    The Theodorsen lag stays on the attached part: the Kirchhoff factor K(f(alpha)) scales the lagged
+    circulatory lift C2 C_circ (the separation point follows the geometric angle at once: static stall, no
+    boundary-layer lag), and the flat plate is quasi-steady. Steady flow: C_L,att = C2 alpha K(f(alpha)), the
+    static Kirchhoff curve. The blend ends by 45 deg, where the folded effective angle that drives the Jones
+    states stops being alpha itself, so beyond it only the plate acts.
+    """
+    an = alpha
+    if an > 0.5 * math.pi:
+        an -= math.pi
+    elif an < -0.5 * math.pi:
+        an += math.pi
+    s = abs(an)
+    r = 0.5 * (1.0 + math.sqrt(separation_point_law(s, stall[1], stall[2], stall[3])))
+    C_att = C2 * C_circ * r * r + C_added
+    D_att = drag_a + drag_b * C_att * C_att
+    if s <= stall[4]:
+        return C_att, D_att
+    x = (s - stall[4]) / (stall[5] - stall[4])
+    w = 1.0 if x >= 1.0 else x * x * (3.0 - 2.0 * x)
+    sa = math.sin(alpha)
+    ca = math.cos(alpha)
+    return (1.0 - w) * C_att + w * 2.0 * sa * ca, (1.0 - w) * D_att + w * (drag_a + 2.0 * sa * sa)
+
+
+def static_stall_coefficients(alpha_rad, C2, drag_a, drag_b, stall):
+    """(C_L, C_D) arrays of the steady stall polar (C_circ = the effective angle, no rate) at angles ``alpha_rad``."""
+    a = np.asarray(alpha_rad, dtype=float)
+    out = np.array([stall_law(float(v), effective_alpha_law(float(v)), 0.0, float(C2), float(drag_a),
+                              float(drag_b), tuple(float(p) for p in stall)) for v in a.ravel()]).reshape(a.shape + (2,))
+    return out[..., 0], out[..., 1]
+
+
+@jit
+def point_load(vq, vm, es, ec, x, area, C2, bC1, drag_a, drag_b, side, inv_b, half_rho, omega_f, u_min, stall):
+    """point_load(vq, vm, es, ec, x, S, C2, b C1, a, b, side, 1/b, rho/2, omega_f, u_min, stall) -> 16-tuple
 
     The strip law of one load point (paper §III-B, Appendix; SPEC §5), written once: ``vq``/``vm`` the
     quarter-/mid-chord velocity relative to the air, ``es``/``ec`` the unit span and chord axes (3-tuples,
     any frame), ``x`` = (x1, x2, alpha_f) the Jones and filter states; ``side`` = side area x sideslip
-    coefficient (0 except the fuselage). Returns (force 3, state rates 3, alpha_qc, C_L, lift 3, drag 3,
+    coefficient (0 except the fuselage); ``stall`` = :func:`stall_parameters` (mode 0: the paper's linear polar,
+    else :func:`stall_law`). Returns (force 3, state rates 3, alpha_qc, C_L, lift 3, drag 3,
     C_D, airspeed); equations in :meth:`AeroSurfaces.evaluate`.
     """
     n0 = es[1] * ec[2] - es[2] * ec[1]
@@ -144,8 +232,12 @@ def point_load(vq, vm, es, ec, x, area, C2, bC1, drag_a, drag_b, side, inv_b, ha
     speed = math.sqrt(vq[0] * vq[0] + vq[1] * vq[1] + vq[2] * vq[2])
     U = speed if speed > u_min else u_min
     alpha_rate = omega_f * (am - x[2])
-    C_L = C2 * (x[0] * JONES_C0 + x[1] * JONES_C1 + JONES_D * aq) + bC1 * alpha_rate / U
-    C_D = drag_a + drag_b * C_L * C_L
+    if stall[0] == 0.0:
+        C_L = C2 * (x[0] * JONES_C0 + x[1] * JONES_C1 + JONES_D * aq) + bC1 * alpha_rate / U
+        C_D = drag_a + drag_b * C_L * C_L
+    else:
+        C_L, C_D = stall_law(alpha, x[0] * JONES_C0 + x[1] * JONES_C1 + JONES_D * aq, bC1 * alpha_rate / U, C2,
+                             drag_a, drag_b, stall)
     qd = half_rho * area * speed
     k = qd * C_L
     l0 = (uc * n0 - un * ec[0]) * k
@@ -165,14 +257,14 @@ def point_load(vq, vm, es, ec, x, area, C2, bC1, drag_a, drag_b, side, inv_b, ha
 
 
 @jit
-def points_load(VQ, VM, ES, EC, X, consts, half_rho, omega_f, u_min, out):
+def points_load(VQ, VM, ES, EC, X, consts, half_rho, omega_f, u_min, out, stall):
     """:func:`point_load` for N points: rows of (N, 3) arrays and ``consts`` (N, 7) of
     :meth:`AeroSurfaces.kernel_constants`; writes the 16 results of each point into ``out`` (N, 16)."""
     for n in range(VQ.shape[0]):
         r = point_load((VQ[n, 0], VQ[n, 1], VQ[n, 2]), (VM[n, 0], VM[n, 1], VM[n, 2]),
                        (ES[n, 0], ES[n, 1], ES[n, 2]), (EC[n, 0], EC[n, 1], EC[n, 2]), (X[n, 0], X[n, 1], X[n, 2]),
                        consts[n, 0], consts[n, 1], consts[n, 2], consts[n, 3], consts[n, 4], consts[n, 5],
-                       consts[n, 6], half_rho, omega_f, u_min)
+                       consts[n, 6], half_rho, omega_f, u_min, stall)
         for k in range(16):
             out[n, k] = r[k]
 
@@ -209,6 +301,8 @@ class AeroSurfaces:
     side_area_m2: np.ndarray
     side_drag_coefficient: np.ndarray
     u_min_m_s: float = U_MIN_M_S
+    #: the stall law's parameters (:func:`stall_parameters`; default the paper's linear polar)
+    stall: tuple = STALL_OFF
 
     def __post_init__(self):
         n = len(self.names)
@@ -219,6 +313,9 @@ class AeroSurfaces:
                 raise ValueError(f"AeroSurfaces.{f}: expected {n} values, got shape {arr.shape}")
             arr.setflags(write=False)
             object.__setattr__(self, f, arr)
+        object.__setattr__(self, "stall", tuple(float(p) for p in self.stall))
+        if len(self.stall) != 6:
+            raise ValueError(f"AeroSurfaces.stall: expected 6 parameters (stall_parameters), got {self.stall!r}")
         if not self.u_min_m_s > 0:
             raise ValueError(f"AeroSurfaces.u_min_m_s: expected a value > 0, got {self.u_min_m_s!r}")
 
@@ -256,7 +353,7 @@ class AeroSurfaces:
             else:
                 raise ValueError(f"unknown load point {name!r} (expected one of {', '.join(LOAD_POINT_NAMES)})")
         cols = np.array(rows, dtype=float).reshape(len(names), 8).T
-        return cls(names, *cols, u_min_m_s=u_min_m_s)
+        return cls(names, *cols, u_min_m_s=u_min_m_s, stall=stall_parameters(model.aerodynamics))
 
     def initial_state(self, alpha_rad=0.0) -> np.ndarray:
         """(N,3) steady state of the Jones states and filter at a constant angle alpha (rad)."""
@@ -292,6 +389,9 @@ class AeroSurfaces:
             f_L = 1/2 rho S C_L |v| (e_s x v),  f_D = -1/2 rho S C_D |v| v  (v = v_qc)
             fuselage: + sideslip drag -1/2 rho S_side C_side |v_s| v_s, v_s = (v.e_s) e_s
 
+        With ``stall`` on (``aerodynamics.stall = "kirchhoff"``) C_L and C_D come from :func:`stall_law` instead
+        (the same lagged C_circ = Cj x12 + D alpha_e,qc and rate term; the state rates are unchanged).
+
         The lift direction e_s x v = (v.e_c) n - (v.n) e_c holds for an orthonormal (e_s, e_c) (as the
         assembly's body-frame columns are). Each point is evaluated by :func:`point_load`, the one
         implementation of the law (the flight-load kernel calls it too).
@@ -299,6 +399,7 @@ class AeroSurfaces:
         arrays = [np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), (self.n_points, 3)))
                   for a in (v_qc, v_mc, e_s, e_c, x)]
         out = np.empty((self.n_points, 16))
-        points_load(*arrays, self.kernel_constants(), 0.5 * float(rho), float(omega_f), float(self.u_min_m_s), out)
+        points_load(*arrays, self.kernel_constants(), 0.5 * float(rho), float(omega_f), float(self.u_min_m_s), out,
+                    self.stall)
         return AeroResult(out[:, 0:3], out[:, 3:6], out[:, 6], out[:, 7], out[:, 8:11], out[:, 11:14], out[:, 14],
                           out[:, 15])

@@ -7,6 +7,8 @@ quantity, ours, paper, relative difference, unit), :func:`format_table` (rows + 
 
 from __future__ import annotations
 
+import math
+
 __all__ = ["PAPER", "comparison_rows", "format_table"]
 
 #: the paper's reference results (SPEC §10)
@@ -16,7 +18,8 @@ PAPER = {"plan_energy_J": 19600.0, "plan_power_W": 490.0, "fly1_power_W": 447.0,
 
 def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cycles: int) -> list[dict]:
     """Rows (quantity, ours, paper, relative difference, unit) of the comparison table; the flights' wing rows
-    (peak deflection ratio, linear-validity flag) have no paper value (``paper`` None)."""
+    (peak deflection ratio, linear-validity flag) and angle-of-attack rows (largest |alpha| per surface group, the
+    time beyond the attached-flow range, its flag) have no paper value (``paper`` None)."""
     rows = []
 
     def add(name, ours, paper, unit):
@@ -31,6 +34,17 @@ def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cyc
         add(f"{label}, linear wing (peak <= {fly['linear_wing_threshold_ratio']:g} L)", fly["linear_wing_valid"], None,
             "")
 
+    def alpha(label, fly):
+        """The angle-of-attack monitor of a flight (kite_exudyn.attached_flow): no paper value."""
+        if fly.get("max_alpha_rad") is None:
+            return
+        for group, a in fly["max_alpha_rad"].items():
+            add(f"{label}, largest |alpha|, {group}", math.degrees(a), None, "deg")
+        add(f"{label}, time beyond |alpha| = {math.degrees(fly['alpha_attached_max_rad']):.4g} deg",
+            fly["alpha_beyond_range_s"], None, "s")
+        add(f"{label}, attached flow (|alpha| <= {math.degrees(fly['alpha_attached_max_rad']):.4g} deg, "
+            f"stall {fly['stall']})", fly["attached_flow_valid"], None, "")
+
     if plan:
         add("planner net energy per cycle", plan["energy_J"], PAPER["plan_energy_J"], "J")
         add("planner average power", plan["average_power_W"], PAPER["plan_power_W"], "W")
@@ -38,12 +52,14 @@ def comparison_rows(plan: dict | None, fly1: dict | None, flyN: dict | None, cyc
         add("1 cycle, average net power", fly1["average_net_power_W"], PAPER["fly1_power_W"], "W")
         add("1 cycle, net energy", fly1["net_energy_J"], PAPER["fly1_energy_J"], "J")
         wing("1 cycle", fly1)
+        alpha("1 cycle", fly1)
     if flyN:
         per = flyN["energy_per_cycle_J"]
         add(f"{cycles} cycles, average net power", flyN["average_net_power_W"], PAPER["flyN_power_W"], "W")
         add(f"{cycles} cycles, mean energy per cycle", sum(per) / len(per) if per else None,
             PAPER["flyN_energy_per_cycle_J"], "J")
         wing(f"{cycles} cycles", flyN)
+        alpha(f"{cycles} cycles", flyN)
     return rows
 
 

@@ -30,6 +30,7 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
+from .attached_flow import alpha_warning
 from .channels import ChannelWriter
 from .frames import ep_kinematics, euler_from_dcm
 from .params import Model
@@ -70,7 +71,8 @@ class FlightCallbacks:
     """How the caller follows and stops a running flight (all optional; the flight itself never prints).
 
     - ``progress(t_s, duration_s, wall_s)``: after every sample (50 per simulated second); throttle inside.
-    - ``warning(message)``: a one-line warning, e.g. the linear-validity monitor's, once per flight.
+    - ``warning(message)``: a one-line warning, e.g. the linear-validity or the angle-of-attack monitor's, each
+      once per flight.
     - ``stop(t_s) -> bool``: polled after every sample; True ends the flight with status ``interrupted``
       (the command layer's Ctrl-C flag, :class:`kite_exudyn.reporting.StopOnSigint`; tests stop at a time).
     """
@@ -136,6 +138,9 @@ class FlightSampler:
                          for s, wb in ks.wings.items()}
         self.validity = WingValidityMonitor.of(ks)       # linear-validity monitor (kite_exudyn.validity)
         self.warning: str | None = None                  # its warning line, set once: the first sample out of range
+        aero = ks.model.aerodynamics                     # the angle-of-attack monitor (kite_exudyn.attached_flow)
+        self.alpha_limit_rad, self.stall = float(aero.alpha_attached_max_rad), aero.stall
+        self.alpha_warning: str | None = None            # its warning line, set once
         self.grid = {}
         for side, wb in ks.wings.items():
             xy = wb.mesh_xy[wb.grid_nodes.ravel()]
@@ -186,6 +191,8 @@ class FlightSampler:
                   wing_load_N=self.validity.wing_load_N(A_w, res.force_N))
         if self.warning is None:
             self.warning = self.validity.warning(t, ratio, qe)
+        if self.alpha_warning is None:
+            self.alpha_warning = alpha_warning(t, ch, self.alpha_limit_rad, self.stall)
         wind = np.array([self.wind.velocity(tk, r[None, :])[0] for tk, r in zip(t, lp.r_com)])
         p_t = lp.tension * lp.s_t
         p_c = np.einsum("ij,ij->i", lp.tau_f, lp.omega_f)
@@ -318,7 +325,7 @@ class Flight:
         stride = max(1, int(round(self.model.simulation.output_step_s / h)))
         n_steps = int(round(self.duration_s / h))
         st = {"k": 0, "t": 0.0, "status": "completed", "message": "", "next_flush": FLUSH_EVERY_S, "last": None,
-              "warned": False}
+              "warned": set()}
         batches: list[dict[str, np.ndarray]] = []
 
         def flush():
@@ -330,10 +337,12 @@ class Flight:
                 cols[e_name] = (_trapz_cumulative(t, cols[p_name]) if last is None else
                                 _trapz_cumulative(t, cols[p_name], last[e_name], last["time_s"], last[p_name]))
             st["last"] = {k: float(v[-1]) for k, v in cols.items()}
-            if sampler.warning is not None and not st["warned"]:   # the linear-validity warning, once per flight
-                st["warned"] = True
-                if cb.warning is not None:
-                    cb.warning(sampler.warning)
+            # the linear-validity and the angle-of-attack monitors' warnings, each once per flight
+            for key, line in (("wing", sampler.warning), ("alpha", sampler.alpha_warning)):
+                if line is not None and key not in st["warned"]:
+                    st["warned"].add(key)
+                    if cb.warning is not None:
+                        cb.warning(line)
             writer.append(cols)
             batches.append(cols)
             if rec is not None:

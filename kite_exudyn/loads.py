@@ -151,7 +151,7 @@ def _views(ints, F, ws):
     E0 = F[ints[17]:ints[17] + 12].reshape(2, 2, 3)
     body = F[ints[18]:ints[18] + 48].reshape(4, 4, 3)
     consts = F[ints[19]:ints[19] + 70].reshape(10, 7)
-    sc = F[ints[20]:ints[20] + 19]
+    sc = F[ints[20]:ints[20] + 25]
     wp = F[ints[21]:ints[21] + 8]
     inputs = F[ints[22]:ints[22] + 6]
     out = ws[ints[23]:ints[23] + 3 * ROWS].reshape(ROWS, 3)
@@ -177,7 +177,8 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
     mid-chord points, their deflection shapes, the slopes of w along the span and chord axes at the
     quarter-chord points and the undeformed span and chord axes (toward the leading edge); quarter-chord
     point, mid-chord point, span and chord axes of tail halves, fin and fuselage in F_f; the aero constants;
-    scalars (rho/2, filter bandwidth, airspeed floor, twist, k_t, c_t, r_com_f, kp, kd, ki, k); the wind
+    scalars (rho/2, filter bandwidth, airspeed floor, twist, k_t, c_t, r_com_f, kp, kd, ki, k, then the six
+    stall parameters of :func:`kite_exudyn.aero.stall_parameters`); the wind
     parameters; the inputs (given?, roll, pitch, yaw, T, periodic). ``wc``: gust coefficients, ``sched``
     the schedule table, ``W`` (10, 3) the air velocity when ``wind_mode`` is WIND_GIVEN.
     Writes into ``ws``: ``out`` (ROWS, 3), ``S`` (4, 10) = alpha_qc, C_L, C_D, airspeed, the ODE1 rates and
@@ -304,13 +305,14 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
             VM[n, 2] -= a2
         res = np.zeros((10, 16))
         xo = ints[6]
+        stall = (sc[19], sc[20], sc[21], sc[22], sc[23], sc[24])
         for n in range(10):
             if groups & _point_group(n):
                 r = point_load((VQ[n, 0], VQ[n, 1], VQ[n, 2]), (VM[n, 0], VM[n, 1], VM[n, 2]),
                                (ES[n, 0], ES[n, 1], ES[n, 2]), (EC[n, 0], EC[n, 1], EC[n, 2]),
                                (x[xo + 3 * n], x[xo + 3 * n + 1], x[xo + 3 * n + 2]), consts[n, 0], consts[n, 1],
                                consts[n, 2], consts[n, 3], consts[n, 4], consts[n, 5], consts[n, 6], sc[0], sc[1],
-                               sc[2])
+                               sc[2], stall)
                 for k in range(16):
                     res[n, k] = r[k]
         bf0 = 0.0
@@ -592,7 +594,7 @@ class FlightLoads:
         kp, kd, ki, kk = self.pid.gains()
         sc = np.array([0.5 * m.environment.air_density_kg_m3, m.aerodynamics.alpha_rate_filter_rad_s,
                        self.surfaces.u_min_m_s, 1.0 if self.twist else 0.0, tp.stiffness_N_m, tp.damping_N_s_m,
-                       *ks.r_com_f, *kp, *kd, *ki, kk])
+                       *ks.r_com_f, *kp, *kd, *ki, kk, *self.surfaces.stall])
         inputs = np.zeros(6)
         inputs[0] = 0.0 if self._callables is None else 1.0
         inputs[5] = 1.0 if self.schedule.periodic else 0.0

@@ -133,10 +133,36 @@ class Stabiliser:
         return self.area_m2 / self.span_m
 
 
+#: The stall models of ``aerodynamics.stall`` (kite_exudyn.aero.STALL_MODELS).
+STALL_MODELS = ("none", "kirchhoff")
+
+
 @dataclass(frozen=True)
 class Aerodynamics:
+    """Aerodynamic options (SPEC §5). ``alpha_attached_max_rad`` bounds the attached-flow range the flights are
+    monitored against (:mod:`kite_exudyn.attached_flow`); ``stall`` is ``"none"`` (the paper's linear polar) or
+    ``"kirchhoff"`` (:func:`kite_exudyn.aero.stall_law` with the ``stall_*`` parameters, read only then)."""
+
     alpha_rate_filter_rad_s: float = _f("bandwidth of the first-order filter giving d(alpha_mc)/dt", gt=0)
     elastic_twist_in_alpha: bool = _f("measure the wing's angle of attack against the elastically twisted chord")
+    alpha_attached_max_rad: float = _f("largest |alpha| of the attached-flow (linear lift) range the flights are "
+                                       "checked against", gt=0, le=math.pi / 2)
+    stall: str = _f("stall model: 'none' (the paper's linear lift) or 'kirchhoff' (static flow separation)")
+    stall_break_alpha_rad: float = _f("Kirchhoff break angle alpha_1, where the separation point f = 0.7",
+                                      gt=0, lt=math.pi / 4)
+    stall_attached_width_rad: float = _f("Kirchhoff width S_1 of the separation onset below alpha_1", gt=0)
+    stall_separated_width_rad: float = _f("Kirchhoff width S_2 of the separation above alpha_1", gt=0)
+    stall_flat_plate_start_rad: float = _f("angle where the blend into the flat plate starts", gt=0)
+    stall_flat_plate_end_rad: float = _f("angle where the flat plate takes over fully (<= 45 deg)", gt=0,
+                                         le=math.pi / 4)
+
+    def __post_init__(self):
+        if not isinstance(self.stall, str) or self.stall not in STALL_MODELS:
+            raise ModelError(f"aerodynamics.stall: expected one of {', '.join(map(repr, STALL_MODELS))}, "
+                             f"got {self.stall!r}")
+        if not self.stall_flat_plate_start_rad < self.stall_flat_plate_end_rad:
+            raise ModelError(f"aerodynamics.stall_flat_plate_start_rad: expected a value < stall_flat_plate_end_rad "
+                             f"= {self.stall_flat_plate_end_rad:g}, got {self.stall_flat_plate_start_rad!r}")
 
 
 @dataclass(frozen=True)

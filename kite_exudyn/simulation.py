@@ -25,6 +25,7 @@ from .errors import FlightDiverged, raise_for_status
 from .flight import Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
 from .runs import new_run, provenance, write_json_atomic
+from .attached_flow import attached_flow_summary
 from .validity import validity_summary
 
 __all__ = ["FlightSummary", "SimulationResult", "simulate", "flight_summary", "FlightCallbacks", "trim_schedule",
@@ -40,7 +41,9 @@ class FlightSummary(Mapping):
 
     Energies are trapezoidal integrals of the sampled powers (J), so they equal the channels' integrals;
     ``energy_per_cycle_J`` splits ``e_net_J`` at multiples of the cycle period. The ``*wing*`` and ``linear_*``
-    fields are the linear-validity monitor's (:func:`kite_exudyn.validity.validity_summary`); the last five the
+    fields are the linear-validity monitor's (:func:`kite_exudyn.validity.validity_summary`), the ``*alpha*``,
+    ``attached_flow_*`` and ``stall`` fields the angle-of-attack monitor's
+    (:func:`kite_exudyn.attached_flow.attached_flow_summary`); the last five the
     reproducibility record (:func:`kite_exudyn.runs.provenance`). Reads like the JSON dict too
     (``summary["status"]``, ``dict(summary)``).
     """
@@ -72,6 +75,13 @@ class FlightSummary(Mapping):
     wing_clamp_to_free_edge_m: float
     peak_wing_load_N: float | None
     linear_limit_load_N: float
+    max_alpha_rad: dict | None
+    alpha_beyond_range_s: float | None
+    alpha_beyond_range_by_group_s: dict | None
+    attached_flow_valid: bool | None
+    alpha_attached_max_rad: float
+    attached_flow_note: str
+    stall: str
     samples: int
     step_s: float
     wall_s: float
@@ -124,7 +134,7 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
                                     if n else []),
         alpha_wing_range_rad=([float(min(ch[a].min() for a in _WING_ALPHA)), float(max(ch[a].max() for a in _WING_ALPHA))]
                               if n else []),
-        wing_clamp=model.wing.clamp, **validity_summary(ch, model),
+        wing_clamp=model.wing.clamp, **validity_summary(ch, model), **attached_flow_summary(ch, model),
         samples=int(n), step_s=flight.step_s, wall_s=flight.build_s + outcome.wall_s,
         real_time_factor=sim_t / (flight.build_s + outcome.wall_s),
         **{k: v for k, v in prov.items() if k != "seed"})

@@ -21,7 +21,7 @@ FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
         "elastica", "channels", "runs"},
     2: {"assembly", "loads"},
-    3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
+    3: {"trim", "validity", "attached_flow", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
         "comparison", "reporting", "crosswind"},
     4: {"commands", "__main__", "__init__"},
 }
