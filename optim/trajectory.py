@@ -24,8 +24,13 @@ value per node unless said otherwise:
   nodes (both planners; for a planar plan the point-mass law alpha = atan2(-v_f3, v_f2), SPEC §7).
 
 :meth:`Trajectory.attitude_at` interpolates roll, pitch and (unwrapped) yaw linearly between nodes
-and returns C_fa; ``theta_rad`` stays the pitch command of today's simulator (for a crosswind plan it
-equals ``pitch_rad``).
+and returns C_fa.
+
+Which attitude field counts: the simulator flies ``roll_rad``, ``pitch_rad``, ``yaw_rad``. ``theta_rad`` (the
+paper's name of the pitch control) is the same pitch and ``C_fa`` the same attitude; they are redundant, and the
+reader refuses a file in which they disagree beyond rounding (:data:`ATTITUDE_TOLERANCE`), naming both fields and
+the first node. A file may carry only some of them: ``theta_rad`` is optional when ``pitch_rad`` or ``C_fa`` is
+given, and the missing ones are derived (:func:`_attitude`).
 """
 
 from __future__ import annotations
@@ -40,11 +45,13 @@ from scipy.interpolate import CubicHermiteSpline
 
 from kite_exudyn.runs import write_json_atomic
 
-from .pointmass3d import dcm_from_euler
+from .pointmass3d import dcm_from_euler, euler_from_dcm
 
 __all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory", "planned_path"]
 
 _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s")
+#: how far the redundant attitude fields may differ (rad; DCM entries): rounding of hand-edited files, no more
+ATTITUDE_TOLERANCE = 1e-6
 _SCALARS = ("energy_J", "average_power_W", "iterations", "wall_s", "max_constraint_violation")
 _OPTIONAL_ARRAYS = ("x_m", "xdot_m_s", "roll_rad", "pitch_rad", "yaw_rad", "bank_rad", "alpha_rad")
 
@@ -141,8 +148,11 @@ def _validate(d: dict, where: str) -> Trajectory:
         raise TrajectoryError(f"{where}: expected a JSON object")
     arrays = {}
     for k in _ARRAYS:
+        if k == "theta_rad" and k not in d and (d.get("pitch_rad") is not None or d.get("C_fa") is not None):
+            continue                             # derived from pitch_rad or C_fa below
         if k not in d:
-            raise TrajectoryError(f"{where}: field '{k}' is missing")
+            raise TrajectoryError(f"{where}: field '{k}' is missing" +
+                                  (" (or give pitch_rad or C_fa)" if k == "theta_rad" else ""))
         try:
             a = np.asarray(d[k], dtype=float)
         except (TypeError, ValueError):
@@ -196,10 +206,45 @@ def _validate(d: dict, where: str) -> Trajectory:
     pattern = d.get("pattern", "planar")
     if pattern not in ("planar", "crosswind"):
         raise TrajectoryError(f"{where}: field 'pattern' must be 'planar' or 'crosswind', got {pattern!r}")
+    _attitude(arrays, opt, where)
     return Trajectory(**arrays, energy_J=sc["energy_J"], average_power_W=sc["average_power_W"],
                       method=d["method"], iterations=int(sc["iterations"]), wall_s=sc["wall_s"],
                       max_constraint_violation=sc["max_constraint_violation"], status=d["status"],
                       point_mass_model=dict(d["point_mass_model"]), pattern=pattern, **opt)
+
+
+def _attitude(arrays: dict, opt: dict, where: str) -> None:
+    """Complete and cross-check the attitude fields in place: theta_rad, roll/pitch/yaw_rad and C_fa.
+
+    The simulator flies roll_rad, pitch_rad, yaw_rad (linear between nodes); theta_rad (the paper's control name) is
+    the same pitch, C_fa the same attitude as a DCM. Missing ones are derived: pitch from theta_rad, or all three
+    angles from C_fa when the file gives none of them (roll and yaw default to 0 otherwise); theta_rad from pitch;
+    C_fa from the angles. Given ones must agree to :data:`ATTITUDE_TOLERANCE` (angles compared modulo 2 pi, DCMs
+    entrywise), else :class:`TrajectoryError` names both fields and the first node where they differ."""
+    t = arrays["t_s"]
+    if "C_fa" in opt and not any(k in opt for k in ("roll_rad", "pitch_rad", "yaw_rad")):
+        roll, pitch, yaw = euler_from_dcm(opt["C_fa"])
+        opt.update(roll_rad=roll, pitch_rad=pitch, yaw_rad=np.unwrap(yaw))
+    if "theta_rad" not in arrays:
+        arrays["theta_rad"] = np.asarray(opt["pitch_rad"], float).copy()
+    theta = arrays["theta_rad"]
+    pitch = opt.setdefault("pitch_rad", theta.copy())
+    gap = np.abs(np.mod(theta - pitch + math.pi, 2 * math.pi) - math.pi)
+    if np.any(gap > ATTITUDE_TOLERANCE):
+        k = int(np.flatnonzero(gap > ATTITUDE_TOLERANCE)[0])
+        raise TrajectoryError(f"{where}: fields 'theta_rad' and 'pitch_rad' disagree from node {k} (t_s = {t[k]:g} s): "
+                              f"theta_rad = {float(theta[k])!r}, pitch_rad = {float(pitch[k])!r} (the same pitch; give one and the "
+                              "reader derives the other)")
+    if "C_fa" in opt:
+        zero = np.zeros_like(t)
+        roll, yaw = opt.get("roll_rad", zero), opt.get("yaw_rad", zero)
+        diff = np.max(np.abs(opt["C_fa"] - _dcm(roll, pitch, yaw)), axis=(1, 2))
+        if np.any(diff > ATTITUDE_TOLERANCE):
+            k = int(np.flatnonzero(diff > ATTITUDE_TOLERANCE)[0])
+            names = "/".join(n for n in ("roll_rad", "pitch_rad", "yaw_rad") if n in opt) or "theta_rad"
+            raise TrajectoryError(f"{where}: fields 'C_fa' and '{names}' disagree from node {k} (t_s = {t[k]:g} s): "
+                                  f"C_fa differs from C_2(roll) C_1(pitch) C_3(yaw) by {diff[k]:.3g} (the same "
+                                  "attitude; give one and the reader derives the other)")
 
 
 def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:

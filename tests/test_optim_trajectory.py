@@ -50,3 +50,61 @@ def test_not_json(tmp_path):
     p.write_text("{nope")
     with pytest.raises(TrajectoryError, match="not valid JSON"):
         read_trajectory(p)
+
+
+def _planar_attitude(d):
+    """The planar plan's attitude fields as the planner writes them: pitch = theta, wings level, C_fa = C_1(theta),
+    the DCM written out here (rows f1, f2, f3 in F_a; kite_exudyn/frames.py convention)."""
+    th = np.asarray(d["theta_rad"])
+    c, s = np.cos(th), np.sin(th)
+    C = np.zeros((len(th), 3, 3))
+    C[:, 0, 0] = 1.0
+    C[:, 1, 1], C[:, 1, 2], C[:, 2, 1], C[:, 2, 2] = c, s, -s, c
+    z = [0.0] * len(th)
+    return {**d, "pitch_rad": th.tolist(), "roll_rad": z, "yaw_rad": z, "C_fa": C.tolist()}
+
+
+def test_a_file_whose_pitch_fields_disagree_is_refused_naming_both_and_the_node(tmp_path):
+    d = _planar_attitude(_traj())
+    d["pitch_rad"] = [0.0, 0.1, 1.5, 0.3, 0.4]         # pitch edited at node 2 only (and C_fa left as it was)
+    d["pitch_rad"][1] = d["theta_rad"][1] + 1e-9       # rounding: below the tolerance, not a disagreement
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(d))
+    with pytest.raises(TrajectoryError, match=r"'theta_rad' and 'pitch_rad' disagree from node 2 \(t_s = 20 s\)"):
+        read_trajectory(p)
+
+
+def test_a_file_whose_dcm_disagrees_with_its_angles_is_refused(tmp_path):
+    d = _planar_attitude(_traj())
+    d["theta_rad"][3] = d["pitch_rad"][3] = 1.5        # both angles edited, the DCM not
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(d))
+    with pytest.raises(TrajectoryError, match=r"'C_fa' and 'roll_rad/pitch_rad/yaw_rad' disagree from node 3"):
+        read_trajectory(p)
+
+
+@pytest.mark.parametrize("keep", [("theta_rad",), ("pitch_rad",), ("C_fa",), ("theta_rad", "C_fa")])
+def test_a_file_may_carry_one_attitude_field_and_the_reader_derives_the_others(tmp_path, keep):
+    full = _planar_attitude(_traj())
+    d = {k: v for k, v in full.items() if k not in ("theta_rad", "pitch_rad", "roll_rad", "yaw_rad", "C_fa")}
+    d.update({k: full[k] for k in keep})
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(d))
+    tr = read_trajectory(p)
+    # derived through sin/cos and arcsin/arctan2 at most: a few ulps of angles <= 0.4 rad
+    np.testing.assert_allclose(tr.theta_rad, full["theta_rad"], atol=1e-15)
+    np.testing.assert_allclose(tr.pitch_rad, full["theta_rad"], atol=1e-15)
+    np.testing.assert_allclose(tr.C_fa, full["C_fa"], atol=1e-15)
+    np.testing.assert_allclose(tr.roll_rad, 0.0, atol=1e-15)
+
+
+def test_simulate_refuses_the_disagreeing_file_with_one_line_and_exit_2(tmp_path, capsys):
+    from kite_exudyn.commands import main
+    d = _planar_attitude(_traj())
+    d["pitch_rad"] = [1.5] * 5                         # the trial of setting only pitch_rad to 86 deg
+    p = tmp_path / "t.json"
+    p.write_text(json.dumps(d))
+    code = main(["simulate", "--trajectory", str(p), "--duration", "1", "--logs", str(tmp_path / "logs"), "--no-rerun"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1
+    assert "'theta_rad' and 'pitch_rad' disagree from node 0" in err[0]
