@@ -170,24 +170,21 @@ def stall_law(alpha, C_circ, C_added, C2, drag_a, drag_b, stall):
     Cj x + D alpha_e (the Theodorsen-lagged circulatory angle, rad; alpha itself in steady flow);
     ``C_added`` the added-mass term C1 (d alpha_mc/dt) b / U; ``stall`` = :func:`stall_parameters`.
 
-        a_n = alpha folded into [-pi/2, pi/2] (alpha -+ pi beyond: reverse flow is the plate seen from behind)
-        f   = separation_point_law(|a_n|),  K = ((1 + sqrt f) / 2)^2   (Kirchhoff; quasi-steady in alpha)
+        f   = separation_point_law(|alpha|),  K = ((1 + sqrt f) / 2)^2   (Kirchhoff; quasi-steady in alpha)
         C_L,att = C2 C_circ K + C_added,   C_D,att = a + b C_L,att^2   (the paper's polar on the stalled lift)
-        w   = smoothstep of |a_n| from alpha_blend_start (0) to alpha_blend_end (1)
+        w   = smoothstep of |alpha| from alpha_blend_start (0) to alpha_blend_end (1), 1 beyond
         C_L = (1 - w) C_L,att + w 2 sin(alpha) cos(alpha),   C_D = (1 - w) C_D,att + w (a + 2 sin^2 alpha)
 
     The Theodorsen lag stays on the attached part: the Kirchhoff factor K(f(alpha)) scales the lagged
     circulatory lift C2 C_circ (the separation point follows the geometric angle at once: static stall, no
     boundary-layer lag), and the flat plate is quasi-steady. Steady flow: C_L,att = C2 alpha K(f(alpha)), the
     static Kirchhoff curve. The blend ends by 45 deg, where the folded effective angle that drives the Jones
-    states stops being alpha itself, so beyond it only the plate acts.
+    states stops being alpha itself, so beyond it only the plate acts. Reverse flow (|alpha| > 90 deg) is
+    separated too, flat plate only: there the sharp trailing edge leads, and no attached flow is modelled (the
+    linear law's reverse-flow lift, :func:`effective_alpha`, is not kept). C_L and C_D are continuous in alpha
+    (C1 in the blend), pi-periodic in the plate's range.
     """
-    an = alpha
-    if an > 0.5 * math.pi:
-        an -= math.pi
-    elif an < -0.5 * math.pi:
-        an += math.pi
-    s = abs(an)
+    s = abs(alpha)
     r = 0.5 * (1.0 + math.sqrt(separation_point_law(s, stall[1], stall[2], stall[3])))
     C_att = C2 * C_circ * r * r + C_added
     D_att = drag_a + drag_b * C_att * C_att
