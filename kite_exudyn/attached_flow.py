@@ -88,7 +88,7 @@ def attached_flow_summary(channels: dict, model) -> dict:
         first = next(g for g, m in mags.items() if m[k] > limit)
         top = max(peak, key=peak.get)
         note = (f"{first} beyond |alpha| = {math.degrees(limit):.4g} deg from t = {t[k]:.2f} s; "
-                f"{time_beyond_s(t, worst, limit):.2f} s beyond in all, peak {math.degrees(peak[top]):.1f} deg "
+                f"{time_beyond_s(t, worst, limit):.3g} s beyond in all, peak {math.degrees(peak[top]):.1f} deg "
                 f"({top}): " + ("outside the attached-flow (linear lift) model" if a.stall == "none" else
                                 f"lift from the {a.stall} stall model there"))
     return {"max_alpha_rad": peak, "alpha_beyond_range_s": time_beyond_s(t, worst, limit),

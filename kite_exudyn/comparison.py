@@ -72,6 +72,8 @@ def format_table(rows: list[dict], walls: dict[str, float]) -> str:
             v = "n/a"
         elif isinstance(val, bool):
             v = "yes" if val else "no"
+        elif r["unit"] == "s":
+            v = f"{val:.3g} s"
         elif r["unit"]:
             v = f"{val:.1f} {r['unit']}"
         else:

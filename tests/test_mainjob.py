@@ -71,6 +71,13 @@ def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
     assert r["value"] == fly1["max_wing_deflection_ratio"] and r["paper"] is None and r["relative_difference"] is None
     assert rows["2 cycles, linear wing (peak <= 0.1 L)"]["value"] is s["stages"]["fly_2cycles"]["linear_wing_valid"]
     assert ("yes" if fly1["linear_wing_valid"] else "no") in table
+    # the angle-of-attack rows: the flights' own summary values (deg = rad x 180 / pi, one rounding), no paper value
+    for group in ("wings", "stabilisers", "fin", "fuselage"):
+        r = rows[f"1 cycle, largest |alpha|, {group}"]
+        assert r["value"] == pytest.approx(np.degrees(fly1["max_alpha_rad"][group]), rel=2 * EPS) and r["paper"] is None
+    assert rows["2 cycles, time beyond |alpha| = 20 deg"]["value"] == s["stages"]["fly_2cycles"]["alpha_beyond_range_s"]
+    assert (rows["1 cycle, attached flow (|alpha| <= 20 deg, stall none)"]["value"] is fly1["attached_flow_valid"]
+            is (fly1["alpha_beyond_range_s"] == 0.0))
 
 
 def test_readme_quickstart_block_installs_runs_and_tests():
