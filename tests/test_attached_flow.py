@@ -140,3 +140,26 @@ def test_the_strip_law_of_a_kirchhoff_model_flies_the_stall_polar_in_steady_flow
         # states): 1e-12 relative
         assert res.alpha_qc_rad[k] == pytest.approx(a, abs=1e-14)
         assert res.C_L[k] == pytest.approx(ref_cl[0], rel=1e-12) and res.C_D[k] == pytest.approx(ref_cd[0], rel=1e-12)
+
+
+def test_a_flight_carries_the_monitor_and_warns_once_when_it_leaves_the_range(tmp_path):
+    """2.5 s from the full model's trim without gusts (wings at the trim's 0.64 deg; two flushes of the samples, so
+    the warning is checked across batches): inside the default 20 deg, and beyond a limit of 0.1 deg, which the
+    flight reports once on stderr and in its summary and then completes."""
+    from kite_exudyn.simulation import FlightCallbacks, simulate
+    from kite_exudyn.attached_flow import group_alpha_magnitude
+    for limit, valid in ((load_model().aerodynamics.alpha_attached_max_rad, True), (math.radians(0.1), False)):
+        model = load_model().replace(aerodynamics__alpha_attached_max_rad=limit)
+        said = []
+        res = simulate(model, duration_s=2.5, gusts=False, logs_dir=tmp_path, record=False,
+                       callbacks=FlightCallbacks(warning=said.append))
+        s, c = res.summary, res.channels
+        assert s["status"] == "completed" and s["attached_flow_valid"] is valid and s["stall"] == "none"
+        mags = group_alpha_magnitude(c)
+        assert s["max_alpha_rad"] == {g: float(m.max()) for g, m in mags.items()}
+        alpha_lines = [m for m in said if "angle of attack" in m]
+        if valid:
+            assert alpha_lines == [] and s["alpha_beyond_range_s"] == 0.0 and s["attached_flow_note"] == ""
+        else:
+            assert len(alpha_lines) == 1 and "the flight continues" in alpha_lines[0]
+            assert s["alpha_beyond_range_s"] > 0.0 and s["attached_flow_note"]
