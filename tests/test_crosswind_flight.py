@@ -65,6 +65,8 @@ def _fake_traj(t, pos, vel, **extra):
          "max_constraint_violation": 0.0, "status": "optimal", "point_mass_model": {"tension_max_N": 500.0},
          "pattern": "crosswind", "bank_rad": np.zeros_like(t).tolist()}
     d.update(extra)
+    if "pitch_rad" in extra:
+        del d["theta_rad"]        # the same pitch: a file may carry one of them, the reader derives the other
     return d
 
 
