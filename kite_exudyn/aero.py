@@ -181,8 +181,8 @@ def stall_law(alpha, C_circ, C_added, C2, drag_a, drag_b, stall):
     static Kirchhoff curve. The blend ends by 45 deg, where the folded effective angle that drives the Jones
     states stops being alpha itself, so beyond it only the plate acts. Reverse flow (|alpha| > 90 deg) is
     separated too, flat plate only: there the sharp trailing edge leads, and no attached flow is modelled (the
-    linear law's reverse-flow lift, :func:`effective_alpha`, is not kept). C_L and C_D are continuous in alpha
-    (C1 in the blend), pi-periodic in the plate's range.
+    linear law's reverse-flow lift, :func:`effective_alpha`, is not kept). C_L and C_D are continuous in alpha,
+    with a continuous slope at the blend's end (smoothstep), pi-periodic where the plate acts alone.
     """
     s = abs(alpha)
     r = 0.5 * (1.0 + math.sqrt(separation_point_law(s, stall[1], stall[2], stall[3])))
