@@ -5,6 +5,7 @@ Entry points: :data:`CASES` (name -> ``Model.replace`` keywords), :func:`case_mo
 
     python bench/planner_family.py reference [--starts N] [--methods scp,nlp] [--cases a,b] [--out FILE]
     python bench/planner_family.py check [--nlp] [--cases a,b] [--table FILE] [--json FILE]
+    python bench/planner_family.py rescore CHECK_JSON [--table FILE]
 
 The family (one model change at a time from ``models/caverly2018.toml``): wind reference speed 4.5 to
 8.0 m/s in 0.5 m/s steps; tension cap 300, 400, 600, 700 N; pitch bounds +-25, 30, 35, 45 deg;
@@ -30,6 +31,8 @@ case and prints: energy and its ratio to the best known, the re-integrated energ
 constraint violation after re-integration, status, and wall time; then the default problem's wall
 time and the family median. ``--nlp`` adds the NLP cross-check (``optim.plan(model, method='nlp')``).
 If the planner beats a case's reference the ratio is above 1: the reference then was not the optimum.
+``check`` writes its JSON after every case; ``rescore`` re-rates a check's rows against the reference as it
+stands now (a reference run may have gone on meanwhile).
 """
 
 from __future__ import annotations
@@ -210,7 +213,7 @@ def reference(starts=32, methods=("scp", "nlp"), cases=None, out=REFERENCE, comm
     return table
 
 
-def check(cases=None, nlp=False, ref=REFERENCE, log=print) -> dict:
+def check(cases=None, nlp=False, ref=REFERENCE, log=print, out=None) -> dict:
     """check(cases, nlp) -> dict: the default planner on every case against the reference (module docstring)."""
     base = load_model()
     rows = []
@@ -235,15 +238,36 @@ def check(cases=None, nlp=False, ref=REFERENCE, log=print) -> dict:
             row["within"] = bool(row["ratio"] is not None and row["ratio"] >= 1 - WITHIN and chk["ok_but_terminal"])
             rows.append(row)
             log(_line(row), flush=True)
+            if out is not None:
+                Path(out).write_text(json.dumps(_summary(rows, log=None), indent=1) + "\n")
+    return _summary(rows, log)
+
+
+def _summary(rows, log=print) -> dict:
     scp = [r for r in rows if r["method"] == "scp"]
     walls = [r["wall_s"] for r in scp]
     summary = {"rows": rows, "median_wall_s": float(np.median(walls)) if walls else None,
                "default_wall_s": next((r["wall_s"] for r in scp if r["case"] == "default"), None),
                "within": sum(r["within"] for r in scp), "cases": len(scp)}
-    log(f"default problem wall {summary['default_wall_s'] or float('nan'):.1f} s; family median "
-        f"{summary['median_wall_s'] or float('nan'):.1f} s; within {100 * WITHIN:.1f} % of best known with every "
-        f"constraint met: {summary['within']}/{summary['cases']}")
+    if log is not None:
+        log(f"default problem wall {summary['default_wall_s'] or float('nan'):.1f} s; family median "
+            f"{summary['median_wall_s'] or float('nan'):.1f} s; within {100 * WITHIN:.1f} % of best known with every "
+            f"constraint but the terminal box met: {summary['within']}/{summary['cases']}")
     return summary
+
+
+def rescore(check_json, ref=REFERENCE, log=print) -> dict:
+    """rescore(check_json) -> summary: the rows of a check re-rated against the reference as it stands."""
+    table = _read(ref).get("cases", {})
+    rows = json.loads(Path(check_json).read_text())["rows"]
+    for row in rows:
+        entry = table.get(row["case"], {})
+        best = entry.get("best_energy_J")
+        row.update({"best_known_J": best, "reference_starts": entry.get("starts"),
+                    "ratio": (row["energy_J"] / best) if best else None})
+        row["within"] = bool(row["ratio"] is not None and row["ratio"] >= 1 - WITHIN and row["ok_but_terminal"])
+        log(_line(row))
+    return _summary(rows, log)
 
 
 def _line(r):
@@ -278,7 +302,7 @@ def _arg(argv, flag, default=None):
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("reference", "check"):
+    if not argv or argv[0] not in ("reference", "check", "rescore"):
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2
     cases = _arg(argv, "--cases")
@@ -292,11 +316,12 @@ def main(argv=None) -> int:
         reference(starts=int(_arg(argv, "--starts", 32)), methods=tuple(_arg(argv, "--methods", "scp,nlp").split(",")),
                   cases=cases, out=_arg(argv, "--out", REFERENCE), command=cmd)
         return 0
-    s = check(cases=cases, nlp="--nlp" in argv, ref=_arg(argv, "--ref", REFERENCE))
+    if argv[0] == "rescore":
+        s = rescore(argv[1], ref=_arg(argv, "--ref", REFERENCE))
+    else:
+        s = check(cases=cases, nlp="--nlp" in argv, ref=_arg(argv, "--ref", REFERENCE), out=_arg(argv, "--json"))
     if _arg(argv, "--table"):
         Path(_arg(argv, "--table")).write_text(markdown(s))
-    if _arg(argv, "--json"):
-        Path(_arg(argv, "--json")).write_text(json.dumps(s, indent=1) + "\n")
     return 0
 
 
