@@ -12,19 +12,19 @@ The family (one model change at a time from ``models/caverly2018.toml``): wind r
 point-mass area 3.5, 4.0, 4.5, 5.0 m^2; alpha_max 15 and 25 deg; cycle duration 30, 50, 60 s with
 the segments scaled (1 s segments, as the default's 40 on 40 s); and the default itself.
 
-``reference`` computes a best-known optimum per case by multistart of each local solver, independent of
-the planner's globalisation heuristics: start k (k = 1..N) is the seeded random start
-:func:`optim.globalise.random_start` (theta and T uniform in their bounds at 6 nodes, seed k), followed
-by one local run of the solver on 5, 10, 20 segments and the case's own grid in turn (each run warm
-started from the previous one's controls: a chain, no selection). Every chain's final controls are
-re-integrated with ``solve_ivp`` (:func:`optim.reintegrate`, Radau, rtol 1e-10) and checked against
-every constraint of the problem (:func:`check_plan`); only a chain that the solver calls feasible and that
-meets every constraint but the terminal box counts (the box's excess is recorded beside it: see
-:func:`check_plan`). A case's
-record holds the model change, the best-known energy, the solver and start that found it, the
-re-integrated energy, and how many starts of each solver it used. The table is merged into ``--out``
-(default ``bench/planner_family_reference.json``) after every case, so a run can be stopped and resumed
-(more starts: the starts already run are skipped).
+``reference`` computes a best-known optimum per case by a multistart of each local solver that refines far
+more candidates than the planner does (the planner's misses are mis-rankings on its coarse grid): of
+``--starts`` starts (default 32: one seeded random start, :func:`optim.globalise.random_start` with seed
+2026 on 6 nodes, and a scrambled Sobol cover of the input box with seed 2026, unlike the planner's seed
+0), every local optimum on 5 segments is refined on 10 segments, the 8 best distinct ones on 20, the 4
+best on the case's own grid (:func:`optim.plan_global` with ``GlobalOptions(levels=(5, 10, 20),
+keep=(64, 8, 4), seed=2026)``; no knowledge of any answer). The best result is re-integrated with
+``solve_ivp`` (:func:`optim.reintegrate`, Radau, rtol 1e-10) and checked against every constraint of the
+problem (:func:`check_plan`); the terminal box's excess after re-integration is recorded apart (see
+:func:`check_plan`). A case's record holds the model change, the best-known energy, the solver and start
+that found it, the re-integrated energy, and how many starts of each solver it used. The table is merged
+into ``--out`` (default ``bench/planner_family_reference.json``) after every case (SCP on every case
+first, then the NLP), so a run can be stopped and resumed.
 
 ``check`` runs the default planner (``optim.plan(model)``, as ``kite-exudyn optimize`` does) on every
 case and prints: energy and its ratio to the best known, the re-integrated energy, the worst
@@ -58,9 +58,12 @@ from optim.globalise import random_start  # noqa: E402
 DEG = math.pi / 180.0
 REFERENCE = REPO / "bench" / "planner_family_reference.json"
 WITHIN = 0.005
-#: grids of a reference chain before the case's own (segments)
-CHAIN = (5, 10, 20)
-#: nodes of a random start (theta and T uniform in their bounds at each)
+#: the reference funnel: grids before the case's own (segments), how many distinct results go on from each
+FUNNEL_LEVELS = (5, 10, 20)
+FUNNEL_KEEP = (64, 8, 4)
+#: seed of the reference's starts (the planner's Sobol cover uses seed 0)
+FUNNEL_SEED = 2026
+#: nodes of the random start (theta and T uniform in their bounds at each)
 START_NODES = 6
 
 
@@ -133,15 +136,15 @@ def _load():
         return float("nan")
 
 
-def _chain(pm, method, k):
-    """One reference start: random start seed k, local runs on CHAIN + the case's grid. -> (U, t_nodes, E, it, s)."""
-    U0 = random_start(pm, k, START_NODES - 1)
-    opt = GlobalOptions(levels=CHAIN, explore_starts=0, keep=(1,) * len(CHAIN))
+def _funnel(pm, method, starts):
+    """One reference multistart of ``method``: (U, t_nodes, energy J, feasible, start name, iterations, wall s)."""
+    opt = GlobalOptions(levels=FUNNEL_LEVELS, explore_starts=starts - 1, keep=FUNNEL_KEEP, seed=FUNNEL_SEED)
+    U0 = random_start(pm, FUNNEL_SEED, START_NODES - 1)
     t0 = time.perf_counter()
-    g = plan_global(pm, method=method, start=U0, start_name=f"random {k}", options=opt)
-    best = g.best
+    g = plan_global(pm, method=method, start=U0, start_name=f"random {FUNNEL_SEED}", options=opt)
     t_nodes = np.linspace(0.0, pm.duration_s, pm.segments + 1)
-    return (np.asarray(best.U, dtype=float), t_nodes, float(g.best_record.energy_J), bool(g.best_record.feasible),
+    rec = g.best_record
+    return (np.asarray(g.best.U, dtype=float), t_nodes, float(rec.energy_J), bool(rec.feasible), rec.start,
             g.iterations, time.perf_counter() - t0)
 
 
@@ -156,7 +159,7 @@ def _write(path, table):
 
 def _summarise(entry):
     runs = [r for m in ("scp", "nlp") for r in entry["runs"].get(m, []) if r["ok"]]
-    entry["starts"] = {m: len(entry["runs"].get(m, [])) for m in ("scp", "nlp")}
+    entry["starts"] = {m: sum(r.get("starts", 0) for r in entry["runs"].get(m, [])) for m in ("scp", "nlp")}
     if not runs:
         entry.update({"best_energy_J": None, "solver": None, "start": None, "reintegrated_J": None})
         return
@@ -171,45 +174,41 @@ def _summarise(entry):
 def reference(starts=32, methods=("scp", "nlp"), cases=None, out=REFERENCE, command="", log=print) -> dict:
     """reference(starts, methods, cases, out) -> the table (module docstring), merged into ``out`` per case."""
     table = _read(out)
-    table.setdefault("description", "best-known optima of bench/planner_family.py (reference mode): per case, "
-                     "chains 5 -> 10 -> 20 -> case grid of one local solver from seeded random starts, re-integrated "
-                     "with solve_ivp; 'starts' = chains run per solver; the issue asks for >= 32 per solver")
+    table["description"] = ("best-known optima of bench/planner_family.py (reference mode): per case and solver, "
+                            "a funnel multistart (bench/planner_family.py module docstring) of 'starts' starts, "
+                            "re-integrated with solve_ivp; the issue asks for >= 32 starts per solver")
     table["command"] = command
     table["machine"] = {"platform": platform.platform(), "cpus": os.cpu_count(), "python": platform.python_version()}
     table.setdefault("cases", {})
     base = load_model()
-    names = cases or list(CASES)
-    pms = {name: PointMassModel.from_model(case_model(name, base)) for name in names}
-    # round robin (start k of every case before start k + 1), so a stopped run leaves every case with as
-    # many starts as the others
-    for k in range(1, starts + 1):
-        for method in methods:
-            for name in names:
-                pm = pms[name]
-                entry = table["cases"].setdefault(name, {"change": CASES[name], "runs": {}})
-                entry["change"] = CASES[name]
-                rows = entry["runs"].setdefault(method, [])
-                sname = f"random {k}"
-                if sname in {r["start"] for r in rows}:
-                    continue
-                try:
-                    U, tn, E, feas, it, wall = _chain(pm, method, k)
-                    chk = check_plan(pm, tn, U)
-                    row = {"method": method, "start": sname, "energy_J": E, "solver_feasible": feas,
-                           "reintegrated_J": chk["energy_J"], "worst": chk["worst"],
-                           "max_excess_scaled": chk["max_excess_scaled"], "excess": chk["excess"],
-                           "terminal_excess_m": chk["terminal_excess_m"],
-                           "ok": bool(feas and chk["ok_but_terminal"]), "ok_strict": bool(feas and chk["ok"]),
-                           "iterations": it, "wall_s": wall}
-                except (FloatingPointError, ValueError, np.linalg.LinAlgError) as exc:
-                    row = {"method": method, "start": sname, "energy_J": None, "ok": False, "error": str(exc)}
-                rows.append(row)
-                _summarise(entry)
-                _write(out, table)
-                log(f"{name:18s} {method} {sname:10s} "
-                    + (f"{row['energy_J']:9.1f} J  ok {row['ok']}  {row['iterations']:4d} it  {row['wall_s']:6.1f} s"
-                       if row.get("energy_J") is not None else f"failed: {row.get('error')}")
-                    + f"  (case best {entry['best_energy_J'] or float('nan'):.1f} J; load {_load():.1f})", flush=True)
+    for method in methods:
+        for name in (cases or list(CASES)):
+            pm = PointMassModel.from_model(case_model(name, base))
+            entry = table["cases"].setdefault(name, {"change": CASES[name], "runs": {}})
+            entry["change"] = CASES[name]
+            old = entry["runs"].get(method, [])
+            if old and old[0].get("starts", 0) >= starts:
+                continue
+            try:
+                U, tn, E, feas, sname, it, wall = _funnel(pm, method, starts)
+                chk = check_plan(pm, tn, U)
+                row = {"method": method, "starts": starts, "start": sname, "energy_J": E, "solver_feasible": feas,
+                       "reintegrated_J": chk["energy_J"], "worst": chk["worst"],
+                       "max_excess_scaled": chk["max_excess_scaled"], "excess": chk["excess"],
+                       "terminal_excess_m": chk["terminal_excess_m"],
+                       "ok": bool(feas and chk["ok_but_terminal"]), "ok_strict": bool(feas and chk["ok"]),
+                       "iterations": it, "wall_s": wall}
+            except (FloatingPointError, ValueError, np.linalg.LinAlgError) as exc:
+                row = {"method": method, "starts": starts, "start": None, "energy_J": None, "ok": False,
+                       "error": str(exc)}
+            entry["runs"][method] = [row]
+            _summarise(entry)
+            _write(out, table)
+            log(f"{name:18s} {method} {starts} starts "
+                + (f"{row['energy_J']:9.1f} J from {row['start']}  ok {row['ok']}  terminal "
+                   f"{100 * row['terminal_excess_m']:.1f} cm out  {row['iterations']:5d} it  {row['wall_s']:6.1f} s"
+                   if row.get("energy_J") is not None else f"failed: {row.get('error')}")
+                + f"  (load {_load():.1f})", flush=True)
     return table
 
 
