@@ -84,8 +84,12 @@ class DcmPid:
 
     @classmethod
     def from_model(cls, model) -> "DcmPid":
-        """DcmPid.from_model(model) -> DcmPid with the gains of ``model.control``."""
+        """DcmPid.from_model(model) -> DcmPid with the gains of ``model.control`` (the paper's, torque mode) or, with
+        ``control.actuation = "surfaces"``, the per-axis gains of ``model.control_surfaces`` (same k_s)."""
         c = model.control
+        if c.actuation == "surfaces":
+            cs = model.control_surfaces
+            return cls(np.array(cs.kp_N_m), np.array(cs.kd_N_m_s), np.array(cs.ki_N_m_per_s), c.k_s)
         return cls(c.kp_N_m, c.kd_N_m_s, c.ki_N_m_per_s, c.k_s)
 
     def gains(self) -> tuple:

@@ -52,6 +52,7 @@ import numpy as np
 from .aero import LOAD_POINT_NAMES, AeroResult, AeroSurfaces, point_load
 from .compiled import jit
 from .control import DcmPid, pid_law
+from .control_surfaces import SURFACE_POINTS, SurfaceSet, flap_law
 from .frames import ep_kinematics, euler_dcm
 from .schedule import Schedule, schedule_law
 from .tether import kite_tether_law
@@ -66,8 +67,13 @@ __all__ = ["FlightLoads", "LoadPass", "load_pass", "fd_load_jacobian", "assemble
 #: fuselage centre, 38 total torque on the fuselage (aero + control, F_a), 39 tau_f (F_f), 40 dxi/dt,
 #: 41 r_com, 42 v_com, 43 tether force on the kite, 44 (tension, drum force, stretch), 45 (stretch rate, s,
 #: s_t), 46-55 aerodynamic force, 56-65 Jones/filter state rates, 66-75 lift, 76-85 drag,
-#: 86 desired (roll, pitch, yaw), 87 (winch force, -, -), 88-90 C_da rows.
-ROWS = 91
+#: 86 desired (roll, pitch, yaw), 87 (winch force, -, -), 88-90 C_da rows; control surfaces: 91 the attitude
+#: controller's demand tau_c (F_f; in torque mode = row 39, in surfaces mode not applied, row 39 is zero),
+#: 92 deflections 0-2, 93 (deflections 3-4, mode), 94-98 dF/d delta of each surface (F_a), 99-103 the columns of
+#: the control-effectiveness matrix B (moment about the centre of mass per rad of deflection, F_f).
+ROWS = 104
+#: size of the control-surface table in ``F``: (mode, t0, dt, delta0 (5), delta1 (5), C_La tau (5))
+FLAP_TABLE = 18
 #: wind modes of :func:`load_pass`
 WIND_FROM_TABLE, WIND_GIVEN, KINEMATICS_ONLY = 0, 1, 2
 #: load groups of :func:`load_pass` (bit mask)
@@ -158,7 +164,51 @@ def _views(ints, F, ws):
     S = ws[ints[24]:ints[24] + 40].reshape(4, 10)
     rates = ws[ints[25]:ints[25] + max(n1, 1)]
     gen = ws[ints[26]:ints[26] + nl]
-    return refs, XY, PHI, SS, SC, E0, body, consts, sc, wp, inputs, out, S, rates, gen
+    flaps = F[ints[28]:ints[28] + FLAP_TABLE]
+    return refs, XY, PHI, SS, SC, E0, body, consts, sc, wp, inputs, out, S, rates, gen, flaps
+
+
+@jit
+def _add_flaps(t, flaps, res, VQ, ES, EC, consts, half_rho, groups, out):
+    """Add each control surface's flap lift and drag (:func:`kite_exudyn.control_surfaces.flap_law`) to its load
+    point's results ``res`` (:func:`kite_exudyn.aero.point_load`'s 16 columns); the deflection is interpolated
+    linearly over the control step (t0, t0 + dt) between the table's delta0 and delta1. Writes the deflections
+    (rows 92-93) and dF/d delta (rows 94-98) into ``out``."""
+    s = (t - flaps[1]) / flaps[2]
+    s = 0.0 if s < 0.0 else 1.0 if s > 1.0 else s
+    for j in range(5):
+        d = flaps[3 + j] + s * (flaps[8 + j] - flaps[3 + j])
+        out[92 + j // 3, j % 3] = d
+        n = SURFACE_POINTS[j]
+        if not groups & _point_group(n):
+            continue
+        k = flaps[13 + j]
+        r = flap_law((VQ[n, 0], VQ[n, 1], VQ[n, 2]), (ES[n, 0], ES[n, 1], ES[n, 2]), (EC[n, 0], EC[n, 1], EC[n, 2]),
+                     res[n, 7], k * d, consts[n, 0], consts[n, 4], half_rho)
+        for c in range(3):
+            res[n, c] += r[c] + r[3 + c]
+            res[n, 8 + c] += r[c]
+            res[n, 11 + c] += r[3 + c]
+            out[94 + j, c] = k * r[7 + c]
+        res[n, 7] += k * d
+        res[n, 14] += r[6]
+    out[93, 2] = 1.0
+
+
+@jit
+def _effectiveness(A, rf0, rf1, rf2, sc, out):
+    """The columns of B (rows 99-103): the moment about the centre of mass of dF/d delta at each surface's load
+    point, in F_f (N m per rad)."""
+    p0, p1, p2 = _rotate(A, sc[6], sc[7], sc[8])
+    c0, c1, c2 = rf0 + p0, rf1 + p1, rf2 + p2
+    for j in range(5):
+        n = SURFACE_POINTS[j]
+        a0, a1, a2 = out[6 + n, 0] - c0, out[6 + n, 1] - c1, out[6 + n, 2] - c2
+        f0, f1, f2 = out[94 + j, 0], out[94 + j, 1], out[94 + j, 2]
+        m0, m1, m2 = a1 * f2 - a2 * f1, a2 * f0 - a0 * f2, a0 * f1 - a1 * f0
+        out[99 + j, 0] = A[0] * m0 + A[3] * m1 + A[6] * m2
+        out[99 + j, 1] = A[1] * m0 + A[4] * m1 + A[7] * m2
+        out[99 + j, 2] = A[2] * m0 + A[5] * m1 + A[8] * m2
 
 
 @jit
@@ -184,7 +234,8 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
     the generalised forces on the nl flight coordinates (fuselage node, wing nodes and modal coordinates,
     drum), mapped as Exudyn's markers map loads.
     """
-    refs, XY, PHI, SS, SC, E0, body, consts, sc, wp, inputs, out, S, rates, gen = _views(ints, F, ws)
+    refs, XY, PHI, SS, SC, E0, body, consts, sc, wp, inputs, out, S, rates, gen, flaps = _views(ints, F, ws)
+    surfaces = flaps[0] != 0.0
     i, iw0, iq0, iw1, iq1, i_drum = ints[0], ints[1], ints[2], ints[3], ints[4], ints[5]
     n_aero, control, N, tether, nl = ints[7], ints[8], ints[9], ints[10], ints[11]
     e0, e1, e2, e3 = refs[0, 3] + q[i + 3], refs[0, 4] + q[i + 4], refs[0, 5] + q[i + 5], refs[0, 6] + q[i + 6]
@@ -313,6 +364,8 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
                                sc[2])
                 for k in range(16):
                     res[n, k] = r[k]
+        if surfaces:
+            _add_flaps(t, flaps, res, VQ, ES, EC, consts, sc[0], groups, out)
         bf0 = 0.0
         bf1 = 0.0
         bf2 = 0.0
@@ -372,14 +425,18 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
         xo = ints[6] + n_aero
         tau, xi_t = pid_law(A, D, w, (x[xo], x[xo + 1], x[xo + 2]), (sc[9], sc[10], sc[11]),
                             (sc[12], sc[13], sc[14]), (sc[15], sc[16], sc[17]), sc[18])
-        out[39, 0], out[39, 1], out[39, 2] = tau
+        out[91, 0], out[91, 1], out[91, 2] = tau
         out[40, 0], out[40, 1], out[40, 2] = xi_t
         rates[n_aero], rates[n_aero + 1], rates[n_aero + 2] = xi_t
-        t0, t1, t2 = _rotate(A, tau[0], tau[1], tau[2])
-        tq0 += t0
-        tq1 += t1
-        tq2 += t2
+        if not surfaces:                         # the paper's torque on the fuselage
+            out[39, 0], out[39, 1], out[39, 2] = tau
+            t0, t1, t2 = _rotate(A, tau[0], tau[1], tau[2])
+            tq0 += t0
+            tq1 += t1
+            tq2 += t2
     out[38, 0], out[38, 1], out[38, 2] = tq0, tq1, tq2
+    if surfaces and n_aero > 0:
+        _effectiveness(A, rf0, rf1, rf2, sc, out)
     # the torque on the fuselage's Euler parameters: G^T tau (Exudyn's rotation Jacobian of a rigid body)
     G = _gglobal(e0, e1, e2, e3)
     for k in range(4):
@@ -516,6 +573,13 @@ class LoadPass:
     s_t: float = 0.0
     r_com: np.ndarray | None = None
     v_com: np.ndarray | None = None
+    #: control: the attitude controller's demand tau_c (F_f); equals tau_f in torque mode, tau_f is zero in surfaces
+    #: mode (the demand goes to the control allocation)
+    tau_demand: np.ndarray | None = None
+    #: surfaces mode: the deflections (5,) (rad, kite_exudyn.params.SURFACE_NAMES order) and the
+    #: control-effectiveness matrix B (3, 5) (moment about the centre of mass per rad, F_f)
+    deflections: np.ndarray | None = None
+    effectiveness: np.ndarray | None = None
 
 
 class FlightLoads:
@@ -540,6 +604,9 @@ class FlightLoads:
         self.names = LOAD_POINT_NAMES
         self.surfaces = AeroSurfaces.from_model(m)
         self.pid = DcmPid.from_model(m)
+        #: the control surfaces (kite_exudyn.control_surfaces.SurfaceSet) in surfaces mode, else None
+        self.control_surfaces = (SurfaceSet.from_model(m) if control and aero and m.control.actuation == "surfaces"
+                                 else None)
         self.n_aero = 30 if aero else 0
         self.n_ode1 = self.n_aero + (3 if control else 0)
         self.twist = bool(m.aerodynamics.elastic_twist_in_alpha)
@@ -596,15 +663,21 @@ class FlightLoads:
         inputs = np.zeros(6)
         inputs[0] = 0.0 if self._callables is None else 1.0
         inputs[5] = 1.0 if self.schedule.periodic else 0.0
+        flaps = np.zeros(FLAP_TABLE)
+        flaps[2] = 1.0
+        if self.control_surfaces is not None:
+            flaps[0] = 1.0
+            flaps[13:18] = self.control_surfaces.lift_gain_per_rad
         return {"XY": XY, "PHI": PHI, "SS": SS, "SC": SC, "E0": E0,
                 "body": np.stack([body_qc, body_mc, body_es, body_ec]),
-                "consts": self.surfaces.kernel_constants(), "sc": sc, "wp": self._wp, "inputs": inputs}
+                "consts": self.surfaces.kernel_constants(), "sc": sc, "wp": self._wp, "inputs": inputs,
+                "flaps": flaps}
 
     def _pack(self, refs: np.ndarray, idx: list[int], nl: int) -> None:
         """Pack the tables into one float array F and the work buffers into ws; ``ints`` holds the indices
         and offsets (read by :func:`_views`)."""
         tabs = {"refs": refs, **self._constant_tables()}
-        order = ("refs", "XY", "PHI", "SS", "SC", "E0", "body", "consts", "sc", "wp", "inputs")
+        order = ("refs", "XY", "PHI", "SS", "SC", "E0", "body", "consts", "sc", "wp", "inputs", "flaps")
         offsets, parts, o = [], [], 0
         for name in order:
             a = np.ascontiguousarray(tabs[name], dtype=float).ravel()
@@ -612,12 +685,14 @@ class FlightLoads:
             parts.append(a)
             o += a.size
         self._F = np.concatenate(parts)
-        self._inputs = self._F[offsets[-1]:offsets[-1] + 6]          # a view: the callables write here
+        self._inputs = self._F[offsets[10]:offsets[10] + 6]          # a view: the callables write here
+        #: a view of the control-surface table (mode, t0, dt, delta0, delta1, C_La tau): the step function writes
+        self._flaps = self._F[offsets[11]:offsets[11] + FLAP_TABLE]
         n1 = self.n_ode1
         sizes = (3 * ROWS, 40, max(n1, 1), nl)
         ws_off = list(np.cumsum((0,) + sizes[:-1]))
         self._ws = np.zeros(sum(sizes))
-        self._ints = np.array(list(idx) + [nl] + offsets + ws_off + [n1], dtype=np.int64)
+        self._ints = np.array(list(idx) + [nl] + offsets[:11] + ws_off + [n1] + offsets[11:], dtype=np.int64)
         a, b, c, d = ws_off
         self._out = self._ws[a:a + 3 * ROWS].reshape(ROWS, 3)
         self._S = self._ws[b:b + 40].reshape(4, 10)
@@ -704,6 +779,10 @@ class FlightLoads:
             lp.point_forces, lp.body_force, lp.aero_torque = F, o[36], o[37]
         if self.control:
             lp.tau_f, lp.xi_t, lp.C_da = o[39], o[40], out[..., 88:91, :]
+            lp.tau_demand = o[91]
+        if self.control_surfaces is not None:
+            lp.deflections = np.concatenate([o[92], o[93][..., :2]], axis=-1)
+            lp.effectiveness = out[..., 99:104, :].swapaxes(-1, -2)
         if self.tether:
             lp.tension, lp.drum_force, lp.stretch = (scalar(o[44][..., k]) for k in range(3))
             lp.stretch_rate, lp.s, lp.s_t = (scalar(o[45][..., k]) for k in range(3))

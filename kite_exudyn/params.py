@@ -25,7 +25,7 @@ from .errors import ModelError
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
-    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
+    "Tether", "Control", "ControlSurfaces", "ACTUATIONS", "SURFACE_NAMES", "Initial", "PointMass", "Optimisation", "Simulation",
 ]
 
 
@@ -165,12 +165,82 @@ class Tether:
     drum_radius_m: float = _f("winch drum radius", gt=0)
 
 
+#: How the attitude controller's torque reaches the kite (``control.actuation``): ``"torque"`` the paper's
+#: torque on the fuselage, ``"surfaces"`` control-surface deflections found by control allocation.
+ACTUATIONS = ("torque", "surfaces")
+
+
 @dataclass(frozen=True)
 class Control:
     k_s: float = _f("weight k of omega in the integral term", ge=0)
     kp_N_m: float = _f("proportional gain k_p", ge=0)
     kd_N_m_s: float = _f("derivative gain k_d", ge=0)
     ki_N_m_per_s: float = _f("integral gain k_i (N m per s of integrated attitude error)", ge=0)
+    #: optional in a model file (older files fly the paper's torque)
+    actuation: str = field(default="torque", metadata={
+        "description": "'torque' (the paper's control torque on the fuselage) or 'surfaces' (elevators, "
+                       "ailerons and rudder by control allocation; needs [control_surfaces])",
+        "choices": ACTUATIONS})
+
+
+#: the five control surfaces, in the order of the deflection vector delta (rad, trailing edge down /
+#: to the left for the rudder: positive delta raises the strip's lift C_L)
+SURFACE_NAMES = ("elevator_r", "elevator_l", "aileron_r", "aileron_l", "rudder")
+
+
+@dataclass(frozen=True)
+class ControlSurfaces:
+    """Elevators (each horizontal-stabiliser half), ailerons (outer load strip of each wing) and rudder (fin):
+    flap geometry, servo and the control allocation (:mod:`kite_exudyn.allocation`), and the DCM PID gains of
+    the surfaces mode (per body axis f1 pitch, f2 roll, f3 yaw). Optional section; required when
+    ``control.actuation = "surfaces"``."""
+
+    elevator_chord_ratio: float = _f("flap chord / chord E of the elevators", gt=0, lt=1)
+    aileron_chord_ratio: float = _f("flap chord / chord E of the ailerons", gt=0, lt=1)
+    rudder_chord_ratio: float = _f("flap chord / chord E of the rudder", gt=0, lt=1)
+    elevator_min_rad: float = _f("elevator travel, lower limit (trailing edge up)")
+    elevator_max_rad: float = _f("elevator travel, upper limit (trailing edge down)")
+    aileron_min_rad: float = _f("aileron travel, lower limit")
+    aileron_max_rad: float = _f("aileron travel, upper limit")
+    rudder_min_rad: float = _f("rudder travel, lower limit")
+    rudder_max_rad: float = _f("rudder travel, upper limit")
+    rate_max_rad_s: float = _f("servo rate limit |d delta/dt| (every surface)", gt=0)
+    servo_time_constant_s: float = _f("first-order servo lag T: d delta/dt = (delta_c - delta) / T", gt=0)
+    control_step_s: float = _f("control step: the allocation runs once per step, the command is held", gt=0)
+    allocation_weights: tuple[float, float, float] = _f("W of ||W (B delta - tau_c)||: weights of the "
+                                                        "f1 (pitch), f2 (roll), f3 (yaw) moments", length=3)
+    regularisation_N2_m2_per_rad2: float = _f("eps of eps ||delta - delta_pref||^2 (delta_pref = 0)", gt=0)
+    kp_N_m: tuple[float, float, float] = _f("surfaces-mode k_p per axis (f1, f2, f3)", length=3)
+    kd_N_m_s: tuple[float, float, float] = _f("surfaces-mode k_d per axis (f1, f2, f3)", length=3)
+    ki_N_m_per_s: tuple[float, float, float] = _f("surfaces-mode k_i per axis (f1, f2, f3)", length=3)
+
+    def limits(self):
+        """(lower (5,), upper (5,)) travel limits (rad) in :data:`SURFACE_NAMES` order."""
+        lo = (self.elevator_min_rad, self.elevator_min_rad, self.aileron_min_rad, self.aileron_min_rad,
+              self.rudder_min_rad)
+        hi = (self.elevator_max_rad, self.elevator_max_rad, self.aileron_max_rad, self.aileron_max_rad,
+              self.rudder_max_rad)
+        return lo, hi
+
+    def chord_ratios(self):
+        """The flap-chord ratios E (5,) in :data:`SURFACE_NAMES` order."""
+        e, a, r = self.elevator_chord_ratio, self.aileron_chord_ratio, self.rudder_chord_ratio
+        return (e, e, a, a, r)
+
+    def __post_init__(self):
+        for name in ("elevator", "aileron", "rudder"):
+            lo, hi = getattr(self, f"{name}_min_rad"), getattr(self, f"{name}_max_rad")
+            if not lo < 0.0:
+                raise ModelError(f"control_surfaces.{name}_min_rad: expected a value < 0 (the travel must "
+                                 f"include zero deflection), got {lo!r}")
+            if not hi > 0.0:
+                raise ModelError(f"control_surfaces.{name}_max_rad: expected a value > 0 (the travel must "
+                                 f"include zero deflection), got {hi!r}")
+        for name in ("kp_N_m", "kd_N_m_s", "ki_N_m_per_s", "allocation_weights"):
+            v = getattr(self, name)
+            if any(not x >= 0 for x in v) or (name == "allocation_weights" and any(not x > 0 for x in v)):
+                raise ModelError(f"control_surfaces.{name}: expected values "
+                                 f"{'> 0' if name == 'allocation_weights' else '>= 0'}, got {list(v)!r}")
 
 
 @dataclass(frozen=True)
@@ -229,6 +299,8 @@ class Model:
     pointmass: PointMass
     optimisation: Optimisation
     simulation: Simulation
+    #: optional section: the control surfaces (required when control.actuation = "surfaces")
+    control_surfaces: ControlSurfaces | None = None
     source: str = field(default="<in memory>", compare=False)
     sha256: str = field(default="", compare=False)
     #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
@@ -259,7 +331,9 @@ class Model:
         return model_from_dict(data, source=self.source + " (modified)")
 
 
-_SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
+#: the optional sections of a model file (None when absent)
+_OPTIONAL_SECTIONS: dict[str, type] = {"control_surfaces": ControlSurfaces}
+_SECTIONS: dict[str, type] = {name: _OPTIONAL_SECTIONS.get(name, tp) for name, tp in typing.get_type_hints(Model).items()
                               if name not in ("source", "sha256", "bases")}
 
 
@@ -269,6 +343,10 @@ def _resolve_types(cls) -> dict[str, typing.Any]:
 
 def _check_value(where: str, value, tp, meta):
     """Type and bound check of one value; returns the converted value."""
+    if meta.get("choices"):
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise ModelError(f"{where}: expected one of {', '.join(map(repr, meta['choices']))}, got {value!r}")
+        return value
     if tp is bool:
         if not isinstance(value, bool):
             raise ModelError(f"{where}: expected true or false, got {value!r}")
@@ -324,6 +402,9 @@ def _build_section(name: str, cls, table) -> object:
     for f in dataclasses.fields(cls):
         where = f"{name}.{f.name}"
         if f.name not in table:
+            if f.default is not dataclasses.MISSING:     # an optional key
+                kwargs[f.name] = f.default
+                continue
             raise ModelError(f"{where}: missing field ({f.metadata.get('description', '')})")
         kwargs[f.name] = _check_value(where, table[f.name], hints[f.name], f.metadata)
     return cls(**kwargs)
@@ -359,6 +440,14 @@ def _check_model(m: Model) -> None:
     z0 = m.initial.position_m[2]
     if z0 <= 0:
         raise ModelError(f"initial.position_m[2]: expected a height > 0 m, got {z0!r}")
+    if m.control.actuation == "surfaces":
+        cs = m.control_surfaces
+        if cs is None:
+            raise ModelError('control_surfaces: missing section (required by control.actuation = "surfaces")')
+        n = cs.control_step_s / m.simulation.step_s
+        if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
+            raise ModelError(f"control_surfaces.control_step_s: expected a whole multiple of simulation.step_s = "
+                             f"{m.simulation.step_s:g}, got {cs.control_step_s!r}")
     if m.simulation.output_step_s < m.simulation.step_s:
         raise ModelError(f"simulation.output_step_s: expected a value >= step_s = {m.simulation.step_s:g}, "
                          f"got {m.simulation.output_step_s!r}")
@@ -375,6 +464,8 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
     sections = {}
     for name, cls in _SECTIONS.items():
         if name not in data:
+            if name in _OPTIONAL_SECTIONS:
+                continue
             raise ModelError(f"{name}: missing section")
         sections[name] = _build_section(name, cls, data[name])
     model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases))
@@ -386,6 +477,8 @@ def model_to_dict(model: Model) -> dict:
     """The model as nested plain dicts (lists for vectors), TOML/JSON-ready."""
     out = {}
     for name in _SECTIONS:
+        if getattr(model, name) is None:                  # an optional section left out
+            continue
         d = dataclasses.asdict(getattr(model, name))
         out[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
     return out

@@ -1,0 +1,231 @@
+"""Control surfaces and their allocation: Glauert's flap effectiveness, a deflected surface's load against strip
+theory by hand, the DAQP allocation against the weighted pseudo-inverse and against cvxpy, the model's checks."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from kite_exudyn.allocation import ControlAllocator
+from kite_exudyn.control_surfaces import SURFACE_POINTS, SurfaceSet, flap_law, glauert_flap_effectiveness, servo_law
+from kite_exudyn.params import ModelError, load_model, model_from_dict, model_to_dict
+
+MODEL = load_model()
+SURF = MODEL.replace(control__actuation="surfaces")
+
+
+def thin_aerofoil_tau(E):
+    """Flap effectiveness -d alpha_0L / d delta from thin-aerofoil theory, by quadrature: alpha_0L =
+    -(1/pi) int_0^pi dz/dx (cos th - 1) dth with x = c (1 - cos th) / 2; a flap of chord E c deflected by delta has
+    dz/dx = -delta aft of the hinge x_h = c (1 - E) (Anderson, Fundamentals of Aerodynamics §4.8)."""
+    th_h = math.acos(1.0 - 2.0 * (1.0 - E))                 # x_h / c = (1 - cos th_h) / 2
+    delta = 1.0
+    a0 = -quad(lambda th: -delta * (math.cos(th) - 1.0), th_h, math.pi)[0] / math.pi
+    return -a0 / delta
+
+
+@pytest.mark.parametrize("E", [0.05, 0.15, 0.25, 0.3, 0.5, 0.75, 0.95])
+def test_flap_effectiveness_is_glauerts(E):
+    # quad integrates a smooth cosine to ~1e-14; the closed form's arccos/sin round at ~1e-16: 1e-12 is loose
+    assert abs(glauert_flap_effectiveness(E) - thin_aerofoil_tau(E)) <= 1e-12
+    # the closed form written out: cos th_f = 2E - 1, tau = 1 - (th_f - sin th_f) / pi
+    th = math.acos(2 * E - 1)
+    assert abs(glauert_flap_effectiveness(E) - (1 - (th - math.sin(th)) / math.pi)) <= 1e-15
+
+
+def test_flap_effectiveness_limits_and_a_published_value():
+    # no flap -> 0, the whole chord a flap -> 1 (the flap is then an incidence change)
+    assert glauert_flap_effectiveness(0.0) == pytest.approx(0.0, abs=1e-15)
+    assert glauert_flap_effectiveness(1.0) == pytest.approx(1.0, abs=1e-15)
+    # Abbott & von Doenhoff fig. 5.? / Anderson: tau(0.25) = 0.609 (thin-aerofoil curve), 3 digits as printed
+    assert glauert_flap_effectiveness(0.25) == pytest.approx(0.609, abs=5e-4)
+
+
+def test_flap_law_adds_lift_slope_times_tau_times_delta_and_polar_drag():
+    # a strip in a 20 m/s headwind at zero incidence with C_L = 0.3 before the flap
+    U, rho, S, b, CL, dCL = 20.0, 1.225, 0.225, 0.00406, 0.3, 0.12
+    r = flap_law((0.0, U, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), CL, dCL, S, b, 0.5 * rho)
+    q = 0.5 * rho * U * U
+    # lift along e_s x v = +z, drag along -v = -y; by hand from dL = q S dC_L, dD = q S b ((CL+dCL)^2 - CL^2)
+    assert r[0:3] == pytest.approx((0.0, 0.0, q * S * dCL), rel=1e-14, abs=1e-12)
+    assert r[3:6] == pytest.approx((0.0, -q * S * b * ((CL + dCL) ** 2 - CL ** 2), 0.0), rel=1e-13, abs=1e-15)
+    # the gradient in dC_L: q S along lift, -2 q S b (C_L + dC_L) along the flow
+    assert r[7:10] == pytest.approx((0.0, -2 * q * S * b * (CL + dCL), q * S), rel=1e-13)
+
+
+def test_servo_law_keeps_travel_and_rate():
+    lo, hi, rmax, T, dt = -0.3, 0.3, 5.0, 0.02, 0.01
+    # small command: the exact first-order lag (1 - e^-dt/T)
+    assert servo_law(0.0, 0.01, lo, hi, rmax, T, dt) == pytest.approx(0.01 * (1 - math.exp(-0.5)), rel=1e-14)
+    # large command: the rate limit r_max dt; beyond the travel: the travel limit
+    assert servo_law(0.0, 0.3, lo, hi, rmax, T, dt) == pytest.approx(0.05, rel=1e-14)
+    # a command beyond the travel is held at the travel limit: the lag toward hi, never past it
+    assert servo_law(0.28, 1.0, lo, hi, rmax, T, dt) == pytest.approx(0.28 + 0.02 * (1 - math.exp(-0.5)), rel=1e-14)
+    assert servo_law(hi, 1.0, lo, hi, rmax, T, dt) == hi
+
+
+# -- the deflected surfaces in the flight loads ----------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def flying():
+    """A surfaces-mode kite at its initial state (zero attitude, at rest) in the steady shear wind."""
+    from kite_exudyn.assembly import BuildOptions, build
+    from kite_exudyn.wind import Wind
+    wind = Wind.from_model(SURF, seed=0, duration_s=2.0, gusts=False)
+    ks = build(SURF, BuildOptions(aero=True, control=True, wind=wind))
+    return ks
+
+
+def _deflect(fl, delta):
+    fl._flaps[3:8] = delta
+    fl._flaps[8:13] = delta
+    return fl.apply(0.0)
+
+
+def test_deflected_elevator_and_aileron_moments_are_strip_theory_by_hand(flying):
+    fl = flying.flight
+    m = SURF
+    base = _deflect(fl, np.zeros(5))
+    d = 0.1
+    tau = glauert_flap_effectiveness(np.array(m.control_surfaces.chord_ratios()))
+    rho = m.environment.air_density_kg_m3
+    hs, R = m.horizontal_stabiliser, m.fuselage.radius_m
+    # elevator_r alone: at rest, zero attitude, horizontal wind, alpha = 0 and C_L = 0 at the tail (Jones states at
+    # rest): dL = q S C2 tau delta up, dD = q S b (C2 tau delta)^2 downwind, at the load point (R + s/2, y_h, 0)
+    p = _deflect(fl, np.array([d, 0, 0, 0, 0]))
+    n = SURFACE_POINTS[0]
+    assert abs(base.aero.C_L[n]) < 1e-12
+    U = float(np.linalg.norm(base.wind_points[n]))
+    q = 0.5 * rho * U * U
+    dCL = hs.lift_slope_per_rad * tau[0] * d
+    dL, dD = q * hs.area_m2 * dCL, q * hs.area_m2 * hs.drag_b * dCL ** 2
+    wind_dir = base.wind_points[n] / U                         # the drag acts along the wind
+    dF = np.array([0, 0, dL]) + dD * wind_dir
+    arm = np.array([R + hs.span_m / 2, hs.quarter_chord_position_m, 0.0])
+    # products of O(10) numbers: rounding ~1e-14 relative
+    assert p.point_forces[n] - base.point_forces[n] == pytest.approx(dF, rel=1e-12, abs=1e-12)
+    assert p.aero_torque - base.aero_torque == pytest.approx(np.cross(arm, dF), rel=1e-12, abs=1e-12)
+    # the applied control torque is zero in surfaces mode: the moment comes from aerodynamic forces only
+    assert np.all(p.tau_f == 0.0)
+    # aileron_r: the same law at the outer wing strip (S = wing area / 3), lift along the strip's normal (+z at rest)
+    p = _deflect(fl, np.array([0, 0, d, 0, 0]))
+    n = SURFACE_POINTS[2]
+    U = float(np.linalg.norm(base.wind_points[n]))
+    CL0 = float(base.aero.C_L[n])
+    w = m.wing
+    q = 0.5 * rho * U * U
+    dCL = w.lift_slope_per_rad * tau[2] * d
+    S = w.area_m2 / 3
+    dF = np.array([0, 0, q * S * dCL]) + q * S * w.drag_b * ((CL0 + dCL) ** 2 - CL0 ** 2) * base.wind_points[n] / U
+    assert p.point_forces[n] - base.point_forces[n] == pytest.approx(dF, rel=1e-12, abs=1e-12)
+
+
+def test_effectiveness_matrix_is_the_derivative_of_the_moment(flying):
+    """B (from the pass) against central differences of the kite's aerodynamic moment about its centre of mass."""
+    fl = flying.flight
+    base = _deflect(fl, np.zeros(5))
+    r_com = base.r_f + base.A_f @ np.asarray(flying.r_com_f)
+
+    def moment(delta):
+        p = _deflect(fl, delta)
+        M = np.cross(p.points - r_com, p.point_forces).sum(axis=0)
+        return p.A_f.T @ M
+
+    h = 1e-4
+    B = np.column_stack([(moment(h * e) - moment(-h * e)) / (2 * h) for e in np.eye(5)])
+    # the moment is quadratic in delta (polar drag): central differences are exact up to rounding,
+    # eps |M| / h ~ 1e-16 x 1e2 / 1e-4 = 1e-10 N m/rad
+    assert base.effectiveness == pytest.approx(B, abs=1e-6)
+    # signs: elevator trailing edge down -> nose down (about -f1); right aileron down -> roll left (about -f2)
+    assert base.effectiveness[0, 0] < 0 and base.effectiveness[1, 2] < 0 and base.effectiveness[1, 3] > 0
+
+
+# -- allocation -------------------------------------------------------------------------------------------------
+
+def _problem(seed):
+    rng = np.random.default_rng(seed)
+    B = rng.normal(size=(3, 5)) * np.array([[300.0], [1000.0], [300.0]])
+    return B, rng
+
+
+def _stacked_lstsq(B, tau, W, eps):
+    """The unconstrained minimiser as an ordinary least-squares problem [W B; sqrt(eps) I] d = [W tau; 0]."""
+    A = np.vstack([np.diag(W) @ B, math.sqrt(eps) * np.eye(B.shape[1])])
+    return np.linalg.lstsq(A, np.concatenate([np.asarray(W) * tau, np.zeros(B.shape[1])]), rcond=None)[0]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_allocation_inside_the_limits_is_the_weighted_pseudo_inverse(seed):
+    B, rng = _problem(seed)
+    W, eps = np.array([1.0, 2.0, 0.5]), 1.0
+    al = ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01)
+    ref = _stacked_lstsq(B, np.zeros(3), W, eps)
+    d_prev = np.zeros(5)
+    for _ in range(3):                                    # cold, then warm-started
+        tau = rng.normal(size=3) * 5.0
+        ref = _stacked_lstsq(B, tau, W, eps)
+        assert np.all(np.abs(ref - d_prev) < 0.05)       # inside the rate box: the problem is unconstrained
+        a = al.allocate(B, tau, d_prev)
+        # DAQP's KKT solve on cond(H) ~ 1e6 (B^2 ~ 1e6 against eps = 1): ~1e6 eps_mach relative
+        assert a.delta == pytest.approx(ref, rel=1e-8, abs=1e-11)
+        assert not a.saturated and not a.fallback
+        d_prev = a.delta
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_allocation_at_saturation_is_cvxpys_solution(seed):
+    cp = pytest.importorskip("cvxpy")
+    B, rng = _problem(seed)
+    W, eps, lo, hi, r, dt = np.array([1.0, 1.0, 1.0]), 1.0, -0.35, 0.35, 5.0, 0.01
+    al = ControlAllocator(W, eps, [lo] * 5, [hi] * 5, r, dt)
+    d_prev = rng.uniform(-0.3, 0.3, 5)
+    tau = rng.normal(size=3) * 500.0                       # far beyond what delta_prev +- r dt reaches
+    a = al.allocate(B, tau, d_prev)
+    x = cp.Variable(5)
+    lower, upper = np.maximum(lo, d_prev - r * dt), np.minimum(hi, d_prev + r * dt)
+    s = 1e3                                               # the moments' scale: Clarabel is given an O(1) problem
+    cost = cp.sum_squares((np.diag(W) @ B @ x - W * tau) / s) + eps / s ** 2 * cp.sum_squares(x)
+    pr = cp.Problem(cp.Minimize(cost), [x >= lower, x <= upper])
+    pr.solve(solver=cp.CLARABEL, tol_gap_rel=1e-10, tol_feas=1e-10, tol_gap_abs=1e-10)
+    assert pr.status == "optimal"
+    assert a.saturated and a.at_limit.any()
+    # Clarabel's interior point stops 1e-10 (gap) from the optimum: on the free components (curvature of the scaled
+    # cost ~ |B|^2 / s^2 ~ 0.1-1) that is ~1e-10 rad, the active ones sit on the bound to 1e-10 (measured <= 1.3e-11
+    # over these seeds); DAQP's active set is exact to rounding. 1e-8 rad holds both with margin
+    assert a.delta == pytest.approx(x.value, abs=1e-8)
+    assert np.all(a.delta >= lower - 1e-12) and np.all(a.delta <= upper + 1e-12)
+    assert a.residual == pytest.approx(B @ a.delta - tau, abs=1e-9)
+
+
+# -- the model's checks -------------------------------------------------------------------------------------------
+
+def _bad(section, key, value):
+    data = model_to_dict(SURF)
+    if key is None:
+        del data[section]
+    else:
+        data[section][key] = value
+    with pytest.raises(ModelError) as err:
+        model_from_dict(data)
+    return str(err.value)
+
+
+def test_bad_surface_parameters_are_refused_naming_the_field():
+    assert _bad("control_surfaces", None, None).startswith("control_surfaces: missing section")
+    assert _bad("control_surfaces", "elevator_min_rad", 0.05).startswith("control_surfaces.elevator_min_rad:")
+    assert _bad("control_surfaces", "rudder_max_rad", -0.1).startswith("control_surfaces.rudder_max_rad:")
+    assert _bad("control_surfaces", "aileron_chord_ratio", 1.0).startswith("control_surfaces.aileron_chord_ratio:")
+    assert _bad("control_surfaces", "elevator_chord_ratio", 0.0).startswith("control_surfaces.elevator_chord_ratio:")
+    assert _bad("control", "actuation", "wings").startswith("control.actuation: expected one of")
+    assert _bad("control_surfaces", "control_step_s", 0.003).startswith("control_surfaces.control_step_s:")
+    for msg in (_bad("control_surfaces", "aileron_chord_ratio", 1.0),):
+        assert "\n" not in msg
+
+
+def test_torque_mode_needs_no_surface_section():
+    data = model_to_dict(MODEL)
+    del data["control_surfaces"]
+    assert model_from_dict(data).control_surfaces is None
+    s = SurfaceSet.from_model(SURF)
+    assert s.lift_gain_per_rad[0] == pytest.approx(SURF.horizontal_stabiliser.lift_slope_per_rad * s.tau[0])
