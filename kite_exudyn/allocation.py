@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .compiled import jit
+
 __all__ = ["Allocation", "ControlAllocator", "weighted_pseudo_inverse"]
 
 
@@ -38,6 +40,27 @@ def weighted_pseudo_inverse(B, tau_c, W, eps, delta_pref=None) -> np.ndarray:
     W2 = np.diag(np.asarray(W, dtype=float) ** 2)
     pref = np.zeros(B.shape[1]) if delta_pref is None else np.asarray(delta_pref, dtype=float)
     return np.linalg.solve(B.T @ W2 @ B + eps * np.eye(B.shape[1]), B.T @ W2 @ np.asarray(tau_c, float) + eps * pref)
+
+
+@jit
+def _qp_data(B, tau, W2, eps, d_prev, travel_lo, travel_hi, reach, H, f, lo, hi):
+    """H = 2 (B^T W^2 B + eps I), f = -2 B^T W^2 tau_c and the step's bounds, into the given arrays (compiled:
+    numpy's per-call overhead on 3 x 5 arrays is several times DAQP's own solve)."""
+    n = B.shape[1]
+    for i in range(n):
+        for j in range(i, n):
+            a = 0.0
+            for k in range(B.shape[0]):
+                a += B[k, i] * W2[k] * B[k, j]
+            H[i, j] = 2.0 * a
+            H[j, i] = 2.0 * a
+        H[i, i] += 2.0 * eps
+        b = 0.0
+        for k in range(B.shape[0]):
+            b += B[k, i] * W2[k] * tau[k]
+        f[i] = -2.0 * b
+        lo[i] = max(travel_lo[i], d_prev[i] - reach)
+        hi[i] = min(travel_hi[i], d_prev[i] + reach)
 
 
 @dataclass
@@ -72,8 +95,8 @@ class ControlAllocator:
         self.rate_max, self.step_s = float(rate_max), float(step_s)
         n = self.lower.size
         self._A = np.zeros((0, n))
-        self._eye = self.eps * np.eye(n)
         self._sense = np.zeros(n, dtype=np.int32)
+        self._H, self._f = np.zeros((n, n)), np.zeros(n)
         self.fallbacks = 0
 
     @classmethod
@@ -92,14 +115,13 @@ class ControlAllocator:
         return np.maximum(self.lower, d - r), np.minimum(self.upper, d + r)
 
     def allocate(self, B, tau_c, delta_prev) -> Allocation:
-        """allocate(B (3, 5), tau_c (3,), delta_prev (5,)) -> Allocation (module docstring)."""
-        B = np.asarray(B, dtype=float)
-        tau_c = np.asarray(tau_c, dtype=float)
-        lo, hi = self.bounds(delta_prev)
-        BW = B.T * self.W2
-        H = 2.0 * (BW @ B + self._eye)
-        f = -2.0 * (BW @ tau_c)
-        x, _, flag, info = self._daqp.solve(H, f, self._A, hi, lo, self._sense)
+        """allocate(B (3, 5), tau_c (3,), delta_prev (5,)) -> Allocation (module docstring); float64 C-ordered
+        arrays expected (the load pass's)."""
+        n = self.lower.size
+        lo, hi, res = np.empty(n), np.empty(n), np.empty(B.shape[0])
+        _qp_data(B, tau_c, self.W2, self.eps, delta_prev, self.lower, self.upper, self.rate_max * self.step_s,
+                 self._H, self._f, lo, hi)
+        x, _, flag, info = self._daqp.solve(self._H, self._f, self._A, hi, lo, self._sense)
         fallback = flag != 1
         if fallback:
             self.fallbacks += 1
@@ -107,9 +129,23 @@ class ControlAllocator:
             lam = ((x <= lo) | (x >= hi)).astype(float)
             iterations = 0
         else:
-            x = np.asarray(x, dtype=float)
-            lam = np.asarray(info["lam"], dtype=float)
+            np.clip(x, lo, hi, out=x)                # DAQP meets the bounds to its primal tolerance (1e-6): exactly
+            lam = info["lam"]
             iterations = int(info["iterations"])
-        active = lam != 0.0
-        self._sense = active.astype(np.int32)          # warm start: the active set of this step
-        return Allocation(x, lo, hi, B @ x - tau_c, active, bool(active.any()), fallback, iterations)
+        saturated = _post(B, x, tau_c, lam, res, self._sense)    # the active set: next call's warm start
+        return Allocation(x, lo, hi, res, self._sense != 0, saturated, fallback, iterations)
+
+
+@jit
+def _post(B, x, tau, lam, res, sense):
+    """residual B x - tau into ``res``, the active set (lam != 0) into ``sense``; returns whether any is active."""
+    for k in range(B.shape[0]):
+        a = -tau[k]
+        for j in range(B.shape[1]):
+            a += B[k, j] * x[j]
+        res[k] = a
+    any_active = False
+    for j in range(B.shape[1]):
+        sense[j] = 1 if lam[j] != 0.0 else 0
+        any_active = any_active or lam[j] != 0.0
+    return any_active

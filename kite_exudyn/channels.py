@@ -26,6 +26,7 @@ from typing import Iterable, Mapping
 import numpy as np
 
 from .aero import LOAD_POINT_NAMES
+from .params import SURFACE_NAMES
 
 __all__ = ["ChannelSpec", "CHANNELS", "GROUPS", "register_channel", "entity_path",
            "series_name", "ChannelWriter", "read_channels", "read_channel_metadata"]
@@ -115,8 +116,25 @@ def _builtin() -> None:
         ("p_tether_kite_W", "W", "power of the tether force on the kiteplane (f_T . v_com)", "power"),
         ("p_control_W", "W", "power of the control torque on the fuselage (tau_c . omega_f)", "power"),
         ("e_mech_J", "J", "kiteplane mechanical energy: kinetic + wing strain + gravity potential", "power"),
+        ("attitude_error_rad", "rad", "attitude error: the rotation angle of C_fd = C_fa C_da^T (fuselage against "
+         "the desired frame)", k),
     ]:
         register_channel(name, unit, desc, group)
+    # surfaces mode (control.actuation = "surfaces"): deflections, commands, rates, the allocation
+    for s in SURFACE_NAMES:
+        register_channel(f"delta_{s}_rad", "rad", f"deflection of the {s} (trailing edge down / rudder to the "
+                         "left positive: raises its strip's C_L)", "kite")
+        register_channel(f"delta_command_{s}_rad", "rad", f"allocated command of the {s} over the control step",
+                         "kite")
+        register_channel(f"delta_rate_{s}_rad_s", "rad/s", f"deflection rate of the {s} over the control step",
+                         "kite")
+    for ax, what in (("f1", "pitch"), ("f2", "roll"), ("f3", "yaw")):
+        register_channel(f"tau_demand_{ax}_N_m", "N m", f"attitude controller's demand tau_c about {ax} ({what})",
+                         "kite")
+        register_channel(f"allocation_residual_{ax}_N_m", "N m", f"allocation residual (B delta - tau_c) about {ax}",
+                         "kite")
+    register_channel("allocation_saturated", "-", "1 when a travel or rate bound was active in the step's "
+                     "allocation, else 0", "kite")
     for p in LOAD_POINT_NAMES:
         register_channel(f"alpha_{p}_rad", "rad", f"effective angle of attack at load point {p} "
                          "(quarter chord)", f"aero/{p}")

@@ -24,7 +24,7 @@ import numpy as np
 from .compiled import jit
 from .frames import dcm_from_euler
 
-__all__ = ["DcmPid", "desired_dcm", "attitude_power", "pid_law"]
+__all__ = ["DcmPid", "desired_dcm", "attitude_power", "pid_law", "dcm_pid_for_poles", "attitude_loop", "loop_margins"]
 
 
 @jit
@@ -117,3 +117,68 @@ class DcmPid:
     def integral_rate(self, C_fa, C_da, omega_f) -> np.ndarray:
         """integral_rate(C_fa, C_da, omega_f) -> d xi/dt (3,) = e - k omega_f (rad/s)."""
         return self.torque_and_rate(C_fa, C_da, omega_f, np.zeros(3))[1]
+
+
+def dcm_pid_for_poles(inertia_kg_m2: float, stiffness_N_m: float, damping_N_m_s: float, omega_rad_s: float,
+                      zeta: float, integral_ratio: float, k_s: float) -> tuple[float, float, float]:
+    """dcm_pid_for_poles(I, M_att, M_rate, omega, zeta, r, k) -> (k_p, k_d, k_i) of :func:`pid_law` on one axis.
+
+    The linearised axis I phi'' = M_att phi + M_rate phi' + tau (M_att, M_rate the aerodynamic derivatives, negative
+    when restoring/damping). For a small error phi about one axis the DCM law is e = -2 phi, so tau = -(K_P phi +
+    K_D phi' + K_I int phi) with K_P = 2 k_p + k k_i, K_D = k_d, K_I = 2 k_i. The closed loop is
+    I s^3 + (K_D - M_rate) s^2 + (K_P - M_att) s + K_I. Its poles are placed at s^2 + 2 zeta omega s + omega^2 and
+    s = -p:
+
+        p = r omega:  K_D = I (2 zeta omega + p) + M_rate,  K_P = I (omega^2 + 2 zeta p omega) + M_att,  K_I = I p omega^2
+
+    unless that K_D is negative (the aerodynamic damping alone exceeds what the poles need: a strongly damped
+    axis); then K_D = 0 and the third pole is where the damping puts it, p = -M_rate / I - 2 zeta omega.
+    """
+    I, w = inertia_kg_m2, omega_rad_s
+    p = integral_ratio * w
+    KD = I * (2 * zeta * w + p) + damping_N_m_s
+    if KD < 0.0:
+        KD = 0.0
+        p = -damping_N_m_s / I - 2 * zeta * w
+    KP = I * (w * w + 2 * zeta * w * p) + stiffness_N_m
+    KI = I * w * w * p
+    ki = KI / 2.0
+    return (KP - k_s * ki) / 2.0, KD, ki
+
+
+def attitude_loop(inertia_kg_m2, stiffness_N_m, damping_N_m_s, kp, kd, ki, k_s, servo_time_constant_s, delay_s,
+                  omega_rad_s):
+    """The open loop L(i omega) of one linearised axis (:func:`dcm_pid_for_poles`) with the actuator: the servo's
+    first-order lag 1 / (T s + 1) and a pure delay (the control step), L = C A G with
+    C = (2 k_p + k k_i) + k_d s + 2 k_i / s, A = e^(-s delay) / (T s + 1), G = 1 / (I s^2 - M_rate s - M_att)."""
+    s = 1j * np.asarray(omega_rad_s, dtype=float)
+    C = (2 * kp + k_s * ki) + kd * s + 2 * ki / s
+    A = np.exp(-s * delay_s) / (servo_time_constant_s * s + 1.0)
+    G = 1.0 / (inertia_kg_m2 * s * s - damping_N_m_s * s - stiffness_N_m)
+    return C * A * G
+
+
+def loop_margins(L, omega_rad_s) -> dict:
+    """loop_margins(L(i omega), omega) -> {"phase_margin_deg", "crossover_rad_s", "gain_margin_dB",
+    "phase_crossover_rad_s"} from a frequency sweep (first crossings, linear interpolation in log omega); the gain
+    margin is inf when the phase never reaches -180 deg."""
+    w = np.asarray(omega_rad_s, dtype=float)
+    mag = np.abs(L)
+    ph = np.degrees(np.unwrap(np.angle(L)))
+    out = {"phase_margin_deg": float("inf"), "crossover_rad_s": float("nan"), "gain_margin_dB": float("inf"),
+           "phase_crossover_rad_s": float("nan")}
+    i = np.flatnonzero((mag[:-1] >= 1.0) & (mag[1:] < 1.0))
+    if i.size:
+        k = i[-1]
+        a = (0.0 - np.log(mag[k])) / (np.log(mag[k + 1]) - np.log(mag[k]))
+        out["crossover_rad_s"] = float(np.exp(np.log(w[k]) + a * (np.log(w[k + 1]) - np.log(w[k]))))
+        pm = 180.0 + ph[k] + a * (ph[k + 1] - ph[k])
+        out["phase_margin_deg"] = float((pm + 180.0) % 360.0 - 180.0)     # the distance to -180 deg (mod 360)
+    ph = ph - 360.0 * np.floor((ph[0] + 180.0) / 360.0)      # the low-frequency phase in (-180, 180]
+    j = np.flatnonzero((ph[:-1] > -180.0) & (ph[1:] <= -180.0))
+    if j.size:
+        k = j[0]
+        a = (-180.0 - ph[k]) / (ph[k + 1] - ph[k])
+        out["phase_crossover_rad_s"] = float(np.exp(np.log(w[k]) + a * (np.log(w[k + 1]) - np.log(w[k]))))
+        out["gain_margin_dB"] = float(-20 * np.log10(np.exp(np.log(mag[k]) + a * (np.log(mag[k + 1]) - np.log(mag[k])))))
+    return out

@@ -28,11 +28,12 @@ from typing import Callable
 
 import numpy as np
 
+from .actuation import AXES, SurfaceActuation
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
 from .channels import ChannelWriter
 from .frames import ep_kinematics, euler_from_dcm
-from .params import Model
+from .params import SURFACE_NAMES, Model
 from .recording import SimRecorder
 from .schedule import Schedule
 from .trim import build_at_trim, trim_full_model
@@ -89,6 +90,8 @@ class FlightOutcome:
     message: str
     channels: dict[str, np.ndarray] = field(repr=False)
     wall_s: float
+    #: surfaces mode: the allocation's figures (:meth:`kite_exudyn.actuation.SurfaceActuation.summary`), else None
+    surfaces: dict | None = None
 
     @property
     def sim_time_s(self) -> float:
@@ -121,9 +124,10 @@ class FlightSampler:
     :meth:`take` turns a batch of records into channel columns and scene arrays with vectorised numpy.
     """
 
-    def __init__(self, ks: KiteSystem, wind: Wind):
+    def __init__(self, ks: KiteSystem, wind: Wind, actuation: SurfaceActuation | None = None):
         import exudyn as exu
         self.ks, self.wind = ks, wind
+        self.actuation = actuation                       # surfaces mode: its commands, rates and allocation
         self.fl = ks.flight
         self._O = exu.OutputVariableType
         self.g = ks.model.environment.gravity_m_s2
@@ -140,7 +144,7 @@ class FlightSampler:
         for side, wb in ks.wings.items():
             xy = wb.mesh_xy[wb.grid_nodes.ravel()]
             self.grid[side] = (np.column_stack([xy, np.zeros(len(xy))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
-        self._t, self._ws, self._q, self._kin = [], [], [], []
+        self._t, self._ws, self._q, self._kin, self._act = [], [], [], [], []
 
     def record(self, t: float) -> None:
         """Keep the sample of the converged state at time t (a few microseconds)."""
@@ -154,6 +158,8 @@ class FlightSampler:
             kin += mbs.GetObjectOutputBody(wb.obj, O.KineticEnergy, localPosition=[0.0, 0.0, 0.0])
             pot += wb.plate.mass_kg * mbs.GetMarkerOutput(wb.marker_com, O.Position)[2]
         self._kin.append((kin, pot))
+        if self.actuation is not None:
+            self._act.append(self.actuation.sample())
 
     def take(self):
         """Pop the recorded samples: (channels {name: array}, scene dict of arrays), or ({}, None)."""
@@ -163,7 +169,8 @@ class FlightSampler:
         lp = self.fl.passes(np.array(self._ws))
         Q = np.array(self._q)
         kin = np.array(self._kin)
-        self._t, self._ws, self._q, self._kin = [], [], [], []
+        act = self._act
+        self._t, self._ws, self._q, self._kin, self._act = [], [], [], [], []
         N, g = self.fl.N, self.g
         qe = {s: Q[:, i:i + N] for s, i in self.iq.items()}
         A_w, r_w = {}, {}                                # wing frames (F_a) and origins at each sample
@@ -199,6 +206,16 @@ class FlightSampler:
                   p_tether_kite_W=np.einsum("ij,ij->i", lp.tether_force, lp.v_com), p_control_W=p_c,
                   e_mech_J=kin[:, 0] + g * (kin[:, 1] + self.ks.model.fuselage_mass_kg * lp.r_f[:, 2])
                   + sum(0.5 * np.einsum("ni,ij,nj->n", qe[s], self.K[s], qe[s]) for s in qe))
+        # attitude error: the angle of C_fd = C_fa C_da^T, from its trace
+        tr = np.einsum("nji,nij->n", lp.A_f, lp.C_da)
+        ch["attitude_error_rad"] = np.arccos(np.clip(0.5 * (tr - 1.0), -1.0, 1.0))
+        if self.actuation is not None:
+            for j, name in enumerate(SURFACE_NAMES):
+                ch[f"delta_{name}_rad"] = lp.deflections[:, j]
+            for i, ax in enumerate(AXES):
+                ch[f"tau_demand_{ax}_N_m"] = lp.tau_demand[:, i]
+            for key in act[0]:
+                ch[key] = np.array([a[key] for a in act])
         cols = {k: np.asarray(v, dtype=float) for k, v in ch.items()}
         scene = {"fuselage_position": lp.r_f, "C_af": lp.A_f, "load_points": lp.points, "lift_N": res.lift_N,
                  "drag_N": res.drag_N, "wind_at_kite_m_s": wind, "tether_end": lp.r_com,
@@ -293,7 +310,10 @@ class Flight:
             self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                                 initial_tether_tension_N=self.schedule.tension(0.0),
                                                 step_s=self.step_s))
-        self.sampler = FlightSampler(self.ks, self.wind)
+        #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
+        self.actuation = (SurfaceActuation(self.ks.flight, model, self.step_s)
+                          if model.control.actuation == "surfaces" else None)
+        self.sampler = FlightSampler(self.ks, self.wind, self.actuation)
         self.build_s = time.perf_counter() - wall0     # wall time of the wind, trim and build (s)
 
     @property
@@ -346,8 +366,12 @@ class Flight:
             st["k"] += 1
             t = st["t"] = st["k"] * h        # the converged state at the end of step k, on the exact grid
             if st["k"] % stride:
+                if act is not None:
+                    act.step(st["k"], t)
                 return True
             sampler.record(t)
+            if act is not None:              # after the sample: it records the command in force up to t
+                act.step(st["k"], t)
             try:
                 sampler.check(t)
             except _Stop as exc:
@@ -363,8 +387,11 @@ class Flight:
                 return False
             return True
 
+        act = self.actuation
         ks.flight.apply(0.0)                 # loads at the start (the solver's initial accelerations)
         sampler.record(0.0)
+        if act is not None:                  # the first control step's allocation, from the initial state
+            act.step(0, 0.0)
         try:
             ok = ks.solve(n_steps * h, step_s=h, post_step=post_step)
             if not ok and st["status"] == "completed":
@@ -381,4 +408,5 @@ class Flight:
                 if rec is not None:
                     rec.close()
         channels = ({k: np.concatenate([b[k] for b in batches]) for k in batches[0]} if batches else {})
-        return FlightOutcome(st["status"], st["message"], channels, time.perf_counter() - wall0)
+        return FlightOutcome(st["status"], st["message"], channels, time.perf_counter() - wall0,
+                             act.summary() if act is not None else None)

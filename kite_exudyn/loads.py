@@ -72,8 +72,8 @@ __all__ = ["FlightLoads", "LoadPass", "load_pass", "fd_load_jacobian", "assemble
 #: 92 deflections 0-2, 93 (deflections 3-4, mode), 94-98 dF/d delta of each surface (F_a), 99-103 the columns of
 #: the control-effectiveness matrix B (moment about the centre of mass per rad of deflection, F_f).
 ROWS = 104
-#: size of the control-surface table in ``F``: (mode, t0, dt, delta0 (5), delta1 (5), C_La tau (5))
-FLAP_TABLE = 18
+#: size of the control-surface table in ``F``: (mode, t0, dt, delta0 (5), delta1 (5), C_La tau (5), integrator gate)
+FLAP_TABLE = 19
 #: wind modes of :func:`load_pass`
 WIND_FROM_TABLE, WIND_GIVEN, KINEMATICS_ONLY = 0, 1, 2
 #: load groups of :func:`load_pass` (bit mask)
@@ -427,7 +427,11 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
                             (sc[12], sc[13], sc[14]), (sc[15], sc[16], sc[17]), sc[18])
         out[91, 0], out[91, 1], out[91, 2] = tau
         out[40, 0], out[40, 1], out[40, 2] = xi_t
-        rates[n_aero], rates[n_aero + 1], rates[n_aero + 2] = xi_t
+        if surfaces:                             # anti-windup: the integral holds while the allocation saturates
+            g = flaps[18]
+            rates[n_aero], rates[n_aero + 1], rates[n_aero + 2] = g * xi_t[0], g * xi_t[1], g * xi_t[2]
+        else:
+            rates[n_aero], rates[n_aero + 1], rates[n_aero + 2] = xi_t
         if not surfaces:                         # the paper's torque on the fuselage
             out[39, 0], out[39, 1], out[39, 2] = tau
             t0, t1, t2 = _rotate(A, tau[0], tau[1], tau[2])
@@ -665,6 +669,7 @@ class FlightLoads:
         inputs[5] = 1.0 if self.schedule.periodic else 0.0
         flaps = np.zeros(FLAP_TABLE)
         flaps[2] = 1.0
+        flaps[18] = 1.0
         if self.control_surfaces is not None:
             flaps[0] = 1.0
             flaps[13:18] = self.control_surfaces.lift_gain_per_rad
@@ -788,6 +793,21 @@ class FlightLoads:
             lp.stretch_rate, lp.s, lp.s_t = (scalar(o[45][..., k]) for k in range(3))
             lp.tether_force, lp.r_com, lp.v_com = o[43], o[41], o[42]
         return lp
+
+    def control_demand(self) -> tuple[np.ndarray, np.ndarray]:
+        """(tau_c (3,), B (3, 5)) of the latest pass (copies): the attitude controller's demand (F_f) and the
+        control-effectiveness matrix (surfaces mode), what the control allocation needs each control step."""
+        return self._out[91].copy(), self._out[99:104].T.copy()
+
+    def set_deflections(self, t0: float, dt: float, delta0, delta1, integrate: bool = True) -> None:
+        """Surfaces mode: the deflections over the control step (t0, t0 + dt), linear from delta0 to delta1 (rad,
+        :data:`kite_exudyn.params.SURFACE_NAMES` order); the passes read them from the packed table. ``integrate``
+        False holds the PID's integral over the step (conditional-integration anti-windup)."""
+        f = self._flaps
+        f[1], f[2] = t0, dt
+        f[3:8] = delta0
+        f[8:13] = delta1
+        f[18] = 1.0 if integrate else 0.0
 
     def last_fuselage(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(r_f, v_f, omega_f) of the latest pass (copies): the cheap part of :meth:`last_pass`."""

@@ -213,6 +213,8 @@ class ControlSurfaces:
     kp_N_m: tuple[float, float, float] = _f("surfaces-mode k_p per axis (f1, f2, f3)", length=3)
     kd_N_m_s: tuple[float, float, float] = _f("surfaces-mode k_d per axis (f1, f2, f3)", length=3)
     ki_N_m_per_s: tuple[float, float, float] = _f("surfaces-mode k_i per axis (f1, f2, f3)", length=3)
+    planner_pitch_rate_max_rad_s: float = _f("the planner's bound on the pitch rate between nodes in surfaces mode",
+                                             gt=0)
 
     def limits(self):
         """(lower (5,), upper (5,)) travel limits (rad) in :data:`SURFACE_NAMES` order."""

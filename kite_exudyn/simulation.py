@@ -76,6 +76,9 @@ class FlightSummary(Mapping):
     step_s: float
     wall_s: float
     real_time_factor: float
+    actuation: str                   # control.actuation: torque | surfaces
+    attitude_error_rms_rad: float    # rms of the attitude_error_rad channel
+    surfaces: dict | None            # surfaces mode: the allocation's figures (kite_exudyn.actuation), else None
     model_file: str | None
     model_sha256: str | None
     model_bases: list
@@ -127,6 +130,9 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
         wing_clamp=model.wing.clamp, **validity_summary(ch, model),
         samples=int(n), step_s=flight.step_s, wall_s=flight.build_s + outcome.wall_s,
         real_time_factor=sim_t / (flight.build_s + outcome.wall_s),
+        actuation=model.control.actuation,
+        attitude_error_rms_rad=float(np.sqrt(np.mean(ch["attitude_error_rad"] ** 2))) if n else 0.0,
+        surfaces=outcome.surfaces,
         **{k: v for k, v in prov.items() if k != "seed"})
 
 

@@ -67,11 +67,18 @@ class PointMassModel:
     terminal_z_tol_m: float
     cyclic_theta_tol_rad: float
     cyclic_tension_tol_N: float
+    #: bound on |theta(t_k+1) - theta(t_k)| / (t_k+1 - t_k) between nodes (rad/s): the control surfaces' authority
+    #: (model ``control_surfaces.planner_pitch_rate_max_rad_s`` in surfaces mode); None: no bound (the paper's)
+    pitch_rate_max_rad_s: float | None = None
 
     @classmethod
     def from_model(cls, model) -> "PointMassModel":
-        """from_model(model: kite_exudyn.params.Model) -> PointMassModel (SPEC §7, §8)."""
+        """from_model(model: kite_exudyn.params.Model) -> PointMassModel (SPEC §7, §8). A surfaces-mode model
+        (``control.actuation = "surfaces"``) plans flyable cycles: its pitch rate bounded between nodes by
+        ``control_surfaces.planner_pitch_rate_max_rad_s`` and the pitch closed at the cycle wrap (theta(t1) =
+        theta(0): no step when the schedule repeats)."""
         pm, o = model.pointmass, model.optimisation
+        surfaces = model.control.actuation == "surfaces"
         return cls(
             mass_kg=model.kiteplane.total_mass_kg,
             area_m2=pm.area_m2,
@@ -94,13 +101,18 @@ class PointMassModel:
             alpha_max_rad=o.alpha_max_rad,
             terminal_y_tol_m=o.terminal_y_tol_m,
             terminal_z_tol_m=o.terminal_z_tol_m,
-            cyclic_theta_tol_rad=o.cyclic_theta_tol_rad,
+            cyclic_theta_tol_rad=0.0 if surfaces else o.cyclic_theta_tol_rad,
             cyclic_tension_tol_N=o.cyclic_tension_tol_N,
+            pitch_rate_max_rad_s=model.control_surfaces.planner_pitch_rate_max_rad_s if surfaces else None,
         )
 
     def to_dict(self) -> dict:
-        """The parameters as a plain dict (the trajectory file's ``point_mass_model``)."""
-        return asdict(self)
+        """The parameters as a plain dict (the trajectory file's ``point_mass_model``; the pitch-rate bound only
+        when there is one)."""
+        d = asdict(self)
+        if d["pitch_rate_max_rad_s"] is None:
+            del d["pitch_rate_max_rad_s"]
+        return d
 
     @property
     def q_m2_kg_m3(self) -> float:

@@ -15,6 +15,7 @@ Problem (SPEC §7)::
               |alpha(t)| <= alpha_max  along the trajectory                (at every collocation point and t = 0)
               |y(t1) - y0| <= dy,  |z(t1) - z0| <= dz                      (terminal box)
               |theta(t1) - theta(0)| <= dtheta,  |T(t1) - T(0)| <= dT      (cyclic inputs)
+              |theta_k+1 - theta_k| <= r_max (t_k+1 - t_k)                   (surfaces mode: pitch rate)
 
 Controls are piecewise linear on N equal segments (N + 1 nodal values). Each segment is split
 into K collocation intervals with 3-stage Radau IIA collocation (order 5, L-stable: the point mass
@@ -44,7 +45,7 @@ RADAU_B = RADAU_A[-1]
 
 #: names of the constraint groups reported by :meth:`PumpingCycleProblem.evaluate`
 CONSTRAINTS = ("dynamics", "alpha", "terminal_y", "terminal_z", "cyclic_theta", "cyclic_tension",
-               "theta_bounds", "tension_bounds")
+               "theta_bounds", "tension_bounds", "pitch_rate")
 
 
 @dataclass
@@ -229,7 +230,8 @@ class PumpingCycleProblem:
     def tolerance_scales(self) -> dict:
         """Unit in which each constraint group's violation is measured for ``max_violation``."""
         return {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
-                "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4}
+                "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4,
+                "pitch_rate": 1e-6}
 
     def violations(self, X, U) -> dict:
         """Largest violation of each constraint group in its own unit (0 if satisfied)."""
@@ -248,6 +250,9 @@ class PumpingCycleProblem:
             "cyclic_tension": float(max(0.0, abs(U[-1, 1] - U[0, 1]) - pm.cyclic_tension_tol_N)),
             "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
             "tension_bounds": float(max(0.0, np.max(U[:, 1] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 1]))),
+            "pitch_rate": (0.0 if pm.pitch_rate_max_rad_s is None else
+                           float(max(0.0, np.max(np.abs(np.diff(U[:, 0]))) / (pm.duration_s / self.N)
+                                     - pm.pitch_rate_max_rad_s))),
         }
 
     def evaluate(self, X, U) -> Evaluation:

@@ -146,6 +146,7 @@ class SCPResult:
 _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "terminal_y": "m outside the box",
           "terminal_z": "m outside the box", "cyclic_theta": "rad over the tolerance",
           "cyclic_tension": "N over the tolerance", "theta_bounds": "rad", "tension_bounds": "N",
+          "pitch_rate": "rad/s over the pitch-rate bound",
           "terminal_x": "m outside the box", "height": "m below the lowest height",
           "elevation": "rad outside the elevation range", "cyclic_bank": "rad over the tolerance",
           "bank_bounds": "rad"}
@@ -165,6 +166,16 @@ def project_controls(pm, U) -> np.ndarray:
     U[0, 0] = np.clip(U[0, 0], -pm.alpha_max_rad, pm.alpha_max_rad)
     U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
     U[-1, 1] = np.clip(U[-1, 1], U[0, 1] - pm.cyclic_tension_tol_N, U[0, 1] + pm.cyclic_tension_tol_N)
+    rate = getattr(pm, "pitch_rate_max_rad_s", None)
+    if rate is not None:
+        # the pitch-rate bound: clip each step forward from theta(0), the last node into the cyclic tolerance, then
+        # backward from it (the two chains meet: the box is convex and theta(0) itself is feasible)
+        d = rate * pm.duration_s / (len(U) - 1)
+        for k in range(1, len(U)):
+            U[k, 0] = np.clip(U[k, 0], U[k - 1, 0] - d, U[k - 1, 0] + d)
+        U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
+        for k in range(len(U) - 2, 0, -1):
+            U[k, 0] = np.clip(U[k, 0], U[k + 1, 0] - d, U[k + 1, 0] + d)
     return U
 
 
@@ -224,6 +235,10 @@ class _Subproblem:
                              cp.abs(vec[1] + us2[0] * (du[-1, 0] - du[0, 0])) <= pm.cyclic_theta_tol_rad,
                              cp.abs(vec[2] + us2[1] * (du[-1, 1] - du[0, 1])) <= pm.cyclic_tension_tol_N,
                              cp.abs(du) <= r, cp.abs(dx) <= r]
+        if pm.pitch_rate_max_rad_s is not None:     # linear in the controls: exact, hard
+            dth = p("theta_steps", N)                 # theta_k+1 - theta_k at the current controls
+            cons.append(cp.abs(dth + us2[0] * (du[1:, 0] - du[:-1, 0]))
+                        <= pm.pitch_rate_max_rad_s * pm.duration_s / N)
         E = gen[:, 4] @ dup[:, 1]
         for m in range(4):
             E = E + gen[:, m] @ dx[:, m]
@@ -301,6 +316,8 @@ class SCPSolver:
         par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, 1] * us2[1]]) / Es
         par["scalars"].value = np.array([U[0, 0], U[-1, 0] - U[0, 0], U[-1, 1] - U[0, 1],
                                          X[-1, 0] - pm.y0_m, X[-1, 1] - pm.z0_m])
+        if "theta_steps" in par:
+            par["theta_steps"].value = np.diff(U[:, 0])
         lo = np.array([pm.theta_min_rad, pm.tension_min_N])
         hi = np.array([pm.theta_max_rad, pm.tension_max_N])
         par["lo"].value = np.minimum((lo - U) / us2, 0.0)

@@ -229,3 +229,62 @@ def test_torque_mode_needs_no_surface_section():
     assert model_from_dict(data).control_surfaces is None
     s = SurfaceSet.from_model(SURF)
     assert s.lift_gain_per_rad[0] == pytest.approx(SURF.horizontal_stabiliser.lift_slope_per_rad * s.tau[0])
+
+
+# -- a flight in surfaces mode -------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def surfaces_flight(tmp_path_factory):
+    """1.5 s of gusty surfaces-mode flight under a programme that steps the desired pitch by 25 deg within 0.1 s at
+    t = 0.3 s (far beyond the surfaces' rate and authority) and back at 0.9 s, sampled every control step."""
+    from optim.trajectory import read_trajectory, write_trajectory
+    from kite_exudyn.simulation import simulate
+    d = tmp_path_factory.mktemp("surfaces")
+    n = np.array([0.0, 0.3, 0.4, 0.9, 1.0, 1.5])
+    th = 0.0113 + np.radians([0.0, 0.0, 25.0, 25.0, 0.0, 0.0])
+    k = len(n)
+    traj = read_trajectory(write_trajectory(d / "steps.json", {
+        "t_s": n.tolist(), "theta_rad": th.tolist(), "tension_N": [61.0] * k, "y_m": [-800.0] * k,
+        "z_m": [400.0] * k, "ydot_m_s": [0.0] * k, "zdot_m_s": [0.0] * k, "energy_J": 0.0, "average_power_W": 0.0,
+        "method": "test", "iterations": 0, "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal",
+        "point_mass_model": {}}))
+    m = SURF.replace(simulation__output_step_s=SURF.control_surfaces.control_step_s)
+    return m, simulate(m, trajectory=traj, duration_s=1.5, seed=2, logs_dir=d / "logs", record=False)
+
+
+def test_travel_and_rate_limits_are_never_exceeded_in_a_flight(surfaces_flight):
+    m, res = surfaces_flight
+    assert res.status == "completed"
+    ch, cs = res.channels, m.control_surfaces
+    lo, hi = (np.array(v) for v in cs.limits())
+    dt = np.diff(ch["time_s"])
+    from kite_exudyn.params import SURFACE_NAMES
+    for j, s in enumerate(SURFACE_NAMES):
+        d = ch[f"delta_{s}_rad"]
+        # the servo law clips to the travel exactly; the pass interpolates between two values inside it
+        assert np.all(d >= lo[j]) and np.all(d <= hi[j])
+        assert np.all(ch[f"delta_command_{s}_rad"] >= lo[j]) and np.all(ch[f"delta_command_{s}_rad"] <= hi[j])
+        # samples one control step apart: the deflection moved at most r_max dt (the servo's clip), to the rounding
+        # of the difference of two O(0.3) values over 0.01 s: 1e-15 / 0.01 = 1e-13 rad/s
+        assert np.all(np.abs(np.diff(d)) / dt <= cs.rate_max_rad_s + 1e-12)
+        assert np.all(np.abs(ch[f"delta_rate_{s}_rad_s"]) <= cs.rate_max_rad_s + 1e-12)
+    # the steps drive the elevators' command onto its rate bound (the allocation's r_max T about the previous
+    # command, met to DAQP's rounding) and the lagging servo close to it: the checks above are not vacuous
+    cmd_rate = np.abs(np.diff(ch["delta_command_elevator_r_rad"])) / dt
+    assert cmd_rate.max() == pytest.approx(cs.rate_max_rad_s, rel=1e-9)
+    assert np.abs(np.diff(ch["delta_elevator_r_rad"])).max() / dt[0] > 0.9 * cs.rate_max_rad_s
+    assert ch["allocation_saturated"].max() == 1.0
+    s = res.summary.surfaces
+    assert s["fallbacks"] == 0 and 0 < s["saturated_fraction"] < 1
+
+
+def test_surfaces_mode_has_no_attitude_power_and_tracks_the_step(surfaces_flight):
+    m, res = surfaces_flight
+    ch = res.channels
+    # no control torque acts on the fuselage: p_attitude is zero by construction, not by cancellation
+    assert np.all(ch["p_attitude_W"] == 0.0) and np.all(ch["p_control_W"] == 0.0)
+    assert res.summary.actuation == "surfaces"
+    # the kite follows the 25 deg step within 0.5 s (pitch pole 5.25 rad/s, the rate-limited surfaces)
+    t = ch["time_s"]
+    i = np.searchsorted(t, 0.85)
+    assert abs(ch["pitch_rad"][i] - ch["pitch_desired_rad"][i]) < np.radians(3.0)

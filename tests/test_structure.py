@@ -23,7 +23,7 @@ FLOORS = {
         "elastica", "channels", "runs"},
     2: {"assembly", "loads"},
     3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind"},
+        "comparison", "reporting", "crosswind", "actuation", "attitude_design"},
     4: {"commands", "__main__", "__init__"},
 }
 
