@@ -55,6 +55,7 @@ FIGSIZE_IN: dict[str, tuple[float, float]] = {
     "fig8_power_cycles": (10.0, 8.0),
     "fig9_path_yz_cycles": (8.0, 6.0),
     "fig10_path_3d": (8.0, 7.0),
+    "fig_control_surfaces": (10.0, 8.0),
 }
 SIM_FIGURES = ("fig4_states", "fig5_power", "fig6_path_yz")
 CYCLE_FIGURES = ("fig7_states_cycles", "fig8_power_cycles", "fig9_path_yz_cycles", "fig10_path_3d")
@@ -279,6 +280,37 @@ def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
     return fig
 
 
+def _surfaces_figure(ch, summary, name):
+    """Surfaces mode: the five deflections and their rates (deg, deg/s), the controller's demand against what the
+    allocation delivered (demand + residual) per axis, and the saturated control steps shaded."""
+    from .params import SURFACE_NAMES
+    t = ch["time_s"]
+    fig, axes = _figure(name, 3, 1, sharex=True)
+    ax = axes[:, 0]
+    sat = ch.get("allocation_saturated")
+    for s in SURFACE_NAMES:
+        ax[0].plot(t, np.degrees(ch[f"delta_{s}_rad"]), linewidth=0.9, label=s)
+        ax[1].plot(t, np.degrees(ch[f"delta_rate_{s}_rad_s"]), linewidth=0.7, label=s)
+    for i, (ax_name, what) in enumerate((("f1", "pitch"), ("f2", "roll"), ("f3", "yaw"))):
+        line, = ax[2].plot(t, ch[f"tau_demand_{ax_name}_N_m"], linewidth=0.9, label=f"{what} demand")
+        ax[2].plot(t, ch[f"tau_demand_{ax_name}_N_m"] + ch[f"allocation_residual_{ax_name}_N_m"], "--",
+                   color=line.get_color(), linewidth=0.8, label=f"{what} allocated")
+    if sat is not None and sat.any():
+        for a in ax:
+            a.fill_between(t, 0, 1, where=sat > 0, transform=a.get_xaxis_transform(), color="0.85", step="mid",
+                           label=None)
+    ax[0].set_ylabel("deflection [deg]")
+    ax[1].set_ylabel("rate [deg/s]")
+    ax[2].set_ylabel("moment [N m]")
+    ax[2].set_xlabel("time [s]")
+    _grid_and_legends(ax, ncol=3)
+    sf = (summary.get("surfaces") or {}).get("saturated_fraction")
+    fig.suptitle("Control surfaces" + (f": saturated {100 * sf:.1f} % of the control steps (shaded)"
+                                       if sf is not None else ""), fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
+    return fig
+
+
 def _path_figure(ch, summary, name, idx=None, colours=None):
     y, z = ch["r_y_m"], ch["r_z_m"]
     fig, axes = _figure(name)
@@ -347,6 +379,8 @@ def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> lis
         paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours), out,
                            "fig9_path_yz_cycles"))
         paths.append(_save(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
+    if "delta_elevator_r_rad" in ch:         # surfaces mode: the deflections, rates and allocation
+        paths.append(_save(_surfaces_figure(ch, summary, "fig_control_surfaces"), out, "fig_control_surfaces"))
     return paths
 
 

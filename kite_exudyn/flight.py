@@ -34,7 +34,7 @@ from .assembly import BuildOptions, KiteSystem, build
 from .channels import ChannelWriter
 from .frames import ep_kinematics, euler_from_dcm
 from .params import SURFACE_NAMES, Model
-from .recording import SimRecorder
+from .recording import SimRecorder, control_surface_vertices_m
 from .schedule import Schedule
 from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
@@ -220,6 +220,8 @@ class FlightSampler:
         scene = {"fuselage_position": lp.r_f, "C_af": lp.A_f, "load_points": lp.points, "lift_N": res.lift_N,
                  "drag_N": res.drag_N, "wind_at_kite_m_s": wind, "tether_end": lp.r_com,
                  "wing_vertices": {}, "wing_vertices_undeformed": {}}
+        if self.actuation is not None:
+            scene["surface_vertices"] = control_surface_vertices_m(self.ks.model, lp.deflections)
         for side in ("right", "left"):
             X0, Phi = self.grid[side]
             U = np.broadcast_to(X0, (len(t),) + X0.shape).copy()

@@ -56,6 +56,7 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .channels import CHANNELS, entity_path, series_name
+from .params import SURFACE_NAMES
 from .wind import Wind
 
 __all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "planner_blueprint",
@@ -66,7 +67,7 @@ APPLICATION_ID = "kite_exudyn"
 RECORDING_NAME = "recording.rrd"
 
 _SCENE_KEYS = ("fuselage_position", "C_af", "wing_vertices", "load_points", "lift_N", "drag_N",
-               "wind_at_kite_m_s", "tether_end")
+               "wind_at_kite_m_s", "tether_end", "surface_vertices")
 
 #: Series colours, in the order a plot uses them: the Okabe-Ito colour-blind-safe set, lightened
 #: where needed to read on the viewer's dark background.
@@ -150,6 +151,7 @@ _C_RIGHT_WING = (70, 130, 220)
 _C_LEFT_WING = (220, 90, 90)
 _C_HULL = (205, 205, 215)
 _C_TAIL = (240, 160, 40)
+_C_SURFACE = (40, 200, 200)    # control surfaces (surfaces mode), deflected per sample
 _C_LIFT = (60, 200, 90)
 _C_DRAG = (235, 70, 70)
 _C_WIND = (90, 170, 250)
@@ -185,6 +187,44 @@ def stabiliser_corners_m(model) -> dict[str, np.ndarray]:
         corners[:, 1] = (y_le, y_le, y_te, y_te)
         corners[:, span_axis] = sign * np.array([R, R + st.span_m, R + st.span_m, R])
         out[name] = corners
+    return out
+
+
+def control_surface_vertices_m(model, deflections_rad) -> dict[str, np.ndarray]:
+    """control_surface_vertices_m(model, deflections (k, 5)) -> {surface: (k, 4, 3) corners in F_f [m]}
+
+    The five control surfaces (:data:`kite_exudyn.params.SURFACE_NAMES`) drawn as flat flaps turned about their
+    hinge lines by the deflections: the elevators on the tail halves and the rudder on the fin (the rectangles of
+    :func:`stabiliser_corners_m`), the ailerons on the outer third of each wing's span (the outer load strip, drawn
+    on the undeformed wing plane at the fuselage centre's height: the plate's deflection is left out). The hinge
+    lies at (1 - E) of the chord from the leading edge; a positive deflection moves the trailing edge toward -n
+    (n = span x chord axis: down for the elevators and ailerons, toward +f1 for the rudder), which raises the
+    strip's lift. Corners: root hinge, tip hinge, tip trailing edge, root trailing edge.
+    """
+    d = np.atleast_2d(np.asarray(deflections_rad, dtype=float))
+    cs, R, w = model.control_surfaces, model.fuselage.radius_m, model.wing
+    st = stabiliser_corners_m(model)
+    f1, f2, f3 = np.eye(3)
+    # (root and tip points of the leading edge, chord, span axis e_s, chord ratio): e_c = +f2 toward the nose
+    geo = {"elevator_r": (st["htail_r"][0], st["htail_r"][1], f1, cs.elevator_chord_ratio),
+           "elevator_l": (st["htail_l"][0], st["htail_l"][1], f1, cs.elevator_chord_ratio),
+           "aileron_r": (np.array([R + 2 * w.span_m / 3, w.leading_edge_position_m, 0.0]),
+                         np.array([R + w.span_m, w.leading_edge_position_m, 0.0]), f1, cs.aileron_chord_ratio),
+           "aileron_l": (np.array([-R - 2 * w.span_m / 3, w.leading_edge_position_m, 0.0]),
+                         np.array([-R - w.span_m, w.leading_edge_position_m, 0.0]), f1, cs.aileron_chord_ratio),
+           "rudder": (st["fin"][0], st["fin"][1], f3, cs.rudder_chord_ratio)}
+    chords = {"elevator_r": st["htail_r"][0, 1] - st["htail_r"][3, 1],
+              "elevator_l": st["htail_l"][0, 1] - st["htail_l"][3, 1],
+              "aileron_r": w.chord_m, "aileron_l": w.chord_m, "rudder": st["fin"][0, 1] - st["fin"][3, 1]}
+    out = {}
+    for j, name in enumerate(SURFACE_NAMES):
+        root, tip, es, E = geo[name]
+        c = chords[name]
+        n = np.cross(es, f2)
+        hinge = np.stack([root, tip]) - (1 - E) * c * f2          # (2, 3)
+        back = -np.cos(d[:, j])[:, None] * f2 - np.sin(d[:, j])[:, None] * n     # hinge -> trailing edge
+        te = hinge[None, :, :] + E * c * back[:, None, :]
+        out[name] = np.concatenate([np.broadcast_to(hinge, (d.shape[0], 2, 3)), te[:, ::-1, :]], axis=1)
     return out
 
 
@@ -602,6 +642,12 @@ class SimRecorder(_Recorder):
             rec.log(f"/world/fuselage/stabilisers/{name}",
                     rr.LineStrips3D(strips=[np.vstack([verts, verts[:1]])], colors=[[120, 70, 10]], radii=0.01),
                     static=True)
+        if model is not None and model.control.actuation == "surfaces":
+            for name, corners in control_surface_vertices_m(model, np.zeros((1, 5))).items():
+                verts, tri = _quad_mesh(corners[0])
+                rec.log(f"/world/fuselage/surfaces/{name}", rr.Mesh3D(
+                    vertex_positions=verts, triangle_indices=tri, albedo_factor=_C_SURFACE,
+                    face_rendering="DoubleSided"), static=True)
         for name, outline in (stabiliser_outlines or {}).items():
             rec.log(f"/world/fuselage/stabilisers/{name}",
                     rr.LineStrips3D(strips=[np.asarray(outline, dtype=np.float64)], colors=[_C_TAIL]),
@@ -642,7 +688,8 @@ class SimRecorder(_Recorder):
             f"wingtip is {self.SCALE_ARROW_N:g} N. **Wind** (blue): 1 m = {ms_per_m:.4g} m/s "
             f"({self.wind_scale:g} m per m/s), ending {self.WIND_ARROW_HEIGHT_M:g} m above the kite.",
             f"Wings: right blue, left red, deflection drawn **x{self.exaggeration:g}**; tail orange; "
-            "load points yellow; tether grey; trail purple.",
+            "load points yellow; tether grey; trail purple; control surfaces (surfaces mode) cyan, at their "
+            "true deflection.",
         ] + self._power_range_text())
 
     def _power_range_text(self) -> list[str]:
@@ -770,6 +817,10 @@ class SimRecorder(_Recorder):
                 verts.append(v)
             v = np.concatenate(verts)
             cols.vec3(f"/world/wing/{side}", "Mesh3D", "vertex_positions", "Position3D",
+                      v.reshape(-1, 3), v.shape[1])
+        for name in scenes[0].get("surface_vertices", {}):       # surfaces mode: the deflected flaps (F_f)
+            v = np.concatenate([np.asarray(s["surface_vertices"][name], dtype=np.float64) for s in scenes])
+            cols.vec3(f"/world/fuselage/surfaces/{name}", "Mesh3D", "vertex_positions", "Position3D",
                       v.reshape(-1, 3), v.shape[1])
         lp = cat("load_points")
         if lp is not None:

@@ -249,7 +249,7 @@ def surfaces_flight(tmp_path_factory):
         "method": "test", "iterations": 0, "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal",
         "point_mass_model": {}}))
     m = SURF.replace(simulation__output_step_s=SURF.control_surfaces.control_step_s)
-    return m, simulate(m, trajectory=traj, duration_s=1.5, seed=2, logs_dir=d / "logs", record=False)
+    return m, simulate(m, trajectory=traj, duration_s=1.5, seed=2, logs_dir=d / "logs", record=True)
 
 
 def test_travel_and_rate_limits_are_never_exceeded_in_a_flight(surfaces_flight):
@@ -288,3 +288,25 @@ def test_surfaces_mode_has_no_attitude_power_and_tracks_the_step(surfaces_flight
     t = ch["time_s"]
     i = np.searchsorted(t, 0.85)
     assert abs(ch["pitch_rad"][i] - ch["pitch_desired_rad"][i]) < np.radians(3.0)
+
+
+def test_the_viewer_draws_the_deflected_flaps_and_the_figure_plots_them(surfaces_flight):
+    import rerun as rr
+    from kite_exudyn.figures import render_simulation
+    m, res = surfaces_flight
+    path = str(res.run_dir / "recording.rrd")
+    rows = []
+    for chunk in rr.chunk.RrdReader(path).stream().filter(content="/world/fuselage/surfaces/elevator_r",
+                                                           components="Mesh3D:vertex_positions"):
+        b = chunk.to_record_batch()
+        rows += [v for v in b.column(b.schema.names.index("Mesh3D:vertex_positions")).to_pylist() if v is not None]
+    # one static mesh plus one vertex set per sample
+    assert len(rows) == 1 + len(res.channels["time_s"])
+    # the elevator's trailing edge sits E c sin(delta) below its hinge line, the drawing at the recorded deflection
+    cs, hs = m.control_surfaces, m.horizontal_stabiliser
+    Ec = cs.elevator_chord_ratio * hs.chord_m
+    drops = np.array([r[0][2] - r[3][2] for r in rows[1:]])
+    assert drops == pytest.approx(Ec * np.sin(res.channels["delta_elevator_r_rad"]), abs=1e-6)   # float32 in rerun
+    assert np.abs(drops).max() > 0.01
+    names = [p.name for p in render_simulation(res.run_dir)]
+    assert "fig_control_surfaces.png" in names
