@@ -17,7 +17,8 @@ deflections into the pass's table (:meth:`kite_exudyn.loads.FlightLoads.set_defl
 4. anti-windup by conditional integration: while the step's allocation is saturated the PID's integral holds
    (its rate is zeroed in the load pass for that step).
 
-The allocation is timed (``time.perf_counter`` and ``time.thread_time`` around the call: wall and CPU time) and counted: saturated steps (a bound active),
+The allocation is timed (``time.perf_counter`` around the call; not ``time.thread_time``, a system call that
+costs milliseconds on this sandboxed machine) and counted: saturated steps (a bound active),
 per-axis unmet demand (|B delta_c - tau_c|_i > 1 % of |tau_c|), and fallbacks to the clipped pseudo-inverse.
 """
 
@@ -57,7 +58,6 @@ class SurfaceActuation:
         self.n_axis_unmet = np.zeros(3, dtype=int)
         self.max_residual = 0.0
         self.times_s: list[float] = []           # wall time of each allocation call (s)
-        self.cpu_s: list[float] = []             # its thread CPU time (s): what the call costs on a shared machine
         self.fl.set_deflections(0.0, self.dt, self.delta, self.delta)
 
     def step(self, k: int, t: float) -> None:
@@ -66,10 +66,9 @@ class SurfaceActuation:
         if k % self.stride:
             return
         tau_c, B = self.fl.control_demand()
-        t0, c0 = time.perf_counter(), time.thread_time()
+        t0 = time.perf_counter()
         a = self.allocator.allocate(B, tau_c, self.command)
         self.times_s.append(time.perf_counter() - t0)
-        self.cpu_s.append(time.thread_time() - c0)
         new = self.surfaces.servo_step(self.delta, a.delta, self.dt)
         self.fl.set_deflections(t, self.dt, self.delta, new, integrate=not a.saturated)
         self.rate = (new - self.delta) / self.dt
@@ -95,10 +94,8 @@ class SurfaceActuation:
         """The flight's allocation figures (summary.json ``surfaces``)."""
         n = max(self.steps, 1)
         t = np.array(self.times_s) * 1e6
-        c = np.array(self.cpu_s) * 1e6
         return {"control_steps": self.steps, "saturated_fraction": self.n_saturated / n,
                 "unmet_fraction_per_axis": {ax: float(self.n_axis_unmet[i] / n) for i, ax in enumerate(AXES)},
                 "max_residual_N_m": self.max_residual, "fallbacks": self.allocator.fallbacks,
                 "allocation_median_us": float(np.median(t)) if t.size else 0.0,
-                "allocation_p99_us": float(np.percentile(t, 99)) if t.size else 0.0,
-                "allocation_cpu_median_us": float(np.median(c)) if c.size else 0.0}
+                "allocation_p99_us": float(np.percentile(t, 99)) if t.size else 0.0}

@@ -33,6 +33,7 @@ import numpy as np
 
 from .aero import AeroSurfaces
 from .control import attitude_loop, dcm_pid_for_poles, loop_margins
+from .trim import build_at_trim, trim_full_model
 
 __all__ = ["AttitudeLinearisation", "GainDesign", "linearise_attitude", "design_surface_gains", "format_design"]
 
@@ -139,6 +140,12 @@ class GainDesign:
     margins: list
     limit: list
 
+    @property
+    def pitch_rate_bound_rad_s(self) -> float:
+        """The planner's pitch-rate bound: half the pitch authority over the pitch damping (at this rate the
+        aerodynamic damping moment takes half of what the surfaces can give)."""
+        return float(0.5 * self.authority_N_m[0] / abs(self.lin.damping_N_m_s[0]))
+
 
 ZETA, INTEGRAL_RATIO, PM_MIN_DEG, GM_MIN_DB, ERROR_REF_RAD = 0.8, 0.25, 35.0, 10.0, math.radians(5.0)
 
@@ -147,7 +154,6 @@ def design_surface_gains(model, lin: AttitudeLinearisation | None = None) -> Gai
     """design_surface_gains(model) -> GainDesign (module docstring): linearise at the full-model trim (or use
     ``lin``), then scan omega per axis."""
     if lin is None:
-        from .trim import build_at_trim, trim_full_model
         m = model.replace(control__actuation="surfaces")
         ks = build_at_trim(m, trim_full_model(m), duration_s=1.0)
         lin = linearise_attitude(ks)
@@ -198,4 +204,5 @@ def format_design(d: GainDesign) -> str:
         rows.append(f"| {AXIS_NAMES[a]} | {L.inertia_kg_m2[a]:.3f} | {L.stiffness_N_m[a]:.1f} | {L.damping_N_m_s[a]:.2f} | "
                     f"{d.authority_N_m[a]:.0f} | {d.omega_rad_s[a]:.2f} | {d.limit[a]} | {d.kp[a]:.1f} | {d.kd[a]:.2f} | "
                     f"{d.ki[a]:.1f} | {m['phase_margin_deg']:.1f} | {m['gain_margin_dB']:.1f} | {m['crossover_rad_s']:.2f} |")
-    return "\n".join(rows) + f"\n\ndynamic pressure at the design point: {L.dynamic_pressure_Pa:.0f} Pa"
+    return "\n".join(rows) + (f"\n\ndynamic pressure at the design point: {L.dynamic_pressure_Pa:.0f} Pa; planner "
+                               f"pitch-rate bound {d.pitch_rate_bound_rad_s:.3f} rad/s")

@@ -89,7 +89,7 @@ class DcmPid:
         c = model.control
         if c.actuation == "surfaces":
             cs = model.control_surfaces
-            return cls(np.array(cs.kp_N_m), np.array(cs.kd_N_m_s), np.array(cs.ki_N_m_per_s), c.k_s)
+            return cls(np.array(cs.kp_axes_N_m), np.array(cs.kd_axes_N_m_s), np.array(cs.ki_axes_N_m_per_s), c.k_s)
         return cls(c.kp_N_m, c.kd_N_m_s, c.ki_N_m_per_s, c.k_s)
 
     def gains(self) -> tuple:

@@ -38,6 +38,7 @@ from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
 from optim.trajectory import planned_path
 
 from .channels import read_channels
+from .params import SURFACE_NAMES
 from .errors import RunFolderError
 from .recording import node_power_W
 
@@ -283,7 +284,6 @@ def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
 def _surfaces_figure(ch, summary, name):
     """Surfaces mode: the five deflections and their rates (deg, deg/s), the controller's demand against what the
     allocation delivered (demand + residual) per axis, and the saturated control steps shaded."""
-    from .params import SURFACE_NAMES
     t = ch["time_s"]
     fig, axes = _figure(name, 3, 1, sharex=True)
     ax = axes[:, 0]

@@ -210,9 +210,9 @@ class ControlSurfaces:
     allocation_weights: tuple[float, float, float] = _f("W of ||W (B delta - tau_c)||: weights of the "
                                                         "f1 (pitch), f2 (roll), f3 (yaw) moments", length=3)
     regularisation_N2_m2_per_rad2: float = _f("eps of eps ||delta - delta_pref||^2 (delta_pref = 0)", gt=0)
-    kp_N_m: tuple[float, float, float] = _f("surfaces-mode k_p per axis (f1, f2, f3)", length=3)
-    kd_N_m_s: tuple[float, float, float] = _f("surfaces-mode k_d per axis (f1, f2, f3)", length=3)
-    ki_N_m_per_s: tuple[float, float, float] = _f("surfaces-mode k_i per axis (f1, f2, f3)", length=3)
+    kp_axes_N_m: tuple[float, float, float] = _f("surfaces-mode k_p per axis (f1, f2, f3)", length=3)
+    kd_axes_N_m_s: tuple[float, float, float] = _f("surfaces-mode k_d per axis (f1, f2, f3)", length=3)
+    ki_axes_N_m_per_s: tuple[float, float, float] = _f("surfaces-mode k_i per axis (f1, f2, f3)", length=3)
     planner_pitch_rate_max_rad_s: float = _f("the planner's bound on the pitch rate between nodes in surfaces mode",
                                              gt=0)
 
@@ -238,7 +238,7 @@ class ControlSurfaces:
             if not hi > 0.0:
                 raise ModelError(f"control_surfaces.{name}_max_rad: expected a value > 0 (the travel must "
                                  f"include zero deflection), got {hi!r}")
-        for name in ("kp_N_m", "kd_N_m_s", "ki_N_m_per_s", "allocation_weights"):
+        for name in ("kp_axes_N_m", "kd_axes_N_m_s", "ki_axes_N_m_per_s", "allocation_weights"):
             v = getattr(self, name)
             if any(not x >= 0 for x in v) or (name == "allocation_weights" and any(not x > 0 for x in v)):
                 raise ModelError(f"control_surfaces.{name}: expected values "

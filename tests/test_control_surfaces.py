@@ -310,3 +310,84 @@ def test_the_viewer_draws_the_deflected_flaps_and_the_figure_plots_them(surfaces
     assert np.abs(drops).max() > 0.01
     names = [p.name for p in render_simulation(res.run_dir)]
     assert "fig_control_surfaces.png" in names
+
+
+# -- the gain design -------------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("I, K, D, w", [(0.445, 304.3, -97.5, 5.25), (3.11, -310.0, -70.6, 13.0), (3.11, -310.0, -5.0, 4.0)])
+def test_pole_placement_puts_the_closed_loop_poles_where_asked(I, K, D, w):
+    from kite_exudyn.control import dcm_pid_for_poles
+    zeta, r, k = 0.8, 0.25, 0.05
+    kp, kd, ki = dcm_pid_for_poles(I, K, D, w, zeta, r, k)
+    # the closed loop of the DCM law for a small error phi (e = -2 phi): K_P = 2 kp + k ki, K_D = kd, K_I = 2 ki
+    KP, KD, KI = 2 * kp + k * ki, kd, 2 * ki
+    poles = np.roots([I, KD - D, KP - K, KI])
+    pair = np.roots([1.0, 2 * zeta * w, w * w])
+    # the placed pair is exact up to the roots' conditioning (~1e-12 relative for these separated poles)
+    for p in pair:
+        assert np.min(np.abs(poles - p)) <= 1e-8 * w
+    if kd > 0:
+        assert np.min(np.abs(poles + r * w)) <= 1e-8 * w
+    else:                    # strongly damped axis: k_d = 0, the third pole where the damping puts it
+        assert kd == 0.0 and np.min(np.abs(poles + (-D / I - 2 * zeta * w))) <= 1e-8 * w
+
+
+def test_loop_margins_of_a_known_loop():
+    from kite_exudyn.control import loop_margins
+    # L = K / (s (s + 1)) e^(-s tau): crossover w_c with K = w_c sqrt(1 + w_c^2), PM = 90 - atan(w_c) - tau w_c
+    K, tau = 4.0, 0.05
+    w = np.logspace(-2, 3, 200001)
+    s = 1j * w
+    m = loop_margins(K / (s * (s + 1)) * np.exp(-s * tau), w)
+    wc = math.sqrt((-1 + math.sqrt(1 + 4 * K * K)) / 2)
+    pm = 90 - math.degrees(math.atan(wc)) - math.degrees(tau * wc)
+    # linear interpolation on a grid of 4e4 points per decade: ~1e-9 relative in w, ~1e-7 deg
+    assert m["crossover_rad_s"] == pytest.approx(wc, rel=1e-6)
+    assert m["phase_margin_deg"] == pytest.approx(pm, abs=1e-4)
+    # phase crossover: 90 + atan(w) + tau w = 180 deg (solved here by bisection), gain margin -20 log |L| there
+    lo, hi = 1.0, 100.0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if math.atan(mid) + tau * mid < math.pi / 2 else (lo, mid)
+    gm = -20 * math.log10(K / (lo * math.sqrt(1 + lo * lo)))
+    assert m["phase_crossover_rad_s"] == pytest.approx(lo, rel=1e-6)
+    assert m["gain_margin_dB"] == pytest.approx(gm, abs=1e-4)
+
+
+def test_surfaces_mode_plans_meet_the_pitch_rate_bound_and_close_the_pitch():
+    """A surfaces-mode model plans with |theta_k+1 - theta_k| <= r_max dt between nodes and theta(t1) = theta(0).
+    Reduced problem (10 segments of 4 s) with a bound of 0.05 rad/s (0.2 rad per node), binding for this cycle."""
+    from optim import PointMassModel, plan
+    m = SURF.replace(control_surfaces__planner_pitch_rate_max_rad_s=0.05)
+    pm = PointMassModel.from_model(m)
+    assert pm.pitch_rate_max_rad_s == 0.05 and pm.cyclic_theta_tol_rad == 0.0
+    assert PointMassModel.from_model(MODEL).pitch_rate_max_rad_s is None       # torque mode: the paper's problem
+    r = plan(m, method="scp", segments=10, verbose=False)
+    th = np.asarray(r.theta_rad)
+    dt = pm.duration_s / 10
+    # a linear constraint of the convex subproblem, met to Clarabel's feasibility tolerance (1e-8 on O(1) scaled
+    # controls: ~1e-8 rad)
+    assert np.max(np.abs(np.diff(th))) <= 0.05 * dt + 1e-7
+    assert np.max(np.abs(np.diff(th))) >= 0.05 * dt * (1 - 1e-6)          # binding
+    assert abs(th[-1] - th[0]) <= 1e-7
+    assert r.status == "optimal"
+
+
+def test_a_failed_solve_falls_back_to_the_clipped_pseudo_inverse_and_is_counted():
+    B, rng = _problem(7)
+    W, eps = np.ones(3), 1.0
+    al = ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01)
+
+    class Failing:                       # DAQP reporting an infeasible problem (exit flag -1)
+        @staticmethod
+        def solve(*args, **kw):
+            return np.zeros(5), 0.0, -1, {"lam": np.zeros(5), "iterations": 0}
+
+    al._daqp = Failing
+    d_prev = np.zeros(5)
+    tau = rng.normal(size=3) * 500.0
+    a = al.allocate(B, tau, d_prev)
+    lo, hi = al.bounds(d_prev)
+    assert a.fallback and al.fallbacks == 1
+    # normal equations (cond ~ |B|^2 / eps ~ 1e6) against QR least squares: ~1e6 eps_mach = 2e-10 relative
+    assert a.delta == pytest.approx(np.clip(_stacked_lstsq(B, tau, W, eps), lo, hi), abs=1e-9)
