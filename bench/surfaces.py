@@ -75,13 +75,26 @@ def timing(torque, surfaces, traj, repeats: int, duration_s: float = 10.0) -> di
                 rows[label].append((time.process_time() - c0, time.perf_counter() - w0,
                                     f.ks.flight.counters["residuals"], f.ks.flight.counters["jacobians"],
                                     (out.surfaces or {}).get("allocation_median_us", float("nan"))))
+        # the same allocation in a tight loop (warm caches): the demand and B of the last flight's final pass,
+        # the demand perturbed each call
+        from kite_exudyn.allocation import ControlAllocator
+        tau0, B = f.ks.flight.control_demand()
+        al = ControlAllocator.from_model(surfaces)
+        rng = np.random.default_rng(0)
+        d, loop = np.zeros(5), []
+        for _ in range(4000):
+            tau = tau0 + rng.normal(size=3) * np.array([30.0, 30.0, 10.0])
+            w0 = time.perf_counter()
+            d = al.allocate(B, tau, d).delta
+            loop.append(time.perf_counter() - w0)
     med = {k: np.median(np.array(v), axis=0) for k, v in rows.items()}
     return {"repeats": repeats, "duration_s": duration_s,
             **{f"{k}_{n}": float(med[k][i]) for k in med
                for i, n in enumerate(("cpu_s", "wall_s", "residuals", "jacobians", "allocation_median_us"))},
             "cpu_ratio": float(med["surfaces"][0] / med["torque"][0]),
             "wall_ratio": float(med["surfaces"][1] / med["torque"][1]),
-            "residual_ratio": float(med["surfaces"][2] / med["torque"][2])}
+            "residual_ratio": float(med["surfaces"][2] / med["torque"][2]),
+            "allocation_loop_median_us": float(np.median(loop) * 1e6)}
 
 
 def main(argv=None) -> int:

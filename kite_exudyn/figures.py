@@ -379,7 +379,7 @@ def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> lis
         paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours), out,
                            "fig9_path_yz_cycles"))
         paths.append(_save(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
-    if "delta_elevator_r_rad" in ch:         # surfaces mode: the deflections, rates and allocation
+    if summary.get("actuation") == "surfaces" and "delta_elevator_r_rad" in ch:   # the deflections, rates, allocation
         paths.append(_save(_surfaces_figure(ch, summary, "fig_control_surfaces"), out, "fig_control_surfaces"))
     return paths
 
