@@ -391,3 +391,16 @@ def test_a_failed_solve_falls_back_to_the_clipped_pseudo_inverse_and_is_counted(
     assert a.fallback and al.fallbacks == 1
     # normal equations (cond ~ |B|^2 / eps ~ 1e6) against QR least squares: ~1e6 eps_mach = 2e-10 relative
     assert a.delta == pytest.approx(np.clip(_stacked_lstsq(B, tau, W, eps), lo, hi), abs=1e-9)
+
+
+def test_the_command_line_refuses_a_bad_surface_parameter_with_exit_2(tmp_path):
+    import subprocess
+    import sys
+    bad = tmp_path / "bad.toml"
+    bad.write_text('base = "caverly2018"\n[control]\nactuation = "surfaces"\n[control_surfaces]\n'
+                   'elevator_chord_ratio = 1.5\n')
+    r = subprocess.run([sys.executable, "-m", "kite_exudyn", "simulate", str(bad), "--duration", "0.1",
+                        "--logs", str(tmp_path / "logs")], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 2
+    lines = [line for line in r.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "control_surfaces.elevator_chord_ratio" in lines[0] and "< 1" in lines[0]
