@@ -16,8 +16,9 @@ delta_pref = 0. As a QP in DAQP's form (min 1/2 x^T H x + f^T x, simple bounds o
 
     H = 2 (B^T W^2 B + eps I),   f = -2 (B^T W^2 tau_c + eps delta_pref)
 
-solved by DAQP (Arnström, Bemporad, Axehill 2022: a dual active-set solver written for embedded MPC), warm-started
-with the previous step's active set. Inside the bounds the solution is the weighted pseudo-inverse
+solved by DAQP (Arnström, Bemporad, Axehill 2022: a dual active-set solver written for embedded MPC) through its
+``daqp.Model`` workspace (set up once, updated with the new H, f and bounds each step, warm-started from the
+previous step's active set). Inside the bounds the solution is the weighted pseudo-inverse
 (:func:`weighted_pseudo_inverse`). Should DAQP fail (it should not: H is positive definite, the box is never empty
 because delta_prev lies in it), the allocation falls back to that closed form clipped to the bounds and says so
 (``Allocation.fallback``; the flight counts them).
@@ -97,6 +98,7 @@ class ControlAllocator:
         self._A = np.zeros((0, n))
         self._sense = np.zeros(n, dtype=np.int32)
         self._H, self._f = np.zeros((n, n)), np.zeros(n)
+        self._model = None
         self.fallbacks = 0
 
     @classmethod
@@ -121,7 +123,12 @@ class ControlAllocator:
         lo, hi, res = np.empty(n), np.empty(n), np.empty(B.shape[0])
         _qp_data(B, tau_c, self.W2, self.eps, delta_prev, self.lower, self.upper, self.rate_max * self.step_s,
                  self._H, self._f, lo, hi)
-        x, _, flag, info = self._daqp.solve(self._H, self._f, self._A, hi, lo, self._sense)
+        if self._model is None:                      # DAQP's workspace, allocated once (no heap work per call)
+            self._model = self._daqp.Model()
+            self._model.setup(self._H, self._f, self._A, hi, lo, self._sense)
+        else:                                        # new data; the workspace keeps the last active set (warm start)
+            self._model.update(H=self._H, f=self._f, bupper=hi, blower=lo)
+        x, _, flag, info = self._model.solve()
         fallback = flag != 1
         if fallback:
             self.fallbacks += 1

@@ -378,10 +378,16 @@ def test_a_failed_solve_falls_back_to_the_clipped_pseudo_inverse_and_is_counted(
     W, eps = np.ones(3), 1.0
     al = ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01)
 
-    class Failing:                       # DAQP reporting an infeasible problem (exit flag -1)
-        @staticmethod
-        def solve(*args, **kw):
-            return np.zeros(5), 0.0, -1, {"lam": np.zeros(5), "iterations": 0}
+    class Failing:                       # DAQP's workspace reporting an infeasible problem (exit flag -1)
+        class Model:
+            def setup(self, *args, **kw):
+                pass
+
+            def update(self, **kw):
+                pass
+
+            def solve(self):
+                return np.zeros(5), 0.0, -1, {"lam": np.zeros(5), "iterations": 0}
 
     al._daqp = Failing
     d_prev = np.zeros(5)
