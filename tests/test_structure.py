@@ -22,8 +22,8 @@ FLOORS = {
         "control_surfaces", "allocation",
         "elastica", "channels", "runs"},
     2: {"assembly", "loads"},
-    3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind", "actuation", "attitude_design"},
+    3: {"trim", "validity", "attached_flow", "recording", "flight", "simulation", "validate", "figures", "planning",
+        "campaigns", "comparison", "reporting", "crosswind", "actuation", "attitude_design"},
     4: {"commands", "__main__", "__init__"},
 }
 
