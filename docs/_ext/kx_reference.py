@@ -1,0 +1,478 @@
+"""Sphinx directives that generate the reference pages from the code, so that they cannot drift from it.
+
+- ``.. kx-api:: PACKAGE``: every public name of ``PACKAGE.__all__`` (a summary table, then the autodoc entry of
+  each from its docstring; a dataclass also gets the table of its fields). A public name without a docstring is a
+  build warning (an error under ``-W``).
+- ``.. kx-model-reference::``: every section and key of the model file from the dataclasses of
+  :mod:`kite_exudyn.params` (type, unit, bounds, description) with the built-in model's value and its
+  ``[paper]`` / ``[gap]`` reason from ``models/caverly2018.toml``. A key without a reason is a build warning.
+- ``.. kx-channel-reference::``: every channel of the registry :data:`kite_exudyn.channels.CHANNELS` (after
+  importing every module of the package, so that channels registered anywhere are listed), by group.
+- ``.. kx-cli-reference::``: every command of ``kite_exudyn.commands.build_parser()`` with its usage and a table
+  of its arguments (defaults, choices, help).
+
+All four walk the code at build time: a field, channel, command or public name added later appears without any
+edit of the pages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import importlib
+import inspect
+import io
+import pkgutil
+import sys
+import textwrap
+import tokenize
+import typing
+from pathlib import Path
+
+from docutils import nodes
+from docutils.parsers.rst import directives
+from docutils.statemachine import StringList
+from sphinx import addnodes
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+from sphinx.util.nodes import make_id
+
+from kx_docstrings import fix_text
+
+logger = logging.getLogger(__name__)
+
+
+# -- small node builders (generated text goes into text nodes, never through a parser) ------------------------------
+
+def _text_cell(value) -> nodes.Node:
+    if isinstance(value, nodes.Node):
+        return value
+    return nodes.paragraph("", "", nodes.Text("" if value is None else str(value)))
+
+
+def _literal(text: str) -> nodes.Node:
+    return nodes.paragraph("", "", nodes.literal(text, text))
+
+
+def _xref(target: str, text: str | None = None, reftype: str = "obj") -> nodes.Node:
+    text = text or target.rsplit(".", 1)[-1]
+    ref = addnodes.pending_xref("", refdomain="py", reftype=reftype, reftarget=target, refexplicit=True,
+                                refwarn=False)
+    ref += nodes.literal(text, text, classes=["xref", "py", "py-obj"])
+    return nodes.paragraph("", "", ref)
+
+
+def table(headers: list[str], rows: list[list], widths: list[int] | None = None,
+          classes: tuple[str, ...] = ()) -> nodes.table:
+    """A docutils table of ``rows`` (cells: str or nodes) under ``headers``."""
+    widths = widths or [1] * len(headers)
+    tbl = nodes.table(classes=["kx-reference", *classes])
+    group = nodes.tgroup(cols=len(headers))
+    tbl += group
+    for w in widths:
+        group += nodes.colspec(colwidth=w)
+    head = nodes.thead()
+    group += head
+    row = nodes.row()
+    for h in headers:
+        row += nodes.entry("", _text_cell(h))
+    head += row
+    body = nodes.tbody()
+    group += body
+    for r in rows:
+        row = nodes.row()
+        for cell in r:
+            row += nodes.entry("", _text_cell(cell))
+        body += row
+    return tbl
+
+
+class _Sections:
+    """Helper for directives that return sections (titles with ids, in the page's table of contents)."""
+
+    def section(self: SphinxDirective, title: str, key: str) -> nodes.section:
+        sid = make_id(self.env, self.state.document, "", key)
+        sec = nodes.section(ids=[sid], names=[nodes.fully_normalize_name(key)])
+        sec += nodes.title(title, title)
+        self.state.document.note_implicit_target(sec, sec)
+        return sec
+
+    def parse_rst(self: SphinxDirective, text: str, into: nodes.Element) -> nodes.Element:
+        """Parse ``text`` (reST, e.g. autodoc directives or a module docstring) into ``into``."""
+        lines = StringList(text.splitlines(), source=self.get_source_info()[0])
+        self.state.nested_parse(lines, self.content_offset, into)
+        return into
+
+
+def _first_line(doc: str | None) -> str:
+    """The first sentence group of a docstring (its first paragraph), without a leading signature line
+    (``trim(pm, y_m=y0) -> TrimResult: text`` gives ``text``)."""
+    if not doc:
+        return ""
+    paras = [p for p in inspect.cleandoc(doc).split("\n\n") if p.strip()]
+    first = " ".join(paras[0].split())
+    head = first.split("(", 1)[0]
+    if head.isidentifier() and first.startswith(head + "("):
+        depth, end = 0, None
+        for i, ch in enumerate(first):
+            depth += ch == "("
+            depth -= ch == ")"
+            if depth == 0 and ch == ")":
+                end = i + 1
+                break
+        if end is not None:
+            rest = first[end:].lstrip()
+            if rest.startswith("->"):      # the return annotation: up to a colon or the end
+                ret, colon, tail = rest[2:].partition(": ")
+                rest = tail if colon else ""
+            rest = rest.lstrip(":").strip()
+            first = rest or (" ".join(paras[1].split()) if len(paras) > 1 else "")
+    return first
+
+
+# -- API reference ---------------------------------------------------------------------------------------------------
+
+def _public_names(package) -> list[str]:
+    return [n for n in getattr(package, "__all__", []) if not (n.startswith("__") and n.endswith("__"))]
+
+
+def _attr_doc(package, name: str) -> str:
+    """The ``#:`` comment of a module-level constant, from the module of ``package`` that defines it."""
+    from sphinx.pycode import ModuleAnalyzer
+    candidates = [package.__name__] + sorted(m for m in sys.modules if m.startswith(package.__name__ + "."))
+    value = getattr(package, name)
+    for modname in candidates:
+        mod = sys.modules.get(modname)
+        if mod is None or getattr(mod, name, object()) is not value:
+            continue
+        try:
+            docs = ModuleAnalyzer.for_module(modname).find_attr_docs()
+        except Exception:   # noqa: BLE001 (a module without source: no comment)
+            continue
+        if ("", name) in docs:
+            return "\n".join(docs[("", name)]).strip()
+    return ""
+
+
+def _field_comments(cls) -> dict[str, str]:
+    """Trailing ``# comment`` of each annotated field line in a class body (``status: str  # completed | ...``)."""
+    try:
+        source = textwrap.dedent(inspect.getsource(cls))
+    except (OSError, TypeError):
+        return {}
+    comments: dict[int, str] = {}
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type == tokenize.COMMENT:
+            comments[tok.start[0]] = tok.string.lstrip("#").strip()
+    out = {}
+    for node in ast.parse(source).body[0].body:
+        if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name):
+            c = comments.get(node.end_lineno)
+            if c and not c.startswith(":"):
+                out[node.target.id] = c
+    return out
+
+
+def _type_text(tp) -> str:
+    if isinstance(tp, str):
+        return tp
+    return getattr(tp, "__name__", None) if isinstance(tp, type) else str(tp).replace("typing.", "")
+
+
+def dataclass_fields_table(cls) -> nodes.table | None:
+    """Name, type, default and description of each field of a dataclass."""
+    fields = [f for f in dataclasses.fields(cls) if f.repr or f.init]
+    if not fields:
+        return None
+    comments = _field_comments(cls)
+    rows = []
+    for f in fields:
+        if f.default is not dataclasses.MISSING:
+            default = repr(f.default)
+        elif f.default_factory is not dataclasses.MISSING:
+            default = f"{getattr(f.default_factory, '__name__', 'factory')}()"
+        else:
+            default = "(required)"
+        desc = f.metadata.get("description") or comments.get(f.name, "")
+        rows.append([_literal(f.name), _type_text(f.type), default, desc])
+    return table(["field", "type", "default", "description"], rows, [22, 16, 14, 48])
+
+
+def _insert_fields(box: nodes.Element, fields: nodes.Node | None) -> None:
+    """Put the table of fields after the class's own docstring, before its members."""
+    content = next(iter(box.findall(addnodes.desc_content)), None)
+    if fields is None or content is None:
+        return
+    members = [i for i, child in enumerate(content.children) if isinstance(child, (addnodes.desc, addnodes.index))]
+    content.insert(members[0] if members else len(content.children), fields)
+
+
+class ApiDirective(SphinxDirective, _Sections):
+    """``.. kx-api:: kite_exudyn``: the package docstring, a summary table and every public name."""
+
+    required_arguments = 1
+    has_content = False
+
+    def run(self):
+        name = self.arguments[0]
+        package = importlib.import_module(name)
+        for modname in [m for m in sys.modules if m.startswith(name + ".")]:   # dependencies for the :#: lookup
+            self.env.note_dependency(getattr(sys.modules[modname], "__file__", None) or "")
+        result: list[nodes.Node] = []
+        intro = nodes.container()
+        self.parse_rst(f".. automodule:: {name}\n   :no-members:\n", intro)
+        result += intro.children
+        names = _public_names(package)
+        rows = []
+        for n in names:
+            obj = getattr(package, n)
+            kind = ("exception" if inspect.isclass(obj) and issubclass(obj, BaseException) else
+                    "class" if inspect.isclass(obj) else "function" if callable(obj) else "data")
+            doc = _attr_doc(package, n) if kind == "data" else inspect.getdoc(obj)
+            if not doc:
+                logger.warning(f"{name}.{n}: public name without a docstring", location=self.get_location())
+            what, messages = self.state.inline_text(fix_text(_first_line(doc)), self.lineno)
+            rows.append([_xref(f"{name}.{n}", n), kind, nodes.paragraph("", "", *what, *messages)])
+        summary = self.section("Summary", f"{name}-summary")
+        summary += table(["name", "kind", "what"], rows, [22, 10, 68])
+        result.append(summary)
+        for n in names:
+            obj = getattr(package, n)
+            full = f"{name}.{n}"
+            box = nodes.container()
+            if inspect.isclass(obj) and issubclass(obj, BaseException):
+                self.parse_rst(f".. autoexception:: {full}\n   :no-index-entry:\n", box)
+            elif inspect.isclass(obj):
+                many = dataclasses.is_dataclass(obj) and len(dataclasses.fields(obj)) > 6
+                # a dataclass with many fields: its signature would repeat the table of fields below it
+                self.parse_rst(f".. autoclass:: {full}{'(...)' if many else ''}\n", box)
+                if dataclasses.is_dataclass(obj):
+                    _insert_fields(box, dataclass_fields_table(obj))
+            elif callable(obj):
+                self.parse_rst(f".. autofunction:: {full}\n", box)
+            else:
+                doc = _attr_doc(package, n)
+                text = f".. py:data:: {full}\n   :value: {obj!r}\n\n" + textwrap.indent(doc, "   ") + "\n"
+                self.parse_rst(text, box)
+            result += box.children
+        return result
+
+
+# -- model-file reference -------------------------------------------------------------------------------------------
+
+def _reference_rows(path: Path) -> dict[str, dict[str, str]]:
+    """``section.key`` -> value, unit, source, reason: the rows of :func:`kite_exudyn.params.model_reference_markdown`
+    (the README's table, parsed from the model file's comments)."""
+    from kite_exudyn.params import model_reference_markdown
+    out = {}
+    for line in model_reference_markdown(path).splitlines()[2:]:
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 5:
+            continue
+        key = cells[0].strip("`")
+        out[key] = {"value": cells[1], "unit": cells[2], "source": cells[3], "reason": cells[4]}
+    return out
+
+
+def _section_comments(path: Path) -> dict[str, str]:
+    """``[section]  # comment`` of the model file: the comment of each table header."""
+    out = {}
+    for line in path.read_text().splitlines():
+        s = line.strip()
+        if s.startswith("[") and "]" in s:
+            name, _, rest = s[1:].partition("]")
+            comment = rest.strip()
+            if comment.startswith("#"):
+                out[name.strip()] = comment.lstrip("#").strip()
+    return out
+
+
+def _bounds_text(meta) -> str:
+    parts = []
+    for key, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
+        b = meta.get(key)
+        if b is not None:
+            parts.append(f"{op} {b:g}" if isinstance(b, (int, float)) and not isinstance(b, bool) else f"{op} {b}")
+    if meta.get("choices"):
+        parts.append("one of " + ", ".join(repr(c) for c in meta["choices"]))
+    if meta.get("length"):
+        parts.append(f"{meta['length']} numbers")
+    return ", ".join(parts) or "-"
+
+
+def _sections_of(obj, prefix: str = ""):
+    """(dotted section name, section dataclass instance) of a model, nested tables included."""
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            name = prefix + f.name
+            yield name, value
+            yield from _sections_of(value, name + ".")
+
+
+class ModelReferenceDirective(SphinxDirective, _Sections):
+    """``.. kx-model-reference::`` (option ``:model: PATH``, default the built-in model)."""
+
+    has_content = False
+    option_spec = {"model": directives.unchanged}
+
+    def run(self):
+        from kite_exudyn import params
+        path = Path(self.options["model"]) if "model" in self.options else params.default_model_path()
+        if not path.is_absolute():
+            path = Path(self.env.srcdir) / path
+        self.env.note_dependency(str(path))
+        self.env.note_dependency(params.__file__)
+        model = params.load_model(path)
+        rows_of = _reference_rows(path)
+        sec_comments = _section_comments(path)
+        hints_cache: dict[type, dict] = {}
+        result = []
+        for section, value in _sections_of(model):
+            cls = type(value)
+            hints = hints_cache.setdefault(cls, typing.get_type_hints(cls))
+            sec = self.section(f"[{section}]", f"model-{section}")
+            intro = " ".join(x for x in (sec_comments.get(section, ""),) if x)
+            if intro:
+                sec += nodes.paragraph("", "", nodes.Text(intro + "."if not intro.endswith(".") else intro))
+            doc = inspect.getdoc(cls)
+            if doc and cls.__doc__ and not cls.__doc__.startswith(cls.__name__ + "("):   # not dataclass's own
+                self.parse_rst(fix_text(doc), sec)
+            sec += nodes.paragraph("", "", nodes.Text("Section class: "),
+                                   *_xref(f"{cls.__module__}.{cls.__name__}", cls.__name__,
+                                          "class").children)
+            rows = []
+            for f in dataclasses.fields(cls):
+                if dataclasses.is_dataclass(getattr(value, f.name)):
+                    continue
+                key = f"{section}.{f.name}"
+                info = rows_of.get(key)
+                if info is None:
+                    logger.warning(f"{path.name}: {key} has no line in the model file (its value and reason)",
+                                   location=self.get_location())
+                    info = {"value": repr(getattr(value, f.name)), "unit": "-", "source": "", "reason": ""}
+                elif not info["source"]:
+                    logger.warning(f"{path.name}: {key} has neither a [paper] nor a [gap] tag with its reason",
+                                   location=self.get_location())
+                rows.append([_literal(f.name), _type_text(hints.get(f.name, f.type)), info["value"], info["unit"],
+                             _bounds_text(f.metadata), f.metadata.get("description", ""),
+                             info["source"] or "-", info["reason"]])
+            sec += table(["key", "type", "default", "unit", "bounds", "meaning", "source", "reason"], rows,
+                         [16, 7, 10, 6, 9, 20, 6, 26], classes=("kx-model-table",))
+            result.append(sec)
+        return result
+
+
+# -- channel reference ----------------------------------------------------------------------------------------------
+
+def import_all(package_name: str) -> list[str]:
+    """Import every module of a package (so that every registration at import time has run); the failures."""
+    package = importlib.import_module(package_name)
+    failed = []
+    for info in pkgutil.walk_packages(package.__path__, package_name + "."):
+        if info.name.rsplit(".", 1)[-1] == "__main__":     # running it would start the command line
+            continue
+        try:
+            importlib.import_module(info.name)
+        except Exception as exc:   # noqa: BLE001 (reported as a build warning)
+            failed.append(f"{info.name}: {exc}")
+    return failed
+
+
+class ChannelReferenceDirective(SphinxDirective, _Sections):
+    """``.. kx-channel-reference::``: every registered channel, by group."""
+
+    has_content = False
+
+    def run(self):
+        for problem in import_all("kite_exudyn"):
+            logger.warning(f"channel reference: cannot import {problem}", location=self.get_location())
+        from kite_exudyn import channels
+        self.env.note_dependency(channels.__file__)
+        groups: dict[str, list] = {}
+        for name, spec in channels.CHANNELS.items():
+            head = spec.group.partition("/")[0]
+            groups.setdefault(head, []).append((name, spec))
+        order = list(channels.GROUPS) + sorted(set(groups) - set(channels.GROUPS))
+        result = []
+        for g in order:
+            if g not in groups:
+                continue
+            sec = self.section(f"{g}", f"channels-{g}")
+            rows = [[_literal(n), s.unit, s.description, _literal(channels.entity_path(n))] for n, s in groups[g]]
+            sec += table(["channel", "unit", "meaning", "rerun entity"], rows, [22, 7, 50, 21])
+            result.append(sec)
+        return result
+
+
+# -- CLI reference --------------------------------------------------------------------------------------------------
+
+def _action_name(action: argparse.Action) -> str:
+    if action.option_strings:
+        flags = ", ".join(action.option_strings)
+        if action.nargs == 0:
+            return flags
+        metavar = action.metavar or action.dest.upper()
+        if isinstance(metavar, tuple):
+            metavar = " ".join(metavar)
+        return f"{flags} {metavar}"
+    return action.metavar or action.dest
+
+
+def _action_help(parser: argparse.ArgumentParser, action: argparse.Action) -> str:
+    if not action.help or action.help == argparse.SUPPRESS:
+        return ""
+    try:
+        return parser._get_formatter()._expand_help(action)   # %(default)s and friends, as --help prints them
+    except (KeyError, TypeError, ValueError):
+        return action.help
+
+
+def _action_default(action: argparse.Action) -> str:
+    if action.nargs == 0 or action.default in (None, argparse.SUPPRESS):
+        return "-"
+    return repr(action.default) if isinstance(action.default, str) else str(action.default)
+
+
+class CliReferenceDirective(SphinxDirective, _Sections):
+    """``.. kx-cli-reference::``: every command of the ``kite-exudyn`` parser."""
+
+    has_content = False
+
+    def run(self):
+        from kite_exudyn import commands
+        self.env.note_dependency(commands.__file__)
+        parser = commands.build_parser()
+        result: list[nodes.Node] = [nodes.literal_block(parser.format_usage(), parser.format_usage().strip())]
+        sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+        helps = {a.dest: a.help for a in sub._choices_actions}
+        for name, cmd in sub.choices.items():
+            sec = self.section(f"kite-exudyn {name}", f"cli-{name}")
+            if helps.get(name):
+                sec += nodes.paragraph("", "", nodes.Text(helps[name][0].upper() + helps[name][1:] + "."))
+            module = getattr(commands, "COMMANDS", {}).get(name)
+            if module is not None:
+                self.env.note_dependency(module.__file__)
+                if module.__doc__:
+                    self.parse_rst(fix_text(inspect.cleandoc(module.__doc__)), sec)
+            usage = cmd.format_usage().strip()
+            sec += nodes.literal_block(usage, usage, language="text")
+            rows = []
+            for action in cmd._actions:
+                if isinstance(action, argparse._HelpAction):
+                    continue
+                choices = ", ".join(map(str, action.choices)) if action.choices else "-"
+                rows.append([_literal(_action_name(action)), _action_default(action), choices,
+                             _action_help(cmd, action)])
+            sec += table(["argument", "default", "choices", "meaning"], rows, [28, 12, 14, 46])
+            result.append(sec)
+        return result
+
+
+def setup(app):
+    app.add_directive("kx-api", ApiDirective)
+    app.add_directive("kx-model-reference", ModelReferenceDirective)
+    app.add_directive("kx-channel-reference", ChannelReferenceDirective)
+    app.add_directive("kx-cli-reference", CliReferenceDirective)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}

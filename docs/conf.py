@@ -1,0 +1,67 @@
+"""Sphinx configuration of the kite_exudyn documentation site.
+
+Build it with ``python -m sphinx -W -b html docs docs/_build/html`` from the repository root (``-W``: every warning
+is an error, as in ``tests/test_docs.py``). The reference pages are generated at build time from the code
+(``docs/_ext/kx_reference.py``), the tutorials are executed at build time (``docs/_ext/kx_tutorials.py``);
+``-D kx_tutorials_quick=1`` runs them in their quick mode (short flights), as the test suite does.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+DOCS = Path(__file__).resolve().parent
+ROOT = DOCS.parent
+sys.path.insert(0, str(DOCS / "_ext"))
+if str(ROOT) not in sys.path:        # the checkout's kite_exudyn and optim, also without an installed package
+    sys.path.insert(1, str(ROOT))
+os.environ.setdefault("MPLBACKEND", "Agg")
+
+import kite_exudyn  # noqa: E402
+
+project = "kite_exudyn"
+author = "the kite_exudyn authors"
+copyright = "2026, " + author
+release = version = kite_exudyn.__version__
+
+extensions = [
+    "sphinx.ext.autodoc",
+    "sphinx.ext.mathjax",
+    "myst_parser",
+    "kx_docstrings",
+    "kx_reference",
+    "kx_tutorials",
+]
+
+source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+root_doc = "index"
+include_patterns = ["**.md", "**.rst", "tutorials/*.py"]     # the .py sources: the tutorials, nothing else
+exclude_patterns = ["_build", "_ext", "**/.ipynb_checkpoints"]
+
+# the docstrings are reST, written as plain text with ``literals``, ``Example::`` blocks and :func: roles;
+# a signature in the first line (``load_model(path=None) -> Model``) is used as the signature
+autodoc_docstring_signature = True
+autodoc_member_order = "bysource"
+autodoc_typehints = "signature"
+autodoc_default_options = {"members": True}
+python_maximum_signature_line_length = 100
+autodoc_class_signature = "mixed"
+python_use_unqualified_type_names = True
+add_module_names = False
+
+myst_enable_extensions = ["dollarmath", "colon_fence"]
+myst_heading_anchors = 3
+
+html_theme = "pydata_sphinx_theme"
+html_title = "kite_exudyn " + release
+html_theme_options = {
+    "navigation_with_keys": False,
+    "show_toc_level": 2,
+    "secondary_sidebar_items": ["page-toc"],
+    "footer_start": ["copyright"],
+    "footer_end": [],
+}
+html_static_path: list[str] = []
+html_show_sourcelink = False
