@@ -15,11 +15,13 @@ from pathlib import Path
 DOCS = Path(__file__).resolve().parent
 ROOT = DOCS.parent
 sys.path.insert(0, str(DOCS / "_ext"))
-if str(ROOT) not in sys.path:        # the checkout's kite_exudyn and optim, also without an installed package
-    sys.path.insert(1, str(ROOT))
-os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("MPLBACKEND", "Agg")      # the tutorials' figures, drawn without a display
 
-import kite_exudyn  # noqa: E402
+try:                                 # the installed package (the one the tests import), else the checkout's
+    import kite_exudyn
+except ImportError:
+    sys.path.insert(1, str(ROOT))
+    import kite_exudyn
 
 project = "kite_exudyn"
 author = "the kite_exudyn authors"
@@ -37,6 +39,7 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 root_doc = "index"
+smartquotes = False     # the texts quote values ('paper', "caverly2018"): keep them as typed
 include_patterns = ["**.md", "**.rst", "tutorials/*.py"]     # the .py sources: the tutorials, nothing else
 exclude_patterns = ["_build", "_ext", "**/.ipynb_checkpoints"]
 

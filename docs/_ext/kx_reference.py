@@ -253,7 +253,7 @@ class ApiDirective(SphinxDirective, _Sections):
                 self.parse_rst(f".. autofunction:: {full}\n", box)
             else:
                 doc = _attr_doc(package, n)
-                text = f".. py:data:: {full}\n   :value: {obj!r}\n\n" + textwrap.indent(doc, "   ") + "\n"
+                text = f".. py:data:: {n}\n   :module: {name}\n   :value: {obj!r}\n\n" + textwrap.indent(doc, "   ") + "\n"
                 self.parse_rst(text, box)
             result += box.children
         return result
