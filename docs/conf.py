@@ -54,6 +54,8 @@ autodoc_class_signature = "mixed"
 python_use_unqualified_type_names = True
 add_module_names = False
 
+kx_module_pages = True      # reference/modules/: one generated page per module (docs/_ext/kx_reference.py)
+
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 
@@ -61,6 +63,8 @@ html_theme = "pydata_sphinx_theme"
 html_title = "kite_exudyn " + release
 html_theme_options = {
     "navigation_with_keys": False,
+    "collapse_navigation": True,       # the sidebar of every page lists its own section only (much faster builds)
+    "navigation_depth": 2,
     "show_toc_level": 2,
     "secondary_sidebar_items": ["page-toc"],
     "footer_start": ["copyright"],

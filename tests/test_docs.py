@@ -83,6 +83,22 @@ def test_api_reference_documents_every_public_name(site, package):
                 assert words in text, f"{package}.{n}: docstring start {words!r} not on the page"
 
 
+def test_every_module_has_its_page_with_its_public_names(site):
+    import kite_exudyn
+    import optim
+    modules = [info.name for pkg in (kite_exudyn, optim)
+               for info in pkgutil.walk_packages(pkg.__path__, pkg.__name__ + ".") if not info.name.endswith("__main__")]
+    assert len(modules) >= 40
+    index = _text(site / "reference" / "modules" / "index.html")
+    for mod in modules:
+        assert f" {mod} " in index, mod
+        page = site / "reference" / "modules" / f"{mod}.html"
+        assert page.is_file(), mod
+        text = _text(page)
+        for n in getattr(importlib.import_module(mod), "__all__", []):
+            assert f" {n} " in text, f"{mod}.{n}"
+
+
 def _model_file_rows(path: Path) -> dict[str, tuple[str, str]]:
     """``section.key`` -> (tag, reason) from the model file's comments, read line by line."""
     rows, section = {}, ""
@@ -177,7 +193,7 @@ def test_a_public_name_without_docstring_fails_the_build(tmp_path):
     src.mkdir()
     (src / "conf.py").write_text(f"import sys\nsys.path[:0] = [{str(DOCS / '_ext')!r}, {str(tmp_path / 'src')!r}]\n"
                                  "extensions = ['sphinx.ext.autodoc', 'kx_docstrings', 'kx_reference']\n")
-    (src / "index.rst").write_text("Demo\n====\n\n.. kx-api:: demo_pkg\n")
+    (src / "index.rst").write_text("Demo\n====\n\n.. kx-api:: demo_pkg\n   :require-docstrings:\n")
     r = _sphinx(src, tmp_path)
     assert r.returncode != 0
     assert "demo_pkg.bare: public name without a docstring" in r.stderr

@@ -7,7 +7,8 @@ The docstrings of kite_exudyn and optim are reST written as plain text: ``litera
   referenced"). Outside literals, roles and literal blocks every ``|`` is escaped.
 - option lists written ``name: what it does`` with a hanging indent for the continuation lines (a definition list
   that "ends without a blank line" in reST): a run of two or more such entries becomes a bullet list
-  ``- name: ...``.
+  ``- name: ...``; other paragraphs with hanging indents (attributes laid out in columns) become literal blocks,
+  so their columns stay aligned.
 
 Used on every docstring autodoc reads (``autodoc-process-docstring``) and on the module docstrings the reference
 directives parse (:func:`fix_lines`).
@@ -18,7 +19,7 @@ from __future__ import annotations
 import re
 
 _SPAN = re.compile(r"(``.+?``|:[\w:.+-]+:`[^`]*`|`[^`]*`_{0,2})")
-_ENTRY = re.compile(r"^(\s*)([A-Za-z_][\w.]*(\[[^\]]*\])?(\([^)]*\))?): \S")
+_ENTRY = re.compile(r"^(\s*)([A-Za-z_][\w.]*(\[[^\]]*\])?(\([^)]*\))?(, [A-Za-z_][\w.]*)*): \S")
 _BULLET = re.compile(r"^\s*([-*+]|\d+[.)]|#\.) ")
 
 
@@ -54,38 +55,47 @@ def _literal_mask(lines: list[str]) -> list[bool]:
     return mask
 
 
-def _entry_lists(lines: list[str], mask: list[bool]) -> list[str]:
-    """Runs of ``name: text`` entries (hanging continuation lines) -> bullet lists."""
+def _is_structure(line: str) -> bool:
+    """A line that starts a reST construct of its own (a list item, a field, a directive, a table, a doctest)."""
+    s = line.strip()
+    return bool(_BULLET.match(line)) or s.startswith((":", ".. ", ">>>", "+-", "|")) or s.endswith("::")
+
+
+def _hanging_blocks(lines: list[str], mask: list[bool]) -> list[str]:
+    """Paragraphs with hanging-indent continuation lines, which reST reads as broken definition lists or
+    unexpected indentation: a run of ``name: text`` entries becomes a bullet list, any other such paragraph (text
+    laid out in columns, ``C_fw (3, 3)   wing-frame axes ...``) a literal block, so its columns stay aligned.
+    A valid definition list (every unindented line followed by its indented definition) is left alone."""
     out: list[str] = []
     i, n = 0, len(lines)
     while i < n:
-        m = _ENTRY.match(lines[i]) if not mask[i] else None
-        prev_blank = not out or not out[-1].strip()
-        if m is None or not prev_blank:
+        if mask[i] or not lines[i].strip() or (out and out[-1].strip()):
             out.append(lines[i])
             i += 1
             continue
-        base = len(m.group(1))
-        entries, j = [], i
-        while j < n and not mask[j]:
-            mj = _ENTRY.match(lines[j])
-            if mj is None or len(mj.group(1)) != base:
-                break
-            body = [lines[j]]
+        j = i
+        while j < n and lines[j].strip() and not mask[j]:
             j += 1
-            while j < n and lines[j].strip() and _indent(lines[j]) > base and not mask[j]:
-                body.append(lines[j])
-                j += 1
-            entries.append(body)
-        ends_clean = j >= n or not lines[j].strip()
-        if len(entries) < 2 or not ends_clean:
-            out.append(lines[i])
-            i += 1
+        block = lines[i:j]
+        base = _indent(block[0])
+        deeper = [_indent(ln) > base for ln in block]
+        if len(block) < 2 or not any(deeper[1:]) or any(_indent(ln) < base for ln in block) \
+                or _is_structure(block[0]) or any(ln.rstrip().endswith("::") for ln in block):
+            out.extend(block)
+            i = j
             continue
-        pad = " " * base
-        for body in entries:
-            out.append(f"{pad}- {body[0].strip()}")
-            out.extend(f"{pad}  {line.strip()}" for line in body[1:])
+        heads = [k for k, d in enumerate(deeper) if not d]
+        if all(k + 1 < len(block) and deeper[k + 1] for k in heads):      # a valid definition list
+            out.extend(block)
+        elif all(_ENTRY.match(block[k]) for k in heads) and len(heads) >= 2:
+            pad = " " * base
+            for k, ln in enumerate(block):
+                out.append(f"{pad}- {ln.strip()}" if not deeper[k] else f"{pad}  {ln.strip()}")
+        else:
+            pad = " " * base
+            out.extend([f"{pad}::", ""] + [f"{pad}    {ln[base:]}" for ln in block])
+            if j < n and lines[j].strip():
+                out.append("")
         i = j
     return out
 
@@ -93,7 +103,7 @@ def _entry_lists(lines: list[str], mask: list[bool]) -> list[str]:
 def fix_lines(lines: list[str]) -> list[str]:
     """The docstring's lines as reST that reads the way the house writes them (see the module docstring)."""
     mask = _literal_mask(lines)
-    lines = _entry_lists(lines, mask)
+    lines = _hanging_blocks(lines, mask)
     mask = _literal_mask(lines)
     return [line if m else _escape_bars(line) for line, m in zip(lines, mask)]
 

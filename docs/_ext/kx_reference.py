@@ -133,15 +133,21 @@ def _first_line(doc: str | None) -> str:
 
 # -- API reference ---------------------------------------------------------------------------------------------------
 
-def _public_names(package) -> list[str]:
-    return [n for n in getattr(package, "__all__", []) if not (n.startswith("__") and n.endswith("__"))]
+def _public_names(module) -> list[str]:
+    """``__all__`` without dunders; a module without ``__all__``: the classes and functions it defines."""
+    if hasattr(module, "__all__"):
+        return [n for n in module.__all__ if not (n.startswith("__") and n.endswith("__"))]
+    return [n for n, o in vars(module).items() if not n.startswith("_")
+            and (inspect.isclass(o) or inspect.isfunction(o)) and getattr(o, "__module__", None) == module.__name__]
 
 
-def _attr_doc(package, name: str) -> str:
-    """The ``#:`` comment of a module-level constant, from the module of ``package`` that defines it."""
+def _attr_doc(module, name: str) -> str:
+    """The ``#:`` comment of a module-level constant, from the module that defines it (this one or another of the
+    same top-level package that holds the same object)."""
     from sphinx.pycode import ModuleAnalyzer
-    candidates = [package.__name__] + sorted(m for m in sys.modules if m.startswith(package.__name__ + "."))
-    value = getattr(package, name)
+    top = module.__name__.split(".")[0]
+    candidates = [module.__name__] + sorted(m for m in sys.modules if m.startswith(top + ".") or m == top)
+    value = getattr(module, name)
     for modname in candidates:
         mod = sys.modules.get(modname)
         if mod is None or getattr(mod, name, object()) is not value:
@@ -153,6 +159,12 @@ def _attr_doc(package, name: str) -> str:
         if ("", name) in docs:
             return "\n".join(docs[("", name)]).strip()
     return ""
+
+
+def _kind(obj) -> str:
+    if inspect.isclass(obj):
+        return "exception" if issubclass(obj, BaseException) else "class"
+    return "function" if callable(obj) else "data"
 
 
 def _field_comments(cls) -> dict[str, str]:
@@ -209,54 +221,144 @@ def _insert_fields(box: nodes.Element, fields: nodes.Node | None) -> None:
 
 
 class ApiDirective(SphinxDirective, _Sections):
-    """``.. kx-api:: kite_exudyn``: the package docstring, a summary table and every public name."""
+    """``.. kx-api:: kite_exudyn``: the module's docstring, a summary table and every public name.
+
+    Options: ``:require-docstrings:`` makes a public name without a docstring a build warning (the packages'
+    pages); ``:link-reexports:`` documents a class or function defined in another module of the project by a link to
+    it instead of a second copy (the module pages).
+    """
 
     required_arguments = 1
     has_content = False
+    option_spec = {"require-docstrings": directives.flag, "link-reexports": directives.flag}
+
+    def _home(self, name: str, n: str, obj) -> str | None:
+        """Where ``obj`` is documented when not here (module pages only): the package page when the package exports
+        it, else the project module that defines it when that is another one (a re-export); None: here."""
+        if "link-reexports" not in self.options:
+            return None
+        top = name.split(".")[0]
+        package = importlib.import_module(top)
+        if n in _public_names(package) and getattr(package, n) is obj:
+            return top
+        if not (inspect.isclass(obj) or inspect.isfunction(obj)):
+            return None
+        home = getattr(obj, "__module__", "") or ""
+        return home if home != name and (home == top or home.startswith(top + ".")) else None
 
     def run(self):
         name = self.arguments[0]
-        package = importlib.import_module(name)
-        for modname in [m for m in sys.modules if m.startswith(name + ".")]:   # dependencies for the :#: lookup
+        module = importlib.import_module(name)
+        for modname in [m for m in sys.modules if m == name or m.startswith(name + ".")]:
             self.env.note_dependency(getattr(sys.modules[modname], "__file__", None) or "")
         result: list[nodes.Node] = []
         intro = nodes.container()
         self.parse_rst(f".. automodule:: {name}\n   :no-members:\n", intro)
         result += intro.children
-        names = _public_names(package)
+        names = _public_names(module)
+        if not names:
+            return result
         rows = []
         for n in names:
-            obj = getattr(package, n)
-            kind = ("exception" if inspect.isclass(obj) and issubclass(obj, BaseException) else
-                    "class" if inspect.isclass(obj) else "function" if callable(obj) else "data")
-            doc = _attr_doc(package, n) if kind == "data" else inspect.getdoc(obj)
-            if not doc:
+            obj = getattr(module, n)
+            kind, home = _kind(obj), self._home(name, n, obj)
+            doc = _attr_doc(module, n) if kind == "data" else inspect.getdoc(obj)
+            if not doc and "require-docstrings" in self.options:
                 logger.warning(f"{name}.{n}: public name without a docstring", location=self.get_location())
+            target = (f"{home}.{n}" if home in ("kite_exudyn", "optim") else f"{home}.{obj.__qualname__}") if home \
+                else f"{name}.{n}"
             what, messages = self.state.inline_text(fix_text(_first_line(doc)), self.lineno)
-            rows.append([_xref(f"{name}.{n}", n), kind, nodes.paragraph("", "", *what, *messages)])
+            rows.append([_xref(target, n), kind + (f" (from {home})" if home else ""),
+                         nodes.paragraph("", "", *what, *messages)])
         summary = self.section("Summary", f"{name}-summary")
-        summary += table(["name", "kind", "what"], rows, [22, 10, 68])
+        summary += table(["name", "kind", "what"], rows, [22, 14, 64])
         result.append(summary)
         for n in names:
-            obj = getattr(package, n)
+            obj = getattr(module, n)
+            if self._home(name, n, obj):
+                continue                  # linked from the summary to the module that documents it
             full = f"{name}.{n}"
             box = nodes.container()
-            if inspect.isclass(obj) and issubclass(obj, BaseException):
-                self.parse_rst(f".. autoexception:: {full}\n   :no-index-entry:\n", box)
-            elif inspect.isclass(obj):
+            kind = _kind(obj)
+            if kind == "exception":
+                self.parse_rst(f".. autoexception:: {full}\n", box)
+            elif kind == "class":
                 many = dataclasses.is_dataclass(obj) and len(dataclasses.fields(obj)) > 6
                 # a dataclass with many fields: its signature would repeat the table of fields below it
                 self.parse_rst(f".. autoclass:: {full}{'(...)' if many else ''}\n", box)
                 if dataclasses.is_dataclass(obj):
                     _insert_fields(box, dataclass_fields_table(obj))
-            elif callable(obj):
+            elif kind == "function":
                 self.parse_rst(f".. autofunction:: {full}\n", box)
             else:
-                doc = _attr_doc(package, n)
-                text = f".. py:data:: {n}\n   :module: {name}\n   :value: {obj!r}\n\n" + textwrap.indent(doc, "   ") + "\n"
-                self.parse_rst(text, box)
+                doc = _attr_doc(module, n)
+                value = repr(obj)
+                head = f".. py:data:: {n}\n   :module: {name}\n"
+                head += f"   :value: {value}\n" if len(value) <= 80 and "\n" not in value else \
+                    f"   :type: {type(obj).__name__}\n"
+                self.parse_rst(head + "\n" + textwrap.indent(fix_text(doc), "   ") + "\n", box)
             result += box.children
         return result
+
+
+def project_modules(packages=("kite_exudyn", "optim")) -> list[str]:
+    """Every module of the packages (sub-packages included, ``__main__`` left out), packages first."""
+    out = []
+    for pkg_name in packages:
+        pkg = importlib.import_module(pkg_name)
+        out.append(pkg_name)
+        out += [info.name for info in pkgutil.walk_packages(pkg.__path__, pkg_name + ".")
+                if info.name.rsplit(".", 1)[-1] != "__main__"]
+    return out
+
+
+MODULE_DIR = "reference/modules"
+
+
+def write_module_pages(app) -> None:
+    """``builder-inited``: one page per module under ``docs/reference/modules/`` (generated, not committed), and
+    their index. A file is rewritten only when its text changes; pages of modules that no longer exist go."""
+    if not app.config.kx_module_pages:
+        return
+    folder = Path(app.srcdir) / MODULE_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    pages = {}
+    modules = [m for m in project_modules() if m not in ("kite_exudyn", "optim")]
+    for mod in modules:
+        title = f"``{mod}``"
+        pages[f"{mod}.rst"] = f"{title}\n{'=' * len(title)}\n\n.. kx-api:: {mod}\n   :link-reexports:\n"
+    title = "Modules"
+    pages["index.rst"] = (f"{title}\n{'=' * len(title)}\n\n"
+                          "Every module of the two packages with its public names (``__all__``), each documented once: "
+                          "a name the package exports links to the package's page, a name imported from another "
+                          "module to that module's page. Generated at build time: a module added to a package appears "
+                          "here by itself.\n\n.. kx-module-index::\n\n.. toctree::\n   :hidden:\n\n"
+                          + "".join(f"   {m}\n" for m in modules))
+    for fname, text in pages.items():
+        path = folder / fname
+        if not path.is_file() or path.read_text() != text:
+            path.write_text(text)
+    for path in folder.glob("*.rst"):
+        if path.name not in pages:
+            path.unlink()
+
+
+class ModuleIndexDirective(SphinxDirective):
+    """``.. kx-module-index::``: a table of every module with the first line of its docstring."""
+
+    has_content = False
+
+    def run(self):
+        rows = []
+        for mod in project_modules():
+            m = importlib.import_module(mod)
+            what, messages = self.state.inline_text(fix_text(_first_line(m.__doc__)), self.lineno)
+            page = "api_" + mod if mod in ("kite_exudyn", "optim") else f"modules/{mod}"
+            ref = addnodes.pending_xref("", refdomain="std", reftype="doc", reftarget=f"/reference/{page}",
+                                        refexplicit=True, refwarn=True)
+            ref += nodes.literal(mod, mod)
+            rows.append([nodes.paragraph("", "", ref), nodes.paragraph("", "", *what, *messages)])
+        return [table(["module", "what"], rows, [30, 70])]
 
 
 # -- model-file reference -------------------------------------------------------------------------------------------
@@ -470,8 +572,44 @@ class CliReferenceDirective(SphinxDirective, _Sections):
         return result
 
 
+def _aliases() -> dict[str, str]:
+    """Defining name -> documented name of every object the packages export (``kite_exudyn.assembly.KiteSystem``
+    -> ``kite_exudyn.KiteSystem``): each is documented once, on its package's page."""
+    out = {}
+    for top in ("kite_exudyn", "optim"):
+        package = importlib.import_module(top)
+        for n in _public_names(package):
+            obj = getattr(package, n)
+            if inspect.isclass(obj) or inspect.isfunction(obj):
+                out[f"{obj.__module__}.{obj.__qualname__}"] = f"{top}.{n}"
+    return out
+
+
+def _resolve_alias(app, env, node, contnode):
+    """``missing-reference``: a reference to an exported object by its defining module's name resolves to its entry
+    on the package's page."""
+    if node.get("refdomain") != "py":
+        return None
+    target = node.get("reftarget", "")
+    aliases = env.__dict__.setdefault("kx_aliases", None) or _aliases()
+    env.kx_aliases = aliases
+    for candidate in (target, f"{node.get('py:module')}.{target}" if node.get("py:module") else None):
+        if candidate and candidate in aliases:
+            node = node.deepcopy()
+            node["reftarget"] = aliases[candidate]
+            node["refspecific"] = False
+            domain = env.get_domain("py")
+            return domain.resolve_xref(env, node["refdoc"], app.builder, node.get("reftype", "obj"),
+                                       aliases[candidate], node, contnode)
+    return None
+
+
 def setup(app):
+    app.connect("missing-reference", _resolve_alias)
+    app.add_config_value("kx_module_pages", False, "env", types=(bool,))
+    app.connect("builder-inited", write_module_pages)
     app.add_directive("kx-api", ApiDirective)
+    app.add_directive("kx-module-index", ModuleIndexDirective)
     app.add_directive("kx-model-reference", ModelReferenceDirective)
     app.add_directive("kx-channel-reference", ChannelReferenceDirective)
     app.add_directive("kx-cli-reference", CliReferenceDirective)
