@@ -99,6 +99,23 @@ def test_every_module_has_its_page_with_its_public_names(site):
             assert f" {n} " in text, f"{mod}.{n}"
 
 
+def test_api_summary_names_the_tutorials_that_use_each_name(site):
+    """The summary's example column: every ``kx.<name>`` a tutorial calls links that tutorial in the name's row."""
+    import kite_exudyn
+    page = (site / "reference" / "api_kite_exudyn.html").read_text()
+    summary = page[page.index('id="kite_exudyn-summary"'):]
+    summary = summary[:summary.index("</table>")]
+    rows = {re.sub(r"<[^>]+>", "", r).split()[0]: r for r in re.findall(r"<tr.*?</tr>", summary, re.S)[1:]}
+    uncovered = []
+    for script in sorted((DOCS / "tutorials").glob("*.py")):
+        for n in set(re.findall(r"\bkx\.(\w+)\b", script.read_text())) & set(kite_exudyn.__all__):
+            assert f"tutorials/{script.stem}.html" in rows[n], f"{n}: {script.stem} not in its row"
+    for n, row in rows.items():
+        if row.rstrip().endswith("<p>-</p></td>\n</tr>") or re.search(r"<td><p>-</p></td>\s*</tr>$", row):
+            uncovered.append(n)
+    print(f"kite_exudyn names without an example yet: {len(uncovered)} of {len(rows)}: {', '.join(uncovered)}")
+
+
 def _model_file_rows(path: Path) -> dict[str, tuple[str, str]]:
     """``section.key`` -> (tag, reason) from the model file's comments, read line by line."""
     rows, section = {}, ""

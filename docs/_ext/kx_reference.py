@@ -224,13 +224,15 @@ class ApiDirective(SphinxDirective, _Sections):
     """``.. kx-api:: kite_exudyn``: the module's docstring, a summary table and every public name.
 
     Options: ``:require-docstrings:`` makes a public name without a docstring a build warning (the packages'
-    pages); ``:link-reexports:`` documents a class or function defined in another module of the project by a link to
+    pages); ``:examples:`` adds a column saying where each name is shown at work (its docstring's example, the
+    tutorials that use it); ``:link-reexports:`` documents a class or function defined in another module of the project by a link to
     it instead of a second copy (the module pages).
     """
 
     required_arguments = 1
     has_content = False
-    option_spec = {"require-docstrings": directives.flag, "link-reexports": directives.flag}
+    option_spec = {"require-docstrings": directives.flag, "link-reexports": directives.flag,
+                   "examples": directives.flag}
 
     def _home(self, name: str, n: str, obj) -> str | None:
         """Where ``obj`` is documented when not here (module pages only): the package page when the package exports
@@ -259,6 +261,9 @@ class ApiDirective(SphinxDirective, _Sections):
         if not names:
             return result
         rows = []
+        uses = tutorial_uses(self.env.srcdir) if "examples" in self.options else {}
+        for path in (Path(self.env.srcdir) / "tutorials").glob("*.py") if uses else ():
+            self.env.note_dependency(str(path))
         for n in names:
             obj = getattr(module, n)
             kind, home = _kind(obj), self._home(name, n, obj)
@@ -268,10 +273,29 @@ class ApiDirective(SphinxDirective, _Sections):
             target = (f"{home}.{n}" if home in ("kite_exudyn", "optim") else f"{home}.{obj.__qualname__}") if home \
                 else f"{name}.{n}"
             what, messages = self.state.inline_text(fix_text(_first_line(doc)), self.lineno)
-            rows.append([_xref(target, n), kind + (f" (from {home})" if home else ""),
-                         nodes.paragraph("", "", *what, *messages)])
+            row = [_xref(target, n), kind + (f" (from {home})" if home else ""),
+                   nodes.paragraph("", "", *what, *messages)]
+            if "examples" in self.options:
+                where = nodes.paragraph()
+                if _has_example(doc):
+                    where += nodes.Text("docstring")
+                for doc_name in sorted(d for d, used in uses.items() if f"{name}.{n}" in used):
+                    if len(where):
+                        where += nodes.Text(", ")
+                    ref = addnodes.pending_xref("", refdomain="std", reftype="doc", reftarget="/" + doc_name,
+                                                refexplicit=True, refwarn=True)
+                    ref += nodes.inline(doc_name, doc_name.split("/")[-1].replace("_", " "))
+                    where += ref
+                row.append(where if len(where) else "-")
+            rows.append(row)
         summary = self.section("Summary", f"{name}-summary")
-        summary += table(["name", "kind", "what"], rows, [22, 14, 64])
+        if "examples" in self.options:
+            summary += nodes.paragraph("", "", nodes.Text(
+                "example: where the name is shown at work: its docstring's example, and the tutorials whose code "
+                "uses it (read from the tutorials at build time)."))
+            summary += table(["name", "kind", "what", "example"], rows, [20, 10, 52, 18])
+        else:
+            summary += table(["name", "kind", "what"], rows, [22, 14, 64])
         result.append(summary)
         for n in names:
             obj = getattr(module, n)
@@ -299,6 +323,38 @@ class ApiDirective(SphinxDirective, _Sections):
                 self.parse_rst(head + "\n" + textwrap.indent(fix_text(doc), "   ") + "\n", box)
             result += box.children
         return result
+
+
+def tutorial_uses(srcdir: str | Path) -> dict[str, set[str]]:
+    """Tutorial docname -> the names of the project's packages its code cells use (``kx.simulate``, ``from optim
+    import plan``), read with ``ast`` from ``tutorials/*.py``."""
+    from kx_tutorials import parse_percent
+    out = {}
+    for path in sorted((Path(srcdir) / "tutorials").glob("*.py")):
+        used: set[str] = set()
+        aliases: dict[str, str] = {}
+        for cell in parse_percent(path.read_text()):
+            if cell.kind != "code":
+                continue
+            try:
+                tree = ast.parse(cell.source)
+            except SyntaxError:
+                continue
+            for node in ast.walk(tree):
+                if isinstance(node, ast.Import):
+                    for a in node.names:
+                        aliases[a.asname or a.name] = a.name
+                elif isinstance(node, ast.ImportFrom) and node.module:
+                    used |= {f"{node.module}.{a.name}" for a in node.names}
+                elif isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
+                        and node.value.id in aliases:
+                    used.add(f"{aliases[node.value.id]}.{node.attr}")
+        out[f"tutorials/{path.stem}"] = used
+    return out
+
+
+def _has_example(doc: str | None) -> bool:
+    return bool(doc) and ("Example" in doc or ">>>" in doc)
 
 
 def project_modules(packages=("kite_exudyn", "optim")) -> list[str]:
