@@ -133,11 +133,19 @@ def _model_file_rows(path: Path) -> dict[str, tuple[str, str]]:
 
 def test_model_reference_has_every_key_with_its_reason(site):
     path = ROOT / "models" / "caverly2018.toml"
-    data = tomllib.loads(path.read_text())
+    def tables(data, prefix=""):          # {dotted section: {key: value}}, nested tables as their own sections
+        out = {}
+        for name, table in data.items():
+            if isinstance(table, dict):
+                out[prefix + name] = {k: v for k, v in table.items() if not isinstance(v, dict)}
+                out.update(tables({k: v for k, v in table.items() if isinstance(v, dict)}, prefix + name + "."))
+        return out
+
+    sections = tables(tomllib.loads(path.read_text()))
     rows = _model_file_rows(path)
     page = site / "reference" / "model_file.html"
-    assert len(rows) == sum(len(t) for t in data.values()), "every key of the file read with its comment"
-    for section, table in data.items():
+    assert len(rows) == sum(len(t) for t in sections.values()), "every key of the file read with its comment"
+    for section, table in sections.items():
         text = _section(page, f"model-{section}")
         for key, value in table.items():
             tag, reason = rows[f"{section}.{key}"]

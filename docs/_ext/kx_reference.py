@@ -161,6 +161,18 @@ def _attr_doc(module, name: str) -> str:
     return ""
 
 
+def _export(module, name: str):
+    """The object a public name stands for. A package that loads its names lazily (``kite_exudyn._EXPORTS``: name
+    -> submodule) can have the attribute shadowed by a submodule of the same name once that is imported (``import
+    kite_exudyn.identify`` sets ``kite_exudyn.identify`` to the module): the declared export is then the
+    submodule's attribute of that name."""
+    obj = getattr(module, name)
+    exports = getattr(module, "_EXPORTS", {})
+    if inspect.ismodule(obj) and name in exports and hasattr(obj, name):
+        return getattr(obj, name)
+    return obj
+
+
 def _kind(obj) -> str:
     if inspect.isclass(obj):
         return "exception" if issubclass(obj, BaseException) else "class"
@@ -241,7 +253,7 @@ class ApiDirective(SphinxDirective, _Sections):
             return None
         top = name.split(".")[0]
         package = importlib.import_module(top)
-        if n in _public_names(package) and getattr(package, n) is obj:
+        if n in _public_names(package) and _export(package, n) is obj:
             return top
         if not (inspect.isclass(obj) or inspect.isfunction(obj)):
             return None
@@ -255,7 +267,11 @@ class ApiDirective(SphinxDirective, _Sections):
             self.env.note_dependency(getattr(sys.modules[modname], "__file__", None) or "")
         result: list[nodes.Node] = []
         intro = nodes.container()
-        self.parse_rst(f".. automodule:: {name}\n   :no-members:\n", intro)
+        top = name.split(".")[0]
+        # a module whose full name is also an exported name of its package (kite_exudyn.identify, the module and
+        # the function): the package's entry keeps the name, the module page does not index it again
+        clash = name != top and name.rsplit(".", 1)[-1] in _public_names(importlib.import_module(top))
+        self.parse_rst(f".. automodule:: {name}\n   :no-members:\n" + ("   :no-index:\n" if clash else ""), intro)
         result += intro.children
         names = _public_names(module)
         if not names:
@@ -265,7 +281,7 @@ class ApiDirective(SphinxDirective, _Sections):
         for path in (Path(self.env.srcdir) / "tutorials").glob("*.py") if uses else ():
             self.env.note_dependency(str(path))
         for n in names:
-            obj = getattr(module, n)
+            obj = _export(module, n)
             kind, home = _kind(obj), self._home(name, n, obj)
             doc = _attr_doc(module, n) if kind == "data" else inspect.getdoc(obj)
             if not doc and "require-docstrings" in self.options:
@@ -298,7 +314,7 @@ class ApiDirective(SphinxDirective, _Sections):
             summary += table(["name", "kind", "what"], rows, [22, 14, 64])
         result.append(summary)
         for n in names:
-            obj = getattr(module, n)
+            obj = _export(module, n)
             if self._home(name, n, obj):
                 continue                  # linked from the summary to the module that documents it
             full = f"{name}.{n}"
@@ -446,6 +462,25 @@ def _section_comments(path: Path) -> dict[str, str]:
     return out
 
 
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return str(v).lower()
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, tuple):
+        return str(list(v))
+    return repr(v)
+
+
+def _unit_of(key: str, rows_of: dict) -> str:
+    """The unit of a key from its name, as the model file's table infers it (kite_exudyn.params._UNITS)."""
+    from kite_exudyn import params
+    for suffix, unit in getattr(params, "_UNITS", ()):
+        if key.endswith(suffix):
+            return unit
+    return "-"
+
+
 def _bounds_text(meta) -> str:
     parts = []
     for key, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<=")):
@@ -506,7 +541,13 @@ class ModelReferenceDirective(SphinxDirective, _Sections):
                     continue
                 key = f"{section}.{f.name}"
                 info = rows_of.get(key)
-                if info is None:
+                if info is None and (f.default is not dataclasses.MISSING
+                                     or f.default_factory is not dataclasses.MISSING):
+                    # an optional key (a default in the dataclass, so that older model files keep loading)
+                    info = {"value": _toml_value(getattr(value, f.name)), "unit": _unit_of(f.name, rows_of),
+                            "source": "optional", "reason": "not in the model file: the default of "
+                                                            f"kite_exudyn.params.{cls.__name__}"}
+                elif info is None:
                     logger.warning(f"{path.name}: {key} has no line in the model file (its value and reason)",
                                    location=self.get_location())
                     info = {"value": repr(getattr(value, f.name)), "unit": "-", "source": "", "reason": ""}
@@ -518,6 +559,40 @@ class ModelReferenceDirective(SphinxDirective, _Sections):
                              info["source"] or "-", info["reason"]])
             sec += table(["key", "type", "default", "unit", "bounds", "meaning", "source", "reason"], rows,
                          [16, 7, 10, 6, 9, 20, 6, 26], classes=("kx-model-table",))
+            result.append(sec)
+        return result
+
+
+class ModelVariantsDirective(SphinxDirective, _Sections):
+    """``.. kx-model-variants::``: the built-in model files that inherit (``base = ...``): their header comment and
+    every key they change, with its value and reason."""
+
+    has_content = False
+
+    def run(self):
+        import tomllib
+
+        from kite_exudyn import params
+        folder = params.default_model_path().parent
+        result = []
+        for path in sorted(folder.glob("*.toml")):
+            data = tomllib.loads(path.read_text())
+            if "base" not in data:
+                continue
+            self.env.note_dependency(str(path))
+            params.load_model(path)               # it must load: a broken variant is a build error, not a page
+            header = []
+            for line in path.read_text().splitlines():
+                if not line.startswith("#"):
+                    break
+                header.append(line[1:].strip())
+            sec = self.section(f"{path.name}", f"variant-{path.stem}")
+            sec += nodes.paragraph("", "", nodes.Text(f"base = {data['base']!r}. "), nodes.Text(
+                " ".join(" ".join(header).split())))
+            rows_of = _reference_rows(path)
+            rows = [[_literal(key), info["value"], info["unit"], info["source"] or "-", info["reason"]]
+                    for key, info in rows_of.items()]
+            sec += table(["key", "value", "unit", "source", "reason"], rows, [24, 10, 6, 6, 54])
             result.append(sec)
         return result
 
@@ -635,7 +710,7 @@ def _aliases() -> dict[str, str]:
     for top in ("kite_exudyn", "optim"):
         package = importlib.import_module(top)
         for n in _public_names(package):
-            obj = getattr(package, n)
+            obj = _export(package, n)
             if inspect.isclass(obj) or inspect.isfunction(obj):
                 out[f"{obj.__module__}.{obj.__qualname__}"] = f"{top}.{n}"
     return out
@@ -667,6 +742,7 @@ def setup(app):
     app.add_directive("kx-api", ApiDirective)
     app.add_directive("kx-module-index", ModuleIndexDirective)
     app.add_directive("kx-model-reference", ModelReferenceDirective)
+    app.add_directive("kx-model-variants", ModelVariantsDirective)
     app.add_directive("kx-channel-reference", ChannelReferenceDirective)
     app.add_directive("kx-cli-reference", CliReferenceDirective)
     return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
