@@ -328,6 +328,15 @@ class ApiDirective(SphinxDirective, _Sections):
                 self.parse_rst(f".. autoclass:: {full}{'(...)' if many else ''}\n", box)
                 if dataclasses.is_dataclass(obj):
                     _insert_fields(box, dataclass_fields_table(obj))
+            elif kind == "function" and getattr(module, n) is not obj:
+                # shadowed by its submodule (see _export): autodoc would find the module; described by hand
+                try:
+                    sig = str(inspect.signature(obj))
+                except (TypeError, ValueError):
+                    sig = "(...)"
+                doc = fix_text(inspect.getdoc(obj) or "")
+                self.parse_rst(f".. py:function:: {n}{sig}\n   :module: {name}\n\n" + textwrap.indent(doc, "   ")
+                               + "\n", box)
             elif kind == "function":
                 self.parse_rst(f".. autofunction:: {full}\n", box)
             else:
@@ -591,7 +600,7 @@ class ModelVariantsDirective(SphinxDirective, _Sections):
                 " ".join(" ".join(header).split())))
             rows_of = _reference_rows(path)
             rows = [[_literal(key), info["value"], info["unit"], info["source"] or "-", info["reason"]]
-                    for key, info in rows_of.items()]
+                    for key, info in rows_of.items() if key.split(".")[0]]     # not the top-level ``base``
             sec += table(["key", "value", "unit", "source", "reason"], rows, [24, 10, 6, 6, 54])
             result.append(sec)
         return result
