@@ -159,6 +159,18 @@ def test_model_reference_has_every_key_with_its_reason(site):
     assert re.search(r" segments int 40 - >= 1, <= 2000 ", _section(page, "model-optimisation"))
 
 
+def test_model_reference_lists_every_builtin_variant_with_its_changes(site):
+    page = site / "reference" / "model_file.html"
+    variants = [p for p in sorted((ROOT / "models").glob("*.toml")) if "base" in tomllib.loads(p.read_text())]
+    assert variants, "the repository ships variants that inherit"
+    for path in variants:
+        text = _section(page, f"variant-{path.stem}")
+        for key, (tag, reason) in _model_file_rows(path).items():
+            assert f" {key} " in text, f"{path.name}: {key}"
+            if reason:
+                assert " ".join(reason.split()) in text, f"{path.name}: {key} reason"
+
+
 def test_channel_reference_lists_every_registered_channel(site):
     import kite_exudyn
     for info in pkgutil.walk_packages(kite_exudyn.__path__, "kite_exudyn."):
