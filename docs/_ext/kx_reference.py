@@ -455,6 +455,17 @@ def _reference_rows(path: Path) -> dict[str, dict[str, str]]:
             continue
         key = cells[0].strip("`")
         out[key] = {"value": cells[1], "unit": cells[2], "source": cells[3], "reason": cells[4]}
+    # the Markdown table writes a reason's "|" as "/" (a table cell); the page keeps the comment's own text
+    section = ""
+    for line in path.read_text().splitlines():
+        s = line.strip()
+        if s.startswith("["):
+            section = s.split("]")[0][1:]
+        elif s and not s.startswith("#") and "=" in s and "#" in s:
+            key = f"{section}.{s.split('=', 1)[0].strip()}"
+            reason = s.split("#", 1)[1].replace("[paper]", "").replace("[gap]", "").strip()
+            if key in out and reason and "|" in reason:
+                out[key]["reason"] = reason
     return out
 
 
