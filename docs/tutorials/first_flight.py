@@ -40,7 +40,7 @@ seed = 0                # the gust realisation (the same seed gives the same gus
 # %%
 import kite_exudyn as kx
 
-model = kx.load_model()
+model = kx.load_model()              # the same as kx.load_model(kx.default_model_path())
 print(model.source)
 print(f"wing: E = {model.wing.youngs_modulus_Pa:.3g} Pa, {model.wing.thickness_m} m thick, "
       f"span {model.wing.span_m} m, chord {model.wing.chord_m} m, clamp reading {model.wing.clamp!r}")
@@ -103,6 +103,20 @@ stored = read_channels(result.run_dir / "channels.parquet")
 meta = read_channel_metadata(result.run_dir / "channels.parquet")
 print("same arrays as in memory:", all((stored[n] == channels[n]).all() for n in channels))
 print("tension_N in the file:", meta["channels"]["tension_N"])
+
+# %% [markdown]
+# ## The wind the kite flew through
+#
+# The wind is {class}`kite_exudyn.Wind`: the paper's shear law U(z) = 6.15 z^(1/7) m/s toward -y plus Gaussian
+# gusts on each axis, drawn from `seed`. Built from the model with the same seed, it gives the same gusts the
+# flight met: the shear blows along -y only, so the channel `wind_x_m_s` is the gust's x component alone.
+
+# %%
+wind = kx.Wind.from_model(model, seed=seed, duration_s=duration_s)
+gust = wind.gust_many(channels["time_s"])
+print(f"kite height {channels['r_z_m'].mean():.1f} m: mean wind {wind.shear_speed(channels['r_z_m'].mean()):.2f} m/s")
+print("largest |gust_x - wind_x_m_s| over the flight:",
+      f"{abs(gust[:, 0] - channels['wind_x_m_s']).max():.1e} m/s")
 
 # %% [markdown]
 # ## Plot them
