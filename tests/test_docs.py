@@ -100,7 +100,7 @@ def test_every_module_has_its_page_with_its_public_names(site):
 
 
 def test_api_summary_names_the_tutorials_that_use_each_name(site):
-    """The summary's example column: every ``kx.<name>`` a tutorial calls links that tutorial in the name's row."""
+    """The summary's example column: every ``kx.<name>`` in a tutorial's code links that tutorial in the name's row."""
     import kite_exudyn
     page = (site / "reference" / "api_kite_exudyn.html").read_text()
     summary = page[page.index('id="kite_exudyn-summary"'):]
@@ -108,7 +108,8 @@ def test_api_summary_names_the_tutorials_that_use_each_name(site):
     rows = {re.sub(r"<[^>]+>", "", r).split()[0]: r for r in re.findall(r"<tr.*?</tr>", summary, re.S)[1:]}
     uncovered = []
     for script in sorted((DOCS / "tutorials").glob("*.py")):
-        for n in set(re.findall(r"\bkx\.(\w+)\b", script.read_text())) & set(kite_exudyn.__all__):
+        code = "\n".join(line.split("#", 1)[0] for line in script.read_text().splitlines())   # markdown is comments
+        for n in set(re.findall(r"\bkx\.(\w+)\b", code)) & set(kite_exudyn.__all__):
             assert f"tutorials/{script.stem}.html" in rows[n], f"{n}: {script.stem} not in its row"
     for n, row in rows.items():
         if row.rstrip().endswith("<p>-</p></td>\n</tr>") or re.search(r"<td><p>-</p></td>\s*</tr>$", row):
