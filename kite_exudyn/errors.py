@@ -1,10 +1,10 @@
 """The library's typed errors: what a caller can catch, and what the command layer turns into exit codes.
 
 Entry points: :class:`KiteExudynError` (base), :class:`InputError` (bad input: exit status 2 at the command
-line) with :class:`ModelError` (a model file or parameter) and :class:`RunFolderError` (a run folder that
-cannot be written or read); the outcomes of a run that did not succeed, each carrying the run's typed result
-as ``.result``: :class:`FlightDiverged`, :class:`PlanInfeasible`, :class:`ChecksFailed` (exit status 1) and
-:class:`Interrupted` (exit status 130).
+line) with :class:`ModelError` (a model file or parameter), :class:`FlightDataError` (a flight-data file) and
+:class:`RunFolderError` (a run folder that cannot be written or read); the outcomes of a run that did not
+succeed, each carrying the run's typed result as ``.result``: :class:`FlightDiverged`, :class:`PlanInfeasible`,
+:class:`ChecksFailed` (exit status 1) and :class:`Interrupted` (exit status 130).
 
 Runs return typed results whatever their outcome (a diverged flight still has its channels); a result's
 ``raise_for_status()`` raises the matching error for callers that prefer exceptions.
@@ -12,8 +12,8 @@ Runs return typed results whatever their outcome (a diverged flight still has it
 
 from __future__ import annotations
 
-__all__ = ["KiteExudynError", "InputError", "ModelError", "RunFolderError", "RunFailed", "FlightDiverged",
-           "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status"]
+__all__ = ["KiteExudynError", "InputError", "ModelError", "FlightDataError", "RunFolderError", "RunFailed",
+           "FlightDiverged", "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status"]
 
 
 class KiteExudynError(Exception):
@@ -26,6 +26,10 @@ class InputError(KiteExudynError, ValueError):
 
 class ModelError(InputError):
     """A model file or parameter set is invalid; the message names field, expected and given."""
+
+
+class FlightDataError(InputError):
+    """A flight-data file cannot be read, is not the expected structure, or lacks a field; the message names it."""
 
 
 class RunFolderError(InputError):
