@@ -2,7 +2,8 @@
 
 Entry points: :func:`read_flight_data` (path or ``None`` for the built-in AP2 cycle) -> :class:`FlightData`,
 :func:`builtin_flight_data_path`, :data:`FIELDS` (the file's structure, which the reader checks),
-:func:`flight_phases` (traction / retraction / transition per sample).
+:func:`flight_phases` (traction / retraction / transition per sample), :func:`ground_signal_lag_s` (how late the
+winch's signals are against the aircraft's).
 
 The file is MATLAB 5 (struct ``validationData``, see ``data/ap2/NOTICE.md``), laid out for one-step-ahead
 validation: an initial state at ``times[0]``, control samples ``k`` at ``times[k]`` and response samples ``k``
@@ -32,7 +33,7 @@ import scipy.io
 from .errors import FlightDataError
 
 __all__ = ["FlightData", "FlightDataError", "read_flight_data", "builtin_flight_data_path", "FIELDS",
-           "flight_phases", "PHASES"]
+           "flight_phases", "PHASES", "ground_signal_lag_s"]
 
 #: the built-in data set, relative to the data folder (``data/`` in a checkout, ``kite_exudyn._data`` installed)
 BUILTIN = ("ap2", "validationDataFC114_1_v2_pc.mat")
@@ -134,6 +135,26 @@ class FlightData:
     def tether_distance_m(self) -> np.ndarray:
         """|p|, the aircraft's distance from the earth frame's origin (the ground station), m."""
         return np.linalg.norm(self.position_m, axis=1)
+
+    @property
+    def radial_speed_m_s(self) -> np.ndarray:
+        """p . v / |p|, the rate of the distance from the ground station (m/s, positive away from it)."""
+        return np.einsum("ni,ni->n", self.position_m, self.velocity_m_s) / self.tether_distance_m
+
+
+def ground_signal_lag_s(data: FlightData, max_lag_s: float = 8.0) -> tuple[float, float]:
+    """ground_signal_lag_s(data) -> (lag_s, rms_m_s): how late the ground station's signals are.
+
+    The tether speed measured at the winch against the aircraft's radial speed p . v / |p| (equal for a taut
+    tether of constant stretch and sag): the shift, in whole samples from 0 to ``max_lag_s``, that minimises the
+    rms of ``tether_speed(t + lag) - radial_speed(t)``, and that rms. On the AP2 cycle: 4.36 s (docs/AP2_DATA.md).
+    """
+    r, s = data.radial_speed_m_s, data.tether_speed_m_s
+    best = (np.inf, 0)
+    for k in range(0, min(int(round(max_lag_s / data.sample_step_s)), data.samples // 2) + 1):
+        e = float(np.sqrt(np.mean((s[k:] - r[:data.samples - k]) ** 2)))
+        best = min(best, (e, k))
+    return best[1] * data.sample_step_s, best[0]
 
 
 def builtin_flight_data_path() -> Path:
