@@ -49,7 +49,7 @@ from .aero import AeroSurfaces
 from .energy import KiteState, WingState
 from .frames import dcm_from_euler
 from .loads import FlightLoads
-from .params import Model
+from .params import Model, ModelError
 from .plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
 from .tether import stretch, tether_energy
 
@@ -345,6 +345,9 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     import exudyn.itemInterface as eii
     from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
 
+    if model.wing.model != "flexible" or model.aerodynamics.model != "strips":
+        raise ModelError(f"wing.model = {model.wing.model!r}, aerodynamics.model = {model.aerodynamics.model!r}: this "
+                         f"build assembles the flexible kiteplane with strips only (expected 'flexible' and 'strips')")
     options = options or BuildOptions()
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()

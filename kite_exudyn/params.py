@@ -20,12 +20,15 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .errors import ModelError
 
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
-    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
+    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation", "Derivatives", "RigidAircraft",
+    "WING_MODELS", "AERODYNAMIC_MODELS", "DERIVATIVE_COEFFICIENTS", "DERIVATIVE_INPUTS",
 ]
 
 
@@ -46,6 +49,11 @@ class Kiteplane:
 
 #: The two readings of the wing's clamp (SPEC "Wing clamp: two readings"), see :class:`Wing`.
 WING_CLAMP_READINGS = ("paper", "root")
+#: The wing models (``wing.model``): Rayleigh-Ritz plates (the paper's) or rigid (no plate coordinates).
+WING_MODELS = ("flexible", "rigid")
+#: The aerodynamic models (``aerodynamics.model``): the paper's strips at ten load points, or whole-aircraft
+#: derivatives at the centre of mass (:mod:`kite_exudyn.derivatives`, the ``[derivatives]`` section).
+AERODYNAMIC_MODELS = ("strips", "derivatives")
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,10 @@ class Wing:
     added_mass_coefficient: float = _f("added-mass coefficient C1 (on alpha_dot b / U)", ge=0)
     drag_a: float = _f("zero-lift drag coefficient a of C_D = a + b C_L^2", ge=0)
     drag_b: float = _f("induced drag factor b of C_D = a + b C_L^2", ge=0)
+    #: optional in a model file (older files have the paper's flexible wings)
+    model: str = field(default="flexible", metadata={
+        "description": "'flexible' (Rayleigh-Ritz plates, the paper's) or 'rigid' (the wings part of one rigid "
+                       "aircraft: no plate coordinates integrated)", "choices": WING_MODELS})
 
     def __post_init__(self):
         if not isinstance(self.clamp, str) or self.clamp not in WING_CLAMP_READINGS:
@@ -137,6 +149,80 @@ class Stabiliser:
 class Aerodynamics:
     alpha_rate_filter_rad_s: float = _f("bandwidth of the first-order filter giving d(alpha_mc)/dt", gt=0)
     elastic_twist_in_alpha: bool = _f("measure the wing's angle of attack against the elastically twisted chord")
+    #: optional in a model file (older files have the paper's strips)
+    model: str = field(default="strips", metadata={
+        "description": "'strips' (the paper's ten load points) or 'derivatives' (whole-aircraft coefficients at "
+                       "the centre of mass; needs [derivatives])", "choices": AERODYNAMIC_MODELS})
+
+
+#: The whole-aircraft coefficients of the ``[derivatives]`` section (body axes x forward, y right, z down;
+#: Malz et al. 2019) and what each is a derivative by: the constant, alpha, beta, the non-dimensional rates
+#: p b / 2V, q c / 2V, r b / 2V, the aileron, elevator and rudder deflections (rad). ``Cm_elevator = [c0, c1,
+#: c2]`` is the derivative of C_m by the elevator as the polynomial c0 + c1 alpha + c2 alpha^2 (alpha in rad).
+DERIVATIVE_COEFFICIENTS = ("CX", "CY", "CZ", "Cl", "Cm", "Cn")
+DERIVATIVE_INPUTS = ("0", "alpha", "beta", "p", "q", "r", "aileron", "elevator", "rudder")
+_INPUT_TEXT = {"0": "the constant term", "alpha": "by alpha", "beta": "by beta", "p": "by p b / 2V",
+               "q": "by q c / 2V", "r": "by r b / 2V", "aileron": "by the aileron deflection",
+               "elevator": "by the elevator deflection", "rudder": "by the rudder deflection"}
+
+
+def _derivatives_class():
+    spec = [("reference_area_m2", float, _f("reference area S of the coefficients", gt=0)),
+            ("reference_span_m", float, _f("reference span b (roll and yaw moments; p, r)", gt=0)),
+            ("reference_chord_m", float, _f("reference chord c (pitch moment; q)", gt=0)),
+            ("alpha_min_rad", float, _f("lower end of the alpha range the coefficients are valid on")),
+            ("alpha_max_rad", float, _f("upper end of that alpha range")),
+            ("beta_max_rad", float, _f("|beta| bound of that range", gt=0))]
+    for c in DERIVATIVE_COEFFICIENTS:
+        for i in DERIVATIVE_INPUTS:
+            text = _INPUT_TEXT[i] if i == "0" else f"the derivative {_INPUT_TEXT[i]}"
+            spec.append((f"{c}_{i}", tuple[float, float, float], field(default=(0.0, 0.0, 0.0), metadata={
+                "description": f"{c}: {text}, [c0, c1, c2] of c0 + c1 alpha + c2 alpha^2 (optional: 0)",
+                "length": 3})))
+    cls = dataclasses.make_dataclass("Derivatives", spec, frozen=True, namespace={
+        "__doc__": """Whole-aircraft aerodynamic derivatives (:mod:`kite_exudyn.derivatives`): reference geometry,
+    validity range and the 6 x 9 coefficient polynomials of :data:`DERIVATIVE_COEFFICIENTS` by
+    :data:`DERIVATIVE_INPUTS` (``CX_alpha`` ...). Optional section, required by ``aerodynamics.model =
+    "derivatives"``; in it every polynomial is optional (absent: zero, the model has no such term).""",
+        "coefficient_table": lambda self: tuple(tuple(getattr(self, f"{c}_{i}") for i in DERIVATIVE_INPUTS)
+                                                for c in DERIVATIVE_COEFFICIENTS)})
+    cls.__module__ = __name__
+    return cls
+
+
+#: the ``[derivatives]`` section (a dataclass made field by field from the two tuples above)
+Derivatives = _derivatives_class()
+
+
+@dataclass(frozen=True)
+class RigidAircraft:
+    """The aircraft as one rigid body (``wing.model = "rigid"``): mass ``kiteplane.total_mass_kg``, this inertia
+    about the centre of mass, the tether's attachment point and the surfaces' travel. Body axes x forward, y right,
+    z down (those of :mod:`kite_exudyn.derivatives`). Optional section, required by ``wing.model = "rigid"``."""
+
+    inertia_kg_m2: tuple[float, float, float, float] = _f(
+        "(J_xx, J_yy, J_zz, J_xz): entries of the inertia tensor about the centre of mass in body axes, J_xz = "
+        "J[0, 2] = J[2, 0] = -integral of x z dm (J_xy = J_yz = 0: mirror symmetry)",
+        length=4)
+    tether_attachment_m: tuple[float, float, float] = _f("the tether's attachment point (bridle) from the centre of "
+                                                         "mass, body axes", length=3)
+    aileron_max_rad: float = _f("aileron travel |delta_a|", gt=0)
+    elevator_max_rad: float = _f("elevator travel |delta_e|", gt=0)
+    rudder_max_rad: float = _f("rudder travel |delta_r|", gt=0)
+
+    def __post_init__(self):
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        ev = np.linalg.eigvalsh(np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]]))
+        if not (ev[0] > 0 and ev[2] <= ev[0] + ev[1] + 1e-12 * ev[2]):
+            raise ModelError(f"rigid_aircraft.inertia_kg_m2: expected a positive-definite inertia whose principal "
+                             f"moments meet the triangle inequality, got {list(self.inertia_kg_m2)!r} "
+                             f"(principal moments {', '.join(f'{x:g}' for x in ev)})")
+
+    @property
+    def inertia_matrix_kg_m2(self) -> np.ndarray:
+        """The 3 x 3 inertia tensor J (kg m^2) in body axes."""
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        return np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]])
 
 
 @dataclass(frozen=True)
@@ -229,6 +315,10 @@ class Model:
     pointmass: PointMass
     optimisation: Optimisation
     simulation: Simulation
+    #: optional section: the whole-aircraft derivatives (required when aerodynamics.model = "derivatives")
+    derivatives: Derivatives | None = None
+    #: optional section: the aircraft as one rigid body (required when wing.model = "rigid")
+    rigid_aircraft: RigidAircraft | None = None
     source: str = field(default="<in memory>", compare=False)
     sha256: str = field(default="", compare=False)
     #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
@@ -259,7 +349,9 @@ class Model:
         return model_from_dict(data, source=self.source + " (modified)")
 
 
-_SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
+#: the optional sections of a model file (None when absent)
+_OPTIONAL_SECTIONS: dict[str, type] = {"derivatives": Derivatives, "rigid_aircraft": RigidAircraft}
+_SECTIONS: dict[str, type] = {name: _OPTIONAL_SECTIONS.get(name, tp) for name, tp in typing.get_type_hints(Model).items()
                               if name not in ("source", "sha256", "bases")}
 
 
@@ -269,6 +361,10 @@ def _resolve_types(cls) -> dict[str, typing.Any]:
 
 def _check_value(where: str, value, tp, meta):
     """Type and bound check of one value; returns the converted value."""
+    if meta.get("choices"):
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise ModelError(f"{where}: expected one of {', '.join(map(repr, meta['choices']))}, got {value!r}")
+        return value
     if tp is bool:
         if not isinstance(value, bool):
             raise ModelError(f"{where}: expected true or false, got {value!r}")
@@ -324,6 +420,9 @@ def _build_section(name: str, cls, table) -> object:
     for f in dataclasses.fields(cls):
         where = f"{name}.{f.name}"
         if f.name not in table:
+            if f.default is not dataclasses.MISSING:     # an optional key
+                kwargs[f.name] = f.default
+                continue
             raise ModelError(f"{where}: missing field ({f.metadata.get('description', '')})")
         kwargs[f.name] = _check_value(where, table[f.name], hints[f.name], f.metadata)
     return cls(**kwargs)
@@ -359,6 +458,14 @@ def _check_model(m: Model) -> None:
     z0 = m.initial.position_m[2]
     if z0 <= 0:
         raise ModelError(f"initial.position_m[2]: expected a height > 0 m, got {z0!r}")
+    if m.aerodynamics.model == "derivatives" and m.derivatives is None:
+        raise ModelError('derivatives: missing section (required by aerodynamics.model = "derivatives")')
+    if m.wing.model == "rigid" and m.rigid_aircraft is None:
+        raise ModelError('rigid_aircraft: missing section (required by wing.model = "rigid")')
+    d = m.derivatives
+    if d is not None and not d.alpha_min_rad < d.alpha_max_rad:
+        raise ModelError(f"derivatives.alpha_min_rad: expected a value < alpha_max_rad = {d.alpha_max_rad:g}, "
+                         f"got {d.alpha_min_rad!r}")
     if m.simulation.output_step_s < m.simulation.step_s:
         raise ModelError(f"simulation.output_step_s: expected a value >= step_s = {m.simulation.step_s:g}, "
                          f"got {m.simulation.output_step_s!r}")
@@ -375,6 +482,8 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
     sections = {}
     for name, cls in _SECTIONS.items():
         if name not in data:
+            if name in _OPTIONAL_SECTIONS:
+                continue
             raise ModelError(f"{name}: missing section")
         sections[name] = _build_section(name, cls, data[name])
     model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases))
@@ -386,6 +495,8 @@ def model_to_dict(model: Model) -> dict:
     """The model as nested plain dicts (lists for vectors), TOML/JSON-ready."""
     out = {}
     for name in _SECTIONS:
+        if getattr(model, name) is None:                  # an optional section left out
+            continue
         d = dataclasses.asdict(getattr(model, name))
         out[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
     return out

@@ -12,7 +12,8 @@ import sys
 import numpy as np
 import pytest
 
-from kite_exudyn import default_model_path, load_model
+from kite_exudyn import ModelError, default_model_path, load_model
+from kite_exudyn.params import builtin_model_path
 from kite_exudyn.assembly import BuildOptions, build, get_state, wing_geometry
 from kite_exudyn import validate as V
 
@@ -172,3 +173,11 @@ def test_validate_cli_json(tmp_path, reading):
     f = d["wing_frequencies_hz"]
     assert f == sorted(f) and len(f) == 9
     assert (tmp_path / d["run_id"] / "summary.json").is_file()
+
+
+def test_the_flexible_build_refuses_a_rigid_derivative_model():
+    """models/ampyx_ap2.toml (wing.model = "rigid", aerodynamics.model = "derivatives") is not the kiteplane this
+    build assembles: one line naming both choices, never a flexible kite built from the file's unused plates."""
+    with pytest.raises(ModelError, match=r"^wing\.model = 'rigid', aerodynamics\.model = 'derivatives': this build "
+                                         r"assembles the flexible kiteplane with strips only"):
+        build(load_model(builtin_model_path("ampyx_ap2")))

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from kite_exudyn import ModelError, default_model_path, load_model
-from kite_exudyn.params import WING_CLAMP_READINGS, model_from_dict, model_to_dict
+from kite_exudyn.params import WING_CLAMP_READINGS, builtin_model_path, model_from_dict, model_to_dict
 
 MODEL_FILES = sorted((Path(__file__).resolve().parents[1] / "models").glob("*.toml"))
 
@@ -40,7 +40,10 @@ def test_every_field_of_the_file_has_a_unit_and_a_reason_comment(path):
             continue
         assert "#" in s, f"{key}: no comment"
         comment = s.split("#", 1)[1]
-        assert "[paper]" in comment or "[gap]" in comment, f"{key}: neither [paper] nor [gap]"
+        # the source of the value: the model's paper ([paper]: Caverly & Forbes 2018; [Malz 2019]: the AP2's
+        # reference model) or a gap with its reason
+        assert any(tag in comment for tag in ("[paper]", "[Malz 2019]", "[gap]")), \
+            f"{key}: neither [paper], [Malz 2019] nor [gap]"
 
 
 @pytest.mark.parametrize("section,key,value,fragment", [
@@ -184,3 +187,68 @@ def test_a_renamed_key_still_loads_and_both_names_are_refused(tmp_path):
     child = tmp_path / "child.toml"                 # an old key over a base that has the new one
     child.write_text('base = "caverly2018"\n[control]\nki_N_m_s = 12.0\n')
     assert load_model(child).control.ki_N_m_per_s == 12.0
+
+
+# --- the additive model choices: wing.model, aerodynamics.model, [derivatives], [rigid_aircraft] ------------
+
+
+def _ap2_raw():
+    return tomllib.loads(builtin_model_path("ampyx_ap2").read_text())
+
+
+def test_the_default_model_keeps_flexible_wings_and_strips_without_the_new_sections():
+    """Files written before the model choices existed load as before: the same values, the new keys defaulted."""
+    m = load_model()
+    assert m.wing.model == "flexible" and m.aerodynamics.model == "strips"
+    assert m.derivatives is None and m.rigid_aircraft is None
+    d = model_to_dict(m)
+    assert "derivatives" not in d and "rigid_aircraft" not in d
+    raw = _raw()
+    for section, table in raw.items():          # every value of the file as it was, nothing else but the two choices
+        assert {k: v for k, v in d[section].items() if k != "model"} == table, section
+    assert model_from_dict(d) == m
+
+
+def test_the_ap2_model_round_trips_and_its_choices_are_checked():
+    m = load_model(builtin_model_path("ampyx_ap2"))
+    assert model_from_dict(model_to_dict(m)) == m
+    assert m.replace(aerodynamics__model="strips").aerodynamics.model == "strips"
+    assert m.rigid_aircraft.tether_attachment_m == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda r: r["aerodynamics"].update(model="panels"),
+     "aerodynamics.model: expected one of 'strips', 'derivatives', got 'panels'"),
+    (lambda r: r["wing"].update(model="stiff"), "wing.model: expected one of 'flexible', 'rigid', got 'stiff'"),
+    (lambda r: r.pop("derivatives"), 'derivatives: missing section (required by aerodynamics.model = "derivatives")'),
+    (lambda r: r.pop("rigid_aircraft"), 'rigid_aircraft: missing section (required by wing.model = "rigid")'),
+    (lambda r: r["derivatives"].update(CX_alpha=[0.4784, 2.5549]),
+     "derivatives.CX_alpha: expected a list of 3 numbers, got [0.4784, 2.5549]"),
+    (lambda r: r["derivatives"].update(CX_gamma=[0.0, 0.0, 0.0]), "derivatives.CX_gamma: unknown key"),
+    (lambda r: r["derivatives"].pop("reference_chord_m"), "derivatives.reference_chord_m: missing field"),
+    (lambda r: r["derivatives"].update(reference_area_m2=0.0),
+     "derivatives.reference_area_m2: expected a value > 0, got 0.0"),
+    (lambda r: r["derivatives"].update(alpha_min_rad=0.2),
+     "derivatives.alpha_min_rad: expected a value < alpha_max_rad = 0.15708, got 0.2"),
+    (lambda r: r["rigid_aircraft"].update(inertia_kg_m2=[25.0, 32.0, 80.0, 0.0]),
+     "rigid_aircraft.inertia_kg_m2: expected a positive-definite inertia whose principal moments meet the "
+     "triangle inequality"),
+    (lambda r: r["rigid_aircraft"].update(inertia_kg_m2=[25.0, 32.0, 56.0]),
+     "rigid_aircraft.inertia_kg_m2: expected a list of 4 numbers"),
+])
+def test_bad_model_choices_are_one_line_naming_the_field(edit, message):
+    raw = _ap2_raw()
+    edit(raw)
+    with pytest.raises(ModelError) as e:
+        model_from_dict(raw)
+    assert str(e.value).startswith(message) and "\n" not in str(e.value)
+
+
+def test_a_strips_model_may_carry_derivatives_unused_and_the_default_may_not_go_rigid_without_its_body():
+    raw = _raw()
+    raw["aerodynamics"]["model"] = "derivatives"
+    with pytest.raises(ModelError, match=r"^derivatives: missing section"):
+        model_from_dict(raw)
+    raw = _raw()
+    raw["derivatives"] = _ap2_raw()["derivatives"]
+    assert model_from_dict(raw).derivatives.Cm_alpha == (-0.6027, 0.0, 0.0)
