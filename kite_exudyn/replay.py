@@ -1,0 +1,215 @@
+"""Replay of a measured flight on the rigid derivative aircraft: windowed restarts, errors per phase, power.
+
+Entry points: :func:`replay` (model, flight data, window) -> :class:`ReplayResult`; :func:`drive_from_data`
+(the measured deflections, wind and winch speed as a :class:`~kite_exudyn.rigid_aircraft.ReplayDrive` on the
+aircraft's clock); :func:`synthetic_flight` (our own model's flight in the data's layout, for checks);
+:data:`QUANTITIES`.
+
+Each window starts from the measured state (position, velocity, attitude, body rates, and the tether's
+stretch from the measured tension) at a response sample and flies ``window_s`` seconds driven by the measured
+deflections, the data's wind and the measured winch speed (a speed-controlled winch), all held sample to
+sample. The ground station's signals (tension, winch speed) are late against the aircraft's by ``ground_lag_s``
+(docs/AP2_DATA.md, "Timing"; estimated by :func:`kite_exudyn.flightdata.ground_signal_lag_s` unless given):
+the replay reads them that much later, so it covers the aircraft's clock up to the end minus the lag.
+
+Errors at every sample after a window's start: position and velocity (norm of the difference), attitude (the
+angle of C_meas^T C_sim), airspeed, alpha, beta, tension; rms over all windows, per phase (traction,
+retraction, transition of :func:`~kite_exudyn.flightdata.flight_phases`, moved to the aircraft's clock) and
+over the cycle. The cycle power: the simulated tension times the measured winch speed, averaged over the
+covered samples, against the measured tension times speed over the same samples and the file's 4.93 kW.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
+from .params import Model
+from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
+
+__all__ = ["replay", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "DEPARTURE"]
+
+#: the compared quantities and their units, in the order of the error table
+QUANTITIES = (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"), ("airspeed", "m/s"),
+              ("alpha", "deg"), ("beta", "deg"), ("tension", "N"))
+#: a whole-cycle replay has departed when its attitude error exceeds this (deg) or its position error (m)
+DEPARTURE = {"attitude_deg": 45.0, "position_m": 50.0}
+
+
+def drive_from_data(data: FlightData, ground_lag_s: float, gravity_m_s2: float) -> tuple[ReplayDrive, int]:
+    """The drive on the aircraft's clock and the lag in samples: control sample j (held from
+    ``control_time_s[j]``) carries the measured deflections and wind of j and the winch speed measured at
+    response sample j - 1 + lag (the ground's clock), clipped to the record."""
+    k = int(round(ground_lag_s / data.sample_step_s))
+    n = data.samples
+    idx = np.clip(np.arange(n) - 1 + k, 0, n - 1)
+    drive = ReplayDrive(data.control_time_s, np.c_[data.aileron_rad, data.elevator_rad, data.rudder_rad],
+                        data.wind_m_s, data.tether_speed_m_s[idx], np.array([0.0, 0.0, gravity_m_s2]))
+    return drive, k
+
+
+def _attitude_error_deg(C_meas, C_sim) -> float:
+    c = (np.trace(C_meas.T @ C_sim) - 1.0) / 2.0
+    return math.degrees(math.acos(min(1.0, max(-1.0, c))))
+
+
+@dataclass
+class ReplayResult:
+    """What :func:`replay` measured. ``errors[phase][quantity]`` rms (units of :data:`QUANTITIES`; phases of
+    :data:`~kite_exudyn.flightdata.PHASES` and ``"cycle"``); per-sample arrays on the covered response samples
+    (``index``, ``time_s``, the simulated ``position_m``, ``velocity_m_s``, ``dcm_body_to_earth``,
+    ``tension_N``, ``airspeed_m_s``, ``alpha_rad``, ``beta_rad``, and the per-quantity ``error``)."""
+
+    window_s: float
+    ground_lag_s: float
+    windows: int
+    failed_windows: int
+    errors: dict
+    samples: dict
+    power: dict
+    departure: dict | None = None
+    solver_errors: list = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return {"window_s": self.window_s, "ground_lag_s": self.ground_lag_s, "windows": self.windows,
+                "failed_windows": self.failed_windows, "errors": self.errors, "power": self.power,
+                "departure": self.departure, "covered_samples": int(len(self.samples["index"]))}
+
+
+def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None):
+    """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success."""
+    st = RigidState(data.position_m[start], data.velocity_m_s[start], data.dcm_body_to_earth[start],
+                    data.body_rate_rad_s[start])
+    t0 = float(data.time_s[start])
+    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(data.tether_tension_N[start + k_lag]),
+                               start_time_s=t0)
+    dt = model.simulation.output_step_s
+    ok = sysm.solve(t0, t0 + steps * dt, output_step_s=dt, stop=stop)
+    return sysm, ok
+
+
+def _sample_errors(data: FlightData, k_lag: int, i: int, sample) -> dict:
+    t, r, A, v, w, aux = sample
+    T, V, alpha, beta = aux[0], aux[1], aux[2], aux[3]
+    return {"position": float(np.linalg.norm(r - data.position_m[i])),
+            "velocity": float(np.linalg.norm(v - data.velocity_m_s[i])),
+            "attitude": _attitude_error_deg(data.dcm_body_to_earth[i], A),
+            "airspeed": float(V - data.airspeed_m_s[i]),
+            "alpha": math.degrees(alpha - data.angle_of_attack_rad[i]),
+            "beta": math.degrees(beta - data.sideslip_rad[i]),
+            "tension": float(T - data.tether_tension_N[i + k_lag])}
+
+
+def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_s: float | None = None,
+           whole_cycle: bool = True, progress=None) -> ReplayResult:
+    """replay(model, data, window_s=1.0) -> ReplayResult
+
+    Windowed replays of ``data`` on ``model`` (``wing.model = "rigid"``, ``aerodynamics.model =
+    "derivatives"``), restarted from the measured state every ``window_s`` seconds, and (``whole_cycle``) one
+    replay from the first sample until it departs (:data:`DEPARTURE`) or the covered span ends.
+    ``progress(done, total)`` is called after each window.
+    """
+    if ground_lag_s is None:
+        ground_lag_s, _ = ground_signal_lag_s(data)
+    drive, k_lag = drive_from_data(data, ground_lag_s, model.environment.gravity_m_s2)
+    dt = model.simulation.output_step_s
+    N = max(1, int(round(window_s / dt)))
+    last = data.samples - 1 - k_lag                      # the last response sample with a ground signal
+    phases_ground = flight_phases(data)
+    phase = phases_ground[np.clip(np.arange(data.samples) + k_lag, 0, data.samples - 1)]
+    starts = list(range(0, last, N))
+    rows, failed, solver_errors = [], 0, []
+    for w_i, k0 in enumerate(starts):
+        steps = min(N, last - k0)
+        sysm, ok = _fly(model, data, drive, k_lag, k0, steps)
+        if not ok:
+            failed += 1
+            solver_errors.append({"start_s": float(data.time_s[k0]), "error": sysm.last_solver_error})
+        for j, smp in enumerate(sysm.samples[1:steps + 1], start=1):
+            rows.append((k0 + j, smp, _sample_errors(data, k_lag, k0 + j, smp)))
+        if progress is not None:
+            progress(w_i + 1, len(starts))
+    idx = np.array([i for i, _, _ in rows], dtype=int)
+    err = {q: np.array([e[q] for _, _, e in rows]) for q, _ in QUANTITIES}
+    rms = lambda x: float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
+    errors = {}
+    for ph in (*PHASES, "cycle"):
+        m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
+        errors[ph] = {f"{q}_rms_{u.replace('/', '_')}": rms(err[q][m]) for q, u in QUANTITIES}
+        errors[ph]["samples"] = int(m.sum())
+    T_sim = np.array([s[5][0] for _, s, _ in rows])
+    speed = data.tether_speed_m_s[idx + k_lag]
+    T_meas = data.tether_tension_N[idx + k_lag]
+    power = {"simulated_tension_x_measured_speed_W": float(np.mean(T_sim * speed)) if len(idx) else float("nan"),
+             "measured_same_samples_W": float(np.mean(T_meas * speed)) if len(idx) else float("nan"),
+             "measured_cycle_W": float(np.mean(data.mechanical_power_W)),
+             "measured_tension_rms_N": rms(T_meas)}
+    power["difference_to_cycle"] = power["simulated_tension_x_measured_speed_W"] / power["measured_cycle_W"] - 1.0
+    samples = {"index": idx, "time_s": data.time_s[idx], "phase": phase[idx],
+               "position_m": np.array([s[1] for _, s, _ in rows]).reshape(-1, 3),
+               "velocity_m_s": np.array([s[3] for _, s, _ in rows]).reshape(-1, 3),
+               "dcm_body_to_earth": np.array([s[2] for _, s, _ in rows]).reshape(-1, 3, 3),
+               "tension_N": T_sim, "airspeed_m_s": np.array([s[5][1] for _, s, _ in rows]),
+               "alpha_rad": np.array([s[5][2] for _, s, _ in rows]),
+               "beta_rad": np.array([s[5][3] for _, s, _ in rows]), "error": err}
+    departure = _whole_cycle(model, data, drive, k_lag, last) if whole_cycle else None
+    return ReplayResult(float(window_s), float(ground_lag_s), len(starts), failed, errors, samples, power,
+                        departure, solver_errors)
+
+
+def _whole_cycle(model, data, drive, k_lag, last) -> dict:
+    """One replay from the first sample until it departs: the time and the errors at departure."""
+    state = {}
+
+    def stop(k, sample):
+        e = _sample_errors(data, k_lag, k - 1, sample)
+        state["last"] = (k - 1, e)
+        return e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
+
+    sysm, ok = _fly(model, data, drive, k_lag, 0, last, stop=stop)
+    i, e = state.get("last", (0, _sample_errors(data, k_lag, 0, sysm.samples[0])))
+    departed = e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
+    return {"departed": bool(departed or not ok), "time_s": float(data.time_s[i]), "errors_at_end": e,
+            "criteria": dict(DEPARTURE), "solver_error": sysm.last_solver_error or None}
+
+
+def synthetic_flight(model: Model, data: FlightData, *, start: int = 0, samples: int = 100) -> FlightData:
+    """Our own model's flight in the data's layout: from the measured state at response sample ``start``,
+    driven by the data's deflections, wind and (unshifted) winch speed for ``samples`` samples, written as a
+    :class:`FlightData` on a uniform time grid (ground signals on the aircraft's clock: no lag)."""
+    dt = model.simulation.output_step_s
+    n = samples
+    t_ctrl = np.arange(n) * dt
+    src = np.arange(start + 1, start + 1 + n)               # the control samples the measured flight applied
+    drive = ReplayDrive(t_ctrl, np.c_[data.aileron_rad[src], data.elevator_rad[src], data.rudder_rad[src]],
+                        data.wind_m_s[src], data.tether_speed_m_s[src],
+                        np.array([0.0, 0.0, model.environment.gravity_m_s2]))
+    st = RigidState(data.position_m[start], data.velocity_m_s[start], data.dcm_body_to_earth[start],
+                    data.body_rate_rad_s[start])
+    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(data.tether_tension_N[start]), start_time_s=0.0)
+    ok = sysm.solve(0.0, n * dt, output_step_s=dt)
+    if not ok or len(sysm.samples) != n + 1:
+        raise RuntimeError(f"synthetic flight failed after {len(sysm.samples)} samples: {sysm.last_solver_error}")
+    s0, rest = sysm.samples[0], sysm.samples[1:]
+    r = np.array([s[1] for s in rest]); A = np.array([s[2] for s in rest]); v = np.array([s[3] for s in rest])
+    w = np.array([s[4] for s in rest]); aux = np.array([s[5] for s in rest])
+    # stored so that drive_from_data (lag 0: response sample i's speed drives control sample i + 1) gives back the
+    # speed this flight was driven with
+    speed = np.r_[drive.winch_speed_m_s[1:], drive.winch_speed_m_s[-1]]
+    T = aux[:, 0]
+    P = T * speed
+    rpy = Rotation.from_matrix(A).as_euler("ZYX")[:, ::-1]
+    return FlightData(
+        source="<synthetic>", unix_time_s=np.arange(n + 1) * dt, sample_index=np.arange(n + 1) * 2,
+        initial_position_m=np.array(s0[1]), initial_velocity_m_s=np.array(s0[3]),
+        initial_dcm_body_to_earth=np.array(s0[2]), initial_body_rate_rad_s=np.array(s0[4]),
+        control_time_s=t_ctrl, aileron_rad=drive.deflections_rad[:, 0].copy(),
+        elevator_rad=drive.deflections_rad[:, 1].copy(), rudder_rad=drive.deflections_rad[:, 2].copy(),
+        wind_m_s=drive.wind_m_s.copy(), position_m=r, velocity_m_s=v, dcm_body_to_earth=A, body_rate_rad_s=w,
+        velocity_body_m_s=np.einsum("nji,nj->ni", A, v), roll_pitch_yaw_rad=rpy, tether_tension_N=T,
+        tether_speed_m_s=speed.copy(), angle_of_attack_rad=aux[:, 2], sideslip_rad=aux[:, 3],
+        mechanical_power_W=P, average_power_W=np.cumsum(P) / n, airspeed_m_s=aux[:, 1])
