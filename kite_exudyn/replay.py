@@ -1,6 +1,7 @@
 """Replay of a measured flight on the rigid derivative aircraft: windowed restarts, errors per phase, power.
 
-Entry points: :func:`replay` (model, flight data, window) -> :class:`ReplayResult`; :func:`drive_from_data`
+Entry points: :func:`replay` (model, flight data, window) -> :class:`ReplayResult`; :func:`replay_run` (the
+``replay`` command's job: the windows into a run folder); :func:`drive_from_data`
 (the measured deflections, wind and winch speed as a :class:`~kite_exudyn.rigid_aircraft.ReplayDrive` on the
 aircraft's clock); :func:`synthetic_flight` (our own model's flight in the data's layout, for checks);
 :data:`QUANTITIES`.
@@ -21,8 +22,11 @@ covered samples, against the measured tension times speed over the same samples 
 
 from __future__ import annotations
 
+import hashlib
 import math
+import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -30,12 +34,16 @@ from scipy.spatial.transform import Rotation
 from .flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
 from .params import Model
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
+from .runs import RunDir, new_run, provenance
 
-__all__ = ["replay", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "DEPARTURE"]
+__all__ = ["replay", "replay_run", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "ERROR_KEYS",
+           "DEPARTURE"]
 
 #: the compared quantities and their units, in the order of the error table
 QUANTITIES = (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"), ("airspeed", "m/s"),
               ("alpha", "deg"), ("beta", "deg"), ("tension", "N"))
+#: the error table's key of each quantity: ``position_rms_m`` ...
+ERROR_KEYS = {q: f"{q}_rms_{u.replace('/', '_')}" for q, u in QUANTITIES}
 #: a whole-cycle replay has departed when its attitude error exceeds this (deg) or its position error (m)
 DEPARTURE = {"attitude_deg": 45.0, "position_m": 50.0}
 
@@ -139,7 +147,7 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
     errors = {}
     for ph in (*PHASES, "cycle"):
         m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
-        errors[ph] = {f"{q}_rms_{u.replace('/', '_')}": rms(err[q][m]) for q, u in QUANTITIES}
+        errors[ph] = {ERROR_KEYS[q]: rms(err[q][m]) for q, _ in QUANTITIES}
         errors[ph]["samples"] = int(m.sum())
     T_sim = np.array([s[5][0] for _, s, _ in rows])
     speed = data.tether_speed_m_s[idx + k_lag]
@@ -213,3 +221,46 @@ def synthetic_flight(model: Model, data: FlightData, *, start: int = 0, samples:
         velocity_body_m_s=np.einsum("nji,nj->ni", A, v), roll_pitch_yaw_rad=rpy, tether_tension_N=T,
         tether_speed_m_s=speed.copy(), angle_of_attack_rad=aux[:, 2], sideslip_rad=aux[:, 3],
         mechanical_power_W=P, average_power_W=np.cumsum(P) / n, airspeed_m_s=aux[:, 1])
+
+
+def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_lag_s: float | None = None,
+               logs_dir="logs", progress=None) -> tuple[dict, RunDir]:
+    """The ``replay`` command's job: :func:`replay` at each window length into ``logs/<run-id>/``.
+
+    The folder gets ``summary.json`` (per window: the error table per phase, the cycle power; the whole-cycle
+    replay's departure; the lag; provenance, the flight data's path and SHA-256), ``model.toml`` and
+    ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated and measured states and the
+    errors). Returns (summary, run folder).
+    """
+    run = new_run(logs_dir, kind="replay")
+    run.copy_model(model)
+    raw = Path(data.source).read_bytes() if Path(data.source).is_file() else b""
+    if ground_lag_s is None:
+        ground_lag_s, lag_rms = ground_signal_lag_s(data)
+    else:
+        lag_rms = None
+    out = {"status": "completed", "run_dir": str(run.path), "flight_data": data.source,
+           "flight_data_sha256": hashlib.sha256(raw).hexdigest() if raw else None,
+           "ground_lag_s": float(ground_lag_s), "ground_lag_fit_rms_m_s": lag_rms, "windows": {},
+           "provenance": provenance(model)}
+    t0 = time.perf_counter()
+    for k, S in enumerate(windows_s):
+        res = replay(model, data, window_s=float(S), ground_lag_s=ground_lag_s, whole_cycle=(k == 0),
+                     progress=None if progress is None else (lambda i, n, S=S: progress(S, i, n)))
+        out["windows"][f"{S:g}"] = {key: v for key, v in res.summary().items() if key != "departure"}
+        if res.departure is not None:
+            out["whole_cycle"] = res.departure
+        s, idx = res.samples, res.samples["index"]
+        np.savez_compressed(run.file(f"replay_window_{S:g}s.npz"), index=idx, time_s=s["time_s"],
+                            phase=s["phase"].astype(str), position_m=s["position_m"],
+                            velocity_m_s=s["velocity_m_s"], dcm_body_to_earth=s["dcm_body_to_earth"],
+                            tension_N=s["tension_N"], airspeed_m_s=s["airspeed_m_s"], alpha_rad=s["alpha_rad"],
+                            beta_rad=s["beta_rad"], measured_position_m=data.position_m[idx],
+                            measured_dcm_body_to_earth=data.dcm_body_to_earth[idx],
+                            measured_tension_N=data.tether_tension_N[idx + int(round(ground_lag_s / data.sample_step_s))],
+                            **{f"error_{q}": s["error"][q] for q, _ in QUANTITIES})
+        if res.failed_windows:
+            out["status"] = "failed"
+    out["wall_s"] = time.perf_counter() - t0
+    run.write_summary(out)
+    return out, run

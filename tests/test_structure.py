@@ -19,10 +19,10 @@ PACKAGES = ("kite_exudyn", "optim")
 #: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "elastica", "channels", "runs", "flightdata"},
-    2: {"assembly", "loads"},
+        "elastica", "channels", "runs", "flightdata", "derivatives"},
+    2: {"assembly", "loads", "rigid_aircraft"},
     3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind"},
+        "comparison", "reporting", "crosswind", "replay"},
     4: {"commands", "__main__", "__init__"},
 }
 
