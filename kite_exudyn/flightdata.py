@@ -3,7 +3,7 @@
 Entry points: :func:`read_flight_data` (path or ``None`` for the built-in AP2 cycle) -> :class:`FlightData`,
 :func:`builtin_flight_data_path`, :data:`FIELDS` (the file's structure, which the reader checks),
 :func:`flight_phases` (traction / retraction / transition per sample), :func:`ground_signal_lag_s` (how late the
-winch's signals are against the aircraft's).
+winch's signals are against the aircraft's), :func:`write_flight_data` (the same layout, for synthetic flights).
 
 The file is MATLAB 5 (struct ``validationData``, see ``data/ap2/NOTICE.md``), laid out for one-step-ahead
 validation: an initial state at ``times[0]``, control samples ``k`` at ``times[k]`` and response samples ``k``
@@ -33,7 +33,7 @@ import scipy.io
 from .errors import FlightDataError
 
 __all__ = ["FlightData", "FlightDataError", "read_flight_data", "builtin_flight_data_path", "FIELDS",
-           "flight_phases", "PHASES", "ground_signal_lag_s"]
+           "flight_phases", "PHASES", "ground_signal_lag_s", "write_flight_data"]
 
 #: the built-in data set, relative to the data folder (``data/`` in a checkout, ``kite_exudyn._data`` installed)
 BUILTIN = ("ap2", "validationDataFC114_1_v2_pc.mat")
@@ -277,3 +277,28 @@ def flight_phases(data: FlightData, *, tension_split_N: float | None = None, spe
         if code[a] != 2 and t[b] - t[a] < min_duration_s:
             code[a:b] = 2
     return np.asarray(PHASES)[code]
+
+
+def write_flight_data(path: str | Path, data: FlightData) -> Path:
+    """Write ``data`` as a MATLAB 5 file in the layout :func:`read_flight_data` reads (struct ``validationData``,
+    fields as in :data:`FIELDS`, 3 x n and 3 x 3 x n as the AP2 file stores them). For synthetic flights and
+    tests; the result reads back to the same arrays."""
+    tree: dict = {}
+    for attr, (fpath, layout) in FIELDS.items():
+        a = np.asarray(getattr(data, attr))
+        if layout in ("n", "n+1"):
+            a = a.reshape(1, -1) if attr != "sample_index" else a.reshape(-1, 1).astype(np.int32)
+        elif layout == "3n":
+            a = a.T
+        elif layout == "33n":
+            a = np.moveaxis(a, 0, 2)
+        elif layout == "3":
+            a = a.reshape(3, 1)
+        node = tree
+        parts = fpath.split(".")[1:]
+        for name in parts[:-1]:
+            node = node.setdefault(name, {})
+        node[parts[-1]] = np.ascontiguousarray(a)
+    p = Path(path)
+    scipy.io.savemat(str(p), {"validationData": tree}, oned_as="row")
+    return p

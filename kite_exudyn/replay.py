@@ -61,8 +61,11 @@ def drive_from_data(data: FlightData, ground_lag_s: float, gravity_m_s2: float) 
 
 
 def _attitude_error_deg(C_meas, C_sim) -> float:
-    c = (np.trace(C_meas.T @ C_sim) - 1.0) / 2.0
-    return math.degrees(math.acos(min(1.0, max(-1.0, c))))
+    """The rotation angle of C_meas^T C_sim (deg), as atan2(sin, cos): exact to rounding also near zero, where
+    acos((tr - 1) / 2) loses half the digits (1e-16 in the cosine is 1e-8 rad)."""
+    M = C_meas.T @ C_sim
+    s = 0.5 * math.sqrt((M[2, 1] - M[1, 2]) ** 2 + (M[0, 2] - M[2, 0]) ** 2 + (M[1, 0] - M[0, 1]) ** 2)
+    return math.degrees(math.atan2(s, (M[0, 0] + M[1, 1] + M[2, 2] - 1.0) / 2.0))
 
 
 @dataclass

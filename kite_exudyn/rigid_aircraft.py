@@ -205,8 +205,8 @@ class RigidAircraftSystem:
         s.timeIntegration.generalizedAlpha.spectralRadius = model.simulation.spectral_radius
         s.timeIntegration.generalizedAlpha.computeInitialAccelerations = True
         s.timeIntegration.verboseMode = 0
-        s.solutionSettings.writeSolutionToFile = False
-        s.solutionSettings.sensorsWritePeriod = 1e9
+        s.solution.file.write = False
+        s.solution.sensors.writePeriod = 1e9
         s.timeIntegration.newton.relativeTolerance = 1e-10
         s.timeIntegration.newton.absoluteTolerance = 1e-10
         s.timeIntegration.newton.useModifiedNewton = True
