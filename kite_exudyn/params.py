@@ -249,6 +249,11 @@ class Tether:
     damping_N_s_m: float = _f("tether damping c_t", ge=0)
     stiffness_N_m: float = _f("tether stiffness k_t", gt=0)
     drum_radius_m: float = _f("winch drum radius", gt=0)
+    #: optional in a model file (0: no tether drag, the paper's lumped tether has none)
+    diameter_m: float = field(default=0.0, metadata={"description": "line diameter d (its aerodynamic drag; used by "
+                                                     "the rigid-aircraft replay)", "ge": 0})
+    drag_coefficient: float = field(default=0.0, metadata={"description": "cross-flow drag coefficient of the line",
+                                                           "ge": 0})
 
 
 @dataclass(frozen=True)

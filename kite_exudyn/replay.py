@@ -36,7 +36,7 @@ from .params import Model
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
 from .runs import RunDir, new_run, provenance
 
-__all__ = ["replay", "replay_run", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "ERROR_KEYS",
+__all__ = ["replay", "replay_run", "replay_figure", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "ERROR_KEYS",
            "DEPARTURE"]
 
 #: the compared quantities and their units, in the order of the error table
@@ -226,13 +226,69 @@ def synthetic_flight(model: Model, data: FlightData, *, start: int = 0, samples:
         mechanical_power_W=P, average_power_W=np.cumsum(P) / n, airspeed_m_s=aux[:, 1])
 
 
+def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
+    """One PNG of measured against simulated over the covered samples of ``result``: tension (the measured one
+    on the aircraft's clock), airspeed, alpha and beta, and the position and attitude errors; phases shaded."""
+    import matplotlib
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    s, idx = result.samples, result.samples["index"]
+    k = int(round(result.ground_lag_s / data.sample_step_s))
+    t = s["time_s"]
+    # the windows' samples joined, broken at each restart (the next window starts from the measurement)
+    N = max(1, int(round(result.window_s / data.sample_step_s)))
+    window = (idx - 1) // N
+    brk = np.r_[False, window[1:] != window[:-1]]
+
+    def broken(y):
+        y = np.asarray(y, float).copy()
+        y[brk] = np.nan
+        return y
+
+    fig, ax = plt.subplots(5, 1, figsize=(10, 11), dpi=100, sharex=True)
+    colours = {"traction": "#d8ecd8", "retraction": "#dde6f5", "transition": "#f3e3cf"}
+    ph = s["phase"]
+    for a in ax:
+        start = 0
+        for i in range(1, len(ph) + 1):
+            if i == len(ph) or ph[i] != ph[start]:
+                a.axvspan(t[start], t[i - 1], color=colours.get(str(ph[start]), "white"), lw=0)
+                start = i
+    ax[0].plot(data.time_s[idx], data.tether_tension_N[idx + k], "k-", lw=1, label="measured (winch, shifted)")
+    ax[0].plot(t, broken(s["tension_N"]), "r-", lw=1, label="simulated")
+    ax[0].set_ylabel("tension (N)")
+    ax[1].plot(data.time_s[idx], data.airspeed_m_s[idx], "k-", lw=1, label="measured")
+    ax[1].plot(t, broken(s["airspeed_m_s"]), "r-", lw=1, label="simulated")
+    ax[1].set_ylabel("airspeed (m/s)")
+    ax[2].plot(data.time_s[idx], np.degrees(data.angle_of_attack_rad[idx]), "k-", lw=1, label="measured")
+    ax[2].plot(t, broken(np.degrees(s["alpha_rad"])), "r-", lw=1, label="simulated")
+    ax[2].set_ylabel("alpha (deg)")
+    ax[3].plot(data.time_s[idx], np.degrees(data.sideslip_rad[idx]), "k-", lw=1, label="measured")
+    ax[3].plot(t, broken(np.degrees(s["beta_rad"])), "r-", lw=1, label="simulated")
+    ax[3].set_ylabel("beta (deg)")
+    ax[4].plot(t, broken(s["error"]["attitude"]), "b-", lw=1, label="attitude error (deg)")
+    ax[4].plot(t, broken(s["error"]["position"]), "m-", lw=1, label="position error (m)")
+    ax[4].set_ylabel("error")
+    ax[4].set_xlabel("time from the cycle start (s, the aircraft's clock)")
+    for a in ax:
+        a.grid(True, lw=0.3)
+        a.legend(loc="upper right", fontsize=7)
+    fig.suptitle(f"AP2 replay, restarted from the measurement every {result.window_s:g} s "
+                 f"(green traction, blue retraction, orange transition)", fontsize=10)
+    fig.tight_layout()
+    p = Path(path)
+    fig.savefig(p)
+    plt.close(fig)
+    return p
+
+
 def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_lag_s: float | None = None,
                logs_dir="logs", progress=None) -> tuple[dict, RunDir]:
     """The ``replay`` command's job: :func:`replay` at each window length into ``logs/<run-id>/``.
 
     The folder gets ``summary.json`` (per window: the error table per phase, the cycle power; the whole-cycle
     replay's departure; the lag; provenance, the flight data's path and SHA-256), ``model.toml`` and
-    ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated and measured states and the
+    ``replay_window_<S>s.png`` (:func:`replay_figure`) and ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated and measured states and the
     errors). Returns (summary, run folder).
     """
     run = new_run(logs_dir, kind="replay")
@@ -262,6 +318,7 @@ def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_l
                             measured_dcm_body_to_earth=data.dcm_body_to_earth[idx],
                             measured_tension_N=data.tether_tension_N[idx + int(round(ground_lag_s / data.sample_step_s))],
                             **{f"error_{q}": s["error"][q] for q, _ in QUANTITIES})
+        out["windows"][f"{S:g}"]["figure"] = str(replay_figure(run.file(f"replay_window_{S:g}s.png"), data, res))
         if res.failed_windows:
             out["status"] = "failed"
     out["wall_s"] = time.perf_counter() - t0

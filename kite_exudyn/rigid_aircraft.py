@@ -17,7 +17,8 @@ mass) into one ``LoadForceVector`` and one ``LoadTorqueVector``. The loads' Jaco
 The tether is a straight elastic line from the winch (the earth frame's origin) to the attachment point:
 tension T = max(0, k (l - L) + c (dl/dt - dL/dt)) with l the distance, k and c from ``[tether]``, and the
 unstretched length L(t) = L(t0) + the integral of the winch speed (reel-out positive). L(t0) is set so that the
-tension at the start equals the given one.
+tension at the start equals the given one. Its aerodynamic drag is lumped at the aircraft: rho c_d d l V^2 / 8
+along the aircraft's air-relative velocity (Houska & Diehl 2007; ``tether.diameter_m``, ``drag_coefficient``).
 """
 
 from __future__ import annotations
@@ -72,7 +73,7 @@ def replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, win
     """replay_loads(...) -> (force (3, earth), moment (3, body), (tension, airspeed, alpha, beta, l, L)).
 
     ``geometry`` = (S, b, c, rho, m, g_x, g_y, g_z, a_x, a_y, a_z) (the gravity vector in the earth frame, the
-    attachment point in body axes), ``tether`` = (k, c); the state: position ``r``, ``A`` the 9 entries of the
+    attachment point in body axes), ``tether`` = (k, c, c_d d); the state: position ``r``, ``A`` the 9 entries of the
     body-to-earth rotation (row-major), velocity ``v`` (earth), body rates ``w``; the drive at t: held
     deflections and wind, the winch speed and its integral (``reeled``), and ``length0`` = L at times[0]'s
     integral origin (L(t) = length0 + integral).
@@ -104,6 +105,11 @@ def replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, win
     if stretch > 0.0:
         T = max(0.0, tether[0] * stretch + tether[1] * (e0 * vx + e1 * vy + e2 * vz - rate))
     ftx, fty, ftz = -T * e0, -T * e1, -T * e2
+    # the line's drag, lumped at the aircraft (Houska & Diehl 2007): the air speed along a straight line grows
+    # from 0 at the winch to V at the aircraft, drag per length rho c_d d (V s / l)^2 / 2 at s; its moment about
+    # the winch over l is rho c_d d V^2 l / 8, along the aircraft's air-relative velocity
+    D = 0.125 * rho * tether[2] * l * V
+    ftx, fty, ftz = ftx - D * ex, fty - D * ey, ftz - D * ez
     F = (A[0] * Fb[0] + A[1] * Fb[1] + A[2] * Fb[2] + ftx + m * geometry[5],
          A[3] * Fb[0] + A[4] * Fb[1] + A[5] * Fb[2] + fty + m * geometry[6],
          A[6] * Fb[0] + A[7] * Fb[1] + A[8] * Fb[2] + ftz + m * geometry[7])
@@ -175,7 +181,8 @@ class RigidAircraftSystem:
         self.geometry = np.array([d.reference_area_m2, d.reference_span_m, d.reference_chord_m,
                                   model.environment.air_density_kg_m3, model.kiteplane.total_mass_kg,
                                   g[0], g[1], g[2], *ra.tether_attachment_m])
-        self.tether = np.array([model.tether.stiffness_N_m, model.tether.damping_N_s_m])
+        self.tether = np.array([model.tether.stiffness_N_m, model.tether.damping_N_s_m,
+                                model.tether.drag_coefficient * model.tether.diameter_m])
         self.SC = exu.SystemContainer()
         mbs = self.mbs = self.SC.AddSystem()
         A = np.asarray(state.dcm_body_to_earth, float)
@@ -197,7 +204,7 @@ class RigidAircraftSystem:
         l = float(np.linalg.norm(p))
         v_att = np.asarray(state.velocity_m_s, float) + A @ np.cross(np.asarray(state.body_rate_rad_s, float), att)
         integral, rate = tether_rest_length(float(start_time_s), drive.times_s, drive.winch_speed_m_s, drive.reeled_m)
-        k, c = self.tether
+        k, c = self.tether[0], self.tether[1]
         stretch = max(0.0, (float(tension_N) - c * (float(p @ v_att) / l - rate)) / k)
         self.length0 = l - stretch - integral
         mbs.SetPreNewtonResidualUserFunction(self._residual)

@@ -1,5 +1,6 @@
 """Model file loading and validation."""
 
+import dataclasses
 import subprocess
 import sys
 import tomllib
@@ -204,8 +205,12 @@ def test_the_default_model_keeps_flexible_wings_and_strips_without_the_new_secti
     d = model_to_dict(m)
     assert "derivatives" not in d and "rigid_aircraft" not in d
     raw = _raw()
-    for section, table in raw.items():          # every value of the file as it was, nothing else but the two choices
-        assert {k: v for k, v in d[section].items() if k != "model"} == table, section
+    for section, table in raw.items():          # every value of the file as it was; the rest are new keys' defaults
+        cls = type(getattr(m, section))
+        defaults = {f.name: f.default for f in dataclasses.fields(cls) if f.default is not dataclasses.MISSING}
+        assert {k: v for k, v in d[section].items() if k in table} == table, section
+        assert all(k in defaults and v == defaults[k] for k, v in d[section].items() if k not in table), section
+    assert set(d) == set(raw)
     assert model_from_dict(d) == m
 
 

@@ -43,16 +43,17 @@ def test_a_synthetic_flight_replays_at_the_solvers_level(synthetic):
     What remains is the restart: the state passes through the recorded rotation matrix and body rates, which
     carry the Euler-parameter norm constraint's Newton residual (~1e-10 relative; the first sample after a
     restart is off by 7e-13 m and 8e-11 m/s), and the open-loop aircraft amplifies that over the window
-    (measured maxima: 1.8e-8 m, 3.9e-8 m/s, 5e-7 deg, 3.5e-8 m/s airspeed, 1.2e-6 deg beta, 3.4e-5 N). Bounds
-    at 50x those: still 1e-6 of the aircraft's 1 mm-per-sample motion scale and of the data's own noise
-    (0.3 m position jitter, 0.8 m/s airspeed), so any error of frames, signs, timing or restart logic (each
-    of order the data's errors: metres, degrees, hundreds of newtons) fails them."""
+    (measured maxima: 2.0e-7 m, 8.8e-7 m/s, 2.9e-6 deg attitude, 6.1e-8 m/s airspeed, 3.4e-7 deg alpha,
+    1.4e-6 deg beta, 3.4e-5 N). Bounds at about 10x those: still 1e-5 of the data's own noise (0.3 m position
+    jitter, 0.8 m/s airspeed, 2-3 deg in alpha and beta), so an error of frames, signs, timing or restart logic
+    (of the data's order: metres, degrees, hundreds of newtons) fails them.
+    """
     model, _, back = synthetic
     res = replay(model, back, window_s=0.5, ground_lag_s=0.0, whole_cycle=True)
     assert res.failed_windows == 0 and res.windows == 4 and len(res.samples["index"]) == 99
     worst = {q: float(np.abs(res.samples["error"][q]).max()) for q, _ in QUANTITIES}
-    bounds = {"position": 1e-6, "velocity": 2e-6, "attitude": 3e-5, "airspeed": 2e-6, "alpha": 1e-5,
-              "beta": 6e-5, "tension": 2e-3}
+    bounds = {"position": 2e-6, "velocity": 1e-5, "attitude": 3e-5, "airspeed": 1e-6, "alpha": 5e-6,
+              "beta": 2e-5, "tension": 5e-4}
     assert all(worst[q] < bounds[q] for q in bounds), worst
     # the cycle power from the simulated tension equals the recorded one to the tension's level
     p = res.power
