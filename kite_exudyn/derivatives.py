@@ -93,7 +93,8 @@ def air_angles(ux, uy, uz):
 
 @jit
 def body_loads(table, S, b, c, rho, ux, uy, uz, p, q, r, aileron, elevator, rudder):
-    """body_loads(table, S, b, c, rho, u_x, u_y, u_z, p, q, r, delta_a, delta_e, delta_r) -> (F(3), M(3), V, alpha, beta).
+    """body_loads(table, S, b, c, rho, u_x, u_y, u_z, p, q, r, delta_a, delta_e, delta_r)
+    -> (F (3), M (3), V, alpha, beta).
 
     Force (N) and moment about the centre of mass (N m) in body axes (x forward, y right, z down) of the aircraft
     moving with velocity u (m/s) relative to the air and rotating at (p, q, r) (rad/s), both in body axes.

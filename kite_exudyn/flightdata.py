@@ -198,7 +198,8 @@ def _shaped(value, layout: str, n: int | None, where: str) -> np.ndarray:
     try:
         a = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise FlightDataError(f"{where}: expected numbers, got {getattr(value, 'dtype', type(value).__name__)}") from None
+        got = getattr(value, "dtype", type(value).__name__)
+        raise FlightDataError(f"{where}: expected numbers, got {got}") from None
     want = {"n": (1, n), "n+1": None, "3n": (3, n), "33n": (3, 3, n), "3": (3, 1), "33": (3, 3)}[layout]
     if layout == "n+1":
         ok = a.ndim == 2 and 1 in a.shape and (n is None or a.size == n + 1)
@@ -246,8 +247,8 @@ def read_flight_data(path: str | Path | None = None) -> FlightData:
     for attr in ("unix_time_s", "control_time_s"):
         if not np.all(np.diff(values[attr]) > 0):
             k = int(np.flatnonzero(np.diff(values[attr]) <= 0)[0])
-            raise FlightDataError(f"{name}: {FIELDS[attr][0]}: expected strictly increasing times, "
-                                  f"got {float(values[attr][k + 1])!r} after {float(values[attr][k])!r} (sample {k + 1})")
+            raise FlightDataError(f"{name}: {FIELDS[attr][0]}: expected strictly increasing times, got "
+                                  f"{float(values[attr][k + 1])!r} after {float(values[attr][k])!r} (sample {k + 1})")
     return FlightData(source=str(p), **values)
 
 

@@ -36,8 +36,8 @@ from .params import Model
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
 from .runs import RunDir, new_run, provenance
 
-__all__ = ["replay", "replay_run", "replay_figure", "ReplayResult", "drive_from_data", "synthetic_flight", "QUANTITIES", "ERROR_KEYS",
-           "DEPARTURE"]
+__all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data",
+           "synthetic_flight", "QUANTITIES", "ERROR_KEYS", "DEPARTURE"]
 
 #: the compared quantities and their units, in the order of the error table
 QUANTITIES = (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"), ("airspeed", "m/s"),
@@ -282,14 +282,71 @@ def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
     return p
 
 
+def record_replay(path, run_id: str, data: FlightData, result: ReplayResult) -> Path:
+    """A rerun recording of one window length's replay: both paths and both attitudes, and the compared series.
+
+    ``/world`` is the data's earth frame (z down, declared so the viewer shows it upright); ``/world/measured``
+    and ``/world/simulated``: the path (LineStrips3D, static) and the aircraft (Transform3D per sample on the
+    ``sim_time`` timeline, translation p and ``mat3x3`` R body to earth, with its body axes as arrows: x forward
+    2 m, y right 2.75 m, z down 1 m); the simulated path is broken at each restart. Series under ``/replay``:
+    tension, airspeed, alpha, beta (measured and simulated), the position and attitude errors.
+    """
+    import rerun as rr
+    from .recording import APPLICATION_ID
+    s, idx = result.samples, result.samples["index"]
+    k = int(round(result.ground_lag_s / data.sample_step_s))
+    t = np.asarray(s["time_s"], float)
+    rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(run_id), send_properties=False)
+    rec.set_log_time_enabled(False)
+    p = Path(path)
+    rec.save(str(p))
+    try:
+        rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
+        rec.log("/world/winch", rr.Points3D([[0.0, 0.0, 0.0]], radii=2.0, colors=[(80, 80, 80)]), static=True)
+        N = max(1, int(round(result.window_s / data.sample_step_s)))
+        window = (idx - 1) // N
+        strips = [s["position_m"][window == w] for w in np.unique(window)]
+        rec.log("/world/simulated/path", rr.LineStrips3D(strips, colors=[(220, 40, 40)], radii=0.3), static=True)
+        rec.log("/world/measured/path", rr.LineStrips3D([data.position_m[idx]], colors=[(30, 30, 30)], radii=0.3),
+                static=True)
+        axes = rr.Arrows3D(vectors=[[2.0, 0, 0], [0, 2.75, 0], [0, 0, 1.0]],
+                           colors=[(230, 60, 60), (60, 200, 60), (60, 60, 230)])
+        for name, pos, R in (("measured", data.position_m[idx], data.dcm_body_to_earth[idx]),
+                             ("simulated", s["position_m"], s["dcm_body_to_earth"])):
+            rec.log(f"/world/{name}/aircraft/axes", axes, static=True)
+            rec.send_columns(f"/world/{name}/aircraft", indexes=[rr.TimeColumn("sim_time", duration=t)],
+                             columns=rr.Transform3D.columns(translation=np.asarray(pos, float),
+                                                            mat3x3=np.asarray(R, float).reshape(-1, 9)))
+        series = {"tension_N": (data.tether_tension_N[idx + k], s["tension_N"]),
+                  "airspeed_m_s": (data.airspeed_m_s[idx], s["airspeed_m_s"]),
+                  "alpha_deg": (np.degrees(data.angle_of_attack_rad[idx]), np.degrees(s["alpha_rad"])),
+                  "beta_deg": (np.degrees(data.sideslip_rad[idx]), np.degrees(s["beta_rad"]))}
+        for name, (meas, sim) in series.items():
+            for label, values in (("measured", meas), ("simulated", sim)):
+                rec.send_columns(f"/replay/{name}/{label}", indexes=[rr.TimeColumn("sim_time", duration=t)],
+                                 columns=rr.Scalars.columns(scalars=np.asarray(values, float)))
+        for q, unit in (("position", "m"), ("attitude", "deg")):
+            rec.send_columns(f"/replay/error/{q}_{unit}", indexes=[rr.TimeColumn("sim_time", duration=t)],
+                             columns=rr.Scalars.columns(scalars=np.asarray(s["error"][q], float)))
+        rec.log("/meta/about", rr.TextDocument(
+            f"AP2 replay, windows of {result.window_s:g} s restarted from the measurement; winch signals read "
+            f"{result.ground_lag_s:.2f} s later. Black: measured, red: simulated. /world is the data's earth "
+            f"frame (z down); aircraft axes x forward (red), y right (green), z down (blue)."), static=True)
+    finally:
+        rec.flush()
+        rec.disconnect()
+    return p
+
+
 def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_lag_s: float | None = None,
-               logs_dir="logs", progress=None) -> tuple[dict, RunDir]:
+               logs_dir="logs", record: bool = True, progress=None) -> tuple[dict, RunDir]:
     """The ``replay`` command's job: :func:`replay` at each window length into ``logs/<run-id>/``.
 
     The folder gets ``summary.json`` (per window: the error table per phase, the cycle power; the whole-cycle
     replay's departure; the lag; provenance, the flight data's path and SHA-256), ``model.toml`` and
-    ``replay_window_<S>s.png`` (:func:`replay_figure`) and ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated and measured states and the
-    errors). Returns (summary, run folder).
+    ``replay_window_<S>s.png`` (:func:`replay_figure`), ``replay_window_<S>s.rrd`` (:func:`record_replay`,
+    unless ``record`` is false) and ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated
+    and measured states and the errors). Returns (summary, run folder).
     """
     run = new_run(logs_dir, kind="replay")
     run.copy_model(model)
@@ -310,15 +367,19 @@ def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_l
         if res.departure is not None:
             out["whole_cycle"] = res.departure
         s, idx = res.samples, res.samples["index"]
+        k_lag = int(round(ground_lag_s / data.sample_step_s))
         np.savez_compressed(run.file(f"replay_window_{S:g}s.npz"), index=idx, time_s=s["time_s"],
                             phase=s["phase"].astype(str), position_m=s["position_m"],
                             velocity_m_s=s["velocity_m_s"], dcm_body_to_earth=s["dcm_body_to_earth"],
                             tension_N=s["tension_N"], airspeed_m_s=s["airspeed_m_s"], alpha_rad=s["alpha_rad"],
                             beta_rad=s["beta_rad"], measured_position_m=data.position_m[idx],
                             measured_dcm_body_to_earth=data.dcm_body_to_earth[idx],
-                            measured_tension_N=data.tether_tension_N[idx + int(round(ground_lag_s / data.sample_step_s))],
+                            measured_tension_N=data.tether_tension_N[idx + k_lag],
                             **{f"error_{q}": s["error"][q] for q, _ in QUANTITIES})
         out["windows"][f"{S:g}"]["figure"] = str(replay_figure(run.file(f"replay_window_{S:g}s.png"), data, res))
+        if record:
+            out["windows"][f"{S:g}"]["recording"] = str(record_replay(run.file(f"replay_window_{S:g}s.rrd"),
+                                                                      f"{run.run_id}-{S:g}s", data, res))
         if res.failed_windows:
             out["status"] = "failed"
     out["wall_s"] = time.perf_counter() - t0

@@ -88,6 +88,11 @@ def test_the_command_prints_the_table_as_json_and_keeps_its_run_folder(tmp_path)
     assert json.loads((run / "summary.json").read_text())["windows"]["3"] == w
     npz = np.load(run / "replay_window_3s.npz")
     assert len(npz["time_s"]) == w["covered_samples"] and npz["position_m"].shape == (w["covered_samples"], 3)
+    assert (run / "replay_window_3s.png").is_file()
+    import rerun as rr
+    paths = {str(p) for p in rr.chunk.RrdReader(str(run / "replay_window_3s.rrd")).store().schema().entity_paths()}
+    assert {"/world/measured/aircraft", "/world/simulated/aircraft", "/world/measured/path",
+            "/world/simulated/path", "/replay/tension_N/measured", "/replay/tension_N/simulated"} <= paths
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path):

@@ -23,6 +23,7 @@ def add_parser(sub) -> None:
     p.add_argument("--ground-lag", type=float, default=None, metavar="S",
                    help="delay of the winch's signals behind the aircraft's (default: estimated from the data)")
     p.add_argument("--logs", default="logs", help="folder that receives the run folder <run-id>/ (default: logs)")
+    p.add_argument("--no-rerun", action="store_true", help="do not write the rerun recordings")
 
 
 def summary_text(s: dict) -> str:
@@ -38,9 +39,11 @@ def summary_text(s: dict) -> str:
             vals = [f"{e[ERROR_KEYS[q]]:15.2f}" for q, _ in QUANTITIES]
             lines.append(" ".join([ph.ljust(11)] + vals + [f"{e['samples']:8d}"]))
         p = w["power"]
-        lines.append(f"cycle power: simulated tension x measured speed {p['simulated_tension_x_measured_speed_W']:.0f} W; "
-                     f"measured {p['measured_same_samples_W']:.0f} W over the same samples, {p['measured_cycle_W']:.0f} W "
-                     f"over the cycle ({100 * p['difference_to_cycle']:+.1f} %); tension rms {p['measured_tension_rms_N']:.0f} N")
+        lines.append(f"cycle power: simulated tension x measured speed "
+                     f"{p['simulated_tension_x_measured_speed_W']:.0f} W; measured "
+                     f"{p['measured_same_samples_W']:.0f} W over the same samples, {p['measured_cycle_W']:.0f} W "
+                     f"over the cycle ({100 * p['difference_to_cycle']:+.1f} %); tension rms "
+                     f"{p['measured_tension_rms_N']:.0f} N")
     wc = s.get("whole_cycle")
     if wc:
         lines.append(f"\nwhole cycle: {'departed' if wc['departed'] else 'flew'} at t = {wc['time_s']:.2f} s "
@@ -63,7 +66,11 @@ def cli_main(args) -> int:
     data = read_flight_data(args.flight_data)
     check_logs_writable(args.logs)
     progress(f"replay: {data.samples} samples, windows {', '.join(f'{S:g}' for S in args.window)} s ...")
+    def report(S, i, n):
+        if i == n:
+            progress(f"replay: {S:g} s windows {i}/{n}")
+
     summary, _ = replay_run(model, data, windows_s=args.window, ground_lag_s=args.ground_lag, logs_dir=args.logs,
-                            progress=lambda S, i, n: progress(f"replay: {S:g} s windows {i}/{n}") if i == n else None)
+                            record=not args.no_rerun, progress=report)
     emit(args, summary, summary_text(summary))
     return exit_status(summary["status"])
