@@ -14,7 +14,8 @@ sample. The ground station's signals (tension, winch speed) are late against the
 the replay reads them that much later, so it covers the aircraft's clock up to the end minus the lag.
 
 Errors at every sample after a window's start: position and velocity (norm of the difference), attitude (the
-angle of C_meas^T C_sim), airspeed, alpha, beta, tension; rms over all windows, per phase (traction,
+angle of C_meas^T C_sim; also its rotation vector's roll, pitch and yaw components in the measured body axes,
+mean and rms, under ``attitude_axes_deg``), airspeed, alpha, beta, tension; rms over all windows, per phase (traction,
 retraction, transition of :func:`~kite_exudyn.flightdata.flight_phases`, moved to the aircraft's clock) and
 over the cycle. The cycle power: the simulated tension times the measured winch speed, averaged over the
 covered samples, against the measured tension times speed over the same samples and the file's 4.93 kW.
@@ -152,6 +153,15 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
         m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
         errors[ph] = {ERROR_KEYS[q]: rms(err[q][m]) for q, _ in QUANTITIES}
         errors[ph]["samples"] = int(m.sum())
+    # the attitude error as a rotation vector in the measured body axes (roll, pitch, yaw components, deg)
+    C_sim = np.array([s[2] for _, s, _ in rows]).reshape(-1, 3, 3)
+    rotvec = np.degrees(Rotation.from_matrix(np.einsum("nji,njk->nik", data.dcm_body_to_earth[idx], C_sim))
+                        .as_rotvec()) if len(idx) else np.zeros((0, 3))
+    for ph in (*PHASES, "cycle"):
+        m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
+        errors[ph]["attitude_axes_deg"] = {
+            "mean_roll_pitch_yaw": rotvec[m].mean(axis=0).tolist() if m.any() else [float("nan")] * 3,
+            "rms_roll_pitch_yaw": np.sqrt(np.mean(rotvec[m] ** 2, axis=0)).tolist() if m.any() else [float("nan")] * 3}
     T_sim = np.array([s[5][0] for _, s, _ in rows])
     speed = data.tether_speed_m_s[idx + k_lag]
     T_meas = data.tether_tension_N[idx + k_lag]

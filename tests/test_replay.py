@@ -8,6 +8,7 @@ import sys
 
 import numpy as np
 import pytest
+import rerun as rr
 
 from kite_exudyn.flightdata import FIELDS, read_flight_data, write_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
@@ -82,14 +83,13 @@ def test_the_command_prints_the_table_as_json_and_keeps_its_run_folder(tmp_path)
     w = s["windows"]["3"]
     assert w["windows"] == 15 and w["failed_windows"] == 0
     assert set(w["errors"]) == {"traction", "retraction", "transition", "cycle"}
-    assert set(ERROR_KEYS.values()) | {"samples"} == set(w["errors"]["cycle"])
+    assert set(ERROR_KEYS.values()) | {"samples", "attitude_axes_deg"} == set(w["errors"]["cycle"])
     assert 3.5 < s["ground_lag_s"] < 5.0 and s["whole_cycle"]["time_s"] > 0
     run = tmp_path / s["run_dir"].split("/")[-1]
     assert json.loads((run / "summary.json").read_text())["windows"]["3"] == w
     npz = np.load(run / "replay_window_3s.npz")
     assert len(npz["time_s"]) == w["covered_samples"] and npz["position_m"].shape == (w["covered_samples"], 3)
     assert (run / "replay_window_3s.png").is_file()
-    import rerun as rr
     paths = {str(p) for p in rr.chunk.RrdReader(str(run / "replay_window_3s.rrd")).store().schema().entity_paths()}
     assert {"/world/measured/aircraft", "/world/simulated/aircraft", "/world/measured/path",
             "/world/simulated/path", "/replay/tension_N/measured", "/replay/tension_N/simulated"} <= paths

@@ -38,6 +38,11 @@ def summary_text(s: dict) -> str:
         for ph, e in w["errors"].items():
             vals = [f"{e[ERROR_KEYS[q]]:15.2f}" for q, _ in QUANTITIES]
             lines.append(" ".join([ph.ljust(11)] + vals + [f"{e['samples']:8d}"]))
+        lines.append("attitude error in the measured body axes, mean / rms (roll, pitch, yaw; deg):")
+        for ph, e in w["errors"].items():
+            a = e["attitude_axes_deg"]
+            lines.append(f"  {ph.ljust(11)} " + " ".join(f"{m:+6.2f}/{r:5.2f}" for m, r in
+                                                         zip(a["mean_roll_pitch_yaw"], a["rms_roll_pitch_yaw"])))
         p = w["power"]
         lines.append(f"cycle power: simulated tension x measured speed "
                      f"{p['simulated_tension_x_measured_speed_W']:.0f} W; measured "
