@@ -356,7 +356,8 @@ def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_l
     replay's departure; the lag; provenance, the flight data's path and SHA-256), ``model.toml`` and
     ``replay_window_<S>s.png`` (:func:`replay_figure`), ``replay_window_<S>s.rrd`` (:func:`record_replay`,
     unless ``record`` is false) and ``replay_window_<S>s.npz`` (per covered sample: time, phase, the simulated
-    and measured states and the errors). Returns (summary, run folder).
+    and measured states and the errors). Returns (summary, run folder). Interrupted (Ctrl-C), it keeps the
+    window lengths it finished and writes the summary with status ``interrupted``.
     """
     run = new_run(logs_dir, kind="replay")
     run.copy_model(model)
@@ -370,28 +371,32 @@ def replay_run(model: Model, data: FlightData, *, windows_s=(1.0, 3.0), ground_l
            "ground_lag_s": float(ground_lag_s), "ground_lag_fit_rms_m_s": lag_rms, "windows": {},
            "provenance": provenance(model)}
     t0 = time.perf_counter()
-    for k, S in enumerate(windows_s):
-        res = replay(model, data, window_s=float(S), ground_lag_s=ground_lag_s, whole_cycle=(k == 0),
-                     progress=None if progress is None else (lambda i, n, S=S: progress(S, i, n)))
-        out["windows"][f"{S:g}"] = {key: v for key, v in res.summary().items() if key != "departure"}
-        if res.departure is not None:
-            out["whole_cycle"] = res.departure
-        s, idx = res.samples, res.samples["index"]
-        k_lag = int(round(ground_lag_s / data.sample_step_s))
-        np.savez_compressed(run.file(f"replay_window_{S:g}s.npz"), index=idx, time_s=s["time_s"],
-                            phase=s["phase"].astype(str), position_m=s["position_m"],
-                            velocity_m_s=s["velocity_m_s"], dcm_body_to_earth=s["dcm_body_to_earth"],
-                            tension_N=s["tension_N"], airspeed_m_s=s["airspeed_m_s"], alpha_rad=s["alpha_rad"],
-                            beta_rad=s["beta_rad"], measured_position_m=data.position_m[idx],
-                            measured_dcm_body_to_earth=data.dcm_body_to_earth[idx],
-                            measured_tension_N=data.tether_tension_N[idx + k_lag],
-                            **{f"error_{q}": s["error"][q] for q, _ in QUANTITIES})
-        out["windows"][f"{S:g}"]["figure"] = str(replay_figure(run.file(f"replay_window_{S:g}s.png"), data, res))
-        if record:
-            out["windows"][f"{S:g}"]["recording"] = str(record_replay(run.file(f"replay_window_{S:g}s.rrd"),
-                                                                      f"{run.run_id}-{S:g}s", data, res))
-        if res.failed_windows:
-            out["status"] = "failed"
+    try:
+        for k, S in enumerate(windows_s):
+            res = replay(model, data, window_s=float(S), ground_lag_s=ground_lag_s, whole_cycle=(k == 0),
+                         progress=None if progress is None else (lambda i, n, S=S: progress(S, i, n)))
+            out["windows"][f"{S:g}"] = {key: v for key, v in res.summary().items() if key != "departure"}
+            if res.departure is not None:
+                out["whole_cycle"] = res.departure
+            s, idx = res.samples, res.samples["index"]
+            k_lag = int(round(ground_lag_s / data.sample_step_s))
+            np.savez_compressed(run.file(f"replay_window_{S:g}s.npz"), index=idx, time_s=s["time_s"],
+                                phase=s["phase"].astype(str), position_m=s["position_m"],
+                                velocity_m_s=s["velocity_m_s"], dcm_body_to_earth=s["dcm_body_to_earth"],
+                                tension_N=s["tension_N"], airspeed_m_s=s["airspeed_m_s"],
+                                alpha_rad=s["alpha_rad"], beta_rad=s["beta_rad"], measured_position_m=data.position_m[idx],
+                                measured_dcm_body_to_earth=data.dcm_body_to_earth[idx],
+                                measured_tension_N=data.tether_tension_N[idx + k_lag],
+                                **{f"error_{q}": s["error"][q] for q, _ in QUANTITIES})
+            entry = out["windows"][f"{S:g}"]
+            entry["figure"] = str(replay_figure(run.file(f"replay_window_{S:g}s.png"), data, res))
+            if record:
+                entry["recording"] = str(record_replay(run.file(f"replay_window_{S:g}s.rrd"), f"{run.run_id}-{S:g}s",
+                                                       data, res))
+            if res.failed_windows:
+                out["status"] = "failed"
+    except KeyboardInterrupt:           # keep what was replayed: the summary of the finished window lengths
+        out["status"] = "interrupted"
     out["wall_s"] = time.perf_counter() - t0
     run.write_summary(out)
     return out, run
