@@ -31,9 +31,11 @@ import numpy as np
 from .assembly import exudyn_quiet
 from .compiled import jit
 from .derivatives import body_loads, coefficient_table
+from .frames import ep_kinematics
 from .params import Model, ModelError
 
-__all__ = ["ReplayDrive", "RigidState", "RigidAircraftSystem", "replay_loads", "held_index", "tether_rest_length"]
+__all__ = ["ReplayDrive", "RigidState", "RigidAircraftSystem", "replay_loads", "replay_pass", "held_index",
+           "tether_rest_length"]
 
 
 #: a time within this of a sample time counts as at it (s): the solver's accumulated step times and the samples'
@@ -121,6 +123,17 @@ def replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, win
     return F, M, (T, V, alpha, beta, l, L)
 
 
+@jit
+def replay_pass(table, geometry, tether, t, ref, q, qt, times, deflections, wind, speed, reeled, length0):
+    """:func:`replay_loads` at the state of the node's coordinates: reference ``ref`` (7: position, Euler
+    parameters) plus ``q``, rates ``qt`` (Exudyn's ODE2 coordinates of the one ``NodeRigidBodyEP``), through
+    :func:`kite_exudyn.frames.ep_kinematics` (rotation body -> earth and body rates, as Exudyn computes them)."""
+    r = (ref[0] + q[0], ref[1] + q[1], ref[2] + q[2])
+    A, w = ep_kinematics(ref[3] + q[3], ref[4] + q[4], ref[5] + q[5], ref[6] + q[6], qt[3], qt[4], qt[5], qt[6])
+    v = (qt[0], qt[1], qt[2])
+    return replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, wind, speed, reeled, length0)
+
+
 @dataclass(frozen=True)
 class ReplayDrive:
     """The inputs of a replay, on the aircraft's clock, each held from its sample time to the next.
@@ -198,6 +211,7 @@ class RigidAircraftSystem:
         self.load_torque = mbs.AddLoad(eii.LoadTorqueVector(markerNumber=marker, loadVector=[0.0, 0.0, 0.0],
                                                             bodyFixed=True))
         mbs.Assemble()
+        self.reference = np.array(list(state.position_m) + list(ep0), dtype=float)
         # L(t0) from the given tension: T = k (l - L) + c (e . v_attachment - dL/dt)
         att = np.asarray(ra.tether_attachment_m, float)
         p = np.asarray(state.position_m, float) + A @ att
@@ -247,7 +261,14 @@ class RigidAircraftSystem:
         return r, A, v, w, aux
 
     def _residual(self, mbs, t, newton_iteration, discontinuous_iteration):
-        self._apply(t)
+        """Before every Newton residual: one compiled pass on the node's coordinates, two load parameters."""
+        sd = self.mbs.systemData
+        dr = self.drive
+        F, M, _ = replay_pass(self.table, self.geometry, self.tether, t, self.reference, sd.GetODE2Coordinates(),
+                              sd.GetODE2Coordinates_t(), dr.times_s, dr.deflections_rad, dr.wind_m_s,
+                              dr.winch_speed_m_s, dr.reeled_m, self.length0)
+        mbs.SetLoadParameter(self.load_force, "loadVector", list(F))
+        mbs.SetLoadParameter(self.load_torque, "loadVector", list(M))
         return True
 
     def _record(self, mbs, t):
