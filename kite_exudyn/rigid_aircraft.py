@@ -243,7 +243,8 @@ class RigidAircraftSystem:
                             self.length0 if length0 is None else float(length0))
 
     def state(self, configuration=None):
-        """(t-independent) position, rotation (9, row-major), velocity, body rates of the current configuration."""
+        """The node's position, rotation body -> earth (9 entries, row-major), velocity and body rates, in the
+        current (or the given) configuration."""
         import exudyn as exu
         cfg = configuration or exu.ConfigurationType.Current
         mbs, n = self.mbs, self.node
