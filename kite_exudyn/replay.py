@@ -306,10 +306,16 @@ def record_replay(path, run_id: str, data: FlightData, result: ReplayResult) -> 
     s, idx = result.samples, result.samples["index"]
     k = int(round(result.ground_lag_s / data.sample_step_s))
     t = np.asarray(s["time_s"], float)
+    import rerun.blueprint as rrb
     rec = rr.RecordingStream(APPLICATION_ID, recording_id=str(run_id), send_properties=False)
     rec.set_log_time_enabled(False)
     p = Path(path)
-    rec.save(str(p))
+    layout = rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial3DView(origin="/world", name="measured (black) and simulated (red)"),
+        rrb.Vertical(*(rrb.TimeSeriesView(origin=f"/replay/{name}", name=name) for name in
+                       ("tension_N", "airspeed_m_s", "alpha_deg", "beta_deg", "error"))),
+        column_shares=[3, 2]), rrb.TimePanel(expanded=False))
+    rec.save(str(p), default_blueprint=layout)
     try:
         rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_DOWN, static=True)
         rec.log("/world/winch", rr.Points3D([[0.0, 0.0, 0.0]], radii=2.0, colors=[(80, 80, 80)]), static=True)
