@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from .flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
 from .params import Model
+from .recording import APPLICATION_ID
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
 from .runs import RunDir, new_run, provenance
 
@@ -302,7 +303,6 @@ def record_replay(path, run_id: str, data: FlightData, result: ReplayResult) -> 
     tension, airspeed, alpha, beta (measured and simulated), the position and attitude errors.
     """
     import rerun as rr
-    from .recording import APPLICATION_ID
     s, idx = result.samples, result.samples["index"]
     k = int(round(result.ground_lag_s / data.sample_step_s))
     t = np.asarray(s["time_s"], float)
