@@ -21,8 +21,8 @@ FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
         "elastica", "channels", "runs", "flightdata", "derivatives"},
     2: {"assembly", "loads", "rigid_aircraft"},
-    3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind", "replay"},
+    3: {"trim", "validity", "attached_flow", "recording", "flight", "simulation", "validate", "figures", "planning",
+        "campaigns", "comparison", "reporting", "crosswind", "replay"},
     4: {"commands", "__main__", "__init__"},
 }
 
