@@ -53,7 +53,7 @@ from .params import Model
 from .plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
 from .tether import stretch, tether_energy
 
-__all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia"]
+__all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia", "solve_steps"]
 
 WING_SIDES = ("right", "left")
 
@@ -229,42 +229,80 @@ class KiteSystem:
         """Integrate from the current state to ``end_time_s`` (s) with implicit generalized-alpha: the one place
         that calls Exudyn's ``SolveDynamic`` (flights, checks and tests all come here).
 
-        ``pre_step(mbs, t)`` / ``post_step(mbs, t)`` are Exudyn's step user functions (return False to stop),
-        installed for this solve only. Exudyn's console output is muted (:class:`exudyn_quiet`). Returns False
-        when the solver stopped early: Newton failed (Exudyn raises on a failed step; that is not an error of
-        the caller's) or a step function returned False. A ``KeyboardInterrupt`` inside a user function, which
-        Exudyn wraps in its own exception, is raised again as ``KeyboardInterrupt``.
+        Exactly ``round((end_time_s - start_time_s) / h)`` steps of h (:func:`solve_steps`: Exudyn's own end-time
+        test may add a sliver step). ``pre_step(mbs, t)`` / ``post_step(mbs, t)`` are Exudyn's step user
+        functions (return False to stop); ``post_step`` is called once after every step (not for the initial
+        state). Exudyn's console output is muted (:class:`exudyn_quiet`). Returns False when the solver stopped
+        early: Newton failed (Exudyn raises on a failed step; that is not an error of the caller's) or a step
+        function returned False. A ``KeyboardInterrupt`` inside a user function, which Exudyn wraps in its own
+        exception, is raised again as ``KeyboardInterrupt``.
         """
         import exudyn as exu
-        s = self.simulation_settings
         sd = self.mbs.systemData
         if start_time_s > 0.0:     # continue from the current state
             sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current), exu.ConfigurationType.Initial)
         h = step_s or self.options.step_s or self.model.simulation.step_s
-        s.timeIntegration.startTime = start_time_s
-        s.timeIntegration.endTime = end_time_s
-        s.timeIntegration.numberOfSteps = max(1, int(round((end_time_s - start_time_s) / h)))
+        steps = max(1, int(round((end_time_s - start_time_s) / h)))
         if self.flight is not None:          # the loads at the start state (initial accelerations)
             self.flight.apply(start_time_s, exu.ConfigurationType.Initial)
-        if pre_step is not None:
-            self.mbs.SetPreStepUserFunction(pre_step)
-        if post_step is not None:
-            self.mbs.SetPostStepUserFunction(post_step)
         try:
-            with exudyn_quiet():
-                return bool(self.mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha))
+            done, error = solve_steps(self.mbs, self.simulation_settings, start_time_s, h, steps,
+                                      pre_step=pre_step, post_step=post_step)
         except KeyboardInterrupt:
             raise
-        except Exception as exc:     # Exudyn's own error type, raised when Newton fails or a user function raised
-            if "KeyboardInterrupt" in str(exc):
-                raise KeyboardInterrupt from None
-            self.last_solver_error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+        if error is not None:
+            self.last_solver_error = error
+        return done == steps and error is None
+
+
+def solve_steps(mbs, settings, start_time_s: float, step_s: float, steps: int, *, pre_step=None,
+                post_step=None) -> tuple[int, str | None]:
+    """Exactly ``steps`` generalized-alpha steps of ``step_s`` from ``start_time_s`` on ``mbs`` (any Exudyn
+    system): (steps done, the solver's one-line error or None).
+
+    Exudyn ends a solve when its summed step times reach ``endTime``: asked for N steps of h it adds a sliver
+    step when N h summed in floats ends short (300 000 x 2 ms sum to 599.99999999964 s, and a 3.6e-10 s step
+    follows, on which Newton fails when the loads vary in time; EXUDYN_NOTES). So the solver is asked for one
+    step more and stopped by the post-step function after the N-th step: the flight ends by its step count.
+    ``post_step(mbs, t)`` is called after each of the N steps (Exudyn's initial call, the start state, is not
+    passed on); ``pre_step(mbs, t)`` before each step; either returning False stops the solve (fewer steps
+    done, no error).
+    """
+    import exudyn as exu
+    ti = settings.timeIntegration
+    ti.startTime = start_time_s
+    ti.numberOfSteps = steps + 1
+    ti.endTime = start_time_s + (steps + 1) * step_s
+    st = {"done": 0, "first": True}
+
+    def counted(mbs_, t):
+        if st["first"]:                       # Exudyn's call at the start state, before the first step
+            st["first"] = False
+            if t < start_time_s + 0.5 * step_s:
+                return True
+        st["done"] += 1
+        if post_step is not None and not post_step(mbs_, t):
             return False
-        finally:
-            if pre_step is not None:
-                self.mbs.SetPreStepUserFunction(0)
-            if post_step is not None:
-                self.mbs.SetPostStepUserFunction(0)
+        return st["done"] < steps             # False after the N-th step: the extra step is never taken
+
+    if pre_step is not None:
+        mbs.SetPreStepUserFunction(pre_step)
+    mbs.SetPostStepUserFunction(counted)
+    error = None
+    try:
+        with exudyn_quiet():
+            mbs.SolveDynamic(settings, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    except KeyboardInterrupt:
+        raise
+    except Exception as exc:     # Exudyn's own error type, raised when Newton fails or a user function raised
+        if "KeyboardInterrupt" in str(exc):
+            raise KeyboardInterrupt from None
+        error = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+    finally:
+        if pre_step is not None:
+            mbs.SetPreStepUserFunction(0)
+        mbs.SetPostStepUserFunction(0)
+    return st["done"], error
 
 
 def _settings(model: Model, options: BuildOptions):

@@ -28,7 +28,8 @@ import numpy as np
 from .aero import LOAD_POINT_NAMES
 
 __all__ = ["ChannelSpec", "CHANNELS", "GROUPS", "register_channel", "entity_path",
-           "series_name", "ChannelWriter", "read_channels", "read_channel_metadata"]
+           "series_name", "ChannelWriter", "ChannelsOnDisk", "read_channels", "read_channel_metadata",
+           "merge_channel_files"]
 
 #: Top-level groups; ``aero`` is always ``aero/<point>``.
 GROUPS: tuple[str, ...] = ("kite", "wind", "tether", "power", "aero")
@@ -245,6 +246,83 @@ def read_channels(path: str | Path, names: Iterable[str] | None = None) -> dict[
     import pyarrow.parquet as pq
     table = pq.read_table(Path(path), columns=None if names is None else list(names))
     return {n: table.column(n).to_numpy().astype(np.float64, copy=False) for n in table.column_names}
+
+
+class ChannelsOnDisk(Mapping):
+    """The channels of a Parquet file as a read-only mapping ``{name: float64 array}``, read lazily: a
+    column is read from the file the first time it is asked for, then kept. A flight's result holds this
+    instead of its channels, so a long flight costs no memory for them until they are used.
+    A missing or empty file reads as no channels."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self._names: list[str] | None = None
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _keys(self) -> list[str]:
+        if self._names is None:
+            if not self.path.exists():
+                self._names = []
+            else:
+                import pyarrow.parquet as pq
+                pf = pq.ParquetFile(self.path)
+                self._names = list(pf.schema_arrow.names) if pf.metadata.num_rows else []
+        return self._names
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self._cache:
+            if name not in self._keys():
+                raise KeyError(name)
+            self._cache[name] = read_channels(self.path, [name])[name]
+        return self._cache[name]
+
+    def __iter__(self):
+        return iter(self._keys())
+
+    def __len__(self) -> int:
+        return len(self._keys())
+
+    def __repr__(self) -> str:
+        return f"ChannelsOnDisk({str(self.path)!r}, {len(self)} channels)"
+
+
+def merge_channel_files(parts: Iterable[str | Path], path: str | Path, *, until_s: float | None = None) -> int:
+    """Write the rows of the channel files ``parts`` (in order) into one file ``path``, row group by row
+    group (memory: one row group), keeping rows with ``time_s <= until_s`` when given; the file is written
+    beside ``path`` and renamed onto it (atomic). Returns the number of rows written. One part and no
+    ``until_s``: the part is renamed."""
+    import os
+
+    import pyarrow.parquet as pq
+    parts, path = [Path(p) for p in parts], Path(path)
+    if len(parts) == 1 and until_s is None:
+        rows = pq.ParquetFile(parts[0]).metadata.num_rows
+        os.replace(parts[0], path)
+        return rows
+    tmp = path.with_name(path.name + ".tmp")
+    writer, rows = None, 0
+    try:
+        for part in parts:
+            pf = pq.ParquetFile(part)
+            for g in range(pf.metadata.num_row_groups):
+                table = pf.read_row_group(g)
+                if until_s is not None:
+                    t = table.column("time_s").to_numpy()
+                    keep = int(np.searchsorted(t, until_s, side="right"))
+                    table = table.slice(0, keep)
+                    if not keep:
+                        continue
+                if writer is None:
+                    writer = pq.ParquetWriter(tmp, pf.schema_arrow, compression="zstd")
+                writer.write_table(table, row_group_size=max(1, table.num_rows))
+                rows += table.num_rows
+    finally:
+        if writer is not None:
+            writer.close()
+    if writer is None:
+        return 0
+    os.replace(tmp, path)
+    return rows
 
 
 def read_channel_metadata(path: str | Path) -> dict:

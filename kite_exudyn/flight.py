@@ -24,26 +24,32 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
-from .channels import ChannelWriter
+from .channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
+from .checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
 from .frames import ep_kinematics, euler_from_dcm
 from .params import Model
-from .recording import SimRecorder
+from .recording import RecordingPlan, SimRecorder
 from .schedule import Schedule
+from .totals import FlightTotals
 from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
 from .wind import Wind
 
-__all__ = ["FLUSH_EVERY_S", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
+__all__ = ["FLUSH_EVERY_S", "CHECKPOINT_HOLD_S", "PARTS_DIR", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
            "trajectory_schedule"]
 
 #: simulated seconds between two appends to channels.parquet / flushes of the recording
 FLUSH_EVERY_S = 2.0
+#: simulated seconds between two checkpoints of a trim hold (a trajectory's flight checkpoints at every cycle end)
+CHECKPOINT_HOLD_S = 40.0
+#: the folder (in the run folder) of the flight's channel files, one per chunk, joined into channels.parquet at the end
+PARTS_DIR = "channels.parts"
 
 # runaway limits of the divergence check (far outside any flight of the model: the planned cycle stays below
 # 60 m/s and 3 rad/s, the wing's elastic coordinates below 1 m)
@@ -83,17 +89,19 @@ class FlightCallbacks:
 @dataclass
 class FlightOutcome:
     """What a flight produced: ``status`` (completed | diverged | interrupted), a one-line ``message``,
-    every channel as an array (the same columns as ``channels.parquet``), and the wall time (s)."""
+    the channels (``channels.parquet``, read lazily: :class:`kite_exudyn.channels.ChannelsOnDisk`), the running
+    totals its summary is made of (:class:`kite_exudyn.totals.FlightTotals`) and the wall time (s; with a resume,
+    the flight's wall time before it too)."""
 
     status: str
     message: str
-    channels: dict[str, np.ndarray] = field(repr=False)
+    channels: Mapping[str, np.ndarray] = field(repr=False)
     wall_s: float
+    totals: FlightTotals = field(repr=False, default=None)
 
     @property
     def sim_time_s(self) -> float:
-        t = self.channels.get("time_s")
-        return float(t[-1]) if t is not None and len(t) else 0.0
+        return self.totals.t_s if self.totals is not None else 0.0
 
 
 class _Stop(Exception):
@@ -261,15 +269,22 @@ class FlightSampler:
 class Flight:
     """One high-fidelity flight: the schedule, the wind, the built system and its sampler, ready to fly.
 
-    ``Flight(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, step_s=None)``: with a
-    trajectory (an :class:`optim.Trajectory`) the attitude and winch-force schedule repeats it ``cycles`` times
-    (``duration_s`` defaults to cycles x its period); without one the kiteplane starts in the full model's trim
-    and holds its inputs (40 s per cycle by default). ``seed`` draws the gusts (:class:`kite_exudyn.wind.Wind`).
-    Raises :class:`ValueError` naming ``cycles`` or ``duration_s`` when they are out of range.
+    ``Flight(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, step_s=None,
+    checkpoint_every_s=None)``: with a trajectory (an :class:`optim.Trajectory`) the attitude and winch-force
+    schedule repeats it ``cycles`` times (``duration_s`` defaults to cycles x its period); without one the kiteplane
+    starts in the full model's trim and holds its inputs (40 s per cycle by default). ``seed`` draws the gusts
+    (:class:`kite_exudyn.wind.Wind`). The flight is solved in chunks of ``checkpoint_every_s`` (default: the
+    trajectory's period, :data:`CHECKPOINT_HOLD_S` for a trim hold), each a fresh solve from the state the previous
+    one ended in, with a checkpoint at every chunk boundary (:meth:`fly`). Raises :class:`ValueError` naming
+    ``cycles``, ``duration_s`` or ``checkpoint_every_s`` when they are out of range.
+
+    ``extra_states`` ({name: (save() -> JSON-able, load(obj))}) is where features with states of their own outside
+    Exudyn's coordinates (a tracking loop, servos) hook into the checkpoints.
     """
 
     def __init__(self, model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None,
-                 seed: int = 0, gusts: bool = True, step_s: float | None = None):
+                 seed: int = 0, gusts: bool = True, step_s: float | None = None,
+                 checkpoint_every_s: float | None = None):
         wall0 = time.perf_counter()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
@@ -285,6 +300,11 @@ class Flight:
         self.model, self.trajectory, self.cycles, self.seed, self.gusts = model, trajectory, cycles, seed, gusts
         self.duration_s = float(duration_s)
         self.step_s = float(step_s or model.simulation.step_s)
+        every = checkpoint_every_s if checkpoint_every_s is not None else (self.schedule.cycle_s or CHECKPOINT_HOLD_S)
+        if not every >= self.step_s:
+            raise ValueError(f"checkpoint_every_s: expected a time >= the step {self.step_s:g} s, got {every!r}")
+        self.checkpoint_every_s = float(every)
+        self.extra_states: dict[str, tuple[Callable[[], object], Callable[[object], None]]] = {}
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
         if self.full_trim is not None:       # no trajectory: start in the full model's trim state and hold it
             self.ks = build_at_trim(model, self.full_trim, duration_s=self.duration_s + 1.0, wind=self.wind,
@@ -301,50 +321,156 @@ class Flight:
         """The period of one cycle (s): the trajectory's, or the whole flight for a trim hold."""
         return self.schedule.cycle_s or self.duration_s
 
+    @property
+    def n_steps(self) -> int:
+        """The flight's number of steps: it ends after exactly this many (never by comparing times)."""
+        return max(1, int(round(self.duration_s / self.step_s)))
+
+    def chunks(self) -> list[tuple[int, int]]:
+        """The flight's chunks as (first step, end step) pairs: boundaries at multiples of the checkpoint
+        interval in steps, the last chunk ending at :attr:`n_steps`."""
+        return flight_chunks(self.n_steps, self.step_s, self.checkpoint_every_s)
+
+    def identity(self) -> dict:
+        """What this flight is, as a checkpoint records it (a resume must match every field)."""
+        traj = None
+        if self.trajectory is not None:
+            import hashlib
+            import json
+            traj = hashlib.sha256(json.dumps(self.trajectory.to_dict(), sort_keys=True, default=float)
+                                  .encode()).hexdigest()
+        return {"model_sha256": getattr(self.model, "sha256", None), "trajectory_sha256": traj, "seed": self.seed,
+                "gusts": bool(self.gusts), "duration_s": self.duration_s, "step_s": self.step_s,
+                "cycles": self.cycles, "checkpoint_every_s": self.checkpoint_every_s}
+
+    # -- checkpoints ---------------------------------------------------------------------------------------------
+    def _checkpoint(self, k: int, chunk: int, totals: FlightTotals, flow: dict, wall_s: float) -> Checkpoint:
+        import exudyn as exu
+        state = self.ks.mbs.systemData.GetSystemState(exu.ConfigurationType.Current)
+        t = k * self.step_s
+        wind = {"seed": self.wind.seed, "gusts": self.wind.gusts, "gust_s": None, "gust_m_s": None}
+        if self.wind.gusts:                  # where the flight is in its gust sequence (and the value there)
+            wind.update(gust_s=int((t - self.wind.t_min_s) // self.wind._h), gust_m_s=self.wind.gust(t).tolist())
+        meta = {"identity": self.identity(), "step": k, "time_s": t, "chunk": chunk, "totals": totals.state(),
+                "flow": flow, "validity_warning": self.sampler.warning, "wind": wind, "wall_s": wall_s,
+                "extra": {name: save() for name, (save, _) in self.extra_states.items()}}
+        return Checkpoint(meta, {f"state{i}": np.asarray(a, float) for i, a in enumerate(state)})
+
+    def _restore(self, ck: Checkpoint) -> None:
+        """Put the checkpoint's state into the built system (Exudyn's initial and current configurations)."""
+        import exudyn as exu
+        sd = self.ks.mbs.systemData
+        ref = sd.GetSystemState(exu.ConfigurationType.Current)
+        state = [ck.arrays.get(f"state{i}") for i in range(len(ref))]
+        for i, (a, b) in enumerate(zip(state, ref)):
+            if a is None or a.shape != np.asarray(b).shape:
+                raise CheckpointError(f"checkpoint: system state {i} has shape {None if a is None else a.shape}, "
+                                      f"the built system {np.asarray(b).shape}")
+        for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
+            sd.SetSystemState([a.copy() for a in state], cfg)
+        self.sampler.warning = ck.meta.get("validity_warning")
+        for name, (_, load) in self.extra_states.items():
+            load(ck.meta["extra"].get(name))
+
+    def check_resume(self, run_dir: str | Path) -> Checkpoint:
+        """The run folder's checkpoint, checked against this flight (identity, wind); :class:`CheckpointError`
+        (one line naming what does not match) otherwise. Reads only: nothing in the folder changes."""
+        ck = read_checkpoint(run_dir)
+        check_identity(ck, self.identity(), str(run_dir))
+        k = ck.meta.get("step")
+        if not isinstance(k, int) or not 0 <= k < self.n_steps or k not in {a for a, _ in self.chunks()}:
+            raise CheckpointError(f"{run_dir}: checkpoint step {k!r} is not a chunk boundary of this flight")
+        w = ck.meta.get("wind", {})
+        if self.wind.gusts and w.get("gust_m_s") != self.wind.gust(k * self.step_s).tolist():
+            raise CheckpointError(f"{run_dir}: the gusts at t = {k * self.step_s:g} s differ from the checkpoint's "
+                                  "(a different wind model)")
+        parts = Path(run_dir) / PARTS_DIR
+        if not (Path(run_dir) / "channels.parquet").is_file() and not parts.is_dir():
+            raise CheckpointError(f"{run_dir}: no channels (channels.parquet or {PARTS_DIR}/) to continue")
+        return ck
+
+    def _channels_before(self, run_dir: Path, ck: Checkpoint) -> int:
+        """Make the channel parts hold exactly the rows up to the checkpoint; returns the next part number."""
+        parts_dir = run_dir / PARTS_DIR
+        t_ck = ck.meta["time_s"]
+        done = ck.meta["flow"]["parts"]
+        if parts_dir.is_dir():               # killed: the parts of the chunks before the checkpoint are whole
+            for p in sorted(parts_dir.glob("*.parquet")):
+                if int(p.stem) >= done:
+                    p.unlink()
+            return done
+        parts_dir.mkdir()                    # stopped and joined: the rows up to the checkpoint become part 0
+        merge_channel_files([run_dir / "channels.parquet"], parts_dir / f"{0:05d}.parquet", until_s=t_ck)
+        return 1
+
+    # -- the flight ----------------------------------------------------------------------------------------------
     def fly(self, run_dir: str | Path, run_id: str, *, record: bool = True, exaggeration: float = 1.0,
-            callbacks: FlightCallbacks | None = None) -> FlightOutcome:
+            callbacks: FlightCallbacks | None = None, record_rate_hz: float | None = None,
+            resume: Checkpoint | None = None) -> FlightOutcome:
         """Fly once into ``run_dir``: ``channels.parquet`` (and ``recording.rrd`` when ``record``), written as
-        the flight goes and closed on every exit path, Ctrl-C included. Returns the :class:`FlightOutcome`."""
+        the flight goes and closed on every exit path, Ctrl-C included, and ``checkpoint.npz`` at every chunk
+        boundary. ``record_rate_hz``: the recording's rate after its full-rate start
+        (:class:`kite_exudyn.recording.RecordingPlan`). ``resume``: a checkpoint of this run folder
+        (:meth:`check_resume`): the flight goes on from it, into the same files. Returns the :class:`FlightOutcome`.
+
+        Each chunk is one solve of exactly its number of steps from the state the last one ended in, so a flight
+        resumed from a checkpoint does the same arithmetic as one that was never stopped."""
         cb = callbacks or FlightCallbacks()
         run_dir = Path(run_dir)
         ks, sampler, h = self.ks, self.sampler, self.step_s
         wall0 = time.perf_counter()
-        writer = ChannelWriter(run_dir / "channels.parquet", metadata={"run_id": run_id})
+        stride = max(1, int(round(self.model.simulation.output_step_s / h)))
+        plan = RecordingPlan.for_flight(self.duration_s, stride * h, record_rate_hz)
+        chunks = self.chunks()
+        parts_dir = run_dir / PARTS_DIR
+        if resume is None:
+            totals, c0 = FlightTotals(self.cycle_s), 0
+            flow = {"next_flush": FLUSH_EVERY_S, "warned": False, "parts": 0, "resumes": 0}
+            wall_before = 0.0
+            parts_dir.mkdir(parents=True, exist_ok=True)
+        else:
+            totals = FlightTotals.from_state(resume.meta["totals"])
+            flow = dict(resume.meta["flow"], resumes=resume.meta["flow"]["resumes"] + 1)
+            wall_before = float(resume.meta["wall_s"])
+            c0 = [a for a, _ in chunks].index(resume.meta["step"])
+            self._restore(resume)
+            flow["parts"] = self._channels_before(run_dir, resume)
         rec = None
         if record:
-            rec = SimRecorder(run_dir, run_id, exaggeration=exaggeration,
+            name = None if resume is None else f"recording.from-{resume.meta['time_s']:.0f}s.rrd"
+            rec = SimRecorder(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
                               wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
             rec.log_static(model=self.model)
-        stride = max(1, int(round(self.model.simulation.output_step_s / h)))
-        n_steps = int(round(self.duration_s / h))
-        st = {"k": 0, "t": 0.0, "status": "completed", "message": "", "next_flush": FLUSH_EVERY_S, "last": None,
-              "warned": False}
-        batches: list[dict[str, np.ndarray]] = []
+        st = {"k": chunks[c0][0], "status": "completed", "message": ""}
+        writer: list[ChannelWriter] = []
+
+        def open_part():
+            writer.append(ChannelWriter(parts_dir / f"{flow['parts']:05d}.parquet", metadata={"run_id": run_id}))
+            flow["parts"] += 1
 
         def flush():
             cols, scene = sampler.take()
             if not cols:
                 return
-            t, last = cols["time_s"], st["last"]
+            t, last = cols["time_s"], totals.last
             for p_name, e_name in ENERGIES.items():
                 cols[e_name] = (_trapz_cumulative(t, cols[p_name]) if last is None else
                                 _trapz_cumulative(t, cols[p_name], last[e_name], last["time_s"], last[p_name]))
-            st["last"] = {k: float(v[-1]) for k, v in cols.items()}
-            if sampler.warning is not None and not st["warned"]:   # the linear-validity warning, once per flight
-                st["warned"] = True
+            totals.add(cols)
+            if sampler.warning is not None and not flow["warned"]:   # the linear-validity warning, once per flight
+                flow["warned"] = True
                 if cb.warning is not None:
                     cb.warning(sampler.warning)
-            writer.append(cols)
-            batches.append(cols)
+            writer[-1].append(cols)
             if rec is not None:
-                rec.add_samples(cols, scene)
+                keep = plan.keep(t, h * stride)
+                if keep.any():
+                    rec.add_samples(*_select(cols, scene, keep))
                 rec.flush()
 
         def post_step(mbs, t_solver):
-            if st["k"] == 0 and t_solver < 0.5 * h:
-                return True                  # Exudyn's first call: the initial state, sampled before the solve
             st["k"] += 1
-            t = st["t"] = st["k"] * h        # the converged state at the end of step k, on the exact grid
+            t = st["k"] * h                  # the converged state at the end of step k, on the exact grid
             if st["k"] % stride:
                 return True
             sampler.record(t)
@@ -353,8 +479,8 @@ class Flight:
             except _Stop as exc:
                 st["status"], st["message"] = "diverged", str(exc)
                 return False
-            if t >= st["next_flush"] - 1e-9:
-                st["next_flush"] += FLUSH_EVERY_S
+            if t >= flow["next_flush"] - 1e-9:
+                flow["next_flush"] += FLUSH_EVERY_S
                 flush()
             if cb.progress is not None:
                 cb.progress(t, self.duration_s, time.perf_counter() - wall0)
@@ -363,22 +489,63 @@ class Flight:
                 return False
             return True
 
-        ks.flight.apply(0.0)                 # loads at the start (the solver's initial accelerations)
-        sampler.record(0.0)
+        def checkpoint(c):
+            write_checkpoint(run_dir, self._checkpoint(st["k"], c, totals, flow,
+                                                       wall_before + time.perf_counter() - wall0))
+
         try:
-            ok = ks.solve(n_steps * h, step_s=h, post_step=post_step)
-            if not ok and st["status"] == "completed":
-                t_fail = st["t"] + h
-                st["status"] = "diverged"
-                st["message"] = f"solver failed at t = {t_fail:.4f} s: " + sampler.diagnose(t_fail)
+            open_part()
+            if resume is None:
+                ks.flight.apply(0.0)         # loads at the start (the solver's initial accelerations)
+                sampler.record(0.0)
+                checkpoint(0)
+            for c in range(c0, len(chunks)):
+                a, b = chunks[c]
+                ok = ks.solve(b * h, start_time_s=a * h, step_s=h, post_step=post_step)
+                if st["status"] != "completed":
+                    break
+                if not ok:
+                    t_fail = (st["k"] + 1) * h
+                    st["status"] = "diverged"
+                    st["message"] = f"solver failed at t = {t_fail:.4f} s: " + sampler.diagnose(t_fail)
+                    break
+                if c + 1 < len(chunks):      # a chunk boundary: its channels closed in their part, then the state
+                    flush()
+                    writer[-1].close()
+                    open_part()
+                    checkpoint(c + 1)
         except KeyboardInterrupt:
-            st["status"], st["message"] = "interrupted", f"interrupted at t = {st['t']:.3f} s"
+            st["status"], st["message"] = "interrupted", f"interrupted at t = {st['k'] * h:.3f} s"
         finally:
             try:
                 flush()
             finally:
-                writer.close()
+                writer[-1].close()
                 if rec is not None:
                     rec.close()
-        channels = ({k: np.concatenate([b[k] for b in batches]) for k in batches[0]} if batches else {})
-        return FlightOutcome(st["status"], st["message"], channels, time.perf_counter() - wall0)
+                parts = sorted(parts_dir.glob("*.parquet"))
+                if parts:                    # the parts joined into channels.parquet (one part: renamed)
+                    merge_channel_files(parts, run_dir / "channels.parquet")
+                for p in parts:
+                    p.unlink(missing_ok=True)
+                parts_dir.rmdir()
+        return FlightOutcome(st["status"], st["message"], ChannelsOnDisk(run_dir / "channels.parquet"),
+                             wall_before + time.perf_counter() - wall0, totals)
+
+
+def flight_chunks(n_steps: int, step_s: float, every_s: float) -> list[tuple[int, int]]:
+    """(first step, end step) of each chunk of a flight of ``n_steps`` steps of ``step_s``, cut every
+    ``every_s`` (rounded to whole steps): every step in exactly one chunk, the last ending at ``n_steps``."""
+    per = max(1, int(round(every_s / step_s)))
+    return [(a, min(a + per, n_steps)) for a in range(0, n_steps, per)]
+
+
+def _select(cols: dict, scene: dict | None, keep: np.ndarray):
+    """The samples ``keep`` (a boolean mask) of a batch of channel columns and its scene arrays."""
+    out = {k: v[keep] for k, v in cols.items()}
+    if scene is None:
+        return out, None
+    sub = {}
+    for key, v in scene.items():
+        sub[key] = {s: a[keep] for s, a in v.items()} if isinstance(v, dict) else v[keep]
+    return out, sub

@@ -49,6 +49,7 @@ wing span, and the 9 N median drag is 0.2 m); wind ``wind_scale_s`` (default 0.2
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -60,7 +61,8 @@ from .wind import Wind
 
 __all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "planner_blueprint",
            "validation_blueprint", "stabiliser_corners_m", "node_power_W", "SIM_PLOTS",
-           "DISPLAY_SERIES", "PALETTE", "CLOSE_UP_EYE_SPANS", "RECORDING_NAME", "APPLICATION_ID"]
+           "DISPLAY_SERIES", "PALETTE", "CLOSE_UP_EYE_SPANS", "RECORDING_NAME", "APPLICATION_ID",
+           "RecordingPlan"]
 
 APPLICATION_ID = "kite_exudyn"
 RECORDING_NAME = "recording.rrd"
@@ -368,6 +370,56 @@ def validation_blueprint(energy_names=()):
 
 # -- streams ----------------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class RecordingPlan:
+    """Which channel samples a flight's recording holds: every sample up to ``full_until_s``, then every
+    ``stride``-th (``rate_hz``), so a long flight's recording stays viewable as a whole at a size set by its
+    length; ``channels.parquet`` keeps every sample. :meth:`for_flight` chooses; :meth:`about` states the choice
+    (under ``/meta/about``)."""
+
+    full_until_s: float
+    stride: int
+    sample_s: float
+
+    #: a flight records every sample up to this length (s)
+    FULL_RATE_S = 120.0
+    #: the recording's rate after it (Hz), for flights up to LONG_S
+    DEFAULT_RATE_HZ = 10.0
+    #: a longer flight's decimated part holds at most DEFAULT_RATE_HZ x LONG_S samples (its rate falls)
+    LONG_S = 3600.0
+
+    @property
+    def rate_hz(self) -> float:
+        return 1.0 / (self.stride * self.sample_s)
+
+    @classmethod
+    def for_flight(cls, duration_s: float, sample_s: float, rate_hz: float | None = None) -> "RecordingPlan":
+        """The plan of a flight of ``duration_s`` sampled every ``sample_s``: ``rate_hz`` after the first
+        FULL_RATE_S when given (rounded to a whole number of samples; at or above the sample rate: every sample),
+        else DEFAULT_RATE_HZ, lowered for flights longer than LONG_S to keep the sample count of an hour."""
+        if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"record_rate_hz: expected a rate > 0 Hz, got {rate_hz!r}")
+        if rate_hz is None:
+            rest = max(duration_s - cls.FULL_RATE_S, 1e-9)
+            rate_hz = min(cls.DEFAULT_RATE_HZ, cls.DEFAULT_RATE_HZ * cls.LONG_S / rest)
+        stride = max(1, int(round(1.0 / (rate_hz * sample_s))))
+        return cls(cls.FULL_RATE_S, stride, float(sample_s))
+
+    def keep(self, t_s: np.ndarray, sample_s: float | None = None) -> np.ndarray:
+        """Boolean mask of the samples at times ``t_s`` that go into the recording (by sample index, so the
+        same samples whatever the batches)."""
+        t = np.asarray(t_s, float)
+        idx = np.rint(t / (sample_s or self.sample_s)).astype(np.int64)
+        return (t <= self.full_until_s + 1e-9) | (idx % self.stride == 0)
+
+    def about(self) -> str:
+        if self.stride == 1:
+            return f"**Recording**: every channel sample ({1.0 / self.sample_s:.3g} Hz) for the whole flight."
+        return (f"**Recording**: every sample ({1.0 / self.sample_s:.3g} Hz) for the first {self.full_until_s:g} s, "
+                f"then the scene and the series at {self.rate_hz:.3g} Hz (every {self.stride}th sample); "
+                "channels.parquet has every sample (`--record-rate` chooses).")
+
+
 def _open_stream(path: Path, run_id: str, blueprint):
     """A per-run file-backed stream without the wall-clock timeline."""
     import rerun as rr
@@ -381,11 +433,11 @@ def _open_stream(path: Path, run_id: str, blueprint):
 class _Recorder:
     """Common life cycle: lazy stream, idempotent close that is safe after errors."""
 
-    def __init__(self, run_dir: str | Path, run_id: str, enabled: bool = True):
+    def __init__(self, run_dir: str | Path, run_id: str, enabled: bool = True, file_name: str | None = None):
         self.run_dir = Path(run_dir)
         self.run_id = str(run_id)
         self.enabled = bool(enabled)
-        self.path = self.run_dir / RECORDING_NAME
+        self.path = self.run_dir / (file_name or RECORDING_NAME)
         self._rec = None
         self._closed = False
 
@@ -529,8 +581,9 @@ class SimRecorder(_Recorder):
 
     def __init__(self, run_dir: str | Path, run_id: str, *, wing_triangles: Mapping[str, np.ndarray],
                  exaggeration: float = 1.0, enabled: bool = True, force_scale_m_per_N: float = 0.02,
-                 wind_scale_s: float = 0.2):
-        super().__init__(run_dir, run_id, enabled)
+                 wind_scale_s: float = 0.2, file_name: str | None = None, plan: "RecordingPlan | None" = None):
+        super().__init__(run_dir, run_id, enabled, file_name)
+        self.plan = plan
         self.wing_triangles = {k: np.asarray(v, dtype=np.uint32).reshape(-1, 3)
                                for k, v in dict(wing_triangles).items()}
         self.exaggeration = float(exaggeration)
@@ -643,7 +696,7 @@ class SimRecorder(_Recorder):
             f"({self.wind_scale:g} m per m/s), ending {self.WIND_ARROW_HEIGHT_M:g} m above the kite.",
             f"Wings: right blue, left red, deflection drawn **x{self.exaggeration:g}**; tail orange; "
             "load points yellow; tether grey; trail purple.",
-        ] + self._power_range_text())
+        ] + self._power_range_text() + ([self.plan.about()] if self.plan is not None else []))
 
     def _power_range_text(self) -> list[str]:
         r = self._view.get("power_range_W")

@@ -6,7 +6,8 @@ channels); :func:`trim_schedule` and :func:`trajectory_schedule` (from :mod:`kit
 
 :func:`simulate` makes the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``), copies its inputs
 (model, trajectory), flies one :class:`kite_exudyn.flight.Flight` into it and writes ``summary.json``, built from
-the channels in memory, on every exit path. It never prints, never installs signal handlers and never decides
+the flight's running totals (:class:`kite_exudyn.totals.FlightTotals`), on every exit path; ``resume=RUN_DIR``
+continues a stopped flight from its last checkpoint into its folder. It never prints, never installs signal handlers and never decides
 exit codes: progress, warnings and the stop request come in as :class:`FlightCallbacks`; a flight that did not
 complete is a result with ``status`` ``diverged`` or ``interrupted`` (``raise_for_status()`` turns it into
 :class:`~kite_exudyn.errors.FlightDiverged` / :class:`~kite_exudyn.errors.Interrupted`).
@@ -14,24 +15,21 @@ complete is a result with ``status`` ``diverged`` or ``interrupted`` (``raise_fo
 
 from __future__ import annotations
 
-import math
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
 
+from .checkpoint import CheckpointError
 from .errors import FlightDiverged, raise_for_status
-from .flight import Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
+from .flight import PARTS_DIR, Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
-from .runs import new_run, provenance, write_json_atomic
-from .validity import validity_summary
+from .runs import RunDir, new_run, provenance, write_json_atomic
 
-__all__ = ["FlightSummary", "SimulationResult", "simulate", "flight_summary", "FlightCallbacks", "trim_schedule",
-           "trajectory_schedule"]
-
-# the wing load points whose angle of attack makes the summary's alpha_wing_range_rad
-_WING_ALPHA = ("alpha_wing_r1_rad", "alpha_wing_r2_rad", "alpha_wing_r3_rad")
+__all__ = ["FlightSummary", "SimulationResult", "simulate", "resume_folder", "flight_summary", "FlightCallbacks",
+           "trim_schedule", "trajectory_schedule"]
 
 
 @dataclass(frozen=True)
@@ -98,33 +96,26 @@ class FlightSummary(Mapping):
 
 
 def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir: str | Path) -> FlightSummary:
-    """The :class:`FlightSummary` of a flown :class:`Flight` from its channels in memory."""
-    ch, model = outcome.channels, flight.model
-    t = ch.get("time_s", np.zeros(0))
-    n = len(t)
+    """The :class:`FlightSummary` of a flown :class:`Flight` from its running totals (the channels stay on disk)."""
+    tot, model = outcome.totals, flight.model
+    n = tot.samples
     sim_t = outcome.sim_time_s
-    e_net = float(ch["e_net_J"][-1]) if n else 0.0
-    per_cycle = []
-    cyc = flight.cycle_s
-    for c in range(int(math.ceil(sim_t / cyc - 1e-9)) if n else 0):
-        a, b = c * cyc, min((c + 1) * cyc, sim_t)
-        per_cycle.append(float(np.interp(b, t, ch["e_net_J"]) - np.interp(a, t, ch["e_net_J"])))
+    last = tot.last or {}
+    e_net = float(last.get("e_net_J", 0.0))
 
     def per_s(name):
-        return float(ch[name][-1]) / sim_t if sim_t > 0 else 0.0
+        return float(last[name]) / sim_t if sim_t > 0 else 0.0
 
     prov = provenance(model, flight.seed)
     return FlightSummary(
         run_id=run_id, run_dir=str(run_dir), status=outcome.status, message=outcome.message, duration_s=sim_t,
         cycles=flight.cycles, seed=flight.seed, gusts=flight.gusts, schedule=flight.schedule.source,
-        average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=per_cycle,
+        average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=tot.per_cycle_J(),
         average_tether_power_W=per_s("e_tether_J"), average_attitude_power_W=per_s("e_attitude_J"),
-        peak_tension_N=float(ch["tension_N"].max()) if n else 0.0,
-        wingtip_deflection_range_m=([float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())]
-                                    if n else []),
-        alpha_wing_range_rad=([float(min(ch[a].min() for a in _WING_ALPHA)), float(max(ch[a].max() for a in _WING_ALPHA))]
-                              if n else []),
-        wing_clamp=model.wing.clamp, **validity_summary(ch, model),
+        peak_tension_N=tot.peak_tension_N if n else 0.0,
+        wingtip_deflection_range_m=list(tot.tip_range_m) if n else [],
+        alpha_wing_range_rad=list(tot.alpha_range_rad) if n else [],
+        wing_clamp=model.wing.clamp, **tot.validity.summary(model),
         samples=int(n), step_s=flight.step_s, wall_s=flight.build_s + outcome.wall_s,
         real_time_factor=sim_t / (flight.build_s + outcome.wall_s),
         **{k: v for k, v in prov.items() if k != "seed"})
@@ -132,11 +123,12 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
 
 @dataclass
 class SimulationResult:
-    """Typed result of a flight: its :class:`FlightSummary`, run folder and channels (arrays by name)."""
+    """Typed result of a flight: its :class:`FlightSummary`, run folder and channels (arrays by name, read from
+    ``channels.parquet`` when first asked for: :class:`kite_exudyn.channels.ChannelsOnDisk`)."""
 
     summary: FlightSummary
     run_dir: Path
-    channels: dict[str, np.ndarray] = field(repr=False)
+    channels: Mapping[str, np.ndarray] = field(repr=False)
 
     @property
     def status(self) -> str:
@@ -158,25 +150,70 @@ class SimulationResult:
 def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
              gusts: bool = True, step_s: float | None = None, logs_dir: str | Path = "logs", parent=None,
              stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
-             trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None) -> SimulationResult:
+             trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
+             record_rate_hz: float | None = None, checkpoint_every_s: float | None = None,
+             resume: str | Path | None = None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
     :class:`kite_exudyn.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
-    ``step_s``) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/`` under a
-    :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, recording.rrd (``record``;
-    ``exaggeration`` scales the drawn wing deflection), model.toml and trajectory.json (the file
+    ``step_s``, ``checkpoint_every_s``) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``
+    under a :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, checkpoint.npz,
+    recording.rrd (``record``; ``exaggeration`` scales the drawn wing deflection; ``record_rate_hz`` its rate after
+    the full-rate start, :class:`kite_exudyn.recording.RecordingPlan`), model.toml and trajectory.json (the file
     ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
+
+    ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
+    whose flight stopped (interrupted, or the process killed): it goes on from the folder's last checkpoint into
+    the same folder. A folder without a checkpoint, a different flight or a corrupt checkpoint raises
+    :class:`kite_exudyn.checkpoint.CheckpointError` (one line) before anything in the folder is changed.
     """
     flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
-                    step_s=step_s)
-    run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
-    run.copy_model(model)
-    if trajectory_path is not None:
-        run.copy_input(trajectory_path, "trajectory.json")
-    elif trajectory is not None:
-        write_json_atomic(run.file("trajectory.json"), trajectory.to_dict(), indent=1)   # validated on creation
-    outcome = flight.fly(run.path, run.run_id, record=record, exaggeration=exaggeration, callbacks=callbacks)
+                    step_s=step_s, checkpoint_every_s=checkpoint_every_s)
+    if resume is not None:
+        run, ck = resume_folder(flight, resume)
+    else:
+        ck = None
+        run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
+        run.copy_model(model)
+        if trajectory_path is not None:
+            run.copy_input(trajectory_path, "trajectory.json")
+        elif trajectory is not None:
+            write_json_atomic(run.file("trajectory.json"), trajectory.to_dict(), indent=1)   # validated on creation
+    outcome = flight.fly(run.path, run.run_id, record=record, exaggeration=exaggeration, callbacks=callbacks,
+                         record_rate_hz=record_rate_hz, resume=ck)
     summary = flight_summary(flight, outcome, run.run_id, run.path)
     run.write_summary(summary.to_json())
     return SimulationResult(summary, run.path, outcome.channels)
+
+
+def resume_folder(flight: Flight, run_dir: str | Path):
+    """(RunDir, Checkpoint) of a stopped flight's folder to resume ``flight`` in; :class:`CheckpointError` (one
+    line) for a folder that is missing, holds a completed flight, or whose checkpoint does not match."""
+    path = Path(run_dir)
+    if not path.is_dir():
+        raise CheckpointError(f"{run_dir}: no such run folder")
+    summary = path / "summary.json"
+    run_id = None
+    if summary.is_file():
+        try:
+            s = json.loads(summary.read_text())
+        except ValueError:
+            s = {}
+        if s.get("status") == "completed":
+            raise CheckpointError(f"{run_dir}: the flight completed (summary.json); nothing to resume")
+        run_id = s.get("run_id")
+    ck = flight.check_resume(path)
+    if run_id is None:
+        run_id = _parquet_run_id(path) or path.name
+    return RunDir(run_id=run_id, path=path), ck
+
+
+def _parquet_run_id(path: Path) -> str | None:
+    from .channels import read_channel_metadata
+    for p in [path / "channels.parquet", *sorted((path / PARTS_DIR).glob("*.parquet"))]:
+        try:
+            return read_channel_metadata(p)["file"].get("run_id")
+        except Exception:            # a part cut off by a kill has no footer; the next one is tried
+            continue
+    return None

@@ -27,6 +27,7 @@ The slope is reported, not used for the flag: a deflection of 0.1 a under a tip 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -35,7 +36,7 @@ import numpy as np
 from .elastica import linear_cantilever_deflection, linear_error, linear_limit_load_N, wing_strip
 from .plate import ValidityProbe
 
-__all__ = ["LINEAR_DEFLECTION_RATIO", "WingValidityMonitor", "validity_summary", "linear_limit_loads_N",
+__all__ = ["LINEAR_DEFLECTION_RATIO", "WingValidityMonitor", "validity_summary", "ValidityTotals", "linear_limit_loads_N",
            "linear_error_at"]
 
 #: Largest elastic deflection / clamp-to-free-edge length for which the linear wing is trusted (module docstring).
@@ -140,26 +141,75 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     ``peak_wing_load_N`` (max |wing_load_N|) and
     ``linear_limit_load_N`` (the smaller of the two wings' 10 %-off loads, :func:`linear_limit_loads_N`).
     The monitor sees the channel samples (50 Hz): a peak between two samples (the wing's 21.6 Hz ringing in a
-    start transient) can be higher."""
-    t = np.asarray(channels.get("time_s", []), float)
-    if not len(t):
-        return {"max_wing_deflection_ratio": None, "max_wing_slope_rad": None, "linear_wing_valid": None,
-                "linear_wing_threshold_ratio": threshold, "linear_wing_note": "no samples", "linear_error_at_peak": None,
-                "wing_clamp_to_free_edge_m": float(model.wing.clamp_to_free_edge_m),
-                "peak_wing_load_N": None, "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
-    ratio = np.asarray(channels["wing_deflection_ratio"], float)
-    r_max = float(ratio.max())
-    valid = bool(r_max <= threshold)
-    note = ""
-    if not valid:
-        k = int(np.flatnonzero(ratio > threshold)[0])
-        above = float(np.mean(ratio > threshold))
-        note = (f"wing deflection exceeded {threshold:g} of the clamp-to-free-edge length from t = {t[k]:.2f} s "
-                f"({100 * above:.0f} % of the samples; peak {r_max:.3g} at t = {t[int(np.argmax(ratio))]:.2f} s, where "
-                f"the linear answer is {100 * linear_error_at(model, r_max):.3g} % high): outside linear plate theory")
-    return {"max_wing_deflection_ratio": r_max, "max_wing_slope_rad": float(np.max(channels["wing_slope_rad"])),
-            "linear_wing_valid": valid, "linear_wing_threshold_ratio": threshold, "linear_wing_note": note,
-            "linear_error_at_peak": linear_error_at(model, r_max),
-            "wing_clamp_to_free_edge_m": float(model.wing.clamp_to_free_edge_m),
-            "peak_wing_load_N": float(np.max(np.abs(channels["wing_load_N"]))),
-            "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
+    start transient) can be higher. The same keys from running reductions: :class:`ValidityTotals`."""
+    totals = ValidityTotals(threshold)
+    totals.add(channels)
+    return totals.summary(model)
+
+
+class ValidityTotals:
+    """Running reductions of the monitor's channels, batch by batch (a flight keeps these, not the channels):
+    the peak deflection ratio and its time, the first time above ``threshold``, the count above, the peak slope
+    and the peak |wing load|. :meth:`summary` gives :func:`validity_summary`'s keys; :meth:`state` /
+    :meth:`from_state` carry them through a checkpoint (JSON numbers)."""
+
+    def __init__(self, threshold: float = LINEAR_DEFLECTION_RATIO):
+        self.threshold = float(threshold)
+        self.n = 0
+        self.above = 0
+        self.r_max = -math.inf
+        self.t_r_max = math.nan
+        self.t_first_above = None
+        self.slope_max = -math.inf
+        self.load_max = -math.inf
+
+    def add(self, channels) -> None:
+        t = np.asarray(channels.get("time_s", []), float)
+        if not len(t):
+            return
+        ratio = np.asarray(channels["wing_deflection_ratio"], float)
+        k = int(np.argmax(ratio))
+        if ratio[k] > self.r_max:                      # the first sample of the peak, as argmax over the whole flight
+            self.r_max, self.t_r_max = float(ratio[k]), float(t[k])
+        above = ratio > self.threshold
+        if self.t_first_above is None and above.any():
+            self.t_first_above = float(t[int(np.flatnonzero(above)[0])])
+        self.above += int(above.sum())
+        self.n += len(t)
+        self.slope_max = max(self.slope_max, float(np.max(channels["wing_slope_rad"])))
+        self.load_max = max(self.load_max, float(np.max(np.abs(channels["wing_load_N"]))))
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in ("threshold", "n", "above", "r_max", "t_r_max", "t_first_above",
+                                              "slope_max", "load_max")}
+
+    @classmethod
+    def from_state(cls, state: dict) -> "ValidityTotals":
+        out = cls(state["threshold"])
+        for k, v in state.items():
+            setattr(out, k, v)
+        return out
+
+    def summary(self, model) -> dict:
+        threshold = self.threshold
+        common = {"linear_wing_threshold_ratio": threshold,
+                  "wing_clamp_to_free_edge_m": float(model.wing.clamp_to_free_edge_m),
+                  "linear_limit_load_N": min(linear_limit_loads_N(model).values())}
+        if not self.n:
+            return {"max_wing_deflection_ratio": None, "max_wing_slope_rad": None, "linear_wing_valid": None,
+                    "linear_wing_threshold_ratio": threshold, "linear_wing_note": "no samples",
+                    "linear_error_at_peak": None, "wing_clamp_to_free_edge_m": common["wing_clamp_to_free_edge_m"],
+                    "peak_wing_load_N": None, "linear_limit_load_N": common["linear_limit_load_N"]}
+        r_max = self.r_max
+        valid = bool(r_max <= threshold)
+        note = ""
+        if not valid:
+            note = (f"wing deflection exceeded {threshold:g} of the clamp-to-free-edge length from t = "
+                    f"{self.t_first_above:.2f} s ({100 * self.above / self.n:.0f} % of the samples; peak {r_max:.3g} at "
+                    f"t = {self.t_r_max:.2f} s, where the linear answer is {100 * linear_error_at(model, r_max):.3g} % "
+                    "high): outside linear plate theory")
+        return {"max_wing_deflection_ratio": r_max, "max_wing_slope_rad": self.slope_max,
+                "linear_wing_valid": valid, "linear_wing_threshold_ratio": threshold, "linear_wing_note": note,
+                "linear_error_at_peak": linear_error_at(model, r_max),
+                "wing_clamp_to_free_edge_m": common["wing_clamp_to_free_edge_m"],
+                "peak_wing_load_N": self.load_max, "linear_limit_load_N": common["linear_limit_load_N"]}

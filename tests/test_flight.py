@@ -294,7 +294,8 @@ def test_ctrl_c_at_the_command_line_stops_the_flight_with_its_results_and_exit_1
     proc = subprocess.Popen([sys.executable, "-m", "kite_exudyn", "simulate", "--duration", "60", "--json",
                              "--logs", str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 240
-    while not list(tmp_path.glob("*/channels.parquet")) and time.monotonic() < deadline and proc.poll() is None:
+    # while it flies, the channels go to channels.parts/ (one file per chunk, joined into channels.parquet at the end)
+    while not list(tmp_path.glob("*/channels.parts/*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.2)
     assert proc.poll() is None, proc.stderr.read()
     time.sleep(1.0)                                   # a first batch is on disk (after 2 simulated seconds)

@@ -1,0 +1,107 @@
+"""Long flights: they end by their step count, in chunks (checkpoints), whatever their duration.
+
+References: Exudyn's own behaviour on a one-mass-point toy (the end-time sliver step, EXUDYN_NOTES "End time"),
+the integer arithmetic of the chunks, and the closed-form fall of a mass point under a constant force.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from kite_exudyn.assembly import solve_steps
+from kite_exudyn.flight import flight_chunks
+
+H = 0.002
+
+
+def _toy():
+    """One mass point (1 kg) under a constant force of -1 N along z, generalized-alpha settings as the flight's."""
+    import exudyn as exu
+    import exudyn.utilities as eu
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    n = mbs.AddNode(eu.NodePoint(referenceCoordinates=[0.0, 0.0, 0.0]))
+    mbs.AddObject(eu.MassPoint(mass=1.0, nodeNumber=n))
+    m = mbs.AddMarker(eu.MarkerNodePosition(nodeNumber=n))
+    mbs.AddLoad(eu.LoadForceVector(markerNumber=m, loadVector=[0.0, 0.0, -1.0]))
+    mbs.Assemble()
+    s = exu.SimulationSettings()
+    s.timeIntegration.verboseMode = 0
+    s.solution.file.write = False
+    s.solution.sensors.writePeriod = 1e9
+    s.timeIntegration.generalizedAlpha.spectralRadius = 0.8
+    return sc, mbs, s
+
+
+def test_exudyn_adds_a_sliver_step_at_600_s_on_its_own():
+    """The failure this guards against, on Exudyn itself: asked for 300 000 steps of 2 ms to 600 s it takes
+    300 001, the last 3.6e-10 s long (the summed step times end at 599.99999999964 s). If a later Exudyn stops
+    doing so, this test says so (and solve_steps is still right)."""
+    import exudyn as exu
+    sc, mbs, s = _toy()
+    ts = []
+    mbs.SetPostStepUserFunction(lambda mbs_, t: ts.append(t) or True)
+    s.timeIntegration.numberOfSteps = 300_000
+    s.timeIntegration.endTime = 600.0
+    mbs.SolveDynamic(s, solverType=exu.DynamicSolverType.GeneralizedAlpha)
+    assert len(ts) == 300_002                       # the initial call + 300 001 steps
+    assert ts[-1] - ts[-2] < 1e-6
+
+
+@pytest.mark.parametrize("duration_s", [100.0, 120.0, 200.0, 300.0, 333.334, 400.0, 600.0, 1000.0, 3600.0])
+def test_solve_steps_takes_exactly_the_steps_asked_for(duration_s):
+    """solve_steps (the one solver call of KiteSystem.solve): exactly N = round(T / h) steps, none short, and the
+    state at the end is the closed-form fall z = -T^2 / 2 (the toy's force is constant, so generalized-alpha is
+    exact up to rounding; over N steps the rounding of z grows like N eps |z|: 1e-10 relative bounds N <= 1.8e6)."""
+    sc, mbs, s = _toy()
+    n = int(round(duration_s / H))
+    ts = []
+    done, error = solve_steps(mbs, s, 0.0, H, n, post_step=lambda mbs_, t: ts.append(t) or True)
+    assert error is None and done == n == len(ts)
+    dt = np.diff(np.r_[0.0, ts])
+    assert dt.min() > 0.5 * H and dt.max() < 1.5 * H
+    T = n * H
+    z = mbs.systemData.GetODE2Coordinates()[2]
+    assert z == pytest.approx(-0.5 * T * T, rel=1e-10)
+
+
+def test_solve_steps_continues_from_a_chunk_boundary_to_the_same_end():
+    """Two chunks (from the state the first ended in) end where one solve ends: the fall z = -T^2/2 again."""
+    import exudyn as exu
+    sc, mbs, s = _toy()
+    n1, n2 = 30_000, 20_001
+    assert solve_steps(mbs, s, 0.0, H, n1) == (n1, None)
+    sd = mbs.systemData
+    sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current), exu.ConfigurationType.Initial)
+    assert solve_steps(mbs, s, n1 * H, H, n2) == (n2, None)
+    T = (n1 + n2) * H
+    assert sd.GetODE2Coordinates()[2] == pytest.approx(-0.5 * T * T, rel=1e-10)
+
+
+def test_a_step_function_that_stops_ends_the_solve_early_without_error():
+    sc, mbs, s = _toy()
+    done, error = solve_steps(mbs, s, 0.0, H, 100, post_step=lambda mbs_, t: t < 20 * H - 1e-12)
+    assert (done, error) == (20, None)
+
+
+@settings(max_examples=300, deadline=None)
+@given(duration_s=st.floats(min_value=1e-3, max_value=86_400.0 * 2, allow_nan=False),
+       step_s=st.sampled_from([5e-4, 1e-3, 2e-3, 4e-3]),
+       every_s=st.floats(min_value=1e-3, max_value=3600.0))
+def test_end_time_arithmetic(duration_s, step_s, every_s):
+    """The flight's end-time arithmetic in integers: n = round(T / h) steps (the grid time n h within h/2 of T),
+    chunks that cover every step exactly once, each a whole number of steps, boundaries at multiples of the
+    checkpoint interval in steps, the last chunk ending at n. Grid times are k h (one product, no sums), so the
+    end time n h is exact to 1 ulp at any length."""
+    n = max(1, int(round(duration_s / step_s)))
+    assert abs(n * step_s - duration_s) <= 0.5 * step_s * (1 + 1e-12) or n == 1
+    every_s = max(every_s, step_s, duration_s / 1e4)      # at most ~1e4 chunks (a day of 40 s cycles has 2160)
+    chunks = flight_chunks(n, step_s, every_s)
+    per = max(1, int(round(every_s / step_s)))
+    assert chunks[0][0] == 0 and chunks[-1][1] == n
+    assert all(b == a2 for (_, b), (a2, _) in zip(chunks, chunks[1:]))
+    assert all(a % per == 0 and 0 < b - a <= per for a, b in chunks)
+    assert len(chunks) == math.ceil(n / per)
