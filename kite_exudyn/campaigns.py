@@ -15,7 +15,9 @@ Faults and restarts:
 
 - each sample runs in a temporary folder that is renamed into place when its flight has ended, so a sample
   folder exists only complete; a complete sample is never run again: running the same campaign again (same
-  folder) or ``resume=DIR`` runs exactly the missing ones;
+  folder) or ``resume=DIR`` runs exactly the missing and the interrupted ones;
+- a sample interrupted, or left in its temporary folder by a killed worker, goes on from its last checkpoint
+  (:func:`kite_exudyn.simulation.simulate` ``resume=``) when the campaign runs again;
 - a worker killed mid-sample: the scheduler gives the task to another worker once
   (``distributed.scheduler.allowed-failures = 1`` on the local cluster), and a sample whose task raised is tried
   once more (``retries=1``); a sample that fails twice is recorded ``failed`` with its error;
@@ -45,6 +47,7 @@ import numpy as np
 from optim import Trajectory, read_trajectory, write_trajectory
 from optim import plan as plan_cycle
 
+from .checkpoint import CHECKPOINT_NAME, CheckpointError
 from .errors import raise_for_status
 from .figures import campaign_figures
 from .params import Model, ModelError, load_model, model_to_dict
@@ -221,25 +224,44 @@ def run_sample(job: dict) -> dict:
     t0, started = time.perf_counter(), time.time()
     samples = Path(job["folder"]) / "samples"
     final = samples / job["sample_id"]
-    if (final / "summary.json").is_file():              # complete (a retried task after the rename)
-        return _row(job, json.loads((final / "summary.json").read_text()))
+    done = json.loads((final / "summary.json").read_text()) if (final / "summary.json").is_file() else None
+    if done is not None and done.get("status") != "interrupted":   # complete (a retried task after the rename)
+        return _row(job, done)
     model = apply_parameters(load_model(job["model_file"]), job["parameters"])
     traj = None
     if job.get("trajectory_file"):
         traj = read_trajectory(job["trajectory_file"])
-    tmp_name = f".tmp-{job['sample_id']}-{os.urandom(3).hex()}"
-    parent = RunDir(run_id=f"{job['campaign_id']}/samples", path=samples)
-    res = simulate(model, trajectory=traj, cycles=job["cycles"], duration_s=job["duration_s"], seed=job["seed"],
-                   parent=parent, stage=tmp_name, record=job["record"], trajectory_path=job.get("trajectory_file"))
+    kw = dict(trajectory=traj, cycles=job["cycles"], duration_s=job["duration_s"], seed=job["seed"],
+              record=job["record"], checkpoint_every_s=job.get("checkpoint_every_s"))
+    res = None
+    # an interrupted sample, or one whose worker was killed (its temporary folder left behind): on from its last
+    # checkpoint when the checkpoint is of this sample's flight; else the sample starts again
+    stopped = ([final] if done is not None else []) + sorted(samples.glob(f".tmp-{job['sample_id']}-*"))
+    for folder in stopped:
+        if (folder / CHECKPOINT_NAME).is_file():
+            try:
+                res = simulate(model, resume=folder, **kw)
+                break
+            except CheckpointError:
+                continue
+    if res is None:
+        if done is not None:
+            shutil.rmtree(final)
+        tmp_name = f".tmp-{job['sample_id']}-{os.urandom(3).hex()}"
+        parent = RunDir(run_id=f"{job['campaign_id']}/samples", path=samples)
+        res = simulate(model, parent=parent, stage=tmp_name, trajectory_path=job.get("trajectory_file"), **kw)
     s = res.summary.to_json()
     s.update(run_id=f"{job['campaign_id']}/samples/{job['sample_id']}", run_dir=str(final),
              campaign_parameters=job["parameters"], worker=_worker_name())
     s["task_wall_s"] = time.perf_counter() - t0        # the whole sample on its worker: load, build, fly, write
     s["task_started_unix_s"] = started                 # when the worker began it (the scheduler's gaps between tasks)
     write_json_atomic(res.run_dir / "summary.json", s)
-    if final.exists():                                 # a partial earlier attempt (cannot be complete here)
-        shutil.rmtree(final)
-    os.replace(res.run_dir, final)
+    if res.run_dir != final:
+        if final.exists():                             # a partial earlier attempt (cannot be complete here)
+            shutil.rmtree(final)
+        os.replace(res.run_dir, final)
+    for left in samples.glob(f".tmp-{job['sample_id']}-*"):   # other attempts' folders
+        shutil.rmtree(left, ignore_errors=True)
     return _row(job, s)
 
 
@@ -409,7 +431,8 @@ def _new_folder(model, seeds, sweep, trajectory, plan, cycles, duration_s, logs_
 
 
 def _jobs(folder: Path, spec: dict):
-    """(jobs still to fly, rows of the samples already complete); removes leftovers of killed attempts."""
+    """(jobs still to fly, rows of the samples already complete); removes leftovers of killed attempts that have no
+    checkpoint to go on from."""
     traj_file = folder / "trajectory.json"
     jobs, rows = [], []
     for i, ps in enumerate(spec["sets"]):
@@ -420,12 +443,14 @@ def _jobs(folder: Path, spec: dict):
                    "parameters": ps, "model_file": str(folder / RESOLVED_MODEL), "cycles": spec["cycles"],
                    "duration_s": spec["duration_s"], "record": spec["record"],
                    "trajectory_file": str(traj_file) if traj_file.is_file() else None}
-            if done.is_file():
-                rows.append(_row(job, json.loads(done.read_text())))
-            else:
+            s = json.loads(done.read_text()) if done.is_file() else None
+            if s is not None and s.get("status") != "interrupted":
+                rows.append(_row(job, s))
+            else:                            # missing, or interrupted: flown (on from its checkpoint) again
                 jobs.append(job)
     for stale in (folder / "samples").glob(".tmp-*"):
-        shutil.rmtree(stale, ignore_errors=True)
+        if not (stale / CHECKPOINT_NAME).is_file():    # a killed attempt with a checkpoint is resumed by run_sample
+            shutil.rmtree(stale, ignore_errors=True)
     return jobs, rows
 
 

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import RunFolderError
+
 __all__ = ["CHECKPOINT_NAME", "FORMAT", "Checkpoint", "CheckpointError", "write_checkpoint", "read_checkpoint",
            "check_identity"]
 
@@ -33,8 +35,9 @@ CHECKPOINT_NAME = "checkpoint.npz"
 FORMAT = "kite_exudyn.checkpoint/1"
 
 
-class CheckpointError(ValueError):
-    """A checkpoint that is missing, unreadable or does not match the flight asked for (one-line message)."""
+class CheckpointError(RunFolderError):
+    """A checkpoint that is missing, unreadable or does not match the flight asked for (one-line message; exit
+    status 2 at the command line)."""
 
 
 @dataclass

@@ -41,7 +41,7 @@ from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
 from .wind import Wind
 
-__all__ = ["FLUSH_EVERY_S", "CHECKPOINT_HOLD_S", "PARTS_DIR", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
+__all__ = ["FLUSH_EVERY_S", "CHECKPOINT_HOLD_S", "PARTS_DIR", "flight_identity", "flight_chunks", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
            "trajectory_schedule"]
 
 #: simulated seconds between two appends to channels.parquet / flushes of the recording
@@ -333,15 +333,9 @@ class Flight:
 
     def identity(self) -> dict:
         """What this flight is, as a checkpoint records it (a resume must match every field)."""
-        traj = None
-        if self.trajectory is not None:
-            import hashlib
-            import json
-            traj = hashlib.sha256(json.dumps(self.trajectory.to_dict(), sort_keys=True, default=float)
-                                  .encode()).hexdigest()
-        return {"model_sha256": getattr(self.model, "sha256", None), "trajectory_sha256": traj, "seed": self.seed,
-                "gusts": bool(self.gusts), "duration_s": self.duration_s, "step_s": self.step_s,
-                "cycles": self.cycles, "checkpoint_every_s": self.checkpoint_every_s}
+        return flight_identity(self.model, self.trajectory, cycles=self.cycles, duration_s=self.duration_s,
+                               seed=self.seed, gusts=self.gusts, step_s=self.step_s,
+                               checkpoint_every_s=self.checkpoint_every_s)
 
     # -- checkpoints ---------------------------------------------------------------------------------------------
     def _checkpoint(self, k: int, chunk: int, totals: FlightTotals, flow: dict, wall_s: float) -> Checkpoint:
@@ -531,6 +525,24 @@ class Flight:
                 parts_dir.rmdir()
         return FlightOutcome(st["status"], st["message"], ChannelsOnDisk(run_dir / "channels.parquet"),
                              wall_before + time.perf_counter() - wall0, totals)
+
+
+def flight_identity(model: Model, trajectory=None, *, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
+                    gusts: bool = True, step_s: float | None = None, checkpoint_every_s: float | None = None) -> dict:
+    """The identity of the :class:`Flight` these arguments make (its defaults applied), without building it:
+    model and trajectory hashes, seed, gusts, duration, step, cycles, checkpoint interval."""
+    import hashlib
+    import json
+    cycle = None
+    traj = None
+    if trajectory is not None:
+        cycle = trajectory_schedule(trajectory).cycle_s
+        traj = hashlib.sha256(json.dumps(trajectory.to_dict(), sort_keys=True, default=float).encode()).hexdigest()
+    duration = float(duration_s if duration_s is not None else (cycle or 40.0) * cycles)
+    every = checkpoint_every_s if checkpoint_every_s is not None else (cycle or CHECKPOINT_HOLD_S)
+    return {"model_sha256": getattr(model, "sha256", None), "trajectory_sha256": traj, "seed": seed,
+            "gusts": bool(gusts), "duration_s": duration, "step_s": float(step_s or model.simulation.step_s),
+            "cycles": cycles, "checkpoint_every_s": float(every)}
 
 
 def flight_chunks(n_steps: int, step_s: float, every_s: float) -> list[tuple[int, int]]:

@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .checkpoint import CheckpointError
+from .checkpoint import CheckpointError, check_identity, read_checkpoint
 from .errors import FlightDiverged, raise_for_status
-from .flight import PARTS_DIR, Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
+from .flight import PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
 from .runs import RunDir, new_run, provenance, write_json_atomic
 
-__all__ = ["FlightSummary", "SimulationResult", "simulate", "resume_folder", "flight_summary", "FlightCallbacks",
+__all__ = ["FlightSummary", "SimulationResult", "simulate", "resume_folder", "check_resume", "flight_summary", "FlightCallbacks",
            "trim_schedule", "trajectory_schedule"]
 
 
@@ -190,6 +190,20 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
 def resume_folder(flight: Flight, run_dir: str | Path):
     """(RunDir, Checkpoint) of a stopped flight's folder to resume ``flight`` in; :class:`CheckpointError` (one
     line) for a folder that is missing, holds a completed flight, or whose checkpoint does not match."""
+    path, run_id = _stopped_folder(run_dir)
+    ck = flight.check_resume(path)
+    return RunDir(run_id=run_id, path=path), ck
+
+
+def check_resume(run_dir: str | Path, model: Model, **flight_kw) -> None:
+    """The checks of a resume that need no built flight (folder, completed, checkpoint readable, the identity of
+    the flight ``model`` and ``flight_kw`` make, :func:`kite_exudyn.flight.flight_identity`): the command line
+    runs them before it builds anything. :class:`CheckpointError` (one line)."""
+    path, _ = _stopped_folder(run_dir)
+    check_identity(read_checkpoint(path), flight_identity(model, **flight_kw), str(run_dir))
+
+
+def _stopped_folder(run_dir) -> tuple[Path, str]:
     path = Path(run_dir)
     if not path.is_dir():
         raise CheckpointError(f"{run_dir}: no such run folder")
@@ -203,10 +217,7 @@ def resume_folder(flight: Flight, run_dir: str | Path):
         if s.get("status") == "completed":
             raise CheckpointError(f"{run_dir}: the flight completed (summary.json); nothing to resume")
         run_id = s.get("run_id")
-    ck = flight.check_resume(path)
-    if run_id is None:
-        run_id = _parquet_run_id(path) or path.name
-    return RunDir(run_id=run_id, path=path), ck
+    return path, run_id or _parquet_run_id(path) or path.name
 
 
 def _parquet_run_id(path: Path) -> str | None:
