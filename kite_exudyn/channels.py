@@ -286,13 +286,20 @@ class ChannelsOnDisk(Mapping):
         return f"ChannelsOnDisk({str(self.path)!r}, {len(self)} channels)"
 
 
+#: rows per row group of a joined channel file: a Parquet writer keeps ~1 kB of metadata per column and row group
+#: in memory until it closes (measured with pyarrow 18+), so a day of 2 s batches would cost GBs; 65 536 rows of
+#: ~45 channels are a 24 MB buffer
+MERGED_ROW_GROUP_ROWS = 65_536
+
+
 def merge_channel_files(parts: Iterable[str | Path], path: str | Path, *, until_s: float | None = None) -> int:
-    """Write the rows of the channel files ``parts`` (in order) into one file ``path``, row group by row
-    group (memory: one row group), keeping rows with ``time_s <= until_s`` when given; the file is written
-    beside ``path`` and renamed onto it (atomic). Returns the number of rows written. One part and no
-    ``until_s``: the part is renamed."""
+    """Write the rows of the channel files ``parts`` (in order) into one file ``path`` in row groups of
+    :data:`MERGED_ROW_GROUP_ROWS` (memory: one row group), keeping rows with ``time_s <= until_s`` when given;
+    the file is written beside ``path`` and renamed onto it (atomic). Returns the number of rows written. One
+    part and no ``until_s``: the part is renamed."""
     import os
 
+    import pyarrow as pa
     import pyarrow.parquet as pq
     parts, path = [Path(p) for p in parts], Path(path)
     if len(parts) == 1 and until_s is None:
@@ -300,7 +307,15 @@ def merge_channel_files(parts: Iterable[str | Path], path: str | Path, *, until_
         os.replace(parts[0], path)
         return rows
     tmp = path.with_name(path.name + ".tmp")
-    writer, rows = None, 0
+    writer, rows, buf, n_buf = None, 0, [], 0
+
+    def write(tables):
+        nonlocal writer
+        table = pa.concat_tables(tables)
+        if writer is None:
+            writer = pq.ParquetWriter(tmp, table.schema, compression="zstd")
+        writer.write_table(table, row_group_size=max(1, table.num_rows))
+
     try:
         for part in parts:
             pf = pq.ParquetFile(part)
@@ -308,14 +323,17 @@ def merge_channel_files(parts: Iterable[str | Path], path: str | Path, *, until_
                 table = pf.read_row_group(g)
                 if until_s is not None:
                     t = table.column("time_s").to_numpy()
-                    keep = int(np.searchsorted(t, until_s, side="right"))
-                    table = table.slice(0, keep)
-                    if not keep:
-                        continue
-                if writer is None:
-                    writer = pq.ParquetWriter(tmp, pf.schema_arrow, compression="zstd")
-                writer.write_table(table, row_group_size=max(1, table.num_rows))
+                    table = table.slice(0, int(np.searchsorted(t, until_s, side="right")))
+                if not table.num_rows:
+                    continue
+                buf.append(table)
+                n_buf += table.num_rows
                 rows += table.num_rows
+                if n_buf >= MERGED_ROW_GROUP_ROWS:
+                    write(buf)
+                    buf, n_buf = [], 0
+        if buf:
+            write(buf)
     finally:
         if writer is not None:
             writer.close()

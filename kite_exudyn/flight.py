@@ -7,11 +7,20 @@ Entry points: :class:`Flight` (build or trim, then :meth:`Flight.fly` into a run
 A :class:`Flight` owns everything a flight needs: the schedule (trajectory or full-model trim), the wind, the
 built Exudyn system (:mod:`kite_exudyn.assembly`, flight loads from :mod:`kite_exudyn.loads`), the sampler, the
 channel writer (``channels.parquet``) and the rerun recorder (``recording.rrd``). :meth:`Flight.fly` runs one
-:meth:`KiteSystem.solve` over the whole flight; its post-step function samples the converged state every
+:meth:`KiteSystem.solve` per chunk; its post-step function samples the converged state every
 ``simulation.output_step_s``, checks it for NaN and runaway states (the flight stops ``diverged`` with the
 offending state named), polls ``callbacks.stop`` (``interrupted``), and every :data:`FLUSH_EVERY_S` simulated
-seconds appends the samples to the Parquet file and flushes the recording, so a flight that fails or is
-interrupted keeps its results up to that moment. It never prints: progress and warnings go to the callbacks.
+seconds appends the samples to the chunk's Parquet part (``channels.parts/``, joined into ``channels.parquet`` when
+the flight ends, whatever way) and hands them to the recording (:class:`kite_exudyn.recording.RecordingPlan`
+chooses which; sent every :data:`RECORD_FLUSH_SAMPLES`), so a flight that fails or is interrupted keeps its
+results up to that moment. It never prints: progress and warnings go to the callbacks.
+
+Length: the flight ends after exactly ``round(duration / h)`` steps (:func:`kite_exudyn.assembly.solve_steps`),
+solved in chunks (:meth:`Flight.chunks`: every cycle, or :data:`CHECKPOINT_HOLD_S` for a trim hold), each a fresh
+solve from the state the last one ended in, with ``checkpoint.npz`` (:mod:`kite_exudyn.checkpoint`) written at
+every chunk boundary; ``Flight.fly(resume=...)`` goes on from one, doing the same arithmetic as a flight never
+stopped. Memory: the flight keeps its running totals (:class:`kite_exudyn.totals.FlightTotals`) and at most one
+chunk's Parquet metadata, not its channels.
 
 Power (paper eq. 36 and the attitude power of Section V): ``p_tether_W`` = tether tension at the kite x
 reel-out speed (the paper's |f_T| r theta_dot), ``p_attitude_W`` = -tau_c . omega_f, ``p_net_W`` their sum;
@@ -41,11 +50,15 @@ from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
 from .wind import Wind
 
-__all__ = ["FLUSH_EVERY_S", "CHECKPOINT_HOLD_S", "PARTS_DIR", "flight_identity", "flight_chunks", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
+__all__ = ["FLUSH_EVERY_S", "RECORD_FLUSH_SAMPLES", "CHECKPOINT_HOLD_S", "PARTS_DIR", "flight_identity", "flight_chunks", "FlightCallbacks", "FlightOutcome", "Flight", "FlightSampler", "trim_schedule",
            "trajectory_schedule"]
 
 #: simulated seconds between two appends to channels.parquet / flushes of the recording
 FLUSH_EVERY_S = 2.0
+#: the recording is sent to its file when this many samples are buffered (10 s at the full 50 Hz): every send adds
+#: an index entry per entity that rerun keeps in memory until the file is closed (~0.1 MB a send, measured), so a
+#: long flight sends seldom; a killed flight's recording ends up to this many samples before its channels
+RECORD_FLUSH_SAMPLES = 500
 #: simulated seconds between two checkpoints of a trim hold (a trajectory's flight checkpoints at every cycle end)
 CHECKPOINT_HOLD_S = 40.0
 #: the folder (in the run folder) of the flight's channel files, one per chunk, joined into channels.parquet at the end
@@ -460,7 +473,8 @@ class Flight:
                 keep = plan.keep(t, h * stride)
                 if keep.any():
                     rec.add_samples(*_select(cols, scene, keep))
-                rec.flush()
+                if rec.pending >= RECORD_FLUSH_SAMPLES:
+                    rec.flush()
 
         def post_step(mbs, t_solver):
             st["k"] += 1

@@ -605,6 +605,11 @@ class SimRecorder(_Recorder):
     def _blueprint(self):
         return sim_blueprint(**self._view)
 
+    @property
+    def pending(self) -> int:
+        """Samples buffered, not yet sent (:meth:`flush` sends them)."""
+        return self._pending
+
     # -- static --------------------------------------------------------------------------------
     def log_static(self, winch_position=(0.0, 0.0, 0.0), fuselage_length_m: float = 4.0,
                    fuselage_radius_m: float = 0.25,

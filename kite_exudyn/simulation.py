@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .channels import read_channel_metadata
 from .checkpoint import CheckpointError, check_identity, read_checkpoint
 from .errors import FlightDiverged, raise_for_status
 from .flight import PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
@@ -221,7 +222,6 @@ def _stopped_folder(run_dir) -> tuple[Path, str]:
 
 
 def _parquet_run_id(path: Path) -> str | None:
-    from .channels import read_channel_metadata
     for p in [path / "channels.parquet", *sorted((path / PARTS_DIR).glob("*.parquet"))]:
         try:
             return read_channel_metadata(p)["file"].get("run_id")

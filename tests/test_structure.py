@@ -19,9 +19,9 @@ PACKAGES = ("kite_exudyn", "optim")
 #: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "elastica", "channels", "runs"},
+        "elastica", "channels", "runs", "checkpoint"},
     2: {"assembly", "loads"},
-    3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
+    3: {"trim", "validity", "totals", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
         "comparison", "reporting", "crosswind"},
     4: {"commands", "__main__", "__init__"},
 }
