@@ -380,6 +380,7 @@ class RecordingPlan:
     full_until_s: float
     stride: int
     sample_s: float
+    duration_s: float = math.inf
 
     #: a flight records every sample up to this length (s)
     FULL_RATE_S = 120.0
@@ -403,7 +404,7 @@ class RecordingPlan:
             rest = max(duration_s - cls.FULL_RATE_S, 1e-9)
             rate_hz = min(cls.DEFAULT_RATE_HZ, cls.DEFAULT_RATE_HZ * cls.LONG_S / rest)
         stride = max(1, int(round(1.0 / (rate_hz * sample_s))))
-        return cls(cls.FULL_RATE_S, stride, float(sample_s))
+        return cls(cls.FULL_RATE_S, stride, float(sample_s), float(duration_s))
 
     def keep(self, t_s: np.ndarray, sample_s: float | None = None) -> np.ndarray:
         """Boolean mask of the samples at times ``t_s`` that go into the recording (by sample index, so the
@@ -413,7 +414,7 @@ class RecordingPlan:
         return (t <= self.full_until_s + 1e-9) | (idx % self.stride == 0)
 
     def about(self) -> str:
-        if self.stride == 1:
+        if self.stride == 1 or self.duration_s <= self.full_until_s:
             return f"**Recording**: every channel sample ({1.0 / self.sample_s:.3g} Hz) for the whole flight."
         return (f"**Recording**: every sample ({1.0 / self.sample_s:.3g} Hz) for the first {self.full_until_s:g} s, "
                 f"then the scene and the series at {self.rate_hz:.3g} Hz (every {self.stride}th sample); "

@@ -105,3 +105,71 @@ def test_end_time_arithmetic(duration_s, step_s, every_s):
     assert all(b == a2 for (_, b), (a2, _) in zip(chunks, chunks[1:]))
     assert all(a % per == 0 and 0 < b - a <= per for a, b in chunks)
     assert len(chunks) == math.ceil(n / per)
+
+
+def _synthetic_channels(n, dt=0.02, seed=0):
+    from kite_exudyn.channels import CHANNELS
+    rng = np.random.default_rng(seed)
+    t = dt * np.arange(n)
+    ch = {k: rng.normal(size=n) for k in CHANNELS}
+    ch["time_s"] = t
+    ch["e_net_J"] = np.cumsum(rng.normal(size=n))
+    ch["wing_deflection_ratio"] = np.abs(rng.normal(scale=0.06, size=n))
+    return ch
+
+
+@settings(max_examples=40, deadline=None)
+@given(cuts=st.lists(st.integers(min_value=1, max_value=1999), max_size=30), cycle_s=st.sampled_from([3.0, 7.3, 40.0]))
+def test_running_totals_equal_the_reductions_over_the_whole_record(cuts, cycle_s):
+    """FlightTotals fed batch by batch (any cuts) gives the numbers the reductions over the whole record give:
+    maxima, minima, counts exactly; the energy per cycle as numpy.interp of the whole record at the cycle
+    boundaries (the same two samples around each boundary, so the same floats)."""
+    from kite_exudyn.totals import WING_ALPHA, FlightTotals
+    ch = _synthetic_channels(2000)
+    tot = FlightTotals(cycle_s)
+    for a, b in zip([0, *sorted(set(cuts))], [*sorted(set(cuts)), 2000]):
+        tot.add({k: v[a:b] for k, v in ch.items()})
+    t, e = ch["time_s"], ch["e_net_J"]
+    n_c = int(math.ceil(t[-1] / cycle_s - 1e-9))
+    want = [float(np.interp(min((c + 1) * cycle_s, t[-1]), t, e) - np.interp(c * cycle_s, t, e)) for c in range(n_c)]
+    assert tot.per_cycle_J() == want
+    assert tot.samples == 2000 and tot.peak_tension_N == ch["tension_N"].max()
+    assert tot.alpha_range_rad == [min(ch[a].min() for a in WING_ALPHA), max(ch[a].max() for a in WING_ALPHA)]
+    v = tot.validity
+    ratio = ch["wing_deflection_ratio"]
+    assert (v.r_max, v.t_r_max, v.above) == (ratio.max(), t[np.argmax(ratio)], np.count_nonzero(ratio > v.threshold))
+    assert v.t_first_above == t[np.flatnonzero(ratio > v.threshold)[0]]
+    again = FlightTotals.from_state(tot.state())
+    assert again.per_cycle_J() == want and again.validity.state() == v.state()
+
+
+def test_running_validity_totals_give_the_summary_of_the_whole_record():
+    from kite_exudyn import load_model
+    from kite_exudyn.totals import FlightTotals
+    from kite_exudyn.validity import validity_summary
+    ch = _synthetic_channels(2000)
+    tot = FlightTotals(40.0)
+    for a in range(0, 2000, 137):
+        tot.add({k: v[a:a + 137] for k, v in ch.items()})
+    model = load_model()
+    assert tot.validity.summary(model) == validity_summary(ch, model)
+
+
+def test_joined_channel_files_keep_every_row_in_bounded_row_groups(tmp_path, monkeypatch):
+    from kite_exudyn import channels as C
+    monkeypatch.setattr(C, "MERGED_ROW_GROUP_ROWS", 250)
+    ch = _synthetic_channels(1000)
+    parts = []
+    for i, (a, b) in enumerate([(0, 333), (333, 700), (700, 1000)]):
+        with C.ChannelWriter(tmp_path / f"{i}.parquet") as w:
+            for j in range(a, b, 50):
+                w.append({k: v[j:min(j + 50, b)] for k, v in ch.items()})
+        parts.append(tmp_path / f"{i}.parquet")
+    assert C.merge_channel_files(parts, tmp_path / "all.parquet") == 1000
+    got = C.read_channels(tmp_path / "all.parquet")
+    assert all(np.array_equal(got[k], ch[k]) for k in ch)
+    assert C.read_channel_metadata(tmp_path / "all.parquet")["row_groups"] == 4          # 1000 rows / 250
+    assert C.merge_channel_files([tmp_path / "all.parquet"], tmp_path / "cut.parquet", until_s=ch["time_s"][599]) == 600
+    lazy = C.ChannelsOnDisk(tmp_path / "cut.parquet")
+    assert len(lazy) == len(ch) and not lazy._cache
+    assert np.array_equal(lazy["tension_N"], ch["tension_N"][:600]) and list(lazy._cache) == ["tension_N"]

@@ -775,3 +775,42 @@ def test_validation_energies_one_plot_per_kind_and_checks_as_a_table(tmp_path):
     assert colour["fuselage_kinetic"] == colour["fuselage_gravity"]
     assert colour["wing_left_kinetic"] == colour["wing_left_strain"]
     assert _colour_distance(colour["fuselage_kinetic"], colour["wing_left_kinetic"]) > 60
+
+
+def test_recording_plan_full_rate_then_decimated_by_sample_index():
+    from kite_exudyn.recording import RecordingPlan
+    dt = 0.02
+    hour = RecordingPlan.for_flight(3600.0, dt)
+    assert (hour.full_until_s, hour.stride) == (RecordingPlan.FULL_RATE_S, 5)           # 10 Hz of 50 Hz samples
+    t = dt * np.arange(int(3600 / dt) + 1)
+    keep = hour.keep(t)
+    n_full = int(RecordingPlan.FULL_RATE_S / dt) + 1
+    assert keep[:n_full].all()
+    idx = np.arange(len(t))
+    assert keep.sum() == n_full + np.count_nonzero(idx[n_full:] % 5 == 0)
+    # the same mask batch by batch (2 s batches) as over the whole flight: it depends on the sample index only
+    assert np.array_equal(np.concatenate([hour.keep(b) for b in np.array_split(t, 1800)]), keep)
+    # a day: the decimated part holds about the samples of an hour at 10 Hz
+    day = RecordingPlan.for_flight(86_400.0, dt)
+    n_day = (86_400.0 - RecordingPlan.FULL_RATE_S) / (day.stride * dt)
+    assert 0.8 * 36_000 <= n_day <= 1.2 * 36_000
+    assert RecordingPlan.for_flight(3600.0, dt, rate_hz=50.0).stride == 1
+    assert "10 Hz" in hour.about() and "120 s" in hour.about()
+    assert "every channel sample" in RecordingPlan.for_flight(40.0, dt).about()
+    with pytest.raises(ValueError, match="record_rate_hz"):
+        RecordingPlan.for_flight(10.0, dt, rate_hz=0.0)
+
+
+def test_a_flight_records_the_planned_samples_and_states_the_plan(tmp_path, monkeypatch):
+    """A 3 s flight with the full-rate start cut to 1 s and --record-rate 10: the recording holds the 51 samples
+    of [0, 1] s and every 5th after (t = 1.1, 1.2, ..., 3.0: 20), channels.parquet all 151; /meta/about says so."""
+    from kite_exudyn import load_model
+    from kite_exudyn.recording import RecordingPlan
+    from kite_exudyn.simulation import simulate
+    monkeypatch.setattr(RecordingPlan, "FULL_RATE_S", 1.0)
+    res = simulate(load_model(), duration_s=3.0, seed=1, logs_dir=tmp_path, record_rate_hz=10.0)
+    assert res.status == "completed" and len(res.channels["time_s"]) == 151
+    got = read_scalars(res.run_dir / "recording.rrd", "/power/p_net_W")
+    assert got.shape[0] == 51 + 20
+    about = component_rows(res.run_dir / "recording.rrd", "/meta/about", "TextDocument:text")[0][0]
+    assert "first 1 s" in about and "10 Hz" in about
