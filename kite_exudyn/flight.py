@@ -39,6 +39,7 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
+from .attached_flow import alpha_warning
 from .channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
 from .checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
 from .frames import ep_kinematics, euler_from_dcm
@@ -89,7 +90,8 @@ class FlightCallbacks:
     """How the caller follows and stops a running flight (all optional; the flight itself never prints).
 
     - ``progress(t_s, duration_s, wall_s)``: after every sample (50 per simulated second); throttle inside.
-    - ``warning(message)``: a one-line warning, e.g. the linear-validity monitor's, once per flight.
+    - ``warning(message)``: a one-line warning, e.g. the linear-validity or the angle-of-attack monitor's, each
+      once per flight.
     - ``stop(t_s) -> bool``: polled after every sample; True ends the flight with status ``interrupted``
       (the command layer's Ctrl-C flag, :class:`kite_exudyn.reporting.StopOnSigint`; tests stop at a time).
     """
@@ -157,6 +159,9 @@ class FlightSampler:
                          for s, wb in ks.wings.items()}
         self.validity = WingValidityMonitor.of(ks)       # linear-validity monitor (kite_exudyn.validity)
         self.warning: str | None = None                  # its warning line, set once: the first sample out of range
+        aero = ks.model.aerodynamics                     # the angle-of-attack monitor (kite_exudyn.attached_flow)
+        self.alpha_limit_rad, self.stall = float(aero.alpha_attached_max_rad), aero.stall
+        self.alpha_warning: str | None = None            # its warning line, set once
         self.grid = {}
         for side, wb in ks.wings.items():
             xy = wb.mesh_xy[wb.grid_nodes.ravel()]
@@ -207,6 +212,8 @@ class FlightSampler:
                   wing_load_N=self.validity.wing_load_N(A_w, res.force_N))
         if self.warning is None:
             self.warning = self.validity.warning(t, ratio, qe)
+        if self.alpha_warning is None:
+            self.alpha_warning = alpha_warning(t, ch, self.alpha_limit_rad, self.stall)
         wind = np.array([self.wind.velocity(tk, r[None, :])[0] for tk, r in zip(t, lp.r_com)])
         p_t = lp.tension * lp.s_t
         p_c = np.einsum("ij,ij->i", lp.tau_f, lp.omega_f)
@@ -359,7 +366,8 @@ class Flight:
         if self.wind.gusts:                  # where the flight is in its gust sequence (and the value there)
             wind.update(gust_s=int((t - self.wind.t_min_s) // self.wind._h), gust_m_s=self.wind.gust(t).tolist())
         meta = {"identity": self.identity(), "step": k, "time_s": t, "chunk": chunk, "totals": totals.state(),
-                "flow": flow, "validity_warning": self.sampler.warning, "wind": wind, "wall_s": wall_s,
+                "flow": flow, "validity_warning": self.sampler.warning, "alpha_warning": self.sampler.alpha_warning,
+                "wind": wind, "wall_s": wall_s,
                 "extra": {name: save() for name, (save, _) in self.extra_states.items()}}
         return Checkpoint(meta, {f"state{i}": np.asarray(a, float) for i, a in enumerate(state)})
 
@@ -376,6 +384,7 @@ class Flight:
         for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
             sd.SetSystemState([a.copy() for a in state], cfg)
         self.sampler.warning = ck.meta.get("validity_warning")
+        self.sampler.alpha_warning = ck.meta.get("alpha_warning")
         for name, (_, load) in self.extra_states.items():
             load(ck.meta["extra"].get(name))
 
@@ -431,8 +440,8 @@ class Flight:
         chunks = self.chunks()
         parts_dir = run_dir / PARTS_DIR
         if resume is None:
-            totals, c0 = FlightTotals(self.cycle_s), 0
-            flow = {"next_flush": FLUSH_EVERY_S, "warned": False, "parts": 0, "resumes": 0}
+            totals, c0 = FlightTotals(self.cycle_s, alpha_limit_rad=sampler.alpha_limit_rad), 0
+            flow = {"next_flush": FLUSH_EVERY_S, "warned": [], "parts": 0, "resumes": 0}
             wall_before = 0.0
             parts_dir.mkdir(parents=True, exist_ok=True)
         else:
@@ -464,10 +473,12 @@ class Flight:
                 cols[e_name] = (_trapz_cumulative(t, cols[p_name]) if last is None else
                                 _trapz_cumulative(t, cols[p_name], last[e_name], last["time_s"], last[p_name]))
             totals.add(cols)
-            if sampler.warning is not None and not flow["warned"]:   # the linear-validity warning, once per flight
-                flow["warned"] = True
-                if cb.warning is not None:
-                    cb.warning(sampler.warning)
+            # the linear-validity and the angle-of-attack monitors' warnings, each once per flight
+            for key, line in (("wing", sampler.warning), ("alpha", sampler.alpha_warning)):
+                if line is not None and key not in flow["warned"]:
+                    flow["warned"].append(key)
+                    if cb.warning is not None:
+                        cb.warning(line)
             writer[-1].append(cols)
             if rec is not None:
                 keep = plan.keep(t, h * stride)

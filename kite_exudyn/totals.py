@@ -16,12 +16,64 @@ import math
 
 import numpy as np
 
+from .attached_flow import attached_flow_keys, group_alpha_magnitude, time_beyond_s
 from .validity import LINEAR_DEFLECTION_RATIO, ValidityTotals
 
-__all__ = ["FlightTotals", "WING_ALPHA"]
+__all__ = ["FlightTotals", "AttachedFlowTotals", "WING_ALPHA"]
 
 #: the wing load points whose angle of attack makes the summary's alpha_wing_range_rad
 WING_ALPHA = ("alpha_wing_r1_rad", "alpha_wing_r2_rad", "alpha_wing_r3_rad")
+
+
+class AttachedFlowTotals:
+    """Running reductions of the angle-of-attack monitor (:mod:`kite_exudyn.attached_flow`) batch by batch:
+    per surface group the largest |alpha| and the time beyond ``limit_rad`` (each batch's intervals start at the
+    previous batch's last sample, so every interval is counted once), the time any surface is beyond, the first
+    sample beyond. :meth:`summary` gives :func:`kite_exudyn.attached_flow.attached_flow_summary`'s keys."""
+
+    def __init__(self, limit_rad: float):
+        self.limit_rad = float(limit_rad)
+        self.peak: dict[str, float] = {}
+        self.by_group: dict[str, float] = {}
+        self.beyond_s = 0.0
+        self.first: list | None = None
+        self.last: dict[str, float] | None = None          # the last sample: time_s and each group's |alpha|
+
+    def add(self, cols) -> None:
+        t = np.asarray(cols["time_s"], float)
+        mags = group_alpha_magnitude(cols) if len(t) else {}
+        if not mags:
+            return
+        lim = self.limit_rad
+        worst = np.max(list(mags.values()), axis=0)
+        if self.first is None and worst.max() > lim:
+            k = int(np.flatnonzero(worst > lim)[0])
+            self.first = [float(t[k]), next(g for g, m in mags.items() if m[k] > lim)]
+        prev = self.last
+        tt = t if prev is None else np.r_[prev["time_s"], t]
+        for g, m in mags.items():
+            mm = m if prev is None else np.r_[prev[g], m]
+            self.peak[g] = max(self.peak.get(g, -math.inf), float(m.max()))
+            self.by_group[g] = self.by_group.get(g, 0.0) + time_beyond_s(tt, mm, lim)
+        ww = worst if prev is None else np.r_[max(prev[g] for g in mags), worst]
+        self.beyond_s += time_beyond_s(tt, ww, lim)
+        self.last = {"time_s": float(t[-1]), **{g: float(m[-1]) for g, m in mags.items()}}
+
+    def summary(self, model) -> dict:
+        if not self.peak:
+            return attached_flow_keys(model, None, None, None, None)
+        return attached_flow_keys(model, dict(self.peak), dict(self.by_group), self.beyond_s,
+                                  tuple(self.first) if self.first else None)
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in ("limit_rad", "peak", "by_group", "beyond_s", "first", "last")}
+
+    @classmethod
+    def from_state(cls, state: dict) -> "AttachedFlowTotals":
+        out = cls(state["limit_rad"])
+        for k, v in state.items():
+            setattr(out, k, v)
+        return out
 
 
 class FlightTotals:
@@ -29,11 +81,13 @@ class FlightTotals:
 
     Attributes: ``samples``; ``last`` (the last row, {channel: float}, or None); ``peak_tension_N``;
     ``tip_range_m`` and ``alpha_range_rad`` ([min, max]); ``boundary_e_J`` (e_net_J at t = c x cycle_s for every
-    boundary reached); ``validity`` (:class:`kite_exudyn.validity.ValidityTotals`).
+    boundary reached); ``validity`` (:class:`kite_exudyn.validity.ValidityTotals`); ``attached_flow``
+    (:class:`AttachedFlowTotals`, with the model's ``alpha_limit_rad``).
     """
 
-    def __init__(self, cycle_s: float, threshold: float = LINEAR_DEFLECTION_RATIO):
+    def __init__(self, cycle_s: float, threshold: float = LINEAR_DEFLECTION_RATIO, alpha_limit_rad: float = math.inf):
         self.cycle_s = float(cycle_s)
+        self.attached_flow = AttachedFlowTotals(alpha_limit_rad)
         self.samples = 0
         self.last: dict[str, float] | None = None
         self.peak_tension_N = -math.inf
@@ -65,6 +119,7 @@ class FlightTotals:
         self.alpha_range_rad = [min(self.alpha_range_rad[0], min(float(np.min(cols[a])) for a in WING_ALPHA)),
                                 max(self.alpha_range_rad[1], max(float(np.max(cols[a])) for a in WING_ALPHA))]
         self.validity.add(cols)
+        self.attached_flow.add(cols)
         self.last = {k: float(v[-1]) for k, v in cols.items()}
 
     def per_cycle_J(self) -> list[float]:
@@ -82,7 +137,7 @@ class FlightTotals:
         return {"cycle_s": self.cycle_s, "samples": self.samples, "last": self.last,
                 "peak_tension_N": self.peak_tension_N, "tip_range_m": self.tip_range_m,
                 "alpha_range_rad": self.alpha_range_rad, "boundary_e_J": self.boundary_e_J,
-                "validity": self.validity.state()}
+                "validity": self.validity.state(), "attached_flow": self.attached_flow.state()}
 
     @classmethod
     def from_state(cls, state: dict) -> "FlightTotals":
@@ -90,4 +145,5 @@ class FlightTotals:
         for k in ("samples", "last", "peak_tension_N", "tip_range_m", "alpha_range_rad", "boundary_e_J"):
             setattr(out, k, state[k])
         out.validity = ValidityTotals.from_state(state["validity"])
+        out.attached_flow = AttachedFlowTotals.from_state(state["attached_flow"])
         return out

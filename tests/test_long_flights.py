@@ -153,6 +153,19 @@ def test_running_validity_totals_give_the_summary_of_the_whole_record():
         tot.add({k: v[a:a + 137] for k, v in ch.items()})
     model = load_model()
     assert tot.validity.summary(model) == validity_summary(ch, model)
+    # the angle-of-attack monitor's keys: peaks and the first sample exactly; the times beyond the range are sums
+    # of the same intervals in another order (~2000 terms of <= 0.02 s: 2000 eps x 40 s bounds the difference)
+    from kite_exudyn.attached_flow import attached_flow_summary
+    m2 = model.replace(aerodynamics__alpha_attached_max_rad=1.0)        # the synthetic |alpha| ~ N(0, 1) crosses it
+    tot2 = FlightTotals(40.0, alpha_limit_rad=1.0)
+    for a in range(0, 2000, 137):
+        tot2.add({k: v[a:a + 137] for k, v in ch.items()})
+    got, want = tot2.attached_flow.summary(m2), attached_flow_summary(ch, m2)
+    assert want["attached_flow_valid"] is False and got["attached_flow_note"] == want["attached_flow_note"]
+    assert got["max_alpha_rad"] == want["max_alpha_rad"]
+    assert got["alpha_beyond_range_s"] == pytest.approx(want["alpha_beyond_range_s"], abs=2000 * 2.3e-16 * 40)
+    for g, v in want["alpha_beyond_range_by_group_s"].items():
+        assert got["alpha_beyond_range_by_group_s"][g] == pytest.approx(v, abs=2000 * 2.3e-16 * 40)
 
 
 def test_joined_channel_files_keep_every_row_in_bounded_row_groups(tmp_path, monkeypatch):
