@@ -274,12 +274,20 @@ def solve_steps(mbs, settings, start_time_s: float, step_s: float, steps: int, *
     ti.numberOfSteps = steps + 1
     ti.endTime = start_time_s + (steps + 1) * step_s
     st = {"done": 0, "first": True}
+    # a post-step function set on mbs directly (not through post_step) keeps Exudyn's own calls, the initial one
+    # included, and stays installed afterwards
+    own = mbs.GetPostStepUserFunction()
+    own = own.get("function") if isinstance(own, dict) else None
+    if post_step is None and own is not None:
+        post_step, initial = own, True
+    else:
+        initial = False
 
     def counted(mbs_, t):
         if st["first"]:                       # Exudyn's call at the start state, before the first step
             st["first"] = False
             if t < start_time_s + 0.5 * step_s:
-                return True
+                return post_step(mbs_, t) if initial else True
         st["done"] += 1
         if post_step is not None and not post_step(mbs_, t):
             return False
@@ -301,7 +309,7 @@ def solve_steps(mbs, settings, start_time_s: float, step_s: float, steps: int, *
     finally:
         if pre_step is not None:
             mbs.SetPreStepUserFunction(0)
-        mbs.SetPostStepUserFunction(0)
+        mbs.SetPostStepUserFunction(own if own is not None else 0)
     return st["done"], error
 
 
