@@ -126,7 +126,7 @@ def test_running_totals_equal_the_reductions_over_the_whole_record(cuts, cycle_s
     boundaries (the same two samples around each boundary, so the same floats)."""
     from kite_exudyn.totals import WING_ALPHA, FlightTotals
     ch = _synthetic_channels(2000)
-    tot = FlightTotals(cycle_s)
+    tot = FlightTotals(cycle_s, alpha_limit_rad=1.0)
     for a, b in zip([0, *sorted(set(cuts))], [*sorted(set(cuts)), 2000]):
         tot.add({k: v[a:b] for k, v in ch.items()})
     t, e = ch["time_s"], ch["e_net_J"]
@@ -148,7 +148,7 @@ def test_running_validity_totals_give_the_summary_of_the_whole_record():
     from kite_exudyn.totals import FlightTotals
     from kite_exudyn.validity import validity_summary
     ch = _synthetic_channels(2000)
-    tot = FlightTotals(40.0)
+    tot = FlightTotals(40.0, alpha_limit_rad=1.0)
     for a in range(0, 2000, 137):
         tot.add({k: v[a:a + 137] for k, v in ch.items()})
     model = load_model()
