@@ -78,6 +78,25 @@ class SurfaceActuation:
         self.n_axis_unmet += np.abs(a.residual) > 0.01 * np.linalg.norm(tau_c)
         self.max_residual = max(self.max_residual, float(np.linalg.norm(a.residual)))
 
+    def save(self) -> dict:
+        """JSON-able state for a checkpoint (``Flight.extra_states``): command, deflection, rate, the pass's
+        deflection table and the counters."""
+        return {"command": self.command.tolist(), "delta": self.delta.tolist(), "rate": self.rate.tolist(),
+                "residual": self.residual.tolist(), "saturated": self.saturated, "steps": self.steps,
+                "n_saturated": self.n_saturated, "n_axis_unmet": self.n_axis_unmet.tolist(),
+                "max_residual": self.max_residual, "flaps": self.fl._flaps.tolist()}
+
+    def load(self, state) -> None:
+        """Restore :meth:`save`'s state (a resumed flight goes on with the same servos and command)."""
+        if state is None:
+            return
+        self.command, self.delta, self.rate = (np.array(state[k], float) for k in ("command", "delta", "rate"))
+        self.residual = np.array(state["residual"], float)
+        self.saturated, self.steps, self.n_saturated = bool(state["saturated"]), int(state["steps"]), int(state["n_saturated"])
+        self.n_axis_unmet = np.array(state["n_axis_unmet"], dtype=int)
+        self.max_residual = float(state["max_residual"])
+        self.fl._flaps[:] = state["flaps"]
+
     def sample(self) -> dict[str, float]:
         """The channel values in force now: commands and rates of the current control step, its allocation's
         saturation and residual (the deflections themselves come from the load pass)."""

@@ -20,12 +20,16 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .errors import ModelError
 
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
-    "Tether", "Control", "ControlSurfaces", "ACTUATIONS", "SURFACE_NAMES", "Initial", "PointMass", "Optimisation", "Simulation",
+    "Tether", "Control", "ControlSurfaces", "ACTUATIONS", "SURFACE_NAMES", "Initial", "PointMass", "Optimisation",
+    "Simulation", "Derivatives", "RigidAircraft",
+    "WING_MODELS", "AERODYNAMIC_MODELS", "DERIVATIVE_COEFFICIENTS", "DERIVATIVE_INPUTS",
 ]
 
 
@@ -46,6 +50,11 @@ class Kiteplane:
 
 #: The two readings of the wing's clamp (SPEC "Wing clamp: two readings"), see :class:`Wing`.
 WING_CLAMP_READINGS = ("paper", "root")
+#: The wing models (``wing.model``): Rayleigh-Ritz plates (the paper's) or rigid (no plate coordinates).
+WING_MODELS = ("flexible", "rigid")
+#: The aerodynamic models (``aerodynamics.model``): the paper's strips at ten load points, or whole-aircraft
+#: derivatives at the centre of mass (:mod:`kite_exudyn.derivatives`, the ``[derivatives]`` section).
+AERODYNAMIC_MODELS = ("strips", "derivatives")
 
 
 @dataclass(frozen=True)
@@ -75,6 +84,10 @@ class Wing:
     added_mass_coefficient: float = _f("added-mass coefficient C1 (on alpha_dot b / U)", ge=0)
     drag_a: float = _f("zero-lift drag coefficient a of C_D = a + b C_L^2", ge=0)
     drag_b: float = _f("induced drag factor b of C_D = a + b C_L^2", ge=0)
+    #: optional in a model file (older files have the paper's flexible wings)
+    model: str = field(default="flexible", metadata={
+        "description": "'flexible' (Rayleigh-Ritz plates, the paper's) or 'rigid' (the wings part of one rigid "
+                       "aircraft: no plate coordinates integrated)", "choices": WING_MODELS})
 
     def __post_init__(self):
         if not isinstance(self.clamp, str) or self.clamp not in WING_CLAMP_READINGS:
@@ -155,6 +168,10 @@ class Aerodynamics:
     stall_flat_plate_start_rad: float = _f("angle where the blend into the flat plate starts", gt=0)
     stall_flat_plate_end_rad: float = _f("angle where the flat plate takes over fully (<= 45 deg)", gt=0,
                                          le=math.pi / 4)
+    #: optional in a model file (older files have the paper's strips)
+    model: str = field(default="strips", metadata={
+        "description": "'strips' (the paper's ten load points) or 'derivatives' (whole-aircraft coefficients at "
+                       "the centre of mass; needs [derivatives])", "choices": AERODYNAMIC_MODELS})
 
     def __post_init__(self):
         if not isinstance(self.stall, str) or self.stall not in STALL_MODELS:
@@ -163,6 +180,76 @@ class Aerodynamics:
         if not self.stall_flat_plate_start_rad < self.stall_flat_plate_end_rad:
             raise ModelError(f"aerodynamics.stall_flat_plate_start_rad: expected a value < stall_flat_plate_end_rad "
                              f"= {self.stall_flat_plate_end_rad:g}, got {self.stall_flat_plate_start_rad!r}")
+
+
+#: The whole-aircraft coefficients of the ``[derivatives]`` section (body axes x forward, y right, z down;
+#: Malz et al. 2019) and what each is a derivative by: the constant, alpha, beta, the non-dimensional rates
+#: p b / 2V, q c / 2V, r b / 2V, the aileron, elevator and rudder deflections (rad). ``Cm_elevator = [c0, c1,
+#: c2]`` is the derivative of C_m by the elevator as the polynomial c0 + c1 alpha + c2 alpha^2 (alpha in rad).
+DERIVATIVE_COEFFICIENTS = ("CX", "CY", "CZ", "Cl", "Cm", "Cn")
+DERIVATIVE_INPUTS = ("0", "alpha", "beta", "p", "q", "r", "aileron", "elevator", "rudder")
+_INPUT_TEXT = {"0": "the constant term", "alpha": "by alpha", "beta": "by beta", "p": "by p b / 2V",
+               "q": "by q c / 2V", "r": "by r b / 2V", "aileron": "by the aileron deflection",
+               "elevator": "by the elevator deflection", "rudder": "by the rudder deflection"}
+
+
+def _derivatives_class():
+    spec = [("reference_area_m2", float, _f("reference area S of the coefficients", gt=0)),
+            ("reference_span_m", float, _f("reference span b (roll and yaw moments; p, r)", gt=0)),
+            ("reference_chord_m", float, _f("reference chord c (pitch moment; q)", gt=0)),
+            ("alpha_min_rad", float, _f("lower end of the alpha range the coefficients are valid on")),
+            ("alpha_max_rad", float, _f("upper end of that alpha range")),
+            ("beta_max_rad", float, _f("|beta| bound of that range", gt=0))]
+    for c in DERIVATIVE_COEFFICIENTS:
+        for i in DERIVATIVE_INPUTS:
+            text = _INPUT_TEXT[i] if i == "0" else f"the derivative {_INPUT_TEXT[i]}"
+            spec.append((f"{c}_{i}", tuple[float, float, float], field(default=(0.0, 0.0, 0.0), metadata={
+                "description": f"{c}: {text}, [c0, c1, c2] of c0 + c1 alpha + c2 alpha^2 (optional: 0)",
+                "length": 3})))
+    cls = dataclasses.make_dataclass("Derivatives", spec, frozen=True, namespace={
+        "__doc__": """Whole-aircraft aerodynamic derivatives (:mod:`kite_exudyn.derivatives`): reference geometry,
+    validity range and the 6 x 9 coefficient polynomials of :data:`DERIVATIVE_COEFFICIENTS` by
+    :data:`DERIVATIVE_INPUTS` (``CX_alpha`` ...). Optional section, required by ``aerodynamics.model =
+    "derivatives"``; in it every polynomial is optional (absent: zero, the model has no such term).""",
+        "coefficient_table": lambda self: tuple(tuple(getattr(self, f"{c}_{i}") for i in DERIVATIVE_INPUTS)
+                                                for c in DERIVATIVE_COEFFICIENTS)})
+    cls.__module__ = __name__
+    return cls
+
+
+#: the ``[derivatives]`` section (a dataclass made field by field from the two tuples above)
+Derivatives = _derivatives_class()
+
+
+@dataclass(frozen=True)
+class RigidAircraft:
+    """The aircraft as one rigid body (``wing.model = "rigid"``): mass ``kiteplane.total_mass_kg``, this inertia
+    about the centre of mass, the tether's attachment point and the surfaces' travel. Body axes x forward, y right,
+    z down (those of :mod:`kite_exudyn.derivatives`). Optional section, required by ``wing.model = "rigid"``."""
+
+    inertia_kg_m2: tuple[float, float, float, float] = _f(
+        "(J_xx, J_yy, J_zz, J_xz): entries of the inertia tensor about the centre of mass in body axes, J_xz = "
+        "J[0, 2] = J[2, 0] = -integral of x z dm (J_xy = J_yz = 0: mirror symmetry)",
+        length=4)
+    tether_attachment_m: tuple[float, float, float] = _f("the tether's attachment point (bridle) from the centre of "
+                                                         "mass, body axes", length=3)
+    aileron_max_rad: float = _f("aileron travel |delta_a|", gt=0)
+    elevator_max_rad: float = _f("elevator travel |delta_e|", gt=0)
+    rudder_max_rad: float = _f("rudder travel |delta_r|", gt=0)
+
+    def __post_init__(self):
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        ev = np.linalg.eigvalsh(np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]]))
+        if not (ev[0] > 0 and ev[2] <= ev[0] + ev[1] + 1e-12 * ev[2]):
+            raise ModelError(f"rigid_aircraft.inertia_kg_m2: expected a positive-definite inertia whose principal "
+                             f"moments meet the triangle inequality, got {list(self.inertia_kg_m2)!r} "
+                             f"(principal moments {', '.join(f'{x:g}' for x in ev)})")
+
+    @property
+    def inertia_matrix_kg_m2(self) -> np.ndarray:
+        """The 3 x 3 inertia tensor J (kg m^2) in body axes."""
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        return np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]])
 
 
 @dataclass(frozen=True)
@@ -189,6 +276,11 @@ class Tether:
     damping_N_s_m: float = _f("tether damping c_t", ge=0)
     stiffness_N_m: float = _f("tether stiffness k_t", gt=0)
     drum_radius_m: float = _f("winch drum radius", gt=0)
+    #: optional in a model file (0: no tether drag, the paper's lumped tether has none)
+    diameter_m: float = field(default=0.0, metadata={"description": "line diameter d (its aerodynamic drag; used by "
+                                                     "the rigid-aircraft replay)", "ge": 0})
+    drag_coefficient: float = field(default=0.0, metadata={"description": "cross-flow drag coefficient of the line",
+                                                           "ge": 0})
 
 
 #: How the attitude controller's torque reaches the kite (``control.actuation``): ``"torque"`` the paper's
@@ -329,6 +421,10 @@ class Model:
     simulation: Simulation
     #: optional section: the control surfaces (required when control.actuation = "surfaces")
     control_surfaces: ControlSurfaces | None = None
+    #: optional section: the whole-aircraft derivatives (required when aerodynamics.model = "derivatives")
+    derivatives: Derivatives | None = None
+    #: optional section: the aircraft as one rigid body (required when wing.model = "rigid")
+    rigid_aircraft: RigidAircraft | None = None
     source: str = field(default="<in memory>", compare=False)
     sha256: str = field(default="", compare=False)
     #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
@@ -360,7 +456,8 @@ class Model:
 
 
 #: the optional sections of a model file (None when absent)
-_OPTIONAL_SECTIONS: dict[str, type] = {"control_surfaces": ControlSurfaces}
+_OPTIONAL_SECTIONS: dict[str, type] = {"control_surfaces": ControlSurfaces, "derivatives": Derivatives,
+                                       "rigid_aircraft": RigidAircraft}
 _SECTIONS: dict[str, type] = {name: _OPTIONAL_SECTIONS.get(name, tp) for name, tp in typing.get_type_hints(Model).items()
                               if name not in ("source", "sha256", "bases")}
 
@@ -476,6 +573,14 @@ def _check_model(m: Model) -> None:
         if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
             raise ModelError(f"control_surfaces.control_step_s: expected a whole multiple of simulation.step_s = "
                              f"{m.simulation.step_s:g}, got {cs.control_step_s!r}")
+    if m.aerodynamics.model == "derivatives" and m.derivatives is None:
+        raise ModelError('derivatives: missing section (required by aerodynamics.model = "derivatives")')
+    if m.wing.model == "rigid" and m.rigid_aircraft is None:
+        raise ModelError('rigid_aircraft: missing section (required by wing.model = "rigid")')
+    d = m.derivatives
+    if d is not None and not d.alpha_min_rad < d.alpha_max_rad:
+        raise ModelError(f"derivatives.alpha_min_rad: expected a value < alpha_max_rad = {d.alpha_max_rad:g}, "
+                         f"got {d.alpha_min_rad!r}")
     if m.simulation.output_step_s < m.simulation.step_s:
         raise ModelError(f"simulation.output_step_s: expected a value >= step_s = {m.simulation.step_s:g}, "
                          f"got {m.simulation.output_step_s!r}")
