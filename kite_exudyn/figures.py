@@ -227,9 +227,18 @@ def _cycle_bounds(ax, t, idx):
             ax.axvline(t[first], color="0.6", linewidth=0.8, linestyle=":")
 
 
-def _cycle_powers(ch, idx, cycles):
+def _cycle_powers(ch, idx, cycles, length=None):
+    """Average net power of each cycle (W): the energy channel's difference over the cycle (interpolated at the
+    cycle boundaries, so the sample on a boundary is counted once, as in the summary's ``cycle_energy_J``) over its
+    length; the trapezoid of the power per cycle where the flight has no energy channel."""
     t, p = ch["time_s"], ch["p_net_W"]
     out = []
+    if "e_net_J" in ch and length:
+        for c in range(cycles):
+            a, b = t[0] + c * length, min(t[0] + (c + 1) * length, t[-1])
+            out.append(float((np.interp(b, t, ch["e_net_J"]) - np.interp(a, t, ch["e_net_J"])) / (b - a))
+                       if b > a else float("nan"))
+        return out
     for c in range(cycles):
         m = idx == c
         if m.sum() >= 2:
@@ -239,14 +248,23 @@ def _cycle_powers(ch, idx, cycles):
     return out
 
 
-def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
+def _cycle_scale_ylim(ax, p) -> None:
+    """The power axis at the cycle's scale: the 0.5-99.5 % quantiles of the samples, padded by 10 %. One-step
+    control-torque spikes at the cycle wraps (single samples of tens of kW) would otherwise set it."""
+    lo, hi = np.quantile(p, [0.005, 0.995])
+    pad = 0.1 * max(hi - lo, 1.0)
+    ax.set_ylim(lo - pad, hi + pad)
+
+
+def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1, length=None):
     t = ch["time_s"]
     fig, axes = _figure(name, 3, 1, sharex=True)
     ax = axes[:, 0]
     avg = _average_power(ch, summary)
     if idx is not None:
         _plot_by_cycle(ax[0], t, ch["p_net_W"], idx, colours)
-        for c, pw in enumerate(_cycle_powers(ch, idx, cycles)):
+        _cycle_scale_ylim(ax[0], ch["p_net_W"])
+        for c, pw in enumerate(_cycle_powers(ch, idx, cycles, length)):
             m = idx == c
             if m.any() and math.isfinite(pw):
                 ax[0].hlines(pw, t[m][0], t[m][-1], colors=[colours[c]], linestyles="--",
@@ -279,10 +297,12 @@ def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1):
     return fig
 
 
-def _path_figure(ch, summary, name, idx=None, colours=None):
+def _path_figure(ch, summary, name, idx=None, colours=None, planned=None):
     y, z = ch["r_y_m"], ch["r_z_m"]
     fig, axes = _figure(name)
     ax = axes[0, 0]
+    if planned is not None:                        # the planned path beside the flown one (paper Figs. 9-10)
+        ax.plot(planned["y_m"], planned["z_m"], color="k", linestyle="--", linewidth=1.2, label="planned")
     if idx is not None:
         for c, col in enumerate(colours):
             m = idx == c
@@ -332,7 +352,7 @@ def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> lis
     out = Path(out) if out is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
     ch, summary = _load_sim(run_dir)
-    idx, cycles, _ = _cycle_index(ch["time_s"], summary)
+    idx, cycles, length = _cycle_index(ch["time_s"], summary)
     paths = []
     if cycles <= 1:
         paths.append(_save(_states_figure(ch, summary, "fig4_states"), out, "fig4_states"))
@@ -342,9 +362,15 @@ def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> lis
         colours = _cycle_colours(cycles)
         paths.append(_save(_states_figure(ch, summary, "fig7_states_cycles", idx, colours), out,
                            "fig7_states_cycles"))
-        paths.append(_save(_power_figure(ch, summary, "fig8_power_cycles", idx, colours, cycles), out,
+        paths.append(_save(_power_figure(ch, summary, "fig8_power_cycles", idx, colours, cycles, length), out,
                            "fig8_power_cycles"))
-        paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours), out,
+        planned = None
+        if (run_dir / "trajectory.json").is_file():
+            try:
+                planned = _load_trajectory(run_dir / "trajectory.json")
+            except RunFolderError:   # a figure without the plan rather than none
+                planned = None
+        paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours, planned), out,
                            "fig9_path_yz_cycles"))
         paths.append(_save(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
     return paths

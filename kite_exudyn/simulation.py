@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .closure import cycle_closure
 from .errors import FlightDiverged, raise_for_status
 from .flight import Flight, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
@@ -57,6 +58,14 @@ class FlightSummary(Mapping):
     average_net_power_W: float
     net_energy_J: float
     energy_per_cycle_J: list
+    cycle_energy_J: list             # closure (kite_exudyn.closure.cycle_closure): per cycle
+    cycle_tether_change_m: list
+    cycle_end_offset_m: list
+    cycle_end_tether_offset_m: list
+    closed_cycles: int
+    closure_tolerance: dict
+    energy_trend_per_cycle: float | None
+    closure_cycles: list
     average_tether_power_W: float
     average_attitude_power_W: float
     peak_tension_N: float
@@ -109,6 +118,14 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
     for c in range(int(math.ceil(sim_t / cyc - 1e-9)) if n else 0):
         a, b = c * cyc, min((c + 1) * cyc, sim_t)
         per_cycle.append(float(np.interp(b, t, ch["e_net_J"]) - np.interp(a, t, ch["e_net_J"])))
+    if n >= 2:
+        clo = cycle_closure(t, ch["tether_length_m"], np.column_stack([ch["r_x_m"], ch["r_y_m"], ch["r_z_m"]]),
+                            ch["e_net_J"], cyc)
+    else:
+        clo = cycle_closure(np.zeros(0), [], np.zeros((0, 3)), [], cyc)
+    closure = {k: clo[k] for k in ("cycle_energy_J", "cycle_tether_change_m", "cycle_end_offset_m",
+                                   "cycle_end_tether_offset_m", "closed_cycles", "closure_tolerance",
+                                   "energy_trend_per_cycle")}
 
     def per_s(name):
         return float(ch[name][-1]) / sim_t if sim_t > 0 else 0.0
@@ -118,6 +135,7 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
         run_id=run_id, run_dir=str(run_dir), status=outcome.status, message=outcome.message, duration_s=sim_t,
         cycles=flight.cycles, seed=flight.seed, gusts=flight.gusts, schedule=flight.schedule.source,
         average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=per_cycle,
+        **closure, closure_cycles=clo["cycles"],
         average_tether_power_W=per_s("e_tether_J"), average_attitude_power_W=per_s("e_attitude_J"),
         peak_tension_N=float(ch["tension_N"].max()) if n else 0.0,
         wingtip_deflection_range_m=([float(ch["wingtip_deflection_m"].min()), float(ch["wingtip_deflection_m"].max())]

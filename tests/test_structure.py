@@ -19,7 +19,7 @@ PACKAGES = ("kite_exudyn", "optim")
 #: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "elastica", "channels", "runs"},
+        "elastica", "channels", "runs", "closure"},
     2: {"assembly", "loads"},
     3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
         "comparison", "reporting", "crosswind"},
