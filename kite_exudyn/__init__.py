@@ -53,6 +53,7 @@ _EXPORTS = {
     "Flight": "flight", "FlightCallbacks": "flight",
     "FlightSummary": "simulation", "SimulationResult": "simulation", "simulate": "simulation",
     "Wind": "wind", "campaign": "campaigns", "CampaignResult": "campaigns",
+    "identify": "identify", "IdentifiedPointMass": "identify",
 }
 __all__ = [*_EXPORTS, "__version__"]
 

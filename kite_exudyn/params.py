@@ -25,17 +25,18 @@ from .errors import ModelError
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
-    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
+    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation", "POINTMASS_SOURCES",
 ]
 
 
 
 
 def _f(description: str, *, gt: float | None = None, ge: float | None = None,
-       lt: float | None = None, le: float | None = None, length: int | None = None):
-    """Dataclass field with a description and bounds (checked by :func:`_check_value`)."""
-    return field(metadata={"description": description, "gt": gt, "ge": ge, "lt": lt, "le": le,
-                           "length": length})
+       lt: float | None = None, le: float | None = None, length: int | None = None, default=dataclasses.MISSING):
+    """Dataclass field with a description and bounds (checked by :func:`_check_value`); a field with a
+    ``default`` may be left out of a model file (the fields added after model files existed)."""
+    return field(default=default, metadata={"description": description, "gt": gt, "ge": ge, "lt": lt, "le": le,
+                                            "length": length})
 
 
 @dataclass(frozen=True)
@@ -181,12 +182,34 @@ class Initial:
     yaw_rad: float = _f("initial yaw")
 
 
+#: where the planner's point-mass values come from: the paper's wing law, or identified from the full kite
+POINTMASS_SOURCES = ("paper", "identified")
+
+
 @dataclass(frozen=True)
 class PointMass:
+    """The simplified planar model's parameters (SPEC §7): C_L = C_L0 + C_La alpha, C_D = a + c C_L + b C_L^2.
+
+    The paper's point mass is C_L0 = c = 0 with the wing's slope and drag law and the kiteplane's mass; an
+    identified one (``kite-exudyn identify``, ``source = "identified"``) carries the values fitted to the full
+    kite by a virtual wind-tunnel sweep. The last four fields may be left out (defaults: the paper's form).
+    """
+
     area_m2: float = _f("reference area S of the simplified model", gt=0)
     lift_slope_per_rad: float = _f("lift-curve slope C_L,alpha", gt=0)
     drag_a: float = _f("zero-lift drag coefficient a", ge=0)
     drag_b: float = _f("induced drag factor b", ge=0)
+    lift_offset: float = _f("lift coefficient at zero angle of attack C_L0", default=0.0)
+    drag_linear: float = _f("linear term c of C_D = a + c C_L + b C_L^2", default=0.0)
+    mass_kg: float = _f("mass m of the point mass (0: the kiteplane's total mass)", ge=0, default=0.0)
+    source: str = field(default="paper", metadata={"description": "where the values come from: 'paper' or "
+                                                                  "'identified' (kite-exudyn identify)",
+                                                   "choices": POINTMASS_SOURCES})
+
+    def __post_init__(self):
+        if not isinstance(self.source, str) or self.source not in POINTMASS_SOURCES:
+            raise ModelError(f"pointmass.source: expected one of {', '.join(map(repr, POINTMASS_SOURCES))}, "
+                             f"got {self.source!r}")
 
 
 @dataclass(frozen=True)
@@ -233,6 +256,8 @@ class Model:
     sha256: str = field(default="", compare=False)
     #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
     bases: tuple[tuple[str, str], ...] = field(default=(), compare=False)
+    #: the ``[identified]`` table of a model file written by ``kite-exudyn identify`` (provenance, free form)
+    identified: dict = field(default_factory=dict, compare=False)
 
     @property
     def fuselage_mass_kg(self) -> float:
@@ -256,11 +281,13 @@ class Model:
                 if key not in data:
                     raise ModelError(f"{key}: unknown section")
                 data[key] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else dict(value)
+        if self.identified:
+            data["identified"] = dict(self.identified)
         return model_from_dict(data, source=self.source + " (modified)")
 
 
 _SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
-                              if name not in ("source", "sha256", "bases")}
+                              if name not in ("source", "sha256", "bases", "identified")}
 
 
 def _resolve_types(cls) -> dict[str, typing.Any]:
@@ -323,6 +350,9 @@ def _build_section(name: str, cls, table) -> object:
     kwargs = {}
     for f in dataclasses.fields(cls):
         where = f"{name}.{f.name}"
+        if f.name not in table and f.default is not dataclasses.MISSING:
+            kwargs[f.name] = f.default
+            continue
         if f.name not in table:
             raise ModelError(f"{where}: missing field ({f.metadata.get('description', '')})")
         kwargs[f.name] = _check_value(where, table[f.name], hints[f.name], f.metadata)
@@ -369,6 +399,10 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
     """Build and validate a :class:`Model` from a nested dict (the parsed TOML)."""
     if not isinstance(data, dict):
         raise ModelError(f"model: expected a table of sections, got {type(data).__name__}")
+    data = dict(data)
+    identified = data.pop("identified", {})
+    if not isinstance(identified, dict):
+        raise ModelError(f"identified: expected a table (the provenance of identified values), got {identified!r}")
     for key in data:
         if key not in _SECTIONS:
             raise ModelError(f"{key}: unknown section (expected one of {', '.join(_SECTIONS)})")
@@ -377,7 +411,7 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
         if name not in data:
             raise ModelError(f"{name}: missing section")
         sections[name] = _build_section(name, cls, data[name])
-    model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases))
+    model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases), identified=dict(identified))
     _check_model(model)
     return model
 

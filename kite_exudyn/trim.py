@@ -36,7 +36,7 @@ from .params import Model
 from .schedule import Schedule
 from .wind import Wind
 
-__all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown"]
+__all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown", "StaticLoad", "RestLoads"]
 
 
 @dataclass
@@ -145,6 +145,70 @@ class _Evaluator:
             moment += np.cross(com - self.r_f, wb.plate.mass_kg * g_vec)
         return dict(force=force, moment=moment, gen=gen, alpha=alpha, x=x[:30].reshape(10, 3), out=out,
                     C_af=C_af, f_T=f_T)
+
+
+@dataclass
+class StaticLoad:
+    """The aerodynamic load on the kite held at rest at one pitch, wings at their static deflection (SI, F_a)."""
+
+    theta_rad: float
+    force_N: np.ndarray               # sum of the ten load points' aerodynamic forces
+    q_right: np.ndarray
+    q_left: np.ndarray
+    alpha_rad: np.ndarray             # (10,) angles of attack at the load points
+    tip_deflection_m: float
+    residual: float                   # largest |K q - Q| of the wing equations (N)
+    success: bool
+    message: str = ""
+
+
+class RestLoads:
+    """RestLoads(model, y_m=None, z_m=None): the kite held at rest in the model's sheared wind (no gusts), one
+    assembled system for many pitches: :meth:`static` solves the wings' static deflection K_e q = Q_aero(q) +
+    Q_grav(q) at a pitch (the attitude the controller holds) and returns the aerodynamic load. The virtual wind
+    tunnel of :mod:`kite_exudyn.identify`; the same equations as :func:`trim_full_model` without the force balance.
+    """
+
+    def __init__(self, model: Model, y_m: float | None = None, z_m: float | None = None):
+        y = float(model.initial.position_m[1] if y_m is None else y_m)
+        z = float(model.initial.position_m[2] if z_m is None else z_m)
+        self.ks = _trim_system(model, y, z)
+        self.ev = _Evaluator(self.ks)
+        self.N = self.ks.wings["right"].plate.basis.size
+        self.k_scale = {s: np.sqrt(np.diag(self.ev.K[s])) for s in self.ks.wings}
+
+    @property
+    def mass_kg(self) -> float:
+        """The assembled kiteplane's mass (fuselage with tail + both wing plates), kg."""
+        m = self.ks.model
+        return float(m.fuselage_mass_kg + sum(wb.plate.mass_kg for wb in self.ks.wings.values()))
+
+    def static(self, theta_rad: float, q0=None) -> StaticLoad:
+        """static(theta_rad, q0=None) -> StaticLoad: Levenberg-Marquardt on the 18 wing equations from q0."""
+        from scipy.optimize import least_squares
+        ev, N, ks_ = self.ev, self.N, self.k_scale
+
+        def unpack(u):
+            return {"right": u[:N] / ks_["right"], "left": u[N:] / ks_["left"]}
+
+        def fun(u):
+            r = ev.evaluate(theta_rad, 0.0, unpack(u))
+            return np.concatenate([r["gen"]["right"] / ks_["right"], r["gen"]["left"] / ks_["left"]])
+
+        u0 = np.zeros(2 * N) if q0 is None else np.concatenate([q0["right"] * ks_["right"], q0["left"] * ks_["left"]])
+        try:
+            sol = least_squares(fun, u0, method="lm", xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=400)
+            x, msg = sol.x, str(sol.message)
+        except (ValueError, FloatingPointError) as exc:     # a law outside its range (NaN loads)
+            x, msg = u0, f"{type(exc).__name__}: {exc}"
+        q = unpack(x)
+        r = ev.evaluate(theta_rad, 0.0, q)
+        res = float(max(np.max(np.abs(r["gen"]["right"])), np.max(np.abs(r["gen"]["left"]))))
+        F = np.asarray(r["out"].point_forces, float).sum(axis=0)
+        ok = bool(np.all(np.isfinite(F)) and res < 1e-6)
+        return StaticLoad(theta_rad=float(theta_rad), force_N=F, q_right=q["right"], q_left=q["left"],
+                          alpha_rad=np.asarray(r["alpha"], float), tip_deflection_m=float(ev.tip["right"] @ q["right"]),
+                          residual=res, success=ok, message=msg)
 
 
 def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = None, *,

@@ -67,13 +67,16 @@ class PointMassModel:
     terminal_z_tol_m: float
     cyclic_theta_tol_rad: float
     cyclic_tension_tol_N: float
+    lift_offset: float = 0.0          # C_L0 of C_L = C_L0 + C_La alpha (0: the paper's law)
+    drag_linear: float = 0.0          # c of C_D = a + c C_L + b C_L^2 (0: the paper's law)
+    source: str = "paper"             # 'paper' | 'identified' (the model file's pointmass.source)
 
     @classmethod
     def from_model(cls, model) -> "PointMassModel":
         """from_model(model: kite_exudyn.params.Model) -> PointMassModel (SPEC §7, §8)."""
         pm, o = model.pointmass, model.optimisation
         return cls(
-            mass_kg=model.kiteplane.total_mass_kg,
+            mass_kg=pm.mass_kg or model.kiteplane.total_mass_kg,
             area_m2=pm.area_m2,
             air_density_kg_m3=model.environment.air_density_kg_m3,
             lift_slope_per_rad=pm.lift_slope_per_rad,
@@ -96,7 +99,18 @@ class PointMassModel:
             terminal_z_tol_m=o.terminal_z_tol_m,
             cyclic_theta_tol_rad=o.cyclic_theta_tol_rad,
             cyclic_tension_tol_N=o.cyclic_tension_tol_N,
+            lift_offset=pm.lift_offset,
+            drag_linear=pm.drag_linear,
+            source=pm.source,
         )
+
+    def lift_coefficient(self, alpha):
+        """C_L(alpha) = C_L0 + C_La alpha (SPEC §7; C_L0 = 0 for the paper's point mass)."""
+        return self.lift_offset + self.lift_slope_per_rad * alpha
+
+    def drag_coefficient(self, cl):
+        """C_D(C_L) = a + c C_L + b C_L^2 (SPEC §7; c = 0 for the paper's point mass)."""
+        return self.drag_a + self.drag_linear * cl + self.drag_b * cl * cl
 
     def to_dict(self) -> dict:
         """The parameters as a plain dict (the trajectory file's ``point_mass_model``)."""
@@ -139,8 +153,8 @@ class PointMassModel:
         u = np.asarray(u, dtype=float)
         vy, vz, alpha = self._air(x, u)
         speed = np.sqrt(vy * vy + vz * vz)
-        cl = self.lift_slope_per_rad * alpha
-        cd = self.drag_a + self.drag_b * cl * cl
+        cl = self.lift_coefficient(alpha)
+        cd = self.drag_coefficient(cl)
         q = self.q_m2_kg_m3
         y, z, tension = x[..., 0], x[..., 1], u[..., 1]
         rn = np.sqrt(y * y + z * z)
@@ -192,7 +206,7 @@ def trim(pm: PointMassModel, y_m: float | None = None, z_m: float | None = None)
     """trim(pm, y_m=y0, z_m=z0) -> TrimResult: (theta, T) with r'' = 0 at rest (SPEC §7).
 
     At rest alpha = theta and |v_f| = U(z), so the force balance is
-    ``q U^2 C_La theta = m g + T z/|r|`` and ``q U^2 (a + b C_La^2 theta^2) = T (-y)/|r|``;
+    ``q U^2 C_L(theta) = m g + T z/|r|`` and ``q U^2 C_D(C_L(theta)) = T (-y)/|r|``;
     eliminating T leaves one scalar equation in theta solved by Brent's method.
     Paper: theta_eq = 0.65 deg, T_eq = 61 N.
     """
@@ -204,13 +218,12 @@ def trim(pm: PointMassModel, y_m: float | None = None, z_m: float | None = None)
         raise ValueError(f"trim: the kite must be upwind of the winch (y < 0), got y = {y}")
     r = math.hypot(y, z)
     qu2 = pm.q_m2_kg_m3 * float(pm.wind_speed(z)) ** 2
-    cla = pm.lift_slope_per_rad
 
     def tension(th):
-        return qu2 * (pm.drag_a + pm.drag_b * (cla * th) ** 2) * r / (-y)
+        return qu2 * pm.drag_coefficient(pm.lift_coefficient(th)) * r / (-y)
 
     def g(th):
-        return qu2 * cla * th - pm.mass_kg * pm.gravity_m_s2 - tension(th) * z / r
+        return qu2 * pm.lift_coefficient(th) - pm.mass_kg * pm.gravity_m_s2 - tension(th) * z / r
 
     theta = brentq(g, -0.5, 0.5, xtol=1e-15, rtol=1e-15)
     tens = tension(theta)

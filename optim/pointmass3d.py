@@ -121,8 +121,8 @@ class PointMass3D:
         u = np.asarray(u, dtype=float)
         pm = self.pm
         v, speed, alpha, ld, _ = self._air(x, u)
-        cl = pm.lift_slope_per_rad * alpha
-        cd = pm.drag_a + pm.drag_b * cl * cl
+        cl = pm.lift_coefficient(alpha)
+        cd = pm.drag_coefficient(cl)
         q = pm.q_m2_kg_m3
         r = x[..., 0:3]
         rn = np.sqrt(np.sum(r * r, axis=-1))

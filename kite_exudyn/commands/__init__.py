@@ -1,4 +1,4 @@
-"""The command layer: ``kite-exudyn validate | optimize | simulate | figures | campaign | run``.
+"""The command layer: ``kite-exudyn validate | identify | optimize | simulate | figures | campaign | run``.
 
 Entry point: :func:`main` (the ``kite-exudyn`` script and ``python -m kite_exudyn``). Each command lives in its
 own module (``add_parser(sub)``, ``cli_main(args) -> exit status``): it parses and checks its arguments, calls
@@ -14,14 +14,14 @@ import sys
 from optim import TrajectoryError
 
 from ..errors import InputError
-from . import campaign, figures, optimize, run, simulate, validate
+from . import campaign, figures, identify, optimize, run, simulate, validate
 from .common import EXIT_BAD_INPUT, EXIT_INTERRUPTED, Parser
 
 __all__ = ["main", "build_parser", "COMMANDS"]
 
 #: the commands in the order ``kite-exudyn --help`` lists them
-COMMANDS = {"validate": validate, "optimize": optimize, "simulate": simulate, "figures": figures,
-            "campaign": campaign, "run": run}
+COMMANDS = {"validate": validate, "identify": identify, "optimize": optimize, "simulate": simulate,
+            "figures": figures, "campaign": campaign, "run": run}
 
 
 def build_parser() -> Parser:
