@@ -38,7 +38,7 @@ __all__ = ["PointMassModel", "TrimResult", "trim", "PumpingCycleProblem", "reint
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",
                  "intervals_per_segment", "nlp_steps", "start", "on_progress", "global_options", "pattern",
-                 "planar_plan", "guesses"}
+                 "planar_plan", "guesses", "periodic"}
 #: options only the crosswind planner takes (optim.crosswind.plan_crosswind)
 _CROSSWIND_ONLY = {"planar_plan", "guesses"}
 
@@ -54,6 +54,8 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
     equilibrium guess, or, for 'scp', one local run from ``warm_start`` (a Trajectory or U[N+1, 2])
     or from the equilibrium alone (``start='equilibrium'``). ``max_iterations`` caps every local
     run. ``on_progress(info)`` is called after every local run (:func:`plan_global`).
+    ``periodic=True`` plans the periodic variant (x(t1) = x(t0), the initial state free in the paper's box; planar,
+    SCP) for repeated cycles; the paper's problem stays the default.
     ``pattern='crosswind'`` plans the 3-D crosswind cycle instead (:mod:`optim.crosswind`; it also takes
     ``planar_plan`` and ``guesses``, see :func:`optim.crosswind.plan_crosswind`).
     Unknown options raise TypeError.
@@ -63,6 +65,8 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         raise TypeError(f"plan(): unknown option(s) {', '.join(sorted(unknown))}")
     pattern = options.get("pattern", "planar") or "planar"
     if pattern == "crosswind":
+        if options.get("periodic"):
+            raise ValueError("periodic: not available for pattern='crosswind' (planar only)")
         return plan_crosswind(model, method=method, **{k: v for k, v in options.items() if k != "pattern"})
     if pattern != "planar":
         raise ValueError(f"pattern: expected 'planar' or 'crosswind', got {pattern!r}")

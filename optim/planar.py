@@ -39,6 +39,10 @@ def plan_planar(model, method: str = "scp", **options) -> PlanResult:
         kw["max_iterations"] = cap
     scp_opt = SCPOptions(**kw)
     start = options.get("start", "global")
+    if options.get("periodic"):
+        if method != "scp":
+            raise ValueError("periodic: the periodic variant is planned by the SCP (method='scp')")
+        return _plan_periodic(model, pm, segments, K, scp_opt, options, t0)
     if method == "scp":
         pr = PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K)
         ws = options.get("warm_start")
@@ -75,3 +79,37 @@ def plan_planar(model, method: str = "scp", **options) -> PlanResult:
                       wall_s=time.perf_counter() - t0, max_constraint_violation=r.max_violation,
                       status=r.status, message=r.message, point_mass_model=pm.to_dict(), start=g.best_record.start,
                       starts=[rec.to_dict() for rec in g.records], stop=g.best_record.stop)
+
+
+def _plan_periodic(model, pm, segments, K, scp_opt, options, t0) -> PlanResult:
+    """The periodic variant (:class:`PumpingCycleProblem` ``periodic=True``): one local SCP run with x(t0) free in
+    the paper's box and x(t1) = x(t0), from ``warm_start`` or from the paper's problem's globalised optimum (the
+    best non-periodic cycle, which ends near the box's edge moving: the SCP's buffers close the gap)."""
+    ws = options.get("warm_start")
+    starts = []
+    if ws is None:
+        base = plan_planar(model, method="scp", **{k: v for k, v in options.items() if k != "periodic"})
+        U0, x0, label = np.column_stack([base.theta_rad, base.tension_N]), None, "paper's problem optimum"
+        starts = list(base.starts)
+    elif isinstance(ws, Trajectory):
+        U0 = np.column_stack([ws.theta_rad, ws.tension_N])
+        x0 = np.array([ws.y_m[0], ws.z_m[0], ws.ydot_m_s[0], ws.zdot_m_s[0]]) if getattr(ws, "periodic", False) else None
+        label = "warm start"
+    else:
+        U0, x0, label = np.asarray(ws, dtype=float), None, "warm start"
+    pr = PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K, periodic=True)
+    if U0.shape[0] != pr.N + 1:                 # a start on another grid: its controls at this grid's nodes
+        tt = np.linspace(0.0, pr.duration_s, U0.shape[0])
+        U0 = np.column_stack([np.interp(pr.t_nodes, tt, U0[:, k]) for k in range(2)])
+    if x0 is not None:
+        pr.x0 = x0
+    r = solve_scp(pr, scp_opt, warm_start=(None, U0), on_iteration=options.get("on_iteration"))
+    starts.append({"stage": "periodic", "segments": pr.N, "start": label, "energy_J": r.energy_J,
+                   "max_violation": r.max_violation, "status": r.status, "stop": r.stop, "iterations": r.iterations,
+                   "wall_s": r.wall_s})
+    nodes = pr.node_states(r.X)
+    return PlanResult(t_s=pr.t_nodes, theta_rad=r.U[:, 0], tension_N=r.U[:, 1], node_states=nodes,
+                      energy_J=r.energy_J, method="scp", iterations=r.iterations, wall_s=time.perf_counter() - t0,
+                      max_constraint_violation=physical_violation(r.violations), status=r.status, message=r.message,
+                      point_mass_model=pm.to_dict(), start=label, history=r.history, starts=starts, stop=r.stop,
+                      subproblem_s=list(r.subproblem_s), extra={"periodic": True})

@@ -93,8 +93,11 @@ class PumpingCycleProblem:
     """
 
     def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
-                 duration_s: float | None = None):
+                 duration_s: float | None = None, periodic: bool = False):
         self.pm = pm
+        #: the periodic variant: x(t1) = x(t0) with x(t0) = ``x0`` free inside the paper's box around (y0, z0)
+        #: (the SCP moves ``x0``), inputs exactly cyclic; the paper's problem (at rest at (y0, z0)) otherwise
+        self.periodic = bool(periodic)
         self.N = int(pm.segments if segments is None else segments)
         if self.N < 1:
             raise ValueError(f"segments: expected an integer >= 1, got {self.N}")
@@ -228,17 +231,36 @@ class PumpingCycleProblem:
     # ------------------------------------------------------------------ evaluation
     def tolerance_scales(self) -> dict:
         """Unit in which each constraint group's violation is measured for ``max_violation``."""
-        return {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
-                "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4}
+        sc = {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
+              "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4}
+        if self.periodic:
+            sc["periodic"] = 1e-3                   # 1 mm, 1 mm/s of x(t1) - x(t0)
+        return sc
 
     def violations(self, X, U) -> dict:
         """Largest violation of each constraint group in its own unit (0 if satisfied)."""
         pm = self.pm
         U = np.asarray(U, dtype=float)
         Up = self.point_controls(U)
+        d = self.defects(X, U)
+        if self.periodic:
+            # x(t0) = x0 is the start of the first interval; alpha(t0) = alpha(t1), a collocation point; the
+            # terminal box becomes the box on the free initial position; the inputs exactly cyclic
+            alpha = pm.alpha(X, Up)
+            x0 = self.x0
+            return {
+                "dynamics": float(np.max(np.abs(d))),
+                "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
+                "terminal_y": float(max(0.0, abs(x0[0] - pm.y0_m) - pm.terminal_y_tol_m)),
+                "terminal_z": float(max(0.0, abs(x0[1] - pm.z0_m) - pm.terminal_z_tol_m)),
+                "cyclic_theta": float(abs(U[-1, 0] - U[0, 0])),
+                "cyclic_tension": float(abs(U[-1, 1] - U[0, 1])),
+                "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
+                "tension_bounds": float(max(0.0, np.max(U[:, 1] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 1]))),
+                "periodic": float(np.max(np.abs(X[-1] - x0))),
+            }
         alpha = np.concatenate([[U[0, 0]], pm.alpha(X, Up)])   # at rest at t = 0: alpha = theta(0)
         xe = X[-1]
-        d = self.defects(X, U)
         return {
             "dynamics": float(np.max(np.abs(d) / np.array([1.0, 1.0, 1.0, 1.0]))),
             "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
@@ -347,11 +369,13 @@ class PumpingCycleProblem:
         return X, U
 
 
-def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float = 1e-10, samples: int = 20):
-    """reintegrate(pm, t_nodes, U) -> dict: independent check of nodal controls with solve_ivp.
+def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float = 1e-10, samples: int = 20,
+                x0=None):
+    """reintegrate(pm, t_nodes, U, x0=None) -> dict: independent check of nodal controls with solve_ivp.
 
     Integrates x' = f(x, u(t)), E' = T d|r|/dt with ``scipy.integrate.solve_ivp`` (Radau) segment by
-    segment (piecewise-linear u(t) from the nodal values), from rest at (y0, z0). Returns the
+    segment (piecewise-linear u(t) from the nodal values), from rest at (y0, z0) or from ``x0`` (a periodic
+    plan's initial state). Returns the
     energy (J), the node states, the final state, and the largest |alpha| on a fine grid
     (``samples`` per segment, plus t = 0).
     """
@@ -359,9 +383,9 @@ def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float
 
     t_nodes = np.asarray(t_nodes, dtype=float)
     U = np.asarray(U, dtype=float)
-    s = np.concatenate([pm.x0, [0.0]])
+    s = np.concatenate([pm.x0 if x0 is None else np.asarray(x0, dtype=float), [0.0]])
     nodes = [s[:4].copy()]
-    alpha_max = abs(U[0, 0])
+    alpha_max = abs(U[0, 0]) if x0 is None else abs(float(pm.alpha(s[:4], U[0])))
     for k in range(len(t_nodes) - 1):
         ta, tb = t_nodes[k], t_nodes[k + 1]
         ua, ub = U[k], U[k + 1]

@@ -66,7 +66,7 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
@@ -148,20 +148,24 @@ _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "termina
           "cyclic_tension": "N over the tolerance", "theta_bounds": "rad", "tension_bounds": "N",
           "terminal_x": "m outside the box", "height": "m below the lowest height",
           "elevation": "rad outside the elevation range", "cyclic_bank": "rad over the tolerance",
-          "bank_bounds": "rad"}
+          "bank_bounds": "rad", "periodic": "m or m/s of x(t1) - x(t0)"}
 
 _X_SCALE = np.array([10.0, 10.0, 2.0, 2.0])       # m, m, m/s, m/s per unit of dx
 
 
-def project_controls(pm, U) -> np.ndarray:
-    """project_controls(pm, U[N+1, 2]) -> U meeting every linear input constraint of SPEC §7.
+def project_controls(pm, U, periodic: bool = False) -> np.ndarray:
+    """project_controls(pm, U[N+1, 2], periodic=False) -> U meeting every linear input constraint of SPEC §7.
 
     Clips to the input bounds, |theta(0)| to alpha_max (at rest alpha = theta) and the last node
-    into the cyclic tolerance around the first.
+    into the cyclic tolerance around the first; ``periodic``: the last node equal to the first (the start is
+    not at rest, so no bound on theta(0)).
     """
     U = np.array(U, dtype=float)
     U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
     U[:, 1] = np.clip(U[:, 1], pm.tension_min_N, pm.tension_max_N)
+    if periodic:
+        U[-1] = U[0]
+        return U
     U[0, 0] = np.clip(U[0, 0], -pm.alpha_max_rad, pm.alpha_max_rad)
     U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
     U[-1, 1] = np.clip(U[-1, 1], U[0, 1] - pm.cyclic_tension_tol_N, U[0, 1] + pm.cyclic_tension_tol_N)
@@ -187,7 +191,10 @@ class _Subproblem:
         self.dx = dx = cp.Variable((P, 4), name="dx")
         self.du = du = cp.Variable((N + 1, 2), name="du")
         self.sa = sa = cp.Variable(P, nonneg=True, name="s_alpha")
-        self.st = st = cp.Variable(2, nonneg=True, name="s_terminal")
+        periodic = bool(getattr(pr, "periodic", False))
+        self.st = st = cp.Variable(4 if periodic else 2, nonneg=True, name="s_terminal")
+        # periodic: the initial state's deviation dx0 (scaled like dx) enters the first interval's rows
+        self.dx0 = dx0 = cp.Variable(4, name="dx0") if periodic else None
         r, mu = p("radius", nonneg=True), p("mu", nonneg=True)
         # few stacked parameters (each assignment is validated by cvxpy): columns documented inline
         jac = p("jac", (P, 12))          # [d a_y/dx (4), d a_y/du (2), d a_z/dx (4), d a_z/du (2)], scaled
@@ -204,7 +211,12 @@ class _Subproblem:
             for k in range(2):
                 e = e + cp.multiply(jac[:, c0 + 4 + k], dup[:, k])
             dF.append(e)
-        self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(4)]
+        if periodic:
+            first = pr.first.astype(float)
+            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - first * dx0[m] - pr.h * (pr.D @ dF[m]) == dfc[:, m]
+                          for m in range(4)]
+        else:
+            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(4)]
         a = p("alpha", P)
         for m in range(4):
             a = a + cp.multiply(gal[:, m], dx[:, m])
@@ -214,22 +226,34 @@ class _Subproblem:
         self.c_alpha_hi = a <= am + ea * sa
         self.c_alpha_lo = -a <= am + ea * sa
         tol = np.array([pm.terminal_y_tol_m, pm.terminal_z_tol_m])
-        e = vec[3:5] + cp.multiply(xs[:2], dx[-1, :2])
-        self.terminal_lin = e
-        self.c_term_hi = e <= tol + st
-        self.c_term_lo = -e <= tol + st
-        cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
-                             cp.abs(vec[0] + us2[0] * du[0, 0]) <= am,
-                             du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
-                             cp.abs(vec[1] + us2[0] * (du[-1, 0] - du[0, 0])) <= pm.cyclic_theta_tol_rad,
-                             cp.abs(vec[2] + us2[1] * (du[-1, 1] - du[0, 1])) <= pm.cyclic_tension_tol_N,
-                             cp.abs(du) <= r, cp.abs(dx) <= r]
+        if periodic:
+            # x(t1) - x(t0) (m, m, m/s, m/s) linearised, with buffers; the initial position in the box (hard);
+            # the inputs exactly cyclic (the iterate's are: project_controls)
+            e = p("periodic", 4) + cp.multiply(xs, dx[-1, :] - dx0)
+            self.terminal_lin = e
+            self.c_term_hi = e <= st
+            self.c_term_lo = -e <= st
+            b0 = p("x0_box", 2) + cp.multiply(xs[:2], dx0[:2])
+            cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
+                                 cp.abs(b0) <= tol, du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
+                                 du[-1, :] == du[0, :], cp.abs(du) <= r, cp.abs(dx) <= r, cp.abs(dx0) <= r]
+        else:
+            e = vec[3:5] + cp.multiply(xs[:2], dx[-1, :2])
+            self.terminal_lin = e
+            self.c_term_hi = e <= tol + st
+            self.c_term_lo = -e <= tol + st
+            cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
+                                 cp.abs(vec[0] + us2[0] * du[0, 0]) <= am,
+                                 du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
+                                 cp.abs(vec[1] + us2[0] * (du[-1, 0] - du[0, 0])) <= pm.cyclic_theta_tol_rad,
+                                 cp.abs(vec[2] + us2[1] * (du[-1, 1] - du[0, 1])) <= pm.cyclic_tension_tol_N,
+                                 cp.abs(du) <= r, cp.abs(dx) <= r]
         E = gen[:, 4] @ dup[:, 1]
         for m in range(4):
             E = E + gen[:, m] @ dx[:, m]
+        prox = cp.sum_squares(du) + cp.sum_squares(dx) + (cp.sum_squares(dx0) if periodic else 0)
         obj = (-E + 0.5 * cp.sum_squares(p("R", (n, n)) @ cp.vec(du, order="C"))
-               + opt.prox_weight * (cp.sum_squares(du) + cp.sum_squares(dx))
-               + mu * (cp.sum(sa) + cp.sum(st)))
+               + opt.prox_weight * prox + mu * (cp.sum(sa) + cp.sum(st)))
         self.prob = cp.Problem(cp.Minimize(obj), cons)
         assert self.prob.is_dcp(dpp=True)
 
@@ -260,6 +284,10 @@ class SCPSolver:
         self._sub: _Subproblem | None = None
         self._laws = _laws(pm)
         self._x_scale = _X_SCALE
+        self.periodic = bool(getattr(problem, "periodic", False))
+        if self.periodic:                 # the SOC shifts the terminal-box rows of the paper's problem only
+            self.opt = replace(self.opt, second_order_correction=False)
+        self._pending_x0 = None           # (X, x0) of the last trial of a periodic run
 
     @property
     def sub(self) -> _Subproblem:
@@ -273,6 +301,8 @@ class SCPSolver:
         pr, pm = self.pr, self.pr.pm
         al = pm.alpha(X, pr.point_controls(U))
         va = np.maximum(0.0, np.abs(al) - pm.alpha_max_rad) / self.opt.alpha_scale_rad
+        if self.periodic:
+            return float(np.sum(va) + np.sum(np.abs(X[-1] - pr.x0)))
         vt = (max(0.0, abs(X[-1, 0] - pm.y0_m) - pm.terminal_y_tol_m)
               + max(0.0, abs(X[-1, 1] - pm.z0_m) - pm.terminal_z_tol_m))
         return float(np.sum(va) + vt)
@@ -284,6 +314,9 @@ class SCPSolver:
     # ------------------------------------------------------------------ model
     def _set_linearisation(self, X, U):
         pr, pm, par, xs, us2 = self.pr, self.pr.pm, self.sub.par, _X_SCALE, self.us2
+        if self.periodic and self._pending_x0 is not None and self._pending_x0[0] is X:
+            pr.x0 = self._pending_x0[1]            # the accepted trial's initial state becomes the iterate's
+        self._pending_x0 = None
         Up = pr.point_controls(U)
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
         jac = np.empty((pr.P, 12))
@@ -301,6 +334,9 @@ class SCPSolver:
         par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, 1] * us2[1]]) / Es
         par["scalars"].value = np.array([U[0, 0], U[-1, 0] - U[0, 0], U[-1, 1] - U[0, 1],
                                          X[-1, 0] - pm.y0_m, X[-1, 1] - pm.z0_m])
+        if self.periodic:
+            par["periodic"].value = X[-1] - pr.x0
+            par["x0_box"].value = pr.x0[:2] - np.array([pm.y0_m, pm.z0_m])
         lo = np.array([pm.theta_min_rad, pm.tension_min_N])
         hi = np.array([pm.theta_max_rad, pm.tension_max_N])
         par["lo"].value = np.minimum((lo - U) / us2, 0.0)
@@ -308,7 +344,7 @@ class SCPSolver:
         return float(np.max(np.abs(d)))
 
     def _project(self, U):
-        return project_controls(self.pr.pm, U)
+        return project_controls(self.pr.pm, U, periodic=self.periodic)
 
     def _buffers(self) -> float:
         return float(np.sum(self.sub.sa.value) + np.sum(self.sub.st.value))
@@ -366,8 +402,22 @@ class SCPSolver:
     def _trial(self, X, U, mu):
         sub = self.sub
         Un = self._project(U + np.asarray(sub.du.value) * self.us2)
-        Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
-        return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
+        if not self.periodic:
+            Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
+            return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
+        pr, pm = self.pr, self.pr.pm
+        x_old = pr.x0
+        x0n = x_old + np.asarray(sub.dx0.value) * self._x_scale
+        x0n[0] = np.clip(x0n[0], pm.y0_m - pm.terminal_y_tol_m, pm.y0_m + pm.terminal_y_tol_m)
+        x0n[1] = np.clip(x0n[1], pm.z0_m - pm.terminal_z_tol_m, pm.z0_m + pm.terminal_z_tol_m)
+        pr.x0 = x0n                                # the trial's states and merit from its own initial state
+        try:
+            Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
+            phin = self.merit(Xn, Un, mu) if Xn is not None else math.inf
+        finally:
+            pr.x0 = x_old
+        self._pending_x0 = (Xn, x0n)
+        return Un, Xn, phin
 
     # ------------------------------------------------------------------ iterations
     def run(self, X, U, on_iteration: Callable[[dict], None] | None = None, label: str = "",

@@ -20,6 +20,8 @@ value per node unless said otherwise:
   +x [roll = yaw = 0, pitch = theta_rad: a planar plan flies wings level, nose pitched by theta];
 - ``C_fa``: the same attitude as a DCM per node, [N+1][3][3], rows f1, f2, f3 in F_a components
   (v_f = C_fa v_a) [C_1(theta)];
+- ``periodic``: true for a periodic plan (x(t1) = x(t0), the first node's state free in the paper's box and
+  the flight's start) [false];
 - ``bank_rad``: the 3-D planner's bank about the apparent wind; ``alpha_rad``: the angle of attack at the
   nodes (both planners; for a planar plan the point-mass law alpha = atan2(-v_f3, v_f2), SPEC §7).
 
@@ -81,6 +83,7 @@ class Trajectory:
     bank_rad: np.ndarray | None = None
     alpha_rad: np.ndarray | None = None
     C_fa: np.ndarray | None = None
+    periodic: bool = False            # planned periodic: x(t1) = x(t0), the first node's state the flight's start
 
     def __post_init__(self):
         n = len(self.t_s)
@@ -196,6 +199,10 @@ def _validate(d: dict, where: str) -> Trajectory:
     pattern = d.get("pattern", "planar")
     if pattern not in ("planar", "crosswind"):
         raise TrajectoryError(f"{where}: field 'pattern' must be 'planar' or 'crosswind', got {pattern!r}")
+    periodic = d.get("periodic", False)
+    if not isinstance(periodic, bool):
+        raise TrajectoryError(f"{where}: field 'periodic' must be true or false, got {periodic!r}")
+    opt["periodic"] = periodic
     return Trajectory(**arrays, energy_J=sc["energy_J"], average_power_W=sc["average_power_W"],
                       method=d["method"], iterations=int(sc["iterations"]), wall_s=sc["wall_s"],
                       max_constraint_violation=sc["max_constraint_violation"], status=d["status"],
