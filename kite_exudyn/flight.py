@@ -35,6 +35,7 @@ from .frames import ep_kinematics, euler_from_dcm
 from .params import Model
 from .recording import SimRecorder
 from .schedule import Schedule
+from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
 from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
 from .wind import Wind
@@ -261,18 +262,36 @@ class FlightSampler:
 class Flight:
     """One high-fidelity flight: the schedule, the wind, the built system and its sampler, ready to fly.
 
-    ``Flight(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, step_s=None)``: with a
-    trajectory (an :class:`optim.Trajectory`) the attitude and winch-force schedule repeats it ``cycles`` times
-    (``duration_s`` defaults to cycles x its period); without one the kiteplane starts in the full model's trim
-    and holds its inputs (40 s per cycle by default). ``seed`` draws the gusts (:class:`kite_exudyn.wind.Wind`).
-    Raises :class:`ValueError` naming ``cycles`` or ``duration_s`` when they are out of range.
+    ``Flight(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, step_s=None, tracking=None)``:
+    with a trajectory (an :class:`optim.Trajectory`) the attitude and winch-force schedule repeats it ``cycles``
+    times (``duration_s`` defaults to cycles x its period); without one the kiteplane starts in the full model's
+    trim and holds its inputs (40 s per cycle by default). ``seed`` draws the gusts (:class:`kite_exudyn.wind.Wind`).
+    A periodic plan (``trajectory.periodic``) is flown from its own initial state (position, velocity, pitch at
+    t = 0), which it returns to every cycle. ``tracking``: 'none' (the paper's protocol: the schedule played
+    back, the default) or 'lqr' (:class:`kite_exudyn.tracking.LQRTracker` corrects the commanded pitch and winch
+    force at ``tracking_options.rate_hz`` from the post-step function; an :class:`LQRTracker` may be passed).
+    Raises :class:`ValueError` naming ``cycles`` or ``duration_s`` when they are out of range,
+    :class:`~kite_exudyn.tracking.TrackingError` when tracking has nothing to track.
     """
 
     def __init__(self, model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None,
-                 seed: int = 0, gusts: bool = True, step_s: float | None = None):
+                 seed: int = 0, gusts: bool = True, step_s: float | None = None, tracking=None,
+                 tracking_options: TrackingOptions | None = None):
         wall0 = time.perf_counter()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
+        self.tracker = None
+        if isinstance(tracking, LQRTracker):
+            self.tracker = tracking
+        elif tracking not in (None, "none"):
+            if tracking != "lqr":
+                raise TrackingError(f"tracking: expected one of {', '.join(TRACKING_MODES)}, got {tracking!r}")
+            self.tracker = LQRTracker.from_trajectory(trajectory, tracking_options)
+        v0, flown = (0.0, 0.0, 0.0), model          # flown: the model with the start the flight is built at
+        if trajectory is not None and getattr(trajectory, "periodic", False):
+            flown = model.replace(initial__position_m=[0.0, float(trajectory.y_m[0]), float(trajectory.z_m[0])],
+                                  initial__pitch_rad=float(trajectory.theta_rad[0]))
+            v0 = (0.0, float(trajectory.ydot_m_s[0]), float(trajectory.zdot_m_s[0]))
         self.full_trim = None
         if trajectory is not None:
             self.schedule = trajectory_schedule(trajectory)
@@ -290,9 +309,9 @@ class Flight:
             self.ks = build_at_trim(model, self.full_trim, duration_s=self.duration_s + 1.0, wind=self.wind,
                                     step_s=self.step_s)
         else:
-            self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
+            self.ks = build(flown, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                                 initial_tether_tension_N=self.schedule.tension(0.0),
-                                                step_s=self.step_s))
+                                                step_s=self.step_s, initial_velocity_m_s=v0))
         self.sampler = FlightSampler(self.ks, self.wind)
         self.build_s = time.perf_counter() - wall0     # wall time of the wind, trim and build (s)
 
@@ -317,6 +336,18 @@ class Flight:
             rec.log_static(model=self.model)
         stride = max(1, int(round(self.model.simulation.output_step_s / h)))
         n_steps = int(round(self.duration_s / h))
+        tracker = self.tracker
+        t_stride = max(1, int(round(tracker.dt / h))) if tracker is not None else 0
+        if tracker is not None and abs(t_stride * h - tracker.dt) > 1e-9 * tracker.dt:
+            raise TrackingError(f"tracking rate {1 / tracker.dt:g} Hz: its period must be a whole number of steps "
+                                f"of {h:g} s")
+        fl = ks.flight
+
+        def track(t):
+            r, v, _ = fl.last_fuselage()
+            tracker.update(t, tracker.measure(r, v))
+            droll, dpitch, dT = tracker.corrections()
+            fl.set_corrections(dpitch, dT, tracker.bounds, roll_rad=droll)
         st = {"k": 0, "t": 0.0, "status": "completed", "message": "", "next_flush": FLUSH_EVERY_S, "last": None,
               "warned": False}
         batches: list[dict[str, np.ndarray]] = []
@@ -345,6 +376,8 @@ class Flight:
                 return True                  # Exudyn's first call: the initial state, sampled before the solve
             st["k"] += 1
             t = st["t"] = st["k"] * h        # the converged state at the end of step k, on the exact grid
+            if t_stride and st["k"] % t_stride == 0:
+                track(t)                     # the outer loop: corrections held until its next update
             if st["k"] % stride:
                 return True
             sampler.record(t)
@@ -364,6 +397,9 @@ class Flight:
             return True
 
         ks.flight.apply(0.0)                 # loads at the start (the solver's initial accelerations)
+        if tracker is not None:
+            track(0.0)
+            ks.flight.apply(0.0)
         sampler.record(0.0)
         try:
             ok = ks.solve(n_steps * h, step_s=h, post_step=post_step)

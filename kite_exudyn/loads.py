@@ -153,7 +153,7 @@ def _views(ints, F, ws):
     consts = F[ints[19]:ints[19] + 70].reshape(10, 7)
     sc = F[ints[20]:ints[20] + 19]
     wp = F[ints[21]:ints[21] + 8]
-    inputs = F[ints[22]:ints[22] + 6]
+    inputs = F[ints[22]:ints[22] + 10]
     out = ws[ints[23]:ints[23] + 3 * ROWS].reshape(ROWS, 3)
     S = ws[ints[24]:ints[24] + 40].reshape(4, 10)
     rates = ws[ints[25]:ints[25] + max(n1, 1)]
@@ -178,8 +178,9 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
     quarter-chord points and the undeformed span and chord axes (toward the leading edge); quarter-chord
     point, mid-chord point, span and chord axes of tail halves, fin and fuselage in F_f; the aero constants;
     scalars (rho/2, filter bandwidth, airspeed floor, twist, k_t, c_t, r_com_f, kp, kd, ki, k); the wind
-    parameters; the inputs (given?, roll, pitch, yaw, T, periodic). ``wc``: gust coefficients, ``sched``
-    the schedule table, ``W`` (10, 3) the air velocity when ``wind_mode`` is WIND_GIVEN.
+    parameters; the inputs (mode: 0 schedule, 1 given, 2 schedule + corrections; roll, pitch, yaw, T, periodic,
+    pitch_min, pitch_max, T_min, T_max). ``wc``: gust coefficients, ``sched`` the schedule table, ``W`` (10, 3)
+    the air velocity when ``wind_mode`` is WIND_GIVEN.
     Writes into ``ws``: ``out`` (ROWS, 3), ``S`` (4, 10) = alpha_qc, C_L, C_D, airspeed, the ODE1 rates and
     the generalised forces on the nl flight coordinates (fuselage node, wing nodes and modal coordinates,
     drum), mapped as Exudyn's markers map loads.
@@ -359,10 +360,14 @@ def load_pass(t, q, qt, x, ints, F, wc, sched, W, wind_mode, ws, groups=ALL_GROU
         gen[0] += bf0
         gen[1] += bf1
         gen[2] += bf2
-    if inputs[0] != 0.0:
+    if inputs[0] == 1.0:
         roll, pitch, yaw, Tw = inputs[1], inputs[2], inputs[3], inputs[4]
     else:
         roll, pitch, yaw, Tw = schedule_law(t, sched, inputs[5] != 0.0)
+        if inputs[0] == 2.0:        # a tracking loop's corrections on the schedule, saturated to the plan's bounds
+            roll += inputs[1]
+            pitch = min(max(pitch + inputs[2], inputs[6]), inputs[7])
+            Tw = min(max(Tw + inputs[4], inputs[8]), inputs[9])
     out[86, 0], out[86, 1], out[86, 2] = roll, pitch, yaw
     out[87, 0] = Tw
     if control != 0 and groups & GROUP_CONTROL:
@@ -593,7 +598,7 @@ class FlightLoads:
         sc = np.array([0.5 * m.environment.air_density_kg_m3, m.aerodynamics.alpha_rate_filter_rad_s,
                        self.surfaces.u_min_m_s, 1.0 if self.twist else 0.0, tp.stiffness_N_m, tp.damping_N_s_m,
                        *ks.r_com_f, *kp, *kd, *ki, kk])
-        inputs = np.zeros(6)
+        inputs = np.zeros(10)
         inputs[0] = 0.0 if self._callables is None else 1.0
         inputs[5] = 1.0 if self.schedule.periodic else 0.0
         return {"XY": XY, "PHI": PHI, "SS": SS, "SC": SC, "E0": E0,
@@ -612,7 +617,7 @@ class FlightLoads:
             parts.append(a)
             o += a.size
         self._F = np.concatenate(parts)
-        self._inputs = self._F[offsets[-1]:offsets[-1] + 6]          # a view: the callables write here
+        self._inputs = self._F[offsets[-1]:offsets[-1] + 10]         # a view: the callables write here
         n1 = self.n_ode1
         sizes = (3 * ROWS, 40, max(n1, 1), nl)
         ws_off = list(np.cumsum((0,) + sizes[:-1]))
@@ -709,6 +714,22 @@ class FlightLoads:
             lp.stretch_rate, lp.s, lp.s_t = (scalar(o[45][..., k]) for k in range(3))
             lp.tether_force, lp.r_com, lp.v_com = o[43], o[41], o[42]
         return lp
+
+    def set_corrections(self, pitch_rad: float, tension_N: float, bounds, roll_rad: float = 0.0) -> None:
+        """A tracking loop's corrections, added to the scheduled roll, pitch and winch force from now on (the kernel
+        saturates pitch and force to ``bounds`` = (pitch_min, pitch_max, T_min, T_max); the caller bounds the roll);
+        between two calls they are held. Written into the packed inputs (no Python per residual)."""
+        if self._callables is not None:
+            raise ValueError("set_corrections: the schedule is given as Python callables; correct those instead")
+        self._inputs[0] = 2.0
+        self._inputs[1] = roll_rad
+        self._inputs[2] = pitch_rad
+        self._inputs[4] = tension_N
+        self._inputs[6:10] = bounds
+
+    def last_tether_length(self) -> float:
+        """Paid-out tether length s (m) of the latest pass (the drum coordinate)."""
+        return float(self._out[45, 1])
 
     def last_fuselage(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(r_f, v_f, omega_f) of the latest pass (copies): the cheap part of :meth:`last_pass`."""

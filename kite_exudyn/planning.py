@@ -31,7 +31,8 @@ def progress_line(info: dict) -> str:
 
 
 def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iterations=None, warm_start=None,
-               record=True, output=None, on_progress=None, verbose=False, pattern="planar", planar_plan=None):
+               record=True, output=None, on_progress=None, verbose=False, pattern="planar", planar_plan=None,
+               periodic=False):
     """plan_stage(model, run: RunDir, ...) -> (PlanResult, summary dict)
 
     Plan into an existing run folder: copy of the model, ``trajectory.json`` (and ``output`` if given),
@@ -39,6 +40,7 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
     ``kite-exudyn optimize`` and the planning stage of ``kite-exudyn run``. ``on_progress`` receives
     one dict per local run (:func:`progress_line` formats it); ``verbose`` prints every SCP iteration.
     ``planar_plan``: for ``pattern="crosswind"``, a planar plan already made (lifted, not planned again).
+    ``periodic``: the periodic variant (:func:`optim.plan` ``periodic=True``; planar).
     """
     run.copy_model(model)
     recorder = PlannerRecorder(run.path, run.run_id) if record else None
@@ -46,7 +48,8 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
         res = plan(model, method=method, segments=segments, solver=solver, max_iterations=max_iterations,
                    warm_start=warm_start, on_iteration=recorder.log_iteration if recorder is not None else None,
                    on_progress=on_progress, verbose=verbose, pattern=pattern,
-                   **({"planar_plan": planar_plan} if planar_plan is not None else {}))
+                   **({"planar_plan": planar_plan} if planar_plan is not None else {}),
+                   **({"periodic": True} if periodic else {}))
         traj = res.to_json()
         write_trajectory(run.file("trajectory.json"), traj)
         if output:
@@ -63,6 +66,7 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
                "max_constraint_violation": res.max_constraint_violation, "start": res.start,
                "segments": len(res.t_s) - 1, "trajectory": str(run.file("trajectory.json")), "starts": getattr(res, "starts", []),
                "stop": getattr(res, "stop", ""), "pattern": getattr(res, "pattern", "planar"),
+               "periodic": bool(periodic), "pointmass_source": model.pointmass.source,
                "provenance": provenance(model)}
     summary.update({k: v for k, v in getattr(res, "extra", {}).items() if k in _SUMMARY_EXTRA})
     run.write_summary(summary)

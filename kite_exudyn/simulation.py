@@ -55,6 +55,10 @@ class FlightSummary(Mapping):
     seed: int
     gusts: bool
     schedule: str                    # where the attitude/winch schedule came from
+    tracking: str                    # none (the schedule played back) | lqr (kite_exudyn.tracking)
+    tracking_rate_hz: float | None
+    tracking_wall_s: float           # wall time spent in the tracker's updates (s), and its share of the flight's
+    tracking_wall_fraction: float
     average_net_power_W: float
     net_energy_J: float
     energy_per_cycle_J: list
@@ -131,9 +135,14 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
         return float(ch[name][-1]) / sim_t if sim_t > 0 else 0.0
 
     prov = provenance(model, flight.seed)
+    trk = flight.tracker
+    wall = flight.build_s + outcome.wall_s
+    trk_wall = (trk.wall_s + trk.design_s) if trk is not None else 0.0
     return FlightSummary(
         run_id=run_id, run_dir=str(run_dir), status=outcome.status, message=outcome.message, duration_s=sim_t,
         cycles=flight.cycles, seed=flight.seed, gusts=flight.gusts, schedule=flight.schedule.source,
+        tracking="lqr" if trk is not None else "none", tracking_rate_hz=trk.options.rate_hz if trk is not None else None,
+        tracking_wall_s=trk_wall, tracking_wall_fraction=trk_wall / wall if wall > 0 else 0.0,
         average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=per_cycle,
         **closure, closure_cycles=clo["cycles"],
         average_tether_power_W=per_s("e_tether_J"), average_attitude_power_W=per_s("e_attitude_J"),
@@ -176,18 +185,19 @@ class SimulationResult:
 def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,
              gusts: bool = True, step_s: float | None = None, logs_dir: str | Path = "logs", parent=None,
              stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
-             trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None) -> SimulationResult:
+             trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
+             tracking=None, tracking_options=None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
     :class:`kite_exudyn.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
-    ``step_s``) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/`` under a
+    ``step_s``, ``tracking``: 'none' the paper's open loop, 'lqr' the plan tracked) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/`` under a
     :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, recording.rrd (``record``;
     ``exaggeration`` scales the drawn wing deflection), model.toml and trajectory.json (the file
     ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
     """
     flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
-                    step_s=step_s)
+                    step_s=step_s, tracking=tracking, tracking_options=tracking_options)
     run = new_run(logs_dir, kind=stage, parent=parent) if parent is not None else new_run(logs_dir, kind=stage)
     run.copy_model(model)
     if trajectory_path is not None:

@@ -22,7 +22,7 @@ FLOORS = {
         "elastica", "channels", "runs", "closure"},
     2: {"assembly", "loads"},
     3: {"trim", "validity", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind", "identify"},
+        "comparison", "reporting", "crosswind", "identify", "tracking"},
     4: {"commands", "__main__", "__init__"},
 }
 

@@ -23,6 +23,9 @@ def add_parser(sub) -> None:
                    help="scp: convexified sequential cvxpy planner (default); nlp: scipy SLSQP cross-check")
     p.add_argument("--pattern", choices=["planar", "crosswind"], default="planar",
                    help="planar pumping cycle (default, the paper's) or a 3-D crosswind cycle")
+    p.add_argument("--periodic", action="store_true",
+                   help="periodic cycle for repeated flights: x(t1) = x(t0), the start free in the paper's box "
+                        "(planar; default: the paper's problem, from rest)")
     p.add_argument("--segments", type=int, default=None, help="control segments N (default: model file, 40)")
     p.add_argument("--solver", default="CLARABEL", help="cvxpy solver of the SCP subproblems (default CLARABEL)")
     p.add_argument("--max-iterations", type=int, default=None, help="iteration limit of each local run")
@@ -42,6 +45,8 @@ def cli_main(args) -> int:
             raise UsageError(f"--solver: unknown or not installed cvxpy solver {args.solver!r} "
                              f"(installed: {', '.join(cp.installed_solvers())})")
         args.solver = name
+    if args.periodic and (args.pattern != "planar" or args.method != "scp"):
+        raise UsageError("--periodic: available for --pattern planar with --method scp")
     model = load_model(args.model)
     warm = None
     if args.warm_start:
@@ -54,7 +59,7 @@ def cli_main(args) -> int:
     res, summary = plan_stage(model, run, method=args.method, segments=args.segments, solver=args.solver,
                               max_iterations=args.max_iterations, warm_start=warm, record=not args.no_rerun,
                               output=args.output, on_progress=lambda info: progress(progress_line(info)),
-                              verbose=args.verbose, pattern=args.pattern)
+                              verbose=args.verbose, pattern=args.pattern, periodic=args.periodic)
     bound = ""
     if "power_bound_W" in summary:
         bound = (f"\n  physical bound T_max x U(highest point) = {summary['power_bound_W']:.0f} W: "
@@ -62,7 +67,11 @@ def cli_main(args) -> int:
     if "steady_cycle_estimate_W" in summary:
         bound += (f"\n  best steady two-phase cycle of this point mass {summary['steady_cycle_estimate_W']:.0f} W "
                   f"(optim.crosswind.steady_cycle_estimate): plan at {100 * summary['fraction_of_estimate']:.1f} % of it")
-    text = (f"optimize ({res.method}, {args.pattern}): {res.status} ({res.stop}) - E = {res.energy_J / 1000:.2f} kJ "
+    if args.periodic:
+        x0 = res.node_states[0]
+        bound += (f"\n  periodic: starts and ends at (y, z) = ({x0[0]:.2f}, {x0[1]:.2f}) m moving at "
+                  f"({x0[2]:.2f}, {x0[3]:.2f}) m/s")
+    text = (f"optimize ({res.method}, {args.pattern}{', periodic' if args.periodic else ''}): {res.status} ({res.stop}) - E = {res.energy_J / 1000:.2f} kJ "
             f"({res.average_power_W:.0f} W; paper {summary['paper_energy_J'] / 1000:.1f} kJ), {res.iterations} "
             f"iterations, {res.wall_s:.1f} s, max violation {res.max_constraint_violation:.3g}{bound}\n"
             f"  {res.message}\n  run folder {run.path}")

@@ -16,6 +16,7 @@ from ..params import load_model
 from ..reporting import ProgressBar, StopOnSigint
 from ..runs import check_logs_writable
 from ..simulation import FlightCallbacks, simulate
+from ..tracking import check_trackable
 from .common import UsageError, add_model, add_run_folder, emit, exit_status, positive_float, positive_int, progress
 
 
@@ -28,6 +29,9 @@ def add_parser(sub) -> None:
                    help="simulated time in s (default: cycles x trajectory duration; 40 s without one)")
     p.add_argument("--seed", type=int, default=0, help="gust seed (default 0)")
     p.add_argument("--no-gusts", action="store_true", help="shear wind only")
+    p.add_argument("--tracking", choices=["none", "lqr"], default="none",
+                   help="none: the plan's pitch and winch force played back (the paper's protocol, default); "
+                        "lqr: a time-varying LQR on the planner's linearisation corrects them (needs --trajectory)")
     add_run_folder(p)
     p.add_argument("--exaggeration", type=float, default=1.0, help="wing deflection scale in the 3-D view")
 
@@ -38,6 +42,14 @@ def summary_text(s: dict) -> str:
             f"average net power {s['average_net_power_W']:.1f} W (tether {s['average_tether_power_W']:.1f} W, "
             f"attitude {s['average_attitude_power_W']:.1f} W); net energy {s['net_energy_J']:.0f} J\n"
             f"energy per cycle (J): {', '.join(f'{e:.0f}' for e in s['energy_per_cycle_J'])}\n"
+            f"closure per cycle: tether change (m) {', '.join(f'{e:+.1f}' for e in s['cycle_tether_change_m'])}; "
+            f"end offset from the start (m) {', '.join(f'{e:.1f}' for e in s['cycle_end_offset_m'])}; "
+            f"{s['closed_cycles']} of {len(s['cycle_end_offset_m'])} closed (tether within "
+            f"{s['closure_tolerance'].get('tether_length_m', 0):g} m, position within "
+            f"{s['closure_tolerance'].get('position_m', 0):g} m)\n"
+            f"tracking: {s['tracking']}"
+            + (f" at {s['tracking_rate_hz']:g} Hz, {100 * s['tracking_wall_fraction']:.1f} % of the wall time"
+               if s['tracking'] != 'none' else "") + "\n"
             f"run folder: {s['run_dir']}\nopen the recording: rerun {Path(s['run_dir']) / 'recording.rrd'}")
 
 
@@ -59,6 +71,8 @@ def cli_main(args) -> int:
             progress(f"simulate: crosswind trajectory, starting in its initial attitude (roll "
                      f"{np.degrees(traj.roll_rad[0]):.1f}, pitch {np.degrees(traj.pitch_rad[0]):.1f}, yaw "
                      f"{np.degrees(traj.yaw_rad[0]):.1f} deg)")
+    if args.tracking == "lqr":
+        check_trackable(traj)                  # one line, exit 2, before anything is built
     check_logs_writable(args.logs)
     progress("simulate: building the model ...")
     bar = ProgressBar()
@@ -66,7 +80,7 @@ def cli_main(args) -> int:
         try:
             res = simulate(model, trajectory=traj, cycles=args.cycles, duration_s=args.duration, seed=args.seed,
                            gusts=not args.no_gusts, logs_dir=args.logs, record=not args.no_rerun,
-                           exaggeration=args.exaggeration, trajectory_path=args.trajectory,
+                           exaggeration=args.exaggeration, trajectory_path=args.trajectory, tracking=args.tracking,
                            callbacks=FlightCallbacks(progress=bar, warning=bar.warning, stop=stop))
         finally:
             bar.close()
