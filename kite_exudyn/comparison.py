@@ -7,7 +7,7 @@ quantity, ours, paper, relative difference, unit), :func:`format_table` (rows + 
 
 from __future__ import annotations
 
-__all__ = ["PAPER", "comparison_rows", "format_table"]
+__all__ = ["PAPER", "comparison_rows", "format_table", "protocol_rows", "format_protocols"]
 
 #: the paper's reference results (SPEC §10)
 PAPER = {"plan_energy_J": 19600.0, "plan_power_W": 490.0, "fly1_power_W": 447.0, "fly1_energy_J": 17880.0,
@@ -69,3 +69,55 @@ def format_table(rows: list[dict], walls: dict[str, float]) -> str:
     lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
     lines += ["  ".join(c.ljust(w[i]) for i, c in enumerate(row)) for row in body]
     return "\n".join(lines)
+
+
+def _closure(fly: dict | None) -> dict:
+    if not fly:
+        return {}
+    per = fly.get("cycle_energy_J") or fly.get("energy_per_cycle_J") or []
+    dl = fly.get("cycle_end_tether_offset_m") or []
+    off = fly.get("cycle_end_offset_m") or []
+    return {"mean_energy_per_cycle_J": sum(per) / len(per) if per else None,
+            "max_end_tether_offset_m": max((abs(v) for v in dl), default=None),
+            "max_end_offset_m": max(off, default=None), "closed_cycles": fly.get("closed_cycles"),
+            "cycles_flown": len(off), "energy_trend_per_cycle": fly.get("energy_trend_per_cycle")}
+
+
+def protocol_rows(stages: dict, cycles: int) -> list[dict]:
+    """The two protocols side by side, one row each: the paper's (its plan played back open loop) and ours (the
+    identified periodic plan tracked by the LQR): plan energy, 1- and N-cycle power, and the N-cycle flight's
+    closure (mean energy per cycle, the largest tether-length and position offset of a cycle end from the start,
+    how many cycles closed, the per-cycle energy trend). A protocol whose stages are missing is left out."""
+    rows = []
+    for name, plan_key, pre in (("paper: open loop", "plan", "fly"), ("identified periodic: closed loop (LQR)",
+                                                                     "plan_periodic", "closed")):
+        plan, f1, fN = stages.get(plan_key), stages.get(f"{pre}_1cycle"), stages.get(f"{pre}_{cycles}cycles")
+        if not plan:
+            continue
+        row = {"protocol": name, "plan_energy_J": plan.get("energy_J"),
+               "power_1cycle_W": f1.get("average_net_power_W") if f1 else None,
+               "power_N_cycles_W": fN.get("average_net_power_W") if fN else None, "cycles": cycles}
+        row.update(_closure(fN))
+        e = row.get("mean_energy_per_cycle_J")
+        row["energy_per_cycle_over_plan"] = e / row["plan_energy_J"] if e is not None and row["plan_energy_J"] else None
+        rows.append(row)
+    return rows
+
+
+def format_protocols(rows: list[dict], cycles: int) -> str:
+    """The protocols table as text (one line per protocol)."""
+    head = ("protocol", "plan", "1 cycle", f"{cycles} cycles", "per cycle / plan", "max |dL| end", "max offset end",
+            "closed", "trend")
+
+    def f(v, fmt):
+        return "n/a" if v is None else fmt.format(v)
+    body = [(r["protocol"], f(r["plan_energy_J"], "{:.0f} J"), f(r["power_1cycle_W"], "{:.1f} W"),
+             f(r["power_N_cycles_W"], "{:.1f} W"), f(r.get("energy_per_cycle_over_plan"), "{:.1%}"),
+             f(r.get("max_end_tether_offset_m"), "{:.1f} m"), f(r.get("max_end_offset_m"), "{:.1f} m"),
+             f"{r.get('closed_cycles')}/{r.get('cycles_flown')}" if r.get("cycles_flown") else "n/a",
+             f(r.get("energy_trend_per_cycle"), "{:+.1%}")) for r in rows]
+    w = [max(len(x[i]) for x in [head] + body) for i in range(len(head))]
+    lines = ["  ".join(h.ljust(w[i]) for i, h in enumerate(head)), "  ".join("-" * x for x in w)]
+    lines += ["  ".join(c.ljust(w[i]) for i, c in enumerate(row)) for row in body]
+    return "\n".join(lines) + ("\n(closed: cycle ends with the tether within 5 m of its initial length and the "
+                                "fuselage within 10 m of its start)")

@@ -19,10 +19,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..campaigns import FlightExecutor
-from ..comparison import comparison_rows, format_table
+from ..comparison import comparison_rows, format_protocols, format_table, protocol_rows
 from ..crosswind import fly_crosswind, format_rows
 from ..errors import raise_for_status
 from ..figures import render_run
+from ..identify import identify, write_identified_model
 from ..params import Model, load_model
 from ..planning import plan_stage
 from ..reporting import ProgressLines
@@ -54,11 +55,19 @@ class MainJobResult:
 
 def _fly(args):
     """Worker: one flight stage (runs in its own process); a progress line every 10 s on stderr."""
-    model, traj, cycles, seed, parent, stage, record, duration_s = args
+    model, traj, cycles, seed, parent, stage, record, duration_s = args[:8]
+    tracking = args[8] if len(args) > 8 else "none"
     lines = ProgressLines(f"run:       {stage}")
     res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
-                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning))
+                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning),
+                   tracking=tracking)
     return res.summary.to_json()
+
+
+#: the main job's identification sweep: fewer points than ``kite-exudyn identify`` (the fit is the paper's form
+#: with residuals below 0.1 % on the full sweep; 15 points fix its 4 coefficients), no steady-state check
+MAIN_JOB_ALPHAS_DEG = (-3.0, 0.0, 3.0, 6.0, 10.0)
+MAIN_JOB_AIRSPEEDS_M_S = (10.0, 20.0, 30.0)
 
 
 class _MainJob:
@@ -70,15 +79,18 @@ class _MainJob:
         self.parent = new_run(logs_dir, kind="run")
         self.parent.copy_model(model)
         self.walls, self.stages, self.figures, self.message = {}, {}, [], ""
+        self.paper_traj = None           # the paper's plan (stage 1): the periodic plan's warm start
         self.summary: dict = {}
 
     def write(self, status: str) -> None:
         st, n = self.stages, self.cycles
         rows = comparison_rows(st.get("plan"), st.get("fly_1cycle"), st.get(f"fly_{n}cycles"), n)
+        protocols = protocol_rows(st, n)
         recs = {k: str(Path(v["run_dir"]) / "recording.rrd") for k, v in st.items()
                 if self.record and (Path(v["run_dir"]) / "recording.rrd").is_file()}
         self.summary = {"run_id": self.parent.run_id, "run_dir": str(self.parent.path), "status": status,
                         "message": self.message, "seed": self.seed, "cycles": n, "stages": st, "comparison": rows,
+                        "protocols": protocols,
                         "wall_s_per_stage": self.walls, "wall_s": time.perf_counter() - self.t_start,
                         "recordings": recs, "figures": self.figures, **provenance(self.model, self.seed)}
         self.parent.write_summary(self.summary)
@@ -97,17 +109,48 @@ class _MainJob:
             raise RuntimeError(f"planner ended with status {res.status}: {res.message}")
         return res.trajectory
 
-    def fly(self, traj, fly_duration_s) -> str:
-        """Stages 2/3: fly 1 and N cycles in two processes; returns the status the flights leave."""
+    def plan_closed_loop(self, segments, max_iterations):
+        """Stages 1b/1c: identify the planning model on the full kite, plan the periodic cycle on it; returns the
+        periodic trajectory (or raises when the planner failed)."""
+        self.log("run: [1b] identifying the planning model (virtual wind tunnel) and planning the periodic cycle ...")
+        t0 = time.perf_counter()
+        run = new_run(kind="identify", parent=self.parent)
+        ident = identify(self.model, alphas_deg=MAIN_JOB_ALPHAS_DEG, airspeeds_m_s=MAIN_JOB_AIRSPEEDS_M_S,
+                         check_steady_states=False)
+        write_identified_model(ident, run.file("identified.toml"), self.model.source, self.model.sha256)
+        self.stages["identify"] = {"run_dir": str(run.path), **ident.to_json()}
+        run.write_summary(self.stages["identify"])
+        self.walls["identify"] = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        res, self.stages["plan_periodic"] = plan_stage(
+            ident.apply(self.model), new_run(kind="plan_periodic", parent=self.parent), method="scp",
+            segments=segments, max_iterations=max_iterations, record=self.record, periodic=True,
+            warm_start=self.paper_traj)
+        self.walls["plan_periodic"] = time.perf_counter() - t1
+        self.log(f"run:       identified C_L = {ident.lift_offset:.4f} + {ident.lift_slope_per_rad:.3f} alpha, C_D = "
+                 f"{ident.drag_a:.4f} + {ident.drag_b:.5f} C_L^2 ({self.walls['identify']:.1f} s); periodic plan "
+                 f"{res.status}: {res.energy_J / 1000:.2f} kJ in {self.walls['plan_periodic']:.1f} s")
+        self.write("running")
+        if res.status not in ("optimal", "max_iterations"):
+            raise RuntimeError(f"periodic planner ended with status {res.status}: {res.message}")
+        return res.trajectory
+
+    def fly(self, traj, fly_duration_s, closed=None) -> str:
+        """Stages 2/3: fly 1 and N cycles (the paper's protocol; and, given ``closed``, the periodic identified
+        plan tracked by the LQR) in two processes; returns the status the flights leave."""
         n = self.cycles
         self.log(f"run: [2/4] flying 1 cycle and {n} cycles on the high-fidelity model (seed {self.seed}, "
-                 "two processes) ...")
+                 f"{'open loop and closed loop, ' if closed is not None else ''}two processes) ...")
         t0 = time.perf_counter()
         d1 = None if fly_duration_s is None else fly_duration_s
         dN = None if fly_duration_s is None else fly_duration_s * n
         names = ["fly_1cycle", f"fly_{n}cycles"]
         jobs = [(self.model, traj, 1, self.seed, self.parent, names[0], self.record, d1),
                 (self.model, traj, n, self.seed, self.parent, names[1], self.record, dN)]
+        if closed is not None:
+            names += ["closed_1cycle", f"closed_{n}cycles"]
+            jobs += [(self.model, closed, 1, self.seed, self.parent, names[2], self.record, d1, "lqr"),
+                     (self.model, closed, n, self.seed, self.parent, names[3], self.record, dN, "lqr")]
 
         def done(job, s, error):
             name = job[5]
@@ -138,10 +181,14 @@ class _MainJob:
 
 def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int | None = None,
                  logs_dir: str | Path = "logs", record: bool = True, fly_duration_s: float | None = None,
-                 max_iterations: int | None = None, log=progress) -> MainJobResult:
-    """run_main_job(model, seed=0, cycles=3, ...) -> MainJobResult
+                 max_iterations: int | None = None, log=progress, closed_loop: bool = True) -> MainJobResult:
+    """run_main_job(model, seed=0, cycles=3, ..., closed_loop=True) -> MainJobResult
 
-    Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper.
+    Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper: the paper's
+    open-loop protocol. With ``closed_loop`` also our protocol beside it: identify the planning model on the full
+    kite (:func:`kite_exudyn.identify.identify`), plan the periodic cycle on it (warm-started from the paper's
+    plan), fly it 1 and ``cycles`` cycles tracked by the LQR (:mod:`kite_exudyn.tracking`); the summary's
+    ``protocols`` rows set both side by side (plan energy, 1- and N-cycle power, closure).
     ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests); ``log`` receives the
     progress lines.
     """
@@ -149,7 +196,9 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
     status = "completed"
     try:
         traj = job.plan(segments, max_iterations)
-        status = job.fly(traj, fly_duration_s)
+        job.paper_traj = traj
+        closed = job.plan_closed_loop(segments, max_iterations) if closed_loop else None
+        status = job.fly(traj, fly_duration_s, closed)
         job.draw()
     except KeyboardInterrupt:
         status, job.message = "interrupted", "interrupted by the user"
@@ -224,6 +273,8 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="gust seed of both flights (default 0)")
     p.add_argument("--cycles", type=int, default=3, help="cycles of the long flight (default 3)")
     p.add_argument("--segments", type=int, default=None, help="planner control segments (default 40)")
+    p.add_argument("--open-loop-only", action="store_true",
+                   help="only the paper's open-loop protocol (skip the identified periodic plan flown closed loop)")
     add_run_folder(p)
 
 
@@ -232,15 +283,20 @@ def cli_main(args) -> int:
     positive_int("--segments", args.segments)
     model = load_model(args.model)
     check_logs_writable(args.logs)
-    job = run_crosswind_job if args.pattern == "crosswind" else run_main_job
-    res = job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
-              record=not args.no_rerun, log=progress)
+    if args.pattern == "crosswind":
+        res = run_crosswind_job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
+                                record=not args.no_rerun, log=progress)
+    else:
+        res = run_main_job(model, seed=args.seed, cycles=args.cycles, segments=args.segments, logs_dir=args.logs,
+                           record=not args.no_rerun, log=progress, closed_loop=not args.open_loop_only)
     s = res.summary
     if args.pattern == "crosswind":
         walls = "\n".join(f"wall time, {k}: {v:.1f} s" for k, v in s["wall_s_per_stage"].items())
         table = (format_rows(s["comparison"]) + "\n\n" + walls) if s["comparison"] else walls
     else:
         table = format_table(s["comparison"], s["wall_s_per_stage"])
+        if s.get("protocols"):
+            table += "\n\n" + format_protocols(s["protocols"], s["cycles"])
     rec = "\n".join(f"  rerun {p}" for p in s.get("recordings", {}).values())
     text = (f"kite-exudyn run: {s['status']} {s['message']}\n\n{table}\n\ntotal wall time {s['wall_s']:.1f} s\n"
             f"run folder: {res.run_dir}\nopen the recordings:\n{rec}")
