@@ -28,12 +28,17 @@ def job(tmp_path_factory):
 def test_every_stage_and_output_exists(job):
     s = job.summary
     assert s["status"] == "completed", s["message"]
-    assert set(s["stages"]) == {"plan", "fly_1cycle", "fly_2cycles"}
+    assert set(s["stages"]) == {"plan", "fly_1cycle", "fly_2cycles", "identify", "plan_periodic", "closed_1cycle",
+                                "closed_2cycles"}
     for name, st in s["stages"].items():
         d = Path(st["run_dir"])
         assert d.parent == job.run_dir
-        assert (d / "summary.json").is_file() and (d / "recording.rrd").stat().st_size > 0
-        if name != "plan":
+        assert (d / "summary.json").is_file()
+        if name == "identify":
+            assert (d / "identified.toml").is_file() and st["form"] in ("paper", "quadratic polar")
+            continue
+        assert (d / "recording.rrd").stat().st_size > 0
+        if name not in ("plan", "plan_periodic"):
             assert (d / "channels.parquet").is_file() and (d / "model.toml").is_file()
             assert (d / "trajectory.json").is_file()
     assert (job.run_dir / "summary.json").is_file()
@@ -71,6 +76,21 @@ def test_table_equals_summaries_and_summaries_equal_channel_integrals(job):
     assert r["value"] == fly1["max_wing_deflection_ratio"] and r["paper"] is None and r["relative_difference"] is None
     assert rows["2 cycles, linear wing (peak <= 0.1 L)"]["value"] is s["stages"]["fly_2cycles"]["linear_wing_valid"]
     assert ("yes" if fly1["linear_wing_valid"] else "no") in table
+
+
+def test_both_protocols_side_by_side_from_their_stages(job):
+    s = job.summary
+    st = s["stages"]
+    rows = {r["protocol"]: r for r in s["protocols"]}
+    assert set(rows) == {"paper: open loop", "identified periodic: closed loop (LQR)"}
+    paper, ours = rows["paper: open loop"], rows["identified periodic: closed loop (LQR)"]
+    assert paper["plan_energy_J"] == st["plan"]["energy_J"] and ours["plan_energy_J"] == st["plan_periodic"]["energy_J"]
+    assert paper["power_1cycle_W"] == st["fly_1cycle"]["average_net_power_W"]
+    assert ours["power_N_cycles_W"] == st["closed_2cycles"]["average_net_power_W"]
+    assert st["closed_2cycles"]["tracking"] == "lqr" and st["fly_2cycles"]["tracking"] == "none"
+    assert st["plan_periodic"]["periodic"] is True and st["plan_periodic"]["pointmass_source"] == "identified"
+    assert ours["closed_cycles"] == st["closed_2cycles"]["closed_cycles"]
+    assert ours["max_end_offset_m"] == max(st["closed_2cycles"]["cycle_end_offset_m"])
 
 
 def test_readme_quickstart_block_installs_runs_and_tests():

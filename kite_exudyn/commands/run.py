@@ -122,9 +122,12 @@ class _MainJob:
         run.write_summary(self.stages["identify"])
         self.walls["identify"] = time.perf_counter() - t0
         t1 = time.perf_counter()
+        # the periodic run closes the gap x(t1) - x(t0) of its warm start by its buffers: it needs its own
+        # iterations (measured: 63 on the default problem), so a cap meant for the paper's plan is raised to 100
+        cap = None if max_iterations is None else max(int(max_iterations), 100)
         res, self.stages["plan_periodic"] = plan_stage(
             ident.apply(self.model), new_run(kind="plan_periodic", parent=self.parent), method="scp",
-            segments=segments, max_iterations=max_iterations, record=self.record, periodic=True,
+            segments=segments, max_iterations=cap, record=self.record, periodic=True,
             warm_start=self.paper_traj)
         self.walls["plan_periodic"] = time.perf_counter() - t1
         self.log(f"run:       identified C_L = {ident.lift_offset:.4f} + {ident.lift_slope_per_rad:.3f} alpha, C_D = "
@@ -175,6 +178,8 @@ class _MainJob:
         self.log("run: [3/4] rendering the paper's figures ...")
         t0 = time.perf_counter()
         for name, s in self.stages.items():
+            if name == "identify":          # a fit, not a run with channels or a trajectory: its summary says it all
+                continue
             self.figures += [str(p) for p in render_run(Path(s["run_dir"]), self.parent.path / "figures" / name)]
         self.walls["figures"] = time.perf_counter() - t0
 
