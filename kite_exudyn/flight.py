@@ -28,6 +28,8 @@ from typing import Callable
 
 import numpy as np
 
+from optim.trajectory import planned_path
+
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
 from .channels import ChannelWriter
@@ -334,6 +336,9 @@ class Flight:
             rec = SimRecorder(run_dir, run_id, exaggeration=exaggeration,
                               wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
             rec.log_static(model=self.model)
+            if self.trajectory is not None:          # the plan beside the flown trail
+                tt = np.linspace(self.trajectory.t_s[0], self.trajectory.t_s[-1], 401)
+                rec.log_planned_path(planned_path(self.trajectory, tt, periodic=False))
         stride = max(1, int(round(self.model.simulation.output_step_s / h)))
         n_steps = int(round(self.duration_s / h))
         tracker = self.tracker

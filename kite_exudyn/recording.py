@@ -630,6 +630,17 @@ class SimRecorder(_Recorder):
         rec.log("/meta/run", rr.TextDocument(f"run {self.run_id}"), static=True)
         rec.log("/meta/about", rr.TextDocument(self.about_text(), media_type="text/markdown"), static=True)
 
+    def log_planned_path(self, points_m) -> None:
+        """The planned path (n, 3) in F_a (m) as a static dashed-grey line ``/world/planned_path``, beside the flown
+        trail (one cycle of the plan: the flight repeats it)."""
+        rec = self.rec
+        if rec is None:
+            return
+        import rerun as rr
+        rec.log("/world/planned_path", rr.LineStrips3D(strips=[np.asarray(points_m, dtype=np.float64)],
+                                                       colors=[[90, 90, 90]], radii=rr.Radius.ui_points(1.0)),
+                static=True)
+
     def about_text(self) -> str:
         """The ``/meta/about`` text: what the 3-D views draw, at which scale, in which colour."""
         n_per_m = 1.0 / self.force_scale
