@@ -234,7 +234,7 @@ class PumpingCycleProblem:
         sc = {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
               "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4}
         if self.periodic:
-            sc["periodic"] = 1e-3                   # 1 mm, 1 mm/s of x(t1) - x(t0)
+            sc["periodic"] = 1e-2                   # 1 cm, 1 cm/s of x(t1) - x(t0): the terminal box's unit
         return sc
 
     def violations(self, X, U) -> dict:
