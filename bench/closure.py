@@ -1,7 +1,7 @@
 """Closure of repeated cycles: the identified periodic plan flown 10 cycles with gusts, open and closed loop.
 
     python bench/closure.py [--model FILE] [--identified FILE] [--trajectory FILE] [--cycles 10]
-                            [--seeds 0 1 2 3 4] [--logs DIR] [--json]
+                            [--seeds 0 1 2 3 4] [--loops lqr none] [--logs DIR] [--json]
 
 Without ``--identified`` the planning model is identified from ``--model`` (:func:`kite_exudyn.identify.identify`);
 without ``--trajectory`` the periodic cycle is planned on it (``optim.plan(periodic=True)``). Each seed is flown
@@ -61,7 +61,7 @@ def _metrics(s: dict, plan_J: float) -> dict:
 
 
 def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 1, 2, 3, 4), logs="logs",
-        log=print) -> dict:
+        log=print, loops=("lqr", "none")) -> dict:
     from kite_exudyn.identify import identify, write_identified_model
     from kite_exudyn.params import load_model
     from optim import plan, read_trajectory, write_trajectory
@@ -80,7 +80,7 @@ def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 
         write_trajectory(trajectory, res.to_json())
     traj = read_trajectory(trajectory)
     plan_J = float(traj.energy_J)
-    jobs = [(model_path, trajectory, cycles, s, tr, logs) for s in seeds for tr in ("lqr", "none")]
+    jobs = [(model_path, trajectory, cycles, s, tr, logs) for s in seeds for tr in loops]
     log(f"closure: {len(jobs)} flights of {cycles} cycles (plan {plan_J / 1e3:.2f} kJ per cycle), two at a time ...")
     flights = []
     with ProcessPoolExecutor(max_workers=2) as pool:
@@ -133,10 +133,12 @@ def main(argv=None) -> int:
     ap.add_argument("--cycles", type=int, default=10)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--logs", default="logs")
+    ap.add_argument("--loops", nargs="+", choices=["lqr", "none"], default=["lqr", "none"],
+                    help="closed (lqr) and/or open (none) loop (default both)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     r = run(a.model, a.identified, a.trajectory, a.cycles, tuple(a.seeds), a.logs,
-            log=(lambda m: print(m, file=sys.stderr)) if a.json else print)
+            log=(lambda m: print(m, file=sys.stderr)) if a.json else print, loops=tuple(a.loops))
     if a.json:
         print(json.dumps(r, indent=1))
         return 0
