@@ -284,10 +284,14 @@ class SCPSolver:
         self._sub: _Subproblem | None = None
         self._laws = _laws(pm)
         self._x_scale = _X_SCALE
-        self.periodic = bool(getattr(problem, "periodic", False))
         if self.periodic:                 # the SOC shifts the terminal-box rows of the paper's problem only
             self.opt = replace(self.opt, second_order_correction=False)
         self._pending_x0 = None           # (X, x0) of the last trial of a periodic run
+
+    @property
+    def periodic(self) -> bool:
+        """The problem is the periodic variant (its ``periodic`` flag; subclasses' problems have none)."""
+        return bool(getattr(self.pr, "periodic", False))
 
     @property
     def sub(self) -> _Subproblem:
@@ -314,8 +318,9 @@ class SCPSolver:
     # ------------------------------------------------------------------ model
     def _set_linearisation(self, X, U):
         pr, pm, par, xs, us2 = self.pr, self.pr.pm, self.sub.par, _X_SCALE, self.us2
-        if self.periodic and self._pending_x0 is not None and self._pending_x0[0] is X:
-            pr.x0 = self._pending_x0[1]            # the accepted trial's initial state becomes the iterate's
+        pending = getattr(self, "_pending_x0", None)
+        if self.periodic and pending is not None and pending[0] is X:
+            pr.x0 = pending[1]                     # the accepted trial's initial state becomes the iterate's
         self._pending_x0 = None
         Up = pr.point_controls(U)
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
