@@ -19,10 +19,10 @@ PACKAGES = ("kite_exudyn", "optim")
 #: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "elastica", "channels", "runs", "closure"},
-    2: {"assembly", "loads"},
-    3: {"trim", "validity", "attached_flow", "recording", "flight", "simulation", "validate", "figures", "planning", "campaigns",
-        "comparison", "reporting", "crosswind", "identify", "tracking"},
+        "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint", "closure"},
+    2: {"assembly", "loads", "rigid_aircraft"},
+    3: {"trim", "validity", "attached_flow", "totals", "recording", "flight", "simulation", "validate", "figures",
+        "planning", "campaigns", "comparison", "reporting", "crosswind", "replay", "identify", "tracking"},
     4: {"commands", "__main__", "__init__"},
 }
 
