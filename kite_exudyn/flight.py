@@ -37,6 +37,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
+from optim.trajectory import planned_path
+
 from .actuation import AXES, SurfaceActuation
 from .aero import LOAD_POINT_NAMES
 from .assembly import BuildOptions, KiteSystem, build
@@ -48,6 +50,7 @@ from .params import SURFACE_NAMES, Model
 from .recording import RecordingPlan, SimRecorder, control_surface_vertices_m
 from .schedule import Schedule
 from .totals import FlightTotals
+from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
 from .trim import build_at_trim, trim_full_model
 from .validity import WingValidityMonitor
 from .wind import Wind
@@ -312,10 +315,15 @@ class Flight:
     checkpoint_every_s=None)``: with a trajectory (an :class:`optim.Trajectory`) the attitude and winch-force
     schedule repeats it ``cycles`` times (``duration_s`` defaults to cycles x its period); without one the kiteplane
     starts in the full model's trim and holds its inputs (40 s per cycle by default). ``seed`` draws the gusts
-    (:class:`kite_exudyn.wind.Wind`). The flight is solved in chunks of ``checkpoint_every_s`` (default: the
+    (:class:`kite_exudyn.wind.Wind`). A periodic plan (``trajectory.periodic``) is flown from its own initial state
+    (position, velocity, pitch at t = 0), which it returns to every cycle. ``tracking``: 'none' (the paper's
+    protocol: the schedule played back, the default) or 'lqr' (:class:`kite_exudyn.tracking.LQRTracker` corrects
+    the commanded pitch, roll and winch force at ``tracking_options.rate_hz`` from the post-step function; an
+    :class:`LQRTracker` may be passed; its state rides in the checkpoints). The flight is solved in chunks of ``checkpoint_every_s`` (default: the
     trajectory's period, :data:`CHECKPOINT_HOLD_S` for a trim hold), each a fresh solve from the state the previous
     one ended in, with a checkpoint at every chunk boundary (:meth:`fly`). Raises :class:`ValueError` naming
-    ``cycles``, ``duration_s`` or ``checkpoint_every_s`` when they are out of range.
+    ``cycles``, ``duration_s`` or ``checkpoint_every_s`` when they are out of range,
+    :class:`~kite_exudyn.tracking.TrackingError` when tracking has nothing to track.
 
     ``extra_states`` ({name: (save() -> JSON-able, load(obj))}) is where features with states of their own outside
     Exudyn's coordinates (a tracking loop, servos) hook into the checkpoints.
@@ -323,10 +331,23 @@ class Flight:
 
     def __init__(self, model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None,
                  seed: int = 0, gusts: bool = True, step_s: float | None = None,
-                 checkpoint_every_s: float | None = None):
+                 checkpoint_every_s: float | None = None, tracking=None,
+                 tracking_options: TrackingOptions | None = None):
         wall0 = time.perf_counter()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
+        self.tracker = None
+        if isinstance(tracking, LQRTracker):
+            self.tracker = tracking
+        elif tracking not in (None, "none"):
+            if tracking != "lqr":
+                raise TrackingError(f"tracking: expected one of {', '.join(TRACKING_MODES)}, got {tracking!r}")
+            self.tracker = LQRTracker.from_trajectory(trajectory, tracking_options)
+        v0, flown = (0.0, 0.0, 0.0), model          # flown: the model with the start the flight is built at
+        if trajectory is not None and getattr(trajectory, "periodic", False):
+            flown = model.replace(initial__position_m=[0.0, float(trajectory.y_m[0]), float(trajectory.z_m[0])],
+                                  initial__pitch_rad=float(trajectory.theta_rad[0]))
+            v0 = (0.0, float(trajectory.ydot_m_s[0]), float(trajectory.zdot_m_s[0]))
         self.full_trim = None
         if trajectory is not None:
             self.schedule = trajectory_schedule(trajectory)
@@ -344,14 +365,16 @@ class Flight:
             raise ValueError(f"checkpoint_every_s: expected a time >= the step {self.step_s:g} s, got {every!r}")
         self.checkpoint_every_s = float(every)
         self.extra_states: dict[str, tuple[Callable[[], object], Callable[[object], None]]] = {}
+        if self.tracker is not None:
+            self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
         if self.full_trim is not None:       # no trajectory: start in the full model's trim state and hold it
             self.ks = build_at_trim(model, self.full_trim, duration_s=self.duration_s + 1.0, wind=self.wind,
                                     step_s=self.step_s)
         else:
-            self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
+            self.ks = build(flown, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                                 initial_tether_tension_N=self.schedule.tension(0.0),
-                                                step_s=self.step_s))
+                                                step_s=self.step_s, initial_velocity_m_s=v0))
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
         self.actuation = (SurfaceActuation(self.ks.flight, model, self.step_s)
                           if model.control.actuation == "surfaces" else None)
@@ -481,6 +504,25 @@ class Flight:
             rec = SimRecorder(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
                               wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
             rec.log_static(model=self.model)
+            if self.trajectory is not None:          # the plan beside the flown trail
+                tt = np.linspace(self.trajectory.t_s[0], self.trajectory.t_s[-1], 401)
+                rec.log_planned_path(planned_path(self.trajectory, tt, periodic=False))
+        tracker = self.tracker
+        t_stride = max(1, int(round(tracker.dt / h))) if tracker is not None else 0
+        if tracker is not None and abs(t_stride * h - tracker.dt) > 1e-9 * tracker.dt:
+            raise TrackingError(f"tracking rate {1 / tracker.dt:g} Hz: its period must be a whole number of steps "
+                                f"of {h:g} s")
+        fl = ks.flight
+
+        def hold():
+            """The tracker's held correction into the load pass (after an update, a restore or a rebind)."""
+            droll, dpitch, dT = tracker.corrections()
+            fl.set_corrections(dpitch, dT, tracker.bounds, roll_rad=droll)
+
+        def track(t):
+            r, v, _ = fl.last_fuselage()
+            tracker.update(t, tracker.measure(r, v))
+            hold()
         st = {"k": chunks[c0][0], "status": "completed", "message": ""}
         writer: list[ChannelWriter] = []
 
@@ -514,6 +556,8 @@ class Flight:
         def post_step(mbs, t_solver):
             st["k"] += 1
             t = st["k"] * h                  # the converged state at the end of step k, on the exact grid
+            if t_stride and st["k"] % t_stride == 0:
+                track(t)                     # the outer loop: corrections held until its next update
             if st["k"] % stride:
                 if act is not None:
                     act.step(st["k"], t)
@@ -546,12 +590,17 @@ class Flight:
             open_part()
             if resume is None:
                 ks.flight.apply(0.0)         # loads at the start (the solver's initial accelerations)
+                if tracker is not None:
+                    track(0.0)
+                    ks.flight.apply(0.0)
                 sampler.record(0.0)
                 if act is not None:          # the first control step's allocation, from the initial state
                     act.step(0, 0.0)
                 checkpoint(0)
             for c in range(c0, len(chunks)):
                 a, b = chunks[c]
+                if tracker is not None:
+                    hold()                   # a resumed or re-assembled system gets the held correction back
                 ok = ks.solve(b * h, start_time_s=a * h, step_s=h, post_step=post_step)
                 if st["status"] != "completed":
                     break

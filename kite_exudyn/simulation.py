@@ -24,6 +24,7 @@ import numpy as np
 
 from .channels import read_channel_metadata
 from .checkpoint import CheckpointError, check_identity, read_checkpoint
+from .closure import cycle_closure
 from .errors import FlightDiverged, raise_for_status
 from .flight import PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
 from .params import Model
@@ -55,9 +56,21 @@ class FlightSummary(Mapping):
     seed: int
     gusts: bool
     schedule: str                    # where the attitude/winch schedule came from
+    tracking: str                    # none (the schedule played back) | lqr (kite_exudyn.tracking)
+    tracking_rate_hz: float | None
+    tracking_wall_s: float           # wall time spent in the tracker's updates (s), and its share of the flight's
+    tracking_wall_fraction: float
     average_net_power_W: float
     net_energy_J: float
     energy_per_cycle_J: list
+    cycle_energy_J: list             # closure (kite_exudyn.closure.cycle_closure): per cycle
+    cycle_tether_change_m: list
+    cycle_end_offset_m: list
+    cycle_end_tether_offset_m: list
+    closed_cycles: int
+    closure_tolerance: dict
+    energy_trend_per_cycle: float | None
+    closure_cycles: list
     average_tether_power_W: float
     average_attitude_power_W: float
     peak_tension_N: float
@@ -115,15 +128,31 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
     sim_t = outcome.sim_time_s
     last = tot.last or {}
     e_net = float(last.get("e_net_J", 0.0))
+    # closure from five columns of the channels on disk (read lazily: ~1 MB per hour of flight per column)
+    ch = outcome.channels
+    if n >= 2 and all(k in ch for k in ("time_s", "tether_length_m", "r_x_m", "r_y_m", "r_z_m", "e_net_J")):
+        clo = cycle_closure(ch["time_s"], ch["tether_length_m"],
+                            np.column_stack([ch["r_x_m"], ch["r_y_m"], ch["r_z_m"]]), ch["e_net_J"], flight.cycle_s)
+    else:
+        clo = cycle_closure(np.zeros(0), [], np.zeros((0, 3)), [], flight.cycle_s)
+    closure = {k: clo[k] for k in ("cycle_energy_J", "cycle_tether_change_m", "cycle_end_offset_m",
+                                   "cycle_end_tether_offset_m", "closed_cycles", "closure_tolerance",
+                                   "energy_trend_per_cycle")}
 
     def per_s(name):
         return float(last[name]) / sim_t if sim_t > 0 else 0.0
 
     prov = provenance(model, flight.seed)
+    trk = flight.tracker
+    wall = flight.build_s + outcome.wall_s
+    trk_wall = (trk.wall_s + trk.design_s) if trk is not None else 0.0
     return FlightSummary(
         run_id=run_id, run_dir=str(run_dir), status=outcome.status, message=outcome.message, duration_s=sim_t,
         cycles=flight.cycles, seed=flight.seed, gusts=flight.gusts, schedule=flight.schedule.source,
+        tracking="lqr" if trk is not None else "none", tracking_rate_hz=trk.options.rate_hz if trk is not None else None,
+        tracking_wall_s=trk_wall, tracking_wall_fraction=trk_wall / wall if wall > 0 else 0.0,
         average_net_power_W=e_net / sim_t if sim_t > 0 else 0.0, net_energy_J=e_net, energy_per_cycle_J=tot.per_cycle_J(),
+        **closure, closure_cycles=clo["cycles"],
         average_tether_power_W=per_s("e_tether_J"), average_attitude_power_W=per_s("e_attitude_J"),
         peak_tension_N=tot.peak_tension_N if n else 0.0,
         wingtip_deflection_range_m=list(tot.tip_range_m) if n else [],
@@ -168,12 +197,12 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
              stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
              trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
              record_rate_hz: float | None = None, checkpoint_every_s: float | None = None,
-             resume: str | Path | None = None) -> SimulationResult:
+             resume: str | Path | None = None, tracking=None, tracking_options=None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
     :class:`kite_exudyn.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
-    ``step_s``, ``checkpoint_every_s``) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``
+    ``step_s``, ``checkpoint_every_s``, ``tracking``: 'none' the paper's open loop, 'lqr' the plan tracked) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``
     under a :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, checkpoint.npz,
     recording.rrd (``record``; ``exaggeration`` scales the drawn wing deflection; ``record_rate_hz`` its rate after
     the full-rate start, :class:`kite_exudyn.recording.RecordingPlan`), model.toml and trajectory.json (the file
@@ -185,7 +214,8 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     :class:`kite_exudyn.checkpoint.CheckpointError` (one line) before anything in the folder is changed.
     """
     flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
-                    step_s=step_s, checkpoint_every_s=checkpoint_every_s)
+                    step_s=step_s, checkpoint_every_s=checkpoint_every_s, tracking=tracking,
+                    tracking_options=tracking_options)
     if resume is not None:
         run, ck = resume_folder(flight, resume)
     else:
