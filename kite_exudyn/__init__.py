@@ -53,7 +53,7 @@ _EXPORTS = {
     "Flight": "flight", "FlightCallbacks": "flight",
     "FlightSummary": "simulation", "SimulationResult": "simulation", "simulate": "simulation",
     "Wind": "wind", "campaign": "campaigns", "CampaignResult": "campaigns",
-    "identify": "identify", "IdentifiedPointMass": "identify",
+    "identify": "identification", "IdentifiedPointMass": "identification",
 }
 __all__ = [*_EXPORTS, "__version__"]
 

@@ -22,7 +22,7 @@ FLOORS = {
         "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint", "closure"},
     2: {"assembly", "loads", "rigid_aircraft"},
     3: {"trim", "validity", "attached_flow", "totals", "recording", "flight", "simulation", "validate", "figures",
-        "planning", "campaigns", "comparison", "reporting", "crosswind", "replay", "actuation", "attitude_design", "identify",
+        "planning", "campaigns", "comparison", "reporting", "crosswind", "replay", "actuation", "attitude_design", "identification",
         "tracking"},
     4: {"commands", "__main__", "__init__"},
 }

@@ -23,7 +23,7 @@ from ..comparison import comparison_rows, format_protocols, format_table, protoc
 from ..crosswind import fly_crosswind, format_rows
 from ..errors import raise_for_status
 from ..figures import render_run
-from ..identify import identify, write_identified_model
+from ..identification import identify, write_identified_model
 from ..params import Model, load_model
 from ..planning import plan_stage
 from ..reporting import ProgressLines
@@ -191,7 +191,7 @@ def run_main_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int 
 
     Plan (SCP), fly 1 and ``cycles`` cycles with gusts (seed), render figures, compare with the paper: the paper's
     open-loop protocol. With ``closed_loop`` also our protocol beside it: identify the planning model on the full
-    kite (:func:`kite_exudyn.identify.identify`), plan the periodic cycle on it (warm-started from the paper's
+    kite (:func:`kite_exudyn.identification.identify`), plan the periodic cycle on it (warm-started from the paper's
     plan), fly it 1 and ``cycles`` cycles tracked by the LQR (:mod:`kite_exudyn.tracking`); the summary's
     ``protocols`` rows set both side by side (plan energy, 1- and N-cycle power, closure).
     ``fly_duration_s`` and ``segments``/``max_iterations`` shorten the job (tests); ``log`` receives the

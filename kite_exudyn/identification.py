@@ -101,7 +101,7 @@ class IdentifiedPointMass:
         why = (f"virtual wind-tunnel sweep of the full kite ({len(self.points)} points), {self.form} form, "
                f"rms residual lift {self.lift_residual_rms:.2e}, drag {self.drag_residual_rms:.2e}")
         lines = ["# Written by `kite-exudyn identify`: the point mass fitted to the full kiteplane of the base model",
-                 "# (kite_exudyn.identify). `kite-exudyn optimize` plans on it; `kite-exudyn simulate` flies the same",
+                 "# (kite_exudyn.identification). `kite-exudyn optimize` plans on it; `kite-exudyn simulate` flies the same",
                  "# full kite as the base.", f"base = {_toml_str(base)}", "", "[pointmass]"]
         for k in ("area_m2", "lift_slope_per_rad", "drag_a", "drag_b", "lift_offset", "drag_linear", "mass_kg"):
             tag = "[gap] the base model's reference area (only rho S C enters)" if k == "area_m2" else f"[gap] {why}"
