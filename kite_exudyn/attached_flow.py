@@ -24,7 +24,8 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 
-__all__ = ["SURFACE_GROUPS", "time_beyond_s", "group_alpha_magnitude", "attached_flow_summary", "alpha_warning"]
+__all__ = ["SURFACE_GROUPS", "time_beyond_s", "group_alpha_magnitude", "attached_flow_summary", "attached_flow_keys",
+           "alpha_warning"]
 
 #: The surface groups of the monitor and their load points (kite_exudyn.aero.LOAD_POINT_NAMES).
 SURFACE_GROUPS: dict[str, tuple[str, ...]] = {
@@ -69,30 +70,44 @@ def attached_flow_summary(channels: dict, model) -> dict:
     """The summary keys of a flight: ``max_alpha_rad`` ({group: largest |alpha|, rad}), ``alpha_beyond_range_s``
     (time any surface spends beyond the range), ``alpha_beyond_range_by_group_s`` ({group: s}),
     ``attached_flow_valid`` (no sample beyond), ``alpha_attached_max_rad`` (the limit), ``attached_flow_note``
-    (empty when valid; else which surface left the range, when, and its peak) and ``stall`` (the stall model)."""
-    a = model.aerodynamics
-    limit = float(a.alpha_attached_max_rad)
+    (empty when valid; else which surface left the range, when, and its peak) and ``stall`` (the stall model).
+    The same keys from running reductions batch by batch: :class:`kite_exudyn.totals.AttachedFlowTotals`."""
+    limit = float(model.aerodynamics.alpha_attached_max_rad)
     t = np.asarray(channels.get("time_s", []), float)
-    base = {"alpha_attached_max_rad": limit, "stall": a.stall}
     mags = group_alpha_magnitude(channels) if len(t) else {}
     if not mags:
+        return attached_flow_keys(model, None, None, None, None)
+    worst = np.max(list(mags.values()), axis=0)
+    first = None
+    if worst.max() > limit:
+        k = int(np.flatnonzero(worst > limit)[0])
+        first = (float(t[k]), next(g for g, m in mags.items() if m[k] > limit))
+    return attached_flow_keys(model, {g: float(m.max()) for g, m in mags.items()},
+                              {g: time_beyond_s(t, m, limit) for g, m in mags.items()}, time_beyond_s(t, worst, limit),
+                              first)
+
+
+def attached_flow_keys(model, peak: dict | None, by_group: dict | None, beyond_s: float | None,
+                       first: tuple[float, str] | None) -> dict:
+    """:func:`attached_flow_summary`'s keys from its reductions: ``peak`` and ``by_group`` ({group: largest |alpha|
+    rad, time beyond s}; None: no samples), ``beyond_s`` (time any surface is beyond), ``first`` ((t, group) of the
+    first sample beyond, or None)."""
+    a = model.aerodynamics
+    limit = float(a.alpha_attached_max_rad)
+    base = {"alpha_attached_max_rad": limit, "stall": a.stall}
+    if not peak:
         return {"max_alpha_rad": None, "alpha_beyond_range_s": None, "alpha_beyond_range_by_group_s": None,
                 "attached_flow_valid": None, "attached_flow_note": "no samples", **base}
-    peak = {g: float(m.max()) for g, m in mags.items()}
-    by_group = {g: time_beyond_s(t, m, limit) for g, m in mags.items()}
-    worst = np.max(list(mags.values()), axis=0)
-    valid = bool(worst.max() <= limit)
+    valid = bool(max(peak.values()) <= limit)
     note = ""
     if not valid:
-        k = int(np.flatnonzero(worst > limit)[0])
-        first = next(g for g, m in mags.items() if m[k] > limit)
         top = max(peak, key=peak.get)
-        note = (f"{first} beyond |alpha| = {math.degrees(limit):.4g} deg from t = {t[k]:.2f} s; "
-                f"{time_beyond_s(t, worst, limit):.3g} s beyond in all, peak {math.degrees(peak[top]):.1f} deg "
+        note = (f"{first[1]} beyond |alpha| = {math.degrees(limit):.4g} deg from t = {first[0]:.2f} s; "
+                f"{beyond_s:.3g} s beyond in all, peak {math.degrees(peak[top]):.1f} deg "
                 f"({top}): " + ("outside the attached-flow (linear lift) model" if a.stall == "none" else
                                 f"lift from the {a.stall} stall model there"))
-    return {"max_alpha_rad": peak, "alpha_beyond_range_s": time_beyond_s(t, worst, limit),
-            "alpha_beyond_range_by_group_s": by_group, "attached_flow_valid": valid, "attached_flow_note": note, **base}
+    return {"max_alpha_rad": peak, "alpha_beyond_range_s": beyond_s, "alpha_beyond_range_by_group_s": by_group,
+            "attached_flow_valid": valid, "attached_flow_note": note, **base}
 
 
 def alpha_warning(t, channels: dict, limit: float, stall: str = "none") -> str | None:

@@ -20,22 +20,27 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from .errors import ModelError
 
 __all__ = [
     "ModelError", "Model", "load_model", "default_model_path", "builtin_model_path", "model_to_dict", "WING_CLAMP_READINGS",
     "Kiteplane", "Wing", "Fuselage", "Stabiliser", "Aerodynamics", "Environment", "WindParameters",
-    "Tether", "Control", "Initial", "PointMass", "Optimisation", "Simulation",
+    "Tether", "Control", "ControlSurfaces", "ACTUATIONS", "SURFACE_NAMES", "Initial", "PointMass", "Optimisation",
+    "Simulation", "Derivatives", "RigidAircraft",
+    "WING_MODELS", "AERODYNAMIC_MODELS", "DERIVATIVE_COEFFICIENTS", "DERIVATIVE_INPUTS", "POINTMASS_SOURCES",
 ]
 
 
 
 
 def _f(description: str, *, gt: float | None = None, ge: float | None = None,
-       lt: float | None = None, le: float | None = None, length: int | None = None):
-    """Dataclass field with a description and bounds (checked by :func:`_check_value`)."""
-    return field(metadata={"description": description, "gt": gt, "ge": ge, "lt": lt, "le": le,
-                           "length": length})
+       lt: float | None = None, le: float | None = None, length: int | None = None, default=dataclasses.MISSING):
+    """Dataclass field with a description and bounds (checked by :func:`_check_value`); a field with a
+    ``default`` may be left out of a model file (the fields added after model files existed)."""
+    return field(default=default, metadata={"description": description, "gt": gt, "ge": ge, "lt": lt, "le": le,
+                                            "length": length})
 
 
 @dataclass(frozen=True)
@@ -46,6 +51,11 @@ class Kiteplane:
 
 #: The two readings of the wing's clamp (SPEC "Wing clamp: two readings"), see :class:`Wing`.
 WING_CLAMP_READINGS = ("paper", "root")
+#: The wing models (``wing.model``): Rayleigh-Ritz plates (the paper's) or rigid (no plate coordinates).
+WING_MODELS = ("flexible", "rigid")
+#: The aerodynamic models (``aerodynamics.model``): the paper's strips at ten load points, or whole-aircraft
+#: derivatives at the centre of mass (:mod:`kite_exudyn.derivatives`, the ``[derivatives]`` section).
+AERODYNAMIC_MODELS = ("strips", "derivatives")
 
 
 @dataclass(frozen=True)
@@ -75,6 +85,10 @@ class Wing:
     added_mass_coefficient: float = _f("added-mass coefficient C1 (on alpha_dot b / U)", ge=0)
     drag_a: float = _f("zero-lift drag coefficient a of C_D = a + b C_L^2", ge=0)
     drag_b: float = _f("induced drag factor b of C_D = a + b C_L^2", ge=0)
+    #: optional in a model file (older files have the paper's flexible wings)
+    model: str = field(default="flexible", metadata={
+        "description": "'flexible' (Rayleigh-Ritz plates, the paper's) or 'rigid' (the wings part of one rigid "
+                       "aircraft: no plate coordinates integrated)", "choices": WING_MODELS})
 
     def __post_init__(self):
         if not isinstance(self.clamp, str) or self.clamp not in WING_CLAMP_READINGS:
@@ -155,6 +169,10 @@ class Aerodynamics:
     stall_flat_plate_start_rad: float = _f("angle where the blend into the flat plate starts", gt=0)
     stall_flat_plate_end_rad: float = _f("angle where the flat plate takes over fully (<= 45 deg)", gt=0,
                                          le=math.pi / 4)
+    #: optional in a model file (older files have the paper's strips)
+    model: str = field(default="strips", metadata={
+        "description": "'strips' (the paper's ten load points) or 'derivatives' (whole-aircraft coefficients at "
+                       "the centre of mass; needs [derivatives])", "choices": AERODYNAMIC_MODELS})
 
     def __post_init__(self):
         if not isinstance(self.stall, str) or self.stall not in STALL_MODELS:
@@ -163,6 +181,76 @@ class Aerodynamics:
         if not self.stall_flat_plate_start_rad < self.stall_flat_plate_end_rad:
             raise ModelError(f"aerodynamics.stall_flat_plate_start_rad: expected a value < stall_flat_plate_end_rad "
                              f"= {self.stall_flat_plate_end_rad:g}, got {self.stall_flat_plate_start_rad!r}")
+
+
+#: The whole-aircraft coefficients of the ``[derivatives]`` section (body axes x forward, y right, z down;
+#: Malz et al. 2019) and what each is a derivative by: the constant, alpha, beta, the non-dimensional rates
+#: p b / 2V, q c / 2V, r b / 2V, the aileron, elevator and rudder deflections (rad). ``Cm_elevator = [c0, c1,
+#: c2]`` is the derivative of C_m by the elevator as the polynomial c0 + c1 alpha + c2 alpha^2 (alpha in rad).
+DERIVATIVE_COEFFICIENTS = ("CX", "CY", "CZ", "Cl", "Cm", "Cn")
+DERIVATIVE_INPUTS = ("0", "alpha", "beta", "p", "q", "r", "aileron", "elevator", "rudder")
+_INPUT_TEXT = {"0": "the constant term", "alpha": "by alpha", "beta": "by beta", "p": "by p b / 2V",
+               "q": "by q c / 2V", "r": "by r b / 2V", "aileron": "by the aileron deflection",
+               "elevator": "by the elevator deflection", "rudder": "by the rudder deflection"}
+
+
+def _derivatives_class():
+    spec = [("reference_area_m2", float, _f("reference area S of the coefficients", gt=0)),
+            ("reference_span_m", float, _f("reference span b (roll and yaw moments; p, r)", gt=0)),
+            ("reference_chord_m", float, _f("reference chord c (pitch moment; q)", gt=0)),
+            ("alpha_min_rad", float, _f("lower end of the alpha range the coefficients are valid on")),
+            ("alpha_max_rad", float, _f("upper end of that alpha range")),
+            ("beta_max_rad", float, _f("|beta| bound of that range", gt=0))]
+    for c in DERIVATIVE_COEFFICIENTS:
+        for i in DERIVATIVE_INPUTS:
+            text = _INPUT_TEXT[i] if i == "0" else f"the derivative {_INPUT_TEXT[i]}"
+            spec.append((f"{c}_{i}", tuple[float, float, float], field(default=(0.0, 0.0, 0.0), metadata={
+                "description": f"{c}: {text}, [c0, c1, c2] of c0 + c1 alpha + c2 alpha^2 (optional: 0)",
+                "length": 3})))
+    cls = dataclasses.make_dataclass("Derivatives", spec, frozen=True, namespace={
+        "__doc__": """Whole-aircraft aerodynamic derivatives (:mod:`kite_exudyn.derivatives`): reference geometry,
+    validity range and the 6 x 9 coefficient polynomials of :data:`DERIVATIVE_COEFFICIENTS` by
+    :data:`DERIVATIVE_INPUTS` (``CX_alpha`` ...). Optional section, required by ``aerodynamics.model =
+    "derivatives"``; in it every polynomial is optional (absent: zero, the model has no such term).""",
+        "coefficient_table": lambda self: tuple(tuple(getattr(self, f"{c}_{i}") for i in DERIVATIVE_INPUTS)
+                                                for c in DERIVATIVE_COEFFICIENTS)})
+    cls.__module__ = __name__
+    return cls
+
+
+#: the ``[derivatives]`` section (a dataclass made field by field from the two tuples above)
+Derivatives = _derivatives_class()
+
+
+@dataclass(frozen=True)
+class RigidAircraft:
+    """The aircraft as one rigid body (``wing.model = "rigid"``): mass ``kiteplane.total_mass_kg``, this inertia
+    about the centre of mass, the tether's attachment point and the surfaces' travel. Body axes x forward, y right,
+    z down (those of :mod:`kite_exudyn.derivatives`). Optional section, required by ``wing.model = "rigid"``."""
+
+    inertia_kg_m2: tuple[float, float, float, float] = _f(
+        "(J_xx, J_yy, J_zz, J_xz): entries of the inertia tensor about the centre of mass in body axes, J_xz = "
+        "J[0, 2] = J[2, 0] = -integral of x z dm (J_xy = J_yz = 0: mirror symmetry)",
+        length=4)
+    tether_attachment_m: tuple[float, float, float] = _f("the tether's attachment point (bridle) from the centre of "
+                                                         "mass, body axes", length=3)
+    aileron_max_rad: float = _f("aileron travel |delta_a|", gt=0)
+    elevator_max_rad: float = _f("elevator travel |delta_e|", gt=0)
+    rudder_max_rad: float = _f("rudder travel |delta_r|", gt=0)
+
+    def __post_init__(self):
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        ev = np.linalg.eigvalsh(np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]]))
+        if not (ev[0] > 0 and ev[2] <= ev[0] + ev[1] + 1e-12 * ev[2]):
+            raise ModelError(f"rigid_aircraft.inertia_kg_m2: expected a positive-definite inertia whose principal "
+                             f"moments meet the triangle inequality, got {list(self.inertia_kg_m2)!r} "
+                             f"(principal moments {', '.join(f'{x:g}' for x in ev)})")
+
+    @property
+    def inertia_matrix_kg_m2(self) -> np.ndarray:
+        """The 3 x 3 inertia tensor J (kg m^2) in body axes."""
+        ixx, iyy, izz, ixz = self.inertia_kg_m2
+        return np.array([[ixx, 0.0, ixz], [0.0, iyy, 0.0], [ixz, 0.0, izz]])
 
 
 @dataclass(frozen=True)
@@ -189,6 +277,16 @@ class Tether:
     damping_N_s_m: float = _f("tether damping c_t", ge=0)
     stiffness_N_m: float = _f("tether stiffness k_t", gt=0)
     drum_radius_m: float = _f("winch drum radius", gt=0)
+    #: optional in a model file (0: no tether drag, the paper's lumped tether has none)
+    diameter_m: float = field(default=0.0, metadata={"description": "line diameter d (its aerodynamic drag; used by "
+                                                     "the rigid-aircraft replay)", "ge": 0})
+    drag_coefficient: float = field(default=0.0, metadata={"description": "cross-flow drag coefficient of the line",
+                                                           "ge": 0})
+
+
+#: How the attitude controller's torque reaches the kite (``control.actuation``): ``"torque"`` the paper's
+#: torque on the fuselage, ``"surfaces"`` control-surface deflections found by control allocation.
+ACTUATIONS = ("torque", "surfaces")
 
 
 @dataclass(frozen=True)
@@ -197,6 +295,73 @@ class Control:
     kp_N_m: float = _f("proportional gain k_p", ge=0)
     kd_N_m_s: float = _f("derivative gain k_d", ge=0)
     ki_N_m_per_s: float = _f("integral gain k_i (N m per s of integrated attitude error)", ge=0)
+    #: optional in a model file (older files fly the paper's torque)
+    actuation: str = field(default="torque", metadata={
+        "description": "'torque' (the paper's control torque on the fuselage) or 'surfaces' (elevators, "
+                       "ailerons and rudder by control allocation; needs [control_surfaces])",
+        "choices": ACTUATIONS})
+
+
+#: the five control surfaces, in the order of the deflection vector delta (rad, trailing edge down /
+#: to the left for the rudder: positive delta raises the strip's lift C_L)
+SURFACE_NAMES = ("elevator_r", "elevator_l", "aileron_r", "aileron_l", "rudder")
+
+
+@dataclass(frozen=True)
+class ControlSurfaces:
+    """Elevators (each horizontal-stabiliser half), ailerons (outer load strip of each wing) and rudder (fin):
+    flap geometry, servo and the control allocation (:mod:`kite_exudyn.allocation`), and the DCM PID gains of
+    the surfaces mode (per body axis f1 pitch, f2 roll, f3 yaw). Optional section; required when
+    ``control.actuation = "surfaces"``."""
+
+    elevator_chord_ratio: float = _f("flap chord / chord E of the elevators", gt=0, lt=1)
+    aileron_chord_ratio: float = _f("flap chord / chord E of the ailerons", gt=0, lt=1)
+    rudder_chord_ratio: float = _f("flap chord / chord E of the rudder", gt=0, lt=1)
+    elevator_min_rad: float = _f("elevator travel, lower limit (trailing edge up)")
+    elevator_max_rad: float = _f("elevator travel, upper limit (trailing edge down)")
+    aileron_min_rad: float = _f("aileron travel, lower limit")
+    aileron_max_rad: float = _f("aileron travel, upper limit")
+    rudder_min_rad: float = _f("rudder travel, lower limit")
+    rudder_max_rad: float = _f("rudder travel, upper limit")
+    rate_max_rad_s: float = _f("servo rate limit |d delta/dt| (every surface)", gt=0)
+    servo_time_constant_s: float = _f("first-order servo lag T: d delta/dt = (delta_c - delta) / T", gt=0)
+    control_step_s: float = _f("control step: the allocation runs once per step, the command is held", gt=0)
+    allocation_weights: tuple[float, float, float] = _f("W of ||W (B delta - tau_c)||: weights of the "
+                                                        "f1 (pitch), f2 (roll), f3 (yaw) moments", length=3)
+    regularisation_N2_m2_per_rad2: float = _f("eps of eps ||delta - delta_pref||^2 (delta_pref = 0)", gt=0)
+    kp_axes_N_m: tuple[float, float, float] = _f("surfaces-mode k_p per axis (f1, f2, f3)", length=3)
+    kd_axes_N_m_s: tuple[float, float, float] = _f("surfaces-mode k_d per axis (f1, f2, f3)", length=3)
+    ki_axes_N_m_per_s: tuple[float, float, float] = _f("surfaces-mode k_i per axis (f1, f2, f3)", length=3)
+    planner_pitch_rate_max_rad_s: float = _f("the planner's bound on the pitch rate between nodes in surfaces mode",
+                                             gt=0)
+
+    def limits(self):
+        """(lower (5,), upper (5,)) travel limits (rad) in :data:`SURFACE_NAMES` order."""
+        lo = (self.elevator_min_rad, self.elevator_min_rad, self.aileron_min_rad, self.aileron_min_rad,
+              self.rudder_min_rad)
+        hi = (self.elevator_max_rad, self.elevator_max_rad, self.aileron_max_rad, self.aileron_max_rad,
+              self.rudder_max_rad)
+        return lo, hi
+
+    def chord_ratios(self):
+        """The flap-chord ratios E (5,) in :data:`SURFACE_NAMES` order."""
+        e, a, r = self.elevator_chord_ratio, self.aileron_chord_ratio, self.rudder_chord_ratio
+        return (e, e, a, a, r)
+
+    def __post_init__(self):
+        for name in ("elevator", "aileron", "rudder"):
+            lo, hi = getattr(self, f"{name}_min_rad"), getattr(self, f"{name}_max_rad")
+            if not lo < 0.0:
+                raise ModelError(f"control_surfaces.{name}_min_rad: expected a value < 0 (the travel must "
+                                 f"include zero deflection), got {lo!r}")
+            if not hi > 0.0:
+                raise ModelError(f"control_surfaces.{name}_max_rad: expected a value > 0 (the travel must "
+                                 f"include zero deflection), got {hi!r}")
+        for name in ("kp_axes_N_m", "kd_axes_N_m_s", "ki_axes_N_m_per_s", "allocation_weights"):
+            v = getattr(self, name)
+            if any(not x >= 0 for x in v) or (name == "allocation_weights" and any(not x > 0 for x in v)):
+                raise ModelError(f"control_surfaces.{name}: expected values "
+                                 f"{'> 0' if name == 'allocation_weights' else '>= 0'}, got {list(v)!r}")
 
 
 @dataclass(frozen=True)
@@ -207,12 +372,34 @@ class Initial:
     yaw_rad: float = _f("initial yaw")
 
 
+#: where the planner's point-mass values come from: the paper's wing law, or identified from the full kite
+POINTMASS_SOURCES = ("paper", "identified")
+
+
 @dataclass(frozen=True)
 class PointMass:
+    """The simplified planar model's parameters (SPEC §7): C_L = C_L0 + C_La alpha, C_D = a + c C_L + b C_L^2.
+
+    The paper's point mass is C_L0 = c = 0 with the wing's slope and drag law and the kiteplane's mass; an
+    identified one (``kite-exudyn identify``, ``source = "identified"``) carries the values fitted to the full
+    kite by a virtual wind-tunnel sweep. The last four fields may be left out (defaults: the paper's form).
+    """
+
     area_m2: float = _f("reference area S of the simplified model", gt=0)
     lift_slope_per_rad: float = _f("lift-curve slope C_L,alpha", gt=0)
     drag_a: float = _f("zero-lift drag coefficient a", ge=0)
     drag_b: float = _f("induced drag factor b", ge=0)
+    lift_offset: float = _f("lift coefficient at zero angle of attack C_L0", default=0.0)
+    drag_linear: float = _f("linear term c of C_D = a + c C_L + b C_L^2", default=0.0)
+    mass_kg: float = _f("mass m of the point mass (0: the kiteplane's total mass)", ge=0, default=0.0)
+    source: str = field(default="paper", metadata={"description": "where the values come from: 'paper' or "
+                                                                  "'identified' (kite-exudyn identify)",
+                                                   "choices": POINTMASS_SOURCES})
+
+    def __post_init__(self):
+        if not isinstance(self.source, str) or self.source not in POINTMASS_SOURCES:
+            raise ModelError(f"pointmass.source: expected one of {', '.join(map(repr, POINTMASS_SOURCES))}, "
+                             f"got {self.source!r}")
 
 
 @dataclass(frozen=True)
@@ -255,10 +442,18 @@ class Model:
     pointmass: PointMass
     optimisation: Optimisation
     simulation: Simulation
+    #: optional section: the control surfaces (required when control.actuation = "surfaces")
+    control_surfaces: ControlSurfaces | None = None
+    #: optional section: the whole-aircraft derivatives (required when aerodynamics.model = "derivatives")
+    derivatives: Derivatives | None = None
+    #: optional section: the aircraft as one rigid body (required when wing.model = "rigid")
+    rigid_aircraft: RigidAircraft | None = None
     source: str = field(default="<in memory>", compare=False)
     sha256: str = field(default="", compare=False)
     #: the model files this one inherits from (``base = ...``), nearest first, with their SHA-256
     bases: tuple[tuple[str, str], ...] = field(default=(), compare=False)
+    #: the ``[identified]`` table of a model file written by ``kite-exudyn identify`` (provenance, free form)
+    identified: dict = field(default_factory=dict, compare=False)
 
     @property
     def fuselage_mass_kg(self) -> float:
@@ -282,11 +477,16 @@ class Model:
                 if key not in data:
                     raise ModelError(f"{key}: unknown section")
                 data[key] = dataclasses.asdict(value) if dataclasses.is_dataclass(value) else dict(value)
+        if self.identified:
+            data["identified"] = dict(self.identified)
         return model_from_dict(data, source=self.source + " (modified)")
 
 
-_SECTIONS: dict[str, type] = {name: tp for name, tp in typing.get_type_hints(Model).items()
-                              if name not in ("source", "sha256", "bases")}
+#: the optional sections of a model file (None when absent)
+_OPTIONAL_SECTIONS: dict[str, type] = {"control_surfaces": ControlSurfaces, "derivatives": Derivatives,
+                                       "rigid_aircraft": RigidAircraft}
+_SECTIONS: dict[str, type] = {name: _OPTIONAL_SECTIONS.get(name, tp) for name, tp in typing.get_type_hints(Model).items()
+                              if name not in ("source", "sha256", "bases", "identified")}
 
 
 def _resolve_types(cls) -> dict[str, typing.Any]:
@@ -295,6 +495,10 @@ def _resolve_types(cls) -> dict[str, typing.Any]:
 
 def _check_value(where: str, value, tp, meta):
     """Type and bound check of one value; returns the converted value."""
+    if meta.get("choices"):
+        if not isinstance(value, str) or value not in meta["choices"]:
+            raise ModelError(f"{where}: expected one of {', '.join(map(repr, meta['choices']))}, got {value!r}")
+        return value
     if tp is bool:
         if not isinstance(value, bool):
             raise ModelError(f"{where}: expected true or false, got {value!r}")
@@ -349,7 +553,13 @@ def _build_section(name: str, cls, table) -> object:
     kwargs = {}
     for f in dataclasses.fields(cls):
         where = f"{name}.{f.name}"
+        if f.name not in table and f.default is not dataclasses.MISSING:
+            kwargs[f.name] = f.default
+            continue
         if f.name not in table:
+            if f.default is not dataclasses.MISSING:     # an optional key
+                kwargs[f.name] = f.default
+                continue
             raise ModelError(f"{where}: missing field ({f.metadata.get('description', '')})")
         kwargs[f.name] = _check_value(where, table[f.name], hints[f.name], f.metadata)
     return cls(**kwargs)
@@ -385,6 +595,22 @@ def _check_model(m: Model) -> None:
     z0 = m.initial.position_m[2]
     if z0 <= 0:
         raise ModelError(f"initial.position_m[2]: expected a height > 0 m, got {z0!r}")
+    if m.control.actuation == "surfaces":
+        cs = m.control_surfaces
+        if cs is None:
+            raise ModelError('control_surfaces: missing section (required by control.actuation = "surfaces")')
+        n = cs.control_step_s / m.simulation.step_s
+        if abs(n - round(n)) > 1e-9 * n or round(n) < 1:
+            raise ModelError(f"control_surfaces.control_step_s: expected a whole multiple of simulation.step_s = "
+                             f"{m.simulation.step_s:g}, got {cs.control_step_s!r}")
+    if m.aerodynamics.model == "derivatives" and m.derivatives is None:
+        raise ModelError('derivatives: missing section (required by aerodynamics.model = "derivatives")')
+    if m.wing.model == "rigid" and m.rigid_aircraft is None:
+        raise ModelError('rigid_aircraft: missing section (required by wing.model = "rigid")')
+    d = m.derivatives
+    if d is not None and not d.alpha_min_rad < d.alpha_max_rad:
+        raise ModelError(f"derivatives.alpha_min_rad: expected a value < alpha_max_rad = {d.alpha_max_rad:g}, "
+                         f"got {d.alpha_min_rad!r}")
     if m.simulation.output_step_s < m.simulation.step_s:
         raise ModelError(f"simulation.output_step_s: expected a value >= step_s = {m.simulation.step_s:g}, "
                          f"got {m.simulation.output_step_s!r}")
@@ -395,15 +621,21 @@ def model_from_dict(data: dict, *, source: str = "<in memory>", sha256: str = ""
     """Build and validate a :class:`Model` from a nested dict (the parsed TOML)."""
     if not isinstance(data, dict):
         raise ModelError(f"model: expected a table of sections, got {type(data).__name__}")
+    data = dict(data)
+    identified = data.pop("identified", {})
+    if not isinstance(identified, dict):
+        raise ModelError(f"identified: expected a table (the provenance of identified values), got {identified!r}")
     for key in data:
         if key not in _SECTIONS:
             raise ModelError(f"{key}: unknown section (expected one of {', '.join(_SECTIONS)})")
     sections = {}
     for name, cls in _SECTIONS.items():
         if name not in data:
+            if name in _OPTIONAL_SECTIONS:
+                continue
             raise ModelError(f"{name}: missing section")
         sections[name] = _build_section(name, cls, data[name])
-    model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases))
+    model = Model(**sections, source=source, sha256=sha256, bases=tuple(bases), identified=dict(identified))
     _check_model(model)
     return model
 
@@ -412,6 +644,8 @@ def model_to_dict(model: Model) -> dict:
     """The model as nested plain dicts (lists for vectors), TOML/JSON-ready."""
     out = {}
     for name in _SECTIONS:
+        if getattr(model, name) is None:                  # an optional section left out
+            continue
         d = dataclasses.asdict(getattr(model, name))
         out[name] = {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
     return out

@@ -49,6 +49,7 @@ wing span, and the 9 N median drag is 0.2 m); wind ``wind_scale_s`` (default 0.2
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Mapping
 
@@ -56,17 +57,19 @@ import numpy as np
 
 from .aero import LOAD_POINT_NAMES
 from .channels import CHANNELS, entity_path, series_name
+from .params import SURFACE_NAMES
 from .wind import Wind
 
 __all__ = ["SimRecorder", "PlannerRecorder", "ValidationRecorder", "sim_blueprint", "planner_blueprint",
            "validation_blueprint", "stabiliser_corners_m", "node_power_W", "SIM_PLOTS",
-           "DISPLAY_SERIES", "PALETTE", "CLOSE_UP_EYE_SPANS", "RECORDING_NAME", "APPLICATION_ID"]
+           "DISPLAY_SERIES", "PALETTE", "CLOSE_UP_EYE_SPANS", "RECORDING_NAME", "APPLICATION_ID",
+           "RecordingPlan"]
 
 APPLICATION_ID = "kite_exudyn"
 RECORDING_NAME = "recording.rrd"
 
 _SCENE_KEYS = ("fuselage_position", "C_af", "wing_vertices", "load_points", "lift_N", "drag_N",
-               "wind_at_kite_m_s", "tether_end")
+               "wind_at_kite_m_s", "tether_end", "surface_vertices")
 
 #: Series colours, in the order a plot uses them: the Okabe-Ito colour-blind-safe set, lightened
 #: where needed to read on the viewer's dark background.
@@ -150,6 +153,7 @@ _C_RIGHT_WING = (70, 130, 220)
 _C_LEFT_WING = (220, 90, 90)
 _C_HULL = (205, 205, 215)
 _C_TAIL = (240, 160, 40)
+_C_SURFACE = (40, 200, 200)    # control surfaces (surfaces mode), deflected per sample
 _C_LIFT = (60, 200, 90)
 _C_DRAG = (235, 70, 70)
 _C_WIND = (90, 170, 250)
@@ -185,6 +189,44 @@ def stabiliser_corners_m(model) -> dict[str, np.ndarray]:
         corners[:, 1] = (y_le, y_le, y_te, y_te)
         corners[:, span_axis] = sign * np.array([R, R + st.span_m, R + st.span_m, R])
         out[name] = corners
+    return out
+
+
+def control_surface_vertices_m(model, deflections_rad) -> dict[str, np.ndarray]:
+    """control_surface_vertices_m(model, deflections (k, 5)) -> {surface: (k, 4, 3) corners in F_f [m]}
+
+    The five control surfaces (:data:`kite_exudyn.params.SURFACE_NAMES`) drawn as flat flaps turned about their
+    hinge lines by the deflections: the elevators on the tail halves and the rudder on the fin (the rectangles of
+    :func:`stabiliser_corners_m`), the ailerons on the outer third of each wing's span (the outer load strip, drawn
+    on the undeformed wing plane at the fuselage centre's height: the plate's deflection is left out). The hinge
+    lies at (1 - E) of the chord from the leading edge; a positive deflection moves the trailing edge toward -n
+    (n = span x chord axis: down for the elevators and ailerons, toward +f1 for the rudder), which raises the
+    strip's lift. Corners: root hinge, tip hinge, tip trailing edge, root trailing edge.
+    """
+    d = np.atleast_2d(np.asarray(deflections_rad, dtype=float))
+    cs, R, w = model.control_surfaces, model.fuselage.radius_m, model.wing
+    st = stabiliser_corners_m(model)
+    f1, f2, f3 = np.eye(3)
+    # (root and tip points of the leading edge, chord, span axis e_s, chord ratio): e_c = +f2 toward the nose
+    geo = {"elevator_r": (st["htail_r"][0], st["htail_r"][1], f1, cs.elevator_chord_ratio),
+           "elevator_l": (st["htail_l"][0], st["htail_l"][1], f1, cs.elevator_chord_ratio),
+           "aileron_r": (np.array([R + 2 * w.span_m / 3, w.leading_edge_position_m, 0.0]),
+                         np.array([R + w.span_m, w.leading_edge_position_m, 0.0]), f1, cs.aileron_chord_ratio),
+           "aileron_l": (np.array([-R - 2 * w.span_m / 3, w.leading_edge_position_m, 0.0]),
+                         np.array([-R - w.span_m, w.leading_edge_position_m, 0.0]), f1, cs.aileron_chord_ratio),
+           "rudder": (st["fin"][0], st["fin"][1], f3, cs.rudder_chord_ratio)}
+    chords = {"elevator_r": st["htail_r"][0, 1] - st["htail_r"][3, 1],
+              "elevator_l": st["htail_l"][0, 1] - st["htail_l"][3, 1],
+              "aileron_r": w.chord_m, "aileron_l": w.chord_m, "rudder": st["fin"][0, 1] - st["fin"][3, 1]}
+    out = {}
+    for j, name in enumerate(SURFACE_NAMES):
+        root, tip, es, E = geo[name]
+        c = chords[name]
+        n = np.cross(es, f2)
+        hinge = np.stack([root, tip]) - (1 - E) * c * f2          # (2, 3)
+        back = -np.cos(d[:, j])[:, None] * f2 - np.sin(d[:, j])[:, None] * n     # hinge -> trailing edge
+        te = hinge[None, :, :] + E * c * back[:, None, :]
+        out[name] = np.concatenate([np.broadcast_to(hinge, (d.shape[0], 2, 3)), te[:, ::-1, :]], axis=1)
     return out
 
 
@@ -368,6 +410,57 @@ def validation_blueprint(energy_names=()):
 
 # -- streams ----------------------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class RecordingPlan:
+    """Which channel samples a flight's recording holds: every sample up to ``full_until_s``, then every
+    ``stride``-th (``rate_hz``), so a long flight's recording stays viewable as a whole at a size set by its
+    length; ``channels.parquet`` keeps every sample. :meth:`for_flight` chooses; :meth:`about` states the choice
+    (under ``/meta/about``)."""
+
+    full_until_s: float
+    stride: int
+    sample_s: float
+    duration_s: float = math.inf
+
+    #: a flight records every sample up to this length (s)
+    FULL_RATE_S = 120.0
+    #: the recording's rate after it (Hz), for flights up to LONG_S
+    DEFAULT_RATE_HZ = 10.0
+    #: a longer flight's decimated part holds at most DEFAULT_RATE_HZ x LONG_S samples (its rate falls)
+    LONG_S = 3600.0
+
+    @property
+    def rate_hz(self) -> float:
+        return 1.0 / (self.stride * self.sample_s)
+
+    @classmethod
+    def for_flight(cls, duration_s: float, sample_s: float, rate_hz: float | None = None) -> "RecordingPlan":
+        """The plan of a flight of ``duration_s`` sampled every ``sample_s``: ``rate_hz`` after the first
+        FULL_RATE_S when given (rounded to a whole number of samples; at or above the sample rate: every sample),
+        else DEFAULT_RATE_HZ, lowered for flights longer than LONG_S to keep the sample count of an hour."""
+        if rate_hz is not None and not (math.isfinite(rate_hz) and rate_hz > 0):
+            raise ValueError(f"record_rate_hz: expected a rate > 0 Hz, got {rate_hz!r}")
+        if rate_hz is None:
+            rest = max(duration_s - cls.FULL_RATE_S, 1e-9)
+            rate_hz = min(cls.DEFAULT_RATE_HZ, cls.DEFAULT_RATE_HZ * cls.LONG_S / rest)
+        stride = max(1, int(round(1.0 / (rate_hz * sample_s))))
+        return cls(cls.FULL_RATE_S, stride, float(sample_s), float(duration_s))
+
+    def keep(self, t_s: np.ndarray, sample_s: float | None = None) -> np.ndarray:
+        """Boolean mask of the samples at times ``t_s`` that go into the recording (by sample index, so the
+        same samples whatever the batches)."""
+        t = np.asarray(t_s, float)
+        idx = np.rint(t / (sample_s or self.sample_s)).astype(np.int64)
+        return (t <= self.full_until_s + 1e-9) | (idx % self.stride == 0)
+
+    def about(self) -> str:
+        if self.stride == 1 or self.duration_s <= self.full_until_s:
+            return f"**Recording**: every channel sample ({1.0 / self.sample_s:.3g} Hz) for the whole flight."
+        return (f"**Recording**: every sample ({1.0 / self.sample_s:.3g} Hz) for the first {self.full_until_s:g} s, "
+                f"then the scene and the series at {self.rate_hz:.3g} Hz (every {self.stride}th sample); "
+                "channels.parquet has every sample (`--record-rate` chooses).")
+
+
 def _open_stream(path: Path, run_id: str, blueprint):
     """A per-run file-backed stream without the wall-clock timeline."""
     import rerun as rr
@@ -381,11 +474,11 @@ def _open_stream(path: Path, run_id: str, blueprint):
 class _Recorder:
     """Common life cycle: lazy stream, idempotent close that is safe after errors."""
 
-    def __init__(self, run_dir: str | Path, run_id: str, enabled: bool = True):
+    def __init__(self, run_dir: str | Path, run_id: str, enabled: bool = True, file_name: str | None = None):
         self.run_dir = Path(run_dir)
         self.run_id = str(run_id)
         self.enabled = bool(enabled)
-        self.path = self.run_dir / RECORDING_NAME
+        self.path = self.run_dir / (file_name or RECORDING_NAME)
         self._rec = None
         self._closed = False
 
@@ -529,8 +622,9 @@ class SimRecorder(_Recorder):
 
     def __init__(self, run_dir: str | Path, run_id: str, *, wing_triangles: Mapping[str, np.ndarray],
                  exaggeration: float = 1.0, enabled: bool = True, force_scale_m_per_N: float = 0.02,
-                 wind_scale_s: float = 0.2):
-        super().__init__(run_dir, run_id, enabled)
+                 wind_scale_s: float = 0.2, file_name: str | None = None, plan: "RecordingPlan | None" = None):
+        super().__init__(run_dir, run_id, enabled, file_name)
+        self.plan = plan
         self.wing_triangles = {k: np.asarray(v, dtype=np.uint32).reshape(-1, 3)
                                for k, v in dict(wing_triangles).items()}
         self.exaggeration = float(exaggeration)
@@ -551,6 +645,11 @@ class SimRecorder(_Recorder):
 
     def _blueprint(self):
         return sim_blueprint(**self._view)
+
+    @property
+    def pending(self) -> int:
+        """Samples buffered, not yet sent (:meth:`flush` sends them)."""
+        return self._pending
 
     # -- static --------------------------------------------------------------------------------
     def log_static(self, winch_position=(0.0, 0.0, 0.0), fuselage_length_m: float = 4.0,
@@ -602,6 +701,12 @@ class SimRecorder(_Recorder):
             rec.log(f"/world/fuselage/stabilisers/{name}",
                     rr.LineStrips3D(strips=[np.vstack([verts, verts[:1]])], colors=[[120, 70, 10]], radii=0.01),
                     static=True)
+        if model is not None and model.control.actuation == "surfaces":
+            for name, corners in control_surface_vertices_m(model, np.zeros((1, 5))).items():
+                verts, tri = _quad_mesh(corners[0])
+                rec.log(f"/world/fuselage/surfaces/{name}", rr.Mesh3D(
+                    vertex_positions=verts, triangle_indices=tri, albedo_factor=_C_SURFACE,
+                    face_rendering="DoubleSided"), static=True)
         for name, outline in (stabiliser_outlines or {}).items():
             rec.log(f"/world/fuselage/stabilisers/{name}",
                     rr.LineStrips3D(strips=[np.asarray(outline, dtype=np.float64)], colors=[_C_TAIL]),
@@ -630,6 +735,17 @@ class SimRecorder(_Recorder):
         rec.log("/meta/run", rr.TextDocument(f"run {self.run_id}"), static=True)
         rec.log("/meta/about", rr.TextDocument(self.about_text(), media_type="text/markdown"), static=True)
 
+    def log_planned_path(self, points_m) -> None:
+        """The planned path (n, 3) in F_a (m) as a static dashed-grey line ``/world/planned_path``, beside the flown
+        trail (one cycle of the plan: the flight repeats it)."""
+        rec = self.rec
+        if rec is None:
+            return
+        import rerun as rr
+        rec.log("/world/planned_path", rr.LineStrips3D(strips=[np.asarray(points_m, dtype=np.float64)],
+                                                       colors=[[90, 90, 90]], radii=rr.Radius.ui_points(1.0)),
+                static=True)
+
     def about_text(self) -> str:
         """The ``/meta/about`` text: what the 3-D views draw, at which scale, in which colour."""
         n_per_m = 1.0 / self.force_scale
@@ -642,8 +758,9 @@ class SimRecorder(_Recorder):
             f"wingtip is {self.SCALE_ARROW_N:g} N. **Wind** (blue): 1 m = {ms_per_m:.4g} m/s "
             f"({self.wind_scale:g} m per m/s), ending {self.WIND_ARROW_HEIGHT_M:g} m above the kite.",
             f"Wings: right blue, left red, deflection drawn **x{self.exaggeration:g}**; tail orange; "
-            "load points yellow; tether grey; trail purple.",
-        ] + self._power_range_text())
+            "load points yellow; tether grey; trail purple; control surfaces (surfaces mode) cyan, at their "
+            "true deflection.",
+        ] + self._power_range_text() + ([self.plan.about()] if self.plan is not None else []))
 
     def _power_range_text(self) -> list[str]:
         r = self._view.get("power_range_W")
@@ -770,6 +887,10 @@ class SimRecorder(_Recorder):
                 verts.append(v)
             v = np.concatenate(verts)
             cols.vec3(f"/world/wing/{side}", "Mesh3D", "vertex_positions", "Position3D",
+                      v.reshape(-1, 3), v.shape[1])
+        for name in scenes[0].get("surface_vertices", {}):       # surfaces mode: the deflected flaps (F_f)
+            v = np.concatenate([np.asarray(s["surface_vertices"][name], dtype=np.float64) for s in scenes])
+            cols.vec3(f"/world/fuselage/surfaces/{name}", "Mesh3D", "vertex_positions", "Position3D",
                       v.reshape(-1, 3), v.shape[1])
         lp = cat("load_points")
         if lp is not None:
