@@ -29,7 +29,24 @@ import numpy as np
 from .errors import RunFolderError
 
 __all__ = ["CHECKPOINT_NAME", "FORMAT", "Checkpoint", "CheckpointError", "write_checkpoint", "read_checkpoint",
-           "check_identity"]
+           "check_identity", "RunningState"]
+
+
+class RunningState:
+    """Base of the running reductions a checkpoint saves: ``STATE`` names their attributes, the first one the
+    constructor's argument; :meth:`state` gives them as a dict, :meth:`from_state` rebuilds the object from it."""
+
+    STATE: tuple[str, ...] = ()
+
+    def state(self) -> dict:
+        return {k: getattr(self, k) for k in self.STATE}
+
+    @classmethod
+    def from_state(cls, state: dict):
+        out = cls(state[cls.STATE[0]])
+        for k, v in state.items():
+            setattr(out, k, v)
+        return out
 
 CHECKPOINT_NAME = "checkpoint.npz"
 FORMAT = "kite_exudyn.checkpoint/1"

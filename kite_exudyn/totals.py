@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from .attached_flow import attached_flow_keys, group_alpha_magnitude, time_beyond_s
+from .checkpoint import RunningState
 from .validity import LINEAR_DEFLECTION_RATIO, ValidityTotals
 
 __all__ = ["FlightTotals", "AttachedFlowTotals", "WING_ALPHA"]
@@ -25,11 +26,13 @@ __all__ = ["FlightTotals", "AttachedFlowTotals", "WING_ALPHA"]
 WING_ALPHA = ("alpha_wing_r1_rad", "alpha_wing_r2_rad", "alpha_wing_r3_rad")
 
 
-class AttachedFlowTotals:
+class AttachedFlowTotals(RunningState):
     """Running reductions of the angle-of-attack monitor (:mod:`kite_exudyn.attached_flow`) batch by batch:
     per surface group the largest |alpha| and the time beyond ``limit_rad`` (each batch's intervals start at the
     previous batch's last sample, so every interval is counted once), the time any surface is beyond, the first
     sample beyond. :meth:`summary` gives :func:`kite_exudyn.attached_flow.attached_flow_summary`'s keys."""
+
+    STATE = ("limit_rad", "peak", "by_group", "beyond_s", "first", "last")
 
     def __init__(self, limit_rad: float):
         self.limit_rad = float(limit_rad)
@@ -64,16 +67,6 @@ class AttachedFlowTotals:
             return attached_flow_keys(model, None, None, None, None)
         return attached_flow_keys(model, dict(self.peak), dict(self.by_group), self.beyond_s,
                                   tuple(self.first) if self.first else None)
-
-    def state(self) -> dict:
-        return {k: getattr(self, k) for k in ("limit_rad", "peak", "by_group", "beyond_s", "first", "last")}
-
-    @classmethod
-    def from_state(cls, state: dict) -> "AttachedFlowTotals":
-        out = cls(state["limit_rad"])
-        for k, v in state.items():
-            setattr(out, k, v)
-        return out
 
 
 class FlightTotals:

@@ -33,6 +33,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .checkpoint import RunningState
 from .elastica import linear_cantilever_deflection, linear_error, linear_limit_load_N, wing_strip
 from .plate import ValidityProbe
 
@@ -147,11 +148,13 @@ def validity_summary(channels: dict, model, threshold: float = LINEAR_DEFLECTION
     return totals.summary(model)
 
 
-class ValidityTotals:
+class ValidityTotals(RunningState):
     """Running reductions of the monitor's channels, batch by batch (a flight keeps these, not the channels):
     the peak deflection ratio and its time, the first time above ``threshold``, the count above, the peak slope
     and the peak |wing load|. :meth:`summary` gives :func:`validity_summary`'s keys; :meth:`state` /
     :meth:`from_state` carry them through a checkpoint (JSON numbers)."""
+
+    STATE = ("threshold", "n", "above", "r_max", "t_r_max", "t_first_above", "slope_max", "load_max")
 
     def __init__(self, threshold: float = LINEAR_DEFLECTION_RATIO):
         self.threshold = float(threshold)
@@ -178,17 +181,6 @@ class ValidityTotals:
         self.n += len(t)
         self.slope_max = max(self.slope_max, float(np.max(channels["wing_slope_rad"])))
         self.load_max = max(self.load_max, float(np.max(np.abs(channels["wing_load_N"]))))
-
-    def state(self) -> dict:
-        return {k: getattr(self, k) for k in ("threshold", "n", "above", "r_max", "t_r_max", "t_first_above",
-                                              "slope_max", "load_max")}
-
-    @classmethod
-    def from_state(cls, state: dict) -> "ValidityTotals":
-        out = cls(state["threshold"])
-        for k, v in state.items():
-            setattr(out, k, v)
-        return out
 
     def summary(self, model) -> dict:
         threshold = self.threshold
