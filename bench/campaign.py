@@ -53,7 +53,7 @@ def scheduler_gaps(table) -> dict:
 
 def _campaign(n: int, workers: int, duration_s: float, logs: str, trajectory=None) -> dict:
     from kite_exudyn import load_model
-    from kite_exudyn.campaigns import campaign
+    from kite_exudyn.campaigns.campaign import campaign
     res = campaign(load_model(), seeds=range(n), duration_s=duration_s, workers=workers, logs_dir=logs,
                    trajectory=trajectory)
     gaps = scheduler_gaps(res.samples)

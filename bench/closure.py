@@ -3,10 +3,10 @@
     python bench/closure.py [--model FILE] [--identified FILE] [--trajectory FILE] [--cycles 10]
                             [--seeds 0 1 2 3 4] [--loops lqr none] [--logs DIR] [--json]
 
-Without ``--identified`` the planning model is identified from ``--model`` (:func:`kite_exudyn.identify.identify`);
+Without ``--identified`` the planning model is identified from ``--model`` (:func:`kite_exudyn.plan.identification.identify`);
 without ``--trajectory`` the periodic cycle is planned on it (``optim.plan(periodic=True)``). Each seed is flown
 twice on the full kite with gusts: open loop (the plan's pitch and winch force played back: the paper's protocol)
-and closed loop (``tracking="lqr"``, :mod:`kite_exudyn.tracking`), two flights at a time (two processes). Per
+and closed loop (``tracking="lqr"``, :mod:`kite_exudyn.flight.tracking`), two flights at a time (two processes). Per
 flight: the closure of every cycle end (:mod:`kite_exudyn.closure`: tether length against the initial, fuselage
 distance from its start), the per-cycle energy's linear trend as a fraction of its mean, the mean energy per cycle
 against the plan, and the tracker's share of the wall time; then the issue's targets, met or missed:
@@ -38,7 +38,7 @@ def _fly(job):
     """One flight in a worker process: (model path, trajectory path, cycles, seed, tracking, logs) -> summary."""
     model_path, traj_path, cycles, seed, tracking, logs = job
     from kite_exudyn.params import load_model
-    from kite_exudyn.simulation import simulate
+    from kite_exudyn.flight.simulate import simulate
     from optim import read_trajectory
     res = simulate(load_model(model_path), trajectory=read_trajectory(traj_path), cycles=cycles, seed=seed,
                    logs_dir=logs, record=False, tracking=tracking, trajectory_path=traj_path)
@@ -62,7 +62,7 @@ def _metrics(s: dict, plan_J: float) -> dict:
 
 def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 1, 2, 3, 4), logs="logs",
         log=print, loops=("lqr", "none")) -> dict:
-    from kite_exudyn.identify import identify, write_identified_model
+    from kite_exudyn.plan.identification import identify, write_identified_model
     from kite_exudyn.params import load_model
     from optim import plan, read_trajectory, write_trajectory
     t0 = time.perf_counter()

@@ -11,9 +11,9 @@ As a script: ``python bench/crosswind.py [--model FILE] [--no-fly] [--planar-fli
    (Radau, rtol 1e-10) of :class:`optim.pointmass3d.PointMass3D`: energy, terminal offset, largest |alpha|,
    lowest height, elevation range.
 3. Unless ``--no-fly``: flies the crosswind plan on the high-fidelity model 1 and 3 cycles with gusts (seed 0,
-   :func:`kite_exudyn.crosswind.fly_crosswind`, two processes, recordings and figures; ``--planar-flights``:
+   :func:`kite_exudyn.jobs.crosswind.fly_crosswind`, two processes, recordings and figures; ``--planar-flights``:
    the planar plan too, from the model's initial state as the main job flies it) and prints the
-   comparison table (kite_exudyn.crosswind.format_rows) and the flight metrics: power against the plan, tension
+   comparison table (kite_exudyn.jobs.crosswind.format_rows) and the flight metrics: power against the plan, tension
    overshoot above 500 N and the drum's inertial force behind it, attitude and bank tracking, path error per
    cycle, tether length at every cycle end.
 
@@ -129,7 +129,7 @@ def main(argv=None) -> int:
           f"{math.degrees(max(d['bank_rad'])):.0f} deg; violations {cw.extra['crosswind_violations']}")
     if args.no_fly:
         return 0
-    from kite_exudyn.crosswind import fly_crosswind, format_rows
+    from kite_exudyn.jobs.crosswind import fly_crosswind, format_rows
     tmp = None
     logs = args.logs
     if logs is None:

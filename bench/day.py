@@ -4,7 +4,7 @@ hours, as one long flight of the planned cycle with gusts, checkpointed at every
 Entry points: :func:`run` ``(hours=24.0, trajectory=None, ...) -> dict``; as a script
 ``python bench/day.py [--hours H] [--trajectory FILE] [--seed N] [--tracking MODE] [--resume RUN_DIR] [--json]``.
 
-The flight is one :func:`kite_exudyn.simulation.simulate` of ``ceil(hours x 3600 / period)`` cycles of the
+The flight is one :func:`kite_exudyn.flight.simulate.simulate` of ``ceil(hours x 3600 / period)`` cycles of the
 trajectory (the planned cycle, ``optim.plan``, when none is given), solved in chunks of one cycle with a checkpoint
 at each end: a bench stopped (Ctrl-C) or killed goes on with ``--resume RUN_DIR`` from its last cycle end. It
 reports, against the paper's 10.7 kWh a day (0.446 kWh an hour):
@@ -68,7 +68,7 @@ def run(hours: float = 24.0, trajectory=None, seed: int = 0, tracking: str | Non
     """Fly ``hours`` of the planned cycle with gusts (see the module docstring); returns the report dict."""
     from kite_exudyn import load_model
     from kite_exudyn.reporting import ProgressBar
-    from kite_exudyn.simulation import FlightCallbacks, simulate
+    from kite_exudyn.flight.simulate import FlightCallbacks, simulate
     model = load_model()
     traj, source = _trajectory(model, trajectory)
     period = float(traj.t_s[-1] - traj.t_s[0])

@@ -83,7 +83,7 @@ def _loop(n, batch, nx, ny, sink):
 
 def run(n_samples: int = 20000, batch: int = 100, nx: int = 6, ny: int = 4) -> dict:
     """Wall times of the bare loop and the recorded loop, and the logging share of a 120 s run."""
-    from kite_exudyn.recording import SimRecorder
+    from kite_exudyn.flight.recording import SimRecorder
     import rerun  # noqa: F401  (import cost is paid once per process, not per sample: excluded)
 
     t0 = time.perf_counter()

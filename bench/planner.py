@@ -27,6 +27,7 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from kite_exudyn.params import load_model  # noqa: E402
+from kite_exudyn.comparison import PAPER  # noqa: E402
 from optim import PAPER_ENERGY_J, PointMassModel, plan, reintegrate, trim  # noqa: E402
 
 
@@ -58,7 +59,7 @@ def run(segments: int | None = None) -> dict:
         "energy_ratio_scp_over_nlp": s["energy_J"] / n["energy_J"],
         "wall_ratio_nlp_over_scp": n["wall_s"] / s["wall_s"],
         "targets": {"energy_ratio_min": 0.995, "wall_ratio_min": 5.0},
-        "paper_energy_J": PAPER_ENERGY_J, "paper_average_power_W": 490.0,
+        "paper_energy_J": PAPER_ENERGY_J, "paper_average_power_W": PAPER["plan_power_W"],
         "scp_over_paper": s["energy_J"] / PAPER_ENERGY_J,
         "total_wall_s": time.perf_counter() - t0,
     }

@@ -29,9 +29,10 @@ if str(REPO) not in sys.path:
 
 def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs", model_path=None) -> dict:
     """The planned cycle flown 1 and 3 cycles for each seed: two campaigns on the one flight executor
-    (:func:`kite_exudyn.campaigns.campaign`), their samples tables and statistics, the wing's validity."""
+    (:func:`kite_exudyn.campaigns.campaign.campaign`), their samples tables and statistics, the wing's validity."""
     from kite_exudyn import clamped_frequencies_hz, load_model, wing_matrices
-    from kite_exudyn.campaigns import campaign
+    from kite_exudyn.campaigns.campaign import campaign
+    from kite_exudyn.comparison import PAPER
     from optim import plan, write_trajectory
     t0 = time.perf_counter()
     model = load_model(model_path)
@@ -49,7 +50,7 @@ def run(seeds=(0, 1, 2, 3, 4), trajectory=None, logs="logs", model_path=None) ->
                                                 "clamp_to_free_edge_m": w.clamp_to_free_edge_m,
                                                 "first_frequency_hz": float(clamped_frequencies_hz(wing_matrices(w))[0])},
            "planned": planned, "flights": [], "campaigns": {}, "wall_s": 0.0}
-    for c, paper in ((1, 447.0), (3, 490.0)):
+    for c, paper in ((1, PAPER["fly1_power_W"]), (3, PAPER["flyN_power_W"])):
         camp = campaign(model, seeds=seeds, trajectory=trajectory, cycles=c, logs_dir=logs, workers=2)
         out["campaigns"][c] = str(camp.folder)
         for r in sorted(camp.samples.to_pylist(), key=lambda r: r["seed"]):

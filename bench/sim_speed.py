@@ -36,7 +36,7 @@ if str(REPO) not in sys.path:
 
 
 def _solve(ks, duration_s: float) -> dict:
-    from kite_exudyn.assembly import exudyn_quiet
+    from kite_exudyn.flight.assembly import exudyn_quiet
     with exudyn_quiet():            # Exudyn's console output off: the report is all we print
         c0, w0 = time.process_time(), time.perf_counter()
         ok = ks.solve(duration_s)
@@ -105,7 +105,7 @@ def plan_trajectory(model):
 def run(duration_s: float = 40.0, trajectory=None, reference_s: float = 10.0) -> dict:
     """Speeds of the structure alone, the fast pumping flight and the reference path (module docstring)."""
     from kite_exudyn import load_model
-    from kite_exudyn.assembly import BuildOptions, build
+    from kite_exudyn.flight.assembly import BuildOptions, build
     from kite_exudyn.schedule import Schedule
     from kite_exudyn.wind import Wind
 

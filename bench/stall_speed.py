@@ -6,7 +6,7 @@ Entry points: :func:`run` ``(trajectory, duration_s=20.0, repeats=3) -> dict``; 
 temporary folder.
 
 In ONE process, interleaved (none, kirchhoff, none, kirchhoff, ...) so that the shared machine's drift falls on
-both alike: the planned cycle flown ``duration_s`` with gusts (seed 0) by :meth:`kite_exudyn.flight.Flight.fly`
+both alike: the planned cycle flown ``duration_s`` with gusts (seed 0) by :meth:`kite_exudyn.flight.flight.Flight.fly`
 (no recording), once on the default model (``aerodynamics.stall = "none"``) and once with ``stall = "kirchhoff"``.
 Reported: each flight's wall and process-CPU time and CPU per load-pass residual, the best of each mode and their
 ratios (kirchhoff / none; the CPU figures are the steadier ones on a shared machine), and the wall time of
@@ -30,9 +30,9 @@ if str(REPO) not in sys.path:
 
 def run(trajectory, duration_s: float = 20.0, repeats: int = 3) -> dict:
     from kite_exudyn.attached_flow import alpha_warning, attached_flow_summary
-    from kite_exudyn.flight import Flight
+    from kite_exudyn.flight.flight import Flight
     from kite_exudyn.params import load_model
-    from optim.trajectory import read_trajectory
+    from kite_exudyn.trajectory import read_trajectory
     traj = read_trajectory(trajectory)
     base = load_model()
     models = {"none": base, "kirchhoff": base.replace(aerodynamics__stall="kirchhoff")}

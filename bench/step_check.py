@@ -4,7 +4,7 @@ against the finest (the paper's wing, first mode 21.6 Hz, higher modes to 750 Hz
     python bench/step_check.py [--model FILE] [--steps 0.002 0.001 0.0005] [--trajectory FILE] [--output-step S] [--json]
 
 In one run: the planner's cycle (``optim.plan`` unless a trajectory file is given) flown by
-``kite_exudyn.simulation`` at each step, two flights at a time (two processes); reported per step: tether energy,
+``kite_exudyn.flight.simulate`` at each step, two flights at a time (two processes); reported per step: tether energy,
 attitude-control energy and net energy (J), each relative to the finest step's, the largest wing deflection
 ratio and the real-time factor. Writes run folders under ``--logs`` (default logs/) and nothing else.
 """

@@ -42,7 +42,7 @@ def outside_switches(ch) -> np.ndarray:
 
 def fly(model, traj, cycles, seed, logs):
     import time
-    from kite_exudyn.simulation import simulate
+    from kite_exudyn.flight.simulate import simulate
     c0 = time.process_time()
     res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, logs_dir=logs, record=False)
     cpu = time.process_time() - c0
@@ -64,7 +64,7 @@ def timing(torque, surfaces, traj, repeats: int, duration_s: float = 10.0) -> di
     this process: process CPU time and wall time of ``Flight.fly`` (no build), Newton residuals and Jacobians;
     medians and the surfaces/torque ratios."""
     import time
-    from kite_exudyn.flight import Flight
+    from kite_exudyn.flight.flight import Flight
     rows = {"torque": [], "surfaces": []}
     with tempfile.TemporaryDirectory() as d:
         for _ in range(repeats):
@@ -108,7 +108,7 @@ def main(argv=None) -> int:
                     help="instead: N interleaved repeats of a 10 s flight in both modes, the cost ratio")
     a = ap.parse_args(argv)
     from kite_exudyn.params import load_model
-    from optim.trajectory import read_trajectory
+    from kite_exudyn.trajectory import read_trajectory
     torque = load_model()
     surfaces = load_model(REPO / "models" / "caverly2018_surfaces.toml")
     t0, t1 = read_trajectory(a.torque_plan), read_trajectory(a.surfaces_plan)

@@ -13,7 +13,7 @@ Public API for scripts, grouped by role (each a documented function or class):
 - campaigns: :func:`campaign` (Monte-Carlo flights over seeds and swept parameters, dask.distributed) ->
   :class:`CampaignResult`;
 - environment: :class:`Wind`; planning lives in the sibling package :mod:`optim` (``optim.plan``); the
-  commands (and the main job, :func:`kite_exudyn.commands.run.run_main_job`) in :mod:`kite_exudyn.commands`.
+  commands (and the main job, :func:`kite_exudyn.jobs.main.run_main_job`) in :mod:`kite_exudyn.commands`.
 
 Example::
 
@@ -23,37 +23,22 @@ Example::
     print(res.summary["average_net_power_W"], res.channels["wingtip_deflection_m"].max())
 """
 
-import contextlib
 import importlib
-import io
-import os
-import sys
 
 __version__ = "0.1.0"
 
-# Exudyn's build without range checks (exudynCPPfast, shipped in the wheel): the 40 s pumping flight 8-10 % faster,
-# the same trajectory to 4e-12 m (measured with EXUDYN_MODULE=fast against the regular build). Chosen here, before
-# any module imports exudyn, and imported at once: exudyn announces the fast build with a print on stdout, which
-# would break ``--json`` (one JSON object on stdout), so that line is swallowed here (the README says which build
-# runs). A choice the user made (sys.exudynFast, or EXUDYN_MODULE in the environment) or an exudyn already
-# imported is left alone.
-if "exudyn" not in sys.modules and not hasattr(sys, "exudynFast") and not os.environ.get("EXUDYN_MODULE"):
-    sys.exudynFast = True
-    with contextlib.redirect_stdout(io.StringIO()):
-        import exudyn  # noqa: F401
-
 #: public name -> the module that defines it. Loaded on first use (PEP 562), so that importing one module of the
 #: package (``kite_exudyn.runs``, which :mod:`optim` uses) does not import the whole library and, through
-#: :mod:`kite_exudyn.simulation`, :mod:`optim` itself again.
+#: :mod:`kite_exudyn.flight.simulate`, :mod:`optim` itself again.
 _EXPORTS = {
     "Model": "params", "ModelError": "params", "default_model_path": "params", "load_model": "params",
     "plate_matrices": "plate", "wing_matrices": "plate", "clamped_frequencies_hz": "plate",
-    "BuildOptions": "assembly", "KiteSystem": "assembly", "build": "assembly",
-    "ValidationReport": "validate", "run_checks": "validate",
-    "Flight": "flight", "FlightCallbacks": "flight",
-    "FlightSummary": "simulation", "SimulationResult": "simulation", "simulate": "simulation",
-    "Wind": "wind", "campaign": "campaigns", "CampaignResult": "campaigns",
-    "identify": "identification", "IdentifiedPointMass": "identification",
+    "BuildOptions": "flight.assembly", "KiteSystem": "flight.assembly", "build": "flight.assembly",
+    "ValidationReport": "validation.checks", "run_checks": "validation.checks",
+    "Flight": "flight.flight", "FlightCallbacks": "flight.flight",
+    "FlightSummary": "flight.simulate", "SimulationResult": "flight.simulate", "simulate": "flight.simulate",
+    "Wind": "wind", "campaign": "campaigns.campaign", "CampaignResult": "campaigns.campaign",
+    "identify": "plan.identification", "IdentifiedPointMass": "plan.identification",
 }
 __all__ = [*_EXPORTS, "__version__"]
 

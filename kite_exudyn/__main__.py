@@ -2,6 +2,6 @@
 
 import sys
 
-from kite_exudyn.commands import main
+from .commands import main
 
 sys.exit(main())

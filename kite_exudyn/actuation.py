@@ -3,9 +3,9 @@
 Entry points: :class:`SurfaceActuation` (``SurfaceActuation(flight_loads, model, step_s)``; ``step(t)`` after every
 converged integrator step, ``sample()`` the channel values, ``summary()`` the flight's figures).
 
-No Exudyn calls: it reads the latest load pass (:meth:`kite_exudyn.loads.FlightLoads.control_demand`: the demand
+No Exudyn calls: it reads the latest load pass (:meth:`kite_exudyn.flight.loads.FlightLoads.control_demand`: the demand
 tau_c and the control-effectiveness matrix B at the converged state) and writes the next control step's
-deflections into the pass's table (:meth:`kite_exudyn.loads.FlightLoads.set_deflections`). Per control step T:
+deflections into the pass's table (:meth:`kite_exudyn.flight.loads.FlightLoads.set_deflections`). Per control step T:
 
 1. delta_c = the constrained allocation (:class:`kite_exudyn.allocation.ControlAllocator`, DAQP, warm-started) of
    tau_c with B, the travel and the rate limit r_max T about the previous command (Härkegård 2004's rate

@@ -11,7 +11,7 @@ stall: :func:`stall_law` (Kirchhoff / Beddoes-Leishman, blended into the flat pl
 
 No Exudyn. All vectors in global (F_a) components. The law of one load point is
 :func:`point_load`, a compiled function of plain floats (:mod:`kite_exudyn.compiled`) that the flight-load
-kernel (:mod:`kite_exudyn.loads`) and :meth:`AeroSurfaces.evaluate` both call: written once.
+kernel (:mod:`kite_exudyn.flight.loads`) and :meth:`AeroSurfaces.evaluate` both call: written once.
 
 Jones' approximation (SPEC §5) in the non-dimensional time s̄ (semichords travelled, d/ds̄ with
 s = U t / b, b = c/2 the semichord):

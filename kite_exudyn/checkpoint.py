@@ -9,7 +9,7 @@ and reads it): Exudyn's system state (ODE2 coordinates and velocities, the ODE1 
 states and the controller's integral; algebraic and data coordinates), the step counter and time, the running
 totals of the summary (:class:`kite_exudyn.totals.FlightTotals`), the flush and recording counters, the wind's
 place in its gust sequence, the wall time spent so far, and ``extra`` ({name: JSON-able}) for states other
-features add (tracking, servos: :attr:`kite_exudyn.flight.Flight.extra_states`). ``identity`` is what the flight is
+features add (tracking, servos: :attr:`kite_exudyn.flight.flight.Flight.extra_states`). ``identity`` is what the flight is
 (model hash, trajectory hash, seed, gusts, duration, step, cycles, chunk length): a resume checks it field by field.
 
 The file is ``numpy.savez`` (a zip with CRC-32 per member) written to a temporary file, flushed to disk and renamed

@@ -2,7 +2,7 @@
 
 Each physical law (strip aerodynamics, wind, tether, DCM PID, Euler-parameter kinematics) is written once
 as a function of plain floats and tuples, decorated with :data:`jit`. The flight-load kernel
-(:mod:`kite_exudyn.loads`) composes the compiled laws in one machine-code pass; the readable numpy front
+(:mod:`kite_exudyn.flight.loads`) composes the compiled laws in one machine-code pass; the readable numpy front
 ends of the law modules call the very same functions (compiled dispatchers accept Python floats), so there
 is no second implementation to keep in step. ``cache=True`` stores the machine code beside the sources
 (``__pycache__/numba-<key>``, the key a hash of the law modules' text, :func:`law_sources_key`): about 20 s
@@ -39,10 +39,10 @@ def law_sources_key(package: Path = _PACKAGE) -> str:
     folder on the text of all law modules makes any such edit compile afresh.
     """
     digest = hashlib.sha256()
-    for path in sorted(package.glob("*.py")):
+    for path in sorted(package.rglob("*.py")):
         text = path.read_bytes()
         if b"jit" in text:
-            digest.update(path.name.encode() + b"\0" + text + b"\0")
+            digest.update(path.relative_to(package).as_posix().encode() + b"\0" + text + b"\0")
     return digest.hexdigest()[:12]
 
 

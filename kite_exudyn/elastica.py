@@ -37,6 +37,7 @@ import scipy.optimize
 import scipy.special
 
 from .plate import wing_layout, wing_matrices
+from .engine import load_exudyn, load_item_interface
 
 __all__ = ["TipElastica", "tip_load_elastica", "ElasticaSolution", "elastica_cantilever", "BeamSolution",
            "exudyn_cantilever", "linear_cantilever_deflection", "WingStrip", "wing_strip", "linear_limit_load_N",
@@ -230,8 +231,8 @@ def exudyn_cantilever(length_m: float, EI_N_m2: float, point_loads=(), *, elemen
     Full Gauss integration (``useReducedOrderIntegration=0``); its membrane locking grows with EA, so 1e6 is the
     compromise: at alpha = 10 the tip error is -1.6e-2, -2.9e-3, -3.1e-4 with 4, 8, 16 elements. Example: ``exudyn_cantilever(1.0, 1.0, [(1.0, 1.0)]).tip_deflection_m``.
     """
-    import exudyn as exu
-    import exudyn.itemInterface as eii
+    exu = load_exudyn()
+    eii = load_item_interface()
 
     L, EI = float(length_m), float(EI_N_m2)
     loads = _check_loads(L, point_loads)

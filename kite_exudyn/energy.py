@@ -20,7 +20,7 @@ from .frames import skew
 from .plate import PlateMatrices
 from .tether import stretch, tether_energy
 
-__all__ = ["wing_mass_matrix", "wing_kinetic_energy", "wing_strain_energy", "wing_gravity_potential",
+__all__ = ["running_trapezoid", "wing_mass_matrix", "wing_kinetic_energy", "wing_strain_energy", "wing_gravity_potential",
            "fuselage_kinetic_energy", "fuselage_gravity_potential", "tether_energies", "WingState",
            "KiteState", "kite_energies"]
 
@@ -118,3 +118,14 @@ def kite_energies(model, plates: dict[str, PlateMatrices], J_f: np.ndarray, st: 
         out.update(tether_energies(st.r_com, st.v_com, st.drum[0], st.drum[1], model.tether))
     out["total"] = sum(out.values())
     return out
+
+
+def running_trapezoid(t: np.ndarray, p: np.ndarray, e0: float = 0.0, t0=None, p0=None) -> np.ndarray:
+    """Running trapezoidal integral of samples ``p`` at times ``t`` (e.g. W, s -> J), from ``e0``; with ``(t0, p0)``
+    the last sample of a previous batch it continues that batch (the first interval is [t0, t[0]], and the
+    result has one value per sample of this batch)."""
+    if t0 is not None:
+        t = np.concatenate([[t0], t])
+        p = np.concatenate([[p0], p])
+    inc = np.concatenate([[0.0], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t))]) + e0
+    return inc[1:] if t0 is not None else inc

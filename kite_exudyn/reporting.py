@@ -2,7 +2,7 @@
 
 Entry points: :class:`ProgressBar` (one rewritten stderr line, once a second), :class:`ProgressLines` (one
 labelled line every 10 s, for flights side by side in worker processes), :class:`StopOnSigint` (Ctrl-C sets a
-flag the run polls, so it ends ``interrupted`` at the next sample with its files closed), :func:`warn`.
+flag the run polls, so it ends ``interrupted`` at the next sample with its files closed), :func:`warn`, :func:`progress` (one line).
 
 The library's runs never print or install signal handlers themselves; the command layer (and any script)
 builds these and passes them in, e.g. ``simulate(..., callbacks=FlightCallbacks(progress=ProgressBar(),
@@ -15,7 +15,13 @@ import signal
 import sys
 import threading
 
-__all__ = ["ProgressBar", "ProgressLines", "StopOnSigint", "warn"]
+__all__ = ["ProgressBar", "ProgressLines", "StopOnSigint", "warn", "progress"]
+
+
+def progress(message: str) -> None:
+    """A progress line on stderr (never stdout)."""
+    sys.stderr.write(message + "\n")
+    sys.stderr.flush()
 
 
 def warn(message: str, label: str | None = None) -> None:

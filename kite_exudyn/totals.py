@@ -7,7 +7,7 @@ its memory does not grow with its duration; the channels themselves stream to ``
 Every total equals what the same reduction over the whole channel record gives: maxima and minima are exact;
 the energy at a cycle boundary is ``numpy.interp`` between the two samples around it (the same two samples as an
 interpolation over the whole record, so the same number); the last row continues the running energy integrals
-across batches (:data:`kite_exudyn.flight.ENERGIES`).
+across batches (:data:`kite_exudyn.flight.sampler.ENERGIES`).
 """
 
 from __future__ import annotations

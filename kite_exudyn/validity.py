@@ -74,7 +74,7 @@ def linear_error_at(model, ratio: float) -> float:
 @dataclass(frozen=True)
 class WingValidityMonitor:
     """The monitor of both wings (module docstring). ``WingValidityMonitor.of(ks)`` from a
-    :class:`kite_exudyn.assembly.KiteSystem`; ``threshold`` = :data:`LINEAR_DEFLECTION_RATIO`.
+    :class:`kite_exudyn.flight.assembly.KiteSystem`; ``threshold`` = :data:`LINEAR_DEFLECTION_RATIO`.
 
     ``probes[side]``: the wing's :class:`~kite_exudyn.plate.ValidityProbe`; ``normal_up[side]``: +1 when the
     wing frame's z is up at rest (root clamp), -1 when it is down (paper's clamp); ``lengths_m[side]``: a.

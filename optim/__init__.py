@@ -20,15 +20,15 @@ Example::
 
 from __future__ import annotations
 
-from .pointmass import PointMassModel, TrimResult, trim
-from .problem import PumpingCycleProblem, reintegrate
-from .scp import SCPOptions, SCPResult, SCPSolver, solve_scp
-from .nlp import NLPResult, solve_nlp
-from .globalise import GlobalOptions, GlobalResult, plan_global, random_start
-from .trajectory import Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory
-from .result import PAPER_ENERGY_J, PlanResult
-from .planar import plan_planar
-from .crosswind import plan_crosswind
+from optim.pointmass import PointMassModel, TrimResult, trim
+from optim.problem import PumpingCycleProblem, reintegrate
+from optim.scp import SCPOptions, SCPResult, SCPSolver, solve_scp
+from optim.nlp import NLPResult, solve_nlp
+from optim.globalise import GlobalOptions, GlobalResult, plan_global, random_start
+from kite_exudyn.trajectory import (Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory)
+from optim.result import PAPER_ENERGY_J, PlanResult
+from optim.planar import plan_planar
+from optim.crosswind import plan_crosswind
 
 __all__ = ["PointMassModel", "TrimResult", "trim", "PumpingCycleProblem", "reintegrate", "SCPOptions",
            "SCPResult", "SCPSolver", "solve_scp", "NLPResult", "solve_nlp", "GlobalOptions", "GlobalResult",

@@ -78,12 +78,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .pointmass import PointMassModel, trim
-from .pointmass3d import PointMass3D, euler_from_dcm
-from .problem import PumpingCycleProblem
-from .planar import plan_planar
-from .result import PlanResult
-from .scp import SCPOptions, SCPResult, SCPSolver
+from optim.pointmass import PointMassModel, trim
+from optim.pointmass3d import PointMass3D, euler_from_dcm
+from optim.problem import PumpingCycleProblem
+from optim.planar import plan_planar
+from optim.result import PlanResult
+from optim.scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",

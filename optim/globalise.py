@@ -55,11 +55,11 @@ from typing import Callable
 
 import numpy as np
 
-from .nlp import solve_nlp
-from .pointmass import PointMassModel, trim
-from .problem import PumpingCycleProblem
-from .scp import SCPOptions, SCPSolver
-from ._threads import WORKER_ENV, single_threaded_blas
+from optim.nlp import solve_nlp
+from optim.pointmass import PointMassModel, trim
+from optim.problem import PumpingCycleProblem
+from optim.scp import SCPOptions, SCPSolver
+from optim._threads import WORKER_ENV, single_threaded_blas
 
 __all__ = ["GlobalOptions", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
            "resample", "equilibrium_start"]

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .pointmass import PointMassModel, trim
+from optim.pointmass import PointMassModel, trim
 
 __all__ = ["NLPResult", "solve_nlp", "integrate_segments"]
 

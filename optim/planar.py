@@ -10,12 +10,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from .globalise import GlobalOptions, plan_global
-from .pointmass import PointMassModel
-from .problem import PumpingCycleProblem
-from .result import PlanResult, physical_violation
-from .scp import SCPOptions, solve_scp
-from .trajectory import Trajectory
+from optim.globalise import GlobalOptions, plan_global
+from optim.pointmass import PointMassModel
+from optim.problem import PumpingCycleProblem
+from optim.result import PlanResult, physical_violation
+from optim.scp import SCPOptions, solve_scp
+from kite_exudyn.trajectory import Trajectory
 
 __all__ = ["plan_planar"]
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass, asdict
 
 import numpy as np
 
-from ._fd import fd_hessian, fd_jacobian
+from optim._fd import fd_hessian, fd_jacobian
 
 __all__ = ["PointMassModel", "TrimResult", "trim"]
 

@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._fd import fd_hessian, fd_jacobian
-from .pointmass import PointMassModel
+from optim._fd import fd_hessian, fd_jacobian
+from optim.pointmass import PointMassModel
 
 __all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler", "flown_bank_alpha"]
 

@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from .pointmass import PointMassModel, trim
+from optim.pointmass import PointMassModel, trim
 
 __all__ = ["PumpingCycleProblem", "Evaluation", "Linearisation", "reintegrate", "RADAU_A", "RADAU_C"]
 

@@ -1,4 +1,4 @@
-"""The planner's result: the plan (a :class:`optim.trajectory.Trajectory` through ``.trajectory``) and the record
+"""The planner's result: the plan (a :class:`kite_exudyn.trajectory.Trajectory` through ``.trajectory``) and the record
 of the run that found it (method, iterations, starts, history, status).
 
 Entry points: :class:`PlanResult`, :data:`PAPER_ENERGY_J`, :func:`physical_violation`.
@@ -10,14 +10,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .pointmass import PointMassModel
-from .pointmass3d import dcm_from_euler
-from .trajectory import Trajectory, trajectory_from_dict
+from kite_exudyn.comparison import PAPER
+
+from optim.pointmass import PointMassModel
+from optim.pointmass3d import dcm_from_euler
+from kite_exudyn.trajectory import Trajectory, trajectory_from_dict
 
 __all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]
 
 #: the paper's optimum on the simplified model (SPEC §10): 19.6 kJ over 40 s (490 W)
-PAPER_ENERGY_J = 19600.0
+PAPER_ENERGY_J = PAPER["plan_energy_J"]
 
 
 @dataclass
@@ -27,7 +29,7 @@ class PlanResult:
     ``stop`` names the stopping condition of the final local run (:mod:`optim.scp`);
     ``starts`` holds one record per local run of the globalised plan (stage, grid, start, energy,
     status, iterations, wall time); ``subproblem_s`` the QP time per iteration of the final run.
-    ``to_json()`` returns the trajectory-file dict (:mod:`optim.trajectory`).
+    ``to_json()`` returns the trajectory-file dict (:mod:`kite_exudyn.trajectory`).
     """
 
     t_s: np.ndarray

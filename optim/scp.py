@@ -71,7 +71,7 @@ from typing import Callable
 
 import numpy as np
 
-from .problem import PumpingCycleProblem
+from optim.problem import PumpingCycleProblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
 

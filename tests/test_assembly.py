@@ -14,8 +14,8 @@ import pytest
 
 from kite_exudyn import ModelError, default_model_path, load_model
 from kite_exudyn.params import builtin_model_path
-from kite_exudyn.assembly import BuildOptions, build, get_state, wing_geometry
-from kite_exudyn import validate as V
+from kite_exudyn.flight.assembly import BuildOptions, build, get_state, wing_geometry
+from kite_exudyn.validation import checks as V
 
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"

@@ -146,7 +146,7 @@ def test_a_flight_carries_the_monitor_and_warns_once_when_it_leaves_the_range(tm
     """2.5 s from the full model's trim without gusts (wings at the trim's 0.64 deg; two flushes of the samples, so
     the warning is checked across batches): inside the default 20 deg, and beyond a limit of 0.1 deg, which the
     flight reports once on stderr and in its summary and then completes."""
-    from kite_exudyn.simulation import FlightCallbacks, simulate
+    from kite_exudyn.flight.simulate import FlightCallbacks, simulate
     from kite_exudyn.attached_flow import group_alpha_magnitude
     for limit, valid in ((load_model().aerodynamics.alpha_attached_max_rad, True), (math.radians(0.1), False)):
         model = load_model().replace(aerodynamics__alpha_attached_max_rad=limit)

@@ -1,4 +1,4 @@
-"""Monte-Carlo campaigns on dask.distributed (kite_exudyn.campaigns).
+"""Monte-Carlo campaigns on dask.distributed (kite_exudyn.campaigns.campaign).
 
 References: the statistics are recomputed here from the samples' own summary.json files with numpy and
 scipy's Student t (independent of the campaign's code path); resume and fault handling are checked by what
@@ -20,7 +20,8 @@ import pytest
 from scipy.stats import t as student
 
 from kite_exudyn import load_model
-from kite_exudyn.campaigns import FlightExecutor, campaign, parameter_sets, statistics
+from kite_exudyn.executor import FlightExecutor
+from kite_exudyn.campaigns.campaign import campaign, parameter_sets, statistics
 from kite_exudyn.params import ModelError
 
 DURATION_S = 0.4            # a short flight: the samples take about a second each

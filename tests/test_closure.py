@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from kite_exudyn import figures
+from kite_exudyn.flight import figures
 from kite_exudyn.closure import CLOSURE_TOLERANCE, cycle_closure, energy_trend
 
 EPS = np.finfo(float).eps
@@ -74,7 +74,7 @@ def test_fig8_cycle_averages_agree_with_the_energy_channel():
 
 
 def test_fig8_power_axis_ignores_a_one_sample_spike():
-    plt = figures._plt()
+    plt = figures.pyplot()
     t, L, r, e, p = _drifting(cycles=2)
     p = p.copy()
     p[len(p) // 2] = -55e3                   # the one-step spike at the wrap

@@ -70,7 +70,7 @@ def test_servo_law_keeps_travel_and_rate():
 @pytest.fixture(scope="module")
 def flying():
     """A surfaces-mode kite at its initial state (zero attitude, at rest) in the steady shear wind."""
-    from kite_exudyn.assembly import BuildOptions, build
+    from kite_exudyn.flight.assembly import BuildOptions, build
     from kite_exudyn.wind import Wind
     wind = Wind.from_model(SURF, seed=0, duration_s=2.0, gusts=False)
     ks = build(SURF, BuildOptions(aero=True, control=True, wind=wind))
@@ -237,8 +237,8 @@ def test_torque_mode_needs_no_surface_section():
 def surfaces_flight(tmp_path_factory):
     """1.5 s of gusty surfaces-mode flight under a programme that steps the desired pitch by 25 deg within 0.1 s at
     t = 0.3 s (far beyond the surfaces' rate and authority) and back at 0.9 s, sampled every control step."""
-    from optim.trajectory import read_trajectory, write_trajectory
-    from kite_exudyn.simulation import simulate
+    from kite_exudyn.trajectory import read_trajectory, write_trajectory
+    from kite_exudyn.flight.simulate import simulate
     d = tmp_path_factory.mktemp("surfaces")
     n = np.array([0.0, 0.3, 0.4, 0.9, 1.0, 1.5])
     th = 0.0113 + np.radians([0.0, 0.0, 25.0, 25.0, 0.0, 0.0])
@@ -292,7 +292,7 @@ def test_surfaces_mode_has_no_attitude_power_and_tracks_the_step(surfaces_flight
 
 def test_the_viewer_draws_the_deflected_flaps_and_the_figure_plots_them(surfaces_flight):
     import rerun as rr
-    from kite_exudyn.figures import render_simulation
+    from kite_exudyn.flight.figures import render_simulation
     m, res = surfaces_flight
     path = str(res.run_dir / "recording.rrd")
     rows = []

@@ -1,4 +1,4 @@
-"""Flying crosswind plans (kite_exudyn.crosswind): the measurements against closed forms, and one short flight."""
+"""Flying crosswind plans (kite_exudyn.jobs.crosswind): the measurements against closed forms, and one short flight."""
 
 from __future__ import annotations
 
@@ -9,8 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kite_exudyn.crosswind import (attitude_error_rad, comparison_rows, flight_metrics, flight_model, flown_bank_alpha,
-                                   format_rows, planned_path)
+from kite_exudyn.jobs.crosswind import (attitude_error_rad, comparison_rows, flight_metrics, flight_model, flown_bank_alpha, format_rows, planned_path)
 from kite_exudyn.params import load_model
 from optim import PointMassModel, read_trajectory, write_trajectory
 from optim.pointmass3d import PointMass3D, dcm_from_euler
@@ -162,8 +161,10 @@ def short_plan(tmp_path_factory):
 
 def test_a_short_crosswind_flight_tracks_the_planned_attitude(short_plan, tmp_path):
     import matplotlib.image as mpimg
-    from kite_exudyn.crosswind import fly_crosswind
-    from kite_exudyn.figures import CROSSWIND_FIGURES, CROSSWIND_PLAN_FIGURES, DPI, FIGSIZE_IN
+    from kite_exudyn.jobs.crosswind import fly_crosswind
+    from kite_exudyn.flight.figures import CROSSWIND_FIGURES
+    from kite_exudyn.plan.figures import CROSSWIND_PLAN_FIGURES
+    from kite_exudyn.output.plots import DPI, FIGSIZE_IN
     model = load_model()
     res = fly_crosswind(model, short_plan, cycles=1, duration_s=10.0, workers=1, logs_dir=tmp_path, record=True)
     s = res.summary

@@ -1,4 +1,4 @@
-"""Figures from run folders (kite_exudyn.figures, ``kite-exudyn figures``) on synthetic runs."""
+"""Figures from run folders (kite_exudyn.jobs.figures, ``kite-exudyn figures``) on synthetic runs."""
 
 from __future__ import annotations
 
@@ -15,7 +15,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from test_recording import write_fake_run  # noqa: E402
 
 from kite_exudyn.commands import main  # noqa: E402
-from kite_exudyn.figures import CYCLE_FIGURES, DPI, FIGSIZE_IN, PLANNER_FIGURES, SIM_FIGURES  # noqa: E402
+from kite_exudyn.flight.figures import CYCLE_FIGURES, SIM_FIGURES  # noqa: E402
+from kite_exudyn.output.plots import DPI, FIGSIZE_IN  # noqa: E402
+from kite_exudyn.plan.figures import PLANNER_FIGURES  # noqa: E402
 
 
 def _check_png(path: Path, name: str):
@@ -74,7 +76,7 @@ def test_planner_figure(tmp_path, capsys):
 
 
 def test_job_folder_with_stages(tmp_path):
-    from kite_exudyn.figures import render_run
+    from kite_exudyn.jobs.figures import render_run
     job = tmp_path / "job"
     _planner_dir(job / "plan")
     write_fake_run(job / "sim1", batches=1, k=50, record=False)

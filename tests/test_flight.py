@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from kite_exudyn import load_model
-from kite_exudyn.assembly import BuildOptions, build, get_state, set_state
+from kite_exudyn.flight.assembly import BuildOptions, build, get_state, set_state
 from kite_exudyn.channels import read_channels
 from kite_exudyn.schedule import Schedule
 from kite_exudyn.errors import FlightDiverged, Interrupted
-from kite_exudyn.simulation import FlightCallbacks, simulate
+from kite_exudyn.flight.simulate import FlightCallbacks, simulate
 from kite_exudyn.wind import Wind
 
 EPS = np.finfo(float).eps
@@ -108,7 +108,7 @@ def balance_run(model, tmp_path_factory):
     """2 s of gusty flight under a smooth pitch and winch-force programme (0.0113 + 0.05 sin(pi t) rad, 61 + 40 sin(pi t)
     N, 41 nodes), sampled at every integration step (output step = step), so that the trapezoidal sums below are on
     the integrator's own grid. The controller, the winch and the aerodynamics all do work of a few joules."""
-    from optim.trajectory import read_trajectory, write_trajectory
+    from kite_exudyn.trajectory import read_trajectory, write_trajectory
     d = tmp_path_factory.mktemp("balance")
     n = np.linspace(0.0, 2.0, 41)
     k = len(n)

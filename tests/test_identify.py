@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from kite_exudyn.commands import main
-from kite_exudyn.identification import IdentificationError, identify
+from kite_exudyn.plan.identification import IdentificationError, identify
 from kite_exudyn.params import load_model
 from optim import PointMassModel, trim
 

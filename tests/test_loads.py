@@ -1,4 +1,4 @@
-"""The flight-load path (kite_exudyn.loads) against Exudyn itself and against the single laws.
+"""The flight-load path (kite_exudyn.flight.loads) against Exudyn itself and against the single laws.
 
 References, each independent of the compiled pass under test:
 
@@ -21,7 +21,7 @@ import exudyn.itemInterface as eii
 
 from kite_exudyn import load_model
 from kite_exudyn.aero import AeroSurfaces
-from kite_exudyn.assembly import BuildOptions, build, exudyn_quiet
+from kite_exudyn.flight.assembly import BuildOptions, build, exudyn_quiet
 from kite_exudyn.schedule import Schedule
 from kite_exudyn.tether import force_on_kite
 from kite_exudyn.wind import Wind

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from kite_exudyn.assembly import solve_steps
-from kite_exudyn.flight import flight_chunks
+from kite_exudyn.flight.assembly import solve_steps
+from kite_exudyn.flight.flight import flight_chunks
 
 H = 0.002
 

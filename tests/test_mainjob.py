@@ -11,7 +11,7 @@ import pytest
 
 from kite_exudyn import load_model
 from kite_exudyn.channels import read_channels
-from kite_exudyn.commands.run import run_main_job
+from kite_exudyn.jobs.main import run_main_job
 from kite_exudyn.comparison import PAPER, format_table
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from kite_exudyn.commands import main
-from optim.trajectory import read_trajectory
+from kite_exudyn.trajectory import read_trajectory
 
 
 def test_optimize_writes_run_folder_and_trajectory(tmp_path, capsys):

@@ -8,7 +8,7 @@ import pytest
 from kite_exudyn.params import load_model
 from optim import PointMassModel, trim
 from optim.pointmass3d import PointMass3D, dcm_from_euler, euler_from_dcm
-from optim.trajectory import TrajectoryError, read_trajectory, write_trajectory
+from kite_exudyn.trajectory import TrajectoryError, read_trajectory, write_trajectory
 
 EPS = np.finfo(float).eps
 

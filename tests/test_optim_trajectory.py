@@ -1,11 +1,11 @@
-"""optim.trajectory: the trajectory file read by ``simulate --trajectory``."""
+"""kite_exudyn.trajectory: the trajectory file read by ``simulate --trajectory``."""
 
 import json
 
 import numpy as np
 import pytest
 
-from optim.trajectory import TrajectoryError, read_trajectory, write_trajectory
+from kite_exudyn.trajectory import TrajectoryError, read_trajectory, write_trajectory
 
 
 def _traj(n=5):

@@ -348,7 +348,7 @@ def test_wing_matrices_follow_the_clamp_reading():
 
 
 def test_paper_clamp_frequencies_match_an_independent_solve_and_the_notes():
-    from kite_exudyn.validate import cfff_plate_frequencies_hz
+    from kite_exudyn.validation.checks import cfff_plate_frequencies_hz
     w = _paper_wing()
     pm = wing_matrices(w)
     f = clamped_frequencies_hz(pm)
@@ -375,7 +375,7 @@ def test_paper_clamp_frequencies_match_an_independent_solve_and_the_notes():
 def test_independent_cfff_solve_converges_and_reproduces_the_root_clamp_references():
     """The validate reference is itself checked: monotone (Ritz) convergence, and the root-clamp plate's
     converged first frequency against the exact-arithmetic 11 x 7 value quoted above (1.30756 Hz)."""
-    from kite_exudyn.validate import cfff_plate_frequencies_hz
+    from kite_exudyn.validation.checks import cfff_plate_frequencies_hz
     w = _wing()
     mu = w.mass_kg / (w.span_m * w.chord_m)
     D = _D(w.youngs_modulus_Pa, w.thickness_m, w.poisson_ratio)
@@ -518,7 +518,7 @@ def test_validity_probe_closed_form():
 
 def test_validate_plate_checks_pass_for_both_readings_and_report_them():
     import json
-    from kite_exudyn.validate import check_plate_readings
+    from kite_exudyn.validation.checks import check_plate_readings
     model = load_model()
     checks, info = check_plate_readings(model)
     assert {c.name for c in checks} == {f"plate_{k}_{r}" for k in ("same_space", "converged") for r in ("paper", "root")}

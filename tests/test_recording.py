@@ -1,4 +1,4 @@
-"""Rerun recordings (kite_exudyn.recording), read back with rerun.chunk.RrdReader and the rerun CLI.
+"""Rerun recordings (kite_exudyn.flight.recording), read back with rerun.chunk.RrdReader and the rerun CLI.
 
 The synthetic run below (``fake_batch``) stands in for the simulator: a kite on a circle-ish path
 with plate-like wing meshes; :func:`write_fake_run` is reused by tests/test_figures.py.
@@ -67,7 +67,7 @@ def fake_batch(k: int, t0: float, dt: float = 0.02, cycles_s: float = 40.0):
 
 
 def make_sim_recorder(run_dir, run_id="run-a", enabled=True, exaggeration=1.0):
-    from kite_exudyn.recording import SimRecorder
+    from kite_exudyn.flight.recording import SimRecorder
     tri, _ = wing_grid()
     rec = SimRecorder(run_dir, run_id, wing_triangles={"right": tri, "left": tri}, exaggeration=exaggeration,
                       enabled=enabled)
@@ -228,7 +228,8 @@ def test_killed_process_keeps_flushed_batches(tmp_path, rrd_env):
 
 
 def test_disabled_recorders_write_nothing(tmp_path):
-    from kite_exudyn.recording import PlannerRecorder, ValidationRecorder
+    from kite_exudyn.plan.recording import PlannerRecorder
+    from kite_exudyn.validation.recording import ValidationRecorder
     code = textwrap.dedent(f"""
         import sys
         sys.path.insert(0, {str(Path(__file__).resolve().parent)!r})
@@ -269,7 +270,8 @@ def test_unregistered_channel_raises(tmp_path):
 
 def test_planner_and_validation_recordings(tmp_path, rrd_env):
     import rerun as rr
-    from kite_exudyn.recording import PlannerRecorder, ValidationRecorder
+    from kite_exudyn.plan.recording import PlannerRecorder
+    from kite_exudyn.validation.recording import ValidationRecorder
     t = np.linspace(0, 40, 41)
     p = PlannerRecorder(tmp_path / "plan", "plan-1")
     for i in (0, 1, 0):   # a second continuation stage restarts the count
@@ -419,7 +421,7 @@ def model():
 @pytest.fixture(scope="module")
 def flight_rrd(model, tmp_path_factory):
     """A real 0.2 s flight of the paper's model, recorded (about 3 s)."""
-    from kite_exudyn.simulation import simulate
+    from kite_exudyn.flight.simulate import simulate
     res = simulate(model, duration_s=0.2, logs_dir=tmp_path_factory.mktemp("flight"))
     return res.run_dir / "recording.rrd"
 
@@ -635,7 +637,7 @@ def _plan_time_rows(path: Path, entity: str) -> np.ndarray:
 @pytest.fixture(scope="module")
 def plan_rrd(model, tmp_path_factory):
     """A planner recording of a synthetic pumping loop (two iterations and a final plan)."""
-    from kite_exudyn.recording import PlannerRecorder
+    from kite_exudyn.plan.recording import PlannerRecorder
     from optim import PointMassModel
     d = tmp_path_factory.mktemp("plan")
     pm = PointMassModel.from_model(model).to_dict()
@@ -689,7 +691,7 @@ def test_planner_best_feasible_energy_ignores_infeasible_iterates(tmp_path):
     violation <= 1 (the planner's feasibility, tolerance units); an infeasible iterate's larger energy is not
     taken, and nothing is logged before the first feasible iterate. Exact: the values are copied, not computed."""
     import rerun as rr
-    from kite_exudyn.recording import PlannerRecorder
+    from kite_exudyn.plan.recording import PlannerRecorder
     t = np.linspace(0, 40, 41)
     p = PlannerRecorder(tmp_path, "plan-best")
     for i, (e, v) in enumerate([(5e4, 30.0), (1e3, 0.5), (9e4, 2.0), (3e3, 1.0), (2e3, 1e-9)]):
@@ -754,7 +756,7 @@ def test_convergence_on_the_iteration_timeline(plan_rrd):
 
 
 def test_validation_energies_one_plot_per_kind_and_checks_as_a_table(tmp_path):
-    from kite_exudyn.recording import ValidationRecorder
+    from kite_exudyn.validation.recording import ValidationRecorder
     v = ValidationRecorder(tmp_path, "val-2")
     v.log_checks("check   value\nenergy  1e-9   pass")
     t = np.linspace(0, 1, 11)
@@ -778,7 +780,7 @@ def test_validation_energies_one_plot_per_kind_and_checks_as_a_table(tmp_path):
 
 
 def test_recording_plan_full_rate_then_decimated_by_sample_index():
-    from kite_exudyn.recording import RecordingPlan
+    from kite_exudyn.flight.blueprint import RecordingPlan
     dt = 0.02
     hour = RecordingPlan.for_flight(3600.0, dt)
     assert (hour.full_until_s, hour.stride) == (RecordingPlan.FULL_RATE_S, 5)           # 10 Hz of 50 Hz samples
@@ -805,8 +807,8 @@ def test_a_flight_records_the_planned_samples_and_states_the_plan(tmp_path, monk
     """A 3 s flight with the full-rate start cut to 1 s and --record-rate 10: the recording holds the 51 samples
     of [0, 1] s and every 5th after (t = 1.1, 1.2, ..., 3.0: 20), channels.parquet all 151; /meta/about says so."""
     from kite_exudyn import load_model
-    from kite_exudyn.recording import RecordingPlan
-    from kite_exudyn.simulation import simulate
+    from kite_exudyn.flight.blueprint import RecordingPlan
+    from kite_exudyn.flight.simulate import simulate
     monkeypatch.setattr(RecordingPlan, "FULL_RATE_S", 1.0)
     res = simulate(load_model(), duration_s=3.0, seed=1, logs_dir=tmp_path, record_rate_hz=10.0)
     assert res.status == "completed" and len(res.channels["time_s"]) == 151

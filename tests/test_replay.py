@@ -12,7 +12,7 @@ import rerun as rr
 
 from kite_exudyn.flightdata import FIELDS, read_flight_data, write_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
-from kite_exudyn.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight
+from kite_exudyn.replay.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight
 
 AP2 = builtin_model_path("ampyx_ap2")
 

@@ -20,8 +20,8 @@ import pytest
 from kite_exudyn import load_model
 from kite_exudyn.channels import read_channels
 from kite_exudyn.checkpoint import CHECKPOINT_NAME, CheckpointError, read_checkpoint
-from kite_exudyn.flight import PARTS_DIR
-from kite_exudyn.simulation import FlightCallbacks, simulate
+from kite_exudyn.flight.flight import PARTS_DIR
+from kite_exudyn.flight.simulate import FlightCallbacks, simulate
 
 DURATION, EVERY, SEED = 3.0, 1.0, 3      # three chunks; the flights below stop in the third
 
@@ -146,7 +146,7 @@ def test_resume_refuses_another_model(stopped_run, tmp_path):
 
 
 def test_resume_refuses_another_trajectory_or_seed(stopped_run, tmp_path):
-    from optim.trajectory import write_trajectory
+    from kite_exudyn.trajectory import write_trajectory
     assert "seed" in _bad_resume(stopped_run, "--seed", SEED + 1)
     n = np.linspace(0.0, 2.0, 11)
     k = len(n)
@@ -178,7 +178,7 @@ def test_resume_refuses_a_completed_flight(uninterrupted):
 def test_a_campaign_sample_left_by_a_killed_worker_resumes_from_its_checkpoint(model, uninterrupted, tmp_path):
     """run_sample (a campaign's worker task) finds the temporary folder of a killed attempt with its checkpoint
     and flies on from it; the sample ends complete, in its final folder, with the uninterrupted channels."""
-    from kite_exudyn.campaigns import run_sample
+    from kite_exudyn.campaigns.campaign import run_sample
     from kite_exudyn.runs import RunDir
     samples = tmp_path / "campaign" / "samples"
     samples.mkdir(parents=True)

@@ -8,7 +8,7 @@ import pytest
 
 from kite_exudyn.derivatives import body_loads, coefficient_table
 from kite_exudyn.params import Derivatives, builtin_model_path, load_model
-from kite_exudyn.rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState, held_index, replay_loads
+from kite_exudyn.replay.rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState, held_index, replay_loads
 
 AP2 = load_model(builtin_model_path("ampyx_ap2"))
 

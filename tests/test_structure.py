@@ -16,15 +16,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("kite_exudyn", "optim")
 
-#: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
+#: floors, bottom to top (README "Project layout"): the laws (top-level modules), then the rooms by run kind
+#: (subpackages); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint", "closure"},
-    2: {"assembly", "loads", "rigid_aircraft"},
-    3: {"trim", "validity", "attached_flow", "totals", "recording", "flight", "simulation", "validate", "figures",
-        "planning", "campaigns", "comparison", "reporting", "crosswind", "replay", "actuation", "attitude_design", "identification",
-        "tracking"},
-    4: {"commands", "__main__", "__init__"},
+        "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint",
+        "closure", "trajectory", "comparison", "reporting", "attached_flow", "validity", "totals", "actuation",
+        "executor"},
+    2: {"output"},
+    3: {"flight", "replay"},
+    4: {"plan", "validation"},
+    5: {"campaigns"},
+    6: {"jobs"},
+    7: {"commands", "__main__", "__init__"},
 }
 
 
@@ -141,11 +145,21 @@ def test_every_module_imports_on_its_own(package):
     assert not bad, "\n".join(f"{m}: {out}" for m, out in bad)
 
 
+def test_importing_the_packages_does_not_import_exudyn():
+    """``import kite_exudyn, optim`` has no global side effect: Exudyn is loaded where a flight is built."""
+    code = "import kite_exudyn, optim, sys; print('exudyn' in sys.modules, hasattr(sys, 'exudynFast'))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["False", "False"]
+
+
 @pytest.mark.parametrize("preset, module", [("", "exudynCPPfast"), ("import sys; sys.exudynFast = False; ", "exudynCPP")])
 def test_exudyn_build_is_the_fast_one_unless_the_user_chose(preset, module, monkeypatch):
-    """kite_exudyn loads Exudyn's build without range checks (same results, faster) unless the user chose one."""
+    """The engine loads Exudyn's build without range checks (same results, faster) unless the user chose one,
+    and prints nothing on stdout while doing so (exudyn announces the fast build there)."""
     monkeypatch.delenv("EXUDYN_MODULE", raising=False)
-    code = preset + "import kite_exudyn, exudyn, sys; print(sorted(k for k in sys.modules if k.startswith('exudyn.exudynCPP'))[0])"
+    code = preset + ("from kite_exudyn.engine import load_exudyn; import sys; load_exudyn(); "
+                     "print(sorted(k for k in sys.modules if k.startswith('exudyn.exudynCPP'))[0])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == [f"exudyn.{module}"]

@@ -10,9 +10,8 @@ from scipy.linalg import expm, solve_discrete_are
 
 from kite_exudyn.commands import main
 from kite_exudyn.params import load_model
-from kite_exudyn.simulation import simulate
-from kite_exudyn.tracking import (LQRTracker, TrackingError, TrackingOptions, fly_point_mass, periodic_lqr,
-                                  reference, zoh)
+from kite_exudyn.flight.simulate import simulate
+from kite_exudyn.flight.tracking import (LQRTracker, TrackingError, TrackingOptions, fly_point_mass, periodic_lqr, reference, zoh)
 from optim import PointMassModel, reintegrate, trajectory_from_dict, trim
 
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from kite_exudyn import default_model_path, load_model
-from kite_exudyn.assembly import BuildOptions, build
+from kite_exudyn.flight.assembly import BuildOptions, build
 from kite_exudyn.elastica import linear_limit_load_N
-from kite_exudyn.simulation import FlightCallbacks, simulate
+from kite_exudyn.flight.simulate import FlightCallbacks, simulate
 from kite_exudyn.validity import LINEAR_DEFLECTION_RATIO, WingValidityMonitor, validity_summary
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
@@ -100,7 +100,7 @@ def test_flights_carry_the_monitor_and_the_root_clamp_says_it_left_the_range(tmp
     starts at 0.32 of its span (trim tip 0.97 m on 3 m) and says so once on stderr and in the summary. The probe's
     grid holds both tips, so the ratio is at least each tip channel over the length; at the trim the wing load is
     the trim's wing forces projected on the pitched plate normal (0, -sin theta, cos theta), half per wing."""
-    from kite_exudyn.trim import trim_full_model, trim_load_breakdown
+    from kite_exudyn.flight.trim import trim_full_model, trim_load_breakdown
     for path in (None, ROOT_MODEL):
         model = load_model(path)
         said = []

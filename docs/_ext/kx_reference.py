@@ -724,7 +724,7 @@ class CliReferenceDirective(SphinxDirective, _Sections):
 
 
 def _aliases() -> dict[str, str]:
-    """Defining name -> documented name of every object the packages export (``kite_exudyn.assembly.KiteSystem``
+    """Defining name -> documented name of every object the packages export (``kite_exudyn.flight.assembly.KiteSystem``
     -> ``kite_exudyn.KiteSystem``): each is documented once, on its package's page."""
     out = {}
     for top in ("kite_exudyn", "optim"):

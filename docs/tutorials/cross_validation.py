@@ -60,17 +60,17 @@ print("translational block = m 1:", np.allclose(M[:3, :3], pm.mass_kg * np.eye(3
 # %% [markdown]
 # ## One random state, component by component
 #
-# {func}`kite_exudyn.validate.random_state` draws a state the joints allow: an arbitrary attitude, the wings
+# {func}`kite_exudyn.validation.checks.random_state` draws a state the joints allow: an arbitrary attitude, the wings
 # posed and moving with the fuselage, random elastic coordinates and rates, a drum state. Written into Exudyn and
 # read back, it gives the two sets of energies: the paper's closed forms from the state
 # ({func}`kite_exudyn.energy.kite_energies`) and Exudyn's own outputs
-# ({func}`kite_exudyn.assembly.engine_energies`: each body's `KineticEnergy`, 1/2 q^T K q with the stiffness
+# ({func}`kite_exudyn.flight.assembly.engine_energies`: each body's `KineticEnergy`, 1/2 q^T K q with the stiffness
 # Exudyn stores, m g z of its mass-weighted wing marker).
 
 # %%
-from kite_exudyn.assembly import engine_energies, fuselage_inertia, get_state, set_state
+from kite_exudyn.flight.assembly import engine_energies, fuselage_inertia, get_state, set_state
 from kite_exudyn.energy import kite_energies
-from kite_exudyn.validate import random_state
+from kite_exudyn.validation.checks import random_state
 
 rng = np.random.default_rng(0)
 plates = {side: wing.plate for side, wing in ks.wings.items()}
@@ -113,7 +113,7 @@ print(f"worst relative difference over {n_states} states and all components: {wo
 # the paper's null-space method (SPEC §4).
 
 # %%
-from kite_exudyn.validate import check_clamped_frequencies, check_free_free
+from kite_exudyn.validation.checks import check_clamped_frequencies, check_free_free
 
 clamped, f_wing = check_clamped_frequencies(model)
 free, f_free = check_free_free(model)
@@ -128,13 +128,13 @@ print(f"  Exudyn against the null-space linearisation: {free.value:.1e} relative
 #
 # Finally the integrator: free flight with gravity and free vibration of the wings (no air, no tether, no
 # control), so the total energy must stay constant. The step resolves the excited wing modes
-# ({func}`kite_exudyn.validate.conservation_step_s`: omega h <= 0.05), and the run is repeated at half and a quarter
+# ({func}`kite_exudyn.validation.checks.conservation_step_s`: omega h <= 0.05), and the run is repeated at half and a quarter
 # of the step: the drift of a second-order integrator falls by four each time.
 
 # %%
 import matplotlib.pyplot as plt
 
-from kite_exudyn.validate import check_conservation, conservation_step_s
+from kite_exudyn.validation.checks import check_conservation, conservation_step_s
 
 checks, drifts, (t, components) = check_conservation(model, conservation_s)
 h = conservation_step_s(model)

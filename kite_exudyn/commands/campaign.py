@@ -10,7 +10,7 @@ from pathlib import Path
 
 from optim import TrajectoryError, read_trajectory
 
-from ..campaigns import campaign, read_sweep
+from ..campaigns.campaign import campaign, read_sweep
 from ..params import load_model
 from ..runs import check_logs_writable
 from .common import UsageError, add_model, emit, exit_status, positive_float, positive_int, progress

@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from ..errors import InputError
+from ..reporting import progress
 from ..runs import dumps
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED", "UsageError", "Parser", "emit",
@@ -35,12 +36,6 @@ def emit(args, obj, text: str) -> None:
     else:
         sys.stdout.write(text.rstrip("\n") + "\n")
     sys.stdout.flush()
-
-
-def progress(message: str) -> None:
-    """A progress line on stderr (never stdout)."""
-    sys.stderr.write(message + "\n")
-    sys.stderr.flush()
 
 
 def exit_status(status: str) -> int:

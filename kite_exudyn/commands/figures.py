@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..figures import render_run
+from ..jobs.figures import render_run
 from .common import EXIT_OK, emit, progress
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ..identification import identify, write_identified_model
+from ..plan.identification import identify, write_identified_model
 from ..params import default_model_path, load_model
 from ..runs import new_run
 from .common import EXIT_OK, UsageError, add_model, emit, progress

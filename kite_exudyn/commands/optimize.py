@@ -3,7 +3,7 @@
 Writes ``logs/<run-id>/`` (model copy, ``trajectory.json``, recording, ``summary.json``); ``-o FILE`` writes the
 trajectory there too. Exit status 0 for a feasible plan, 1 if the plan is infeasible or the solver failed, 2 for
 bad options (one line). Progress on stderr: one compact line per local run of the globalised plan
-(:func:`kite_exudyn.planning.progress_line`); ``--verbose`` also prints every SCP iteration.
+(:func:`kite_exudyn.plan.stage.progress_line`); ``--verbose`` also prints every SCP iteration.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 from optim import TrajectoryError, read_trajectory
 
 from ..params import load_model
-from ..planning import plan_stage, progress_line
+from ..plan.stage import plan_stage, progress_line
 from ..runs import new_run
 from .common import EXIT_FAILED, EXIT_OK, UsageError, add_model, add_run_folder, emit, positive_int, progress
 

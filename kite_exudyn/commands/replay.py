@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from ..flightdata import read_flight_data
 from ..params import load_model
-from ..replay import ERROR_KEYS, QUANTITIES, replay_run
+from ..replay.replay import ERROR_KEYS, QUANTITIES, replay_run
 from ..runs import check_logs_writable
 from .common import UsageError, add_model, emit, exit_status, positive_float, progress
 

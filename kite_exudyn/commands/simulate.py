@@ -11,14 +11,14 @@ import numpy as np
 
 from optim import TrajectoryError, read_trajectory
 
-from ..crosswind import flight_model
+from ..jobs.crosswind import flight_model
 from ..checkpoint import read_checkpoint
 from ..params import load_model
-from ..recording import RecordingPlan
+from ..flight.blueprint import RecordingPlan
 from ..reporting import ProgressBar, StopOnSigint
 from ..runs import check_logs_writable
-from ..simulation import FlightCallbacks, check_resume, simulate
-from ..tracking import check_trackable
+from ..flight.simulate import FlightCallbacks, check_resume, simulate
+from ..flight.tracking import check_trackable
 from .common import UsageError, add_model, add_run_folder, emit, exit_status, positive_float, positive_int, progress
 
 
@@ -98,7 +98,7 @@ def cli_main(args) -> int:
             raise UsageError(f"--trajectory {args.trajectory!r}: {exc}") from None
         if traj.pattern == "crosswind":
             # a crosswind plan starts in its own banked attitude; from the model's level one the PID's first
-            # torque is one Newton cannot follow (kite_exudyn.crosswind.flight_model): fly it as the main job does
+            # torque is one Newton cannot follow (kite_exudyn.jobs.crosswind.flight_model): fly it as the main job does
             model = flight_model(model, traj)
             progress(f"simulate: crosswind trajectory, starting in its initial attitude (roll "
                      f"{np.degrees(traj.roll_rad[0]):.1f}, pitch {np.degrees(traj.pitch_rad[0]):.1f}, yaw "

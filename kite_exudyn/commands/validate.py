@@ -6,7 +6,7 @@ Prints the table of checks (value, tolerance, unit, pass/fail); exit status 0 wh
 from __future__ import annotations
 
 from ..params import load_model
-from ..validate import run_validation
+from ..validation.checks import run_validation
 from .common import EXIT_FAILED, EXIT_OK, add_model, add_run_folder, emit, progress
 
 

@@ -19,7 +19,7 @@ pitching moment is held by the controller: at trim C_fd = 1, omega = 0, so tau_c
 xi = tau_required / K_i (the steady integral state). Aerodynamic states are at their steady values for the
 local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L = C2 alpha, no rate term.
 
-The loads are evaluated by :meth:`kite_exudyn.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
+The loads are evaluated by :meth:`kite_exudyn.flight.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
 same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
 tests/test_trim.py checks it against Exudyn's own residual and by flying from it.
 """
@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .assembly import BuildOptions, build, get_state, set_state
-from .frames import dcm_from_euler
-from .params import Model
-from .schedule import Schedule
-from .wind import Wind
+from ..frames import dcm_from_euler
+from ..params import Model
+from ..schedule import Schedule
+from ..wind import Wind
+from ..engine import load_exudyn
 
 __all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown", "StaticLoad", "RestLoads"]
 
@@ -166,7 +167,7 @@ class RestLoads:
     """RestLoads(model, y_m=None, z_m=None): the kite held at rest in the model's sheared wind (no gusts), one
     assembled system for many pitches: :meth:`static` solves the wings' static deflection K_e q = Q_aero(q) +
     Q_grav(q) at a pitch (the attitude the controller holds) and returns the aerodynamic load. The virtual wind
-    tunnel of :mod:`kite_exudyn.identification`; the same equations as :func:`trim_full_model` without the force balance.
+    tunnel of :mod:`kite_exudyn.plan.identification`; the same equations as :func:`trim_full_model` without the force balance.
     """
 
     def __init__(self, model: Model, y_m: float | None = None, z_m: float | None = None):
@@ -219,7 +220,7 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     scipy.optimize.least_squares (Levenberg-Marquardt, tolerances at machine level) from theta0, T0, q = 0.
     Default (y, z): the model's initial fuselage position. ``rigid_wings=True``: q held at 0 and only the
     two force equations solved (the wings' equations are then not satisfied: a rigid-wing reference,
-    e.g. for :func:`kite_exudyn.assembly.freeze_wings`). Raises RuntimeError if it does not converge.
+    e.g. for :func:`kite_exudyn.flight.assembly.freeze_wings`). Raises RuntimeError if it does not converge.
     """
     from scipy.optimize import least_squares
     y = float(model.initial.position_m[1] if y_m is None else y_m)
@@ -278,7 +279,7 @@ def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, win
     ``options`` override integration fields of BuildOptions used by ``ks.solve`` (``step_s``); the assembly
     itself is fixed at build time.
     """
-    import exudyn as exu
+    exu = load_exudyn()
     from dataclasses import replace
     ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N,
                       trim.integral_state, duration_s=duration_s, wind=wind)

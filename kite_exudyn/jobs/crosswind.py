@@ -9,8 +9,8 @@ beside the crosswind one); :func:`planned_path` (the plan's path between its nod
 
 This is the library the command layer calls for ``kite-exudyn run --pattern crosswind``::
 
-    from kite_exudyn import load_model
-    from kite_exudyn.crosswind import fly_crosswind, format_rows
+    from .. import load_model
+    from .crosswind import fly_crosswind, format_rows
     from optim import plan
     model = load_model()
     planar, cw = plan(model), plan(model, pattern="crosswind")    # or plan_crosswind(model, planar_plan=planar)
@@ -45,15 +45,19 @@ from pathlib import Path
 import numpy as np
 from optim import Trajectory, read_trajectory, write_trajectory
 from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
-from optim.trajectory import planned_path
+from ..trajectory import planned_path
 
-from .campaigns import FlightExecutor
-from .channels import read_channels
+from ..executor import FlightExecutor
+from ..channels import read_channels
+from ..energy import running_trapezoid
 from .figures import render_run
-from .reporting import ProgressLines
-from .runs import new_run, provenance
-from .schedule import Schedule
-from .simulation import FlightCallbacks, simulate
+from .main import MainJobResult
+from ..params import Model
+from ..plan.stage import plan_stage
+from ..reporting import ProgressLines, progress
+from ..runs import new_run, provenance
+from ..schedule import Schedule
+from ..flight.simulate import FlightCallbacks, simulate
 
 __all__ = ["CrosswindFlights", "fly_crosswind", "flight_model", "flight_metrics", "comparison_rows", "format_rows",
            "planned_path",
@@ -100,8 +104,8 @@ def flight_metrics(channels: dict, traj, model, summary: dict | None = None) -> 
         return out
     n_cycles = max(1, int(math.ceil(t[-1] / cyc - 1e-6)))
     out["cycles"] = n_cycles
-    e = np.asarray(channels["e_net_J"], float) if "e_net_J" in channels else np.concatenate(
-        [[0.0], np.cumsum(0.5 * (channels["p_net_W"][1:] + channels["p_net_W"][:-1]) * np.diff(t))])
+    e = np.asarray(channels["e_net_J"], float) if "e_net_J" in channels else running_trapezoid(
+        t, np.asarray(channels["p_net_W"], float))
     out["average_net_power_W"] = float(e[-1] / t[-1]) if t[-1] > 0 else 0.0
     out["fraction_of_plan"] = out["average_net_power_W"] / out["plan_average_power_W"] if traj.average_power_W else None
     ends = [min(c * cyc, t[-1]) for c in range(n_cycles + 1)]
@@ -275,7 +279,7 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     each a stage folder ``fly_1cycle/``, ``fly_<N>cycles/`` of one parent run folder (``parent``, a
     :class:`kite_exudyn.runs.RunDir`, or a new one under ``logs_dir``) that also gets ``crosswind_trajectory.json``, the
     figures (``figures/<stage>/``: the paper's set and the crosswind set of
-    :func:`kite_exudyn.figures.render_crosswind`) and ``summary.json`` with the comparison rows. ``planar``: the
+    :func:`kite_exudyn.flight.figures.render_crosswind`) and ``summary.json`` with the comparison rows. ``planar``: the
     planar plan (PlanResult or summary) for the table's planar column; with ``fly_planar`` (and a planar
     PlanResult or Trajectory) it is flown too, 1 and ``cycles`` cycles in stages ``planar_fly_1cycle/``,
     ``planar_fly_<N>cycles/`` (from the model's own initial state, as the main job flies it), so the table
@@ -359,3 +363,58 @@ def fly_crosswind(model, plan, *, planar=None, cycles: int = 3, seed: int = 0, l
     run.write_summary(summary)
     return CrosswindFlights(summary=summary, rows=rows, metrics=metrics, figures=figs, run_dir=run.path,
                             planar_metrics=planar_metrics)
+
+
+def run_crosswind_job(model: Model, *, seed: int = 0, cycles: int = 3, segments: int | None = None,
+                      logs_dir: str | Path = "logs", record: bool = True, fly_duration_s: float | None = None,
+                      log=progress) -> MainJobResult:
+    """run_crosswind_job(model, seed=0, cycles=3, ...) -> MainJobResult (``kite-exudyn run --pattern crosswind``)
+
+    Plan the planar cycle (stage ``plan/``) and the 3-D crosswind cycle from it (``plan_crosswind/``), then fly
+    both 1 and ``cycles`` cycles with gusts (``fly_*``, ``planar_fly_*``: :func:`kite_exudyn.jobs.crosswind.fly_crosswind`,
+    the crosswind flights from the plan's initial attitude), with the figures and the comparison table of the
+    crosswind result beside the planar one (``summary["comparison"]``, :func:`kite_exudyn.jobs.crosswind.format_rows`).
+    """
+    t0 = time.perf_counter()
+    parent = new_run(logs_dir, kind="run-crosswind")
+    parent.copy_model(model)
+    stages, walls, status, message = {}, {}, "completed", ""
+    summary: dict = {}
+    try:
+        log("run: [1/3] planning the planar cycle (SCP, cvxpy) ...")
+        planar, stages["plan"] = plan_stage(model, new_run(kind="plan", parent=parent), segments=segments,
+                                            record=record)
+        walls["plan"] = time.perf_counter() - t0
+        log(f"run:       {planar.status}: {planar.energy_J / 1000:.2f} kJ ({planar.average_power_W:.0f} W)")
+        log("run: [2/3] planning the crosswind cycle from it ...")
+        t1 = time.perf_counter()
+        cw, stages["plan_crosswind"] = plan_stage(model, new_run(kind="plan_crosswind", parent=parent),
+                                                  segments=segments, record=record, pattern="crosswind",
+                                                  planar_plan=planar)
+        walls["plan_crosswind"] = time.perf_counter() - t1
+        log(f"run:       {cw.status}: {cw.energy_J / 1000:.2f} kJ ({cw.average_power_W:.0f} W, "
+            f"{cw.energy_J / planar.energy_J:.2f} x planar)")
+        for res in (planar, cw):
+            if res.status not in ("optimal", "max_iterations"):
+                raise RuntimeError(f"planner ended with status {res.status}: {res.message}")
+        log(f"run: [3/3] flying both plans 1 and {cycles} cycles (seed {seed}, two processes) ...")
+        t1 = time.perf_counter()
+        flights = fly_crosswind(model, cw, planar=planar, cycles=cycles, seed=seed, parent=parent, record=record,
+                                duration_s=fly_duration_s, fly_planar=True, log=log)
+        walls["flights and figures"] = time.perf_counter() - t1
+        summary = dict(flights.summary)
+        status = summary["status"]
+        if status != "completed":
+            message = "; ".join(f"{k}: {v['status']} {v['message']}" for k, v in
+                                {**summary["flights"], **(summary["planar_flights"] or {})}.items()
+                                if v.get("status") != "completed")
+    except KeyboardInterrupt:
+        status, message = "interrupted", "interrupted by the user"
+    except Exception as exc:      # a stage failed: keep what finished, say what did not
+        status, message = "failed", f"{type(exc).__name__}: {exc}"
+    summary.update({"run_id": parent.run_id, "run_dir": str(parent.path), "status": status, "message": message,
+                    "pattern": "crosswind", "seed": seed, "cycles": cycles, "stages": stages,
+                    "wall_s_per_stage": walls, "wall_s": time.perf_counter() - t0})
+    summary.setdefault("comparison", [])
+    parent.write_summary(summary)
+    return MainJobResult(summary, parent.path)

@@ -9,7 +9,7 @@ Why: the paper's point mass plans with the wing's law alone (C_L = 6 alpha, C_D 
 S = 4.25 m^2), while the kite that flies also has tail, fin and fuselage lift and drag (SPEC §5): more lift per
 radian and 26 % more drag area, so the plan and the flight are two different kites.
 
-The sweep (:class:`kite_exudyn.trim.RestLoads`): the kite held at rest at its initial position, roll = yaw = 0,
+The sweep (:class:`kite_exudyn.flight.trim.RestLoads`): the kite held at rest at its initial position, roll = yaw = 0,
 pitch theta (the attitude the DCM PID holds; at rest in the horizontal wind alpha = theta, the point mass's
 alpha), in the model's sheared wind scaled so that the wind at the fuselage is the airspeed V, the wings at their
 static deflection under the load (K_e q = Q_aero(q) + Q_grav(q)), every aerodynamic state at its steady value:
@@ -36,9 +36,9 @@ import numpy as np
 
 from optim import PointMassModel, trim as pm_trim
 
-from .errors import InputError
-from .params import Model
-from .trim import RestLoads, trim_full_model
+from ..errors import InputError
+from ..params import Model
+from ..flight.trim import RestLoads, trim_full_model
 
 __all__ = ["IdentifiedPointMass", "IdentificationError", "identify", "fit_polar", "steady_state_check", "write_identified_model",
            "PAPER_FORM_RESIDUAL", "DEFAULT_ALPHAS_DEG", "DEFAULT_AIRSPEEDS_M_S"]
@@ -101,7 +101,7 @@ class IdentifiedPointMass:
         why = (f"virtual wind-tunnel sweep of the full kite ({len(self.points)} points), {self.form} form, "
                f"rms residual lift {self.lift_residual_rms:.2e}, drag {self.drag_residual_rms:.2e}")
         lines = ["# Written by `kite-exudyn identify`: the point mass fitted to the full kiteplane of the base model",
-                 "# (kite_exudyn.identification). `kite-exudyn optimize` plans on it; `kite-exudyn simulate` flies the same",
+                 "# (kite_exudyn.plan.identification). `kite-exudyn optimize` plans on it; `kite-exudyn simulate` flies the same",
                  "# full kite as the base.", f"base = {_toml_str(base)}", "", "[pointmass]"]
         for k in ("area_m2", "lift_slope_per_rad", "drag_a", "drag_b", "lift_offset", "drag_linear", "mass_kg"):
             tag = "[gap] the base model's reference area (only rho S C enters)" if k == "area_m2" else f"[gap] {why}"
@@ -248,7 +248,7 @@ CHECK_WIND_SCALES = (1.0, 0.7)
 
 def steady_state_check(model: Model, ident: IdentifiedPointMass, full_trim: Callable | None = None,
                        elevations_deg=CHECK_ELEVATIONS_DEG, wind_scales=CHECK_WIND_SCALES) -> list[dict]:
-    """steady_state_check(model, ident) -> rows: the full kite's trim (:func:`kite_exudyn.trim.trim_full_model`)
+    """steady_state_check(model, ident) -> rows: the full kite's trim (:func:`kite_exudyn.flight.trim.trim_full_model`)
     against the identified point mass's (:func:`optim.trim`) at rest at each elevation on the initial tether
     sphere and each wind scale: theta (= alpha at rest) and tension. ``full_trim(model, y, z) -> (theta_rad,
     tension_N)`` replaces the full kite."""

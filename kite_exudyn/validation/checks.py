@@ -36,15 +36,16 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from .assembly import BuildOptions, build, engine_energies, exudyn_quiet, fuselage_inertia, get_state, set_state
-from .elastica import linear_limit_load_N, wing_strip
-from .energy import KiteState, WingState, kite_energies, wing_mass_matrix
-from .errors import ChecksFailed, raise_for_status
-from .frames import skew
-from .params import Model
-from .plate import clamped_frequencies_hz, wing_layout, wing_matrices
+from ..flight.assembly import (BuildOptions, build, engine_energies, fuselage_inertia, get_state, set_state)
+from ..elastica import linear_limit_load_N, wing_strip
+from ..energy import KiteState, WingState, kite_energies, wing_mass_matrix
+from ..errors import ChecksFailed, raise_for_status
+from ..frames import skew
+from ..params import Model
+from ..plate import clamped_frequencies_hz, wing_layout, wing_matrices
 from .recording import ValidationRecorder
-from .runs import new_run, provenance
+from ..runs import new_run, provenance
+from ..engine import exudyn_quiet, load_exudyn
 
 __all__ = ["Check", "ValidationReport", "ValidationRun", "run_checks", "run_validation", "free_free_reference_hz",
            "cfff_plate_frequencies_hz", "conservation_step_s", "CONSERVATION_OMEGA_H",
@@ -182,7 +183,7 @@ def _conservation_run(model: Model, step_s: float, duration_s: float):
         amp = L / 10 if side == "right" else L / 15
         ws.q = modes[:, 0] * amp / abs(tip @ modes[:, 0]) + modes[:, 1] * (L / 150) / abs(tip @ modes[:, 1])
         ws.q_t = modes[:, 2] * 0.01
-    import exudyn as exu
+    exu = load_exudyn()
     set_state(ks, st, configuration=exu.ConfigurationType.Initial)
     set_state(ks, st)
     plates = {s: wb.plate for s, wb in ks.wings.items()}

@@ -8,7 +8,7 @@ Entry points: :class:`ReplayDrive` (the deflections, wind and winch speed that d
 One rigid body (``wing.model = "rigid"``: no plate coordinates; ``NodeRigidBodyEP`` + ``ObjectRigidBody``, the
 mass ``kiteplane.total_mass_kg`` and the inertia of ``[rigid_aircraft]``) in the earth frame of the drive (the
 AP2 data's: z down, gravity along +z). The loads (``aerodynamics.model = "derivatives"``,
-:mod:`kite_exudyn.derivatives`) are set as the flexible kite's are (:mod:`kite_exudyn.loads`): before every
+:mod:`kite_exudyn.derivatives`) are set as the flexible kite's are (:mod:`kite_exudyn.flight.loads`): before every
 Newton residual one call reads the node's state and runs :func:`replay_loads` once, which writes a global
 force (aerodynamic + tether + gravity) and a body-fixed moment (aerodynamic + the tether's about the centre of
 mass) into one ``LoadForceVector`` and one ``LoadTorqueVector``. The loads' Jacobian is left to modified Newton
@@ -28,11 +28,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .assembly import exudyn_quiet
-from .compiled import jit
-from .derivatives import body_loads, coefficient_table
-from .frames import ep_kinematics
-from .params import Model, ModelError
+
+from ..compiled import jit
+from ..derivatives import body_loads, coefficient_table
+from ..frames import ep_kinematics
+from ..params import Model, ModelError
+from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
 __all__ = ["ReplayDrive", "RigidState", "RigidAircraftSystem", "replay_loads", "replay_pass", "held_index",
            "tether_rest_length"]
@@ -182,8 +183,8 @@ class RigidAircraftSystem:
 
     def __init__(self, model: Model, drive: ReplayDrive, state: RigidState, *, tension_N: float,
                  start_time_s: float):
-        import exudyn as exu
-        import exudyn.itemInterface as eii
+        exu = load_exudyn()
+        eii = load_item_interface()
         from exudyn.rigidBodyUtilities import AngularVelocity2EulerParameters_t, RotationMatrix2EulerParameters
 
         _check_model(model)
@@ -245,7 +246,7 @@ class RigidAircraftSystem:
     def state(self, configuration=None):
         """The node's position, rotation body -> earth (9 entries, row-major), velocity and body rates, in the
         current (or the given) configuration."""
-        import exudyn as exu
+        exu = load_exudyn()
         cfg = configuration or exu.ConfigurationType.Current
         mbs, n = self.mbs, self.node
         r = mbs.GetNodeOutput(n, exu.OutputVariableType.Position, configuration=cfg)
@@ -285,7 +286,7 @@ class RigidAircraftSystem:
         """Integrate from the build state at ``start_time_s`` to ``end_time_s``, sampling every ``output_step_s``
         (a whole number of steps; ``samples`` gets (t, r, A, v, w, (tension, V, alpha, beta, l, L)) including the
         start). ``stop(k, sample) -> True`` ends early. False if Newton failed or ``stop`` ended it."""
-        import exudyn as exu
+        exu = load_exudyn()
         h = self.model.simulation.step_s
         every = output_step_s / h
         if abs(every - round(every)) > 1e-9 * every or round(every) < 1:

@@ -1,7 +1,7 @@
 """Monte-Carlo flight campaigns: many gusty flights over seeds and swept parameters, on dask.distributed.
 
-Entry points: :func:`campaign` (model, seeds, sweep, ...) -> :class:`CampaignResult`; :class:`FlightExecutor`
-(the one executor for parallel flights: a local cluster by default, an existing Dask cluster by its address);
+Entry points: :func:`campaign` (model, seeds, sweep, ...) -> :class:`CampaignResult`; :class:`kite_exudyn.executor.FlightExecutor`
+runs the flights;
 :func:`read_sweep` (a sweep TOML file), :func:`parameter_sets`, :func:`statistics`.
 
 A campaign folder ``logs/campaign-<hash>/`` (the hash of what defines the samples: model file, sweep, seeds,
@@ -17,7 +17,7 @@ Faults and restarts:
   folder exists only complete; a complete sample is never run again: running the same campaign again (same
   folder) or ``resume=DIR`` runs exactly the missing and the interrupted ones;
 - a sample interrupted, or left in its temporary folder by a killed worker, goes on from its last checkpoint
-  (:func:`kite_exudyn.simulation.simulate` ``resume=``) when the campaign runs again;
+  (:func:`kite_exudyn.flight.simulate.simulate` ``resume=``) when the campaign runs again;
 - a worker killed mid-sample: the scheduler gives the task to another worker once
   (``distributed.scheduler.allowed-failures = 1`` on the local cluster), and a sample whose task raised is tried
   once more (``retries=1``); a sample that fails twice is recorded ``failed`` with its error;
@@ -27,15 +27,13 @@ Faults and restarts:
 
 from __future__ import annotations
 
+
 import hashlib
 import itertools
 import json
 import math
 import os
 import shutil
-import signal
-import sys
-import threading
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -47,16 +45,16 @@ import numpy as np
 from optim import Trajectory, read_trajectory, write_trajectory
 from optim import plan as plan_cycle
 
-from .checkpoint import CHECKPOINT_NAME, CheckpointError
-from .errors import raise_for_status
+from ..checkpoint import CHECKPOINT_NAME, CheckpointError
+from ..errors import raise_for_status
 from .figures import campaign_figures
-from .params import Model, ModelError, load_model, model_to_dict
+from ..params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
-from .runs import RunDir, check_logs_writable, dumps, provenance, write_json_atomic
-from .simulation import simulate
+from ..runs import RunDir, check_logs_writable, dumps, provenance, write_json_atomic
+from ..flight.simulate import simulate
+from ..executor import FlightExecutor
 
-__all__ = ["campaign", "CampaignResult", "FlightExecutor", "read_sweep", "parameter_sets", "statistics",
-           "sample_id", "SAMPLE_COLUMNS"]
+__all__ = ['campaign', 'CampaignResult', 'read_sweep', 'parameter_sets', 'statistics', 'sample_id', 'SAMPLE_COLUMNS']
 
 #: the campaign's model as one standalone file, in its folder (what every sample loads)
 RESOLVED_MODEL = "model.resolved.toml"
@@ -123,89 +121,6 @@ def apply_parameters(model: Model, params: dict) -> Model:
 
 def sample_id(set_index: int, seed: int) -> str:
     return f"set{set_index:02d}-seed{seed:04d}"
-
-
-# -- the executor -------------------------------------------------------------------------------------------
-
-class FlightExecutor:
-    """The one executor of parallel flights (campaigns, the main job, the reproduction benchmark).
-
-    ``FlightExecutor(workers=None, scheduler=None, client=None)``: a ``distributed.LocalCluster`` of
-    ``workers`` single-threaded worker processes (default: one per core), or the Dask cluster at ``scheduler``
-    (``tcp://host:8786``), or a given ``client``. Use as a context manager; :meth:`run` submits jobs and hands
-    every outcome to a callback as it arrives.
-    """
-
-    def __init__(self, workers: int | None = None, scheduler: str | None = None, client=None):
-        if workers is not None and workers < 1:
-            raise ValueError(f"workers: expected an integer >= 1, got {workers}")
-        self.workers, self.scheduler, self.client = workers, scheduler, client
-        self._own = client is None
-        self._cluster = None
-
-    def __enter__(self) -> "FlightExecutor":
-        if self.client is None:
-            from dask.distributed import Client
-            if self.scheduler:
-                self.client = Client(self.scheduler)
-            else:
-                # the worker processes inherit an ignored SIGINT: Ctrl-C reaches this process, which cancels the
-                # samples and closes the cluster, instead of a traceback from every worker
-                ignore = threading.current_thread() is threading.main_thread()
-                previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if ignore else None
-                try:
-                    self._cluster = self._local_cluster()
-                finally:
-                    if ignore:
-                        signal.signal(signal.SIGINT, previous)
-                self.client = Client(self._cluster)
-        return self
-
-    def _local_cluster(self):
-        import dask
-        from dask.distributed import LocalCluster
-        with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                              "distributed.worker.daemon": False, "logging.distributed": "error"}):
-            return LocalCluster(n_workers=self.workers or os.cpu_count() or 1, threads_per_worker=1,
-                                processes=True, dashboard_address=None,
-                                # no dashboard; its HTTP server (health, metrics) on a free port,
-                                # not the default 8787 (a warning when another cluster holds it)
-                                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
-
-    def __exit__(self, *exc):
-        if self._own:
-            if self.client is not None:
-                self.client.close()
-            if self._cluster is not None:
-                self._cluster.close()
-            self.client = self._cluster = None
-        return False
-
-    @property
-    def n_workers(self) -> int:
-        return len(self.client.scheduler_info()["workers"]) if self.client is not None else 0
-
-    def run(self, function: Callable, jobs: Sequence, on_done: Callable, keys: Sequence[str] | None = None) -> None:
-        """Run ``function(job)`` for every job on the cluster; ``on_done(job, result, error)`` receives each
-        outcome in completion order (``error``: the exception of a job that failed twice, else None). On Ctrl-C
-        the remaining jobs are cancelled and KeyboardInterrupt propagates."""
-        from dask.distributed import as_completed
-        futures = {}
-        for k, job in enumerate(jobs):
-            key = f"{keys[k]}-{os.urandom(4).hex()}" if keys is not None else None
-            fut = self.client.submit(function, job, pure=False, retries=1, key=key)
-            futures[fut] = job
-        try:
-            for fut in as_completed(list(futures)):
-                job = futures[fut]
-                try:
-                    result, error = fut.result(), None
-                except Exception as exc:            # the job raised twice, or its worker died twice
-                    result, error = None, exc
-                on_done(job, result, error)
-        except KeyboardInterrupt:
-            self.client.cancel(list(futures))
-            raise
 
 
 # -- one sample ---------------------------------------------------------------------------------------------

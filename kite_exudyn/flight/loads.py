@@ -1,6 +1,6 @@
 """The flight loads of the kiteplane: one compiled pass per Newton residual and its exact Jacobian.
 
-Entry points: :class:`FlightLoads` (built by :func:`kite_exudyn.assembly.build` as ``ks.flight``):
+Entry points: :class:`FlightLoads` (built by :func:`kite_exudyn.flight.assembly.build` as ``ks.flight``):
 ``flight.evaluate(t, q, q_t, x) -> LoadPass`` (every load and rate at a state, readable),
 ``flight.apply()`` (evaluate at the system's state and write the loads into their Exudyn items),
 ``flight.jacobian_triplets(...)``; :class:`LoadPass`.
@@ -49,14 +49,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aero import LOAD_POINT_NAMES, AeroResult, AeroSurfaces, point_load
-from .compiled import jit
-from .control import DcmPid, pid_law
-from .control_surfaces import SURFACE_POINTS, SurfaceSet, flap_law
-from .frames import ep_kinematics, euler_dcm
-from .schedule import Schedule, schedule_law
-from .tether import kite_tether_law
-from .wind import WIND_BELOW_GROUND, WIND_OK, WIND_OUTSIDE_GUSTS, air_velocity_law
+from ..aero import LOAD_POINT_NAMES, AeroResult, AeroSurfaces, point_load
+from ..compiled import jit
+from ..control import DcmPid, pid_law
+from ..control_surfaces import SURFACE_POINTS, SurfaceSet, flap_law
+from ..frames import ep_kinematics, euler_dcm
+from ..schedule import Schedule, schedule_law
+from ..tether import kite_tether_law
+from ..wind import WIND_OK, WIND_OUTSIDE_GUSTS, air_velocity_law
+from ..engine import load_exudyn
 
 __all__ = ["FlightLoads", "LoadPass", "load_pass", "fd_load_jacobian", "assemble_jacobian", "ROWS",
            "WIND_FROM_TABLE", "WIND_GIVEN", "KINEMATICS_ONLY"]
@@ -597,7 +598,7 @@ class FlightLoads:
     """The state-dependent loads of the kiteplane (module docstring), bound to one assembled system.
 
     ``FlightLoads(ks, wind=..., schedule=..., aero=..., control=..., tether=...)`` is made by
-    :func:`kite_exudyn.assembly.build` (``ks.flight``) after it added the ``flight_loads`` object and the
+    :func:`kite_exudyn.flight.assembly.build` (``ks.flight``) after it added the ``flight_loads`` object and the
     ODE1 states; :meth:`install` binds it to the coordinates and registers the pre-Newton and Jacobian
     functions (call :meth:`bind` again after any later ``mbs.Assemble``). ``schedule`` is a
     :class:`kite_exudyn.schedule.Schedule` or a pair of Python callables (theta_d(t), T(t)), which are then
@@ -934,7 +935,7 @@ class FlightLoads:
             self._dY[:, j] = (ys[0] - ys[1]) / (2.0 * h)
 
     def _jacobian_uf(self, mbs, t, f2, f2t, f1):
-        import exudyn as exu
+        exu = load_exudyn()
         q, qt, x = self._state()
         trip = self.jacobian_triplets(t, q, qt, x, f2, f2t, f1)
         self.counters["jacobians"] += 1

@@ -5,7 +5,7 @@ Entry points: :func:`simulate` (model, trajectory, ...) -> :class:`SimulationRes
 channels); :func:`trim_schedule` and :func:`trajectory_schedule` (from :mod:`kite_exudyn.flight`).
 
 :func:`simulate` makes the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``), copies its inputs
-(model, trajectory), flies one :class:`kite_exudyn.flight.Flight` into it and writes ``summary.json``, built from
+(model, trajectory), flies one :class:`kite_exudyn.flight.flight.Flight` into it and writes ``summary.json``, built from
 the flight's running totals (:class:`kite_exudyn.totals.FlightTotals`), on every exit path; ``resume=RUN_DIR``
 continues a stopped flight from its last checkpoint into its folder. It never prints, never installs signal handlers and never decides
 exit codes: progress, warnings and the stop request come in as :class:`FlightCallbacks`; a flight that did not
@@ -22,13 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .channels import read_channel_metadata
-from .checkpoint import CheckpointError, check_identity, read_checkpoint
-from .closure import cycle_closure
-from .errors import FlightDiverged, raise_for_status
-from .flight import PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule
-from .params import Model
-from .runs import RunDir, new_run, provenance, write_json_atomic
+from ..channels import read_channel_metadata
+from ..checkpoint import CheckpointError, check_identity, read_checkpoint
+from ..closure import cycle_closure
+from ..errors import FlightDiverged, raise_for_status
+from .flight import (PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule)
+from ..params import Model
+from ..runs import RunDir, new_run, provenance, write_json_atomic
 
 __all__ = ["FlightSummary", "SimulationResult", "simulate", "resume_folder", "check_resume", "flight_summary", "FlightCallbacks",
            "trim_schedule", "trajectory_schedule"]
@@ -56,7 +56,7 @@ class FlightSummary(Mapping):
     seed: int
     gusts: bool
     schedule: str                    # where the attitude/winch schedule came from
-    tracking: str                    # none (the schedule played back) | lqr (kite_exudyn.tracking)
+    tracking: str                    # none (the schedule played back) | lqr (kite_exudyn.flight.tracking)
     tracking_rate_hz: float | None
     tracking_wall_s: float           # wall time spent in the tracker's updates (s), and its share of the flight's
     tracking_wall_fraction: float
@@ -201,11 +201,11 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
-    :class:`kite_exudyn.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
+    :class:`kite_exudyn.flight.flight.Flight` for ``trajectory``, ``cycles``, ``duration_s``, ``seed``, ``gusts``,
     ``step_s``, ``checkpoint_every_s``, ``tracking``: 'none' the paper's open loop, 'lqr' the plan tracked) and write the run folder ``<logs_dir>/<run-id>/`` (or ``<parent>/<stage>/``
     under a :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, checkpoint.npz,
     recording.rrd (``record``; ``exaggeration`` scales the drawn wing deflection; ``record_rate_hz`` its rate after
-    the full-rate start, :class:`kite_exudyn.recording.RecordingPlan`), model.toml and trajectory.json (the file
+    the full-rate start, :class:`kite_exudyn.flight.blueprint.RecordingPlan`), model.toml and trajectory.json (the file
     ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
 
     ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
@@ -243,7 +243,7 @@ def resume_folder(flight: Flight, run_dir: str | Path):
 
 def check_resume(run_dir: str | Path, model: Model, **flight_kw) -> None:
     """The checks of a resume that need no built flight (folder, completed, checkpoint readable, the identity of
-    the flight ``model`` and ``flight_kw`` make, :func:`kite_exudyn.flight.flight_identity`): the command line
+    the flight ``model`` and ``flight_kw`` make, :func:`kite_exudyn.flight.flight.flight_identity`): the command line
     runs them before it builds anything. :class:`CheckpointError` (one line)."""
     path, _ = _stopped_folder(run_dir)
     check_identity(read_checkpoint(path), flight_identity(model, **flight_kw), str(run_dir))

@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from kite_exudyn.runs import write_json_atomic
+from .runs import write_json_atomic
 
-from .pointmass3d import dcm_from_euler, euler_from_dcm
+from .frames import dcm_from_euler, euler_from_dcm
 
 __all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory", "planned_path"]
 

@@ -2,7 +2,7 @@
 
 Entry points: :func:`replay` (model, flight data, window) -> :class:`ReplayResult`; :func:`replay_run` (the
 ``replay`` command's job: the windows into a run folder); :func:`drive_from_data`
-(the measured deflections, wind and winch speed as a :class:`~kite_exudyn.rigid_aircraft.ReplayDrive` on the
+(the measured deflections, wind and winch speed as a :class:`~kite_exudyn.replay.rigid_aircraft.ReplayDrive` on the
 aircraft's clock); :func:`synthetic_flight` (our own model's flight in the data's layout, for checks);
 :data:`QUANTITIES`.
 
@@ -32,11 +32,11 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
-from .params import Model
-from .recording import APPLICATION_ID
+from ..flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
+from ..params import Model
+from ..output.rerun import APPLICATION_ID
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
-from .runs import RunDir, new_run, provenance
+from ..runs import RunDir, new_run, provenance
 
 __all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data",
            "synthetic_flight", "QUANTITIES", "ERROR_KEYS", "DEPARTURE"]

@@ -4,7 +4,7 @@ axis, the surfaces' authority, pole placement and the loop margins with the serv
 Entry points: :func:`linearise_attitude` (a built system at a steady state -> :class:`AttitudeLinearisation`),
 :func:`design_surface_gains` (model -> :class:`GainDesign`, the gains and margins per axis), :func:`format_design`.
 
-Method (the state method): the kite is held at the full-model trim (:func:`kite_exudyn.trim.trim_full_model`,
+Method (the state method): the kite is held at the full-model trim (:func:`kite_exudyn.flight.trim.trim_full_model`,
 the state of a trim-hold flight; dynamic pressure about 125 Pa). About its centre of mass c and each body axis a
 (f1 pitch, f2 roll, f3 yaw):
 
@@ -31,9 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aero import AeroSurfaces
-from .control import attitude_loop, dcm_pid_for_poles, loop_margins
+from ..aero import AeroSurfaces
+from ..control import attitude_loop, dcm_pid_for_poles, loop_margins
 from .trim import build_at_trim, trim_full_model
+from ..engine import load_exudyn
 
 __all__ = ["AttitudeLinearisation", "GainDesign", "linearise_attitude", "design_surface_gains", "format_design"]
 
@@ -60,8 +61,8 @@ def _rodrigues(axis, angle):
 
 def linearise_attitude(ks, t: float = 0.0) -> AttitudeLinearisation:
     """linearise_attitude(ks) -> AttitudeLinearisation at the system's current (steady, at rest) state (module
-    docstring). ``ks`` a built surfaces-mode :class:`kite_exudyn.assembly.KiteSystem`."""
-    import exudyn as exu
+    docstring). ``ks`` a built surfaces-mode :class:`kite_exudyn.flight.assembly.KiteSystem`."""
+    exu = load_exudyn()
     from exudyn.rigidBodyUtilities import (AngularVelocity2EulerParameters_t, EulerParameters2RotationMatrix,
                                            RotationMatrix2EulerParameters)
     mbs, fl = ks.mbs, ks.flight

@@ -4,8 +4,8 @@ Entry points: :func:`plan_stage` ``(model, run, method="scp", ...) -> (PlanResul
 ``kite-exudyn optimize`` and by the main job), :func:`progress_line` (one compact line per local run of the
 globalised plan, from :func:`optim.plan`'s ``on_progress``).
 
-The run folder gets ``model.toml`` (or ``model.json``), ``trajectory.json`` (the :mod:`optim.trajectory`
-format), ``recording.rrd`` (the iterations, :class:`kite_exudyn.recording.PlannerRecorder`) and
+The run folder gets ``model.toml`` (or ``model.json``), ``trajectory.json`` (the :mod:`kite_exudyn.trajectory`
+format), ``recording.rrd`` (the iterations, :class:`kite_exudyn.plan.recording.PlannerRecorder`) and
 ``summary.json`` (figures, the start that won, provenance).
 """
 
@@ -14,7 +14,7 @@ from __future__ import annotations
 from optim import PAPER_ENERGY_J, plan, write_trajectory
 
 from .recording import PlannerRecorder
-from .runs import provenance
+from ..runs import provenance
 
 __all__ = ["plan_stage", "progress_line"]
 

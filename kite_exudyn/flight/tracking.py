@@ -17,7 +17,7 @@ non-periodic plan flown repeatedly it is the same recursion through the referenc
 every dt (``rate_hz``, default 50 Hz: every 10th integrator step of 2 ms, with the output samples) the tracker reads the
 fuselage's position and velocity, forms e = x - x_r(t), and commands du = -K_k e, saturated so that u_r + du stays
 in the plan's bounds (theta_min..theta_max, 0 <= T_min <= T <= T_max): the corrections go to the compiled load
-pass (:meth:`kite_exudyn.loads.FlightLoads.set_corrections`), which adds them to the played-back schedule and
+pass (:meth:`kite_exudyn.flight.loads.FlightLoads.set_corrections`), which adds them to the played-back schedule and
 saturates the sums again, so nothing new runs in the Newton residual. The corrected pitch is the *desired*
 attitude of the DCM PID (the attitude loop stays the paper's).
 
@@ -35,10 +35,10 @@ from dataclasses import dataclass
 import numpy as np
 from optim import PointMassModel, PumpingCycleProblem
 from optim.pointmass3d import PointMass3D
-from optim.trajectory import planned_path
+from ..trajectory import planned_path
 from optim.problem import RADAU_A, RADAU_C
 
-from .errors import InputError
+from ..errors import InputError
 
 __all__ = ["TRACKING_MODES", "TrackingError", "TrackingOptions", "LQRTracker", "reference", "zoh", "periodic_lqr",
            "fly_point_mass", "check_trackable"]

@@ -2,9 +2,9 @@
 
 Entry points: :func:`build` (model + :class:`BuildOptions`) -> :class:`KiteSystem`, the handle that
 names every node, marker, object and load; :meth:`KiteSystem.solve`. This module creates every Exudyn item;
-the state-dependent flight loads are evaluated by :mod:`kite_exudyn.loads` (``ks.flight``), which writes
+the state-dependent flight loads are evaluated by :mod:`kite_exudyn.flight.loads` (``ks.flight``), which writes
 them into the plain load items made here, once per Newton residual. Those two modules and the run
-drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.simulation`) are the ones that
+drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.flight.simulate`) are the ones that
 talk to Exudyn; the laws (:mod:`aero`, :mod:`wind`, :mod:`tether`, :mod:`control`, :mod:`plate`,
 :mod:`energy`) never do.
 
@@ -27,7 +27,7 @@ Skeleton (Exudyn's own): SystemContainer -> add items -> Assemble -> simulation 
 - Flight loads (with aero, control or tether): plain ``LoadForceVector`` items at the six wing quarter-chord
   mesh nodes, a force and a torque at the fuselage centre, the tether pull; a ``NodeGenericODE1`` with an
   ``ObjectGenericODE1`` (``rhsVector``) for the 30 aerodynamic and 3 controller-integral states. Their values
-  come from :class:`kite_exudyn.loads.FlightLoads`.
+  come from :class:`kite_exudyn.flight.loads.FlightLoads`.
 
 Geometry in F_f (f1 right span, f2 nose, f3 up), from :func:`kite_exudyn.plate.wing_layout` for the model's
 ``wing.clamp`` (SPEC §2, "Wing clamp: two readings"): right wing frame F_r at the root/trailing-edge corner
@@ -45,13 +45,14 @@ from typing import Callable
 
 import numpy as np
 
-from .aero import AeroSurfaces
-from .energy import KiteState, WingState
-from .frames import dcm_from_euler
+from ..aero import AeroSurfaces
+from ..energy import KiteState, WingState
+from ..frames import dcm_from_euler
 from .loads import FlightLoads
-from .params import Model, ModelError
-from .plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
-from .tether import stretch, tether_energy
+from ..params import Model, ModelError
+from ..plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
+from ..tether import stretch, tether_energy
+from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
 __all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia", "solve_steps"]
 
@@ -189,7 +190,7 @@ class KiteSystem:
     obj_flight_loads: int = -1       # ObjectGenericODE2 whose forceVector carries the flight loads' generalised forces
     node_ode1: int = -1              # aerodynamic and controller-integral states
     obj_ode1: int = -1
-    flight: "FlightLoads | None" = None   # the flight-load evaluator (kite_exudyn.loads), if any
+    flight: "FlightLoads | None" = None   # the flight-load evaluator (kite_exudyn.flight.loads), if any
     frozen_wing_connectors: list = field(default_factory=list)
     last_solver_error: str = ""      # the message of the exception that ended the last solve, if any
 
@@ -237,7 +238,7 @@ class KiteSystem:
         function returned False. A ``KeyboardInterrupt`` inside a user function, which Exudyn wraps in its own
         exception, is raised again as ``KeyboardInterrupt``.
         """
-        import exudyn as exu
+        exu = load_exudyn()
         sd = self.mbs.systemData
         if start_time_s > 0.0:     # continue from the current state
             sd.SetSystemState(sd.GetSystemState(exu.ConfigurationType.Current), exu.ConfigurationType.Initial)
@@ -268,7 +269,7 @@ def solve_steps(mbs, settings, start_time_s: float, step_s: float, steps: int, *
     passed on); ``pre_step(mbs, t)`` before each step; either returning False stops the solve (fewer steps
     done, no error).
     """
-    import exudyn as exu
+    exu = load_exudyn()
     ti = settings.timeIntegration
     ti.startTime = start_time_s
     ti.numberOfSteps = steps + 1
@@ -314,7 +315,7 @@ def solve_steps(mbs, settings, start_time_s: float, step_s: float, steps: int, *
 
 
 def _settings(model: Model, options: BuildOptions):
-    import exudyn as exu
+    exu = load_exudyn()
     s = exu.SimulationSettings()
     s.timeIntegration.generalizedAlpha.spectralRadius = (options.spectral_radius if options.spectral_radius is not None
                                                          else model.simulation.spectral_radius)
@@ -327,21 +328,21 @@ def _settings(model: Model, options: BuildOptions):
     s.timeIntegration.newton.relativeTolerance = 1e-10
     s.timeIntegration.newton.absoluteTolerance = 1e-10
     if options.aero or options.control:
-        # flight: Newton to 1e-7 of the initial residual, and a new Jacobian (cheap: kite_exudyn.loads) as soon as
+        # flight: Newton to 1e-7 of the initial residual, and a new Jacobian (cheap: kite_exudyn.flight.loads) as soon as
         # the modified Newton contracts worse than 0.02 per iteration. Measured on 10 s of gusty pumping flight
         # against Newton to 1e-8 with contraction 0.05: positions within 6e-7 m, 2.87 instead of 3.82 Newton
         # iterations per step (bench/sim_speed.py)
         s.timeIntegration.newton.relativeTolerance = 1e-7
         s.timeIntegration.newton.modifiedNewtonContractivity = 0.02
     s.timeIntegration.newton.useModifiedNewton = True
-    # loads' Jacobian from the kernel (kite_exudyn.loads); structure Jacobians per object
+    # loads' Jacobian from the kernel (kite_exudyn.flight.loads); structure Jacobians per object
     s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = False
     s.linearSolver.solverType = exu.LinearSolverType.EXUdense
     return s
 
 
 def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, v_a, omega_a, grid):
-    import exudyn.itemInterface as eii
+    eii = load_item_interface()
     from exudyn.FEM import FEMinterface, ObjectFFRFreducedOrderInterface
     from scipy.sparse import csr_matrix
 
@@ -387,8 +388,8 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     Assemble fuselage, wings, clamps, gravity and tether in Exudyn at the model's initial state.
     Example: ``ks = build(load_model()); ks.solve(1.0)``.
     """
-    import exudyn as exu
-    import exudyn.itemInterface as eii
+    exu = load_exudyn()
+    eii = load_item_interface()
     from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
 
     if model.wing.model != "flexible" or model.aerodynamics.model != "strips":
@@ -461,7 +462,7 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
 def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray) -> None:
     """Lumped-mass tether (SPEC §5): drum node and its object (mass m_t, force f - T_w set by the flight
     loads), and the tether pull on the kite's centre of mass (a plain load, set by the flight loads)."""
-    import exudyn.itemInterface as eii
+    eii = load_item_interface()
     mbs, tp = ks.mbs, ks.model.tether
     dist = float(np.linalg.norm(r_com_a))
     e0 = ks.options.initial_tether_tension_N / tp.stiffness_N_m
@@ -475,11 +476,11 @@ def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray) -> Non
 
 
 def _add_flight_items(ks: KiteSystem) -> None:
-    """The items the flight loads write into (:mod:`kite_exudyn.loads`): one ``ObjectGenericODE2`` on the
+    """The items the flight loads write into (:mod:`kite_exudyn.flight.loads`): one ``ObjectGenericODE2`` on the
     fuselage node, both wings' reference and modal nodes (and the drum) with no mass or stiffness, whose
     ``forceVector`` carries the generalised forces of every flight load; and the ODE1 states (30 Jones and
     filter states, 3 controller integrals) with their ``ObjectGenericODE1``."""
-    import exudyn.itemInterface as eii
+    eii = load_item_interface()
     mbs, o = ks.mbs, ks.options
     n_ode1 = (30 if o.aero else 0) + (3 if o.control else 0)
     if n_ode1:
@@ -521,7 +522,7 @@ def _set_node_rigid(mbs, node: int, r_a, C_a, v_a, omega_local, coords, coords_t
 
 def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
     """Write a :class:`kite_exudyn.energy.KiteState` into the system's current (or given) configuration."""
-    import exudyn as exu
+    exu = load_exudyn()
     cfg = configuration or exu.ConfigurationType.Current
     sd = ks.mbs.systemData
     q = np.array(sd.GetODE2Coordinates(configuration=cfg))
@@ -552,7 +553,7 @@ def get_state(ks: KiteSystem):
 def engine_energies(ks: KiteSystem) -> dict[str, float]:
     """Energies from Exudyn's own outputs: KineticEnergy of each body, 1/2 q^T K q with the object's
     stored reduced stiffness, m g z of Exudyn's mass-weighted wing marker, drum 1/2 m_t s_t^2."""
-    import exudyn as exu
+    exu = load_exudyn()
     O = exu.OutputVariableType
     mbs, g = ks.mbs, ks.model.environment.gravity_m_s2
     out = {"fuselage_kinetic": mbs.GetObjectOutputBody(ks.body_fuselage, O.KineticEnergy, localPosition=[0, 0, 0]),
@@ -578,33 +579,13 @@ def ode2_residual(ks: KiteSystem) -> np.ndarray:
 
     Used by tests and checks to read the engine's own load mapping (e.g. the virtual-work test).
     """
-    import exudyn as exu
+    exu = load_exudyn()
     if ks.flight is not None:              # the flight loads at that state (plain parameters)
         ks.flight.apply(configuration=exu.ConfigurationType.Initial)
     solver = exu.MainSolverImplicitSecondOrder()
     solver.InitializeSolver(ks.mbs, ks.simulation_settings)
     solver.ComputeODE2RHS(ks.mbs)
     return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
-
-
-class exudyn_quiet:
-    """Context manager: Exudyn's console messages are muted (``exu.config.printToConsole`` off) inside it.
-
-    Commands promise exactly one JSON object on stdout with ``--json``, and Exudyn prints solver banners and
-    warnings to the console, so :meth:`KiteSystem.solve` always runs inside this; the previous setting is
-    restored on exit (nesting is fine).
-    """
-
-    def __enter__(self):
-        import exudyn as exu
-        self._saved = exu.config.printToConsole
-        exu.config.printToConsole = False
-        return self
-
-    def __exit__(self, *exc):
-        import exudyn as exu
-        exu.config.printToConsole = self._saved
-        return False
 
 
 def freeze_wings(ks: KiteSystem) -> list[int]:
@@ -615,7 +596,7 @@ def freeze_wings(ks: KiteSystem) -> list[int]:
     The ODE2 coordinate numbering is unchanged (a ground node has none); the wings stay clamped to the
     fuselage by their joints, so the whole kite moves as one rigid body.
     """
-    import exudyn.itemInterface as eii
+    eii = load_item_interface()
     mbs = ks.mbs
     n_g = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0], name="freeze_ground"))
     m_g = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n_g, coordinate=0))

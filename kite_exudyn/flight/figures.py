@@ -1,8 +1,7 @@
-"""The paper's figures (matplotlib, Agg) from a run folder: ``kite-exudyn figures RUN_DIR [--out DIR]``.
+"""The paper's flight figures (matplotlib, Agg) from a flight's run folder.
 
-Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what ``kite-exudyn figures`` calls),
-:func:`render_simulation`, :func:`render_planner`, :func:`campaign_figures`. A folder that cannot be read raises
-:class:`kite_exudyn.errors.RunFolderError` naming the file.
+Entry points: :func:`render_simulation` ``(run_dir, out=None) -> list[Path]``, :func:`render_crosswind`. A folder that
+cannot be read raises :class:`kite_exudyn.errors.RunFolderError` naming the file.
 
 - Simulation folder (``channels.parquet`` + ``summary.json``): one cycle -> ``fig4_states.png``
   (y, z; upward wingtip deflection (the right wing's w(c, l)) with the linear-validity threshold 0.1 L;
@@ -11,20 +10,12 @@ Entry points: :func:`render_run` ``(run_dir, out=None) -> list[Path]`` (what ``k
   (summary ``cycles`` > 1, cycle length = ``duration_s / cycles``) -> ``fig7_states_cycles.png``,
   ``fig8_power_cycles.png``, ``fig9_path_yz_cycles.png``, ``fig10_path_3d.png`` (cycles coloured,
   start/end markers). Titles carry the run's average net power (summary ``average_net_power_W``).
-- Planner folder (``trajectory.json``: t_s, theta_rad, tension_N, y_m, z_m, ydot_m_s, zdot_m_s,
-  energy_J, average_power_W) -> ``fig2_optimal_trajectory.png`` (positions, pitch, tension, power
-  P = T (y ẏ + z ż)/|r| at the nodes and its running average).
-- Crosswind (``trajectory.json`` with pattern 'crosswind'): a plan folder -> ``cw_plan.png``
-  (:func:`render_crosswind_plan`: 3-D path, bank, alpha, attitude, tension, 3-D power) instead of fig2; a
-  flight folder -> also ``cw_path_3d.png`` and ``cw_timeseries.png`` (:func:`render_crosswind`: flown path
-  against the plan, power, tension, bank, wingtip deflection).
-- A folder with neither but with such stage subfolders (the ``run`` job) -> each stage's figures
-  into ``<out>/<stage>/``.
-
-Figures have fixed pixel sizes (:data:`FIGSIZE_IN` x :data:`DPI`), so tests can check them.
+- Crosswind flight folder -> also ``cw_path_3d.png`` and ``cw_timeseries.png`` (:func:`render_crosswind`: flown
+  path against the plan, power, tension, bank, wingtip deflection).
 """
 
 from __future__ import annotations
+
 
 import json
 import math
@@ -35,60 +26,18 @@ import numpy as np
 
 from optim import TrajectoryError, read_trajectory
 from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
-from optim.trajectory import planned_path
+from ..trajectory import planned_path
 
-from .channels import read_channels
-from .params import SURFACE_NAMES
-from .errors import RunFolderError
-from .recording import node_power_W
+from ..channels import read_channels
+from ..params import SURFACE_NAMES
+from ..errors import RunFolderError
+from ..comparison import PAPER
+from ..output.plots import DPI, FIGSIZE_IN, cycle_colours, grid_and_legends, new_figure, pyplot, save_figure, usage_error
 
-__all__ = ["render_run", "render_simulation", "render_planner", "campaign_figures", "FIGSIZE_IN", "DPI",
-           "SIM_FIGURES", "CYCLE_FIGURES", "PLANNER_FIGURES"]
-
-DPI = 100
-#: figure name -> (width, height) in inches; pixel size = inches x DPI.
-FIGSIZE_IN: dict[str, tuple[float, float]] = {
-    "fig2_optimal_trajectory": (8.0, 10.0),
-    "fig4_states": (8.0, 11.0),
-    "fig5_power": (8.0, 8.0),
-    "fig6_path_yz": (8.0, 6.0),
-    "fig7_states_cycles": (10.0, 11.0),
-    "fig8_power_cycles": (10.0, 8.0),
-    "fig9_path_yz_cycles": (8.0, 6.0),
-    "fig10_path_3d": (8.0, 7.0),
-    "fig_control_surfaces": (10.0, 8.0),
-}
+__all__ = ['render_simulation', 'render_crosswind', 'SIM_FIGURES', 'CYCLE_FIGURES', 'CROSSWIND_FIGURES', 'load_trajectory', 'plot_positions', 'crosswind_trajectory', 'node_power_3d_W', 'planned_fine']
 SIM_FIGURES = ("fig4_states", "fig5_power", "fig6_path_yz")
 CYCLE_FIGURES = ("fig7_states_cycles", "fig8_power_cycles", "fig9_path_yz_cycles", "fig10_path_3d")
-PLANNER_FIGURES = ("fig2_optimal_trajectory",)
-
-PAPER = {"planner_energy_J": 19600.0, "planner_power_W": 490.0, "sim1_power_W": 447.0, "sim3_power_W": 490.0}
 WING_POINTS = ("wing_r1", "wing_r2", "wing_r3", "wing_l1", "wing_l2", "wing_l3")
-
-
-def _usage(msg: str) -> Exception:
-    return RunFolderError(msg)
-
-
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-    return plt
-
-
-def _figure(name: str, nrows: int = 1, ncols: int = 1, **kw):
-    plt = _plt()
-    fig, axes = plt.subplots(nrows, ncols, figsize=FIGSIZE_IN[name], dpi=DPI, squeeze=False, **kw)
-    return fig, axes
-
-
-def _save(fig, out: Path, name: str) -> Path:
-    plt = _plt()
-    path = out / f"{name}.png"
-    fig.savefig(path, dpi=DPI)          # no bbox_inches="tight": the pixel size stays fixed
-    plt.close(fig)
-    return path
 
 
 # -- simulation ---------------------------------------------------------------------------------
@@ -96,19 +45,19 @@ def _load_sim(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
     try:
         summary = json.loads((run_dir / "summary.json").read_text())
     except (OSError, ValueError) as exc:
-        raise _usage(f"{run_dir / 'summary.json'}: cannot read summary ({exc})") from None
+        raise usage_error(f"{run_dir / 'summary.json'}: cannot read summary ({exc})") from None
     if not isinstance(summary, dict):
-        raise _usage(f"{run_dir / 'summary.json'}: expected a JSON object")
+        raise usage_error(f"{run_dir / 'summary.json'}: expected a JSON object")
     try:
         ch = read_channels(run_dir / "channels.parquet")
     except Exception as exc:  # pyarrow raises several types for damaged files
-        raise _usage(f"{run_dir / 'channels.parquet'}: cannot read channels ({exc})".replace("\n", " ")) from None
+        raise usage_error(f"{run_dir / 'channels.parquet'}: cannot read channels ({exc})".replace("\n", " ")) from None
     needed = ["time_s", "r_y_m", "r_z_m", "p_net_W", "tension_N", "reel_out_speed_m_s"]
     missing = [n for n in needed if n not in ch]
     if missing:
-        raise _usage(f"{run_dir / 'channels.parquet'}: missing channel(s) {', '.join(missing)}")
+        raise usage_error(f"{run_dir / 'channels.parquet'}: missing channel(s) {', '.join(missing)}")
     if ch["time_s"].shape[0] < 2:
-        raise _usage(f"{run_dir / 'channels.parquet'}: fewer than 2 samples")
+        raise usage_error(f"{run_dir / 'channels.parquet'}: fewer than 2 samples")
     return ch, summary
 
 
@@ -130,12 +79,6 @@ def _cycle_index(t: np.ndarray, summary: Mapping) -> tuple[np.ndarray, int, floa
     return idx, cycles, length
 
 
-def _cycle_colours(n: int):
-    plt = _plt()
-    cmap = plt.get_cmap("viridis" if n > 3 else "tab10")
-    return [cmap(i / max(n - 1, 1)) if n > 3 else cmap(i) for i in range(n)]
-
-
 def _plot_by_cycle(ax, t, y, idx, colours, label=None, **kw):
     for c, col in enumerate(colours):
         m = idx == c
@@ -145,7 +88,7 @@ def _plot_by_cycle(ax, t, y, idx, colours, label=None, **kw):
 
 def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
     t = ch["time_s"]
-    fig, axes = _figure(name, 5, 1, sharex=True)
+    fig, axes = new_figure(name, 5, 1, sharex=True)
     ax = axes[:, 0]
     avg = _average_power(ch, summary)
     multi = idx is not None
@@ -159,7 +102,7 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
         else:
             a.plot(t, y, style, label=label, color=colour)
 
-    _positions(ax[0], t, ch["r_y_m"], ch["r_z_m"], idx, colours)
+    plot_positions(ax[0], t, ch["r_y_m"], ch["r_z_m"], idx, colours)
     # upward elastic deflection of the right wing's leading-edge tip (the paper's w(c, l), sign: up) and of the left
     # wing's tip (its trailing-edge tip under the paper's clamp, whose leading edge is clamped)
     line(ax[1], "wingtip_deflection_m", None if multi else "right LE tip")
@@ -190,14 +133,14 @@ def _states_figure(ch, summary, name, idx=None, colours=None) -> object:
     if multi:
         for a in ax:
             _cycle_bounds(a, t, idx)
-    _grid_and_legends(ax, ncol=3)
+    grid_and_legends(ax, ncol=3)
     fig.suptitle(f"{'Multi-cycle' if multi else 'One-cycle'} simulation states — average net power "
                  f"{avg:.0f} W", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     return fig
 
 
-def _positions(ax, t, y, z, idx=None, colours=None):
+def plot_positions(ax, t, y, z, idx=None, colours=None):
     """y on the left axis (solid), z on a twin right axis (dashed): their offsets differ by ~1 km."""
     az = ax.twinx()
     if idx is not None:
@@ -212,14 +155,6 @@ def _positions(ax, t, y, z, idx=None, colours=None):
         az.set_ylabel("z [m]", color="C1")
         ax.plot([], [], "--", color="C1", label="z")   # z in the left axis' legend
     return az
-
-
-def _grid_and_legends(axes, fontsize: float = 7, ncol: int = 1) -> None:
-    """A light grid on every axis, and a legend in its upper right corner where it has labelled lines."""
-    for a in axes:
-        a.grid(True, alpha=0.3)
-        if a.get_legend_handles_labels()[0]:
-            a.legend(loc="upper right", fontsize=fontsize, ncol=ncol)
 
 
 def _cycle_bounds(ax, t, idx):
@@ -260,7 +195,7 @@ def _cycle_scale_ylim(ax, p) -> None:
 
 def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1, length=None):
     t = ch["time_s"]
-    fig, axes = _figure(name, 3, 1, sharex=True)
+    fig, axes = new_figure(name, 3, 1, sharex=True)
     ax = axes[:, 0]
     avg = _average_power(ch, summary)
     if idx is not None:
@@ -290,9 +225,9 @@ def _power_figure(ch, summary, name, idx=None, colours=None, cycles=1, length=No
     ax[1].set_ylabel("tension [N]")
     ax[2].set_ylabel("reel-out rate [m/s]")
     ax[2].set_xlabel("time [s]")
-    _grid_and_legends(ax, ncol=2)
+    grid_and_legends(ax, ncol=2)
     energy = float(np.trapezoid(ch["p_net_W"], t))
-    paper = PAPER["sim3_power_W"] if idx is not None else PAPER["sim1_power_W"]
+    paper = PAPER["flyN_power_W"] if idx is not None else PAPER["fly1_power_W"]
     fig.suptitle(f"Net power: average {avg:.0f} W, {energy / 1000:.2f} kJ over {t[-1] - t[0]:.0f} s "
                  f"(paper {paper:.0f} W)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
@@ -303,7 +238,7 @@ def _surfaces_figure(ch, summary, name):
     """Surfaces mode: the five deflections and their rates (deg, deg/s), the controller's demand against what the
     allocation delivered (demand + residual) per axis, and the saturated control steps shaded."""
     t = ch["time_s"]
-    fig, axes = _figure(name, 3, 1, sharex=True)
+    fig, axes = new_figure(name, 3, 1, sharex=True)
     ax = axes[:, 0]
     sat = ch.get("allocation_saturated")
     for s in SURFACE_NAMES:
@@ -321,7 +256,7 @@ def _surfaces_figure(ch, summary, name):
     ax[1].set_ylabel("rate [deg/s]")
     ax[2].set_ylabel("moment [N m]")
     ax[2].set_xlabel("time [s]")
-    _grid_and_legends(ax, ncol=3)
+    grid_and_legends(ax, ncol=3)
     sf = (summary.get("surfaces") or {}).get("saturated_fraction")
     fig.suptitle("Control surfaces" + (f": saturated {100 * sf:.1f} % of the control steps (shaded)"
                                        if sf is not None else ""), fontsize=11)
@@ -331,7 +266,7 @@ def _surfaces_figure(ch, summary, name):
 
 def _path_figure(ch, summary, name, idx=None, colours=None, planned=None):
     y, z = ch["r_y_m"], ch["r_z_m"]
-    fig, axes = _figure(name)
+    fig, axes = new_figure(name)
     ax = axes[0, 0]
     if planned is not None:                        # the planned path beside the flown one (paper Figs. 9-10)
         ax.plot(planned["y_m"], planned["z_m"], color="k", linestyle="--", linewidth=1.2, label="planned")
@@ -357,7 +292,7 @@ def _path_figure(ch, summary, name, idx=None, colours=None, planned=None):
 
 
 def _path3d_figure(ch, summary, name, idx, colours):
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=FIGSIZE_IN[name], dpi=DPI)
     ax = fig.add_subplot(projection="3d")
     x = ch.get("r_x_m", np.zeros_like(ch["r_y_m"]))
@@ -387,280 +322,77 @@ def render_simulation(run_dir: str | Path, out: str | Path | None = None) -> lis
     idx, cycles, length = _cycle_index(ch["time_s"], summary)
     paths = []
     if cycles <= 1:
-        paths.append(_save(_states_figure(ch, summary, "fig4_states"), out, "fig4_states"))
-        paths.append(_save(_power_figure(ch, summary, "fig5_power"), out, "fig5_power"))
-        paths.append(_save(_path_figure(ch, summary, "fig6_path_yz"), out, "fig6_path_yz"))
+        paths.append(save_figure(_states_figure(ch, summary, "fig4_states"), out, "fig4_states"))
+        paths.append(save_figure(_power_figure(ch, summary, "fig5_power"), out, "fig5_power"))
+        paths.append(save_figure(_path_figure(ch, summary, "fig6_path_yz"), out, "fig6_path_yz"))
     else:
-        colours = _cycle_colours(cycles)
-        paths.append(_save(_states_figure(ch, summary, "fig7_states_cycles", idx, colours), out,
+        colours = cycle_colours(cycles)
+        paths.append(save_figure(_states_figure(ch, summary, "fig7_states_cycles", idx, colours), out,
                            "fig7_states_cycles"))
-        paths.append(_save(_power_figure(ch, summary, "fig8_power_cycles", idx, colours, cycles, length), out,
+        paths.append(save_figure(_power_figure(ch, summary, "fig8_power_cycles", idx, colours, cycles, length), out,
                            "fig8_power_cycles"))
         planned = None
         if (run_dir / "trajectory.json").is_file():
             try:
-                planned = _load_trajectory(run_dir / "trajectory.json")
+                planned = load_trajectory(run_dir / "trajectory.json")
             except RunFolderError:   # a figure without the plan rather than none
                 planned = None
-        paths.append(_save(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours, planned), out,
+        paths.append(save_figure(_path_figure(ch, summary, "fig9_path_yz_cycles", idx, colours, planned), out,
                            "fig9_path_yz_cycles"))
-        paths.append(_save(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
+        paths.append(save_figure(_path3d_figure(ch, summary, "fig10_path_3d", idx, colours), out, "fig10_path_3d"))
     if summary.get("actuation") == "surfaces" and "delta_elevator_r_rad" in ch:   # the deflections, rates, allocation
-        paths.append(_save(_surfaces_figure(ch, summary, "fig_control_surfaces"), out, "fig_control_surfaces"))
+        paths.append(save_figure(_surfaces_figure(ch, summary, "fig_control_surfaces"), out, "fig_control_surfaces"))
     return paths
 
 
 # -- planner ------------------------------------------------------------------------------------
-def _load_trajectory(path: Path) -> dict:
+def load_trajectory(path: Path) -> dict:
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError) as exc:
-        raise _usage(f"{path}: cannot read trajectory ({exc})") from None
+        raise usage_error(f"{path}: cannot read trajectory ({exc})") from None
     if isinstance(data, dict) and "t_s" not in data and isinstance(data.get("trajectory"), dict):
         data = {**data, **data["trajectory"]}
     if not isinstance(data, dict):
-        raise _usage(f"{path}: expected a JSON object")
+        raise usage_error(f"{path}: expected a JSON object")
     missing = [k for k in ("t_s", "y_m", "z_m") if k not in data]
     if missing:
-        raise _usage(f"{path}: missing field(s) {', '.join(missing)}")
+        raise usage_error(f"{path}: missing field(s) {', '.join(missing)}")
     out = dict(data)
     for k in ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s"):
         if k in data:
             try:
                 out[k] = np.asarray(data[k], dtype=np.float64).reshape(-1)
             except (TypeError, ValueError):
-                raise _usage(f"{path}: field {k} is not a list of numbers") from None
+                raise usage_error(f"{path}: field {k} is not a list of numbers") from None
     if out["t_s"].shape[0] < 2 or out["y_m"].shape != out["t_s"].shape or out["z_m"].shape != out["t_s"].shape:
-        raise _usage(f"{path}: t_s, y_m, z_m must be lists of the same length >= 2")
+        raise usage_error(f"{path}: t_s, y_m, z_m must be lists of the same length >= 2")
     return out
-
-
-def _on_time(t: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The time axis of a profile (its own uniform grid over [t0, t1] if its length differs)."""
-    return t if v.shape == t.shape else np.linspace(t[0], t[-1], v.shape[0])
-
-
-def render_planner(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
-    """Figure 2 of a planner run folder (``trajectory.json``); returns the paths."""
-    run_dir = Path(run_dir)
-    out = Path(out) if out is not None else run_dir
-    out.mkdir(parents=True, exist_ok=True)
-    tr = _load_trajectory(run_dir / "trajectory.json")
-    t = tr["t_s"]
-    name = "fig2_optimal_trajectory"
-    fig, axes = _figure(name, 4, 1, sharex=True)
-    ax = axes[:, 0]
-    _positions(ax[0], t, tr["y_m"], tr["z_m"])
-    if "theta_rad" in tr:
-        ax[1].plot(_on_time(t, tr["theta_rad"]), np.degrees(tr["theta_rad"]), ".-")
-    ax[1].set_ylabel("pitch θ [deg]")
-    if "tension_N" in tr:
-        ax[2].plot(_on_time(t, tr["tension_N"]), tr["tension_N"], ".-")
-    ax[2].set_ylabel("tension T [N]")
-    avg = tr.get("average_power_W")
-    have_power = all(k in tr and tr[k].shape == t.shape for k in ("ydot_m_s", "zdot_m_s", "tension_N"))
-    if have_power:
-        p = node_power_W(tr)
-        running = np.concatenate([[p[0]], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)) / (t[1:] - t[0])])
-        ax[3].plot(t, p, ".-", label="P = T (y ẏ + z ż)/|r|")
-        ax[3].plot(t, running, "k--", label="running average")
-        if not isinstance(avg, (int, float)):
-            avg = float(running[-1])
-    ax[3].set_ylabel("power [W]")
-    ax[3].set_xlabel("time [s]")
-    _grid_and_legends(ax, fontsize=8)
-    e = tr.get("energy_J")
-    parts = ["Optimal trajectory (point-mass model)"]
-    if isinstance(avg, (int, float)) and math.isfinite(avg):
-        parts.append(f"average power {avg:.0f} W")
-    if isinstance(e, (int, float)) and math.isfinite(e):
-        parts.append(f"{e / 1000:.2f} kJ (paper {PAPER['planner_energy_J'] / 1000:.1f} kJ, "
-                     f"{PAPER['planner_power_W']:.0f} W)")
-    fig.suptitle(" — ".join(parts), fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
-    return [_save(fig, out, name)]
-
-
-# -- dispatch -----------------------------------------------------------------------------------
-def _kinds(d: Path) -> tuple[bool, bool]:
-    return (d / "channels.parquet").is_file() and (d / "summary.json").is_file(), (d / "trajectory.json").is_file()
-
-
-def _is_crosswind(d: Path) -> bool:
-    try:
-        return json.loads((d / "trajectory.json").read_text()).get("pattern") == "crosswind"
-    except (OSError, ValueError, AttributeError):
-        return False
-
-
-def render_run(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
-    """All figures of a run folder (simulation and/or planner; else its stage subfolders).
-
-    Raises RunFolderError for a missing folder or one without renderable results.
-    """
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise _usage(f"run folder {str(run_dir)!r} does not exist")
-    sim, plan = _kinds(run_dir)
-    paths: list[Path] = []
-    crosswind = plan and _is_crosswind(run_dir)
-    if plan:
-        paths += render_crosswind_plan(run_dir, out) if crosswind else render_planner(run_dir, out)
-    if sim:
-        paths += render_simulation(run_dir, out)
-        if crosswind:
-            paths += render_crosswind(run_dir, out)
-    if sim or plan:
-        return paths
-    stages = sorted(d for d in run_dir.iterdir() if d.is_dir() and any(_kinds(d)))
-    if not stages:
-        raise _usage(f"{run_dir}: no channels.parquet + summary.json or trajectory.json "
-                     "(nor a stage folder with them)")
-    base = Path(out) if out is not None else None
-    for d in stages:
-        paths += render_run(d, None if base is None else base / d.name)
-    return paths
-
-
-# -- campaigns ------------------------------------------------------------------------------------
-FIGSIZE_IN["campaign_power_histogram"] = (8.0, 5.0)
-FIGSIZE_IN["campaign_power_vs_parameter"] = (8.0, 5.0)
-
-
-def campaign_figures(folder: str | Path, rows, stats, sets) -> list[Path]:
-    """Campaign figures into ``<folder>/figures/``: the average net power histogram of each parameter set, and
-    for every swept parameter the mean power with its 95 % confidence interval against the parameter."""
-    plt = _plt()
-    out = Path(folder) / "figures"
-    out.mkdir(parents=True, exist_ok=True)
-    paths = []
-    done = [r for r in rows if r["status"] == "completed"]
-    fig, axes = _figure("campaign_power_histogram")
-    ax = axes[0, 0]
-    for i, ps in enumerate(sets):
-        p = [r["average_net_power_W"] for r in done if r["set_index"] == i]
-        if p:
-            label = ", ".join(f"{k} = {v:g}" for k, v in ps.items()) or "model"
-            ax.hist(p, bins=min(20, max(3, len(p) // 2)), alpha=0.6, label=f"{label} (n = {len(p)})")
-    ax.set_xlabel("average net power [W]")
-    ax.set_ylabel("samples")
-    ax.set_title("average net power per flight")
-    if sets and any(r["set_index"] == 0 for r in done):
-        ax.legend(fontsize=8)
-    fig.tight_layout()
-    paths.append(_save(fig, out, "campaign_power_histogram"))
-    for key in sorted({k for ps in sets for k in ps}):
-        fig, axes = _figure("campaign_power_vs_parameter")
-        ax = axes[0, 0]
-        xs, ms, lo, hi = [], [], [], []
-        for s in stats:
-            p = s["average_net_power_W"]
-            if p["mean"] is None or key not in s["parameters"]:
-                continue
-            xs.append(float(s["parameters"][key]))
-            ms.append(p["mean"])
-            lo.append(p["mean"] - (p["ci95"][0] if p["ci95"][0] is not None else p["mean"]))
-            hi.append((p["ci95"][1] if p["ci95"][1] is not None else p["mean"]) - p["mean"])
-        ax.errorbar(xs, ms, yerr=[lo, hi], fmt="o", capsize=4)
-        ax.set_xlabel(key)
-        ax.set_ylabel("mean average net power [W] (95 % CI)")
-        ax.set_title(f"power against {key}")
-        fig.tight_layout()
-        paths.append(_save(fig, out, f"campaign_power_vs_{key.replace('.', '_')}"))
-    return paths
-
-
-# -- crosswind -----------------------------------------------------------------------------------------
-FIGSIZE_IN["cw_plan"] = (10.0, 11.0)
-FIGSIZE_IN["cw_path_3d"] = (12.0, 8.0)
-FIGSIZE_IN["cw_timeseries"] = (10.0, 11.0)
-#: the crosswind figure set: of a plan folder, of a flight folder (the flight's trajectory.json is its plan)
-CROSSWIND_PLAN_FIGURES = ("cw_plan",)
 CROSSWIND_FIGURES = ("cw_path_3d", "cw_timeseries")
-__all__ += ["render_crosswind", "render_crosswind_plan", "CROSSWIND_FIGURES", "CROSSWIND_PLAN_FIGURES"]
 
 
-def _crosswind_traj(run_dir: Path):
+def crosswind_trajectory(run_dir: Path):
     """The run folder's crosswind trajectory (optim.Trajectory), or a UsageError naming what is wrong."""
     try:
         tr = read_trajectory(run_dir / "trajectory.json")
     except TrajectoryError as exc:
-        raise _usage(str(exc)) from None
+        raise usage_error(str(exc)) from None
     if tr.pattern != "crosswind":
-        raise _usage(f"{run_dir / 'trajectory.json'}: expected a crosswind trajectory (pattern 'crosswind'), "
+        raise usage_error(f"{run_dir / 'trajectory.json'}: expected a crosswind trajectory (pattern 'crosswind'), "
                      f"got {tr.pattern!r}")
     return tr
 
 
-def _node_power_3d(tr) -> np.ndarray:
+def node_power_3d_W(tr) -> np.ndarray:
     """P = T d|r|/dt = T (x xdot + y ydot + z zdot)/|r| at the nodes (W), the 3-D planner's power."""
     r = np.column_stack([tr.x_m, tr.y_m, tr.z_m])
     v = np.column_stack([tr.xdot_m_s, tr.ydot_m_s, tr.zdot_m_s])
     return tr.tension_N * np.sum(r * v, axis=1) / np.linalg.norm(r, axis=1)
 
 
-def _planned_fine(tr, n: int = 801):
+def planned_fine(tr, n: int = 801):
     t = np.linspace(tr.t_s[0], tr.t_s[-1], n)
     return t, planned_path(tr, t, periodic=False)
-
-
-def render_crosswind_plan(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
-    """``cw_plan.png`` of a crosswind plan folder (``trajectory.json`` with pattern 'crosswind'): the 3-D path
-    (Hermite between the nodes, nodes marked, winch at the origin), bank and angle of attack, pitch, tension and
-    the 3-D power T d|r|/dt with its running average. Returns the paths."""
-    run_dir = Path(run_dir)
-    out = Path(out) if out is not None else run_dir
-    out.mkdir(parents=True, exist_ok=True)
-    tr = _crosswind_traj(run_dir)
-    plt = _plt()
-    fig = plt.figure(figsize=FIGSIZE_IN["cw_plan"], dpi=DPI)
-    gs = fig.add_gridspec(5, 2, width_ratios=(1.1, 1.0))
-    ax3 = fig.add_subplot(gs[0:3, 0], projection="3d")
-    tf, rf = _planned_fine(tr)
-    ax3.plot(rf[:, 0], rf[:, 1], rf[:, 2], color="C2", label="planned path")
-    ax3.scatter(tr.x_m, tr.y_m, tr.z_m, s=6, color="k", label="nodes")
-    ax3.scatter([tr.x_m[0]], [tr.y_m[0]], [tr.z_m[0]], color="g", marker="o", s=40, label="start (at rest)")
-    ax3.set_xlabel("x [m]")
-    ax3.set_ylabel("y [m]")
-    ax3.set_zlabel("z [m]")
-    ax3.legend(fontsize=7)
-    axf = fig.add_subplot(gs[3:5, 0])
-    axf.plot(rf[:, 0], rf[:, 2], color="C2")
-    axf.plot(tr.x_m[0], tr.z_m[0], "go", markerfacecolor="none")
-    axf.set_xlabel("x [m] (crosswind)")
-    axf.set_ylabel("z [m]")
-    axf.set_title("seen from the winch", fontsize=9)
-    axf.set_aspect("equal", adjustable="datalim")
-    axs = [fig.add_subplot(gs[k, 1]) for k in range(5)]
-    t = tr.t_s
-    axs[0].plot(t, np.degrees(tr.bank_rad), ".-", label="bank φ")
-    axs[0].plot(t, np.degrees(tr.alpha_rad), ".-", label="angle of attack α")
-    axs[0].set_ylabel("[deg]")
-    for key, lab in (("roll_rad", "roll"), ("pitch_rad", "pitch"), ("yaw_rad", "yaw")):
-        axs[1].plot(t, np.degrees(getattr(tr, key)), label=lab)
-    axs[1].set_ylabel("body attitude [deg]")
-    axs[2].plot(t, tr.tension_N, ".-")
-    axs[2].set_ylabel("tension T [N]")
-    p = _node_power_3d(tr)
-    running = np.concatenate([[p[0]], np.cumsum(0.5 * (p[1:] + p[:-1]) * np.diff(t)) / (t[1:] - t[0])])
-    axs[3].plot(t, p, ".-", label="P = T d|r|/dt")
-    axs[3].plot(t, running, "k--", label="running average")
-    axs[3].set_ylabel("power [W]")
-    el = np.degrees(np.arcsin(tr.z_m / np.sqrt(tr.x_m ** 2 + tr.y_m ** 2 + tr.z_m ** 2)))
-    axs[4].plot(t, np.sqrt(tr.x_m ** 2 + tr.y_m ** 2 + tr.z_m ** 2), label="|r| [m]")
-    axe = axs[4].twinx()
-    axe.plot(t, el, "--", color="C1")
-    axe.set_ylabel("elevation [deg] (dashed)")
-    axs[4].set_ylabel("tether |r| [m]")
-    axs[4].set_xlabel("time [s]")
-    _grid_and_legends(axs, ncol=3)
-    parts = [f"Crosswind plan (3-D point mass): {tr.energy_J / 1000:.2f} kJ, {tr.average_power_W:.0f} W"]
-    d = json.loads((run_dir / "trajectory.json").read_text())
-    if isinstance(d.get("fraction_of_bound"), (int, float)):
-        parts.append(f"{100 * d['fraction_of_bound']:.1f} % of the bound {d['power_bound_W']:.0f} W")
-    fig.suptitle(" — ".join(parts), fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.97))
-    return [_save(fig, out, "cw_plan")]
 
 
 def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
@@ -672,24 +404,24 @@ def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list
     out = Path(out) if out is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
     ch, summary = _load_sim(run_dir)
-    tr = _crosswind_traj(run_dir)
+    tr = crosswind_trajectory(run_dir)
     t = ch["time_s"]
     idx, cycles, _ = _cycle_index(t, summary)
-    colours = _cycle_colours(max(cycles, 1))
+    colours = cycle_colours(max(cycles, 1))
     avg = _average_power(ch, summary)
     return [_cw_paths(ch, tr, t, idx, cycles, colours, avg, out), _cw_timeseries(ch, tr, t, idx, cycles, avg, out)]
 
 
 def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
     """``cw_path_3d.png``: the flown path by cycle against the planned one (3-D, from the winch, from the side)."""
-    plt = _plt()
+    plt = pyplot()
     fig = plt.figure(figsize=FIGSIZE_IN["cw_path_3d"], dpi=DPI)
     gs = fig.add_gridspec(2, 2, width_ratios=(1.4, 1.0))
     ax3 = fig.add_subplot(gs[:, 0], projection="3d")
     axw = fig.add_subplot(gs[0, 1])
     axs = fig.add_subplot(gs[1, 1])
     x, y, z = ch.get("r_x_m", np.zeros_like(t)), ch["r_y_m"], ch["r_z_m"]
-    tf, rf = _planned_fine(tr)
+    tf, rf = planned_fine(tr)
     ax3.plot(rf[:, 0], rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
     axw.plot(rf[:, 0], rf[:, 2], "k--", linewidth=1.2, label="plan")
     axs.plot(rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
@@ -721,18 +453,18 @@ def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
                  f"(plan {tr.average_power_W:.0f} W); largest distance from the planned path {err.max():.0f} m",
                  fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.96))
-    return _save(fig, out, "cw_path_3d")
+    return save_figure(fig, out, "cw_path_3d")
 
 
 def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
     """``cw_timeseries.png``: net power against the planned, tension with the winch force and T_max, bank flown
     and planned, wingtip deflections."""
-    fig, axes = _figure("cw_timeseries", 4, 1, sharex=True)
+    fig, axes = new_figure("cw_timeseries", 4, 1, sharex=True)
     ax = axes[:, 0]
     cyc = float(tr.t_s[-1] - tr.t_s[0])
     tp = tr.t_s[0] + np.mod(t - tr.t_s[0], cyc)
     ax[0].plot(t, ch["p_net_W"], linewidth=0.8, label=f"net, flown (average {avg:.0f} W)")
-    ax[0].plot(t, np.interp(tp, tr.t_s, _node_power_3d(tr)), "k--", linewidth=1.0,
+    ax[0].plot(t, np.interp(tp, tr.t_s, node_power_3d_W(tr)), "k--", linewidth=1.0,
                label=f"planned (average {tr.average_power_W:.0f} W)")
     ax[0].set_ylabel("power [W]")
     lo, hi = np.percentile(ch["p_net_W"], [0.5, 99.5])
@@ -763,8 +495,8 @@ def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
     for a in ax:
         if cycles > 1:
             _cycle_bounds(a, t, idx)
-        _grid_and_legends([a], ncol=2)
+        grid_and_legends([a], ncol=2)
     fig.suptitle(f"Crosswind flight: power, tension, bank, wing deflection — {avg:.0f} W average "
                  f"({100 * avg / tr.average_power_W:.0f} % of the plan)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
-    return _save(fig, out, "cw_timeseries")
+    return save_figure(fig, out, "cw_timeseries")

@@ -1,0 +1,3 @@
+"""Output media every run kind shares: the rerun side (:mod:`.rerun`: stream, recorder base, palette, view helpers)
+and the matplotlib side (:mod:`.plots`: fixed figure sizes, saving, grids, cycle colours). No run kind lives here.
+"""
