@@ -43,7 +43,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from .compiled import jit
-from .params import STALL_MODELS
+from .sections import STALL_MODELS
 
 __all__ = [
     "LOAD_POINT_NAMES", "JONES_A", "JONES_B", "JONES_C", "JONES_D", "U_MIN_M_S",
@@ -126,7 +126,7 @@ def effective_alpha(alpha_rad):
     return out if out.ndim else float(out)
 
 
-# STALL_MODELS (kite_exudyn.params): the stall models of ``aerodynamics.stall``; the index is the compiled law's mode
+# STALL_MODELS (kite_exudyn.sections): the stall models of ``aerodynamics.stall``; the index is the compiled law's mode
 #: The stall parameters of the compiled law when stall is off: (mode 0, then unused).
 STALL_OFF = (0.0, 0.0, 1.0, 1.0, 0.0, 1.0)
 #: The separation point at the break angle and fully separated (Leishman & Beddoes 1989's exponential fit).

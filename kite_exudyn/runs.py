@@ -1,6 +1,7 @@
 """Run folders: ``logs/<run-id>/`` with a time-sortable unique id, input copies and provenance.
 
-Entry points: :func:`new_run` -> :class:`RunDir` (``copy_model``, ``write_summary``); :func:`provenance`;
+Entry points: :class:`RunResult` (what every run returns: ``status``, ``message``, ``to_json``,
+``raise_for_status``); :func:`new_run` -> :class:`RunDir` (``copy_model``, ``write_summary``); :func:`provenance`;
 :func:`dumps` and :func:`write_json_atomic`, the project's one JSON writer and one atomic writer (the planner's
 trajectory files use them too).
 Every command that runs something (validate, optimize, simulate, run) makes one run folder,
@@ -22,15 +23,45 @@ from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 
-from .errors import RunFolderError
+from .errors import RunFailed, RunFolderError, raise_for_status
 from .params import model_to_dict
 
-__all__ = ["RunDir", "new_run", "provenance", "dumps", "write_json_atomic", "package_versions", "git_revision",
+__all__ = ["RunResult", "RunDir", "new_run", "provenance", "dumps", "write_json_atomic", "package_versions", "git_revision",
            "check_logs_writable"]
 
 _PACKAGES = ("kite-exudyn", "exudyn", "numpy", "scipy", "numba", "cvxpy", "clarabel", "rerun-sdk", "pyarrow", "dask",
              "distributed")
 
+
+
+class RunResult:
+    """What every run's result shares (a flight, a campaign, a validation, the main and crosswind jobs).
+
+    A subclass holds ``summary`` (what its run folder's ``summary.json`` says, with ``status`` and ``message``)
+    and may set :attr:`FAILURE`, the error :meth:`raise_for_status` raises for a status other than ``completed``
+    or ``interrupted``.
+    """
+
+    #: the error of a run that ended neither completed nor interrupted
+    FAILURE: type = RunFailed
+
+    @property
+    def status(self) -> str:
+        return self.summary["status"]
+
+    @property
+    def message(self) -> str:
+        return self.summary.get("message", "") or ""
+
+    def to_json(self) -> dict:
+        """The summary as a JSON-able dict (what ``--json`` prints)."""
+        to_json = getattr(self.summary, "to_json", None)
+        return to_json() if to_json is not None else dict(self.summary)
+
+    def raise_for_status(self):
+        """Self when the run completed; else raise :class:`~kite_exudyn.errors.Interrupted` or :attr:`FAILURE`,
+        each carrying this result."""
+        return raise_for_status(self, self.status, self.message, self.FAILURE)
 
 def package_versions() -> dict[str, str]:
     """Installed versions of the packages a result depends on (``None`` if absent)."""

@@ -32,7 +32,8 @@ import numpy as np
 from .compiled import jit
 
 __all__ = ["tension_law", "kite_tether_law", "tension", "stretch", "stretch_rate", "force_on_kite",
-           "drum_acceleration", "TetherEnergy", "tether_energy", "dissipated_power", "winch_power", "winch_torque"]
+           "drum_acceleration", "TetherEnergy", "tether_energy", "dissipated_power", "winch_power", "winch_torque",
+           "radial_speed_m_s", "radial_power_W"]
 
 
 @jit
@@ -120,3 +121,17 @@ def winch_power(winch_force_N, sdot_m_s):
 def winch_torque(winch_force_N, tether):
     """winch_torque(T_w, tether) -> drum torque T_w r_drum (N m)."""
     return winch_force_N * tether.drum_radius_m
+
+
+def radial_speed_m_s(r_m, v_m_s):
+    """d|r|/dt = r . v / |r| (m/s, reel-out positive) of positions ``r_m`` and velocities ``v_m_s`` (..., n): the
+    reel-out speed of a straight tether from the winch at the origin (n = 2 in the paper's plane, 3 in space)."""
+    r, v = np.asarray(r_m, dtype=float), np.asarray(v_m_s, dtype=float)
+    return np.sum(r * v, axis=-1) / np.sqrt(np.sum(r * r, axis=-1))
+
+
+def radial_power_W(tension_N, r_m, v_m_s):
+    """P = T d|r|/dt (W): the tether power of a point-mass kite, the integrand of the net energy (SPEC §7, paper
+    eq. 36 with the tether straight)."""
+    return np.asarray(tension_N, dtype=float) * radial_speed_m_s(r_m, v_m_s)
+

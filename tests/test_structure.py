@@ -22,7 +22,7 @@ FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
         "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint",
         "closure", "trajectory", "comparison", "reporting", "attached_flow", "validity", "totals", "actuation",
-        "executor"},
+        "executor", "engine", "sections"},
     2: {"output"},
     3: {"flight", "replay"},
     4: {"plan", "validation"},

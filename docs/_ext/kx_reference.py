@@ -531,12 +531,13 @@ class ModelReferenceDirective(SphinxDirective, _Sections):
     option_spec = {"model": directives.unchanged}
 
     def run(self):
-        from kite_exudyn import params
+        from kite_exudyn import params, sections
         path = Path(self.options["model"]) if "model" in self.options else params.default_model_path()
         if not path.is_absolute():
             path = Path(self.env.srcdir) / path
         self.env.note_dependency(str(path))
         self.env.note_dependency(params.__file__)
+        self.env.note_dependency(sections.__file__)
         model = params.load_model(path)
         rows_of = _reference_rows(path)
         sec_comments = _section_comments(path)
@@ -592,7 +593,7 @@ class ModelVariantsDirective(SphinxDirective, _Sections):
     def run(self):
         import tomllib
 
-        from kite_exudyn import params
+        from kite_exudyn import params, sections
         folder = params.default_model_path().parent
         result = []
         for path in sorted(folder.glob("*.toml")):

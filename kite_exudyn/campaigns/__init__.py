@@ -1,3 +1,3 @@
-"""Monte-Carlo campaigns: many gusty flights over seeds and swept parameters (:mod:`.campaign`), their recording
-(:mod:`.recording`) and figures (:mod:`.figures`).
+"""Monte-Carlo campaigns: many gusty flights over seeds and swept parameters (:mod:`kite_exudyn.campaigns.campaign`), their recording
+(:mod:`kite_exudyn.campaigns.recording`) and figures (:mod:`kite_exudyn.campaigns.figures`).
 """

@@ -46,11 +46,10 @@ from optim import Trajectory, read_trajectory, write_trajectory
 from optim import plan as plan_cycle
 
 from ..checkpoint import CHECKPOINT_NAME, CheckpointError
-from ..errors import raise_for_status
 from .figures import campaign_figures
 from ..params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
-from ..runs import RunDir, check_logs_writable, dumps, provenance, write_json_atomic
+from ..runs import RunDir, RunResult, check_logs_writable, dumps, provenance, write_json_atomic
 from ..flight.simulate import simulate
 from ..executor import FlightExecutor
 
@@ -234,9 +233,10 @@ def statistics(rows: Iterable[dict], sets: Sequence[dict]) -> list[dict]:
 # -- the campaign -------------------------------------------------------------------------------------------
 
 @dataclass
-class CampaignResult:
+class CampaignResult(RunResult):
     """A campaign's outcome: its folder, the samples table (pyarrow), the statistics per parameter set and the
-    summary (as written to ``summary.json``)."""
+    summary (as written to ``summary.json``); ``raise_for_status()``: self when every sample ran (diverged
+    flights are results too)."""
 
     folder: Path
     samples: object
@@ -244,17 +244,6 @@ class CampaignResult:
     summary: dict
     sets: list[dict] = field(default_factory=list)
 
-    @property
-    def status(self) -> str:
-        return self.summary["status"]
-
-    def to_json(self) -> dict:
-        return dict(self.summary)
-
-    def raise_for_status(self) -> "CampaignResult":
-        """Self when every sample ran (diverged flights are results too); else raise :class:`RunFailed`
-        (samples failed) or :class:`Interrupted`."""
-        return raise_for_status(self, self.status, self.summary["message"])
 
 
 def _spec_hash(spec: dict) -> str:

@@ -32,6 +32,7 @@ from ..channels import read_channels
 from ..params import SURFACE_NAMES
 from ..errors import RunFolderError
 from ..comparison import PAPER
+from ..tether import radial_power_W
 from ..output.plots import DPI, FIGSIZE_IN, cycle_colours, grid_and_legends, new_figure, pyplot, save_figure, usage_error
 
 __all__ = ['render_simulation', 'render_crosswind', 'SIM_FIGURES', 'CYCLE_FIGURES', 'CROSSWIND_FIGURES', 'load_trajectory', 'plot_positions', 'crosswind_trajectory', 'node_power_3d_W', 'planned_fine']
@@ -387,7 +388,7 @@ def node_power_3d_W(tr) -> np.ndarray:
     """P = T d|r|/dt = T (x xdot + y ydot + z zdot)/|r| at the nodes (W), the 3-D planner's power."""
     r = np.column_stack([tr.x_m, tr.y_m, tr.z_m])
     v = np.column_stack([tr.xdot_m_s, tr.ydot_m_s, tr.zdot_m_s])
-    return tr.tension_N * np.sum(r * v, axis=1) / np.linalg.norm(r, axis=1)
+    return radial_power_W(tr.tension_N, r, v)
 
 
 def planned_fine(tr, n: int = 801):

@@ -25,10 +25,10 @@ import numpy as np
 from ..channels import read_channel_metadata
 from ..checkpoint import CheckpointError, check_identity, read_checkpoint
 from ..closure import cycle_closure
-from ..errors import FlightDiverged, raise_for_status
+from ..errors import FlightDiverged
 from .flight import (PARTS_DIR, Flight, flight_identity, FlightCallbacks, FlightOutcome, trajectory_schedule, trim_schedule)
 from ..params import Model
-from ..runs import RunDir, new_run, provenance, write_json_atomic
+from ..runs import RunDir, RunResult, new_run, provenance, write_json_atomic
 
 __all__ = ["FlightSummary", "SimulationResult", "simulate", "resume_folder", "check_resume", "flight_summary", "FlightCallbacks",
            "trim_schedule", "trajectory_schedule"]
@@ -167,29 +167,20 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
 
 
 @dataclass
-class SimulationResult:
+class SimulationResult(RunResult):
     """Typed result of a flight: its :class:`FlightSummary`, run folder and channels (arrays by name, read from
     ``channels.parquet`` when first asked for: :class:`kite_exudyn.channels.ChannelsOnDisk`)."""
+
+    FAILURE = FlightDiverged
 
     summary: FlightSummary
     run_dir: Path
     channels: Mapping[str, np.ndarray] = field(repr=False)
 
     @property
-    def status(self) -> str:
-        return self.summary.status
-
-    @property
     def average_net_power_W(self) -> float:
         return self.summary.average_net_power_W
 
-    def to_json(self) -> dict:
-        return self.summary.to_json()
-
-    def raise_for_status(self) -> "SimulationResult":
-        """Return self when the flight completed; else raise :class:`FlightDiverged` or :class:`Interrupted`
-        carrying this result."""
-        return raise_for_status(self, self.status, self.summary.message, FlightDiverged)
 
 
 def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None, seed: int = 0,

@@ -1,3 +1,3 @@
-"""Jobs that chain the other run kinds: the main job (:mod:`.main`: plan, fly 1 and N cycles, compare with the
-paper), the crosswind job (:mod:`.crosswind`) and the figures of any run folder (:mod:`.figures`).
+"""Jobs that chain the other run kinds: the main job (:mod:`kite_exudyn.jobs.main`: plan, fly 1 and N cycles, compare with the
+paper), the crosswind job (:mod:`kite_exudyn.jobs.crosswind`) and the figures of any run folder (:mod:`kite_exudyn.jobs.figures`).
 """

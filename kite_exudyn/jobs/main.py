@@ -21,13 +21,12 @@ from pathlib import Path
 
 from ..executor import FlightExecutor
 from ..comparison import comparison_rows, protocol_rows
-from ..errors import raise_for_status
 from .figures import render_run
 from ..plan.identification import identify, write_identified_model
 from ..params import Model
 from ..plan.stage import plan_stage
 from ..reporting import ProgressLines
-from ..runs import new_run, provenance
+from ..runs import RunResult, new_run, provenance
 from ..flight.simulate import FlightCallbacks, simulate
 from ..reporting import progress
 
@@ -35,22 +34,12 @@ __all__ = ['MainJobResult', 'run_main_job']
 
 
 @dataclass
-class MainJobResult:
-    """The main job's combined summary (``summary.json`` of the parent folder) and that folder."""
+class MainJobResult(RunResult):
+    """The main job's combined summary (``summary.json`` of the parent folder) and that folder;
+    ``raise_for_status()``: self when every stage completed."""
 
     summary: dict
     run_dir: Path
-
-    @property
-    def status(self) -> str:
-        return self.summary["status"]
-
-    def to_json(self) -> dict:
-        return dict(self.summary)
-
-    def raise_for_status(self) -> "MainJobResult":
-        """Self when every stage completed; else raise :class:`RunFailed` or :class:`Interrupted`."""
-        return raise_for_status(self, self.status, self.summary["message"])
 
 
 def _fly(args):

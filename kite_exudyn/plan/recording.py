@@ -14,6 +14,7 @@ from typing import Mapping
 import numpy as np
 
 from ..comparison import PAPER
+from ..tether import radial_power_W
 from ..output.rerun import MARKER_COLOUR, PALETTE, Recorder, panels, plot_view
 
 __all__ = ['PlannerRecorder', 'planner_blueprint', 'node_power_W']
@@ -79,10 +80,9 @@ def _nice_step(span: float, ticks: int = 6) -> float:
 
 def node_power_W(traj: Mapping) -> np.ndarray:
     """P = T (y ẏ + z ż) / |r| at the trajectory nodes [W] (SPEC §7)."""
-    y, z = np.asarray(traj["y_m"], float), np.asarray(traj["z_m"], float)
-    yd, zd = np.asarray(traj["ydot_m_s"], float), np.asarray(traj["zdot_m_s"], float)
-    T = np.asarray(traj["tension_N"], float)
-    return T * (y * yd + z * zd) / np.hypot(y, z)
+    r = np.stack([np.asarray(traj["y_m"], float), np.asarray(traj["z_m"], float)], axis=-1)
+    v = np.stack([np.asarray(traj["ydot_m_s"], float), np.asarray(traj["zdot_m_s"], float)], axis=-1)
+    return radial_power_W(traj["tension_N"], r, v)
 
 
 class PlannerRecorder(Recorder):

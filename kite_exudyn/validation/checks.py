@@ -39,12 +39,12 @@ import scipy.linalg
 from ..flight.assembly import (BuildOptions, build, engine_energies, fuselage_inertia, get_state, set_state)
 from ..elastica import linear_limit_load_N, wing_strip
 from ..energy import KiteState, WingState, kite_energies, wing_mass_matrix
-from ..errors import ChecksFailed, raise_for_status
+from ..errors import ChecksFailed
 from ..frames import skew
 from ..params import Model
 from ..plate import clamped_frequencies_hz, wing_layout, wing_matrices
 from .recording import ValidationRecorder
-from ..runs import new_run, provenance
+from ..runs import RunResult, new_run, provenance
 from ..engine import exudyn_quiet, load_exudyn
 
 __all__ = ["Check", "ValidationReport", "ValidationRun", "run_checks", "run_validation", "free_free_reference_hz",
@@ -435,22 +435,24 @@ def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.
 
 
 @dataclass
-class ValidationRun:
+class ValidationRun(RunResult):
     """A validation run: the report, the summary written to the run folder, the folder."""
 
     report: ValidationReport
     summary: dict
     run_dir: Path
 
+    FAILURE = ChecksFailed
+
     @property
     def status(self) -> str:
         """``completed`` when every check passed, else ``failed``."""
         return "completed" if self.report.passed else "failed"
 
-    def raise_for_status(self) -> "ValidationRun":
-        """Self when every check passed, else raise :class:`ChecksFailed` naming the failed checks."""
-        bad = ", ".join(c.name for c in self.report.checks if not c.passed)
-        return raise_for_status(self, self.status, f"checks failed: {bad}", ChecksFailed)
+    @property
+    def message(self) -> str:
+        """The failed checks, named (``raise_for_status`` raises :class:`ChecksFailed` with it)."""
+        return "checks failed: " + ", ".join(c.name for c in self.report.checks if not c.passed)
 
 
 def run_validation(model: Model, *, logs_dir: str | Path = "logs", record: bool = True, log=None) -> ValidationRun:
