@@ -21,8 +21,8 @@ if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
 from kite_exudyn.params import load_model  # noqa: E402
-from optim import PointMassModel, SCPOptions  # noqa: E402
-from optim.crosswind import CrosswindLimits, CrosswindProblem, CrosswindSCP, _resample, guess_family  # noqa: E402
+from optim import PointMassModel, SCPOptions, SCPSolver  # noqa: E402
+from optim.crosswind import CrosswindLimits, _resample, crosswind_problem, guess_family  # noqa: E402
 
 
 def main(argv=None) -> int:
@@ -33,9 +33,9 @@ def main(argv=None) -> int:
     pm = PointMassModel.from_model(load_model())
     lim = CrosswindLimits()
     l0 = os.getloadavg()[0]
-    solvers = {n: CrosswindSCP(CrosswindProblem(pm, lim, segments=n), SCPOptions(max_iterations=args.iterations))
+    solvers = {n: SCPSolver(crosswind_problem(pm, lim, segments=n), SCPOptions(max_iterations=args.iterations))
                for n in (10, 20, 40)}
-    short = {k: CrosswindSCP(solvers[10].pr, SCPOptions(max_iterations=k)) for k in (10, 20, 30)}
+    short = {k: SCPSolver(solvers[10].pr, SCPOptions(max_iterations=k)) for k in (10, 20, 30)}
     rows = []
     t_all = time.perf_counter()
     for name, U in guess_family(pm, lim, 10):

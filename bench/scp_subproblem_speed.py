@@ -2,7 +2,7 @@
 
 Entry point: ``python bench/scp_subproblem_speed.py [--segments N] [--repeats R] [--iterations K]``.
 
-The planner's subproblem (:class:`optim.scp._Subproblem`) is a DPP cvxpy problem compiled once; each
+The planner's subproblem (:class:`optim.subproblem.Subproblem`) is a DPP cvxpy problem compiled once; each
 solve still canonicalises the parameter values (``get_problem_data``: the parameter tensor applied),
 unpacks and inverts the solution. This script measures what that costs against Clarabel called on the
 same QP written out by hand (variables dx[P, 4], du[N+1, 2], s_alpha[P], s_terminal[2], w = R du as cvxpy writes the curvature; the same
@@ -27,7 +27,6 @@ if str(REPO) not in sys.path:
 
 from kite_exudyn.params import load_model  # noqa: E402
 from optim import PointMassModel, PumpingCycleProblem, SCPOptions, SCPSolver  # noqa: E402
-from optim.scp import _X_SCALE  # noqa: E402
 
 
 def direct_qp(solver: SCPSolver):
@@ -39,7 +38,7 @@ def direct_qp(solver: SCPSolver):
     par = {k: v.value for k, v in solver.sub.par.items()}
     P, N = pr.P, pr.N
     n = 2 * (N + 1)
-    xs, us2 = _X_SCALE, solver.us2
+    xs, us2 = solver._x_scale, solver.us2
     nx_, nd, ns = 4 * P, n, P + 2
     nw = n                                                 # w = R du (as cvxpy writes sum_squares(R du))
     nz = nx_ + nd + ns + nw

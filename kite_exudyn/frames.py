@@ -62,9 +62,14 @@ def euler_dcm(roll, pitch, yaw):
             sr * cy + cr * sp * sy, sr * sy - cr * sp * cy, cr * cp)
 
 
-def dcm_from_euler(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) as a (3, 3) matrix (:func:`euler_dcm`)."""
-    return np.array(euler_dcm(float(roll), float(pitch), float(yaw))).reshape(3, 3)
+def dcm_from_euler(roll, pitch, yaw) -> np.ndarray:
+    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) as a (3, 3) matrix (:func:`euler_dcm`).
+
+    Vectorised: angles of any (broadcastable) shape give (..., 3, 3), each matrix from :func:`euler_dcm`.
+    """
+    r, p, y = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
+    C = np.array([euler_dcm(float(a), float(b), float(c)) for a, b, c in zip(r.ravel(), p.ravel(), y.ravel())])
+    return C.reshape(r.shape + (3, 3))
 
 
 @jit

@@ -20,8 +20,8 @@ to the side) is out of reach within one 40 s cycle: along the ~0.9 km tether sph
 10 to 20 m/s, 25 to 50 deg in a whole cycle, and climbing costs reel-out power.
 
 Entry points: :func:`plan_crosswind` (``optim.plan(model, pattern='crosswind')`` calls it),
-:class:`CrosswindLimits`, :class:`CrosswindProblem` (the discretised problem),
-:class:`CrosswindSCP` (the local SCP), :func:`figure_eight_guess`, :func:`guess_family`,
+:class:`CrosswindLimits`, :func:`crosswind_pattern` (the constraints, as data),
+:func:`crosswind_problem` (the discretised problem), :func:`figure_eight_guess`, :func:`guess_family`,
 :func:`power_bound_W`, :func:`steady_cycle_estimate`, :func:`from_planar`.
 
 Problem (same Radau IIA collocation, 40 segments over t1 = 40 s, controls piecewise linear)::
@@ -46,9 +46,9 @@ cyclic bank within the planar pitch tolerance, 5.7 deg. None of them is active a
 -60..61 deg, height >= 348 m, elevation 25.4..27.9 deg); the 500 N tension limit is, over the reel-out
 arcs, where alpha stays at 10 to 12 deg (19 deg in the turn), not at the estimate's 20 deg.
 
-Local solver: :class:`CrosswindSCP`, the SCP of :mod:`optim.scp` (same QP form, exact reduced
-curvature, second-order correction, stopping test and statuses) with the 3-D rows: buffers on
-alpha, height, elevation and the terminal box.
+Local solver: the one SCP of :mod:`optim.scp` (:class:`~optim.scp.SCPSolver`: QP, exact reduced curvature,
+second-order correction, stopping test and statuses), given the pattern's rows as data: buffers on alpha,
+height, elevation and the terminal box (:func:`crosswind_pattern`).
 
 Starts: the planar plan's coarse-to-fine refinement (10, 20, 40 segments) from one generic
 figure-eight guess built from the model alone (:func:`figure_eight_guess`: reel-out at a moderate
@@ -78,14 +78,16 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from kite_exudyn.frames import euler_from_dcm
+
 from .pointmass import PointMassModel, trim
-from .pointmass3d import PointMass3D, euler_from_dcm
-from .problem import PumpingCycleProblem
+from .pointmass3d import PointMass3D
+from .problem import PathConstraint, Pattern, PumpingCycleProblem
 from .planar import plan_planar
 from .result import PlanResult
 from .scp import SCPOptions, SCPResult, SCPSolver
 
-__all__ = ["CrosswindLimits", "CrosswindProblem", "CrosswindSCP", "plan_crosswind", "figure_eight_guess",
+__all__ = ["CrosswindLimits", "crosswind_pattern", "crosswind_problem", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",
            "from_planar", "full_model_drag_point_mass", "CROSSWIND_CONSTRAINTS"]
 
@@ -121,292 +123,39 @@ class CrosswindLimits:
                              f"{self.elevation_min_rad}, {self.elevation_max_rad}")
 
 
-class _Model3D(PointMass3D):
-    """PointMass3D that also hands out the planar model's parameters and bounds (for the problem)."""
-
-    def __getattr__(self, name):
-        if name == "pm":
-            raise AttributeError(name)
-        return getattr(self.pm, name)
-
-
-class CrosswindProblem(PumpingCycleProblem):
-    """CrosswindProblem(pm, limits=None, segments=None, intervals_per_segment=2): the 3-D problem
-    (module docstring) on the collocation of :class:`PumpingCycleProblem` with 6 states, 3 inputs."""
-
-    def __init__(self, pm: PointMassModel, limits: CrosswindLimits | None = None, segments: int | None = None,
-                 intervals_per_segment: int = 2):
-        self.limits = limits or CrosswindLimits()
-        self.m3 = _Model3D(pm)
-        super().__init__(self.m3, segments=segments, intervals_per_segment=intervals_per_segment)
-        self.planar = pm
-
-    def tolerance_scales(self) -> dict:
-        return {"dynamics": 1e-3, "alpha": 1e-3, "height": 1e-2, "elevation": 1e-3, "terminal_x": 1e-2,
-                "terminal_y": 1e-2, "terminal_z": 1e-2, "cyclic_theta": 1e-3, "cyclic_bank": 1e-3,
-                "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "bank_bounds": 1e-6, "tension_bounds": 1e-4}
-
-    def violations(self, X, U) -> dict:
-        pm, lim = self.planar, self.limits
-        U = np.asarray(U, dtype=float)
-        Up = self.point_controls(U)
-        alpha = np.concatenate([[U[0, 0]], self.m3.alpha(X, Up)])
-        el = self.m3.elevation(X)
-        xe = X[-1]
-        d = self.defects(X, U)
-        return {
-            "dynamics": float(np.max(np.abs(d))),
-            "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
-            "height": float(max(0.0, lim.height_min_m - np.min(X[:, 2]))),
-            "elevation": float(max(0.0, np.max(el) - lim.elevation_max_rad, lim.elevation_min_rad - np.min(el))),
-            "terminal_x": float(max(0.0, abs(xe[0]) - pm.terminal_y_tol_m)),
-            "terminal_y": float(max(0.0, abs(xe[1] - pm.y0_m) - pm.terminal_y_tol_m)),
-            "terminal_z": float(max(0.0, abs(xe[2] - pm.z0_m) - pm.terminal_z_tol_m)),
-            "cyclic_theta": float(max(0.0, abs(U[-1, 0] - U[0, 0]) - pm.cyclic_theta_tol_rad)),
-            "cyclic_bank": float(max(0.0, abs(U[-1, 1] - U[0, 1]) - lim.cyclic_bank_tol_rad)),
-            "cyclic_tension": float(max(0.0, abs(U[-1, 2] - U[0, 2]) - pm.cyclic_tension_tol_N)),
-            "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
-            "bank_bounds": float(max(0.0, np.max(np.abs(U[:, 1])) - lim.bank_max_rad)),
-            "tension_bounds": float(max(0.0, np.max(U[:, 2] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 2]))),
-        }
-
-    def project(self, U) -> np.ndarray:
-        """U meeting every linear input constraint (bounds, |theta(0)| <= alpha_max at rest, cyclic)."""
-        pm, lim = self.planar, self.limits
-        U = np.array(U, dtype=float)
-        U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
-        U[:, 1] = np.clip(U[:, 1], -lim.bank_max_rad, lim.bank_max_rad)
-        U[:, 2] = np.clip(U[:, 2], pm.tension_min_N, pm.tension_max_N)
-        U[0, 0] = np.clip(U[0, 0], -pm.alpha_max_rad, pm.alpha_max_rad)
-        for k, tol in ((0, pm.cyclic_theta_tol_rad), (1, lim.cyclic_bank_tol_rad), (2, pm.cyclic_tension_tol_N)):
-            U[-1, k] = np.clip(U[-1, k], U[0, k] - tol, U[0, k] + tol)
-        return U
-
-    def equilibrium_guess(self):
-        tr = trim(self.planar)
-        U = np.tile([tr.theta_rad, 0.0, tr.tension_N], (self.N + 1, 1))
-        return np.tile(self.x0, (self.P, 1)), U
+def crosswind_pattern(pm: PointMassModel, limits: CrosswindLimits | None = None) -> Pattern:
+    """The 3-D crosswind cycle's constraints (module docstring) as a :class:`~optim.problem.Pattern` on the
+    3-D point mass of ``pm``: alpha, height and elevation at every collocation point (alpha and elevation
+    buffered in angle units, the height in metres), the terminal box on (x, y, z) about the start (the x
+    tolerance the y one), the cyclic bank within ``limits.cyclic_bank_tol_rad``."""
+    lim = limits or CrosswindLimits()
+    m3 = PointMass3D(pm)
+    tr = trim(pm)
+    return Pattern(
+        dynamics=m3, input_names=("theta_rad", "bank_rad", "tension_N"), position_names=("x_m", "y_m", "z_m"),
+        input_lo=np.array([pm.theta_min_rad, -lim.bank_max_rad, pm.tension_min_N]),
+        input_hi=np.array([pm.theta_max_rad, lim.bank_max_rad, pm.tension_max_N]),
+        input_scale=np.array([(pm.theta_max_rad - pm.theta_min_rad) / 2, lim.bank_max_rad,
+                              max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2]),
+        state_scale=np.array([10.0, 10.0, 10.0, 2.0, 2.0, 2.0]),
+        cyclic_tol=np.array([pm.cyclic_theta_tol_rad, lim.cyclic_bank_tol_rad, pm.cyclic_tension_tol_N]),
+        input_tolerance=(1e-3, 1e-3, 1e-2), bound_tolerance=(1e-6, 1e-6, 1e-4),
+        terminal_tol=np.array([pm.terminal_y_tol_m, pm.terminal_y_tol_m, pm.terminal_z_tol_m]),
+        path=(PathConstraint("alpha", -pm.alpha_max_rad, pm.alpha_max_rad, 1e-3, law=m3.alpha,
+                             states=tuple(range(6)), input=0, rest_input=0),
+              PathConstraint("height", lim.height_min_m, math.inf, 1e-2, buffer_unit=1.0, state=2),
+              PathConstraint("elevation", lim.elevation_min_rad, lim.elevation_max_rad, 1e-3, law=m3.elevation,
+                             states=(0, 1, 2))),
+        rest_inputs=np.array([tr.theta_rad, 0.0, tr.tension_N]), alpha_max_rad=pm.alpha_max_rad, name="crosswind")
 
 
-_X3_SCALE = np.array([10.0, 10.0, 10.0, 2.0, 2.0, 2.0])
-
-
-class _Subproblem3D:
-    """The DPP cvxpy QP of :mod:`optim.scp` with the crosswind rows (module docstring)."""
-
-    def __init__(self, pr: CrosswindProblem, opt: SCPOptions, us):
-        import cvxpy as cp
-
-        pm, lim = pr.planar, pr.limits
-        P, N = pr.P, pr.N
-        n = 3 * (N + 1)
-        xs = _X3_SCALE
-        self.par = par = {}
-
-        def p(name, shape=(), **kw):
-            par[name] = cp.Parameter(shape, name=name, **kw)
-            return par[name]
-
-        self.dx = dx = cp.Variable((P, 6), name="dx")
-        self.du = du = cp.Variable((N + 1, 3), name="du")
-        self.sa = sa = cp.Variable(P, nonneg=True, name="s_alpha")
-        self.se = se = cp.Variable(P, nonneg=True, name="s_elevation")
-        self.sh = sh = cp.Variable(P, nonneg=True, name="s_height")
-        self.st = st = cp.Variable(3, nonneg=True, name="s_terminal")
-        r, mu = p("radius", nonneg=True), p("mu", nonneg=True)
-        jac = p("jac", (P, 27))        # rows 3..5 of df/d(x, u), scaled: [9 columns] x 3
-        dfc = p("defect", (P, 6))
-        gal = p("g_alpha", (P, 7))     # d alpha/dx (6), d alpha/dtheta
-        gel = p("g_elevation", (P, 3))
-        gen = p("g_energy", (P, 7))    # w dP/dx (6), w dP/dT, / E_s
-        vec = p("scalars", 7)          # theta(0), cyclic (3), terminal offset (3)
-        dup = pr.L @ du
-        dF = [dx[:, 3 + m] * (xs[3 + m] / xs[m]) for m in range(3)]
-        for c0 in (0, 9, 18):
-            e = 0
-            for m in range(6):
-                e = e + cp.multiply(jac[:, c0 + m], dx[:, m])
-            for k in range(3):
-                e = e + cp.multiply(jac[:, c0 + 6 + k], dup[:, k])
-            dF.append(e)
-        self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(6)]
-        a = p("alpha", P)
-        for m in range(6):
-            a = a + cp.multiply(gal[:, m], dx[:, m])
-        a = a + cp.multiply(gal[:, 6], dup[:, 0])
-        el = p("elevation", P)
-        for m in range(3):
-            el = el + cp.multiply(gel[:, m], dx[:, m])
-        self.alpha_lin, self.elevation_lin = a, el
-        am, ea = pm.alpha_max_rad, opt.alpha_scale_rad
-        self.c_alpha_hi = a <= am + ea * sa
-        self.c_alpha_lo = -a <= am + ea * sa
-        self.c_el_hi = el <= lim.elevation_max_rad + ea * se
-        self.c_el_lo = -el <= -lim.elevation_min_rad + ea * se
-        z = p("z", P) + xs[2] * dx[:, 2]
-        tol = np.array([pm.terminal_y_tol_m, pm.terminal_y_tol_m, pm.terminal_z_tol_m])
-        e = vec[4:7] + cp.multiply(xs[:3], dx[-1, :3])
-        self.terminal_lin = e
-        self.c_term_hi = e <= tol + st
-        self.c_term_lo = -e <= tol + st
-        ctol = [pm.cyclic_theta_tol_rad, lim.cyclic_bank_tol_rad, pm.cyclic_tension_tol_N]
-        cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_el_hi, self.c_el_lo,
-                             z >= lim.height_min_m - sh, self.c_term_hi, self.c_term_lo,
-                             cp.abs(vec[0] + us[0] * du[0, 0]) <= am,
-                             du >= p("lo", (N + 1, 3)), du <= p("hi", (N + 1, 3)),
-                             cp.abs(du) <= r, cp.abs(dx) <= r]
-        cons += [cp.abs(vec[1 + k] + us[k] * (du[-1, k] - du[0, k])) <= ctol[k] for k in range(3)]
-        E = gen[:, 6] @ dup[:, 2]
-        for m in range(6):
-            E = E + gen[:, m] @ dx[:, m]
-        obj = (-E + 0.5 * cp.sum_squares(p("R", (n, n)) @ cp.vec(du, order="C"))
-               + opt.prox_weight * (cp.sum_squares(du) + cp.sum_squares(dx))
-               + mu * (cp.sum(sa) + cp.sum(se) + cp.sum(sh) + cp.sum(st)))
-        self.prob = cp.Problem(cp.Minimize(obj), cons)
-        assert self.prob.is_dcp(dpp=True)
-
-
-def _laws3(m3):
-    def f(x, u):
-        a = m3.rhs(x, u)
-        return np.stack([a[..., 3], a[..., 4], a[..., 5], m3.alpha(x, u), m3.elevation(x), m3.radial_power(x, u)],
-                        axis=-1)
-    return f
-
-
-class CrosswindSCP(SCPSolver):
-    """CrosswindSCP(problem, options=None): the SCP of :mod:`optim.scp` on a :class:`CrosswindProblem`."""
-
-    def __init__(self, problem: CrosswindProblem, options: SCPOptions | None = None):
-        self.pr = problem
-        self.opt = options or SCPOptions()
-        pm, lim = problem.planar, problem.limits
-        self.n = 3 * (problem.N + 1)
-        self.us2 = np.array([(pm.theta_max_rad - pm.theta_min_rad) / 2, lim.bank_max_rad,
-                             max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2])
-        self.us = np.tile(self.us2, problem.N + 1)
-        self._sub = None
-        self._laws = _laws3(problem.m3)
-        self._x_scale = _X3_SCALE
-
-    @property
-    def sub(self):
-        if self._sub is None:
-            self._sub = _Subproblem3D(self.pr, self.opt, self.us2)
-        return self._sub
-
-    def _project(self, U):
-        return self.pr.project(U)
-
-    def _buffers(self) -> float:
-        s = self.sub
-        return float(sum(np.sum(v.value) for v in (s.sa, s.se, s.sh, s.st)))
-
-    def _duals(self):
-        s = self.sub
-        return (np.stack([np.asarray(c.dual_value) for c in s.c_dyn], axis=1),
-                np.asarray(s.c_alpha_hi.dual_value) - np.asarray(s.c_alpha_lo.dual_value),
-                np.asarray(s.c_el_hi.dual_value) - np.asarray(s.c_el_lo.dual_value))
-
-    def violation(self, X, U) -> float:
-        pr, pm, lim = self.pr, self.pr.planar, self.pr.limits
-        m3 = pr.m3
-        Up = pr.point_controls(U)
-        ea = self.opt.alpha_scale_rad
-        va = np.maximum(0.0, np.abs(m3.alpha(X, Up)) - pm.alpha_max_rad) / ea
-        el = m3.elevation(X)
-        ve = (np.maximum(0.0, el - lim.elevation_max_rad) + np.maximum(0.0, lim.elevation_min_rad - el)) / ea
-        vh = np.maximum(0.0, lim.height_min_m - X[:, 2])
-        xe = X[-1]
-        vt = (max(0.0, abs(xe[0]) - pm.terminal_y_tol_m) + max(0.0, abs(xe[1] - pm.y0_m) - pm.terminal_y_tol_m)
-              + max(0.0, abs(xe[2] - pm.z0_m) - pm.terminal_z_tol_m))
-        return float(np.sum(va) + np.sum(ve) + np.sum(vh) + vt)
-
-    def _set_linearisation(self, X, U):
-        pr, par, xs, us = self.pr, self.sub.par, _X3_SCALE, self.us2
-        m3, pm = pr.m3, pr.planar
-        Up = pr.point_controls(U)
-        F, Jx, Ju = m3.jacobian(m3.rhs, X, Up)
-        jac = np.empty((pr.P, 27))
-        for i, rr in enumerate((3, 4, 5)):
-            jac[:, 9 * i:9 * i + 6] = Jx[:, rr, :] * xs[None, :] / xs[rr]
-            jac[:, 9 * i + 6:9 * i + 9] = Ju[:, rr, :] * us[None, :] / xs[rr]
-        par["jac"].value = jac
-        d = X - pr.starts(X) - pr.h * (pr.D @ F)
-        par["defect"].value = -d / xs[None, :]
-        al, gx, gu = m3.jacobian(m3.alpha, X, Up)
-        par["alpha"].value = al[:, 0]
-        par["g_alpha"].value = np.column_stack([gx[:, 0, :] * xs[None, :], gu[:, 0, 0] * us[0]])
-        el, ex, _ = m3.jacobian(lambda x, u: m3.elevation(x), X, Up)
-        par["elevation"].value = el[:, 0]
-        par["g_elevation"].value = ex[:, 0, :3] * xs[None, :3]
-        par["z"].value = X[:, 2].copy()
-        _, px, pu = m3.jacobian(m3.radial_power, X, Up)
-        w, Es = pr.weights, self.opt.energy_scale_J
-        par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, 2] * us[2]]) / Es
-        par["scalars"].value = np.array([U[0, 0], U[-1, 0] - U[0, 0], U[-1, 1] - U[0, 1], U[-1, 2] - U[0, 2],
-                                         X[-1, 0], X[-1, 1] - pm.y0_m, X[-1, 2] - pm.z0_m])
-        lim = pr.limits
-        lo = np.array([pm.theta_min_rad, -lim.bank_max_rad, pm.tension_min_N])
-        hi = np.array([pm.theta_max_rad, lim.bank_max_rad, pm.tension_max_N])
-        par["lo"].value = np.minimum((lo - U) / us, 0.0)
-        par["hi"].value = np.maximum((hi - U) / us, 0.0)
-        return float(np.max(np.abs(d)))
-
-    def reduced_hessian(self, X, U, duals) -> np.ndarray:
-        pr = self.pr
-        m3 = pr.m3
-        if duals is None:
-            duals = (np.zeros((pr.P, 6)), np.zeros(pr.P), np.zeros(pr.P))
-        y_dyn, lam_a, lam_e = duals
-        Up = pr.point_controls(U)
-        Hl = m3.hessian(self._laws, X, Up)                       # (P, 6, 9, 9)
-        c = np.empty((pr.P, 6))
-        for i, m in enumerate((3, 4, 5)):
-            c[:, i] = -(pr.h / _X3_SCALE[m]) * (pr.D.T @ y_dyn[:, m])
-        c[:, 3] = lam_a
-        c[:, 4] = lam_e
-        c[:, 5] = -pr.weights / self.opt.energy_scale_J
-        Hq = np.einsum("pk,pkij->pij", c, Hl)
-        lin = pr.linearise(X, U)
-        Z = np.zeros((pr.P, 9, self.n))
-        Z[:, :6, :] = lin.dX_dU
-        Ld = pr._Ld
-        for k in range(3):
-            Z[:, 6 + k, k::3] = Ld
-        Z *= self.us[None, None, :]
-        H = Z.reshape(-1, self.n).T @ np.matmul(Hq, Z).reshape(-1, self.n)
-        w, V = np.linalg.eigh(0.5 * (H + H.T))
-        return np.sqrt(np.maximum(w, 0.0))[:, None] * V.T
-
-    def _second_order_correction(self, X, U, Xn, Un, mu):
-        pr, pm, sub = self.pr, self.pr.planar, self.sub
-        par, m3 = sub.par, pr.m3
-        a_lin, e_lin, t_lin = (np.asarray(sub.alpha_lin.value), np.asarray(sub.elevation_lin.value),
-                               np.asarray(sub.terminal_lin.value))
-        Upn = pr.point_controls(Un)
-        a_n, e_n = m3.alpha(Xn, Upn), m3.elevation(Xn)
-        t_n = Xn[-1, :3] - np.array([0.0, pm.y0_m, pm.z0_m])
-        a0, e0, v0 = par["alpha"].value.copy(), par["elevation"].value.copy(), par["scalars"].value.copy()
-        v = v0.copy()
-        v[4:7] += t_n - t_lin
-        par["alpha"].value, par["elevation"].value, par["scalars"].value = a0 + a_n - a_lin, e0 + e_n - e_lin, v
-        ok = self._solve()
-        par["alpha"].value, par["elevation"].value, par["scalars"].value = a0, e0, v0
-        if not ok:
-            return None, None, math.inf
-        return self._trial(X, U, mu)
-
-    def _info(self, it, X, U, ev, radius, sub_s, accepted, ratio, mu, label, buffers, defect, soc):
-        pr = self.pr
-        nodes = pr.node_states(X)
-        return {"iteration": it, "t_s": pr.t_nodes.copy(), "x_m": nodes[:, 0], "y_m": nodes[:, 1],
-                "z_m": nodes[:, 2], "theta_rad": U[:, 0].copy(), "bank_rad": U[:, 1].copy(),
-                "tension_N": U[:, 2].copy(), "energy_J": ev.energy_J, "violation": ev.max_violation,
-                "worst_constraint": ev.worst, "trust_radius": radius, "subproblem_s": sub_s,
-                "accepted": bool(accepted), "ratio": float(ratio), "mu": mu, "start": label,
-                "virtual_control_norm": buffers, "dynamics_defect": defect, "second_order_correction": bool(soc),
-                "segments": pr.N, "pattern": "crosswind"}
+def crosswind_problem(pm: PointMassModel, limits: CrosswindLimits | None = None, segments: int | None = None,
+                      intervals_per_segment: int = 2) -> PumpingCycleProblem:
+    """crosswind_problem(pm, limits=None, segments=None, intervals_per_segment=2) -> the 3-D problem (module
+    docstring): :class:`~optim.problem.PumpingCycleProblem` with the :func:`crosswind_pattern` (6 states, 3
+    inputs); its local solver is :class:`optim.scp.SCPSolver` as for every pattern."""
+    return PumpingCycleProblem(pm, segments=segments, intervals_per_segment=intervals_per_segment,
+                               pattern=crosswind_pattern(pm, limits))
 
 
 # ---------------------------------------------------------------------------------------- guesses
@@ -595,7 +344,7 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
         kw["max_iterations"] = int(max_iterations)
     opt = SCPOptions(**kw)
     grid = sorted({int(n) for n in levels if int(n) < N}) + [N]
-    solvers = {n: CrosswindSCP(CrosswindProblem(pm, lim, segments=n, intervals_per_segment=intervals_per_segment), opt)
+    solvers = {n: SCPSolver(crosswind_problem(pm, lim, segments=n, intervals_per_segment=intervals_per_segment), opt)
                for n in grid}
     starts = []
     if warm_start is not None:
@@ -654,14 +403,15 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     feas = [f for f in finals if f[1].max_violation <= 1.0]
     name, best = max(feas, key=lambda f: f[1].energy_J) if feas else min(finals, key=lambda f: f[1].max_violation)
     pr = solvers[N].pr
-    return _plan_result(pm, pr, best, name, records, time.perf_counter() - t0)
+    return _plan_result(pm, pr, lim, best, name, records, time.perf_counter() - t0)
 
 
-def _plan_result(pm, pr: CrosswindProblem, r: SCPResult, name, records, wall):
+def _plan_result(pm, pr: PumpingCycleProblem, lim: CrosswindLimits, r: SCPResult, name, records, wall):
     nodes = pr.node_states(r.X)
     U = r.U
-    C = pr.m3.body_dcm(nodes, U)
-    C[0] = pr.m3.body_dcm(nodes[0], U[0])
+    m3 = pr.dyn
+    C = m3.body_dcm(nodes, U)
+    C[0] = m3.body_dcm(nodes[0], U[0])
     roll, pitch, yaw = euler_from_dcm(C)
     zmax = float(np.max(r.X[:, 2]))
     bound = power_bound_W(pm, zmax)
@@ -670,10 +420,10 @@ def _plan_result(pm, pr: CrosswindProblem, r: SCPResult, name, records, wall):
     planar_nodes = np.column_stack([nodes[:, 1], nodes[:, 2], nodes[:, 4], nodes[:, 5]])
     extra = {"x_m": nodes[:, 0].tolist(), "xdot_m_s": nodes[:, 3].tolist(), "roll_rad": roll.tolist(),
              "pitch_rad": pitch.tolist(), "yaw_rad": np.unwrap(yaw).tolist(), "C_fa": C.tolist(),
-             "bank_rad": U[:, 1].tolist(), "alpha_rad": pr.m3.alpha(nodes, U).tolist(),
+             "bank_rad": U[:, 1].tolist(), "alpha_rad": m3.alpha(nodes, U).tolist(),
              "power_bound_W": bound, "fraction_of_bound": avg / bound, "max_height_m": zmax,
              "steady_cycle_estimate_W": est.power_W, "fraction_of_estimate": avg / est.power_W,
-             "max_wind_speed_m_s": float(pm.wind_speed(zmax)), "crosswind_limits": asdict(pr.limits)}
+             "max_wind_speed_m_s": float(pm.wind_speed(zmax)), "crosswind_limits": asdict(lim)}
     viol = {k: float(v) for k, v in r.violations.items()}
     return PlanResult(t_s=pr.t_nodes, theta_rad=pitch, tension_N=U[:, 2], node_states=planar_nodes,
                       energy_J=r.energy_J, method="scp", iterations=int(sum(rec["iterations"] for rec in records)),

@@ -41,41 +41,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from kite_exudyn.frames import dcm_from_euler, euler_from_dcm   # the one Euler convention (re-exported)
+
 from ._fd import fd_hessian, fd_jacobian
 from .pointmass import PointMassModel
 
 __all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler", "flown_bank_alpha"]
-
-
-def dcm_from_euler(roll, pitch, yaw):
-    """C_fa = C_2(roll) C_1(pitch) C_3(yaw) (the convention of kite_exudyn/frames.py), vectorised."""
-    roll, pitch, yaw = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
-
-    def c1(t):
-        c, s = np.cos(t), np.sin(t)
-        o, z = np.ones_like(t), np.zeros_like(t)
-        return np.stack([np.stack([o, z, z], -1), np.stack([z, c, s], -1), np.stack([z, -s, c], -1)], -2)
-
-    def c2(t):
-        c, s = np.cos(t), np.sin(t)
-        o, z = np.ones_like(t), np.zeros_like(t)
-        return np.stack([np.stack([c, z, -s], -1), np.stack([z, o, z], -1), np.stack([s, z, c], -1)], -2)
-
-    def c3(t):
-        c, s = np.cos(t), np.sin(t)
-        o, z = np.ones_like(t), np.zeros_like(t)
-        return np.stack([np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, o], -1)], -2)
-
-    return c2(roll) @ c1(pitch) @ c3(yaw)
-
-
-def euler_from_dcm(C):
-    """(roll, pitch, yaw) from C_fa = C_2(roll) C_1(pitch) C_3(yaw) (kite_exudyn/frames.py), vectorised."""
-    C = np.asarray(C, dtype=float)
-    pitch = np.arcsin(np.clip(C[..., 1, 2], -1.0, 1.0))
-    roll = np.arctan2(-C[..., 0, 2], C[..., 2, 2])
-    yaw = np.arctan2(-C[..., 1, 0], C[..., 1, 1])
-    return roll, pitch, yaw
 
 
 @dataclass(frozen=True)

@@ -26,13 +26,15 @@ is the Radau quadrature of the power (exactly the collocation solution of E' = P
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 
 from .pointmass import PointMassModel, trim
 
-__all__ = ["PumpingCycleProblem", "Evaluation", "Linearisation", "reintegrate", "RADAU_A", "RADAU_C"]
+__all__ = ["PumpingCycleProblem", "Pattern", "PathConstraint", "planar_pattern", "Evaluation", "Linearisation",
+           "reintegrate", "RADAU_A", "RADAU_C"]
 
 _S6 = np.sqrt(6.0)
 RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
@@ -46,6 +48,129 @@ RADAU_B = RADAU_A[-1]
 #: names of the constraint groups reported by :meth:`PumpingCycleProblem.evaluate`
 CONSTRAINTS = ("dynamics", "alpha", "terminal_y", "terminal_z", "cyclic_theta", "cyclic_tension",
                "theta_bounds", "tension_bounds", "pitch_rate")
+
+
+@dataclass(frozen=True)
+class PathConstraint:
+    """lo <= g(x, u) <= hi at every collocation point: a nonconvex row of the pattern, buffered in the SCP.
+
+    ``law(x, u)`` is the pointwise law (:mod:`optim.pointmass` style), depending on the states ``states`` and,
+    if ``input`` is not None, on that input; or, with ``state`` set (law None), g is that state itself
+    (linear: exact in the QP, no curvature). ``buffer_unit``: the size of one unit of its buffer (m; None: the
+    SCP's ``alpha_scale_rad``, for angles); ``tolerance``: the unit of its violation in ``max_violation``; ``rest_input``: at t = 0, at rest, g equals
+    that input (alpha = theta), checked too (the paper's problem, not the periodic one).
+    """
+
+    name: str
+    lo: float
+    hi: float
+    tolerance: float
+    buffer_unit: float | None = None
+    law: Callable | None = None
+    states: tuple = ()
+    input: int | None = None
+    state: int | None = None
+    rest_input: int | None = None
+
+    @property
+    def linear(self) -> bool:
+        return self.law is None
+
+    def excess(self, g):
+        """Per-point excess over the bounds (g's unit, 0 inside)."""
+        return np.maximum(0.0, g - self.hi) + np.maximum(0.0, self.lo - g)
+
+    def violation(self, g) -> float:
+        """Largest excess (g's unit, 0 inside)."""
+        return float(max(0.0, np.max(g) - self.hi, self.lo - np.min(g)))
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """The constraints of one pumping pattern as data (the SCP of :mod:`optim.scp` takes them, for every pattern).
+
+    dynamics: the point-mass laws (``rhs``, ``alpha``, ``radial_power``, ``jacobian``, ``hessian``, ``x0``,
+        ``nx``, ``nu``): a :class:`~optim.pointmass.PointMassModel` (planar) or a
+        :class:`~optim.pointmass3d.PointMass3D`.
+    input_names, position_names: names of the inputs (theta first, the tension last) and of the position
+        states (the history's keys carry units: ``theta_rad``, ``y_m``).
+    input_lo, input_hi: input bounds; input_scale: a unit of du (half the input range);
+        state_scale: a unit of dx (m, m/s).
+    cyclic_tol: |u(t1) - u(0)| per input; input_tolerance, bound_tolerance: the violation units of the cyclic
+        rows and of the bounds per input.
+    terminal_tol: the terminal box's half widths about the initial position (m).
+    path: the :class:`PathConstraint` rows (alpha first).
+    rest_inputs: the inputs held by the paper's equilibrium guess (the trim).
+    pitch_rate_max_rad_s: |theta_k+1 - theta_k| / dt bound (None: none); reports_pitch_rate: the
+        ``pitch_rate`` violation group exists (the planar problem's).
+    name: 'planar' | 'crosswind' (the iteration records of other patterns than planar carry it).
+    """
+
+    dynamics: object
+    input_names: tuple
+    position_names: tuple
+    input_lo: np.ndarray
+    input_hi: np.ndarray
+    input_scale: np.ndarray
+    state_scale: np.ndarray
+    cyclic_tol: np.ndarray
+    input_tolerance: tuple
+    bound_tolerance: tuple
+    terminal_tol: np.ndarray
+    path: tuple
+    rest_inputs: np.ndarray
+    alpha_max_rad: float
+    pitch_rate_max_rad_s: float | None = None
+    reports_pitch_rate: bool = False
+    name: str = "planar"
+
+    @property
+    def curved(self) -> tuple:
+        """The path rows with curvature (nonlinear laws): their multipliers enter the reduced Hessian."""
+        return tuple(c for c in self.path if not c.linear)
+
+    def project(self, U, duration_s: float, periodic: bool = False) -> np.ndarray:
+        """U meeting every linear input constraint: the bounds, |theta(0)| <= alpha_max (at rest alpha = theta),
+        the last node within the cyclic tolerance of the first (``periodic``: equal to it, no bound on theta(0)),
+        and the pitch-rate bound if any."""
+        U = np.array(U, dtype=float)
+        for k in range(U.shape[1]):
+            U[:, k] = np.clip(U[:, k], self.input_lo[k], self.input_hi[k])
+        if periodic:
+            U[-1] = U[0]
+            return U
+        U[0, 0] = np.clip(U[0, 0], -self.alpha_max_rad, self.alpha_max_rad)
+        for k in range(U.shape[1]):
+            U[-1, k] = np.clip(U[-1, k], U[0, k] - self.cyclic_tol[k], U[0, k] + self.cyclic_tol[k])
+        rate = self.pitch_rate_max_rad_s
+        if rate is not None:
+            # the pitch-rate bound: clip each step forward from theta(0), the last node into the cyclic tolerance,
+            # then backward from it (the two chains meet: the box is convex and theta(0) itself is feasible)
+            d = rate * duration_s / (len(U) - 1)
+            for k in range(1, len(U)):
+                U[k, 0] = np.clip(U[k, 0], U[k - 1, 0] - d, U[k - 1, 0] + d)
+            U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - self.cyclic_tol[0], U[0, 0] + self.cyclic_tol[0])
+            for k in range(len(U) - 2, 0, -1):
+                U[k, 0] = np.clip(U[k, 0], U[k + 1, 0] - d, U[k + 1, 0] + d)
+        return U
+
+
+def planar_pattern(pm: PointMassModel) -> Pattern:
+    """The paper's planar pumping cycle (SPEC §7) as a :class:`Pattern` (module docstring)."""
+    tr = trim(pm)
+    return Pattern(
+        dynamics=pm, input_names=("theta_rad", "tension_N"), position_names=("y_m", "z_m"),
+        input_lo=np.array([pm.theta_min_rad, pm.tension_min_N]), input_hi=np.array([pm.theta_max_rad, pm.tension_max_N]),
+        input_scale=np.array([max(pm.theta_max_rad - pm.theta_min_rad, 1e-3) / 2,
+                              max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2]),
+        state_scale=np.array([10.0, 10.0, 2.0, 2.0]),
+        cyclic_tol=np.array([pm.cyclic_theta_tol_rad, pm.cyclic_tension_tol_N]),
+        input_tolerance=(1e-3, 1e-2), bound_tolerance=(1e-6, 1e-4),
+        terminal_tol=np.array([pm.terminal_y_tol_m, pm.terminal_z_tol_m]),
+        path=(PathConstraint("alpha", -pm.alpha_max_rad, pm.alpha_max_rad, 1e-3, law=pm.alpha,
+                             states=tuple(range(4)), input=0, rest_input=0),),
+        rest_inputs=np.array([tr.theta_rad, tr.tension_N]), alpha_max_rad=pm.alpha_max_rad,
+        pitch_rate_max_rad_s=pm.pitch_rate_max_rad_s, reports_pitch_rate=True, name="planar")
 
 
 @dataclass
@@ -85,17 +210,22 @@ class Linearisation:
 
 
 class PumpingCycleProblem:
-    """PumpingCycleProblem(pm, segments=None, intervals_per_segment=2, duration_s=None)
+    """PumpingCycleProblem(pm, segments=None, intervals_per_segment=2, duration_s=None, periodic=False,
+    pattern=None)
 
     The discretised SPEC §7 problem. ``segments`` (N) and ``duration_s`` default to the model
-    file's ``optimisation`` table. Attributes: ``t_nodes`` (N+1 control nodes, s),
-    ``t_points`` (collocation points, s), ``L`` (sparse map nodal controls -> point controls),
-    ``weights`` (quadrature weight of each point, s).
+    file's ``optimisation`` table. ``pattern``: the constraints (:class:`Pattern`; default the paper's planar
+    cycle, :func:`planar_pattern`; the 3-D crosswind cycle is :func:`optim.crosswind.crosswind_pattern`).
+    Attributes: ``pm`` (the point mass's parameters and bounds), ``dyn`` (the pattern's laws),
+    ``t_nodes`` (N+1 control nodes, s), ``t_points`` (collocation points, s), ``L`` (sparse map nodal
+    controls -> point controls), ``weights`` (quadrature weight of each point, s).
     """
 
     def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
-                 duration_s: float | None = None, periodic: bool = False):
+                 duration_s: float | None = None, periodic: bool = False, pattern: Pattern | None = None):
         self.pm = pm
+        self.pattern = pattern if pattern is not None else planar_pattern(pm)
+        self.dyn = self.pattern.dynamics
         #: the periodic variant: x(t1) = x(t0) with x(t0) = ``x0`` free inside the paper's box around (y0, z0)
         #: (the SCP moves ``x0``), inputs exactly cyclic; the paper's problem (at rest at (y0, z0)) otherwise
         self.periodic = bool(periodic)
@@ -132,9 +262,9 @@ class PumpingCycleProblem:
         self.first = ~mask                            # points whose interval starts at x0
         self.D = sp.kron(sp.identity(self.M), sp.csr_matrix(RADAU_A)).tocsr()
         self._Ld = self.L.toarray()
-        self.x0 = pm.x0
-        self.nx = int(getattr(pm, "nx", 4))          # state and input sizes (4, 2 planar; 6, 3 in 3-D)
-        self.nu = int(getattr(pm, "nu", 2))
+        self.x0 = self.dyn.x0
+        self.nx = int(getattr(self.dyn, "nx", 4))     # state and input sizes (4, 2 planar; 6, 3 in 3-D)
+        self.nu = int(getattr(self.dyn, "nu", 2))
 
     # ------------------------------------------------------------------ helpers
     def point_controls(self, U):
@@ -157,12 +287,12 @@ class PumpingCycleProblem:
 
     def defects(self, X, U):
         """Collocation defects X - x_start - h (A (x) I) f(X, u) [P, 4] (m, m/s)."""
-        F = self.pm.rhs(X, self.point_controls(U))
+        F = self.dyn.rhs(X, self.point_controls(U))
         return X - self.starts(X) - self.h * (self.D @ F)
 
     def energy(self, X, U):
         """Net energy E (J), Radau quadrature of T d|r|/dt (SPEC §7)."""
-        return float(self.weights @ self.pm.radial_power(X, self.point_controls(U)))
+        return float(self.weights @ self.dyn.radial_power(X, self.point_controls(U)))
 
     def _stage_blocks(self, Jx):
         """Per collocation interval, B_j = I - h (A (x) I) blockdiag(df/dx at its 3 stages): (M, 12, 12)."""
@@ -201,7 +331,7 @@ class PumpingCycleProblem:
         alpha, the energy and the terminal position are then differentiated through X(U) (chain
         rule, central differences of the pointwise laws).
         """
-        pm = self.pm
+        pm = self.dyn
         Up = self.point_controls(U)
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
         Ld = self._Ld
@@ -232,50 +362,54 @@ class PumpingCycleProblem:
     # ------------------------------------------------------------------ evaluation
     def tolerance_scales(self) -> dict:
         """Unit in which each constraint group's violation is measured for ``max_violation``."""
-        sc = {"dynamics": 1e-3, "alpha": 1e-3, "terminal_y": 1e-2, "terminal_z": 1e-2,
-              "cyclic_theta": 1e-3, "cyclic_tension": 1e-2, "theta_bounds": 1e-6, "tension_bounds": 1e-4,
-              "pitch_rate": 1e-6}
+        pat = self.pattern
+        sc = {"dynamics": 1e-3}
+        sc.update({c.name: c.tolerance for c in pat.path})
+        sc.update({f"terminal_{p[:-2]}": 1e-2 for p in pat.position_names})
+        sc.update({f"cyclic_{u.split('_')[0]}": t for u, t in zip(pat.input_names, pat.input_tolerance)})
+        sc.update({f"{u.split('_')[0]}_bounds": t for u, t in zip(pat.input_names, pat.bound_tolerance)})
+        if pat.reports_pitch_rate:
+            sc["pitch_rate"] = 1e-6
         if self.periodic:
             sc["periodic"] = 1e-2                   # 1 cm, 1 cm/s of x(t1) - x(t0): the terminal box's unit
         return sc
 
     def violations(self, X, U) -> dict:
-        """Largest violation of each constraint group in its own unit (0 if satisfied)."""
-        pm = self.pm
+        """Largest violation of each constraint group in its own unit (0 if satisfied).
+
+        The paper's problem: the path rows at every collocation point and at t = 0 (at rest, alpha = theta(0));
+        the terminal box about the initial position; the cyclic inputs within their tolerances. The periodic
+        variant: x(t0) = x0 is the start of the first interval and alpha(t0) = alpha(t1) a collocation point; the
+        terminal box becomes the box on the free initial position; the inputs exactly cyclic.
+        """
+        pat, dyn = self.pattern, self.dyn
         U = np.asarray(U, dtype=float)
         Up = self.point_controls(U)
-        d = self.defects(X, U)
+        out = {"dynamics": float(np.max(np.abs(self.defects(X, U))))}
+        for c in pat.path:
+            g = X[:, c.state] if c.linear else c.law(X, Up)
+            if c.rest_input is not None and not self.periodic:
+                g = np.concatenate([[U[0, c.rest_input]], g])
+            out[c.name] = c.violation(g)
+        npos = self.nx // 2
+        end = self.x0[:npos] if self.periodic else X[-1, :npos]
+        centre = self.dyn.x0[:npos]                  # the paper's initial position (the box's centre)
+        for i, p in enumerate(pat.position_names):
+            out[f"terminal_{p[:-2]}"] = float(max(0.0, abs(end[i] - centre[i]) - pat.terminal_tol[i]))
+        for k, u in enumerate(pat.input_names):
+            d = abs(U[-1, k] - U[0, k])
+            out[f"cyclic_{u.split('_')[0]}"] = float(d) if self.periodic else float(max(0.0, d - pat.cyclic_tol[k]))
+        for k, u in enumerate(pat.input_names):
+            out[f"{u.split('_')[0]}_bounds"] = float(max(0.0, np.max(U[:, k] - pat.input_hi[k]),
+                                                         np.max(pat.input_lo[k] - U[:, k])))
         if self.periodic:
-            # x(t0) = x0 is the start of the first interval; alpha(t0) = alpha(t1), a collocation point; the
-            # terminal box becomes the box on the free initial position; the inputs exactly cyclic
-            alpha = pm.alpha(X, Up)
-            x0 = self.x0
-            return {
-                "dynamics": float(np.max(np.abs(d))),
-                "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
-                "terminal_y": float(max(0.0, abs(x0[0] - pm.y0_m) - pm.terminal_y_tol_m)),
-                "terminal_z": float(max(0.0, abs(x0[1] - pm.z0_m) - pm.terminal_z_tol_m)),
-                "cyclic_theta": float(abs(U[-1, 0] - U[0, 0])),
-                "cyclic_tension": float(abs(U[-1, 1] - U[0, 1])),
-                "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
-                "tension_bounds": float(max(0.0, np.max(U[:, 1] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 1]))),
-                "periodic": float(np.max(np.abs(X[-1] - x0))),
-            }
-        alpha = np.concatenate([[U[0, 0]], pm.alpha(X, Up)])   # at rest at t = 0: alpha = theta(0)
-        xe = X[-1]
-        return {
-            "dynamics": float(np.max(np.abs(d) / np.array([1.0, 1.0, 1.0, 1.0]))),
-            "alpha": float(max(0.0, np.max(np.abs(alpha)) - pm.alpha_max_rad)),
-            "terminal_y": float(max(0.0, abs(xe[0] - pm.y0_m) - pm.terminal_y_tol_m)),
-            "terminal_z": float(max(0.0, abs(xe[1] - pm.z0_m) - pm.terminal_z_tol_m)),
-            "cyclic_theta": float(max(0.0, abs(U[-1, 0] - U[0, 0]) - pm.cyclic_theta_tol_rad)),
-            "cyclic_tension": float(max(0.0, abs(U[-1, 1] - U[0, 1]) - pm.cyclic_tension_tol_N)),
-            "theta_bounds": float(max(0.0, np.max(U[:, 0] - pm.theta_max_rad), np.max(pm.theta_min_rad - U[:, 0]))),
-            "tension_bounds": float(max(0.0, np.max(U[:, 1] - pm.tension_max_N), np.max(pm.tension_min_N - U[:, 1]))),
-            "pitch_rate": (0.0 if pm.pitch_rate_max_rad_s is None else
-                           float(max(0.0, np.max(np.abs(np.diff(U[:, 0]))) / (pm.duration_s / self.N)
-                                     - pm.pitch_rate_max_rad_s))),
-        }
+            out["periodic"] = float(np.max(np.abs(X[-1] - self.x0)))
+        elif pat.reports_pitch_rate:
+            rate = pat.pitch_rate_max_rad_s
+            out["pitch_rate"] = (0.0 if rate is None else
+                                 float(max(0.0, np.max(np.abs(np.diff(U[:, 0]))) / (self.pm.duration_s / self.N)
+                                           - rate)))
+        return out
 
     def evaluate(self, X, U) -> Evaluation:
         """evaluate(X[P, 4], U[N+1, 2]) -> Evaluation (energy J, named violations)."""
@@ -292,7 +426,7 @@ class PumpingCycleProblem:
         Solves the collocation equations interval by interval with Newton's method (start at rest
         at (y0, z0)); defects below ``tol``. Raises FloatingPointError if Newton fails.
         """
-        pm = self.pm
+        pm = self.dyn
         Up = self.point_controls(U)
         nx = self.nx
         X = np.empty((self.P, nx))
@@ -324,7 +458,7 @@ class PumpingCycleProblem:
         one forward substitution through the block-bidiagonal collocation Jacobian. Falls back to
         :meth:`simulate` if Newton does not reach ``tol`` in ``max_newton`` iterations.
         """
-        pm = self.pm
+        pm = self.dyn
         Up = self.point_controls(U)
         X = np.array(X_guess, dtype=float)
         for _ in range(max_newton):
@@ -340,15 +474,18 @@ class PumpingCycleProblem:
 
     # ------------------------------------------------------------------ guesses
     def equilibrium_guess(self):
-        """(X, U): the paper's initial guess, trim inputs (theta_eq, T_eq) held, kite at rest."""
-        tr = trim(self.pm)
-        U = np.tile([tr.theta_rad, tr.tension_N], (self.N + 1, 1))
+        """(X, U): the paper's initial guess, trim inputs (theta_eq, T_eq; wings level in 3-D) held, kite at rest."""
+        U = np.tile(self.pattern.rest_inputs, (self.N + 1, 1))
         X = np.tile(self.x0, (self.P, 1))
         return X, U
 
+    def project(self, U) -> np.ndarray:
+        """U meeting every linear input constraint of the pattern (:meth:`Pattern.project`)."""
+        return self.pattern.project(U, self.pm.duration_s, periodic=self.periodic)
+
     def switch_guess(self, switch_s: float, reel_in_theta_rad: float | None = None,
                      reel_out_tension_N: float | None = None, reel_in_tension_N: float = 0.0):
-        """(X, U): a structured pumping guess grown out of the equilibrium.
+        """(X, U): a structured planar pumping guess grown out of the equilibrium.
 
         theta = alpha_max-limited high pitch and T = T_out before ``switch_s``; after it, theta
         = ``reel_in_theta_rad`` (default 0) and T = ``reel_in_tension_N``; the first and last node

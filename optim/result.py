@@ -10,8 +10,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from kite_exudyn.frames import dcm_from_euler
+
 from .pointmass import PointMassModel
-from .pointmass3d import dcm_from_euler
 from .trajectory import Trajectory, trajectory_from_dict
 
 __all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]

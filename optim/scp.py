@@ -4,6 +4,11 @@ Entry points: :func:`solve_scp` (front end: one local run from a start; the glob
 starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
 :class:`SCPOptions`, :class:`SCPResult`, :func:`project_controls`.
 
+One solver for every pattern: the constraints of a pattern (the planar pumping cycle of SPEC §7 below; the
+3-D crosswind cycle adds elevation and height rows and a third input) are data of the problem
+(:class:`optim.problem.Pattern`), from which the QP (:mod:`optim.subproblem`), the merit, the curvature and
+the second-order correction are formed. Written here for the planar cycle.
+
 One iteration, about the current controls U whose states X = X(U) solve the Radau collocation of
 :mod:`optim.problem` (every iterate is re-solved, so it is a trajectory: defect <= 1e-10)::
 
@@ -71,7 +76,8 @@ from typing import Callable
 
 import numpy as np
 
-from .problem import PumpingCycleProblem
+from .problem import PumpingCycleProblem, planar_pattern
+from .subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
 
@@ -151,180 +157,84 @@ _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "termina
           "elevation": "rad outside the elevation range", "cyclic_bank": "rad over the tolerance",
           "bank_bounds": "rad", "periodic": "m or m/s of x(t1) - x(t0)"}
 
-_X_SCALE = np.array([10.0, 10.0, 2.0, 2.0])       # m, m, m/s, m/s per unit of dx
-
 
 def project_controls(pm, U, periodic: bool = False) -> np.ndarray:
     """project_controls(pm, U[N+1, 2], periodic=False) -> U meeting every linear input constraint of SPEC §7.
 
     Clips to the input bounds, |theta(0)| to alpha_max (at rest alpha = theta) and the last node
     into the cyclic tolerance around the first; ``periodic``: the last node equal to the first (the start is
-    not at rest, so no bound on theta(0)).
+    not at rest, so no bound on theta(0)). The planar pattern's :meth:`~optim.problem.Pattern.project`.
     """
-    U = np.array(U, dtype=float)
-    U[:, 0] = np.clip(U[:, 0], pm.theta_min_rad, pm.theta_max_rad)
-    U[:, 1] = np.clip(U[:, 1], pm.tension_min_N, pm.tension_max_N)
-    if periodic:
-        U[-1] = U[0]
-        return U
-    U[0, 0] = np.clip(U[0, 0], -pm.alpha_max_rad, pm.alpha_max_rad)
-    U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
-    U[-1, 1] = np.clip(U[-1, 1], U[0, 1] - pm.cyclic_tension_tol_N, U[0, 1] + pm.cyclic_tension_tol_N)
-    rate = getattr(pm, "pitch_rate_max_rad_s", None)
-    if rate is not None:
-        # the pitch-rate bound: clip each step forward from theta(0), the last node into the cyclic tolerance, then
-        # backward from it (the two chains meet: the box is convex and theta(0) itself is feasible)
-        d = rate * pm.duration_s / (len(U) - 1)
-        for k in range(1, len(U)):
-            U[k, 0] = np.clip(U[k, 0], U[k - 1, 0] - d, U[k - 1, 0] + d)
-        U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - pm.cyclic_theta_tol_rad, U[0, 0] + pm.cyclic_theta_tol_rad)
-        for k in range(len(U) - 2, 0, -1):
-            U[k, 0] = np.clip(U[k, 0], U[k + 1, 0] - d, U[k + 1, 0] + d)
-    return U
+    return planar_pattern(pm).project(U, pm.duration_s, periodic=periodic)
 
 
-class _Subproblem:
-    """The DPP cvxpy QP of the module docstring for one discretised problem, built once."""
+def _laws(pr):
+    """Pointwise laws whose curvature enters the Lagrangian: (accelerations, the curved path laws, power)."""
+    dyn, npos, curved = pr.dyn, pr.nx // 2, pr.pattern.curved
 
-    def __init__(self, pr: PumpingCycleProblem, opt: SCPOptions, us2):
-        import cvxpy as cp
-
-        pm = pr.pm
-        P, N = pr.P, pr.N
-        n = 2 * (N + 1)
-        xs = _X_SCALE
-        self.par = par = {}
-
-        def p(name, shape=(), **kw):
-            par[name] = cp.Parameter(shape, name=name, **kw)
-            return par[name]
-
-        self.dx = dx = cp.Variable((P, 4), name="dx")
-        self.du = du = cp.Variable((N + 1, 2), name="du")
-        self.sa = sa = cp.Variable(P, nonneg=True, name="s_alpha")
-        periodic = bool(getattr(pr, "periodic", False))
-        self.st = st = cp.Variable(4 if periodic else 2, nonneg=True, name="s_terminal")
-        # periodic: the initial state's deviation dx0 (scaled like dx) enters the first interval's rows
-        self.dx0 = dx0 = cp.Variable(4, name="dx0") if periodic else None
-        r, mu = p("radius", nonneg=True), p("mu", nonneg=True)
-        # few stacked parameters (each assignment is validated by cvxpy): columns documented inline
-        jac = p("jac", (P, 12))          # [d a_y/dx (4), d a_y/du (2), d a_z/dx (4), d a_z/du (2)], scaled
-        dfc = p("defect", (P, 4))        # -(collocation defects) / x_scale
-        gal = p("g_alpha", (P, 5))       # [d alpha/dx (4), d alpha/dtheta], scaled
-        gen = p("g_energy", (P, 5))      # [w dP/dx (4), w dP/dT] / E_s, scaled
-        vec = p("scalars", 5)            # [theta(0), theta(t1) - theta(0), T(t1) - T(0), y_T - y0, z_T - z0]
-        dup = pr.L @ du                                         # scaled point-control deviations
-        dF = [dx[:, 2] * (xs[2] / xs[0]), dx[:, 3] * (xs[3] / xs[1])]
-        for c0 in (0, 6):
-            e = 0
-            for m in range(4):
-                e = e + cp.multiply(jac[:, c0 + m], dx[:, m])
-            for k in range(2):
-                e = e + cp.multiply(jac[:, c0 + 4 + k], dup[:, k])
-            dF.append(e)
-        if periodic:
-            first = pr.first.astype(float)
-            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - first * dx0[m] - pr.h * (pr.D @ dF[m]) == dfc[:, m]
-                          for m in range(4)]
-        else:
-            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(4)]
-        a = p("alpha", P)
-        for m in range(4):
-            a = a + cp.multiply(gal[:, m], dx[:, m])
-        a = a + cp.multiply(gal[:, 4], dup[:, 0])
-        self.alpha_lin = a
-        am, ea = pm.alpha_max_rad, opt.alpha_scale_rad
-        self.c_alpha_hi = a <= am + ea * sa
-        self.c_alpha_lo = -a <= am + ea * sa
-        tol = np.array([pm.terminal_y_tol_m, pm.terminal_z_tol_m])
-        if periodic:
-            # x(t1) - x(t0) (m, m, m/s, m/s) linearised, with buffers; the initial position in the box (hard);
-            # the inputs exactly cyclic (the iterate's are: project_controls)
-            e = p("periodic", 4) + cp.multiply(xs, dx[-1, :] - dx0)
-            self.terminal_lin = e
-            self.c_term_hi = e <= st
-            self.c_term_lo = -e <= st
-            b0 = p("x0_box", 2) + cp.multiply(xs[:2], dx0[:2])
-            cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
-                                 cp.abs(b0) <= tol, du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
-                                 du[-1, :] == du[0, :], cp.abs(du) <= r, cp.abs(dx) <= r, cp.abs(dx0) <= r]
-        else:
-            e = vec[3:5] + cp.multiply(xs[:2], dx[-1, :2])
-            self.terminal_lin = e
-            self.c_term_hi = e <= tol + st
-            self.c_term_lo = -e <= tol + st
-            cons = self.c_dyn + [self.c_alpha_hi, self.c_alpha_lo, self.c_term_hi, self.c_term_lo,
-                                 cp.abs(vec[0] + us2[0] * du[0, 0]) <= am,
-                                 du >= p("lo", (N + 1, 2)), du <= p("hi", (N + 1, 2)),
-                                 cp.abs(vec[1] + us2[0] * (du[-1, 0] - du[0, 0])) <= pm.cyclic_theta_tol_rad,
-                                 cp.abs(vec[2] + us2[1] * (du[-1, 1] - du[0, 1])) <= pm.cyclic_tension_tol_N,
-                                 cp.abs(du) <= r, cp.abs(dx) <= r]
-        if pm.pitch_rate_max_rad_s is not None:     # linear in the controls: exact, hard
-            dth = p("theta_steps", N)                 # theta_k+1 - theta_k at the current controls
-            cons.append(cp.abs(dth + us2[0] * (du[1:, 0] - du[:-1, 0]))
-                        <= pm.pitch_rate_max_rad_s * pm.duration_s / N)
-        E = gen[:, 4] @ dup[:, 1]
-        for m in range(4):
-            E = E + gen[:, m] @ dx[:, m]
-        prox = cp.sum_squares(du) + cp.sum_squares(dx) + (cp.sum_squares(dx0) if periodic else 0)
-        obj = (-E + 0.5 * cp.sum_squares(p("R", (n, n)) @ cp.vec(du, order="C"))
-               + opt.prox_weight * prox + mu * (cp.sum(sa) + cp.sum(st)))
-        self.prob = cp.Problem(cp.Minimize(obj), cons)
-        assert self.prob.is_dcp(dpp=True)
-
-
-def _laws(pm):
-    """Pointwise laws whose curvature enters the Lagrangian: (a_y, a_z, alpha, power)."""
     def f(x, u):
-        a = pm.rhs(x, u)
-        return np.stack([a[..., 2], a[..., 3], pm.alpha(x, u), pm.radial_power(x, u)], axis=-1)
+        a = dyn.rhs(x, u)
+        return np.stack([a[..., m] for m in range(npos, 2 * npos)] + [c.law(x, u) for c in curved]
+                        + [dyn.radial_power(x, u)], axis=-1)
     return f
 
 
 class SCPSolver:
-    """SCPSolver(problem, options=None): SCP runs on one discretised problem (module docstring).
+    """SCPSolver(problem, options=None): SCP runs on one discretised problem (module docstring), of any pattern.
 
-    :meth:`run` iterates from given controls; the QP is a cvxpy problem built once and re-solved
-    with new parameter values (DPP).
+    The pattern's constraints (:class:`~optim.problem.Pattern`: the planar pumping cycle's alpha row, the 3-D
+    crosswind cycle's alpha, elevation and height rows, terminal boxes, bounds) are data of the problem;
+    :meth:`run` iterates from given controls; the QP (:class:`~optim.subproblem.Subproblem`) is a cvxpy
+    problem built once and re-solved with new parameter values (DPP).
     """
 
     def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
         self.pr = problem
         self.opt = options or SCPOptions()
-        pm = problem.pm
-        self.n = 2 * (problem.N + 1)
-        self.us2 = np.array([max(pm.theta_max_rad - pm.theta_min_rad, 1e-3) / 2,
-                             max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2])
+        pat = problem.pattern
+        self.n = problem.nu * (problem.N + 1)
+        self.us2 = np.asarray(pat.input_scale, dtype=float)       # a unit of du per input
         self.us = np.tile(self.us2, problem.N + 1)
-        self._sub: _Subproblem | None = None
-        self._laws = _laws(pm)
-        self._x_scale = _X_SCALE
+        self._sub: Subproblem | None = None
+        self._laws = _laws(problem)
+        self._x_scale = np.asarray(pat.state_scale, dtype=float)
         if self.periodic:                 # the SOC shifts the terminal-box rows of the paper's problem only
             self.opt = replace(self.opt, second_order_correction=False)
         self._pending_x0 = None           # (X, x0) of the last trial of a periodic run
 
     @property
     def periodic(self) -> bool:
-        """The problem is the periodic variant (its ``periodic`` flag; subclasses' problems have none)."""
-        return bool(getattr(self.pr, "periodic", False))
+        """The problem is the periodic variant (its ``periodic`` flag)."""
+        return bool(self.pr.periodic)
 
     @property
-    def sub(self) -> _Subproblem:
+    def sub(self) -> Subproblem:
         if self._sub is None:
-            self._sub = _Subproblem(self.pr, self.opt, self.us2)
+            self._sub = Subproblem(self.pr, self.opt, self.us2)
         return self._sub
+
+    def _buffer_unit(self, c) -> float:
+        return self.opt.alpha_scale_rad if c.buffer_unit is None else c.buffer_unit
+
+    def _path_values(self, X, Up):
+        """[g_c(X, Up)] of every path row of the pattern."""
+        return [X[:, c.state] if c.linear else c.law(X, Up) for c in self.pr.pattern.path]
 
     # ------------------------------------------------------------------ nonlinear merit
     def violation(self, X, U) -> float:
-        """V(U): L1 sum of the scaled nonlinear-constraint excesses (alpha, terminal box)."""
-        pr, pm = self.pr, self.pr.pm
-        al = pm.alpha(X, pr.point_controls(U))
-        va = np.maximum(0.0, np.abs(al) - pm.alpha_max_rad) / self.opt.alpha_scale_rad
+        """V(U): L1 sum of the scaled nonlinear-constraint excesses (path rows, terminal box)."""
+        pr, pat = self.pr, self.pr.pattern
+        v = 0.0
+        for c, g in zip(pat.path, self._path_values(X, pr.point_controls(U))):
+            v = v + np.sum(c.excess(g) / self._buffer_unit(c))
         if self.periodic:
-            return float(np.sum(va) + np.sum(np.abs(X[-1] - pr.x0)))
-        vt = (max(0.0, abs(X[-1, 0] - pm.y0_m) - pm.terminal_y_tol_m)
-              + max(0.0, abs(X[-1, 1] - pm.z0_m) - pm.terminal_z_tol_m))
-        return float(np.sum(va) + vt)
+            return float(v + np.sum(np.abs(X[-1] - pr.x0)))
+        npos = pr.nx // 2
+        centre = pr.dyn.x0[:npos]
+        vt = 0.0
+        for i in range(npos):
+            vt = vt + max(0.0, abs(X[-1, i] - centre[i]) - pat.terminal_tol[i])
+        return float(v + vt)
 
     def merit(self, X, U, mu) -> float:
         """phi = -E/E_s + mu V (exact L1 penalty, module docstring)."""
@@ -332,73 +242,85 @@ class SCPSolver:
 
     # ------------------------------------------------------------------ model
     def _set_linearisation(self, X, U):
-        pr, pm, par, xs, us2 = self.pr, self.pr.pm, self.sub.par, _X_SCALE, self.us2
+        pr, pat, par, xs, us = self.pr, self.pr.pattern, self.sub.par, self._x_scale, self.us2
+        dyn, nx, nu = pr.dyn, pr.nx, pr.nu
+        npos = nx // 2
         pending = getattr(self, "_pending_x0", None)
         if self.periodic and pending is not None and pending[0] is X:
             pr.x0 = pending[1]                     # the accepted trial's initial state becomes the iterate's
         self._pending_x0 = None
         Up = pr.point_controls(U)
-        F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
-        jac = np.empty((pr.P, 12))
-        for c0, rr in ((0, 2), (6, 3)):
-            jac[:, c0:c0 + 4] = Jx[:, rr, :] * xs[None, :] / xs[rr]
-            jac[:, c0 + 4:c0 + 6] = Ju[:, rr, :] * us2[None, :] / xs[rr]
+        F, Jx, Ju = dyn.jacobian(dyn.rhs, X, Up)
+        jac = np.empty((pr.P, npos * (nx + nu)))
+        for i, rr in enumerate(range(npos, nx)):
+            c0 = i * (nx + nu)
+            jac[:, c0:c0 + nx] = Jx[:, rr, :] * xs[None, :] / xs[rr]
+            jac[:, c0 + nx:c0 + nx + nu] = Ju[:, rr, :] * us[None, :] / xs[rr]
         par["jac"].value = jac
         d = X - pr.starts(X) - pr.h * (pr.D @ F)
         par["defect"].value = -d / xs[None, :]
-        al, gx, gu = pm.jacobian(pm.alpha, X, Up)
-        par["alpha"].value = al[:, 0]
-        par["g_alpha"].value = np.column_stack([gx[:, 0, :] * xs[None, :], gu[:, 0, 0] * us2[0]])
-        _, px, pu = pm.jacobian(pm.radial_power, X, Up)
-        w, Es = pr.weights, self.opt.energy_scale_J
-        par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, 1] * us2[1]]) / Es
-        par["scalars"].value = np.array([U[0, 0], U[-1, 0] - U[0, 0], U[-1, 1] - U[0, 1],
-                                         X[-1, 0] - pm.y0_m, X[-1, 1] - pm.z0_m])
+        for c in pat.path:
+            if c.linear:
+                par[c.name].value = X[:, c.state].copy()
+                continue
+            g, gx, gu = dyn.jacobian(c.law, X, Up)
+            par[c.name].value = g[:, 0]
+            st = list(c.states)
+            cols = [gx[:, 0, st] * xs[None, st]] + ([gu[:, 0, c.input] * us[c.input]] if c.input is not None else [])
+            par[f"g_{c.name}"].value = np.column_stack(cols)
+        _, px, pu = dyn.jacobian(dyn.radial_power, X, Up)
+        w, Es, ti = pr.weights, self.opt.energy_scale_J, nu - 1
+        par["g_energy"].value = np.column_stack([w[:, None] * px[:, 0, :] * xs[None, :], w * pu[:, 0, ti] * us[ti]]) / Es
+        par["scalars"].value = np.concatenate([[U[0, 0]], U[-1] - U[0], X[-1, :npos] - pr.dyn.x0[:npos]])
         if "theta_steps" in par:
             par["theta_steps"].value = np.diff(U[:, 0])
         if self.periodic:
             par["periodic"].value = X[-1] - pr.x0
-            par["x0_box"].value = pr.x0[:2] - np.array([pm.y0_m, pm.z0_m])
-        lo = np.array([pm.theta_min_rad, pm.tension_min_N])
-        hi = np.array([pm.theta_max_rad, pm.tension_max_N])
-        par["lo"].value = np.minimum((lo - U) / us2, 0.0)
-        par["hi"].value = np.maximum((hi - U) / us2, 0.0)
+            par["x0_box"].value = pr.x0[:npos] - pr.dyn.x0[:npos]
+        par["lo"].value = np.minimum((pat.input_lo - U) / us, 0.0)
+        par["hi"].value = np.maximum((pat.input_hi - U) / us, 0.0)
         return float(np.max(np.abs(d)))
 
     def _project(self, U):
-        return project_controls(self.pr.pm, U, periodic=self.periodic)
+        return self.pr.project(U)
 
     def _buffers(self) -> float:
-        return float(np.sum(self.sub.sa.value) + np.sum(self.sub.st.value))
+        s = self.sub
+        return float(sum(np.sum(v.value) for v in s.buffers + [s.st]))
 
     def _duals(self):
-        sub = self.sub
-        return (np.stack([np.asarray(c.dual_value) for c in sub.c_dyn], axis=1),
-                np.asarray(sub.c_alpha_hi.dual_value) - np.asarray(sub.c_alpha_lo.dual_value))
+        """(y_dyn[P, nx], lambda of every curved path row [P]) of the last QP."""
+        sub, pat = self.sub, self.pr.pattern
+        lams = [np.asarray(hi.dual_value) - np.asarray(lo.dual_value)
+                for c, (hi, lo) in zip(pat.path, sub.c_path) if not c.linear]
+        return (np.stack([np.asarray(c.dual_value) for c in sub.c_dyn], axis=1), *lams)
 
     def reduced_hessian(self, X, U, duals) -> np.ndarray:
         """R[n, n] with R'R = the reduced Hessian of the Lagrangian in scaled controls, projected to PSD.
 
-        ``duals`` = (y_dyn[P, 4], lam_alpha[P]): the multipliers of the (scaled) collocation rows and
-        of alpha (module docstring); None for zero multipliers (the first iteration).
+        ``duals`` = (y_dyn[P, nx], lambda[P] per curved path row): the multipliers of the (scaled) collocation
+        rows and of the path laws (module docstring); None for zero multipliers (the first iteration).
         """
-        pr, pm = self.pr, self.pr.pm
-        y_dyn, lam_alpha = duals if duals is not None else (np.zeros((pr.P, 4)), np.zeros(pr.P))
+        pr = self.pr
+        nx, nu, npos, curved = pr.nx, pr.nu, pr.nx // 2, pr.pattern.curved
+        if duals is None:
+            duals = (np.zeros((pr.P, nx)),) + tuple(np.zeros(pr.P) for _ in curved)
+        y_dyn, lams = duals[0], duals[1:]
         Up = pr.point_controls(U)
-        Hl = pm.hessian(self._laws, X, Up)                            # (P, 4, 6, 6)
-        c = np.empty((pr.P, 4))
-        for i, m in enumerate((2, 3)):
-            c[:, i] = -(pr.h / _X_SCALE[m]) * (pr.D.T @ y_dyn[:, m])
-        c[:, 2] = lam_alpha
-        c[:, 3] = -pr.weights / self.opt.energy_scale_J
+        Hl = pr.dyn.hessian(self._laws, X, Up)                        # (P, laws, nx + nu, nx + nu)
+        c = np.empty((pr.P, npos + len(curved) + 1))
+        for i, m in enumerate(range(npos, nx)):
+            c[:, i] = -(pr.h / self._x_scale[m]) * (pr.D.T @ y_dyn[:, m])
+        for j, lam in enumerate(lams):
+            c[:, npos + j] = lam
+        c[:, -1] = -pr.weights / self.opt.energy_scale_J
         Hq = np.einsum("pk,pkij->pij", c, Hl)
         lin = pr.linearise(X, U)
-        Z = np.empty((pr.P, 6, self.n))
-        Z[:, :4, :] = lin.dX_dU
-        Z[:, 4:, :] = 0.0
+        Z = np.zeros((pr.P, nx + nu, self.n))
+        Z[:, :nx, :] = lin.dX_dU
         Ld = pr._Ld
-        Z[:, 4, 0::2] = Ld
-        Z[:, 5, 1::2] = Ld
+        for k in range(nu):
+            Z[:, nx + k, k::nu] = Ld
         Z *= self.us[None, None, :]
         Y = np.matmul(Hq, Z)
         H = Z.reshape(-1, self.n).T @ Y.reshape(-1, self.n)
@@ -566,20 +488,23 @@ class SCPSolver:
         return None
 
     def _second_order_correction(self, X, U, Xn, Un, mu):
-        """Re-solve with the alpha and terminal rows shifted by the trial's nonlinear residuals."""
-        pr, pm, sub = self.pr, self.pr.pm, self.sub
-        par = sub.par
-        a_lin = np.asarray(sub.alpha_lin.value)
-        e_lin = np.asarray(sub.terminal_lin.value)
-        a_n = pm.alpha(Xn, pr.point_controls(Un))
-        e_n = Xn[-1, :2] - np.array([pm.y0_m, pm.z0_m])
-        a0, v0 = par["alpha"].value.copy(), par["scalars"].value.copy()
+        """Re-solve with the curved path rows and the terminal rows shifted by the trial's nonlinear residuals."""
+        pr, sub = self.pr, self.sub
+        par, pat = sub.par, pr.pattern
+        npos, nu = pr.nx // 2, pr.nu
+        Upn = pr.point_controls(Un)
+        saved = {c.name: par[c.name].value.copy() for c in pat.curved}
+        for c, g_lin in zip(pat.path, sub.path_lin):
+            if not c.linear:
+                par[c.name].value = saved[c.name] + (c.law(Xn, Upn) - np.asarray(g_lin.value))
+        v0 = par["scalars"].value.copy()
         v = v0.copy()
-        v[3:5] += e_n - e_lin
-        par["alpha"].value = a0 + (a_n - a_lin)
+        v[1 + nu:] += (Xn[-1, :npos] - pr.dyn.x0[:npos]) - np.asarray(sub.terminal_lin.value)
         par["scalars"].value = v
         ok = self._solve()
-        par["alpha"].value, par["scalars"].value = a0, v0
+        for name, val in saved.items():
+            par[name].value = val
+        par["scalars"].value = v0
         if not ok:
             return None, None, math.inf
         return self._trial(X, U, mu)
@@ -598,13 +523,18 @@ class SCPSolver:
         return X
 
     def _info(self, it, X, U, ev, radius, sub_s, accepted, ratio, mu, label, buffers, defect, soc):
-        nodes = self.pr.node_states(X)
-        return {"iteration": it, "t_s": self.pr.t_nodes.copy(), "y_m": nodes[:, 0], "z_m": nodes[:, 1],
-                "theta_rad": U[:, 0].copy(), "tension_N": U[:, 1].copy(), "energy_J": ev.energy_J,
-                "violation": ev.max_violation, "worst_constraint": ev.worst, "trust_radius": radius,
-                "subproblem_s": sub_s, "accepted": bool(accepted), "ratio": float(ratio), "mu": mu,
-                "start": label, "virtual_control_norm": buffers, "dynamics_defect": defect,
-                "second_order_correction": bool(soc), "segments": self.pr.N}
+        pr, pat = self.pr, self.pr.pattern
+        nodes = pr.node_states(X)
+        info = {"iteration": it, "t_s": pr.t_nodes.copy()}
+        info.update({name: nodes[:, i] for i, name in enumerate(pat.position_names)})
+        info.update({name: U[:, k].copy() for k, name in enumerate(pat.input_names)})
+        info.update({"energy_J": ev.energy_J, "violation": ev.max_violation, "worst_constraint": ev.worst,
+                     "trust_radius": radius, "subproblem_s": sub_s, "accepted": bool(accepted), "ratio": float(ratio),
+                     "mu": mu, "start": label, "virtual_control_norm": buffers, "dynamics_defect": defect,
+                     "second_order_correction": bool(soc), "segments": pr.N})
+        if pat.name != "planar":
+            info["pattern"] = pat.name
+        return info
 
 
 def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, warm_start=None,
