@@ -26,7 +26,7 @@ from dataclasses import dataclass, asdict
 
 import numpy as np
 
-from optim._fd import fd_hessian, fd_jacobian
+from ._fd import fd_hessian, fd_jacobian
 
 __all__ = ["PointMassModel", "TrimResult", "trim"]
 

@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kite_exudyn.comparison import PAPER
-
-from optim.pointmass import PointMassModel
-from optim.pointmass3d import dcm_from_euler
+from kite_exudyn.frames import dcm_from_euler
 from kite_exudyn.trajectory import Trajectory, trajectory_from_dict
+
+from .pointmass import PointMassModel
 
 __all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]
 
