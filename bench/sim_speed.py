@@ -10,9 +10,9 @@ In ONE process, at the model's default solver settings and step (``simulation.st
 (b) the pumping flight: the planned cycle (planned here with ``optim.plan`` unless a trajectory file is
     given) flown with gusts (seed 0) on the full model, by the fast load path (``ks.flight``: one compiled pass
     per Newton residual, the loads' Jacobian from the kernel);
-(c) the same flight, first ``reference_s`` seconds, by the reference path (the same loads through per-item
-    Python user functions and Exudyn's system-wide numerical Jacobian: the mechanism of the previous
-    implementation), for the before/after figures.
+(c) the same flight, first ``reference_s`` seconds, by the reference path (``tests/support/reference_loads.py``:
+    the same loads through per-item Python user functions and Exudyn's system-wide numerical Jacobian: the
+    mechanism of the previous implementation), for the before/after figures.
 
 Each is one ``ks.solve`` (the flight's post-processing is not timed here; ``bench/run.py`` times whole runs).
 Reported: wall and process-CPU speeds, the ratio full/structure, Newton iterations and Jacobian updates per
@@ -34,6 +34,8 @@ REPO = Path(__file__).resolve().parents[1]
 if str(REPO) not in sys.path:
     sys.path.insert(0, str(REPO))
 
+from tests.support.reference_loads import install_reference  # noqa: E402  (the repository on the path first)
+
 
 def _solve(ks, duration_s: float) -> dict:
     from kite_exudyn.assembly import exudyn_quiet
@@ -51,12 +53,13 @@ def _solve(ks, duration_s: float) -> dict:
             "jacobians_per_step": it.newtonJacobiCount / steps}
 
 
-def _timed_python(ks, reference: bool) -> dict:
-    """Wrap the flight loads' Python entry points with timers; returns the accumulator."""
+def _timed_python(ks, functions=None) -> dict:
+    """Wrap the flight loads' Python entry points with timers: the fast path's two registered functions, or the
+    reference path's user ``functions`` (tests/support/reference_loads.py); returns the accumulator."""
     acc = {"residual_s": 0.0, "residuals": 0, "jacobian_s": 0.0, "jacobian_calls": 0}
     fl, mbs = ks.flight, ks.mbs
-    if not reference:
-        pre, jac = fl._pre_newton, fl._jacobian_uf
+    if functions is None:
+        pre, jac = fl.pre_newton_function, fl.jacobian_function
 
         def timed_pre(mbs_, t, i, j):
             c0 = time.perf_counter()
@@ -76,7 +79,7 @@ def _timed_python(ks, reference: bool) -> dict:
     else:
         # the reference path calls its two user functions (loads, ODE1 rates) once per residual and once per
         # perturbed coordinate of every Jacobian column: count all calls
-        for obj, (key, f) in fl.reference_functions.items():
+        for obj, (key, f) in functions.items():
 
             def timed(*a, f=f):
                 c0 = time.perf_counter()
@@ -130,7 +133,7 @@ def run(duration_s: float = 40.0, trajectory=None, reference_s: float = 10.0) ->
     setup_s = time.perf_counter() - c0
     full = _solve(ks, duration_s)
     timed = flying(duration_s)
-    acc = _timed_python(timed, reference=False)
+    acc = _timed_python(timed)
     full_timed = _solve(timed, duration_s)
     full["python_us_per_residual"] = 1e6 * acc["residual_s"] / max(1, acc["residuals"])
     full["residuals"] = acc["residuals"]
@@ -139,8 +142,7 @@ def run(duration_s: float = 40.0, trajectory=None, reference_s: float = 10.0) ->
     full["python_share"] = (acc["residual_s"] + acc["jacobian_s"]) / full_timed["wall_s"]
 
     ref = flying(reference_s)               # the same first seconds, for comparison with full["first"]
-    ref.flight.install_reference()
-    racc = _timed_python(ref, reference=True)
+    racc = _timed_python(ref, install_reference(ref))
     reference = _solve(ref, reference_s)
     reference["python_calls"] = racc["residuals"]
     reference["python_calls_per_step"] = racc["residuals"] / reference["steps"]

@@ -22,9 +22,13 @@ import exudyn.itemInterface as eii
 from kite_exudyn import load_model
 from kite_exudyn.aero import AeroSurfaces
 from kite_exudyn.assembly import BuildOptions, build, exudyn_quiet
+from kite_exudyn.layout import Layout
+from kite_exudyn.loads_kernels import INDICES, TABLES, WORK
 from kite_exudyn.schedule import Schedule
 from kite_exudyn.tether import force_on_kite
 from kite_exudyn.wind import Wind
+
+from support.reference_loads import install_reference
 
 O = exu.OutputVariableType
 CFG = exu.ConfigurationType
@@ -254,7 +258,7 @@ def test_jacobian_equals_exudyns_system_wide_numerical_jacobian(model):
     """
     h = model.simulation.step_s
     fast, ref = _flying(model), _flying(model)
-    ref.flight.install_reference()
+    install_reference(ref)
     structure = {mode: build(model, BuildOptions(tether=False)) for mode in ("object", "system")}
     for mode, ks in structure.items():
         ti = ks.simulation_settings.timeIntegration
@@ -325,7 +329,7 @@ def test_fast_path_flies_the_reference_path_with_as_few_newton_iterations(model)
     for mode in ("fast", "reference"):
         ks = _flying(model)
         if mode == "reference":
-            ks.flight.install_reference()
+            install_reference(ks)
         with exudyn_quiet():
             assert ks.solve(0.5)
         it = ks.mbs.sys["dynamicSolver"].it
@@ -354,3 +358,40 @@ def test_last_pass_after_a_step_is_the_pass_of_the_converged_state(model):
     with exudyn_quiet():
         assert ks.solve(0.1)
     assert len(seen) == 51 and all(seen)
+
+
+def test_named_layout_packs_views_and_offsets_agree():
+    """The one declaration of a buffer gives the kernel's constant offsets, the packing and the views: a field
+    packed by name is read back by name (exact: copies), and the constants equal the resolved offsets."""
+    lay = Layout("demo", ("a", ()), ("b", (2, 3)), ("c", (4, "n")), ("d", (2,)))
+    assert lay.start == (0, 1) and lay.sized == ("c", "d") and lay.fixed_size == 7
+    assert lay.offsets(n=5) == {"a": 0, "b": 1, "c": 7, "d": 27} and lay.size(n=5) == 29
+    vals = {"a": 1.5, "b": np.arange(6.0).reshape(2, 3), "c": np.arange(20.0).reshape(4, 5), "d": [7.0, 8.0]}
+    buf = lay.pack(vals, n=5)
+    v = lay.views(buf, n=5)
+    for name, val in vals.items():
+        assert np.array_equal(v[name], np.asarray(val)), name
+    stack = lay.views(np.stack([buf, 2 * buf]), n=5)                  # a stack of buffers: a leading axis
+    assert stack["c"].shape == (2, 4, 5) and np.array_equal(stack["c"][1], 2 * vals["c"])
+    with pytest.raises(ValueError, match=r"demo\.b: shape must be \(2, 3\)"):
+        lay.pack({"b": np.zeros(6)}, n=5)
+    with pytest.raises(ValueError, match="no field named"):
+        lay.pack({"e": 1.0}, n=5)
+
+
+def test_kernel_buffers_follow_their_layouts(model):
+    """The packed buffers of a flight are the layouts' sizes, the integer table holds the run-time offsets the
+    layouts resolve, and a pass's named fields are what LoadPass reports."""
+    fl = _flying(model).flight
+    N, nl, n1 = fl.N, len(fl.coordinates), fl.n_ode1
+    assert fl._F.size == TABLES.size(N=N) and fl._ws.size == WORK.size(n_rates=n1, nl=nl)
+    ints = INDICES.views(fl._ints)
+    tab, work = TABLES.offsets(N=N), WORK.offsets(n_rates=n1, nl=nl)
+    for name in TABLES.sized:
+        assert int(ints[name]) == tab[name], name
+    for name in WORK.sized:
+        assert int(ints[name]) == work[name], name
+    lp = fl.last_pass()
+    w = WORK.views(fl._ws, n_rates=n1, nl=nl)
+    assert np.array_equal(lp.generalised_forces, w["gen"]) and np.array_equal(lp.rates, w["rates"][:n1])
+    assert lp.tension == float(w["tension"]) and np.array_equal(lp.aero.C_L, w["C_L"])

@@ -19,8 +19,8 @@ PACKAGES = ("kite_exudyn", "optim")
 #: floors, bottom to top (README "Project layout"); a module may import only its own floor and lower ones
 FLOORS = {
     1: {"errors", "compiled", "params", "frames", "plate", "aero", "wind", "tether", "control", "schedule", "energy",
-        "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint", "closure"},
-    2: {"assembly", "loads", "rigid_aircraft"},
+        "control_surfaces", "allocation", "elastica", "channels", "runs", "flightdata", "derivatives", "checkpoint", "closure", "layout"},
+    2: {"assembly", "loads", "loads_kernels", "rigid_aircraft"},
     3: {"trim", "validity", "attached_flow", "totals", "recording", "flight", "simulation", "validate", "figures",
         "planning", "campaigns", "comparison", "reporting", "crosswind", "replay", "actuation", "attitude_design", "identification",
         "tracking"},

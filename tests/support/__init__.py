@@ -1,0 +1,1 @@
+"""Support code of the tests (and of the benches that compare against it): independent reference paths."""
