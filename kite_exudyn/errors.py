@@ -12,8 +12,11 @@ Runs return typed results whatever their outcome (a diverged flight still has it
 
 from __future__ import annotations
 
+from pathlib import Path
+
 __all__ = ["KiteExudynError", "InputError", "ModelError", "FlightDataError", "RunFolderError", "RunFailed",
-           "FlightDiverged", "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status"]
+           "FlightDiverged", "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status",
+           "read_document"]
 
 
 class KiteExudynError(Exception):
@@ -69,3 +72,22 @@ def raise_for_status(result, status: str, message: str, failure: type = RunFaile
     if status == "interrupted":
         raise Interrupted(message or "interrupted", result)
     raise failure(f"{status}: {message}" if message else status, result)
+
+
+def read_document(path, parse, kind: str, error: type, label: str | None = None):
+    """``parse`` (``json.loads``, ``tomllib.loads``) of the text of the file at ``path``; a file that cannot be read
+    or is not valid ``kind`` (its text not UTF-8 included) raises ``error`` in one line that starts with ``label``
+    (default: the path). The one way an input file's read error is told."""
+    p = Path(path)
+    label = str(p) if label is None else label
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except OSError as exc:
+        raise error(f"{label}: cannot be read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise error(f"{label}: not valid {kind} ({exc})") from None
+    try:
+        return parse(text)
+    except ValueError as exc:        # json.JSONDecodeError and tomllib.TOMLDecodeError are ValueErrors
+        raise error(f"{label}: not valid {kind} ({exc})") from None
+

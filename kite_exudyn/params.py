@@ -21,7 +21,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ModelError
+from .errors import ModelError, read_document
 from .sections import (ACTUATIONS, AERODYNAMIC_MODELS, DERIVATIVE_COEFFICIENTS, DERIVATIVE_INPUTS, POINTMASS_SOURCES,
                        SURFACE_NAMES, WING_CLAMP_READINGS, WING_MODELS, Aerodynamics, Control, ControlSurfaces,
                        Derivatives, Environment, Fuselage, Initial, Kiteplane, Optimisation, PointMass, RigidAircraft,
@@ -279,14 +279,14 @@ def builtin_model_path(name: str) -> Path:
 
 
 def _read_toml(p: Path, where: str) -> tuple[dict, bytes]:
-    try:
-        raw = p.read_bytes()
-    except OSError as exc:
-        raise ModelError(f"{where} {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
-    try:
-        return tomllib.loads(raw.decode("utf-8")), raw
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ModelError(f"{where} {str(p)!r}: not valid TOML ({exc})") from None
+    raw = bytearray()
+
+    def parse(text):
+        raw.extend(text.encode("utf-8"))
+        return tomllib.loads(text)
+
+    data = read_document(p, parse, "TOML", ModelError, f"{where} {str(p)!r}")
+    return data, bytes(raw)
 
 
 def _resolve_base(base, child: Path) -> Path:

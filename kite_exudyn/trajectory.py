@@ -45,9 +45,9 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
 
-from .runs import write_json_atomic
-
+from .errors import read_document
 from .frames import dcm_from_euler, euler_from_dcm
+from .runs import write_json_atomic
 
 __all__ = ["Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict", "write_trajectory", "planned_path"]
 
@@ -261,14 +261,7 @@ def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:
 
 def read_trajectory(path) -> Trajectory:
     """read_trajectory(path) -> Trajectory; raises TrajectoryError naming the bad field."""
-    p = Path(path)
-    try:
-        d = json.loads(p.read_text())
-    except OSError as exc:
-        raise TrajectoryError(f"{p}: cannot be read ({exc.strerror or exc})") from None
-    except json.JSONDecodeError as exc:
-        raise TrajectoryError(f"{p}: not valid JSON ({exc})") from None
-    return _validate(d, str(p))
+    return _validate(read_document(path, json.loads, "JSON", TrajectoryError), str(Path(path)))
 
 
 def planned_path(traj, t_s, periodic: bool = True) -> np.ndarray:

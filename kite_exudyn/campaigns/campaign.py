@@ -46,6 +46,7 @@ from optim import Trajectory, read_trajectory, write_trajectory
 from optim import plan as plan_cycle
 
 from ..checkpoint import CHECKPOINT_NAME, CheckpointError
+from ..errors import read_document
 from .figures import campaign_figures
 from ..params import Model, ModelError, load_model, model_to_dict
 from .recording import CampaignRecorder
@@ -80,13 +81,7 @@ def _flatten(table: dict, prefix: str = "") -> dict:
 def read_sweep(path) -> dict[str, list]:
     """read_sweep(path) -> {"section.field": [values]}: a TOML file of model field paths and their values, e.g.
     ``wing.youngs_modulus_Pa = [1e8, 4e8]``. Raises ModelError (one line) for a file that cannot be read."""
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except OSError as exc:
-        raise ModelError(f"sweep file {str(p)!r}: cannot be read ({exc.strerror or exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ModelError(f"sweep file {str(p)!r}: not valid TOML ({exc})") from None
+    data = read_document(path, tomllib.loads, "TOML", ModelError, f"sweep file {str(Path(path))!r}")
     sweep = _flatten(data)
     for key, values in sweep.items():
         if not isinstance(values, list) or not values:
