@@ -10,6 +10,8 @@ from optim import PointMassModel, trim
 from optim.pointmass3d import PointMass3D, dcm_from_euler, euler_from_dcm
 from kite_exudyn.trajectory import TrajectoryError, read_trajectory, write_trajectory
 
+from support.trajectories import planar_trajectory_dict as _traj
+
 EPS = np.finfo(float).eps
 
 
@@ -82,13 +84,6 @@ def test_euler_round_trip():
     # by 1/cos(1.2) = 2.8
     assert np.max(np.abs(np.array([r2 - r, p2 - p, y2 - y]))) <= 64 * EPS
 
-
-def _traj(n=5):
-    t = np.linspace(0, 40, n)
-    return {"t_s": t.tolist(), "theta_rad": np.linspace(0, 0.4, n).tolist(), "tension_N": [61.0] * n,
-            "y_m": [-800.0] * n, "z_m": [400.0] * n, "ydot_m_s": [0.0] * n, "zdot_m_s": [0.0] * n,
-            "energy_J": 0.0, "average_power_W": 0.0, "method": "scp", "iterations": 3, "wall_s": 0.1,
-            "max_constraint_violation": 0.0, "status": "optimal", "point_mass_model": {"mass_kg": 1.0}}
 
 
 def test_old_planar_files_read_with_a_wings_level_attitude(tmp_path):
