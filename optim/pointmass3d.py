@@ -41,12 +41,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from kite_exudyn.frames import dcm_from_euler, euler_from_dcm   # the one Euler convention (re-exported)
-
 from ._fd import fd_hessian, fd_jacobian
 from .pointmass import PointMassModel
 
-__all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler", "flown_bank_alpha"]
+__all__ = ["PointMass3D", "flown_bank_alpha"]
 
 
 @dataclass(frozen=True)

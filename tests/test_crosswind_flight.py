@@ -12,7 +12,8 @@ import pytest
 from kite_exudyn.jobs.crosswind import (attitude_error_rad, comparison_rows, flight_metrics, flight_model, flown_bank_alpha, format_rows, planned_path)
 from kite_exudyn.params import load_model
 from optim import PointMassModel, read_trajectory, write_trajectory
-from optim.pointmass3d import PointMass3D, dcm_from_euler
+from kite_exudyn.frames import dcm_from_euler
+from optim.pointmass3d import PointMass3D
 
 EPS = np.finfo(float).eps
 

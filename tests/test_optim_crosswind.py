@@ -7,7 +7,8 @@ import pytest
 
 from kite_exudyn.params import load_model
 from optim import PointMassModel, trim
-from optim.pointmass3d import PointMass3D, dcm_from_euler, euler_from_dcm
+from kite_exudyn.frames import dcm_from_euler, euler_from_dcm
+from optim.pointmass3d import PointMass3D
 from kite_exudyn.trajectory import TrajectoryError, read_trajectory, write_trajectory
 
 from support.trajectories import planar_trajectory_dict as _traj

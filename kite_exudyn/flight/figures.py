@@ -25,7 +25,9 @@ from typing import Mapping
 import numpy as np
 
 from optim import TrajectoryError, read_trajectory
-from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
+from optim.pointmass3d import flown_bank_alpha
+
+from ..frames import dcm_from_euler
 from ..trajectory import planned_path
 
 from ..channels import read_channels

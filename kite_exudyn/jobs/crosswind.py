@@ -44,7 +44,9 @@ from pathlib import Path
 
 import numpy as np
 from optim import Trajectory, read_trajectory, write_trajectory
-from optim.pointmass3d import dcm_from_euler, flown_bank_alpha
+from optim.pointmass3d import flown_bank_alpha
+
+from ..frames import dcm_from_euler
 from ..trajectory import planned_path
 
 from ..executor import FlightExecutor
