@@ -14,8 +14,9 @@ import pytest
 
 from kite_exudyn import ModelError, default_model_path, load_model
 from kite_exudyn.params import builtin_model_path
-from kite_exudyn.flight.assembly import BuildOptions, build, get_state, wing_geometry
+from kite_exudyn.flight.assembly import BuildOptions, BuildState, build, get_state, state_coordinates, wing_geometry
 from kite_exudyn.validation import checks as V
+from kite_exudyn.wind import Wind
 
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
@@ -126,6 +127,40 @@ def test_conservation_step_resolves_the_excited_wing_modes(any_model):
     assert 2 * np.pi * f3 * h <= V.CONSERVATION_OMEGA_H * (1 + 1e-12)      # slack for the rounding of the product
     k = any_model.simulation.step_s / h
     assert k == pytest.approx(round(k), abs=1e-12) and k >= 1            # a quotient of h = step / k: a few eps of k
+
+
+def test_build_creates_the_items_at_the_given_state(model):
+    """build(..., state=BuildState) starts the system in that state with nothing written after assembly: Exudyn's
+    own outputs give back the pose, rates, wing deflections, tether and first-order states asked for."""
+    from kite_exudyn.frames import dcm_from_euler
+    rng = np.random.default_rng(3)
+    q = {"right": 0.01 * rng.standard_normal(9), "left": 0.01 * rng.standard_normal(9)}
+    aero = rng.standard_normal((10, 3))
+    st = BuildState(position_m=(1.0, -20.0, 300.0), roll_rad=0.1, pitch_rad=0.2, yaw_rad=-0.3,
+                    velocity_m_s=(0.5, 10.0, -2.0), angular_velocity_rad_s=(0.05, -0.1, 0.2), wing_q=q,
+                    tether_tension_N=70.0, aero_state=aero, integral=(0.1, -0.2, 0.3))
+    ks = build(model, BuildOptions(aero=True, control=True, wind=Wind.from_model(model, gusts=False)), st)
+    r, C_af, v, w = ks.fuselage_state()
+    # Exudyn's outputs of coordinates set at creation: position and velocity exact, the rotation through Euler
+    # parameters (a few eps of a unit matrix), the angular velocity through ep_t (rates of ~0.2: 1e-15)
+    assert np.array_equal(r, st.position_m) and np.array_equal(v, st.velocity_m_s)
+    assert np.abs(C_af - dcm_from_euler(0.1, 0.2, -0.3).T).max() < 10 * EPS
+    assert np.abs(w - st.angular_velocity_rad_s).max() < 1e-14
+    for side in ("right", "left"):
+        assert np.array_equal(ks.wing_state(side)[4], q[side])
+    # the tether at rest stretched by T/k_t (SPEC §5): |r_com| - s = T/k_t, to the rounding of ~300 m (1e-13 m)
+    r_com, v_com = ks.kite_com_state()
+    s, s_t = ks.drum_state()
+    assert np.linalg.norm(r_com) - s == pytest.approx(70.0 / model.tether.stiffness_N_m, abs=1e-12)
+    assert s_t == pytest.approx(r_com @ v_com / np.linalg.norm(r_com), abs=1e-13)    # rate of |r_com|: no stretch rate
+    x = np.array(ks.mbs.systemData.GetODE1Coordinates())
+    assert np.array_equal(x[:30], aero.ravel()) and np.array_equal(x[30:], [0.1, -0.2, 0.3])
+    # and the state read back maps onto Exudyn's own coordinate vectors (what the trim evaluates without writing):
+    # Euler parameters from a rotation matrix round to a few eps
+    qv, qtv = state_coordinates(ks, get_state(ks))
+    sd = ks.mbs.systemData
+    assert np.abs(qv - np.array(sd.GetODE2Coordinates())).max() < 1e-13
+    assert np.abs(qtv - np.array(sd.GetODE2Coordinates_t())).max() < 1e-13
 
 
 def test_tether_pulls_but_never_pushes(model):

@@ -54,7 +54,8 @@ from ..plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wi
 from ..tether import stretch, tether_energy
 from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
-__all__ = ["BuildOptions", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia", "solve_steps"]
+__all__ = ["BuildOptions", "BuildState", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia",
+           "solve_steps", "state_coordinates"]
 
 WING_SIDES = ("right", "left")
 
@@ -67,7 +68,8 @@ class BuildOptions:
     attitude of the DCM PID and winch force T_w over time); instead, the callables ``pitch_schedule``
     theta_d(t) (rad) and ``winch_force`` T_w(t) (N) are accepted (evaluated in Python every residual: slower);
     neither: zero pitch and T_w = 0. step_s/spectral_radius: default from the model's ``simulation`` table.
-    drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view.
+    drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view. The ``initial_*`` fields state the start
+    together with the model's ``initial`` table when :func:`build` is given no :class:`BuildState`.
     """
 
     gravity: bool = True
@@ -90,6 +92,44 @@ class BuildOptions:
     def flight(self) -> bool:
         """Whether the system carries state-dependent loads (aerodynamics, control or tether)."""
         return self.aero or self.control or self.tether
+
+
+@dataclass(frozen=True)
+class BuildState:
+    """The state :func:`build` creates the items at (Exudyn takes its initial coordinates when an item is created).
+
+    SI units: ``position_m`` the fuselage centre and ``velocity_m_s`` its velocity in F_a; the attitude as the
+    paper's roll, pitch, yaw (:func:`kite_exudyn.frames.dcm_from_euler`); ``angular_velocity_rad_s`` in F_f; the
+    wings rigidly attached at that attitude and ``wing_q`` their modal coordinates by side (None: undeformed, at
+    rest); ``tether_tension_N`` the tether's tension at rest (the drum reeled out to |r_com| - T/k_t, SPEC §5);
+    ``aero_state`` the (10, 3) Jones and filter states (None: steady at alpha = 0,
+    :meth:`kite_exudyn.aero.AeroSurfaces.initial_state`); ``integral`` the controller's integral state xi.
+    """
+
+    position_m: tuple[float, float, float]
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angular_velocity_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wing_q: dict | None = None
+    tether_tension_N: float = 0.0
+    aero_state: np.ndarray | None = None
+    integral: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def of(cls, model: Model, options: BuildOptions | None = None) -> "BuildState":
+        """The model's ``initial`` pose with the options' initial rates, tension and integral state."""
+        o, ini = options or BuildOptions(), model.initial
+        return cls(position_m=tuple(float(v) for v in ini.position_m), roll_rad=float(ini.roll_rad),
+                   pitch_rad=float(ini.pitch_rad), yaw_rad=float(ini.yaw_rad), velocity_m_s=o.initial_velocity_m_s,
+                   angular_velocity_rad_s=o.initial_angular_velocity_rad_s,
+                   tether_tension_N=float(o.initial_tether_tension_N), integral=o.initial_integral)
+
+    @property
+    def C_af(self) -> np.ndarray:
+        """Rotation F_f -> F_a of the attitude (columns: the fuselage axes in F_a)."""
+        return dcm_from_euler(self.roll_rad, self.pitch_rad, self.yaw_rad).T
 
 
 def fuselage_inertia(mass_kg: float, radius_m: float, length_m: float) -> np.ndarray:
@@ -193,6 +233,7 @@ class KiteSystem:
     flight: "FlightLoads | None" = None   # the flight-load evaluator (kite_exudyn.flight.loads), if any
     frozen_wing_connectors: list = field(default_factory=list)
     last_solver_error: str = ""      # the message of the exception that ended the last solve, if any
+    state: BuildState | None = None  # the state the items were created at
 
     # -- state access (used by energies, channels and tests) --------------------------------
     def fuselage_state(self):
@@ -382,10 +423,11 @@ def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, 
     return wb
 
 
-def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
-    """build(model, options=None) -> KiteSystem
+def build(model: Model, options: BuildOptions | None = None, state: BuildState | None = None) -> KiteSystem:
+    """build(model, options=None, state=None) -> KiteSystem
 
-    Assemble fuselage, wings, clamps, gravity and tether in Exudyn at the model's initial state.
+    Assemble fuselage, wings, clamps, gravity and tether in Exudyn, every item created at ``state`` (default: the
+    model's initial state, :meth:`BuildState.of`): nothing is written into the state vectors afterwards.
     Example: ``ks = build(load_model()); ks.solve(1.0)``.
     """
     exu = load_exudyn()
@@ -396,14 +438,14 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
         raise ModelError(f"wing.model = {model.wing.model!r}, aerodynamics.model = {model.aerodynamics.model!r}: this "
                          f"build assembles the flexible kiteplane with strips only (expected 'flexible' and 'strips')")
     options = options or BuildOptions()
+    state = state if state is not None else BuildState.of(model, options)
     SC = exu.SystemContainer()
     mbs = SC.AddSystem()
     g = model.environment.gravity_m_s2
-    ini = model.initial
-    r_fa = np.array(ini.position_m, float)
-    C_af = dcm_from_euler(ini.roll_rad, ini.pitch_rad, ini.yaw_rad).T
-    v_a = np.array(options.initial_velocity_m_s, float)
-    omega_f = np.array(options.initial_angular_velocity_rad_s, float)
+    r_fa = np.array(state.position_m, float)
+    C_af = state.C_af
+    v_a = np.array(state.velocity_m_s, float)
+    omega_f = np.array(state.angular_velocity_rad_s, float)
     omega_a = C_af @ omega_f
 
     # fuselage ---------------------------------------------------------------------------------
@@ -421,6 +463,8 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     wings = {}
     for side in WING_SIDES:
         wb = _add_wing(mbs, model, side, r_fa, C_af, v_a, omega_a, options.drawing_grid)
+        if state.wing_q is not None:         # the deflected wing (its modal node's initial coordinates)
+            mbs.SetNodeParameter(wb.node_modal, "initialCoordinates", [float(v) for v in state.wing_q[side]])
         m_clamp = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b_f, localHT=exu.HT(rotation=wb.C_fw, translation=wb.r_fw_f),
                                                     name=f"fuselage_clamp_{side}"))
         wb.joint = mbs.AddObject(eii.ObjectJointGeneric(
@@ -434,7 +478,8 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     r_com_f = r_com_f / model.kiteplane.total_mass_kg
     m_com = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=b_f, localPosition=list(r_com_f), name="kite_com"))
 
-    ks = KiteSystem(model, options, SC, mbs, _settings(model, options), n_f, b_f, m_fus, m_com, r_com_f, wings)
+    ks = KiteSystem(model, options, SC, mbs, _settings(model, options), n_f, b_f, m_fus, m_com, r_com_f, wings,
+                    state=state)
 
     if options.gravity:
         m_mass = mbs.AddMarker(eii.MarkerBodyMass(bodyNumber=b_f))
@@ -445,9 +490,9 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
                                                               loadVector=[0, 0, -wb.plate.mass_kg * g],
                                                               name=f"gravity_wing_{wb.side}"))
     if options.tether:
-        _add_tether(ks, r_fa + C_af @ r_com_f, v_a + np.cross(omega_a, C_af @ r_com_f))
+        _add_tether(ks, r_fa + C_af @ r_com_f, v_a + np.cross(omega_a, C_af @ r_com_f), state.tether_tension_N)
     if options.flight:
-        _add_flight_items(ks)
+        _add_flight_items(ks, state)
     mbs.Assemble()
     if options.flight:
         schedule = options.schedule
@@ -459,13 +504,13 @@ def build(model: Model, options: BuildOptions | None = None) -> KiteSystem:
     return ks
 
 
-def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray) -> None:
+def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray, tension_N: float) -> None:
     """Lumped-mass tether (SPEC §5): drum node and its object (mass m_t, force f - T_w set by the flight
     loads), and the tether pull on the kite's centre of mass (a plain load, set by the flight loads)."""
     eii = load_item_interface()
     mbs, tp = ks.mbs, ks.model.tether
     dist = float(np.linalg.norm(r_com_a))
-    e0 = ks.options.initial_tether_tension_N / tp.stiffness_N_m
+    e0 = tension_N / tp.stiffness_N_m
     rate0 = float(r_com_a @ v_com_a) / dist
     ks.node_drum = int(mbs.AddNode(eii.NodeGenericODE2(numberOfODE2Coordinates=1, referenceCoordinates=[0.0],
                                                        initialCoordinates=[dist - e0], initialCoordinates_t=[rate0],
@@ -475,7 +520,7 @@ def _add_tether(ks: KiteSystem, r_com_a: np.ndarray, v_com_a: np.ndarray) -> Non
                                                           name="drum")))
 
 
-def _add_flight_items(ks: KiteSystem) -> None:
+def _add_flight_items(ks: KiteSystem, state: BuildState) -> None:
     """The items the flight loads write into (:mod:`kite_exudyn.flight.loads`): one ``ObjectGenericODE2`` on the
     fuselage node, both wings' reference and modal nodes (and the drum) with no mass or stiffness, whose
     ``forceVector`` carries the generalised forces of every flight load; and the ODE1 states (30 Jones and
@@ -486,9 +531,10 @@ def _add_flight_items(ks: KiteSystem) -> None:
     if n_ode1:
         x0 = np.zeros(n_ode1)
         if o.aero:
-            x0[:30] = AeroSurfaces.from_model(ks.model).initial_state(0.0).ravel()
+            x0[:30] = (AeroSurfaces.from_model(ks.model).initial_state(0.0) if state.aero_state is None
+                       else np.asarray(state.aero_state, float)).ravel()
         if o.control:
-            x0[n_ode1 - 3:] = o.initial_integral
+            x0[n_ode1 - 3:] = state.integral
         ks.node_ode1 = int(mbs.AddNode(eii.NodeGenericODE1(numberOfODE1Coordinates=n_ode1,
                                                            referenceCoordinates=[0.0] * n_ode1,
                                                            initialCoordinates=list(x0), name="aero_control_states")))
@@ -520,13 +566,14 @@ def _set_node_rigid(mbs, node: int, r_a, C_a, v_a, omega_local, coords, coords_t
     coords_t[i:i + 7] = np.concatenate([v_a, ep_t])
 
 
-def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
-    """Write a :class:`kite_exudyn.energy.KiteState` into the system's current (or given) configuration."""
-    exu = load_exudyn()
-    cfg = configuration or exu.ConfigurationType.Current
-    sd = ks.mbs.systemData
-    q = np.array(sd.GetODE2Coordinates(configuration=cfg))
-    qt = np.array(sd.GetODE2Coordinates_t(configuration=cfg))
+def state_coordinates(ks: KiteSystem, st, q: np.ndarray | None = None,
+                      qt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(q, q_t): the system's ODE2 coordinate and velocity vectors of a :class:`kite_exudyn.energy.KiteState`, from
+    the nodes' reference coordinates (nothing is written into the system). ``q``/``qt``: vectors to fill in place
+    (default: zeros; every ODE2 coordinate belongs to the fuselage, a wing or the drum)."""
+    n = ks.mbs.systemData.ODE2Size()
+    q = np.zeros(n) if q is None else q
+    qt = np.zeros(n) if qt is None else qt
     _set_node_rigid(ks.mbs, ks.node_fuselage, st.r_f, st.C_af, st.v_f, st.omega_f, q, qt)
     for side, ws in st.wings.items():
         wb = ks.wings[side]
@@ -537,6 +584,17 @@ def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
     if st.drum is not None and ks.node_drum >= 0:
         i = ks.mbs.GetNodeODE2Index(ks.node_drum)
         q[i], qt[i] = st.drum
+    return q, qt
+
+
+def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
+    """Write a :class:`kite_exudyn.energy.KiteState` into the system's current (or given) configuration (the
+    validation's random states; a flight is built at its state instead, :class:`BuildState`)."""
+    exu = load_exudyn()
+    cfg = configuration or exu.ConfigurationType.Current
+    sd = ks.mbs.systemData
+    q, qt = state_coordinates(ks, st, np.array(sd.GetODE2Coordinates(configuration=cfg)),
+                              np.array(sd.GetODE2Coordinates_t(configuration=cfg)))
     sd.SetODE2Coordinates(list(q), configuration=cfg)
     sd.SetODE2Coordinates_t(list(qt), configuration=cfg)
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Mapping
 
@@ -41,7 +41,7 @@ import numpy as np
 from ..trajectory import planned_path
 
 from ..actuation import SurfaceActuation
-from .assembly import BuildOptions, build
+from .assembly import BuildOptions, BuildState, build
 from ..channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
 from ..checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
 from ..params import Model
@@ -50,13 +50,14 @@ from .recording import SimRecorder
 from ..schedule import Schedule
 from ..totals import FlightTotals
 from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
-from .trim import build_at_trim, trim_full_model
+from .trim import trim_full_model
 from ..wind import Wind
 from ..energy import running_trapezoid
 from .sampler import ENERGIES, Diverged, FlightSampler
 from ..engine import load_exudyn
 
-__all__ = ['FLUSH_EVERY_S', 'RECORD_FLUSH_SAMPLES', 'CHECKPOINT_HOLD_S', 'PARTS_DIR', 'flight_identity', 'flight_chunks', 'FlightCallbacks', 'FlightOutcome', 'Flight', 'trim_schedule', 'trajectory_schedule']
+__all__ = ['FLUSH_EVERY_S', 'RECORD_FLUSH_SAMPLES', 'CHECKPOINT_HOLD_S', 'PARTS_DIR', 'flight_identity', 'flight_chunks', 'FlightCallbacks', 'FlightOutcome', 'Flight', 'trim_schedule', 'trajectory_schedule',
+           'trajectory_start']
 
 #: simulated seconds between two appends to channels.parquet / flushes of the recording
 FLUSH_EVERY_S = 2.0
@@ -81,6 +82,18 @@ def trim_schedule(model: Model):
 def trajectory_schedule(traj) -> Schedule:
     """Piecewise-linear desired attitude and winch force from a trajectory, repeated periodically."""
     return Schedule.from_trajectory(traj, periodic=True)
+
+
+def trajectory_start(model: Model, traj, schedule: Schedule) -> BuildState:
+    """The state a trajectory's flight is built at: a periodic plan's own initial state (position, velocity and
+    pitch at t = 0, which it returns to every cycle), else the model's initial pose at rest; the tether at the
+    schedule's winch force at t = 0."""
+    start = BuildState.of(model)
+    if getattr(traj, "periodic", False):
+        start = replace(start, position_m=(0.0, float(traj.y_m[0]), float(traj.z_m[0])),
+                        pitch_rad=float(traj.theta_rad[0]),
+                        velocity_m_s=(0.0, float(traj.ydot_m_s[0]), float(traj.zdot_m_s[0])))
+    return replace(start, tether_tension_N=schedule.tension(0.0))
 
 
 @dataclass(frozen=True)
@@ -154,16 +167,13 @@ class Flight:
             if tracking != "lqr":
                 raise TrackingError(f"tracking: expected one of {', '.join(TRACKING_MODES)}, got {tracking!r}")
             self.tracker = LQRTracker.from_trajectory(trajectory, tracking_options)
-        v0, flown = (0.0, 0.0, 0.0), model          # flown: the model with the start the flight is built at
-        if trajectory is not None and getattr(trajectory, "periodic", False):
-            flown = model.replace(initial__position_m=[0.0, float(trajectory.y_m[0]), float(trajectory.z_m[0])],
-                                  initial__pitch_rad=float(trajectory.theta_rad[0]))
-            v0 = (0.0, float(trajectory.ydot_m_s[0]), float(trajectory.zdot_m_s[0]))
         self.full_trim = None
         if trajectory is not None:
             self.schedule = trajectory_schedule(trajectory)
+            start = trajectory_start(model, trajectory, self.schedule)
         else:
             self.schedule, self.full_trim = trim_schedule(model)
+            start = self.full_trim.state()
         if duration_s is None:
             duration_s = (self.schedule.cycle_s or 40.0) * cycles
         if not duration_s > 0:
@@ -179,13 +189,9 @@ class Flight:
         if self.tracker is not None:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
-        if self.full_trim is not None:       # no trajectory: start in the full model's trim state and hold it
-            self.ks = build_at_trim(model, self.full_trim, duration_s=self.duration_s + 1.0, wind=self.wind,
-                                    step_s=self.step_s)
-        else:
-            self.ks = build(flown, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
-                                                initial_tether_tension_N=self.schedule.tension(0.0),
-                                                step_s=self.step_s, initial_velocity_m_s=v0))
+        # the one system of the flight, its items created at the start state
+        self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
+                                            step_s=self.step_s), start)
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
         self.actuation = (SurfaceActuation(self.ks.flight, model, self.step_s)
                           if model.control.actuation == "surfaces" else None)
@@ -218,19 +224,27 @@ class Flight:
     # -- checkpoints ---------------------------------------------------------------------------------------------
     def _checkpoint(self, k: int, chunk: int, totals: FlightTotals, flow: dict, wall_s: float) -> Checkpoint:
         exu = load_exudyn()
+        identity = self.identity()
         state = self.ks.mbs.systemData.GetSystemState(exu.ConfigurationType.Current)
         t = k * self.step_s
         wind = {"seed": self.wind.seed, "gusts": self.wind.gusts, "gust_s": None, "gust_m_s": None}
         if self.wind.gusts:                  # where the flight is in its gust sequence (and the value there)
             wind.update(gust_s=int((t - self.wind.t_min_s) // self.wind._h), gust_m_s=self.wind.gust(t).tolist())
-        meta = {"identity": self.identity(), "step": k, "time_s": t, "chunk": chunk, "totals": totals.state(),
+        meta = {"identity": identity, "step": k, "time_s": t, "chunk": chunk, "totals": totals.state(),
                 "flow": flow, "validity_warning": self.sampler.warning, "alpha_warning": self.sampler.alpha_warning,
                 "wind": wind, "wall_s": wall_s,
                 "extra": {name: save() for name, (save, _) in self.extra_states.items()}}
         return Checkpoint(meta, {f"state{i}": np.asarray(a, float) for i, a in enumerate(state)})
 
     def _restore(self, ck: Checkpoint) -> None:
-        """Put the checkpoint's state into the built system (Exudyn's initial and current configurations)."""
+        """Put the checkpoint's state into the built system (Exudyn's initial and current configurations).
+
+        The one place a flight writes a state vector after assembly, on purpose: the checkpoint is Exudyn's whole
+        system state (ODE2 coordinates and velocities, the ODE1 states, the joints' Lagrange multipliers, data),
+        the vector an uninterrupted flight carries from one chunk into the next (:meth:`KiteSystem.solve` copies
+        it from the current into the initial configuration). Items take no Lagrange multipliers at creation, and
+        the loads read coordinates relative to the nodes' reference values of the flight's start, so restoring
+        this vector into the system built at the start is what makes a resume bit-identical."""
         exu = load_exudyn()
         sd = self.ks.mbs.systemData
         ref = sd.GetSystemState(exu.ConfigurationType.Current)

@@ -1,7 +1,8 @@
 """Trim of the full (high-fidelity) kiteplane: the steady state that holds it at rest.
 
-Entry points: :func:`trim_full_model` (model, y_m=None, z_m=None) -> :class:`FullTrim`;
-:func:`build_at_trim` (model, trim, ...) -> KiteSystem started in that steady state;
+Entry points: :func:`trim_full_model` (model, y_m=None, z_m=None) -> :class:`FullTrim` (:meth:`FullTrim.state`:
+the :class:`~kite_exudyn.flight.assembly.BuildState` a flight is built at); :func:`build_at_trim` (model, trim, ...)
+-> KiteSystem built in that steady state;
 :func:`trim_load_breakdown` (the force budget by surface group, for the comparison with the point mass).
 
 The kite is held at rest with the fuselage centre at (0, y, z) (default: the model's initial position),
@@ -21,7 +22,9 @@ local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L
 
 The loads are evaluated by :meth:`kite_exudyn.flight.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
 same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
-tests/test_trim.py checks it against Exudyn's own residual and by flying from it.
+tests/test_trim.py checks it against Exudyn's own residual and by flying from it. That evaluator system is only
+read: each trial state becomes coordinate vectors (:func:`kite_exudyn.flight.assembly.state_coordinates`) handed to
+the load pass; the flight itself is built once, at the trim (:meth:`FullTrim.state`).
 """
 
 from __future__ import annotations
@@ -30,12 +33,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .assembly import BuildOptions, build, get_state, set_state
+from .assembly import BuildOptions, BuildState, build, state_coordinates
 from ..frames import dcm_from_euler
 from ..params import Model
 from ..schedule import Schedule
 from ..wind import Wind
-from ..engine import load_exudyn
+from ..energy import KiteState, WingState
 
 __all__ = ["FullTrim", "trim_full_model", "build_at_trim", "trim_load_breakdown", "StaticLoad", "RestLoads"]
 
@@ -65,17 +68,27 @@ class FullTrim:
     def theta_deg(self) -> float:
         return float(np.degrees(self.theta_rad))
 
+    def state(self) -> BuildState:
+        """The trim as the state a system is built at: at rest at :attr:`position_m`, pitch theta, wings deflected,
+        tether stretched by T/k_t, aerodynamic states steady, controller integral xi."""
+        return BuildState(position_m=tuple(float(v) for v in self.position_m), pitch_rad=float(self.theta_rad),
+                          wing_q={"right": np.asarray(self.q_right, float), "left": np.asarray(self.q_left, float)},
+                          tether_tension_N=float(self.tension_N), aero_state=np.asarray(self.aero_state, float),
+                          integral=tuple(float(v) for v in self.integral_state))
 
-def _trim_system(model: Model, y: float, z: float, theta: float = 0.0, T: float = 0.0, xi=(0.0, 0.0, 0.0),
-                 duration_s: float = 10.0, wind=None):
-    m = model.replace(initial__position_m=[0.0, float(y), float(z)], initial__roll_rad=0.0,
-                      initial__pitch_rad=float(theta), initial__yaw_rad=0.0)
+
+def _rest_options(model: Model, theta: float, T: float, *, duration_s: float = 10.0, wind=None, **options):
+    """The full model's build options for the kite held at pitch theta with winch force T (``wind`` default:
+    shear, no gusts)."""
     if wind is None:
-        wind = Wind.from_model(m, gusts=False, duration_s=duration_s)
-    opts = BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
-                        schedule=Schedule.constant(float(theta), float(T)),
-                        initial_tether_tension_N=float(T), initial_integral=tuple(float(v) for v in xi))
-    return build(m, opts)
+        wind = Wind.from_model(model, gusts=False, duration_s=duration_s)
+    return BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
+                        schedule=Schedule.constant(float(theta), float(T)), **options)
+
+
+def _trim_system(model: Model, y: float, z: float):
+    """The evaluator system of the trim: the kite at rest at (0, y, z), level (the trial states are only read)."""
+    return build(model, _rest_options(model, 0.0, 0.0), BuildState(position_m=(0.0, float(y), float(z))))
 
 
 class _Evaluator:
@@ -85,7 +98,7 @@ class _Evaluator:
         self.ks = ks
         self.fl = ks.flight
         self.g = ks.model.environment.gravity_m_s2
-        self.r_f = np.asarray(ks.model.initial.position_m, float)
+        self.r_f = np.asarray(ks.state.position_m, float)
         self.geom = {s: (wb.C_fw, wb.r_fw_f) for s, wb in ks.wings.items()}
         self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
         self.Phi_load = {s: wb.plate.basis.values(*wb.mesh_xy[wb.load_nodes].T) for s, wb in ks.wings.items()}
@@ -94,28 +107,24 @@ class _Evaluator:
         self.m_tot = ks.model.kiteplane.total_mass_kg
         self.idx = {"right": slice(0, 3), "left": slice(3, 6)}
 
-    def coordinates(self, theta, q):
-        """Exudyn ODE2 coordinate vector of the kite at rest (pitch theta, wing coordinates q[side])."""
-        ks = self.ks
-        st = get_state(ks)
+    def coordinates(self, theta, T, q):
+        """(q, C_af): the ODE2 coordinate vector of the kite at rest (pitch theta, tether at tension T, wing
+        coordinates q[side]), computed from the system's reference coordinates (nothing written)."""
+        ks, z3 = self.ks, np.zeros(3)
         C_af = dcm_from_euler(0.0, theta, 0.0).T
-        st.r_f, st.C_af, st.v_f, st.omega_f = self.r_f.copy(), C_af, np.zeros(3), np.zeros(3)
-        for side, ws in st.wings.items():
+        wings = {}
+        for side in ks.wings:
             C_fw, r_fw = self.geom[side]
-            ws.r_a, ws.C_ar = self.r_f + C_af @ r_fw, C_af @ C_fw
-            ws.v_a, ws.omega_r = np.zeros(3), np.zeros(3)
-            ws.q, ws.q_t = np.asarray(q[side], float).copy(), np.zeros(len(ws.q))
-        if st.drum is not None:
-            r_com = self.r_f + C_af @ ks.r_com_f
-            st.drum = (float(np.linalg.norm(r_com)) - self._T / ks.model.tether.stiffness_N_m, 0.0)
-        set_state(ks, st)
-        sd = ks.mbs.systemData
-        return np.array(sd.GetODE2Coordinates()), C_af
+            qs = np.asarray(q[side], float).copy()
+            wings[side] = WingState(self.r_f + C_af @ r_fw, C_af @ C_fw, z3, z3, qs, np.zeros(len(qs)))
+        r_com = self.r_f + C_af @ ks.r_com_f
+        drum = (float(np.linalg.norm(r_com)) - T / ks.model.tether.stiffness_N_m, 0.0) if ks.node_drum >= 0 else None
+        qv, _ = state_coordinates(ks, KiteState(self.r_f.copy(), C_af, z3, z3, wings, drum))
+        return qv, C_af
 
     def evaluate(self, theta, T, q):
-        self._T = T
         fl = self.fl
-        qv, C_af = self.coordinates(theta, q)
+        qv, C_af = self.coordinates(theta, T, q)
         qt = np.zeros_like(qv)
         x = np.zeros(fl.n_ode1)
         out0 = fl.evaluate(0.0, qv, qt, x)
@@ -273,37 +282,19 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
 def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, wind=None, **options):
     """build_at_trim(model, trim, duration_s=10, wind=None, **BuildOptions fields) -> KiteSystem
 
-    The full model (aero, control, tether, gravity; ``wind`` default: shear, no gusts) in the trim state:
-    pitch and desired pitch theta, winch force T, tether stretched by T/k_t, wings deflected, aero states
-    steady, integral xi. (The simulator passes its gusty wind: the kite then starts from the trim.)
-    ``options`` override integration fields of BuildOptions used by ``ks.solve`` (``step_s``); the assembly
-    itself is fixed at build time.
+    The full model (aero, control, tether, gravity; ``wind`` default: shear, no gusts) built at the trim state
+    (:meth:`FullTrim.state`): pitch and desired pitch theta, winch force T, tether stretched by T/k_t, wings
+    deflected, aero states steady, integral xi. ``options``: further BuildOptions fields (``step_s``).
     """
-    exu = load_exudyn()
-    from dataclasses import replace
-    ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N,
-                      trim.integral_state, duration_s=duration_s, wind=wind)
-    if options:
-        ks.options = replace(ks.options, **options)
-    ev = _Evaluator(ks)
-    ev._T = trim.tension_N
-    q, _ = ev.coordinates(trim.theta_rad, {"right": trim.q_right, "left": trim.q_left})
-    sd = ks.mbs.systemData
-    for cfg in (exu.ConfigurationType.Initial, exu.ConfigurationType.Current):
-        sd.SetODE2Coordinates(list(q), configuration=cfg)
-        sd.SetODE2Coordinates_t([0.0] * len(q), configuration=cfg)
-        x = np.array(sd.GetODE1Coordinates(configuration=cfg))
-        i1 = ks.flight.i_ode1
-        x[i1:i1 + 30] = trim.aero_state.ravel()
-        x[i1 + 30:i1 + 33] = trim.integral_state
-        sd.SetODE1Coordinates(list(x), configuration=cfg)
+    ks = build(model, _rest_options(model, trim.theta_rad, trim.tension_N, duration_s=duration_s, wind=wind,
+                                    **options), trim.state())
     ks.flight.apply(0.0)                  # the loads of the trim state
     return ks
 
 
 def trim_load_breakdown(model: Model, trim: FullTrim) -> dict:
     """Forces at the trim by surface group (N, F_a): lift and drag of wings, tail, fin, fuselage; weight; tether."""
-    ks = _trim_system(model, trim.position_m[1], trim.position_m[2], trim.theta_rad, trim.tension_N)
+    ks = _trim_system(model, trim.position_m[1], trim.position_m[2])
     ev = _Evaluator(ks)
     r = ev.evaluate(trim.theta_rad, trim.tension_N, {"right": trim.q_right, "left": trim.q_left})
     res = r["out"].aero
