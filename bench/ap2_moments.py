@@ -1,7 +1,10 @@
-"""Analysis: what the Malz 2019 moments miss on the measured AP2 cycle, per axis and phase.
+"""Analysis: what the Malz 2019 moments miss on the measured AP2 cycle, per axis and phase; and the replay's
+errors with one part of the model replaced at a time.
 
-As a script: ``python bench/ap2_moments.py [--json]``. Writes no files. Not a test: it reports numbers for the
-next model revision (docs/AP2_DATA.md, the replay's attitude errors).
+As a script: ``python bench/ap2_moments.py [--json]`` (the moments; writes no files) or ``python
+bench/ap2_moments.py --replay [--figure PNG] [--json]`` (:func:`kite_exudyn.replay.causes.diagnose`: each variant's
+1 s windowed replay, about 40 s; the figure of the errors' growth since the restart if asked). Not a test: it
+reports numbers for the next model revision (docs/AP2_DATA.md, README "Validation against flight data").
 
 The measured moment about the centre of mass, J dw/dt + w x J w (body rates smoothed over 5 samples before
 differencing), against the model's aerodynamic moment at the measured state and deflections
@@ -28,12 +31,10 @@ if str(REPO) not in sys.path:
 def run() -> dict:
     from scipy.ndimage import uniform_filter1d
     from kite_exudyn.derivatives import DerivativeLoads
-    from kite_exudyn.flightdata import flight_phases, ground_signal_lag_s, read_flight_data
-    from kite_exudyn.params import builtin_model_path, load_model
-    model, d = load_model(builtin_model_path("ampyx_ap2")), read_flight_data()
+    from kite_exudyn.flightdata import flight_phases
+    from kite_exudyn.replay.causes import load_case
+    model, d, lag, k = load_case()
     loads = DerivativeLoads.from_section(model.derivatives)
-    lag, _ = ground_signal_lag_s(d)
-    k = int(round(lag / d.sample_step_s))
     n = d.samples - k
     R, w = d.dcm_body_to_earth[:n], d.body_rate_rad_s[:n]
     J = model.rigid_aircraft.inertia_matrix_kg_m2
@@ -70,10 +71,28 @@ def run() -> dict:
     return out
 
 
+def replay_causes(figure=None) -> dict:
+    """The replay variants of :mod:`kite_exudyn.replay.causes` (1 s windows), and their figure if asked."""
+    from kite_exudyn.replay.causes import causes_figure, diagnose, load_case
+    model, data, lag, _ = load_case()
+    d = diagnose(model, data, lag, window_s=1.0,
+                 progress=lambda name, _: print(f"replayed: {name}", file=sys.stderr, flush=True))
+    if figure:
+        causes_figure(figure, d)
+    return d
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true")
+    p.add_argument("--replay", action="store_true", help="the replay with one part of the model replaced at a time")
+    p.add_argument("--figure", default=None, metavar="PNG", help="with --replay: the errors' growth figure")
     args = p.parse_args(argv)
+    if args.replay:
+        from kite_exudyn.replay.causes import table_text
+        d = replay_causes(args.figure)
+        print(json.dumps(d) if args.json else table_text(d))
+        return 0
     r = run()
     if args.json:
         print(json.dumps(r))

@@ -25,12 +25,10 @@ if str(REPO) not in sys.path:
 
 
 def _windows(frozen: bool) -> dict:
-    from kite_exudyn.flightdata import ground_signal_lag_s, read_flight_data
-    from kite_exudyn.params import builtin_model_path, load_model
+    from kite_exudyn.replay.causes import load_case
     from kite_exudyn.replay.replay import drive_from_data
     from kite_exudyn.replay.rigid_aircraft import RigidAircraftSystem, RigidState
-    model, data = load_model(builtin_model_path("ampyx_ap2")), read_flight_data()
-    lag, _ = ground_signal_lag_s(data)
+    model, data, lag, _ = load_case()
     drive, k = drive_from_data(data, lag, model.environment.gravity_m_s2)
     calls, py_s, wall, simulated = 0, 0.0, 0.0, 0.0
     for k0 in range(0, data.samples - 1 - k - 50, 50):

@@ -12,6 +12,8 @@ import rerun as rr
 
 from kite_exudyn.flightdata import FIELDS, read_flight_data, write_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
+from kite_exudyn.derivatives import air_angles
+from kite_exudyn.replay.causes import air_data_wind, variants
 from kite_exudyn.replay.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight
 
 AP2 = builtin_model_path("ampyx_ap2")
@@ -69,6 +71,42 @@ def test_a_flight_with_the_wrong_wind_sign_does_not_come_back(synthetic):
     wrong = dataclasses.replace(syn, wind_m_s=-syn.wind_m_s)
     res = replay(model, wrong, window_s=0.5, ground_lag_s=0.0, whole_cycle=False)
     assert res.errors["cycle"][ERROR_KEYS["airspeed"]] > 1.0 and res.errors["cycle"][ERROR_KEYS["attitude"]] > 1.0
+
+
+def _variant(model, data, name):
+    return next(v for v in variants(model, data, 0.0) if v.name == name)
+
+
+def test_the_measured_loads_substitute_for_the_models_at_the_right_sample(synthetic):
+    """The diagnosis' substitution: the aerodynamic force and moment taken out of the model (the derivative
+    table zeroed, no line drag) and replaced by those the synthetic flight's own samples imply, held over each
+    sample, fly the flight again. Held loads are the sample's mean, not its course within the sample, so the
+    flight comes back to O(h): measured 0.28 deg and 0.023 m at most over 0.5 s at h = 5 ms, 0.14 deg at
+    2.5 ms (first order). Without the moment the attitude is off by 6.4 deg; with the loads one sample early
+    or late (a wrong hold convention) by 2.5 deg: the bound of 1 deg tells those apart."""
+    model, _, back = synthetic
+    v = _variant(model, back, "measured force and moment")
+    res = replay(v.model, v.data, window_s=0.5, ground_lag_s=0.0, whole_cycle=False, drive=v.drive, table=v.table)
+    worst = {q: float(np.abs(res.samples["error"][q]).max()) for q in ("attitude", "position")}
+    assert worst["attitude"] < 1.0 and worst["position"] < 0.05, worst
+    late = dataclasses.replace(v.drive, moment_extra_N_m=np.roll(v.drive.moment_extra_N_m, 1, axis=0))
+    res = replay(v.model, v.data, window_s=0.5, ground_lag_s=0.0, whole_cycle=False, drive=late, table=v.table)
+    assert float(np.abs(res.samples["error"]["attitude"]).max()) > 1.5
+    none = _variant(model, back, "no aerodynamic moment")
+    res = replay(none.model, none.data, window_s=0.5, ground_lag_s=0.0, whole_cycle=False, table=none.table)
+    assert float(np.abs(res.samples["error"]["attitude"]).max()) > 3.0
+
+
+def test_the_air_data_wind_gives_back_the_measured_air_data():
+    """The wind the aircraft's air data imply, v - R u(V, alpha, beta), put back through the derivative model's
+    own air angles (atan2, asin of R^T (v - wind)) returns the measured airspeed, alpha and beta: the inverse
+    is exact to rounding (a few ulp of 30 m/s and of 1 rad after two rotations: 1e-12 is ample)."""
+    data = read_flight_data()
+    wind = air_data_wind(data)
+    u = np.einsum("nji,nj->ni", data.dcm_body_to_earth, data.velocity_m_s - wind)
+    got = np.array([air_angles(*map(float, x)) for x in u[::25]])
+    want = np.c_[data.airspeed_m_s, data.angle_of_attack_rad, data.sideslip_rad][::25]
+    assert np.abs(got - want).max() < 1e-12
 
 
 def _cli(*args, cwd=None):

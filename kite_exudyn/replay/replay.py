@@ -93,13 +93,14 @@ class ReplayResult:
                 "departure": self.departure, "covered_samples": int(len(self.samples["index"]))}
 
 
-def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None):
+def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None,
+         table=None):
     """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success."""
     st = RigidState(data.position_m[start], data.velocity_m_s[start], data.dcm_body_to_earth[start],
                     data.body_rate_rad_s[start])
     t0 = float(data.time_s[start])
     sysm = RigidAircraftSystem(model, drive, st, tension_N=float(data.tether_tension_N[start + k_lag]),
-                               start_time_s=t0)
+                               start_time_s=t0, table=table)
     dt = model.simulation.output_step_s
     ok = sysm.solve(t0, t0 + steps * dt, output_step_s=dt, stop=stop)
     return sysm, ok
@@ -118,17 +119,21 @@ def _sample_errors(data: FlightData, k_lag: int, i: int, sample) -> dict:
 
 
 def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_s: float | None = None,
-           whole_cycle: bool = True, progress=None) -> ReplayResult:
+           whole_cycle: bool = True, progress=None, drive: ReplayDrive | None = None,
+           table: np.ndarray | None = None) -> ReplayResult:
     """replay(model, data, window_s=1.0) -> ReplayResult
 
     Windowed replays of ``data`` on ``model`` (``wing.model = "rigid"``, ``aerodynamics.model =
     "derivatives"``), restarted from the measured state every ``window_s`` seconds, and (``whole_cycle``) one
     replay from the first sample until it departs (:data:`DEPARTURE`) or the covered span ends.
-    ``progress(done, total)`` is called after each window.
+    ``progress(done, total)`` is called after each window. ``drive`` (default :func:`drive_from_data`) and
+    ``table`` (default the model's derivative table) are for the diagnosis' variants
+    (:mod:`kite_exudyn.replay.causes`).
     """
     if ground_lag_s is None:
         ground_lag_s, _ = ground_signal_lag_s(data)
-    drive, k_lag = drive_from_data(data, ground_lag_s, model.environment.gravity_m_s2)
+    default_drive, k_lag = drive_from_data(data, ground_lag_s, model.environment.gravity_m_s2)
+    drive = default_drive if drive is None else drive
     dt = model.simulation.output_step_s
     N = max(1, int(round(window_s / dt)))
     last = data.samples - 1 - k_lag                      # the last response sample with a ground signal
@@ -138,7 +143,7 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
     rows, failed, solver_errors = [], 0, []
     for w_i, k0 in enumerate(starts):
         steps = min(N, last - k0)
-        sysm, ok = _fly(model, data, drive, k_lag, k0, steps)
+        sysm, ok = _fly(model, data, drive, k_lag, k0, steps, table=table)
         if not ok:
             failed += 1
             solver_errors.append({"start_s": float(data.time_s[k0]), "error": sysm.last_solver_error})
@@ -178,12 +183,12 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
                "tension_N": T_sim, "airspeed_m_s": np.array([s[5][1] for _, s, _ in rows]),
                "alpha_rad": np.array([s[5][2] for _, s, _ in rows]),
                "beta_rad": np.array([s[5][3] for _, s, _ in rows]), "error": err}
-    departure = _whole_cycle(model, data, drive, k_lag, last) if whole_cycle else None
+    departure = _whole_cycle(model, data, drive, k_lag, last, table) if whole_cycle else None
     return ReplayResult(float(window_s), float(ground_lag_s), len(starts), failed, errors, samples, power,
                         departure, solver_errors)
 
 
-def _whole_cycle(model, data, drive, k_lag, last) -> dict:
+def _whole_cycle(model, data, drive, k_lag, last, table=None) -> dict:
     """One replay from the first sample until it departs: the time and the errors at departure."""
     state = {}
 
@@ -192,7 +197,7 @@ def _whole_cycle(model, data, drive, k_lag, last) -> dict:
         state["last"] = (k - 1, e)
         return e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
 
-    sysm, ok = _fly(model, data, drive, k_lag, 0, last, stop=stop)
+    sysm, ok = _fly(model, data, drive, k_lag, 0, last, stop=stop, table=table)
     i, e = state.get("last", (0, _sample_errors(data, k_lag, 0, sysm.samples[0])))
     departed = e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
     return {"departed": bool(departed or not ok), "time_s": float(data.time_s[i]), "errors_at_end": e,

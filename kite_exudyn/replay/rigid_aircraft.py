@@ -35,8 +35,8 @@ from ..frames import ep_kinematics
 from ..params import Model, ModelError
 from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
-__all__ = ["ReplayDrive", "RigidState", "RigidAircraftSystem", "replay_loads", "replay_pass", "held_index",
-           "tether_rest_length"]
+__all__ = ["ReplayDrive", "RigidState", "RigidAircraftSystem", "replay_loads", "replay_total_loads", "replay_pass",
+           "held_index", "tether_rest_length"]
 
 
 #: a time within this of a sample time counts as at it (s): the solver's accumulated step times and the samples'
@@ -125,14 +125,30 @@ def replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, win
 
 
 @jit
-def replay_pass(table, geometry, tether, t, ref, q, qt, times, deflections, wind, speed, reeled, length0):
-    """:func:`replay_loads` at the state of the node's coordinates: reference ``ref`` (7: position, Euler
+def replay_total_loads(table, geometry, tether, t, r, A, v, w, times, deflections, wind, speed, reeled, length0,
+                       force_extra, moment_extra):
+    """:func:`replay_loads` plus the drive's held extra force (earth frame, N) and moment (body axes, N m) of the
+    sample held at t: zero in a replay; the diagnosis (:mod:`kite_exudyn.replay.causes`) puts measured loads
+    there to take one part of the model out of the comparison."""
+    F, M, aux = replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, wind, speed, reeled,
+                             length0)
+    k = held_index(t, times)
+    F = (F[0] + force_extra[k, 0], F[1] + force_extra[k, 1], F[2] + force_extra[k, 2])
+    M = (M[0] + moment_extra[k, 0], M[1] + moment_extra[k, 1], M[2] + moment_extra[k, 2])
+    return F, M, aux
+
+
+@jit
+def replay_pass(table, geometry, tether, t, ref, q, qt, times, deflections, wind, speed, reeled, length0,
+                force_extra, moment_extra):
+    """:func:`replay_total_loads` at the state of the node's coordinates: reference ``ref`` (7: position, Euler
     parameters) plus ``q``, rates ``qt`` (Exudyn's ODE2 coordinates of the one ``NodeRigidBodyEP``), through
     :func:`kite_exudyn.frames.ep_kinematics` (rotation body -> earth and body rates, as Exudyn computes them)."""
     r = (ref[0] + q[0], ref[1] + q[1], ref[2] + q[2])
     A, w = ep_kinematics(ref[3] + q[3], ref[4] + q[4], ref[5] + q[5], ref[6] + q[6], qt[3], qt[4], qt[5], qt[6])
     v = (qt[0], qt[1], qt[2])
-    return replay_loads(table, geometry, tether, t, r, A, v, w, times, deflections, wind, speed, reeled, length0)
+    return replay_total_loads(table, geometry, tether, t, r, A, v, w, times, deflections, wind, speed, reeled,
+                              length0, force_extra, moment_extra)
 
 
 @dataclass(frozen=True)
@@ -141,7 +157,8 @@ class ReplayDrive:
 
     ``times_s`` (n,), ``deflections_rad`` (n, 3: aileron, elevator, rudder), ``wind_m_s`` (n, 3, earth frame),
     ``winch_speed_m_s`` (n,, reel-out positive), ``gravity_m_s2`` (3,, earth frame). ``reeled_m`` is the
-    integral of the held winch speed from times_s[0].
+    integral of the held winch speed from times_s[0]. ``force_extra_N`` (n, 3, earth frame) and
+    ``moment_extra_N_m`` (n, 3, body axes): held loads added to the model's (zero unless given; for diagnosis).
     """
 
     times_s: np.ndarray
@@ -149,6 +166,8 @@ class ReplayDrive:
     wind_m_s: np.ndarray
     winch_speed_m_s: np.ndarray
     gravity_m_s2: np.ndarray
+    force_extra_N: np.ndarray | None = None
+    moment_extra_N_m: np.ndarray | None = None
     reeled_m: np.ndarray = field(init=False)
 
     def __post_init__(self):
@@ -160,6 +179,12 @@ class ReplayDrive:
         object.__setattr__(self, "winch_speed_m_s", s)
         object.__setattr__(self, "gravity_m_s2", np.asarray(self.gravity_m_s2, dtype=float))
         object.__setattr__(self, "reeled_m", np.ascontiguousarray(np.r_[0.0, np.cumsum(s[:-1] * np.diff(t))]))
+        for name in ("force_extra_N", "moment_extra_N_m"):
+            a = getattr(self, name)
+            a = np.zeros((len(t), 3)) if a is None else np.ascontiguousarray(a, dtype=float)
+            if a.shape != (len(t), 3):
+                raise ValueError(f"ReplayDrive.{name}: expected shape ({len(t)}, 3), got {a.shape}")
+            object.__setattr__(self, name, a)
 
 
 @dataclass(frozen=True)
@@ -182,7 +207,7 @@ class RigidAircraftSystem:
     """The Exudyn system of one rigid aircraft on its tether, built at a state, and its samples."""
 
     def __init__(self, model: Model, drive: ReplayDrive, state: RigidState, *, tension_N: float,
-                 start_time_s: float):
+                 start_time_s: float, table: np.ndarray | None = None):
         exu = load_exudyn()
         eii = load_item_interface()
         from exudyn.rigidBodyUtilities import AngularVelocity2EulerParameters_t, RotationMatrix2EulerParameters
@@ -191,7 +216,8 @@ class RigidAircraftSystem:
         self.model, self.drive = model, drive
         d, ra = model.derivatives, model.rigid_aircraft
         g = drive.gravity_m_s2
-        self.table = coefficient_table(d)
+        # the derivative table of the model, or a given (6, 9, 3) one (the diagnosis' variants)
+        self.table = coefficient_table(d) if table is None else np.ascontiguousarray(table, dtype=float)
         self.geometry = np.array([d.reference_area_m2, d.reference_span_m, d.reference_chord_m,
                                   model.environment.air_density_kg_m3, model.kiteplane.total_mass_kg,
                                   g[0], g[1], g[2], *ra.tether_attachment_m])
@@ -238,10 +264,11 @@ class RigidAircraftSystem:
 
     def _pass(self, t, r, A, v, w, length0=None):
         dr = self.drive
-        return replay_loads(self.table, self.geometry, self.tether, float(t), np.asarray(r, float),
-                            np.asarray(A, float), np.asarray(v, float), np.asarray(w, float), dr.times_s,
-                            dr.deflections_rad, dr.wind_m_s, dr.winch_speed_m_s, dr.reeled_m,
-                            self.length0 if length0 is None else float(length0))
+        return replay_total_loads(self.table, self.geometry, self.tether, float(t), np.asarray(r, float),
+                                  np.asarray(A, float), np.asarray(v, float), np.asarray(w, float), dr.times_s,
+                                  dr.deflections_rad, dr.wind_m_s, dr.winch_speed_m_s, dr.reeled_m,
+                                  self.length0 if length0 is None else float(length0), dr.force_extra_N,
+                                  dr.moment_extra_N_m)
 
     def state(self, configuration=None):
         """The node's position, rotation body -> earth (9 entries, row-major), velocity and body rates, in the
@@ -268,7 +295,7 @@ class RigidAircraftSystem:
         dr = self.drive
         F, M, _ = replay_pass(self.table, self.geometry, self.tether, t, self.reference, sd.GetODE2Coordinates(),
                               sd.GetODE2Coordinates_t(), dr.times_s, dr.deflections_rad, dr.wind_m_s,
-                              dr.winch_speed_m_s, dr.reeled_m, self.length0)
+                              dr.winch_speed_m_s, dr.reeled_m, self.length0, dr.force_extra_N, dr.moment_extra_N_m)
         mbs.SetLoadParameter(self.load_force, "loadVector", list(F))
         mbs.SetLoadParameter(self.load_torque, "loadVector", list(M))
         return True
