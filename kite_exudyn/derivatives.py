@@ -3,7 +3,8 @@
 Entry points: :func:`coefficients` (the six coefficients of one state; the law, compiled), :func:`body_loads`
 (force and moment at the centre of mass in body axes from the air-relative velocity and the body rates;
 compiled), :func:`coefficient_table` (a :class:`~kite_exudyn.params.Derivatives` section as the (6, 9, 3) array
-the laws take), :func:`air_angles`, :class:`DerivativeLoads` (a numpy front end for scripts and checks).
+the laws take), :func:`air_angles`, :func:`trimmed_coefficients` (the trimmed polar the planner's point mass is
+identified from), :class:`DerivativeLoads` (a numpy front end for scripts and checks).
 
 The model ([Malz 2019]: E. C. Malz, J. Koenemann, S. Sieberling, S. Gros, "A reference model for airborne wind
 energy systems for optimization and control", Renewable Energy 140 (2019) 1004-1011; the numbers in
@@ -39,7 +40,8 @@ import numpy as np
 from .compiled import jit
 from .params import DERIVATIVE_COEFFICIENTS, DERIVATIVE_INPUTS, Derivatives
 
-__all__ = ["coefficients", "body_loads", "coefficient_table", "air_angles", "DerivativeLoads", "V_MIN_M_S",
+__all__ = ["coefficients", "body_loads", "coefficient_table", "air_angles", "trimmed_coefficients", "DerivativeLoads",
+           "V_MIN_M_S",
            "COEFFICIENTS", "INPUTS"]
 
 COEFFICIENTS = DERIVATIVE_COEFFICIENTS
@@ -105,6 +107,23 @@ def body_loads(table, S, b, c, rho, ux, uy, uz, p, q, r, aileron, elevator, rudd
                                           r * b / (2.0 * Vs), aileron, elevator, rudder)
     qS = 0.5 * rho * V * V * S
     return (qS * CX, qS * CY, qS * CZ), (qS * b * Cl, qS * c * Cm, qS * b * Cn), V, alpha, beta
+
+
+@jit
+def trimmed_coefficients(table, alpha):
+    """trimmed_coefficients(table, alpha) -> (C_L, C_D, delta_e): lift and drag coefficients (wind axes) of the
+    aircraft in steady straight flight at angle of attack ``alpha`` (rad; beta, rates, aileron and rudder zero)
+    with the elevator that zeroes the pitching moment. C_m is linear in delta_e, C_m = A + B delta_e with A the
+    (1, alpha) terms and B the elevator polynomial, so delta_e = -A / B; then with (CX, CZ) in body axes (x
+    forward, z down): C_L = CX sin(alpha) - CZ cos(alpha), C_D = -CX cos(alpha) - CZ sin(alpha)."""
+    a = float(alpha)
+    a2 = a * a
+    A = _term(table, 4, 0, a, a2) + a * _term(table, 4, 1, a, a2)
+    B = _term(table, 4, 7, a, a2)
+    de = -A / B
+    CX, _, CZ, _, _, _ = coefficients(table, a, 0.0, 0.0, 0.0, 0.0, 0.0, de, 0.0)
+    sa, ca = math.sin(a), math.cos(a)
+    return CX * sa - CZ * ca, -CX * ca - CZ * sa, de
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,8 @@ import pytest
 from scipy.ndimage import uniform_filter1d
 
 from kite_exudyn.compiled import COMPILED
-from kite_exudyn.derivatives import DerivativeLoads, air_angles, body_loads, coefficient_table, coefficients
+from kite_exudyn.derivatives import (DerivativeLoads, air_angles, body_loads, coefficient_table, coefficients,
+                                     trimmed_coefficients)
 from kite_exudyn.flightdata import read_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
 
@@ -126,6 +127,23 @@ def test_the_model_file_is_the_reference_model():
         np.testing.assert_allclose(coefficients(LOADS.table, *s), malz_by_hand(*s), rtol=0, atol=1e-14)
     # 27 polynomials are in the file; the table has no other nonzero entry
     assert np.count_nonzero(np.abs(coefficient_table(d)).sum(axis=2)) == 27
+
+
+def test_the_trimmed_polar_zeroes_the_pitching_moment():
+    """trimmed_coefficients: at alpha = 0 by hand, delta_e = -C_m0 / C_m_delta_e = -0.0307 / 1.0427, then
+    C_L = -CZ = 0.5526 + 0.315 delta_e and C_D = -CX = 0.0293 + 0.0106 delta_e; at every alpha of the validity
+    range the elevator found zeroes C_m (the polynomials' rounding: 1e-15 on coefficients of order 1) and
+    (C_L, C_D) are (CX, CZ) turned into wind axes."""
+    de0 = -0.0307 / 1.0427
+    CL, CD, de = trimmed_coefficients(LOADS.table, 0.0)
+    assert de == pytest.approx(de0, rel=1e-12)
+    assert CL == pytest.approx(0.5526 + 0.315 * de0, rel=1e-12) and CD == pytest.approx(0.0293 + 0.0106 * de0, rel=1e-12)
+    for a in np.radians([-6.0, -2.0, 3.0, 9.0]):
+        CL, CD, de = trimmed_coefficients(LOADS.table, a)
+        C = malz_by_hand(a, 0, 0, 0, 0, 0, de, 0)
+        assert abs(C[4]) < 1e-14
+        assert CL == pytest.approx(C[0] * math.sin(a) - C[2] * math.cos(a), abs=1e-14)
+        assert CD == pytest.approx(-C[0] * math.cos(a) - C[2] * math.sin(a), abs=1e-14)
 
 
 def test_the_laws_are_compiled():

@@ -121,7 +121,8 @@ def test_the_command_prints_the_table_as_json_and_keeps_its_run_folder(tmp_path)
     w = s["windows"]["3"]
     assert w["windows"] == 15 and w["failed_windows"] == 0
     assert set(w["errors"]) == {"traction", "retraction", "transition", "cycle"}
-    assert set(ERROR_KEYS.values()) | {"samples", "attitude_axes_deg"} == set(w["errors"]["cycle"])
+    assert set(ERROR_KEYS.values()) | {"samples", "attitude_axes_deg", "tension_below_2Hz_rms_N",
+                                       "measured_tension_above_2Hz_rms_N"} == set(w["errors"]["cycle"])
     assert 3.5 < s["ground_lag_s"] < 5.0 and s["whole_cycle"]["time_s"] > 0
     run = tmp_path / s["run_dir"].split("/")[-1]
     assert json.loads((run / "summary.json").read_text())["windows"]["3"] == w

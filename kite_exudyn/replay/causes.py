@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from scipy.ndimage import uniform_filter1d
 
 from ..derivatives import coefficient_table
 from ..flightdata import PHASES, FlightData, ground_signal_lag_s, read_flight_data
@@ -39,7 +40,7 @@ from .replay import drive_from_data, replay
 from .rigid_aircraft import ReplayDrive
 
 __all__ = ["load_case", "Variant", "variants", "diagnose", "causes_figure", "measured_loads", "air_data_wind",
-           "MEASURED_ERRORS"]
+           "model_force_residual", "table_text", "MEASURED_ERRORS"]
 
 #: the errors whose growth :func:`diagnose` reports (the issue's three targets)
 MEASURED_ERRORS = ("attitude", "airspeed", "tension")
@@ -90,6 +91,28 @@ def air_data_wind(data: FlightData) -> np.ndarray:
     return data.velocity_m_s - np.einsum("nij,nj->ni", data.dcm_body_to_earth, u)
 
 
+def model_force_residual(model: Model, data: FlightData, k_lag: int) -> np.ndarray:
+    """The measured aerodynamic force (:func:`measured_loads`) minus the model's at the measured state (the
+    derivative force at R^T (v - wind), the body rates and the deflections of each control sample, plus the
+    line's lumped drag rho c_d d l V^2 / 8 along the air velocity), in body axes (n, 3; N). The state is the mean
+    of the sample's two ends, like the measured force's."""
+    from ..derivatives import DerivativeLoads
+    force, _ = measured_loads(model, data, k_lag)
+    mid = lambda a, a0: 0.5 * (_previous(a, a0) + a)
+    v = mid(data.velocity_m_s, data.initial_velocity_m_s)
+    w = mid(data.body_rate_rad_s, data.initial_body_rate_rad_s)
+    p = mid(data.position_m, data.initial_position_m)
+    R = data.dcm_body_to_earth                         # the sample's end (the mean of two rotations is none)
+    air = v - data.wind_m_s
+    u = np.einsum("nji,nj->ni", R, air)
+    rho = model.environment.air_density_kg_m3
+    Fb, _, V, _, _ = DerivativeLoads.from_section(model.derivatives).body(
+        u, w, np.c_[data.aileron_rad, data.elevator_rad, data.rudder_rad], rho)
+    t = model.tether
+    drag = -(0.125 * rho * t.drag_coefficient * t.diameter_m * np.linalg.norm(p, axis=1) * V)[:, None] * air
+    return np.einsum("nji,nj->ni", R, force - drag) - Fb
+
+
 @dataclass(frozen=True)
 class Variant:
     """One replay variant: its name, what it isolates or changes, and the replay's inputs."""
@@ -101,6 +124,7 @@ class Variant:
     ground_lag_s: float
     drive: ReplayDrive | None = None
     table: np.ndarray | None = None
+    initial_tension_N: np.ndarray | None = None
 
 
 def _shifted(a: np.ndarray, k: int) -> np.ndarray:
@@ -125,6 +149,26 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
 
     J = list(model.rigid_aircraft.inertia_kg_m2)
     k5 = int(round(0.1 / data.sample_step_s))
+    resid = model_force_residual(model, data, k_lag)
+    R = data.dcm_body_to_earth
+
+    def along(*axes):
+        """The force residual's components on the given body axes, in the earth frame of the measured attitude."""
+        r = np.zeros_like(resid)
+        r[:, list(axes)] = resid[:, list(axes)]
+        return np.einsum("nij,nj->ni", R, r)
+
+    def one_axis(i):
+        t, m = table.copy(), np.zeros_like(moment)
+        t[3 + i] = 0.0
+        m[:, i] = moment[:, i]
+        return t, m
+
+    axis_variants = []
+    for i, axis in enumerate(("roll", "pitch", "yaw")):
+        t, m = one_axis(i)
+        axis_variants.append(Variant(f"measured {axis} moment", f"{axis} moment only := measured", model, data,
+                                     lag_s, drive(moment_extra_N_m=m), t))
     out = [
         Variant("published model", f"Malz 2019 as published, the data's wind, winch signals {lag_s:.2f} s later", model,
                 data, lag_s),
@@ -134,6 +178,13 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
                 data, lag_s, drive(force_extra_N=force), no_force),
         Variant("measured force and moment", "both of the above", no_drag, data, lag_s,
                 drive(force_extra_N=force, moment_extra_N_m=moment), np.zeros_like(table)),
+        *axis_variants,
+        Variant("measured moment + drag residual", "measured moment; the model's force plus the measured "
+                "residual along body x (drag)", model, data, lag_s,
+                drive(moment_extra_N_m=moment, force_extra_N=along(0)), no_moment),
+        Variant("measured moment + lift residual", "measured moment; the model's force plus the measured "
+                "residual along body z (lift)", model, data, lag_s,
+                drive(moment_extra_N_m=moment, force_extra_N=along(2)), no_moment),
         Variant("no aerodynamic moment", "aerodynamic moment := 0 (rates change by w x J w only)", model, data,
                 lag_s, None, no_moment),
         Variant("inertia x 2", "J := 2 J (Malz 2019: 25, 32, 56 kg m^2)", model.replace(
@@ -150,6 +201,9 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
                                     rudder_rad=_shifted(data.rudder_rad, k5)), lag_s),
         Variant("attachment 0.1 m below", "tether attached at (0, 0, 0.1) m body (z down) instead of the CM",
                 model.replace(rigid_aircraft__tether_attachment_m=[0.0, 0.0, 0.1]), data, lag_s),
+        Variant("line starts at the smoothed tension", "initial stretch from the measured tension's centred "
+                "0.26 s mean (13 samples: one period of its 3.8 Hz oscillation)", model, data, lag_s,
+                initial_tension_N=uniform_filter1d(data.tether_tension_N, 13, mode="nearest")),
         Variant("winch signals not shifted", "ground lag := 0", model, data, 0.0),
         Variant("winch signals 3.6 s later", "ground lag := 3.6 s (the tension's best lag against the model's "
                 "force balance, docs/AP2_DATA.md)", model, data, 3.6),
@@ -178,7 +232,7 @@ def diagnose(model: Model, data: FlightData, lag_s: float, *, window_s: float = 
         if names is not None and v.name not in names:
             continue
         res = replay(v.model, v.data, window_s=window_s, ground_lag_s=v.ground_lag_s, whole_cycle=False,
-                     drive=v.drive, table=v.table)
+                     drive=v.drive, table=v.table, initial_tension_N=v.initial_tension_N)
         out[v.name] = {"change": v.change, "errors": res.errors, "failed_windows": res.failed_windows,
                        "power_W": res.power["simulated_tension_x_measured_speed_W"],
                        "measured_tension_rms_N": res.power["measured_tension_rms_N"],

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import butter, filtfilt
 from scipy.spatial.transform import Rotation
 
 from ..flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
@@ -38,7 +39,8 @@ from ..output.rerun import APPLICATION_ID
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
 from ..runs import RunDir, new_run, provenance
 
-__all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data",
+__all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data", "tension_below",
+           "TENSION_CUTOFF_HZ",
            "synthetic_flight", "QUANTITIES", "ERROR_KEYS", "DEPARTURE"]
 
 #: the compared quantities and their units, in the order of the error table
@@ -48,6 +50,18 @@ QUANTITIES = (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"), ("air
 ERROR_KEYS = {q: f"{q}_rms_{u.replace('/', '_')}" for q, u in QUANTITIES}
 #: a whole-cycle replay has departed when its attitude error exceeds this (deg) or its position error (m)
 DEPARTURE = {"attitude_deg": 45.0, "position_m": 50.0}
+
+
+#: the cut-off (Hz) of :func:`tension_below`: below the measured tension's 3.8 Hz oscillation, above the
+#: aircraft's own motions in a cycle (the tether's spring-mass mode is 0.7 Hz, the turns 0.1-0.3 Hz)
+TENSION_CUTOFF_HZ = 2.0
+
+
+def tension_below(data: FlightData, cutoff_hz: float = TENSION_CUTOFF_HZ) -> np.ndarray:
+    """The measured tension without its content above ``cutoff_hz`` (N, ground clock): a 4th-order Butterworth
+    low-pass run forward and backward (zero phase, so no lag is added to the signal)."""
+    b, a = butter(4, cutoff_hz / (0.5 / data.sample_step_s))
+    return filtfilt(b, a, data.tether_tension_N)
 
 
 def drive_from_data(data: FlightData, ground_lag_s: float, gravity_m_s2: float) -> tuple[ReplayDrive, int]:
@@ -94,13 +108,15 @@ class ReplayResult:
 
 
 def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None,
-         table=None):
-    """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success."""
+         table=None, initial_tension_N=None):
+    """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success.
+    The line's initial stretch is set from the measured tension (or ``initial_tension_N``, on the ground's
+    clock) of the ground sample ``start + k_lag``."""
     st = RigidState(data.position_m[start], data.velocity_m_s[start], data.dcm_body_to_earth[start],
                     data.body_rate_rad_s[start])
     t0 = float(data.time_s[start])
-    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(data.tether_tension_N[start + k_lag]),
-                               start_time_s=t0, table=table)
+    T0 = data.tether_tension_N if initial_tension_N is None else initial_tension_N
+    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(T0[start + k_lag]), start_time_s=t0, table=table)
     dt = model.simulation.output_step_s
     ok = sysm.solve(t0, t0 + steps * dt, output_step_s=dt, stop=stop)
     return sysm, ok
@@ -120,14 +136,15 @@ def _sample_errors(data: FlightData, k_lag: int, i: int, sample) -> dict:
 
 def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_s: float | None = None,
            whole_cycle: bool = True, progress=None, drive: ReplayDrive | None = None,
-           table: np.ndarray | None = None) -> ReplayResult:
+           table: np.ndarray | None = None, initial_tension_N: np.ndarray | None = None) -> ReplayResult:
     """replay(model, data, window_s=1.0) -> ReplayResult
 
     Windowed replays of ``data`` on ``model`` (``wing.model = "rigid"``, ``aerodynamics.model =
     "derivatives"``), restarted from the measured state every ``window_s`` seconds, and (``whole_cycle``) one
     replay from the first sample until it departs (:data:`DEPARTURE`) or the covered span ends.
     ``progress(done, total)`` is called after each window. ``drive`` (default :func:`drive_from_data`) and
-    ``table`` (default the model's derivative table) are for the diagnosis' variants
+    ``table`` (default the model's derivative table) and ``initial_tension_N`` (the tension each window's line
+    starts at, per ground sample; default the measured one) are for the diagnosis' variants
     (:mod:`kite_exudyn.replay.causes`).
     """
     if ground_lag_s is None:
@@ -143,7 +160,7 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
     rows, failed, solver_errors = [], 0, []
     for w_i, k0 in enumerate(starts):
         steps = min(N, last - k0)
-        sysm, ok = _fly(model, data, drive, k_lag, k0, steps, table=table)
+        sysm, ok = _fly(model, data, drive, k_lag, k0, steps, table=table, initial_tension_N=initial_tension_N)
         if not ok:
             failed += 1
             solver_errors.append({"start_s": float(data.time_s[k0]), "error": sysm.last_solver_error})
@@ -169,6 +186,14 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
             "mean_roll_pitch_yaw": rotvec[m].mean(axis=0).tolist() if m.any() else [float("nan")] * 3,
             "rms_roll_pitch_yaw": np.sqrt(np.mean(rotvec[m] ** 2, axis=0)).tolist() if m.any() else [float("nan")] * 3}
     T_sim = np.array([s[5][0] for _, s, _ in rows])
+    # the tension against the measured one without its content above TENSION_CUTOFF_HZ (a 3.8 Hz oscillation of
+    # the winch's signal that a straight line to a speed-controlled winch does not have): reported beside the
+    # issue's error, which stays against the raw signal
+    T_low = tension_below(data)
+    for ph in (*PHASES, "cycle"):
+        m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
+        errors[ph]["tension_below_2Hz_rms_N"] = rms((T_sim - T_low[idx + k_lag])[m])
+        errors[ph]["measured_tension_above_2Hz_rms_N"] = rms((data.tether_tension_N - T_low)[idx + k_lag][m])
     speed = data.tether_speed_m_s[idx + k_lag]
     T_meas = data.tether_tension_N[idx + k_lag]
     power = {"simulated_tension_x_measured_speed_W": float(np.mean(T_sim * speed)) if len(idx) else float("nan"),
