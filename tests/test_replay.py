@@ -14,7 +14,7 @@ from kite_exudyn.flightdata import FIELDS, read_flight_data, write_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
 from kite_exudyn.derivatives import air_angles
 from kite_exudyn.replay.causes import air_data_wind, variants
-from kite_exudyn.replay.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight
+from kite_exudyn.replay.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight, tension_below
 
 AP2 = builtin_model_path("ampyx_ap2")
 
@@ -107,6 +107,21 @@ def test_the_air_data_wind_gives_back_the_measured_air_data():
     got = np.array([air_angles(*map(float, x)) for x in u[::25]])
     want = np.c_[data.airspeed_m_s, data.angle_of_attack_rad, data.sideslip_rad][::25]
     assert np.abs(got - want).max() < 1e-12
+
+
+def test_the_tension_below_2_hz_keeps_the_slow_signal_and_drops_the_oscillation():
+    """tension_below (4th-order Butterworth at 2 Hz, run forward and backward: gain |H|^2): a 0.2 Hz swing passes
+    with 1 / (1 + 0.1^8) (1e-8 off), the 3.8 Hz oscillation of the measured signal is cut to 1 / (1 + 1.9^8) =
+    0.6 % (1.7 N of 300 N), and the filter adds no lag (a lag of one sample would leave 0.2 Hz x 2 pi x 400 N x
+    0.02 s = 10 N). Away from the ends (2 s: the padding at each end leaves a start-up transient of a few % of
+    the oscillation within the first second) the result is the slow part to 1 % of the oscillation's
+    amplitude."""
+    data = read_flight_data()
+    t = data.time_s
+    slow, fast = 1000.0 + 400.0 * np.sin(2 * np.pi * 0.2 * t), 300.0 * np.sin(2 * np.pi * 3.8 * t)
+    got = tension_below(dataclasses.replace(data, tether_tension_N=slow + fast))
+    inner = (t > 2.0) & (t < t[-1] - 2.0)
+    assert np.abs(got - slow)[inner].max() < 0.01 * 300.0
 
 
 def _cli(*args, cwd=None):

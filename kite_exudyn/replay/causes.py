@@ -40,10 +40,16 @@ from .replay import drive_from_data, replay
 from .rigid_aircraft import ReplayDrive
 
 __all__ = ["load_case", "Variant", "variants", "diagnose", "causes_figure", "measured_loads", "air_data_wind",
-           "model_force_residual", "table_text", "MEASURED_ERRORS"]
+           "model_force_residual", "table_text", "MEASURED_ERRORS", "FIGURE_VARIANTS"]
 
 #: the errors whose growth :func:`diagnose` reports (the issue's three targets)
 MEASURED_ERRORS = ("attitude", "airspeed", "tension")
+#: the variants :func:`causes_figure` draws by default (the unshifted winch signals, 1000 N of tension error, would
+#: flatten the rest; the table has them all)
+FIGURE_VARIANTS = ("published model", "measured moment", "measured pitch moment", "measured roll moment",
+                   "measured force", "measured force and moment", "no aerodynamic moment", "inertia x 2",
+                   "air-data wind", "deflections 0.1 s later", "attachment 0.1 m below",
+                   "measured moment + drag residual", "measured moment + lift residual")
 
 
 def load_case(model_path=None, data_path=None, ground_lag_s: float | None = None):
@@ -242,18 +248,21 @@ def diagnose(model: Model, data: FlightData, lag_s: float, *, window_s: float = 
     return out
 
 
-def causes_figure(path, diagnosis: dict, *, names=None) -> Path:
-    """The rms attitude, airspeed and tension errors against the time since the restart, one line per variant."""
+def causes_figure(path, diagnosis: dict, *, names=FIGURE_VARIANTS) -> Path:
+    """The rms attitude, airspeed and tension errors against the time since the restart, one line per variant
+    (those of ``names``; None: all)."""
     import matplotlib
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.8), dpi=100)
     units = {"attitude": "deg", "airspeed": "m/s", "tension": "N"}
-    for name, d in diagnosis.items():
-        if names is not None and name not in names:
-            continue
-        g = d["growth"]
-        style = {"lw": 2.4, "color": "k"} if name == "published model" else {"lw": 1.2}
+    shown = [name for name in diagnosis if names is None or name in names]
+    colours = plt.cm.tab20(np.linspace(0.0, 1.0, 20))
+    for i, name in enumerate(shown):
+        g = diagnosis[name]["growth"]
+        style = {"lw": 2.4, "color": "k"} if name == "published model" else \
+            {"lw": 1.3, "color": colours[(2 * i) % 20 if i < 10 else (2 * i + 1) % 20],
+             "ls": "--" if "residual" in name or "roll" in name else "-"}
         for a, q in zip(ax, MEASURED_ERRORS):
             a.plot(g["time_since_restart_s"], g[q], label=name, **style)
     for a, q in zip(ax, MEASURED_ERRORS):
