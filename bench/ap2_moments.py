@@ -68,6 +68,16 @@ def run() -> dict:
                 "model_error_rms_N_m": float(np.sqrt(np.mean(resid[m, i] ** 2))),
                 "after_fit_rms_N_m": float(np.sqrt(np.mean((resid[m, i] - fit) ** 2))),
                 "dC": float(coef[0]), **{f"{name}_m": float(x) for name, x in zip(arms, coef[1:])}}
+    # the pitch trim: the flown elevator against the one that zeroes the model's C_m at the flown alpha (straight
+    # flight, no rates: kite_exudyn.derivatives.trimmed_coefficients), and the mean pitch residual in C_m
+    from kite_exudyn.derivatives import trimmed_coefficients
+    trim = np.array([trimmed_coefficients(loads.table, float(a))[2] for a in alpha])
+    for ph in ("traction", "retraction", "transition", "cycle"):
+        m = np.ones(n, bool) if ph == "cycle" else phase == ph
+        out[f"trim/{ph}"] = {"alpha_mean_deg": float(np.degrees(alpha[m].mean())),
+                             "elevator_flown_mean_deg": float(np.degrees(deltas[m, 1].mean())),
+                             "elevator_model_trim_mean_deg": float(np.degrees(trim[m].mean())),
+                             "pitch_residual_mean_Cm": float(np.mean(resid[m, 1] / (qS[m] * c)))}
     return out
 
 
@@ -89,9 +99,16 @@ def main(argv=None) -> int:
     p.add_argument("--figure", default=None, metavar="PNG", help="with --replay: the errors' growth figure")
     args = p.parse_args(argv)
     if args.replay:
-        from kite_exudyn.replay.causes import table_text
+        from kite_exudyn.replay.causes import load_case, persistence_errors, table_text
         d = replay_causes(args.figure)
-        print(json.dumps(d) if args.json else table_text(d))
+        _, data, lag, _ = load_case()
+        held = persistence_errors(data, lag)
+        if args.json:
+            print(json.dumps({"variants": d, "persistence": held}))
+        else:
+            print(table_text(d))
+            print("no model (the start value held): attitude {attitude_rms_deg:.2f} deg, airspeed "
+                  "{airspeed_rms_m_s:.2f} m/s, tension {tension_rms_N:.0f} N".format(**held))
         return 0
     r = run()
     if args.json:
@@ -100,11 +117,16 @@ def main(argv=None) -> int:
     print(f"winch signals {r['ground_lag_s']:.2f} s late")
     print(f"{'axis/phase':22s} {'measured':>9s} {'model err':>9s} {'after fit':>9s} {'dC':>8s}  attachment (m)")
     for key, v in r.items():
-        if key == "ground_lag_s":
+        if key == "ground_lag_s" or key.startswith("trim/"):
             continue
         arms = ", ".join(f"{n[:-2]} {x:+.4f}" for n, x in v.items() if n.startswith("a_"))
         print(f"{key:22s} {v['measured_rms_N_m']:9.1f} {v['model_error_rms_N_m']:9.1f} {v['after_fit_rms_N_m']:9.1f} "
               f"{v['dC']:+8.4f}  {arms}")
+    print("pitch trim: mean alpha, flown elevator, the model's trim elevator at the flown alpha (deg); mean residual C_m")
+    for key, v in r.items():
+        if key.startswith("trim/"):
+            print(f"{key:22s} {v['alpha_mean_deg']:+6.2f} {v['elevator_flown_mean_deg']:+6.2f} "
+                  f"{v['elevator_model_trim_mean_deg']:+6.2f} {v['pitch_residual_mean_Cm']:+8.4f}")
     return 0
 
 

@@ -40,7 +40,7 @@ from .replay import drive_from_data, replay
 from .rigid_aircraft import ReplayDrive
 
 __all__ = ["load_case", "Variant", "variants", "diagnose", "causes_figure", "measured_loads", "air_data_wind",
-           "model_force_residual", "table_text", "MEASURED_ERRORS", "FIGURE_VARIANTS"]
+           "model_force_residual", "table_text", "persistence_errors", "MEASURED_ERRORS", "FIGURE_VARIANTS"]
 
 #: the errors whose growth :func:`diagnose` reports (the issue's three targets)
 MEASURED_ERRORS = ("attitude", "airspeed", "tension")
@@ -246,6 +246,24 @@ def diagnose(model: Model, data: FlightData, lag_s: float, *, window_s: float = 
         if progress is not None:
             progress(v.name, out[v.name])
     return out
+
+
+def persistence_errors(data: FlightData, lag_s: float, window_s: float = 1.0) -> dict:
+    """The errors of no model at all: each window's measured start value held (the attitude R(t0), the airspeed,
+    the tension), against the measurement over the window, rms over the windows' samples as the replay takes
+    them (the same windows and samples). A model worth its name beats this."""
+    k_lag = int(round(lag_s / data.sample_step_s))
+    N = max(1, int(round(window_s / data.sample_step_s)))
+    last = data.samples - 1 - k_lag
+    att, air, ten = [], [], []
+    for k0 in range(0, last, N):
+        i = np.arange(k0 + 1, min(k0 + N, last) + 1)
+        M = np.einsum("ji,njk->nik", data.dcm_body_to_earth[k0], data.dcm_body_to_earth[i])
+        att.append(np.degrees(np.arccos(np.clip((np.trace(M, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0))))
+        air.append(data.airspeed_m_s[i] - data.airspeed_m_s[k0])
+        ten.append(data.tether_tension_N[i + k_lag] - data.tether_tension_N[k0 + k_lag])
+    rms = lambda x: float(np.sqrt(np.mean(np.square(np.concatenate(x)))))
+    return {"attitude_rms_deg": rms(att), "airspeed_rms_m_s": rms(air), "tension_rms_N": rms(ten)}
 
 
 def causes_figure(path, diagnosis: dict, *, names=FIGURE_VARIANTS) -> Path:
