@@ -17,7 +17,8 @@ numbers of ``models/ampyx_ap2.toml``) and is replayed exactly as ``kite-exudyn r
   mistake): no aerodynamic moment at all (is the model better than none?), the inertia doubled, the wind
   recomputed from the aircraft's own air data (v - R u of the measured airspeed, alpha and beta), the
   deflections 0.1 s earlier / later (servo lag), the tether attached 0.1 m below the centre of mass, the
-  winch signals not shifted or shifted by the tension's lag (3.6 s) instead of the winch speed's.
+  winch signals not shifted or shifted by the tension's lag (3.6 s) instead of the winch speed's, the line's
+  initial stretch from the smoothed tension, a line stiff enough for the measured tension's 3.8 Hz oscillation.
 
 The measured loads use the exact sample differences, so that, held over a sample, they give back the
 measured change of v and w over it: (v[k] - v[k-1]) / dt and (w[k] - w[k-1]) / dt at control sample k (held
@@ -27,6 +28,7 @@ from response sample k - 1 to k; the initial state is sample -1).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -42,6 +44,8 @@ from .rigid_aircraft import ReplayDrive
 __all__ = ["load_case", "Variant", "variants", "diagnose", "causes_figure", "measured_loads", "air_data_wind",
            "model_force_residual", "table_text", "persistence_errors", "MEASURED_ERRORS", "FIGURE_VARIANTS"]
 
+#: the frequency of the measured tension's oscillation (Hz; docs/AP2_DATA.md), coherent with the aircraft's radial speed
+TENSION_MODE_HZ = 3.8
 #: the errors whose growth :func:`diagnose` reports (the issue's three targets)
 MEASURED_ERRORS = ("attitude", "airspeed", "tension")
 #: the variants :func:`causes_figure` draws by default (the unshifted winch signals, 1000 N of tension error, would
@@ -154,6 +158,7 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
         return dataclasses.replace(base_drive, **extra)
 
     J = list(model.rigid_aircraft.inertia_kg_m2)
+    k_mode = (2.0 * math.pi * TENSION_MODE_HZ) ** 2 * (model.kiteplane.total_mass_kg + model.tether.mass_kg / 3.0)
     k5 = int(round(0.1 / data.sample_step_s))
     resid = model_force_residual(model, data, k_lag)
     R = data.dcm_body_to_earth
@@ -210,6 +215,11 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
         Variant("line starts at the smoothed tension", "initial stretch from the measured tension's centred "
                 "0.26 s mean (13 samples: one period of its 3.8 Hz oscillation)", model, data, lag_s,
                 initial_tension_N=uniform_filter1d(data.tether_tension_N, 13, mode="nearest")),
+        Variant("line with a 3.8 Hz mode", f"tether stiffness := {k_mode:.0f} N/m, (2 pi 3.8 Hz)^2 (m + m_t / 3), "
+                f"the measured tension's oscillation as the line's spring-mass mode; damping 2 sqrt(k m_t) as the "
+                f"model file's", model.replace(tether__stiffness_N_m=k_mode,
+                                               tether__damping_N_s_m=2.0 * math.sqrt(k_mode * model.tether.mass_kg)),
+                data, lag_s),
         Variant("winch signals not shifted", "ground lag := 0", model, data, 0.0),
         Variant("winch signals 3.6 s later", "ground lag := 3.6 s (the tension's best lag against the model's "
                 "force balance, docs/AP2_DATA.md)", model, data, 3.6),

@@ -187,8 +187,8 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
             "rms_roll_pitch_yaw": np.sqrt(np.mean(rotvec[m] ** 2, axis=0)).tolist() if m.any() else [float("nan")] * 3}
     T_sim = np.array([s[5][0] for _, s, _ in rows])
     # the tension against the measured one without its content above TENSION_CUTOFF_HZ (a 3.8 Hz oscillation of
-    # the winch's signal that a straight line to a speed-controlled winch does not have): reported beside the
-    # issue's error, which stays against the raw signal
+    # line and aircraft, docs/AP2_DATA.md, that the model's line, its mode at 0.7 Hz, does not have): reported
+    # beside the error, which stays against the raw signal
     T_low = tension_below(data)
     for ph in (*PHASES, "cycle"):
         m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
