@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 from scipy.ndimage import uniform_filter1d
 
-from ..derivatives import coefficient_table
+from ..derivatives import DerivativeLoads, coefficient_table
 from ..flightdata import PHASES, FlightData, ground_signal_lag_s, read_flight_data
 from ..params import Model, builtin_model_path, load_model
 from .replay import drive_from_data, replay
@@ -106,7 +106,6 @@ def model_force_residual(model: Model, data: FlightData, k_lag: int) -> np.ndarr
     derivative force at R^T (v - wind), the body rates and the deflections of each control sample, plus the
     line's lumped drag rho c_d d l V^2 / 8 along the air velocity), in body axes (n, 3; N). The state is the mean
     of the sample's two ends, like the measured force's."""
-    from ..derivatives import DerivativeLoads
     force, _ = measured_loads(model, data, k_lag)
     mid = lambda a, a0: 0.5 * (_previous(a, a0) + a)
     v = mid(data.velocity_m_s, data.initial_velocity_m_s)
