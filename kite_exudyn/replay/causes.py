@@ -14,7 +14,7 @@ numbers of ``models/ampyx_ap2.toml``) and is replayed exactly as ``kite-exudyn r
   ``measured force`` (the aerodynamic force and the line's drag replaced by m dv/dt - m g minus the measured
   tension along the line: what is left is the line and the winch), and both;
 - *alternatives* of one convention or value each, to see how much it moves the errors (not adopted unless a
-  mistake): no aerodynamic moment at all (is the model better than none?), the inertia doubled, the wind
+  mistake): no aerodynamic moment at all (is the model better than none?), the inertia doubled and quadrupled, the wind
   recomputed from the aircraft's own air data (v - R u of the measured airspeed, alpha and beta), the
   deflections 0.1 s earlier / later (servo lag), the tether attached 0.1 m below the centre of mass, the
   winch signals not shifted or shifted by the tension's lag (3.6 s) instead of the winch speed's, the line's
@@ -199,6 +199,8 @@ def variants(model: Model, data: FlightData, lag_s: float) -> list[Variant]:
                 lag_s, None, no_moment),
         Variant("inertia x 2", "J := 2 J (Malz 2019: 25, 32, 56 kg m^2)", model.replace(
             rigid_aircraft__inertia_kg_m2=[2 * x for x in J]), data, lag_s),
+        Variant("inertia x 4", "J := 4 J", model.replace(rigid_aircraft__inertia_kg_m2=[4 * x for x in J]), data,
+                lag_s),
         Variant("air-data wind", "wind := v - R u(measured airspeed, alpha, beta)", model,
                 dataclasses.replace(data, wind_m_s=air_data_wind(data)), lag_s),
         Variant("deflections 0.1 s later", "deflection at t := measured at t - 0.1 s (servo lag)", model,
@@ -308,11 +310,11 @@ def causes_figure(path, diagnosis: dict, *, names=FIGURE_VARIANTS) -> Path:
 def table_text(diagnosis: dict) -> str:
     """The diagnosis as a text table: the three targets' rms per phase, and the cycle power."""
     phases = (*PHASES, "cycle")
-    head = f"{'variant':28s} " + " ".join(f"{q[:4]}/{ph[:5]:5s}" for q in MEASURED_ERRORS for ph in phases) + \
+    head = f"{'variant':36s} " + " ".join(f"{q[:4]}/{ph[:5]:5s}" for q in MEASURED_ERRORS for ph in phases) + \
         "  power W"
     lines = [head]
     keys = {"attitude": "attitude_rms_deg", "airspeed": "airspeed_rms_m_s", "tension": "tension_rms_N"}
     for name, d in diagnosis.items():
         vals = " ".join(f"{d['errors'][ph][keys[q]]:10.2f}" for q in MEASURED_ERRORS for ph in phases)
-        lines.append(f"{name:28s} {vals}  {d['power_W']:7.0f}")
+        lines.append(f"{name:36s} {vals}  {d['power_W']:7.0f}")
     return "\n".join(lines)
