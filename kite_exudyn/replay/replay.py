@@ -269,7 +269,8 @@ def synthetic_flight(model: Model, data: FlightData, *, start: int = 0, samples:
 
 def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
     """One PNG of measured against simulated over the covered samples of ``result``: tension (the measured one
-    on the aircraft's clock), airspeed, alpha and beta, and the position and attitude errors; phases shaded."""
+    on the aircraft's clock, raw and below :data:`TENSION_CUTOFF_HZ`), airspeed, alpha and beta, and the position
+    and attitude errors; phases shaded."""
     import matplotlib
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
@@ -296,6 +297,8 @@ def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
                 a.axvspan(t[start], t[i - 1], color=colours.get(str(ph[start]), "white"), lw=0)
                 start = i
     ax[0].plot(data.time_s[idx], data.tether_tension_N[idx + k], "k-", lw=1, label="measured (winch, shifted)")
+    ax[0].plot(data.time_s[idx], tension_below(data)[idx + k], "-", color="0.55", lw=1,
+               label=f"measured below {TENSION_CUTOFF_HZ:g} Hz")
     ax[0].plot(t, broken(s["tension_N"]), "r-", lw=1, label="simulated")
     ax[0].set_ylabel("tension (N)")
     ax[1].plot(data.time_s[idx], data.airspeed_m_s[idx], "k-", lw=1, label="measured")
