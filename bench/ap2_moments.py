@@ -122,7 +122,8 @@ def main(argv=None) -> int:
         arms = ", ".join(f"{n[:-2]} {x:+.4f}" for n, x in v.items() if n.startswith("a_"))
         print(f"{key:22s} {v['measured_rms_N_m']:9.1f} {v['model_error_rms_N_m']:9.1f} {v['after_fit_rms_N_m']:9.1f} "
               f"{v['dC']:+8.4f}  {arms}")
-    print("pitch trim: mean alpha, flown elevator, the model's trim elevator at the flown alpha (deg); mean residual C_m")
+    print("pitch trim: mean alpha, flown elevator, the model's trim elevator at the flown alpha (deg); "
+          "mean residual C_m")
     for key, v in r.items():
         if key.startswith("trim/"):
             print(f"{key:22s} {v['alpha_mean_deg']:+6.2f} {v['elevator_flown_mean_deg']:+6.2f} "

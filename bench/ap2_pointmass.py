@@ -59,10 +59,12 @@ def main(argv=None) -> int:
         return 0
     pm = r["pointmass"]
     print(f"form {r['form']}: C_L = {pm['lift_offset']:.4f} + {pm['lift_slope_per_rad']:.4f} alpha, "
-          f"C_D = {pm['drag_a']:.5f} + {pm['drag_linear']:.5f} C_L + {pm['drag_b']:.5f} C_L^2 (S = {pm['area_m2']} m^2, "
+          f"C_D = {pm['drag_a']:.5f} + {pm['drag_linear']:.5f} C_L + {pm['drag_b']:.5f} C_L^2 "
+          f"(S = {pm['area_m2']} m^2, "
           f"m = {pm['mass_kg']} kg); relative rms residuals lift {r['lift_residual_rms']:.2e}, drag "
           f"{r['drag_residual_rms']:.2e}")
-    print("trim elevator (deg) by alpha (deg): " + ", ".join(f"{a:g}: {e:+.2f}" for a, e in r["trim_elevator_deg"].items()))
+    print("trim elevator (deg) by alpha (deg): "
+          + ", ".join(f"{a:g}: {e:+.2f}" for a, e in r["trim_elevator_deg"].items()))
     return 0
 
 

@@ -137,7 +137,8 @@ def test_the_trimmed_polar_zeroes_the_pitching_moment():
     de0 = -0.0307 / 1.0427
     CL, CD, de = trimmed_coefficients(LOADS.table, 0.0)
     assert de == pytest.approx(de0, rel=1e-12)
-    assert CL == pytest.approx(0.5526 + 0.315 * de0, rel=1e-12) and CD == pytest.approx(0.0293 + 0.0106 * de0, rel=1e-12)
+    assert CL == pytest.approx(0.5526 + 0.315 * de0, rel=1e-12)
+    assert CD == pytest.approx(0.0293 + 0.0106 * de0, rel=1e-12)
     for a in np.radians([-6.0, -2.0, 3.0, 9.0]):
         CL, CD, de = trimmed_coefficients(LOADS.table, a)
         C = malz_by_hand(a, 0, 0, 0, 0, 0, de, 0)
