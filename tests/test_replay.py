@@ -13,7 +13,7 @@ import rerun as rr
 from kite_exudyn.flightdata import FIELDS, read_flight_data, write_flight_data
 from kite_exudyn.params import builtin_model_path, load_model
 from kite_exudyn.derivatives import air_angles
-from kite_exudyn.replay.causes import air_data_wind, variants
+from kite_exudyn.replay.causes import air_data_wind, persistence_errors, variants
 from kite_exudyn.replay.replay import ERROR_KEYS, QUANTITIES, replay, synthetic_flight, tension_below
 
 AP2 = builtin_model_path("ampyx_ap2")
@@ -95,6 +95,30 @@ def test_the_measured_loads_substitute_for_the_models_at_the_right_sample(synthe
     none = _variant(model, back, "no aerodynamic moment")
     res = replay(none.model, none.data, window_s=0.5, ground_lag_s=0.0, whole_cycle=False, table=none.table)
     assert float(np.abs(res.samples["error"]["attitude"]).max()) > 3.0
+
+
+def test_the_no_model_baseline_holds_each_windows_start_value(synthetic):
+    """persistence_errors: with the airspeed and tension rising at constant rates a and b and the aircraft
+    turning at a constant rate w about one axis, holding the start value misses by (a, b, w) x j dt at the j-th
+    sample after it; over windows of N samples the rms is rate x dt x sqrt((N + 1)(2N + 1) / 6). The 100 samples
+    are 4 full windows of N = 25 minus the last sample (the replay covers samples 1 .. n - 1): the sum is written
+    out the same way. Exact to rounding: 1e-12 relative; the attitude's angle comes through arccos near 1, which
+    loses digits as eps / angle (2e-14 at the smallest, 4 mrad): 1e-9."""
+    _, syn, _ = synthetic
+    n, dt = syn.samples, syn.sample_step_s
+    t = np.arange(n) * dt
+    a, b, w = 0.7, 150.0, 0.2
+    c, s_ = np.cos(w * t), np.sin(w * t)
+    R = np.zeros((n, 3, 3))
+    R[:, 0, 0], R[:, 0, 1], R[:, 1, 0], R[:, 1, 1], R[:, 2, 2] = c, -s_, s_, c, 1.0
+    flight = dataclasses.replace(syn, airspeed_m_s=20.0 + a * t, tether_tension_N=1000.0 + b * t,
+                                 dcm_body_to_earth=R)
+    got = persistence_errors(flight, 0.0, window_s=25 * dt)
+    j = np.r_[np.tile(np.arange(1, 26), 3), np.arange(1, 25)] * dt      # windows from 0, 25, 50, 75 to n - 1
+    rms = float(np.sqrt(np.mean(j ** 2)))
+    assert got["airspeed_rms_m_s"] == pytest.approx(a * rms, rel=1e-12)
+    assert got["tension_rms_N"] == pytest.approx(b * rms, rel=1e-12)
+    assert got["attitude_rms_deg"] == pytest.approx(np.degrees(w) * rms, rel=1e-9)
 
 
 def test_the_air_data_wind_gives_back_the_measured_air_data():
