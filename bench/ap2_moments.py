@@ -1,7 +1,10 @@
-"""Analysis: what the Malz 2019 moments miss on the measured AP2 cycle, per axis and phase.
+"""Analysis: what the Malz 2019 moments miss on the measured AP2 cycle, per axis and phase; and the replay's
+errors with one part of the model replaced at a time.
 
-As a script: ``python bench/ap2_moments.py [--json]``. Writes no files. Not a test: it reports numbers for the
-next model revision (docs/AP2_DATA.md, the replay's attitude errors).
+As a script: ``python bench/ap2_moments.py [--json]`` (the moments; writes no files) or ``python
+bench/ap2_moments.py --replay [--figure PNG] [--json]`` (:func:`kite_exudyn.replay.causes.diagnose`: each variant's
+1 s windowed replay, about 40 s; the figure of the errors' growth since the restart if asked). Not a test: it
+reports numbers for the next model revision (docs/AP2_DATA.md, README "Validation against flight data").
 
 The measured moment about the centre of mass, J dw/dt + w x J w (body rates smoothed over 5 samples before
 differencing), against the model's aerodynamic moment at the measured state and deflections
@@ -28,12 +31,10 @@ if str(REPO) not in sys.path:
 def run() -> dict:
     from scipy.ndimage import uniform_filter1d
     from kite_exudyn.derivatives import DerivativeLoads
-    from kite_exudyn.flightdata import flight_phases, ground_signal_lag_s, read_flight_data
-    from kite_exudyn.params import builtin_model_path, load_model
-    model, d = load_model(builtin_model_path("ampyx_ap2")), read_flight_data()
+    from kite_exudyn.flightdata import flight_phases
+    from kite_exudyn.replay.causes import load_case
+    model, d, lag, k = load_case()
     loads = DerivativeLoads.from_section(model.derivatives)
-    lag, _ = ground_signal_lag_s(d)
-    k = int(round(lag / d.sample_step_s))
     n = d.samples - k
     R, w = d.dcm_body_to_earth[:n], d.body_rate_rad_s[:n]
     J = model.rigid_aircraft.inertia_matrix_kg_m2
@@ -67,13 +68,48 @@ def run() -> dict:
                 "model_error_rms_N_m": float(np.sqrt(np.mean(resid[m, i] ** 2))),
                 "after_fit_rms_N_m": float(np.sqrt(np.mean((resid[m, i] - fit) ** 2))),
                 "dC": float(coef[0]), **{f"{name}_m": float(x) for name, x in zip(arms, coef[1:])}}
+    # the pitch trim: the flown elevator against the one that zeroes the model's C_m at the flown alpha (straight
+    # flight, no rates: kite_exudyn.derivatives.trimmed_coefficients), and the mean pitch residual in C_m
+    from kite_exudyn.derivatives import trimmed_coefficients
+    trim = np.array([trimmed_coefficients(loads.table, float(a))[2] for a in alpha])
+    for ph in ("traction", "retraction", "transition", "cycle"):
+        m = np.ones(n, bool) if ph == "cycle" else phase == ph
+        out[f"trim/{ph}"] = {"alpha_mean_deg": float(np.degrees(alpha[m].mean())),
+                             "elevator_flown_mean_deg": float(np.degrees(deltas[m, 1].mean())),
+                             "elevator_model_trim_mean_deg": float(np.degrees(trim[m].mean())),
+                             "pitch_residual_mean_Cm": float(np.mean(resid[m, 1] / (qS[m] * c)))}
     return out
+
+
+def replay_causes(figure=None) -> dict:
+    """The replay variants of :mod:`kite_exudyn.replay.causes` (1 s windows), and their figure if asked."""
+    from kite_exudyn.replay.causes import causes_figure, diagnose, load_case
+    model, data, lag, _ = load_case()
+    d = diagnose(model, data, lag, window_s=1.0,
+                 progress=lambda name, _: print(f"replayed: {name}", file=sys.stderr, flush=True))
+    if figure:
+        causes_figure(figure, d)
+    return d
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--json", action="store_true")
+    p.add_argument("--replay", action="store_true", help="the replay with one part of the model replaced at a time")
+    p.add_argument("--figure", default=None, metavar="PNG", help="with --replay: the errors' growth figure")
     args = p.parse_args(argv)
+    if args.replay:
+        from kite_exudyn.replay.causes import load_case, persistence_errors, table_text
+        d = replay_causes(args.figure)
+        _, data, lag, _ = load_case()
+        held = persistence_errors(data, lag)
+        if args.json:
+            print(json.dumps({"variants": d, "persistence": held}))
+        else:
+            print(table_text(d))
+            print("no model (the start value held): attitude {attitude_rms_deg:.2f} deg, airspeed "
+                  "{airspeed_rms_m_s:.2f} m/s, tension {tension_rms_N:.0f} N".format(**held))
+        return 0
     r = run()
     if args.json:
         print(json.dumps(r))
@@ -81,11 +117,17 @@ def main(argv=None) -> int:
     print(f"winch signals {r['ground_lag_s']:.2f} s late")
     print(f"{'axis/phase':22s} {'measured':>9s} {'model err':>9s} {'after fit':>9s} {'dC':>8s}  attachment (m)")
     for key, v in r.items():
-        if key == "ground_lag_s":
+        if key == "ground_lag_s" or key.startswith("trim/"):
             continue
         arms = ", ".join(f"{n[:-2]} {x:+.4f}" for n, x in v.items() if n.startswith("a_"))
         print(f"{key:22s} {v['measured_rms_N_m']:9.1f} {v['model_error_rms_N_m']:9.1f} {v['after_fit_rms_N_m']:9.1f} "
               f"{v['dC']:+8.4f}  {arms}")
+    print("pitch trim: mean alpha, flown elevator, the model's trim elevator at the flown alpha (deg); "
+          "mean residual C_m")
+    for key, v in r.items():
+        if key.startswith("trim/"):
+            print(f"{key:22s} {v['alpha_mean_deg']:+6.2f} {v['elevator_flown_mean_deg']:+6.2f} "
+                  f"{v['elevator_model_trim_mean_deg']:+6.2f} {v['pitch_residual_mean_Cm']:+8.4f}")
     return 0
 
 

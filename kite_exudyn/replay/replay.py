@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.signal import butter, filtfilt
 from scipy.spatial.transform import Rotation
 
 from ..flightdata import PHASES, FlightData, flight_phases, ground_signal_lag_s
@@ -38,7 +39,8 @@ from ..output.rerun import APPLICATION_ID
 from .rigid_aircraft import ReplayDrive, RigidAircraftSystem, RigidState
 from ..runs import RunDir, new_run, provenance
 
-__all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data",
+__all__ = ["replay", "replay_run", "replay_figure", "record_replay", "ReplayResult", "drive_from_data", "tension_below",
+           "TENSION_CUTOFF_HZ",
            "synthetic_flight", "QUANTITIES", "ERROR_KEYS", "DEPARTURE"]
 
 #: the compared quantities and their units, in the order of the error table
@@ -48,6 +50,18 @@ QUANTITIES = (("position", "m"), ("velocity", "m/s"), ("attitude", "deg"), ("air
 ERROR_KEYS = {q: f"{q}_rms_{u.replace('/', '_')}" for q, u in QUANTITIES}
 #: a whole-cycle replay has departed when its attitude error exceeds this (deg) or its position error (m)
 DEPARTURE = {"attitude_deg": 45.0, "position_m": 50.0}
+
+
+#: the cut-off (Hz) of :func:`tension_below`: below the measured tension's 3.8 Hz oscillation, above the
+#: aircraft's own motions in a cycle (the tether's spring-mass mode is 0.7 Hz, the turns 0.1-0.3 Hz)
+TENSION_CUTOFF_HZ = 2.0
+
+
+def tension_below(data: FlightData, cutoff_hz: float = TENSION_CUTOFF_HZ) -> np.ndarray:
+    """The measured tension without its content above ``cutoff_hz`` (N, ground clock): a 4th-order Butterworth
+    low-pass run forward and backward (zero phase, so no lag is added to the signal)."""
+    b, a = butter(4, cutoff_hz / (0.5 / data.sample_step_s))
+    return filtfilt(b, a, data.tether_tension_N)
 
 
 def drive_from_data(data: FlightData, ground_lag_s: float, gravity_m_s2: float) -> tuple[ReplayDrive, int]:
@@ -93,13 +107,16 @@ class ReplayResult:
                 "departure": self.departure, "covered_samples": int(len(self.samples["index"]))}
 
 
-def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None):
-    """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success."""
+def _fly(model: Model, data: FlightData, drive: ReplayDrive, k_lag: int, start: int, steps: int, stop=None,
+         table=None, initial_tension_N=None):
+    """One window from response sample ``start`` for ``steps`` samples: the system's samples and its success.
+    The line's initial stretch is set from the measured tension (or ``initial_tension_N``, on the ground's
+    clock) of the ground sample ``start + k_lag``."""
     st = RigidState(data.position_m[start], data.velocity_m_s[start], data.dcm_body_to_earth[start],
                     data.body_rate_rad_s[start])
     t0 = float(data.time_s[start])
-    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(data.tether_tension_N[start + k_lag]),
-                               start_time_s=t0)
+    T0 = data.tether_tension_N if initial_tension_N is None else initial_tension_N
+    sysm = RigidAircraftSystem(model, drive, st, tension_N=float(T0[start + k_lag]), start_time_s=t0, table=table)
     dt = model.simulation.output_step_s
     ok = sysm.solve(t0, t0 + steps * dt, output_step_s=dt, stop=stop)
     return sysm, ok
@@ -118,17 +135,22 @@ def _sample_errors(data: FlightData, k_lag: int, i: int, sample) -> dict:
 
 
 def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_s: float | None = None,
-           whole_cycle: bool = True, progress=None) -> ReplayResult:
+           whole_cycle: bool = True, progress=None, drive: ReplayDrive | None = None,
+           table: np.ndarray | None = None, initial_tension_N: np.ndarray | None = None) -> ReplayResult:
     """replay(model, data, window_s=1.0) -> ReplayResult
 
     Windowed replays of ``data`` on ``model`` (``wing.model = "rigid"``, ``aerodynamics.model =
     "derivatives"``), restarted from the measured state every ``window_s`` seconds, and (``whole_cycle``) one
     replay from the first sample until it departs (:data:`DEPARTURE`) or the covered span ends.
-    ``progress(done, total)`` is called after each window.
+    ``progress(done, total)`` is called after each window. ``drive`` (default :func:`drive_from_data`) and
+    ``table`` (default the model's derivative table) and ``initial_tension_N`` (the tension each window's line
+    starts at, per ground sample; default the measured one) are for the diagnosis' variants
+    (:mod:`kite_exudyn.replay.causes`).
     """
     if ground_lag_s is None:
         ground_lag_s, _ = ground_signal_lag_s(data)
-    drive, k_lag = drive_from_data(data, ground_lag_s, model.environment.gravity_m_s2)
+    default_drive, k_lag = drive_from_data(data, ground_lag_s, model.environment.gravity_m_s2)
+    drive = default_drive if drive is None else drive
     dt = model.simulation.output_step_s
     N = max(1, int(round(window_s / dt)))
     last = data.samples - 1 - k_lag                      # the last response sample with a ground signal
@@ -138,7 +160,7 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
     rows, failed, solver_errors = [], 0, []
     for w_i, k0 in enumerate(starts):
         steps = min(N, last - k0)
-        sysm, ok = _fly(model, data, drive, k_lag, k0, steps)
+        sysm, ok = _fly(model, data, drive, k_lag, k0, steps, table=table, initial_tension_N=initial_tension_N)
         if not ok:
             failed += 1
             solver_errors.append({"start_s": float(data.time_s[k0]), "error": sysm.last_solver_error})
@@ -164,6 +186,14 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
             "mean_roll_pitch_yaw": rotvec[m].mean(axis=0).tolist() if m.any() else [float("nan")] * 3,
             "rms_roll_pitch_yaw": np.sqrt(np.mean(rotvec[m] ** 2, axis=0)).tolist() if m.any() else [float("nan")] * 3}
     T_sim = np.array([s[5][0] for _, s, _ in rows])
+    # the tension against the measured one without its content above TENSION_CUTOFF_HZ (a 3.8 Hz oscillation of
+    # line and aircraft, docs/AP2_DATA.md, that the model's line, its mode at 0.7 Hz, does not have): reported
+    # beside the issue's error, which stays against the raw signal
+    T_low = tension_below(data)
+    for ph in (*PHASES, "cycle"):
+        m = np.ones(len(idx), bool) if ph == "cycle" else phase[idx] == ph
+        errors[ph]["tension_below_2Hz_rms_N"] = rms((T_sim - T_low[idx + k_lag])[m])
+        errors[ph]["measured_tension_above_2Hz_rms_N"] = rms((data.tether_tension_N - T_low)[idx + k_lag][m])
     speed = data.tether_speed_m_s[idx + k_lag]
     T_meas = data.tether_tension_N[idx + k_lag]
     power = {"simulated_tension_x_measured_speed_W": float(np.mean(T_sim * speed)) if len(idx) else float("nan"),
@@ -178,12 +208,12 @@ def replay(model: Model, data: FlightData, *, window_s: float = 1.0, ground_lag_
                "tension_N": T_sim, "airspeed_m_s": np.array([s[5][1] for _, s, _ in rows]),
                "alpha_rad": np.array([s[5][2] for _, s, _ in rows]),
                "beta_rad": np.array([s[5][3] for _, s, _ in rows]), "error": err}
-    departure = _whole_cycle(model, data, drive, k_lag, last) if whole_cycle else None
+    departure = _whole_cycle(model, data, drive, k_lag, last, table) if whole_cycle else None
     return ReplayResult(float(window_s), float(ground_lag_s), len(starts), failed, errors, samples, power,
                         departure, solver_errors)
 
 
-def _whole_cycle(model, data, drive, k_lag, last) -> dict:
+def _whole_cycle(model, data, drive, k_lag, last, table=None) -> dict:
     """One replay from the first sample until it departs: the time and the errors at departure."""
     state = {}
 
@@ -192,7 +222,7 @@ def _whole_cycle(model, data, drive, k_lag, last) -> dict:
         state["last"] = (k - 1, e)
         return e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
 
-    sysm, ok = _fly(model, data, drive, k_lag, 0, last, stop=stop)
+    sysm, ok = _fly(model, data, drive, k_lag, 0, last, stop=stop, table=table)
     i, e = state.get("last", (0, _sample_errors(data, k_lag, 0, sysm.samples[0])))
     departed = e["attitude"] > DEPARTURE["attitude_deg"] or e["position"] > DEPARTURE["position_m"]
     return {"departed": bool(departed or not ok), "time_s": float(data.time_s[i]), "errors_at_end": e,
@@ -239,7 +269,8 @@ def synthetic_flight(model: Model, data: FlightData, *, start: int = 0, samples:
 
 def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
     """One PNG of measured against simulated over the covered samples of ``result``: tension (the measured one
-    on the aircraft's clock), airspeed, alpha and beta, and the position and attitude errors; phases shaded."""
+    on the aircraft's clock, raw and below :data:`TENSION_CUTOFF_HZ`), airspeed, alpha and beta, and the position
+    and attitude errors; phases shaded."""
     import matplotlib
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
@@ -266,6 +297,8 @@ def replay_figure(path, data: FlightData, result: ReplayResult) -> Path:
                 a.axvspan(t[start], t[i - 1], color=colours.get(str(ph[start]), "white"), lw=0)
                 start = i
     ax[0].plot(data.time_s[idx], data.tether_tension_N[idx + k], "k-", lw=1, label="measured (winch, shifted)")
+    ax[0].plot(data.time_s[idx], tension_below(data)[idx + k], "-", color="0.55", lw=1,
+               label=f"measured below {TENSION_CUTOFF_HZ:g} Hz")
     ax[0].plot(t, broken(s["tension_N"]), "r-", lw=1, label="simulated")
     ax[0].set_ylabel("tension (N)")
     ax[1].plot(data.time_s[idx], data.airspeed_m_s[idx], "k-", lw=1, label="measured")
