@@ -80,11 +80,12 @@ class SurfaceActuation:
 
     def save(self) -> dict:
         """JSON-able state for a checkpoint (``Flight.extra_states``): command, deflection, rate, the pass's
-        deflection table and the counters."""
+        deflection table, the counters and the allocator's warm start (:meth:`ControlAllocator.state`)."""
         return {"command": self.command.tolist(), "delta": self.delta.tolist(), "rate": self.rate.tolist(),
                 "residual": self.residual.tolist(), "saturated": self.saturated, "steps": self.steps,
                 "n_saturated": self.n_saturated, "n_axis_unmet": self.n_axis_unmet.tolist(),
-                "max_residual": self.max_residual, "flaps": self.fl._flaps.tolist()}
+                "max_residual": self.max_residual, "flaps": self.fl._flaps.tolist(),
+                "allocator": self.allocator.state()}
 
     def load(self, state) -> None:
         """Restore :meth:`save`'s state (a resumed flight goes on with the same servos and command)."""
@@ -96,6 +97,8 @@ class SurfaceActuation:
         self.n_axis_unmet = np.array(state["n_axis_unmet"], dtype=int)
         self.max_residual = float(state["max_residual"])
         self.fl._flaps[:] = state["flaps"]
+        if "allocator" in state:             # (checkpoints written before the allocator had a state: a cold start)
+            self.allocator.restore(state["allocator"])
 
     def sample(self) -> dict[str, float]:
         """The channel values in force now: commands and rates of the current control step, its allocation's
@@ -116,5 +119,6 @@ class SurfaceActuation:
         return {"control_steps": self.steps, "saturated_fraction": self.n_saturated / n,
                 "unmet_fraction_per_axis": {ax: float(self.n_axis_unmet[i] / n) for i, ax in enumerate(AXES)},
                 "max_residual_N_m": self.max_residual, "fallbacks": self.allocator.fallbacks,
+                "qp_solves": self.allocator.qp_solves,
                 "allocation_median_us": float(np.median(t)) if t.size else 0.0,
                 "allocation_p99_us": float(np.percentile(t, 99)) if t.size else 0.0}

@@ -30,7 +30,7 @@ import numpy as np
 from .compiled import jit
 from .params import SURFACE_NAMES
 
-__all__ = ["SURFACE_POINTS", "SurfaceSet", "flap_law", "glauert_flap_effectiveness"]
+__all__ = ["SURFACE_POINTS", "SurfaceSet", "flap_law", "glauert_flap_effectiveness", "servo_law", "servo_laws"]
 
 #: the load point (index into :data:`kite_exudyn.aero.LOAD_POINT_NAMES`) of each surface of SURFACE_NAMES:
 #: htail_r, htail_l, wing_r3, wing_l3, fin
@@ -83,6 +83,14 @@ def servo_law(delta, command, lo, hi, rate_max, T, dt):
     return lo if d < lo else hi if d > hi else d
 
 
+@jit
+def servo_laws(delta, command, lo, hi, rate_max, T, dt, out):
+    """:func:`servo_law` for each surface: ``out[j]`` = the deflection j after dt (arrays (n,); one compiled call
+    per control step instead of one per surface)."""
+    for j in range(delta.shape[0]):
+        out[j] = servo_law(delta[j], command[j], lo[j], hi[j], rate_max, T, dt)
+
+
 @dataclass(frozen=True)
 class SurfaceSet:
     """The five surfaces of a model (arrays in SURFACE_NAMES order): ``tau`` (Glauert), ``lift_gain_per_rad`` =
@@ -115,6 +123,7 @@ class SurfaceSet:
     def servo_step(self, delta, command, dt: float | None = None) -> np.ndarray:
         """servo_step(delta (5,), delta_c (5,), dt=control step) -> delta after dt (:func:`servo_law` per surface)."""
         dt = self.control_step_s if dt is None else float(dt)
-        return np.array([servo_law(float(d), float(c), float(lo), float(hi), self.rate_max_rad_s,
-                                   self.time_constant_s, dt)
-                         for d, c, lo, hi in zip(delta, command, self.lower_rad, self.upper_rad)])
+        out = np.empty(self.lower_rad.size)
+        servo_laws(np.asarray(delta, dtype=float), np.asarray(command, dtype=float), self.lower_rad, self.upper_rad,
+                   self.rate_max_rad_s, self.time_constant_s, dt, out)
+        return out

@@ -155,11 +155,14 @@ def _stacked_lstsq(B, tau, W, eps):
     return np.linalg.lstsq(A, np.concatenate([np.asarray(W) * tau, np.zeros(B.shape[1])]), rcond=None)[0]
 
 
+@pytest.mark.parametrize("fast_path", [True, False])
 @pytest.mark.parametrize("seed", range(5))
-def test_allocation_inside_the_limits_is_the_weighted_pseudo_inverse(seed):
+def test_allocation_inside_the_limits_is_the_weighted_pseudo_inverse(seed, fast_path):
+    """Both paths: the compiled Cholesky minimiser returned because it is feasible (the default), and DAQP's
+    solution of the same QP (``fast_path=False``)."""
     B, rng = _problem(seed)
     W, eps = np.array([1.0, 2.0, 0.5]), 1.0
-    al = ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01)
+    al = ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01, fast_path=fast_path)
     ref = _stacked_lstsq(B, np.zeros(3), W, eps)
     d_prev = np.zeros(5)
     for _ in range(3):                                    # cold, then warm-started
@@ -167,10 +170,13 @@ def test_allocation_inside_the_limits_is_the_weighted_pseudo_inverse(seed):
         ref = _stacked_lstsq(B, tau, W, eps)
         assert np.all(np.abs(ref - d_prev) < 0.05)       # inside the rate box: the problem is unconstrained
         a = al.allocate(B, tau, d_prev)
-        # DAQP's KKT solve on cond(H) ~ 1e6 (B^2 ~ 1e6 against eps = 1): ~1e6 eps_mach relative
+        # DAQP's KKT solve and the Cholesky solve of the normal equations, both on cond(H) ~ 1e6 (B^2 ~ 1e6
+        # against eps = 1): ~1e6 eps_mach relative
         assert a.delta == pytest.approx(ref, rel=1e-8, abs=1e-11)
-        assert not a.saturated and not a.fallback
+        assert not a.saturated and not a.fallback and not a.at_limit.any()
+        assert a.residual == pytest.approx(B @ a.delta - tau, rel=1e-12, abs=1e-12 * np.abs(B).max())
         d_prev = a.delta
+    assert al.qp_solves == (0 if fast_path else 3)       # the fast path never needed the QP here
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -182,6 +188,7 @@ def test_allocation_at_saturation_is_cvxpys_solution(seed):
     d_prev = rng.uniform(-0.3, 0.3, 5)
     tau = rng.normal(size=3) * 500.0                       # far beyond what delta_prev +- r dt reaches
     a = al.allocate(B, tau, d_prev)
+    assert al.qp_solves == 1                               # infeasible unconstrained minimiser: DAQP solved it
     x = cp.Variable(5)
     lower, upper = np.maximum(lo, d_prev - r * dt), np.minimum(hi, d_prev + r * dt)
     s = 1e3                                               # the moments' scale: Clarabel is given an O(1) problem
@@ -196,6 +203,27 @@ def test_allocation_at_saturation_is_cvxpys_solution(seed):
     assert a.delta == pytest.approx(x.value, abs=1e-8)
     assert np.all(a.delta >= lower - 1e-12) and np.all(a.delta <= upper + 1e-12)
     assert a.residual == pytest.approx(B @ a.delta - tau, abs=1e-9)
+
+
+def test_allocation_paths_agree_over_a_sequence_in_and_out_of_saturation():
+    """A control-step sequence that saturates, recovers and saturates again: the fast path (DAQP only when a bound
+    is active, restarted from the empty active set after an unconstrained step) and DAQP on every call
+    (warm-started from its own last active set) give the same commands. Both are exact to rounding where no bound is
+    active; where bounds are active both are DAQP solutions of the same QP from different starting sets, equal to
+    DAQP's rounding (its KKT solve on cond(H) ~ 1e6: ~1e-10 rad): 1e-9 rad."""
+    B, rng = _problem(11)
+    W, eps = np.ones(3), 1.0
+    fast, slow = (ControlAllocator(W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01, fast_path=f) for f in (True, False))
+    d_fast = d_slow = np.zeros(5)
+    scales = [5.0] * 4 + [800.0] * 4 + [5.0] * 4 + [800.0] * 3 + [5.0] * 3
+    for s in scales:
+        tau = rng.normal(size=3) * s
+        a, b = fast.allocate(B, tau, d_fast), slow.allocate(B, tau, d_slow)
+        assert a.delta == pytest.approx(b.delta, abs=1e-9)
+        assert a.saturated == b.saturated and np.array_equal(a.at_limit, b.at_limit)
+        d_fast, d_slow = a.delta, b.delta
+    assert 0 < fast.qp_solves < len(scales) and slow.qp_solves == len(scales)
+    assert fast.fallbacks == slow.fallbacks == 0
 
 
 # -- the model's checks -------------------------------------------------------------------------------------------
@@ -237,19 +265,55 @@ def test_torque_mode_needs_no_surface_section():
 def surfaces_flight(tmp_path_factory):
     """1.5 s of gusty surfaces-mode flight under a programme that steps the desired pitch by 25 deg within 0.1 s at
     t = 0.3 s (far beyond the surfaces' rate and authority) and back at 0.9 s, sampled every control step."""
-    from kite_exudyn.trajectory import read_trajectory, write_trajectory
     from kite_exudyn.flight.simulate import simulate
     d = tmp_path_factory.mktemp("surfaces")
+    m = SURF.replace(simulation__output_step_s=SURF.control_surfaces.control_step_s)
+    return m, simulate(m, trajectory=_pitch_steps(d), duration_s=1.5, seed=2, logs_dir=d / "logs", record=True)
+
+
+def _pitch_steps(d):
+    """A programme that steps the desired pitch by 25 deg within 0.1 s at t = 0.3 s and back at 0.9 s."""
+    from kite_exudyn.trajectory import read_trajectory, write_trajectory
     n = np.array([0.0, 0.3, 0.4, 0.9, 1.0, 1.5])
     th = 0.0113 + np.radians([0.0, 0.0, 25.0, 25.0, 0.0, 0.0])
     k = len(n)
-    traj = read_trajectory(write_trajectory(d / "steps.json", {
+    return read_trajectory(write_trajectory(d / "steps.json", {
         "t_s": n.tolist(), "theta_rad": th.tolist(), "tension_N": [61.0] * k, "y_m": [-800.0] * k,
         "z_m": [400.0] * k, "ydot_m_s": [0.0] * k, "zdot_m_s": [0.0] * k, "energy_J": 0.0, "average_power_W": 0.0,
         "method": "test", "iterations": 0, "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal",
         "point_mass_model": {}}))
-    m = SURF.replace(simulation__output_step_s=SURF.control_surfaces.control_step_s)
-    return m, simulate(m, trajectory=traj, duration_s=1.5, seed=2, logs_dir=d / "logs", record=True)
+
+
+def test_a_stopped_and_resumed_surfaces_flight_is_the_uninterrupted_flight(tmp_path):
+    """Stopped at t = 0.7 s and resumed from its checkpoint at 0.604 s (a chunk of 151 steps: the middle of a control
+    step, the deflection ramp half way), the surfaces-mode flight gives the uninterrupted flight's channels bit for
+    bit: the checkpoint holds the servos, the command, the pass's deflection table and the allocator's warm start
+    (its active set), and each chunk is a fresh solve from the state the last one ended in. The return step at
+    0.9 s saturates the allocation after the resume, so the DAQP path and its warm start are exercised there."""
+    from kite_exudyn.channels import read_channels
+    from kite_exudyn.checkpoint import read_checkpoint
+    from kite_exudyn.flight.simulate import FlightCallbacks, simulate
+    traj = _pitch_steps(tmp_path)
+    kw = dict(trajectory=traj, duration_s=1.2, seed=2, checkpoint_every_s=0.302, record=False)
+    whole = simulate(SURF, logs_dir=tmp_path / "whole", **kw)
+    stopped = simulate(SURF, logs_dir=tmp_path / "stopped", callbacks=FlightCallbacks(stop=lambda t: t >= 0.7), **kw)
+    assert whole.status == "completed" and stopped.status == "interrupted"
+    ck = read_checkpoint(stopped.run_dir)
+    assert ck.meta["step"] == 302 and ck.meta["step"] % 5 != 0          # inside a control step of 5 steps
+    resumed = simulate(SURF, resume=stopped.run_dir, **kw)
+    assert resumed.status == "completed"
+    got = read_channels(resumed.run_dir / "channels.parquet")
+    assert set(got) == set(whole.channels)
+    for k in whole.channels:
+        assert np.array_equal(got[k], whole.channels[k]), k
+    t = whole.channels["time_s"]
+    sat = whole.channels["allocation_saturated"]
+    assert sat[(t > 0.3) & (t < 0.6)].max() == 1.0 and sat[t > 0.9].max() == 1.0     # before and after the resume
+    a, b = resumed.summary.surfaces, whole.summary.surfaces
+    for key in ("control_steps", "saturated_fraction", "unmet_fraction_per_axis", "max_residual_N_m", "fallbacks",
+                "qp_solves"):
+        assert a[key] == b[key], key
+    assert a["qp_solves"] > 0
 
 
 def test_travel_and_rate_limits_are_never_exceeded_in_a_flight(surfaces_flight):
