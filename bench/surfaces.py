@@ -7,8 +7,10 @@ folders under a temporary directory. In ONE process, for each seed and cycle cou
 
 - torque mode on T0 (the paper's setup), torque mode on T1 (what the bound alone changes), surfaces mode on T1;
 
-each with gusts, no recording. ``--timing N``: instead, N interleaved repeats of a 10 s flight in both modes
-(:func:`timing`), the surfaces/torque ratios of CPU time, wall time and Newton residuals. Per flight: attitude error rms over the whole flight and outside the phase
+each with gusts, no recording. ``--timing N [--timing-duration S]``: instead, N interleaved repeats of a 10 s (S s) flight in both modes and in
+torque mode with the surfaces-mode gains (:func:`timing`), the surfaces/torque ratios of CPU time, wall time and
+Newton residuals, and the surfaces mode against the torque mode with the same gains (what the surfaces themselves
+cost, apart from the different attitude loop). Per flight: attitude error rms over the whole flight and outside the phase
 switches (samples whose desired pitch changed by less than 1 deg over the preceding 2 s, after the first 2 s:
 the transients of the plan's pitch steps excluded), the saturated fraction of the control steps, the net, tether
 and attitude power, the flight's wall time (ratios within this process: the machine is shared), and the
@@ -59,26 +61,40 @@ def fly(model, traj, cycles, seed, logs):
             "attitude_W": s.average_attitude_power_W, "wall_s": s.wall_s, "cpu_s": cpu, "duration_s": s.duration_s}
 
 
+def surfaces_gains(surfaces):
+    """A context in which the flights built (their load pass's DCM PID) use the surfaces-mode gains of
+    ``surfaces`` whatever the model's actuation: a torque-mode flight with the attitude loop of the surfaces mode (a
+    diagnostic of this bench, not a model choice)."""
+    from unittest import mock
+    from kite_exudyn.control import DcmPid
+    pid = DcmPid.from_model(surfaces)
+    return mock.patch.object(DcmPid, "from_model", classmethod(lambda cls, model: pid))
+
+
 def timing(torque, surfaces, traj, repeats: int, duration_s: float = 10.0) -> dict:
-    """Interleaved repeats of the same flight (``duration_s`` of the rate-bounded plan, seed 0) in both modes, in
-    this process: process CPU time and wall time of ``Flight.fly`` (no build), Newton residuals and Jacobians;
-    medians and the surfaces/torque ratios."""
+    """Interleaved repeats of the same flight (``duration_s`` of the rate-bounded plan, seed 0) in both modes and in
+    torque mode with the surfaces-mode gains (:func:`surfaces_gains`), in this process: process CPU time and wall
+    time of ``Flight.fly`` (no build), Newton residuals and Jacobians; medians and the ratios."""
+    import contextlib
     import time
     from kite_exudyn.flight.flight import Flight
-    rows = {"torque": [], "surfaces": []}
+    rows = {"torque": [], "surfaces": [], "torque_surface_gains": []}
     with tempfile.TemporaryDirectory() as d:
         for _ in range(repeats):
-            for label, model in (("torque", torque), ("surfaces", surfaces)):
-                f = Flight(model, trajectory=traj, duration_s=duration_s, seed=0)
+            for label, model in (("torque", torque), ("surfaces", surfaces), ("torque_surface_gains", torque)):
+                with surfaces_gains(surfaces) if label == "torque_surface_gains" else contextlib.nullcontext():
+                    f = Flight(model, trajectory=traj, duration_s=duration_s, seed=0)
                 c0, w0 = time.process_time(), time.perf_counter()
                 out = f.fly(d, "timing", record=False)
                 rows[label].append((time.process_time() - c0, time.perf_counter() - w0,
                                     f.ks.flight.counters["residuals"], f.ks.flight.counters["jacobians"],
                                     (out.surfaces or {}).get("allocation_median_us", float("nan"))))
-        # the same allocation in a tight loop (warm caches): the demand and B of the last flight's final pass,
-        # the demand perturbed each call
+                if label == "surfaces":
+                    flown = f
+        # the same allocation in a tight loop (warm caches): the demand and B of the last surfaces-mode flight's
+        # final pass, the demand perturbed each call
         from kite_exudyn.allocation import ControlAllocator
-        tau0, B = f.ks.flight.control_demand()
+        tau0, B = flown.ks.flight.control_demand()
         al = ControlAllocator.from_model(surfaces)
         rng = np.random.default_rng(0)
         d, loop = np.zeros(5), []
@@ -94,7 +110,11 @@ def timing(torque, surfaces, traj, repeats: int, duration_s: float = 10.0) -> di
             "cpu_ratio": float(med["surfaces"][0] / med["torque"][0]),
             "wall_ratio": float(med["surfaces"][1] / med["torque"][1]),
             "residual_ratio": float(med["surfaces"][2] / med["torque"][2]),
-            "allocation_loop_median_us": float(np.median(loop) * 1e6)}
+            "cpu_ratio_same_gains": float(med["surfaces"][0] / med["torque_surface_gains"][0]),
+            "residual_ratio_same_gains": float(med["surfaces"][2] / med["torque_surface_gains"][2]),
+            "torque_surface_gains_residual_ratio": float(med["torque_surface_gains"][2] / med["torque"][2]),
+            "allocation_loop_median_us": float(np.median(loop) * 1e6),
+            "allocation_loop_qp_fraction": al.qp_solves / len(loop)}
 
 
 def main(argv=None) -> int:
@@ -106,6 +126,8 @@ def main(argv=None) -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--timing", type=int, default=0, metavar="N",
                     help="instead: N interleaved repeats of a 10 s flight in both modes, the cost ratio")
+    ap.add_argument("--timing-duration", type=float, default=10.0, metavar="S",
+                    help="the timed flights' duration (s; the plan's period, 40 s, for a whole cycle)")
     a = ap.parse_args(argv)
     from kite_exudyn.params import load_model
     from kite_exudyn.trajectory import read_trajectory
@@ -113,7 +135,7 @@ def main(argv=None) -> int:
     surfaces = load_model(REPO / "models" / "caverly2018_surfaces.toml")
     t0, t1 = read_trajectory(a.torque_plan), read_trajectory(a.surfaces_plan)
     if a.timing:
-        print(json.dumps(timing(torque, surfaces, t1, a.timing), indent=1))
+        print(json.dumps(timing(torque, surfaces, t1, a.timing, a.timing_duration), indent=1))
         return 0
     rows = []
     with tempfile.TemporaryDirectory() as logs:

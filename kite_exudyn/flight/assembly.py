@@ -334,6 +334,13 @@ def _settings(model: Model, options: BuildOptions):
         # iterations per step (bench/sim_speed.py)
         s.timeIntegration.newton.relativeTolerance = 1e-7
         s.timeIntegration.newton.modifiedNewtonContractivity = 0.02
+        if model.control.actuation == "surfaces":
+            # surfaces mode: an aged Jacobian's contraction settles between 0.0056 and 0.02 (4 iterations to 1e-7
+            # instead of 3, never triggering an update); a new one as soon as it exceeds 0.005 holds 3 iterations.
+            # Measured on the 40 s rate-bounded cycle (seed 0): 3.98 instead of 4.73 residuals and 0.026 instead of
+            # 0.016 Jacobians per step (a Jacobian ~ 14 residuals); same tolerance, so the same accuracy (positions
+            # within 5e-6 m of full Newton to 1e-10 either way). The torque mode gains nothing from it (bench/surfaces.py)
+            s.timeIntegration.newton.modifiedNewtonContractivity = 0.005
     s.timeIntegration.newton.useModifiedNewton = True
     # loads' Jacobian from the kernel (kite_exudyn.flight.loads); structure Jacobians per object
     s.timeIntegration.newton.numericalDifferentiation.doSystemWideDifferentiation = False
