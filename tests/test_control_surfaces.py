@@ -1,6 +1,7 @@
 """Control surfaces and their allocation: Glauert's flap effectiveness, a deflected surface's load against strip
 theory by hand, the DAQP allocation against the weighted pseudo-inverse and against cvxpy, the model's checks."""
 
+import json
 import math
 
 import numpy as np
@@ -224,6 +225,31 @@ def test_allocation_paths_agree_over_a_sequence_in_and_out_of_saturation():
         d_fast, d_slow = a.delta, b.delta
     assert 0 < fast.qp_solves < len(scales) and slow.qp_solves == len(scales)
     assert fast.fallbacks == slow.fallbacks == 0
+
+
+def test_an_allocator_restored_from_its_state_makes_the_same_calls():
+    """The allocator's state between steps (the warm start's active set, the counters) is what a checkpoint saves: a
+    fresh allocator given it continues a saturated sequence with the very same commands as the one that never
+    stopped (bit for bit: the same QP data and the same starting active set; its DAQP workspace is set up anew, the
+    other's updated)."""
+    B, rng = _problem(5)
+    W, eps = np.ones(3), 1.0
+    args = (W, eps, [-0.35] * 5, [0.35] * 5, 5.0, 0.01)
+    whole = ControlAllocator(*args)
+    d = np.zeros(5)
+    taus = [rng.normal(size=3) * 800.0 for _ in range(8)]
+    for tau in taus[:4]:
+        d = whole.allocate(B, tau, d).delta
+    state = json.loads(json.dumps(whole.state()))                 # through JSON, as in the checkpoint
+    assert any(state["warm"]) and state["qp_solves"] == 4          # saturated: a warm start to restore
+    resumed = ControlAllocator(*args)
+    resumed.restore(state)
+    d_whole = d_resumed = d
+    for tau in taus[4:]:
+        a, b = whole.allocate(B, tau, d_whole), resumed.allocate(B, tau, d_resumed)
+        assert np.array_equal(a.delta, b.delta) and a.iterations == b.iterations
+        d_whole, d_resumed = a.delta, b.delta
+    assert resumed.state() == whole.state()
 
 
 # -- the model's checks -------------------------------------------------------------------------------------------
