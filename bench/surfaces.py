@@ -57,6 +57,7 @@ def fly(model, traj, cycles, seed, logs):
             "attitude_max_outside_switches_deg": float(np.degrees(err[m].max())),
             "outside_fraction": float(m.mean()),
             "saturated_fraction": sf.get("saturated_fraction"), "allocation_median_us": sf.get("allocation_median_us"),
+            "allocation_qp_median_us": sf.get("allocation_qp_median_us"),
             "fallbacks": sf.get("fallbacks"), "net_W": s.average_net_power_W, "tether_W": s.average_tether_power_W,
             "attitude_W": s.average_attitude_power_W, "wall_s": s.wall_s, "cpu_s": cpu, "duration_s": s.duration_s}
 

@@ -18,7 +18,7 @@ deflections into the pass's table (:meth:`kite_exudyn.flight.loads.FlightLoads.s
    (its rate is zeroed in the load pass for that step).
 
 The allocation is timed (``time.perf_counter`` around the call; not ``time.thread_time``, a system call that
-costs milliseconds on this sandboxed machine) and counted: saturated steps (a bound active),
+costs milliseconds on this sandboxed machine; the calls that needed the QP solver also apart) and counted: saturated steps (a bound active),
 per-axis unmet demand (|B delta_c - tau_c|_i > 1 % of |tau_c|), and fallbacks to the clipped pseudo-inverse.
 """
 
@@ -58,6 +58,7 @@ class SurfaceActuation:
         self.n_axis_unmet = np.zeros(3, dtype=int)
         self.max_residual = 0.0
         self.times_s: list[float] = []           # wall time of each allocation call (s)
+        self.qp_times_s: list[float] = []        # ... of the calls that needed the QP solver (a bound active)
         self.fl.set_deflections(0.0, self.dt, self.delta, self.delta)
 
     def step(self, k: int, t: float) -> None:
@@ -66,9 +67,13 @@ class SurfaceActuation:
         if k % self.stride:
             return
         tau_c, B = self.fl.control_demand()
+        n_qp = self.allocator.qp_solves
         t0 = time.perf_counter()
         a = self.allocator.allocate(B, tau_c, self.command)
-        self.times_s.append(time.perf_counter() - t0)
+        dt_call = time.perf_counter() - t0
+        self.times_s.append(dt_call)
+        if self.allocator.qp_solves != n_qp:
+            self.qp_times_s.append(dt_call)
         new = self.surfaces.servo_step(self.delta, a.delta, self.dt)
         self.fl.set_deflections(t, self.dt, self.delta, new, integrate=not a.saturated)
         self.rate = (new - self.delta) / self.dt
@@ -121,4 +126,5 @@ class SurfaceActuation:
                 "max_residual_N_m": self.max_residual, "fallbacks": self.allocator.fallbacks,
                 "qp_solves": self.allocator.qp_solves,
                 "allocation_median_us": float(np.median(t)) if t.size else 0.0,
-                "allocation_p99_us": float(np.percentile(t, 99)) if t.size else 0.0}
+                "allocation_p99_us": float(np.percentile(t, 99)) if t.size else 0.0,
+                "allocation_qp_median_us": float(np.median(self.qp_times_s) * 1e6) if self.qp_times_s else 0.0}
