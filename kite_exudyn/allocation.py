@@ -101,7 +101,7 @@ def _unconstrained(B, tau, d_prev, c, H, f, L, x, res):
             s -= L[k, i] * x[k]
         x[i] = s / L[i, i]
     for i in range(n):
-        if x[i] < lo[i] or x[i] > hi[i]:
+        if not lo[i] <= x[i] <= hi[i]:                  # (a NaN is not feasible: DAQP, then the counted fallback)
             return False
     for k in range(m):
         a = -tau[k]
@@ -200,7 +200,7 @@ class ControlAllocator:
         else:                                        # new data and the warm start into the same workspace
             self._model.update(H=self._H, f=self._f, bupper=hi, blower=lo, sense=self._sense)
         x, _, flag, info = self._model.solve()
-        fallback = flag != 1
+        fallback = flag != 1 or not np.isfinite(x).all()    # (non-finite data: a diverged flight; counted)
         if fallback:
             self.fallbacks += 1
             x = np.clip(weighted_pseudo_inverse(B, tau_c, self.W, self.eps), lo, hi)
