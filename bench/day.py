@@ -2,7 +2,8 @@
 hours, as one long flight of the planned cycle with gusts, checkpointed at every cycle end.
 
 Entry points: :func:`run` ``(hours=24.0, trajectory=None, ...) -> dict``; as a script
-``python bench/day.py [--hours H] [--trajectory FILE] [--seed N] [--tracking MODE] [--resume RUN_DIR] [--json]``.
+``python bench/day.py [--hours H] [--trajectory FILE] [--seed N] [--tracking MODE] [--resume RUN_DIR] [--json]``;
+:func:`memory` ``(minutes=20.0, ...) -> dict`` (``--memory-minutes M``: the memory growth of a long trim hold).
 
 The flight is one :func:`kite_exudyn.flight.simulate.simulate` of ``ceil(hours x 3600 / period)`` cycles of the
 trajectory (the planned cycle, ``optim.plan``, when none is given), solved in chunks of one cycle with a checkpoint
@@ -13,6 +14,13 @@ reports, against the paper's 10.7 kWh a day (0.446 kWh an hour):
 - the drift: tether length and kite position at the end of each hour against the first cycle's start;
 - the wall time and the real-time factor, the peak RSS of the process (``resource.getrusage``), the recording's
   size (all ``recording*.rrd``) and the channels' size.
+
+Memory mode (``--memory-minutes M``, e.g. 20): instead of the day, one trim hold of M simulated minutes with gusts
+(no plan needed), the process's resident memory (VmRSS, /proc/self/status) read every 20 simulated seconds; it
+reports the growth in kB per simulated second (least-squares slope of RSS over the samples after the first minute,
+when the kernels, the first chunk's buffers and the recording's start are in place), RSS after the first minute and
+at the end, and the peak. A day at that slope grows by slope x 86 400 s. Run it with another tree first on
+``sys.path`` (copy this file into that tree's ``bench/``) for the figure before a change.
 
 ``tracking``: passed to the flight as ``simulate(..., tracking=...)`` when given (the closed-loop tracking of
 the planned cycle is another feature; on a code base without it the bench says so and stops). Without it the
@@ -107,6 +115,53 @@ def run(hours: float = 24.0, trajectory=None, seed: int = 0, tracking: str | Non
             "run_dir": str(run_dir), "first_hour": first}
 
 
+def _rss_kB() -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise OSError("VmRSS not found in /proc/self/status")
+
+
+def memory(minutes: float = 20.0, seed: int = 0, logs: str = "logs", record: bool = True,
+           every_s: float = 20.0) -> dict:
+    """Resident memory of a trim hold of ``minutes`` simulated minutes with gusts, every ``every_s`` simulated
+    seconds (module docstring): the growth in kB per simulated second after the first minute."""
+    import numpy as np
+    from kite_exudyn import load_model
+    from kite_exudyn.flight.simulate import FlightCallbacks, simulate
+    samples, nxt = [], [0.0]
+
+    def progress(t, duration, wall):
+        if t + 1e-9 >= nxt[0]:
+            nxt[0] += every_s
+            samples.append((t, _rss_kB(), wall))
+
+    wall0 = time.perf_counter()
+    res = simulate(load_model(), duration_s=60.0 * minutes, seed=seed, logs_dir=logs, record=record,
+                   callbacks=FlightCallbacks(progress=progress))
+    wall = time.perf_counter() - wall0
+    t, rss = (np.array([s[i] for s in samples], float) for i in (0, 1))
+    late = t >= 60.0 - 1e-9
+    slope = float(np.polyfit(t[late], rss[late], 1)[0]) if late.sum() >= 2 else None
+    return {"mode": "memory", "simulated_s": res.summary["duration_s"], "status": res.status, "seed": seed,
+            "recording": record, "rss_kB_per_simulated_s": slope,
+            "day_growth_MB": slope * 86400.0 / 1024.0 if slope is not None else None,
+            "rss_after_1min_MB": float(rss[late][0]) / 1024.0 if late.any() else None,
+            "rss_end_MB": float(rss[-1]) / 1024.0, "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+            "wall_s": wall, "real_time_factor": res.summary["duration_s"] / wall,
+            "samples": [{"t_s": float(a), "rss_MB": b / 1024.0, "wall_s": c} for a, b, c in samples],
+            "run_dir": str(res.run_dir)}
+
+
+def _memory_line(r: dict) -> str:
+    return (f"trim hold of {r['simulated_s']:.0f} s with gusts (seed {r['seed']}, recording "
+            f"{'on' if r['recording'] else 'off'}): {r['status']}; RSS {r['rss_after_1min_MB']:.1f} MB after the first "
+            f"minute -> {r['rss_end_MB']:.1f} MB at the end: {r['rss_kB_per_simulated_s']:.2f} kB per simulated second "
+            f"({r['day_growth_MB']:.0f} MB a day at that rate); peak {r['peak_rss_MB']:.0f} MB; wall {r['wall_s']:.0f} s "
+            f"({r['real_time_factor']:.2f}x real time)")
+
+
 def _table(r: dict) -> str:
     lines = [f"{r['hours']:g} h = {r['cycles']} cycles of {r['period_s']:.2f} s ({r['tracking']}), seed {r['seed']}: "
              f"{r['status']} {r['message']}",
@@ -133,7 +188,13 @@ def main(argv=None) -> int:
     p.add_argument("--resume", default=None, metavar="RUN_DIR", help="go on from the run folder's last checkpoint")
     p.add_argument("--no-rerun", action="store_true")
     p.add_argument("--json", action="store_true")
+    p.add_argument("--memory-minutes", type=float, default=None, metavar="M",
+                   help="memory mode: a trim hold of M simulated minutes, RSS growth per simulated second")
     a = p.parse_args(argv)
+    if a.memory_minutes is not None:
+        r = memory(a.memory_minutes, a.seed, a.logs, not a.no_rerun)
+        print(json.dumps(r, indent=1) if a.json else _memory_line(r))
+        return 0 if r["status"] == "completed" else 1
     r = run(a.hours, a.trajectory, a.seed, a.tracking, a.logs, a.resume, not a.no_rerun)
     print(json.dumps(r, indent=1) if a.json else _table(r))
     return 0 if r["status"] == "completed" else 1

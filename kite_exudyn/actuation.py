@@ -25,6 +25,7 @@ per-axis unmet demand (|B delta_c - tau_c|_i > 1 % of |tau_c|), and fallbacks to
 from __future__ import annotations
 
 import time
+from collections import deque
 
 import numpy as np
 
@@ -35,6 +36,9 @@ __all__ = ["SurfaceActuation", "AXES"]
 
 #: the body axes of the moments (tau_c components), F_f: f1 pitch, f2 roll, f3 yaw
 AXES = ("f1", "f2", "f3")
+#: the allocation calls whose wall times the summary's median and 99th percentile are taken over: the latest 65 536
+#: (11 min of control steps at 100 Hz; every call of a shorter flight)
+TIMED_STEPS = 65536
 
 
 class SurfaceActuation:
@@ -57,7 +61,8 @@ class SurfaceActuation:
         self.n_saturated = 0
         self.n_axis_unmet = np.zeros(3, dtype=int)
         self.max_residual = 0.0
-        self.times_s: list[float] = []           # wall time of each allocation call (s)
+        #: wall time of the latest allocation calls (s): the last :data:`TIMED_STEPS` (a long flight's memory stays flat)
+        self.times_s: deque[float] = deque(maxlen=TIMED_STEPS)
         self.fl.set_deflections(0.0, self.dt, self.delta, self.delta)
 
     def step(self, k: int, t: float) -> None:
@@ -110,7 +115,8 @@ class SurfaceActuation:
         return ch
 
     def summary(self) -> dict:
-        """The flight's allocation figures (summary.json ``surfaces``)."""
+        """The flight's allocation figures (summary.json ``surfaces``; the wall-time median and 99th percentile over
+        the latest :data:`TIMED_STEPS` calls)."""
         n = max(self.steps, 1)
         t = np.array(self.times_s) * 1e6
         return {"control_steps": self.steps, "saturated_fraction": self.n_saturated / n,

@@ -106,3 +106,19 @@ def test_declared_channels_give_an_empty_readable_file(tmp_path):
     ChannelWriter(path, channels=["p_net_W", "time_s"]).close()
     cols = read_channels(path)
     assert list(cols) == ["time_s", "p_net_W"] and cols["time_s"].shape == (0,)
+
+
+def test_a_closed_writer_lets_go_of_pyarrows_writer(tmp_path):
+    """pyarrow's ParquetWriter keeps the file metadata of every row group written (~0.8 kB per column and row
+    group) for as long as it lives, closed or not; a flight writes one part per chunk for hours, so a closed
+    ChannelWriter must not keep it alive (a closed part's writer is gone, the file complete)."""
+    import gc
+    import weakref
+    w = ChannelWriter(tmp_path / "c.parquet", metadata={"run_id": "r"})
+    w.append({"time_s": np.arange(3.0), "r_x_m": np.ones(3)})
+    inner = weakref.ref(w._writer)
+    w.close()
+    gc.collect()
+    assert inner() is None
+    assert pq.ParquetFile(tmp_path / "c.parquet").metadata.num_rows == 3
+    w.close()                                          # idempotent

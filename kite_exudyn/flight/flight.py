@@ -349,10 +349,10 @@ class Flight:
             tracker.update(t, tracker.measure(r, v))
             hold()
         st = {"k": chunks[c0][0], "status": "completed", "message": ""}
-        writer: list[ChannelWriter] = []
+        writer: list[ChannelWriter] = []     # the current part's writer only (a closed one is dropped: memory)
 
         def open_part():
-            writer.append(ChannelWriter(parts_dir / f"{flow['parts']:05d}.parquet", metadata={"run_id": run_id}))
+            writer[:] = [ChannelWriter(parts_dir / f"{flow['parts']:05d}.parquet", metadata={"run_id": run_id})]
             flow["parts"] += 1
 
         def flush():
