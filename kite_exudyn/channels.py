@@ -307,10 +307,12 @@ class ChannelsOnDisk(Mapping):
         return f"ChannelsOnDisk({str(self.path)!r}, {len(self)} channels)"
 
 
-#: rows per row group of a joined channel file: a Parquet writer keeps ~1 kB of metadata per column and row group
-#: in memory until it closes (measured with pyarrow 18+), so a day of 2 s batches would cost GBs; 65 536 rows of
-#: ~45 channels are a 24 MB buffer
-MERGED_ROW_GROUP_ROWS = 65_536
+#: rows per row group of a joined channel file (5.5 min at 50 Hz): a Parquet writer keeps ~1 kB of metadata per
+#: column and row group in memory until it closes (measured with pyarrow 18+), so a day of 2 s batches would cost
+#: GBs, while the join holds one row group's tables and their concatenation: measured on 90 parts of 2000 rows x 45
+#: channels, the join's peak above the flight's is 84 MB at 65 536 rows, 30 MB at 16 384, 17 MB at 4096 (a day:
+#: 264 row groups, ~10 MB of metadata)
+MERGED_ROW_GROUP_ROWS = 16_384
 
 
 def merge_channel_files(parts: Iterable[str | Path], path: str | Path, *, until_s: float | None = None) -> int:
