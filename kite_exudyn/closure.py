@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-__all__ = ["CLOSURE_TOLERANCE", "cycle_closure", "energy_trend"]
+__all__ = ["CLOSURE_TOLERANCE", "cycle_closure", "cycle_bounds", "closure_at_bounds", "energy_trend"]
 
 #: the tolerance of ``closed_cycles``: tether length within 5 m of the initial, fuselage within 10 m of its start
 CLOSURE_TOLERANCE = {"tether_length_m": 5.0, "position_m": 10.0}
@@ -49,34 +49,47 @@ def cycle_closure(t, tether_length_m, position_m, e_net_J, cycle_s: float, toler
     (one dict per cycle: start/end time, tether length, position, energy), ``energy_trend_per_cycle`` (see
     :func:`energy_trend`).
     """
-    tol = dict(CLOSURE_TOLERANCE if tolerance is None else tolerance)
     t = np.asarray(t, dtype=float)
     L = np.asarray(tether_length_m, dtype=float)
     r = np.asarray(position_m, dtype=float).reshape(len(t), -1)
     e = np.asarray(e_net_J, dtype=float)
-    out = {"cycle_energy_J": [], "cycle_tether_change_m": [], "cycle_end_offset_m": [],
-           "cycle_end_tether_offset_m": [], "closed_cycles": 0, "closure_tolerance": tol, "cycles": [],
-           "energy_trend_per_cycle": None}
     if len(t) < 2 or not cycle_s > 0:
-        return out
-    span = t[-1] - t[0]
-    n = max(1, int(math.ceil(span / cycle_s - 1e-9)))
-    bounds = [min(t[0] + c * cycle_s, t[-1]) for c in range(n + 1)]
+        return closure_at_bounds([], [], [], [], tolerance)
+    bounds = cycle_bounds(t[0], t[-1], cycle_s)
 
     def at(tb, v):
         return float(np.interp(tb, t, v))
 
-    def pos(tb):
-        return np.array([at(tb, r[:, k]) for k in range(r.shape[1])])
+    return closure_at_bounds(bounds, [at(b, L) for b in bounds],
+                             [np.array([at(b, r[:, k]) for k in range(r.shape[1])]) for b in bounds],
+                             [at(b, e) for b in bounds], tolerance)
 
-    L0, r0 = at(bounds[0], L), pos(bounds[0])
+
+def cycle_bounds(t_start_s: float, t_end_s: float, cycle_s: float) -> list[float]:
+    """The cycle boundaries of a flight sampled over [t_start_s, t_end_s] (s): t_start + c P, the last one the
+    flight's end (a last, incomplete cycle ends there)."""
+    n = max(1, int(math.ceil((t_end_s - t_start_s) / cycle_s - 1e-9)))
+    return [min(t_start_s + c * cycle_s, t_end_s) for c in range(n + 1)]
+
+
+def closure_at_bounds(bounds, tether_length_m, position_m, e_net_J, tolerance: dict | None = None) -> dict:
+    """:func:`cycle_closure`'s dict from the values at the cycle boundaries (:func:`cycle_bounds`): tether length,
+    fuselage position (3,) and running net energy at each (a flight's running totals keep them,
+    :class:`kite_exudyn.totals.FlightTotals`). Fewer than two boundaries: no cycles."""
+    tol = dict(CLOSURE_TOLERANCE if tolerance is None else tolerance)
+    out = {"cycle_energy_J": [], "cycle_tether_change_m": [], "cycle_end_offset_m": [],
+           "cycle_end_tether_offset_m": [], "closed_cycles": 0, "closure_tolerance": tol, "cycles": [],
+           "energy_trend_per_cycle": None}
+    if len(bounds) < 2:
+        return out
+    L0, r0 = tether_length_m[0], np.asarray(position_m[0], float)
     closed = 0
-    for c in range(n):
+    for c in range(len(bounds) - 1):
         a, b = bounds[c], bounds[c + 1]
-        ra, rb = pos(a), pos(b)
-        rec = {"cycle": c + 1, "start_s": a, "end_s": b, "tether_length_start_m": at(a, L),
-               "tether_length_end_m": at(b, L), "position_start_m": ra.tolist(), "position_end_m": rb.tolist(),
-               "energy_J": at(b, e) - at(a, e)}
+        ra, rb = np.asarray(position_m[c], float), np.asarray(position_m[c + 1], float)
+        rec = {"cycle": c + 1, "start_s": a, "end_s": b, "tether_length_start_m": tether_length_m[c],
+               "tether_length_end_m": tether_length_m[c + 1], "position_start_m": ra.tolist(),
+               "position_end_m": rb.tolist(), "energy_J": e_net_J[c + 1] - e_net_J[c]}
         off = float(np.linalg.norm(rb - r0))
         dL = rec["tether_length_end_m"] - L0
         ok = abs(dL) <= tol["tether_length_m"] and off <= tol["position_m"]

@@ -18,10 +18,13 @@ import numpy as np
 
 from .attached_flow import attached_flow_keys, group_alpha_magnitude, time_beyond_s
 from .checkpoint import RunningState
+from .closure import closure_at_bounds, cycle_bounds
 from .validity import LINEAR_DEFLECTION_RATIO, ValidityTotals
 
 __all__ = ["FlightTotals", "AttachedFlowTotals", "WING_ALPHA"]
 
+#: the channels the closure of the cycles reads at each cycle boundary (:func:`kite_exudyn.closure.cycle_closure`)
+CLOSURE = ("tether_length_m", "r_x_m", "r_y_m", "r_z_m")
 #: the wing load points whose angle of attack makes the summary's alpha_wing_range_rad
 WING_ALPHA = ("alpha_wing_r1_rad", "alpha_wing_r2_rad", "alpha_wing_r3_rad")
 
@@ -87,6 +90,8 @@ class FlightTotals:
         self.tip_range_m = [math.inf, -math.inf]
         self.alpha_range_rad = [math.inf, -math.inf]
         self.boundary_e_J: list[float] = []
+        #: tether length and fuselage position (x, y, z) at t = c x cycle_s, for the closure (CLOSURE columns)
+        self.boundary_closure: list[list[float]] = []
         self.validity = ValidityTotals(threshold)
         self.attitude_error_sq_rad2 = 0.0            # sum of attitude_error_rad^2 over the samples
 
@@ -103,8 +108,13 @@ class FlightTotals:
         e = np.asarray(cols["e_net_J"], float)
         tt, ee = (t, e) if self.last is None else (np.r_[self.last["time_s"], t], np.r_[self.last["e_net_J"], e])
         c = len(self.boundary_e_J)
+        closure = all(k in cols for k in CLOSURE) and len(self.boundary_closure) == c
         while c * self.cycle_s <= tt[-1]:
             self.boundary_e_J.append(float(np.interp(c * self.cycle_s, tt, ee)))
+            if closure:
+                self.boundary_closure.append([float(np.interp(c * self.cycle_s, tt, v)) for v in (
+                    np.asarray(cols[k], float) if self.last is None else np.r_[self.last[k], cols[k]]
+                    for k in CLOSURE)])
             c += 1
         self.samples += len(t)
         self.peak_tension_N = max(self.peak_tension_N, float(np.max(cols["tension_N"])))
@@ -128,11 +138,26 @@ class FlightTotals:
         ends = [self.boundary_e_J[c] for c in range(1, n) if c < len(self.boundary_e_J)] + [self.last["e_net_J"]]
         return [float(b - a) for a, b in zip(self.boundary_e_J[:n], ends)]
 
+    def closure(self) -> dict | None:
+        """:func:`kite_exudyn.closure.cycle_closure` of the flight so far from the boundary values (the same numbers
+        as over the whole record: the same two samples around each boundary), or None when the batches did not
+        carry the closure's channels (:data:`CLOSURE`) throughout."""
+        if self.last is None or len(self.boundary_closure) != len(self.boundary_e_J):
+            return None
+        if self.samples < 2:
+            return closure_at_bounds([], [], [], [])
+        bounds = cycle_bounds(0.0, self.last["time_s"], self.cycle_s)
+        rows = [self.boundary_closure[c] if c * self.cycle_s == b else [self.last[k] for k in CLOSURE]
+                for c, b in enumerate(bounds)]
+        e = [self.boundary_e_J[c] if c * self.cycle_s == b else self.last["e_net_J"] for c, b in enumerate(bounds)]
+        return closure_at_bounds(bounds, [r[0] for r in rows], [np.array(r[1:]) for r in rows], e)
+
     def state(self) -> dict:
         """JSON-able state (for a checkpoint)."""
         return {"cycle_s": self.cycle_s, "samples": self.samples, "last": self.last,
                 "peak_tension_N": self.peak_tension_N, "tip_range_m": self.tip_range_m,
                 "alpha_range_rad": self.alpha_range_rad, "boundary_e_J": self.boundary_e_J,
+                "boundary_closure": self.boundary_closure,
                 "validity": self.validity.state(), "attached_flow": self.attached_flow.state(),
                 "attitude_error_sq_rad2": self.attitude_error_sq_rad2}
 
@@ -141,6 +166,7 @@ class FlightTotals:
         out = cls(state["cycle_s"])
         for k in ("samples", "last", "peak_tension_N", "tip_range_m", "alpha_range_rad", "boundary_e_J"):
             setattr(out, k, state[k])
+        out.boundary_closure = state.get("boundary_closure", [])     # (an older checkpoint: the closure from disk)
         out.validity = ValidityTotals.from_state(state["validity"])
         out.attached_flow = AttachedFlowTotals.from_state(state["attached_flow"])
         out.attitude_error_sq_rad2 = float(state.get("attitude_error_sq_rad2", 0.0))

@@ -141,6 +141,11 @@ def test_running_totals_equal_the_reductions_over_the_whole_record(cuts, cycle_s
     assert v.t_first_above == t[np.flatnonzero(ratio > v.threshold)[0]]
     again = FlightTotals.from_state(tot.state())
     assert again.per_cycle_J() == want and again.validity.state() == v.state()
+    # the closure of the cycles from the boundary values equals cycle_closure over the whole record, bit for bit
+    from kite_exudyn.closure import cycle_closure
+    whole = cycle_closure(t, ch["tether_length_m"], np.column_stack([ch["r_x_m"], ch["r_y_m"], ch["r_z_m"]]), e,
+                          cycle_s)
+    assert tot.closure() == whole and again.closure() == whole
 
 
 def test_running_validity_totals_give_the_summary_of_the_whole_record():

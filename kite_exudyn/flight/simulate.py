@@ -128,9 +128,13 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
     sim_t = outcome.sim_time_s
     last = tot.last or {}
     e_net = float(last.get("e_net_J", 0.0))
-    # closure from five columns of the channels on disk (read lazily: ~1 MB per hour of flight per column)
+    # closure from the running totals' cycle-boundary values; from the channels on disk only after a resume from a
+    # checkpoint without them (six whole columns: ~200 MB for a day)
+    clo = tot.closure()
     ch = outcome.channels
-    if n >= 2 and all(k in ch for k in ("time_s", "tether_length_m", "r_x_m", "r_y_m", "r_z_m", "e_net_J")):
+    if clo is not None:
+        pass
+    elif n >= 2 and all(k in ch for k in ("time_s", "tether_length_m", "r_x_m", "r_y_m", "r_z_m", "e_net_J")):
         clo = cycle_closure(ch["time_s"], ch["tether_length_m"],
                             np.column_stack([ch["r_x_m"], ch["r_y_m"], ch["r_z_m"]]), ch["e_net_J"], flight.cycle_s)
     else:
