@@ -1,7 +1,7 @@
 """The flight back end: one high-fidelity flight of the kiteplane, sampled into channels as it runs.
 
-Entry points: :class:`Flight` (build or trim, then :meth:`Flight.fly` into a run folder) ->
-:class:`FlightOutcome`; :class:`FlightCallbacks` (how the caller follows and stops a flight);
+Entry points: :class:`Flight` (its start: the trim or the plan's; one build at that state; then :meth:`Flight.fly`
+into a run folder) -> :class:`FlightOutcome`; :class:`FlightCallbacks` (how the caller follows and stops a flight);
 :class:`kite_exudyn.flight.sampler.FlightSampler` (the converged state of a step -> channel columns and scene arrays).
 
 A :class:`Flight` owns everything a flight needs: the schedule (trajectory or full-model trim), the wind, the
