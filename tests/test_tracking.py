@@ -103,7 +103,8 @@ def test_tracking_the_point_mass_converges_to_the_plan_from_a_perturbed_start_in
     # every command inside the plan's bounds
     assert np.all(closed["U"][:, 0] >= pm.theta_min_rad - 1e-12) and np.all(closed["U"][:, 0] <= pm.theta_max_rad + 1e-12)
     assert np.all(np.abs(closed["U"][:, 1]) <= trk.options.roll_max_rad + 1e-12)
-    assert np.all(closed["U"][:, 2] >= 0.0) and np.all(closed["U"][:, 2] <= pm.tension_max_N + 1e-9)
+    assert np.all(np.abs(closed["U"][:, 2]) <= trk.options.yaw_max_rad + 1e-12)
+    assert np.all(closed["U"][:, -1] >= 0.0) and np.all(closed["U"][:, -1] <= pm.tension_max_N + 1e-9)
 
 
 def test_planar_tracker_tracks_the_planar_point_mass(plan):

@@ -329,6 +329,8 @@ class Flight:
             """The tracker's held correction into the load pass (after an update, a restore or a rebind)."""
             droll, dpitch, dT = tracker.corrections()
             fl.set_corrections(dpitch, dT, tracker.bounds, roll_rad=droll)
+            if tracker.nu == 4:              # the yaw correction rides in the schedule (LQRTracker.yawed)
+                fl.schedule = tracker.yawed(self.schedule)
 
         def track(t):
             r, v, _ = fl.last_fuselage()

@@ -41,7 +41,7 @@ from optim.problem import RADAU_A, RADAU_C
 from ..errors import InputError
 
 __all__ = ["TRACKING_MODES", "TrackingError", "TrackingOptions", "LQRTracker", "reference", "zoh", "periodic_lqr",
-           "fly_point_mass", "check_trackable"]
+           "fly_point_mass", "check_trackable", "Sideslip3D"]
 
 #: the ``tracking`` choices: none = the paper's open-loop protocol (the default), lqr = this module
 TRACKING_MODES = ("none", "lqr")
@@ -53,15 +53,21 @@ class TrackingError(InputError):
 
 @dataclass(frozen=True)
 class TrackingOptions:
-    """TrackingOptions(rate_hz=50, position_m=1, velocity_m_s=1, pitch_rad=5 deg, tension_N=50)
+    """TrackingOptions(rate_hz=50, position_m=1, velocity_m_s=1, pitch_rad=5 deg, tension_N=50, lateral=True, ...)
 
     ``rate_hz``: the tracker's update rate (its corrections are held between updates); the LQR weights by
-    Bryson's rule, the largest acceptable error or correction per channel: ``position_m`` (y, z),
-    ``velocity_m_s`` (y', z'), ``pitch_rad`` and ``tension_N`` (the corrections). ``lateral`` (default): the
-    planar plan is tracked in 3-D on the crosswind planner's point mass (:class:`optim.pointmass3d.PointMass3D`,
-    which reduces to the planar one in the y-z plane): the crosswind drift x that the lateral gusts drive is fed
-    back through a bank correction (the commanded roll, weight ``roll_rad``, saturated at +-``roll_max_rad``,
-    a [gap] bound: the planar plan has none).
+    Bryson's rule, the largest acceptable error or correction per channel: ``position_m`` (y, z; ``lateral_m``
+    for the crosswind x), ``velocity_m_s`` (y', z', x'), ``pitch_rad`` and ``tension_N`` (the corrections).
+    ``lateral`` (default): the planar plan is tracked in 3-D (the crosswind planner's point mass,
+    :class:`optim.pointmass3d.PointMass3D`, which reduces to the planar one in the y-z plane), the crosswind drift x
+    that the lateral gusts drive fed back through a bank of the lift (the commanded roll, weight ``roll_rad``,
+    saturated at +-``roll_max_rad``, a [gap] bound: the planar plan has none) and, with ``yaw``, a yaw of the
+    commanded attitude (weight ``yaw_rad``, saturated at +-``yaw_max_rad``, [gap]) whose sideslip side force
+    (``side_force_per_rad``, measured: :class:`Sideslip3D`) works where the bank cannot, in the zero-lift reel-in. ``bound_weight``: where the plan holds an input on one of its bounds
+    (reel-out at theta_max and T_max, reel-in at theta_min) that input's Bryson limit is divided by it: there the
+    input can move one way only, so the symmetric LQR's corrections are clipped to one side and their mean is a
+    systematic loss (reel-out tension below T_max is energy lost); a heavy weight leaves the input on its bound and
+    hands the correction to the free channels and phases.
     """
 
     rate_hz: float = 50.0
@@ -70,20 +76,72 @@ class TrackingOptions:
     pitch_rad: float = math.radians(5.0)
     tension_N: float = 50.0
     lateral: bool = True
+    lateral_m: float = 1.0
     roll_rad: float = math.radians(5.0)
     roll_max_rad: float = math.radians(30.0)
+    yaw: bool = True
+    yaw_rad: float = math.radians(5.0)
+    yaw_max_rad: float = math.radians(10.0)
+    side_force_per_rad: float = 0.068
+    bound_weight: float = 5.0
     max_periods: int = 60
     tolerance: float = 1e-9
 
     def weights(self) -> tuple[np.ndarray, np.ndarray]:
-        """(Q, R): planar (y, z, y', z'; theta, T) or, with ``lateral``, 3-D (x, y, z, x', y', z'; theta, phi, T)."""
+        """(Q, R): planar (y, z, y', z'; theta, T) or, with ``lateral``, 3-D (x, y, z, x', y', z'; theta, phi, T),
+        with ``yaw`` too (...; theta, phi, psi, T)."""
         if self.lateral:
-            Q = np.diag([self.position_m ** -2] * 3 + [self.velocity_m_s ** -2] * 3)
-            R = np.diag([self.pitch_rad ** -2, self.roll_rad ** -2, self.tension_N ** -2])
+            Q = np.diag([self.lateral_m ** -2] + [self.position_m ** -2] * 2 + [self.velocity_m_s ** -2] * 3)
+            r = [self.pitch_rad, self.roll_rad] + ([self.yaw_rad] if self.yaw else []) + [self.tension_N]
+            R = np.diag(np.array(r) ** -2.0)
         else:
             Q = np.diag([self.position_m ** -2] * 2 + [self.velocity_m_s ** -2] * 2)
             R = np.diag([self.pitch_rad ** -2, self.tension_N ** -2])
         return Q, R
+
+
+@dataclass(frozen=True)
+class Sideslip3D:
+    """Sideslip3D(pm3, side_force_per_rad): the tracker's design model, the 3-D point mass
+    (:class:`optim.pointmass3d.PointMass3D`) with a commanded yaw: u = (theta, phi, psi, T) (rad, rad, rad, N),
+    m r'' = (PointMass3D's forces at theta, phi, T) - C_Y,psi q |v|^2 psi s0, s0 = (v x a3)/|v x a3| the horizontal
+    normal to the apparent velocity v, q = rho S / 2 (the point mass's ``q_m2_kg_m3``).
+
+    Why: a bank phi of a lift L pushes sideways by L sin(phi); in quasi-static balance (a 1 kg kite under ~750 N of
+    dynamic pressure times area follows its aerodynamic equilibrium within milliseconds) L cos(phi) carries the
+    components of tether force and weight normal to v, which the plan's reel-in makes ~0 (it glides at alpha ~ 0
+    on the pitch bound): there the bank has no authority, pitching up does not help (the kite re-trims to the same
+    lift), and the lateral gusts carry the kite sideways (flown: its crosswind velocity equals the gust's within
+    0.1 m/s). A yaw psi of the commanded attitude sideslips the fuselage and fin: a side force, balanced by the
+    drag of a crosswind velocity relative to the air. ``side_force_per_rad`` C_Y,psi is that response measured on
+    the full kite: a 5 deg yaw held over the reel-in moved it at 0.158 m/s per degree relative to the air at
+    17 m/s (seed 0, the identified periodic plan), which with the point mass's lateral drag derivative
+    (5.3-6.0 N s/m) is C_Y,psi = 0.066-0.071 per rad; it costs no energy (31.47 against 31.38 kJ).
+    """
+
+    pm3: PointMass3D
+    side_force_per_rad: float
+    nx: int = 6
+    nu: int = 4
+
+    def rhs(self, x, u):
+        x = np.asarray(x, float)
+        u = np.asarray(u, float)
+        u3 = u[..., [0, 1, 3]]
+        f = self.pm3.rhs(x, u3)
+        v, speed, _, _, _ = self.pm3._air(x, u3)
+        nh = np.sqrt(v[..., 0] ** 2 + v[..., 1] ** 2)
+        a = -self.side_force_per_rad * self.pm3.pm.q_m2_kg_m3 * speed ** 2 * u[..., 2] / (self.pm3.pm.mass_kg * nh)
+        f[..., 3] += a * v[..., 1]
+        f[..., 4] -= a * v[..., 0]
+        return f
+
+    def jacobian(self, fun, x, u, eps: float = 1e-6):
+        from optim._fd import fd_jacobian
+        return fd_jacobian(fun, x, u, self.nx, eps)
+
+    def wind_speed(self, z):
+        return self.pm3.wind_speed(z)
 
 
 def _radau_step(pm, x, ua, ub, dt, tol=1e-11, max_newton=30):
@@ -173,6 +231,8 @@ def zoh(A, B, dt: float) -> tuple[np.ndarray, np.ndarray]:
 def periodic_lqr(Ad, Bd, Q, R, max_periods: int = 60, tol: float = 1e-9):
     """periodic_lqr(Ad[n, nx, nx], Bd[n, nx, nu], Q, R) -> (K[n, nu, nx], P[n + 1, nx, nx], periods)
 
+    ``Q`` [nx, nx] or per step [n, nx, nx], ``R`` [nu, nu] or per step [n, nu, nu] (periodic weights).
+
     The gains of du_k = -K_k e_k minimising sum_k e_k' Q e_k + du_k' R du_k for e_{k+1} = Ad_k e_k + Bd_k du_k with
     (Ad, Bd) repeating every n steps: the backward Riccati recursion
     P_k = Q + A' P_{k+1} A - A' P_{k+1} B (R + B' P_{k+1} B)^-1 B' P_{k+1} A, run over whole periods from P = Q
@@ -183,6 +243,9 @@ def periodic_lqr(Ad, Bd, Q, R, max_periods: int = 60, tol: float = 1e-9):
     Ad = np.asarray(Ad, float)
     Bd = np.asarray(Bd, float)
     n, nx, nu = Bd.shape
+    Qk = np.broadcast_to(np.asarray(Q, float), (n, nx, nx))
+    Rk = np.broadcast_to(np.asarray(R, float), (n, nu, nu))
+    Q = Qk[0]
     P_next = np.array(Q, float)
     K = np.empty((n, nu, nx))
     P = np.empty((n + 1, nx, nx))
@@ -191,8 +254,8 @@ def periodic_lqr(Ad, Bd, Q, R, max_periods: int = 60, tol: float = 1e-9):
         for k in range(n - 1, -1, -1):
             A, B, Pn = Ad[k], Bd[k], P[k + 1]
             BtP = B.T @ Pn
-            K[k] = np.linalg.solve(R + BtP @ B, BtP @ A)
-            Pk = Q + A.T @ Pn @ A - A.T @ Pn @ B @ K[k]
+            K[k] = np.linalg.solve(Rk[k] + BtP @ B, BtP @ A)
+            Pk = Qk[k] + A.T @ Pn @ A - A.T @ Pn @ B @ K[k]
             P[k] = 0.5 * (Pk + Pk.T)
         change = float(np.max(np.abs(P[0] - P_next)) / max(np.max(np.abs(P[0])), 1e-300))
         P_next = P[0].copy()
@@ -241,13 +304,20 @@ class LQRTracker:
         self.cycle_s = float(traj.t_s[-1] - traj.t_s[0])
         self.t, X, U = reference(traj, pm, self.dt)
         self.bounds = np.array([pm.theta_min_rad, pm.theta_max_rad, max(0.0, pm.tension_min_N), pm.tension_max_N])
-        if opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank 0
+        if opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank (and yaw) 0
             z = np.zeros(len(X))
             X = np.column_stack([z, X[:, 0], X[:, 1], z, X[:, 2], X[:, 3]])
-            U = np.column_stack([U[:, 0], z, U[:, 1]])
-            self.model = PointMass3D(pm)
-            self.lo = np.array([pm.theta_min_rad, -opt.roll_max_rad, self.bounds[2]])
-            self.hi = np.array([pm.theta_max_rad, opt.roll_max_rad, self.bounds[3]])
+            self.pm3 = PointMass3D(pm)
+            lo, hi = [pm.theta_min_rad, -opt.roll_max_rad], [pm.theta_max_rad, opt.roll_max_rad]
+            if opt.yaw:
+                U = np.column_stack([U[:, 0], z, z, U[:, 1]])
+                self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
+                lo, hi = lo + [-opt.yaw_max_rad], hi + [opt.yaw_max_rad]
+            else:
+                U = np.column_stack([U[:, 0], z, U[:, 1]])
+                self.model = self.pm3
+            self.lo = np.array(lo + [self.bounds[2]])
+            self.hi = np.array(hi + [self.bounds[3]])
         else:
             self.model = pm
             self.lo, self.hi = self.bounds[[0, 2]], self.bounds[[1, 3]]
@@ -256,10 +326,19 @@ class LQRTracker:
         _, Jx, Ju = m.jacobian(m.rhs, self.X_ref[:-1], self.U_ref[:-1])
         self.Ad, self.Bd = zoh(Jx, Ju, self.dt)
         Q, R = opt.weights()
+        if opt.bound_weight != 1.0:         # inputs the plan holds on a bound: heavier (module docstring)
+            Ur, span = self.U_ref[:-1], self.hi - self.lo
+            on = (np.abs(Ur - self.lo) < 1e-6 * span) | (np.abs(Ur - self.hi) < 1e-6 * span)
+            if Ur.shape[1] > 2:
+                on[:, 1:-1] = False          # bank, yaw: the plan's are 0, not on a bound
+            R = np.repeat(R[None], len(Ur), axis=0)
+            for j in range(Ur.shape[1]):
+                R[on[:, j], j, j] *= opt.bound_weight ** 2
         self.K, self.P, self.periods = periodic_lqr(self.Ad, self.Bd, Q, R, opt.max_periods, opt.tolerance)
         self.nx, self.nu = self.X_ref.shape[1], self.U_ref.shape[1]
         self.n = len(self.K)
         self.correction = np.zeros(self.nu)
+        self.history: list | None = None     # set to [] to keep (t, e, correction) of every update (diagnostics)
         self.updates = 0
         self.wall_s = 0.0
         self.design_s = time.perf_counter() - t0
@@ -280,10 +359,13 @@ class LQRTracker:
         import time
         w0 = time.perf_counter()
         k = self.index(t)
-        e = np.asarray(x, float) - self.X_ref[k]
+        x = np.asarray(x, float)
+        e = x - self.X_ref[k]
         du = -self.K[k] @ e
-        u = self.U_ref[k] + du
-        self.correction = np.minimum(np.maximum(u, self.lo), self.hi) - self.U_ref[k]
+        u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo), self.hi)
+        self.correction = u - self.U_ref[k]
+        if self.history is not None:
+            self.history.append((t, *e, *self.correction))
         self.updates += 1
         self.wall_s += time.perf_counter() - w0
         return self.correction
@@ -302,7 +384,20 @@ class LQRTracker:
         """The held correction as (droll_rad, dpitch_rad, dT_N) (the bank correction commands the roll: at the
         planar reference the nose is along the apparent wind, so a roll about it banks the lift)."""
         c = self.correction
-        return (float(c[1]), float(c[0]), float(c[2])) if self.nu == 3 else (0.0, float(c[0]), float(c[1]))
+        return (float(c[1]), float(c[0]), float(c[-1])) if self.nu >= 3 else (0.0, float(c[0]), float(c[1]))
+
+    def yaw_correction(self) -> float:
+        """The held yaw correction (rad; 0 without the yaw channel)."""
+        return float(self.correction[2]) if self.nu == 4 else 0.0
+
+    def yawed(self, schedule):
+        """yawed(schedule) -> the schedule with the held yaw correction added to its yaw column: the load pass
+        takes the corrections of roll, pitch and winch force as inputs and the yaw from the schedule, so the yaw
+        correction rides in a copy of the schedule's table (41 rows: cheap at the tracker's rate)."""
+        from dataclasses import replace
+        tab = np.array(schedule.table, float)
+        tab[:, 3] += self.yaw_correction()
+        return replace(schedule, table=tab)
 
     def measure(self, r, v) -> np.ndarray:
         """The tracker's state from the fuselage's position and velocity in F_a."""
@@ -341,7 +436,10 @@ def fly_point_mass(tracker: LQRTracker, x0, duration_s: float, closed_loop: bool
             g_y, g_x = gust(t)
             zk = X[k, 2] if ref.nx == 6 else X[k, 1]
             pm_g = replace(pm, wind_reference_m_s=pm.wind_reference_m_s * (1.0 + g_y / float(pm.wind_speed(zk))))
-            plant = PointMass3D(pm_g) if ref.nx == 6 else pm_g
+            plant = pm_g
+            if ref.nx == 6:
+                plant = (Sideslip3D(PointMass3D(pm_g), ref.model.side_force_per_rad) if ref.nu == 4 else
+                         PointMass3D(pm_g))
         xk = X[k].copy()
         if gust is not None and ref.nx == 6:
             # a crosswind gust w_x: the air moves with w_x, so the kite's velocity relative to it is x' - w_x; the
