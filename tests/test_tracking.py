@@ -159,3 +159,38 @@ def test_corrections_reach_the_full_kite_and_stay_in_bounds(plan, model, tmp_pat
     # table, ~1 ulp of the angle
     assert none.summary["tracking"] == "none"
     assert np.allclose(none.channels["pitch_desired_rad"], sched, rtol=0, atol=1e-12)
+
+
+def test_sideslip_model_is_the_3d_point_mass_plus_a_side_force_normal_to_the_apparent_wind(plan):
+    pm, traj, _ = plan
+    trk = LQRTracker(traj)
+    m = trk.model
+    X = trk.X_ref[::250] + np.array([0.3, 0.0, 0.0, 0.4, 0.0, 0.0])   # off the plane: the apparent wind has an x part
+    U3 = trk.U_ref[::250][:, [0, 1, 3]]
+    U4 = trk.U_ref[::250].copy()
+    # at psi = 0 the model is PointMass3D exactly (the same expression, the side force term is 0 * ...)
+    assert np.array_equal(m.rhs(X, U4), trk.pm3.rhs(X, U3))
+    U4[:, 2] = 0.05
+    d = (m.rhs(X, U4) - trk.pm3.rhs(X, U3))[:, 3:6] * pm.mass_kg
+    v = X[:, 3:6].copy()
+    v[:, 1] += pm.wind_speed(X[:, 2])
+    # the side force is horizontal, normal to the apparent wind, of size C_Y,psi q |v|^2 psi (relative rounding ~1e-15)
+    assert np.allclose(d[:, 2], 0.0, atol=1e-12)
+    assert np.allclose(np.sum(d * v, axis=1), 0.0, atol=1e-9 * np.max(np.abs(d)) * np.max(np.abs(v)))
+    size = m.side_force_per_rad * pm.q_m2_kg_m3 * np.sum(v * v, axis=1) * 0.05
+    assert np.allclose(np.linalg.norm(d, axis=1), size, rtol=1e-12)
+
+
+def test_periodic_lqr_takes_per_step_weights():
+    rng = np.random.default_rng(3)
+    n, nx, nu = 20, 3, 2
+    Ad = np.eye(nx) + 0.05 * rng.standard_normal((n, nx, nx))
+    Bd = 0.1 * rng.standard_normal((n, nx, nu))
+    Q, R = np.eye(nx), np.diag([1.0, 4.0])
+    K1, P1, _ = periodic_lqr(Ad, Bd, Q, R)
+    K2, P2, _ = periodic_lqr(Ad, Bd, np.repeat(Q[None], n, 0), np.repeat(R[None], n, 0))
+    assert np.array_equal(K1, K2) and np.array_equal(P1, P2)       # the same arithmetic on the same numbers
+    Rh = np.repeat(R[None], n, 0)
+    Rh[5, 0, 0] *= 100.0                  # input 0 made expensive at step 5 only: its gain there shrinks
+    K3, _, _ = periodic_lqr(Ad, Bd, Q, Rh)
+    assert np.linalg.norm(K3[5, 0]) < 0.2 * np.linalg.norm(K1[5, 0])

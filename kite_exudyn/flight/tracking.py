@@ -1,7 +1,8 @@
 """Tracking the plan in flight: a time-varying LQR on the planner's own linearisation along the plan.
 
 Entry points: :class:`LQRTracker` (``LQRTracker.from_trajectory(traj)``; ``update(t, x)`` -> the corrections of
-pitch and winch force; ``state()``/``restore()`` for checkpoints), :class:`TrackingOptions`, :func:`reference`
+pitch, roll, yaw and winch force; ``state()``/``restore()`` for checkpoints), :class:`TrackingOptions`,
+:class:`Sideslip3D` (the lateral design model), :func:`reference`
 (the plan's states on the control grid), :func:`zoh` (exact zero-order-hold discretisation), :func:`periodic_lqr`
 (the periodic discrete Riccati recursion), :func:`fly_point_mass` (the planner's point mass flown under the
 tracker: the tests' plant), :class:`TrackingError`, :data:`TRACKING_MODES`.
@@ -20,6 +21,18 @@ in the plan's bounds (theta_min..theta_max, 0 <= T_min <= T <= T_max): the corre
 pass (:meth:`kite_exudyn.flight.loads.FlightLoads.set_corrections`), which adds them to the played-back schedule and
 saturates the sums again, so nothing new runs in the Newton residual. The corrected pitch is the *desired*
 attitude of the DCM PID (the attitude loop stays the paper's).
+
+Lateral (the default, ``TrackingOptions.lateral``): the planar plan is tracked in 3-D, x = (x, y, z, x', y', z'),
+u = (theta, phi, psi, T): the crosswind drift x that the lateral gusts drive is corrected by a bank phi of the lift
+(the commanded roll) and a yaw psi of the commanded attitude (its sideslip side force, :class:`Sideslip3D`). The bank
+has authority only where the kite carries lift: in reel-out (~480 N) it does the work; the plan's reel-in glides at
+zero lift on the pitch bound, where only the yaw moves the kite across the wind. The yaw correction reaches the load
+pass through the schedule's yaw column (:meth:`LQRTracker.yawed`; the planar plan's yaw is 0).
+
+Inputs the plan holds on a bound (reel-out at theta_max and T_max, reel-in at theta_min) can be corrected one way
+only; a symmetric LQR's corrections there are clipped to one side, and their mean is a systematic loss (reel-out
+tension below T_max is energy not harvested). ``TrackingOptions.bound_weight`` divides their Bryson limits on those
+steps (per-step R in :func:`periodic_lqr`), which hands the correction to the free inputs and phases.
 
 Tether length: the point mass's tether is its radius |r|; the full kite's paid-out length s differs from it by
 the tether's stretch (T/k_t <= 1.4 m at 500 N). The tracker feeds back position (which carries the radial, i.e.
@@ -83,7 +96,7 @@ class TrackingOptions:
     yaw_rad: float = math.radians(5.0)
     yaw_max_rad: float = math.radians(10.0)
     side_force_per_rad: float = 0.068
-    bound_weight: float = 5.0
+    bound_weight: float = 100.0
     max_periods: int = 60
     tolerance: float = 1e-9
 
@@ -355,7 +368,8 @@ class LQRTracker:
 
     def update(self, t: float, x) -> np.ndarray:
         """update(t, x = (y, z, y', z') or, lateral, (x, y, z, x', y', z')) -> (dtheta_rad, dT_N) or (dtheta_rad,
-        dphi_rad, dT_N): the saturated correction to hold until the next update (u_r(t) + du in the bounds)."""
+        dphi_rad, [dpsi_rad,] dT_N): the saturated correction to hold until the next update (u_r(t) + du in the
+        bounds)."""
         import time
         w0 = time.perf_counter()
         k = self.index(t)
@@ -394,10 +408,14 @@ class LQRTracker:
         """yawed(schedule) -> the schedule with the held yaw correction added to its yaw column: the load pass
         takes the corrections of roll, pitch and winch force as inputs and the yaw from the schedule, so the yaw
         correction rides in a copy of the schedule's table (41 rows: cheap at the tracker's rate)."""
+        import time
         from dataclasses import replace
+        w0 = time.perf_counter()
         tab = np.array(schedule.table, float)
         tab[:, 3] += self.yaw_correction()
-        return replace(schedule, table=tab)
+        out = replace(schedule, table=tab)
+        self.wall_s += time.perf_counter() - w0        # part of the tracker's cost
+        return out
 
     def measure(self, r, v) -> np.ndarray:
         """The tracker's state from the fuselage's position and velocity in F_a."""
