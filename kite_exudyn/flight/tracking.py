@@ -76,7 +76,8 @@ class TrackingOptions:
     that the lateral gusts drive fed back through a bank of the lift (the commanded roll, weight ``roll_rad``,
     saturated at +-``roll_max_rad``, a [gap] bound: the planar plan has none) and, with ``yaw``, a yaw of the
     commanded attitude (weight ``yaw_rad``, saturated at +-``yaw_max_rad``, [gap]) whose sideslip side force
-    (``side_force_per_rad``, measured: :class:`Sideslip3D`) works where the bank cannot, in the zero-lift reel-in. ``bound_weight``: where the plan holds an input on one of its bounds
+    (``side_force_per_rad``, measured: :class:`Sideslip3D`) works where the bank cannot, in the zero-lift reel-in.
+    ``lateral_filter_s``: the time constant of a first-order low pass on the bank and yaw corrections (0: none). ``bound_weight``: where the plan holds an input on one of its bounds
     (reel-out at theta_max and T_max, reel-in at theta_min) that input's Bryson limit is divided by it: there the
     input can move one way only, so the symmetric LQR's corrections are clipped to one side and their mean is a
     systematic loss (reel-out tension below T_max is energy lost); a heavy weight leaves the input on its bound and
@@ -96,6 +97,7 @@ class TrackingOptions:
     yaw_rad: float = math.radians(5.0)
     yaw_max_rad: float = math.radians(10.0)
     side_force_per_rad: float = 0.068
+    lateral_filter_s: float = 0.25
     bound_weight: float = 100.0
     max_periods: int = 60
     tolerance: float = 1e-9
@@ -351,6 +353,7 @@ class LQRTracker:
         self.nx, self.nu = self.X_ref.shape[1], self.U_ref.shape[1]
         self.n = len(self.K)
         self.correction = np.zeros(self.nu)
+        self._lateral_pole = math.exp(-self.dt / opt.lateral_filter_s) if opt.lateral_filter_s > 0.0 else 0.0
         self.history: list | None = None     # set to [] to keep (t, e, correction) of every update (diagnostics)
         self.updates = 0
         self.wall_s = 0.0
@@ -377,7 +380,14 @@ class LQRTracker:
         e = x - self.X_ref[k]
         du = -self.K[k] @ e
         u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo), self.hi)
-        self.correction = u - self.U_ref[k]
+        c = u - self.U_ref[k]
+        if self.nu >= 3 and self.options.lateral_filter_s > 0.0:
+            # bank and yaw through a first-order low pass (exact for a held input): the lateral drift evolves over
+            # seconds; at the phase changes (pitch 40 -> -40 deg in 1 s) the fuselage's measured velocity spikes,
+            # and fed straight to the yaw it chattered between its bounds at 50 Hz (seed 1, t = 219 s)
+            a = self._lateral_pole
+            c[1:-1] = a * self.correction[1:-1] + (1.0 - a) * c[1:-1]
+        self.correction = c
         if self.history is not None:
             self.history.append((t, *e, *self.correction))
         self.updates += 1
