@@ -80,6 +80,25 @@ def _plan_phases(traj) -> dict:
             "reel_out_mean_tension_N": float(np.mean(U[(t >= t[0] + 1.0) & (t <= t[0] + split - 1.0), 1]))}
 
 
+def _metrics(s: dict, plan_J: float, phases=None) -> dict:
+    """One flight's row: closure of every cycle end, energy against the plan, the trend, the tracker's cost."""
+    dl = [abs(v) for v in s["cycle_end_tether_offset_m"]]
+    off = s["cycle_end_offset_m"]
+    e = s["cycle_energy_J"]
+    r0 = s["closure_cycles"][0]["position_start_m"] if s["closure_cycles"] else [0.0, 0.0, 0.0]
+    return {"seed": s["seed"], "tracking": s["tracking"], "status": s["status"], "cycles": len(e),
+            "closed_cycles": s["closed_cycles"], "max_end_tether_offset_m": max(dl), "max_end_offset_m": max(off),
+            "max_end_tether_offset_after_first_m": max(dl[1:], default=None),
+            "max_end_offset_after_first_m": max(off[1:], default=None),
+            "mean_energy_per_cycle_J": sum(e) / len(e), "fraction_of_plan": sum(e) / len(e) / plan_J,
+            "energy_trend_per_cycle": s["energy_trend_per_cycle"], "cycle_energy_J": e,
+            "cycle_end_tether_offset_m": s["cycle_end_tether_offset_m"], "cycle_end_offset_m": off,
+            "tracking_wall_fraction": s["tracking_wall_fraction"], "wall_s": s["wall_s"],
+            "real_time_factor": s["real_time_factor"], "run_dir": s["run_dir"],
+            "cycle_end_displacement_m": [[b - a for a, b in zip(r0, c["position_end_m"])] for c in s["closure_cycles"]],
+            "phases": phases or []}
+
+
 def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 1, 2, 3, 4), logs="logs",
         log=print, loops=("lqr", "none")) -> dict:
     from kite_exudyn.plan.identification import identify, write_identified_model
