@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from optim import PointMassModel, PumpingCycleProblem
+from optim._fd import fd_jacobian
 from optim.pointmass3d import PointMass3D
 from ..trajectory import planned_path
 from optim.problem import RADAU_A, RADAU_C
@@ -152,7 +153,6 @@ class Sideslip3D:
         return f
 
     def jacobian(self, fun, x, u, eps: float = 1e-6):
-        from optim._fd import fd_jacobian
         return fd_jacobian(fun, x, u, self.nx, eps)
 
     def wind_speed(self, z):
