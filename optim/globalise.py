@@ -191,15 +191,16 @@ _SOLVERS: dict = {}
 
 def _local(job):
     """One local run (in this process or a worker): returns (RunRecord, result, iteration infos)."""
-    (method, pm, segments, K, U0, name, stage, level, index, cap, scp_opt, nlp_kw, replay) = job
+    (method, pm, segments, (K, h0), U0, name, stage, level, index, cap, scp_opt, nlp_kw, replay) = job
     t0 = time.perf_counter()
     infos = []
     if method == "scp":
-        key = (pm, segments, K, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
+        key = (pm, segments, K, h0, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
         if key not in _SOLVERS:
             _SOLVERS.clear() if len(_SOLVERS) > 8 else None
             opt = SCPOptions(**asdict(scp_opt)) if scp_opt is not None else SCPOptions()
-            _SOLVERS[key] = SCPSolver(PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K), opt)
+            _SOLVERS[key] = SCPSolver(PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K,
+                                                          first_interval_s=h0), opt)
         solver = _SOLVERS[key]
         base = solver.opt
         if cap is not None:
@@ -284,7 +285,8 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                 start=None, start_name: str = "equilibrium", options: GlobalOptions | None = None,
                 scp_options=None, nlp_options: dict | None = None,
                 on_iteration: Callable[[dict], None] | None = None,
-                on_progress: Callable[[dict], None] | None = None, cache: dict | None = None) -> GlobalResult:
+                on_progress: Callable[[dict], None] | None = None, cache: dict | None = None,
+                first_interval_s: float | None = None) -> GlobalResult:
     """plan_global(pm, method='scp', segments=None, start=None, options=None, ...) -> GlobalResult
 
     The globalised plan of the module docstring with the local solver ``method`` ('scp' or 'nlp').
@@ -294,7 +296,9 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     configure the local runs. ``cache`` (a dict kept by the caller) memoises local runs across calls:
     a run is a deterministic function of (method, model, grid, start controls, options), so a
     benchmark that plans from many starts re-uses the runs they share (records keep their own wall
-    time, so a plan's summed wall time is that of a stand-alone plan).
+    time, so a plan's summed wall time is that of a stand-alone plan). ``first_interval_s``: the SCP's problem
+    on the last grid has its first segment graded from this step (:class:`~optim.problem.PumpingCycleProblem`;
+    None: uniform, as the coarser grids always are).
     """
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
@@ -332,7 +336,8 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                 if not chosen:          # nothing feasible: refine the least violated
                     chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:keep[level - 1]]
                 sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
-            jobs = [(method, pm, n, intervals_per_segment, U, name, stage, level, i, caps[level], scp_options,
+            mesh = (intervals_per_segment, first_interval_s if level == len(grid) - 1 else None)
+            jobs = [(method, pm, n, mesh, U, name, stage, level, i, caps[level], scp_options,
                      nlp_options, on_iteration is not None) for i, (name, U) in enumerate(sources)]
             results = []
 

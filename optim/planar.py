@@ -12,7 +12,7 @@ import numpy as np
 
 from .globalise import GlobalOptions, plan_global
 from .pointmass import PointMassModel
-from .problem import PumpingCycleProblem
+from .problem import PumpingCycleProblem, initial_layer_s
 from .result import PlanResult, physical_violation
 from .scp import SCPOptions, solve_scp
 from .trajectory import Trajectory
@@ -44,7 +44,9 @@ def plan_planar(model, method: str = "scp", **options) -> PlanResult:
             raise ValueError("periodic: the periodic variant is planned by the SCP (method='scp')")
         return _plan_periodic(model, pm, segments, K, scp_opt, options, t0)
     if method == "scp":
-        pr = PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K)
+        # the paper's problem starts at rest far from trim: its first segment graded for the initial layer
+        h0 = initial_layer_s(pm)
+        pr = PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K, first_interval_s=h0)
         ws = options.get("warm_start")
         if ws is not None or start == "equilibrium":
             if ws is not None:
@@ -59,7 +61,7 @@ def plan_planar(model, method: str = "scp", **options) -> PlanResult:
         elif start == "global":
             g = plan_global(pm, method="scp", segments=segments, intervals_per_segment=K, options=gopt,
                             scp_options=scp_opt, on_iteration=options.get("on_iteration"),
-                            on_progress=options.get("on_progress"))
+                            on_progress=options.get("on_progress"), first_interval_s=h0)
             r = g.best_scp
             starts = r.starts
         else:

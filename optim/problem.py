@@ -33,7 +33,9 @@ import scipy.sparse as sp
 
 from .pointmass import PointMassModel, trim
 
-__all__ = ["PumpingCycleProblem", "Pattern", "PathConstraint", "planar_pattern", "Evaluation", "Linearisation",
+__all__ = ["PumpingCycleProblem", "Pattern", "PathConstraint", "planar_pattern", "graded_intervals", "initial_layer_s",
+           "Evaluation",
+           "Linearisation",
            "reintegrate", "RADAU_A", "RADAU_C"]
 
 _S6 = np.sqrt(6.0)
@@ -209,6 +211,29 @@ class Linearisation:
     defect: float
 
 
+def graded_intervals(segment_s: float, first_s: float, K: int = 2) -> np.ndarray:
+    """graded_intervals(segment_s, first_s, K=2) -> the steps (s) of a first control segment graded for the
+    initial layer: n intervals h_i = h0 2^i, i = 0..n-1, summing to ``segment_s``, n the least with
+    h0 = segment_s / (2^n - 1) <= ``first_s`` (and at least K), so the last is about half the segment (the
+    uniform mesh's h at K = 2). Released at rest far from trim the point mass's fastest mode (~ -400 1/s,
+    PLANNER_NOTES) makes a layer of a few ms that equal intervals of T/(N K) do not resolve."""
+    n = max(int(K), int(np.ceil(np.log2(segment_s / first_s + 1.0))))
+    h0 = segment_s / (2.0 ** n - 1.0)
+    return h0 * 2.0 ** np.arange(n)
+
+
+def initial_layer_s(pm: PointMassModel) -> float:
+    """initial_layer_s(pm) -> s: the time constant of the point mass's fastest mode at rest at (y0, z0),
+    1/max|eig(df/dx)| over pitches -alpha_max..alpha_max at the trim tension (4.4 ms on the default model:
+    -230 1/s). The first interval of the planner's graded mesh (:func:`graded_intervals`)."""
+    tr = trim(pm)
+    lam = 0.0
+    for th in np.linspace(-pm.alpha_max_rad, pm.alpha_max_rad, 5):
+        _, J, _ = pm.jacobian(pm.rhs, pm.x0[None], np.array([[th, tr.tension_N]]))
+        lam = max(lam, float(np.max(np.abs(np.linalg.eigvals(J[0])))))
+    return 1.0 / lam
+
+
 class PumpingCycleProblem:
     """PumpingCycleProblem(pm, segments=None, intervals_per_segment=2, duration_s=None, periodic=False,
     pattern=None)
@@ -222,7 +247,8 @@ class PumpingCycleProblem:
     """
 
     def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
-                 duration_s: float | None = None, periodic: bool = False, pattern: Pattern | None = None):
+                 duration_s: float | None = None, periodic: bool = False, pattern: Pattern | None = None,
+                 first_interval_s: float | None = None):
         self.pm = pm
         self.pattern = pattern if pattern is not None else planar_pattern(pm)
         self.dyn = self.pattern.dynamics
@@ -236,13 +262,32 @@ class PumpingCycleProblem:
         if self.K < 1:
             raise ValueError(f"intervals_per_segment: expected >= 1, got {self.K}")
         self.duration_s = float(pm.duration_s if duration_s is None else duration_s)
-        self.M = self.N * self.K                      # collocation intervals
-        self.h = self.duration_s / self.M
-        self.P = 3 * self.M                           # collocation points
         self.t_nodes = np.linspace(0.0, self.duration_s, self.N + 1)
-        self.t_mesh = np.linspace(0.0, self.duration_s, self.M + 1)
-        self.t_points = (self.t_mesh[:-1, None] + self.h * RADAU_C[None, :]).ravel()
-        self.weights = np.tile(self.h * RADAU_B, self.M)
+        #: the initial layer's mesh: None, K equal intervals per segment (h scalar); else the first segment's
+        #: intervals grow geometrically (ratio 2) from at most ``first_interval_s`` (:func:`graded_intervals`)
+        self.first_interval_s = None if first_interval_s is None else float(first_interval_s)
+        if self.first_interval_s is None:
+            self.M = self.N * self.K                      # collocation intervals
+            self.h = self.duration_s / self.M
+            self.h_intervals = np.full(self.M, self.h)
+            self.t_mesh = np.linspace(0.0, self.duration_s, self.M + 1)
+            self.t_points = (self.t_mesh[:-1, None] + self.h * RADAU_C[None, :]).ravel()
+            self.weights = np.tile(self.h * RADAU_B, self.M)
+            self.node_mesh = np.arange(self.N + 1) * self.K
+        else:
+            seg_s = self.duration_s / self.N
+            first = graded_intervals(seg_s, self.first_interval_s, self.K)
+            mesh = np.concatenate([[0.0], np.cumsum(first)[:-1], np.linspace(seg_s, self.duration_s, self.K * (self.N - 1) + 1)])
+            self.t_mesh = mesh
+            self.h_intervals = np.diff(mesh)
+            self.M = len(self.h_intervals)
+            self.h = None
+            self.t_points = (mesh[:-1, None] + self.h_intervals[:, None] * RADAU_C[None, :]).ravel()
+            self.weights = (self.h_intervals[:, None] * RADAU_B[None, :]).ravel()
+            self.node_mesh = np.concatenate([[0], len(first) + np.arange(self.N) * self.K])
+        self.P = 3 * self.M                           # collocation points
+        #: the step of each collocation point's interval (s)
+        self.hp = np.repeat(self.h_intervals, 3)
         # piecewise-linear interpolation of the nodal controls at the collocation points
         seg = np.minimum(np.floor(self.t_points / self.duration_s * self.N + 1e-12).astype(int), self.N - 1)
         # a point at the right end of an interval that ends on a node belongs to the segment before
@@ -276,8 +321,19 @@ class PumpingCycleProblem:
         return np.vstack([self.x0[None, :], X[2::3]])
 
     def node_states(self, X):
-        """States at the N+1 control nodes (every K-th mesh point)."""
-        return self.mesh_states(X)[:: self.K]
+        """States at the N+1 control nodes (every K-th mesh point; the graded first segment's end)."""
+        return self.mesh_states(X)[self.node_mesh]
+
+    @property
+    def uniform(self) -> bool:
+        """Every collocation interval has the same step ``h``."""
+        return self.h is not None
+
+    def times_h(self, A):
+        """The rows of A[P, ...] (one per collocation point) times their interval's step (s)."""
+        if self.h is not None:
+            return self.h * A
+        return self.hp.reshape((-1,) + (1,) * (np.ndim(A) - 1)) * A
 
     def starts(self, X):
         """Start state of each point's collocation interval [P, 4]."""
@@ -288,7 +344,7 @@ class PumpingCycleProblem:
     def defects(self, X, U):
         """Collocation defects X - x_start - h (A (x) I) f(X, u) [P, 4] (m, m/s)."""
         F = self.dyn.rhs(X, self.point_controls(U))
-        return X - self.starts(X) - self.h * (self.D @ F)
+        return X - self.starts(X) - self.times_h(self.D @ F)
 
     def energy(self, X, U):
         """Net energy E (J), Radau quadrature of T d|r|/dt (SPEC §7)."""
@@ -300,9 +356,10 @@ class PumpingCycleProblem:
         nx = self.nx
         J = Jx.reshape(M, 3, nx, nx)
         B = np.zeros((M, 3, nx, 3, nx))
+        h = self.h if self.h is not None else self.h_intervals[:, None, None]
         for i in range(3):
             for k in range(3):
-                B[:, i, :, k, :] = -self.h * RADAU_A[i, k] * J[:, k]
+                B[:, i, :, k, :] = -h * RADAU_A[i, k] * J[:, k]
         B = B.reshape(M, 3 * nx, 3 * nx)
         B += np.eye(3 * nx)[None]
         return B
@@ -341,7 +398,8 @@ class PumpingCycleProblem:
         dFdU = np.zeros((self.P, nx, n))
         for k in range(nu):
             dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
-        R = self.h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
+        h = self.h if self.h is not None else self.h_intervals[:, None, None]
+        R = h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
         Binv = np.linalg.inv(self._stage_blocks(Jx))
         dX = self._forward(Binv, R).reshape(self.P, nx, n)
         al, ax, au = pm.jacobian(pm.alpha, X, Up)
@@ -353,7 +411,7 @@ class PumpingCycleProblem:
         g = np.einsum("p,pm,pmn->n", w, px[:, 0, :], dX)
         for k in range(nu):
             g[k::nu] += (w * pu[:, 0, k]) @ Ld
-        defect = X - self.starts(X) - self.h * (self.D @ F)
+        defect = X - self.starts(X) - self.times_h(self.D @ F)
         npos = nx // 2
         return Linearisation(alpha=al[:, 0], G_alpha=G_alpha, energy_J=float(w @ Pw[:, 0]), g_energy=g,
                              terminal=X[-1, :npos].copy(), G_terminal=dX[-1, :npos, :].copy(), dX_dU=dX,
@@ -434,16 +492,17 @@ class PumpingCycleProblem:
         A = RADAU_A
         for j in range(self.M):
             u = Up[3 * j: 3 * j + 3]
+            h = self.h if self.h is not None else self.h_intervals[j]
             Z = np.repeat(x[None, :], 3, axis=0)
             for _ in range(max_newton):
                 F, Jx, _ = pm.jacobian(pm.rhs, Z, u)
-                G = (Z - x[None, :] - self.h * A @ F).ravel()
+                G = (Z - x[None, :] - h * A @ F).ravel()
                 if np.max(np.abs(G)) < tol:
                     break
                 Jg = np.eye(3 * nx)
                 for i in range(3):
                     for k in range(3):
-                        Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= self.h * A[i, k] * Jx[k]
+                        Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= h * A[i, k] * Jx[k]
                 Z = Z - np.linalg.solve(Jg, G).reshape(3, nx)
                 if not np.all(np.isfinite(Z)):
                     raise FloatingPointError(f"collocation Newton diverged in interval {j}")
@@ -463,7 +522,7 @@ class PumpingCycleProblem:
         X = np.array(X_guess, dtype=float)
         for _ in range(max_newton):
             F, Jx, _ = pm.jacobian(pm.rhs, X, Up)
-            G = X - self.starts(X) - self.h * (self.D @ F)
+            G = X - self.starts(X) - self.times_h(self.D @ F)
             if not np.all(np.isfinite(G)):
                 break
             if np.max(np.abs(G)) < tol:

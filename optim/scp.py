@@ -257,7 +257,7 @@ class SCPSolver:
             jac[:, c0:c0 + nx] = Jx[:, rr, :] * xs[None, :] / xs[rr]
             jac[:, c0 + nx:c0 + nx + nu] = Ju[:, rr, :] * us[None, :] / xs[rr]
         par["jac"].value = jac
-        d = X - pr.starts(X) - pr.h * (pr.D @ F)
+        d = X - pr.starts(X) - pr.times_h(pr.D @ F)
         par["defect"].value = -d / xs[None, :]
         for c in pat.path:
             if c.linear:
@@ -310,7 +310,8 @@ class SCPSolver:
         Hl = pr.dyn.hessian(self._laws, X, Up)                        # (P, laws, nx + nu, nx + nu)
         c = np.empty((pr.P, npos + len(curved) + 1))
         for i, m in enumerate(range(npos, nx)):
-            c[:, i] = -(pr.h / self._x_scale[m]) * (pr.D.T @ y_dyn[:, m])
+            c[:, i] = (-(pr.h / self._x_scale[m]) * (pr.D.T @ y_dyn[:, m]) if pr.uniform else
+                       -(pr.D.T @ (pr.hp * y_dyn[:, m])) / self._x_scale[m])
         for j, lam in enumerate(lams):
             c[:, npos + j] = lam
         c[:, -1] = -pr.weights / self.opt.energy_scale_J

@@ -69,12 +69,15 @@ class Subproblem:
             for k in range(nu):
                 e = e + cp.multiply(jac[:, c0 + nx + k], dup[:, k])
             dF.append(e)
+        def step(e):                                            # h (A (x) I) dF, per interval
+            return pr.h * e if pr.uniform else cp.multiply(pr.hp, e)
+
         if periodic:
             first = pr.first.astype(float)
-            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - first * dx0[m] - pr.h * (pr.D @ dF[m]) == dfc[:, m]
+            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - first * dx0[m] - step(pr.D @ dF[m]) == dfc[:, m]
                           for m in range(nx)]
         else:
-            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - pr.h * (pr.D @ dF[m]) == dfc[:, m] for m in range(nx)]
+            self.c_dyn = [dx[:, m] - pr.S @ dx[:, m] - step(pr.D @ dF[m]) == dfc[:, m] for m in range(nx)]
         cons = list(self.c_dyn)
         self.path_lin, self.c_path = [], []
         for c, s in zip(pat.path, self.buffers):

@@ -17,6 +17,7 @@ from scipy.integrate import solve_ivp
 
 from kite_exudyn.params import load_model
 from optim import GlobalOptions, PointMassModel, PumpingCycleProblem, plan
+from optim.problem import initial_layer_s
 
 DEG = math.pi / 180.0
 VARIANTS = {
@@ -80,7 +81,8 @@ def _reintegrated(plans, name):
     if p.status != "optimal":
         pytest.skip(f"{name}: status {p.status} (not claimed optimal, nothing to check)")
     U = np.column_stack([p.theta_rad, p.tension_N])
-    t_points = PumpingCycleProblem(pm, segments=len(U) - 1).t_points
+    # the planner's own problem (its first segment graded for the layer after the release at rest)
+    t_points = PumpingCycleProblem(pm, segments=len(U) - 1, first_interval_s=initial_layer_s(pm)).t_points
     x_end, alpha = _integrate(pm, p.t_s, U, t_points)
     return pm, U, x_end, alpha
 
@@ -100,12 +102,10 @@ def test_an_optimal_plan_meets_alpha_input_and_cyclic_constraints_when_reintegra
     assert abs(U[-1, 1] - U[0, 1]) <= pm.cyclic_tension_tol_N + 1e-2
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "measured defect: the collocation (2 Radau intervals per 1 s segment, uniform) does not resolve the stiff "
-    "layer after the release at rest with theta(0) = alpha_max far from trim; re-integrated, the end position "
-    "differs from the planner's by 2 to 7 cm (0.6 mm when theta(0) is the trim pitch), and refining to 4, 8, "
-    "16 intervals converges only at first order; so plans that end on the box edge are 1.9 to 2.9 cm outside "
-    "it (the default 40 s plan: 9 cm). Fix: a graded mesh in the first segment"))
+# The terminal box failed this test on a uniform mesh (2 Radau intervals per 1 s segment): the stiff layer after
+# the release at rest with theta(0) = +-alpha_max, far from trim, was not resolved; re-integrated, plans that ended
+# on the box edge were 1.9 to 2.9 cm outside it (the default 40 s plan 9.1 cm). The planner's first segment is now
+# graded from the fastest mode's time constant at rest (optim.problem.initial_layer_s, graded_intervals).
 def test_every_optimal_plan_ends_in_the_terminal_box_when_reintegrated(plans):
     outside = {}
     for name, (pm, p) in plans.items():
