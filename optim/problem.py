@@ -380,6 +380,21 @@ class PumpingCycleProblem:
             prev = out[j][2 * self.nx:3 * self.nx]
         return out
 
+    def sensitivities(self, Jx, Ju) -> np.ndarray:
+        """sensitivities(Jx[P, nx, nx], Ju[P, nx, nu]) -> dX/dU[P, nx, n]: the states' sensitivities to the nodal
+        controls (implicit-function theorem on the collocation equations) from df/dx, df/du at the points."""
+        Ld = self._Ld
+        nx, nu = self.nx, self.nu
+        n = nu * (self.N + 1)
+        # dF/dU at each point (P, nx, n): Ju (P, nx, nu) times the interpolation rows
+        dFdU = np.zeros((self.P, nx, n))
+        for k in range(nu):
+            dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
+        h = self.h if self.h is not None else self.h_intervals[:, None, None]
+        R = h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
+        Binv = np.linalg.inv(self._stage_blocks(Jx))
+        return self._forward(Binv, R).reshape(self.P, nx, n)
+
     def linearise(self, X, U) -> Linearisation:
         """linearise(X[P, 4], U[N+1, 2]) -> Linearisation (the first-order model in U).
 
@@ -393,15 +408,7 @@ class PumpingCycleProblem:
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
         Ld = self._Ld
         nx, nu = self.nx, self.nu
-        n = nu * (self.N + 1)
-        # dF/dU at each point (P, nx, n): Ju (P, nx, nu) times the interpolation rows
-        dFdU = np.zeros((self.P, nx, n))
-        for k in range(nu):
-            dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
-        h = self.h if self.h is not None else self.h_intervals[:, None, None]
-        R = h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
-        Binv = np.linalg.inv(self._stage_blocks(Jx))
-        dX = self._forward(Binv, R).reshape(self.P, nx, n)
+        dX = self.sensitivities(Jx, Ju)
         al, ax, au = pm.jacobian(pm.alpha, X, Up)
         G_alpha = np.einsum("pm,pmn->pn", ax[:, 0, :], dX)
         for k in range(nu):

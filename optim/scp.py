@@ -201,6 +201,7 @@ class SCPSolver:
         if self.periodic:                 # the SOC shifts the terminal-box rows of the paper's problem only
             self.opt = replace(self.opt, second_order_correction=False)
         self._pending_x0 = None           # (X, x0) of the last trial of a periodic run
+        self._jac_cache = None            # (X, U, f, df/dx, df/du) of the last iterate
 
     @property
     def periodic(self) -> bool:
@@ -212,6 +213,15 @@ class SCPSolver:
         if self._sub is None:
             self._sub = Subproblem(self.pr, self.opt, self.us2)
         return self._sub
+
+    def _rhs_jacobian(self, X, U):
+        """(f, df/dx, df/du) at the collocation points of the iterate (X, U), computed once per iterate (the
+        linearisation and the reduced Hessian both need it)."""
+        c = self._jac_cache
+        if c is None or c[0] is not X or c[1] is not U:
+            dyn = self.pr.dyn
+            c = self._jac_cache = (X, U, *dyn.jacobian(dyn.rhs, X, self.pr.point_controls(U)))
+        return c[2:]
 
     def _buffer_unit(self, c) -> float:
         return self.opt.alpha_scale_rad if c.buffer_unit is None else c.buffer_unit
@@ -250,7 +260,7 @@ class SCPSolver:
             pr.x0 = pending[1]                     # the accepted trial's initial state becomes the iterate's
         self._pending_x0 = None
         Up = pr.point_controls(U)
-        F, Jx, Ju = dyn.jacobian(dyn.rhs, X, Up)
+        F, Jx, Ju = self._rhs_jacobian(X, U)
         jac = np.empty((pr.P, npos * (nx + nu)))
         for i, rr in enumerate(range(npos, nx)):
             c0 = i * (nx + nu)
@@ -316,9 +326,9 @@ class SCPSolver:
             c[:, npos + j] = lam
         c[:, -1] = -pr.weights / self.opt.energy_scale_J
         Hq = np.einsum("pk,pkij->pij", c, Hl)
-        lin = pr.linearise(X, U)
+        _, Jx, Ju = self._rhs_jacobian(X, U)
         Z = np.zeros((pr.P, nx + nu, self.n))
-        Z[:, :nx, :] = lin.dX_dU
+        Z[:, :nx, :] = pr.sensitivities(Jx, Ju)
         Ld = pr._Ld
         for k in range(nu):
             Z[:, nx + k, k::nu] = Ld
