@@ -7,12 +7,13 @@ Entry points: :func:`plan_global` (``plan_global(pm, method='scp') -> GlobalResu
 The strategy (the same for the SCP and for the NLP cross-check; only the local solver differs)::
 
     explore   grid of ``levels[0]`` segments (default 5): one local run from the given start
-              (default the paper's equilibrium guess) and from each of ``explore_starts`` (15)
+              (default the paper's equilibrium guess) and from each of ``explore_starts`` (31)
               scrambled Sobol points of the input box (theta, T at the grid's nodes; seeded, so
               deterministic)
-    refine    the ``keep[0]`` (3) best distinct feasible results, resampled to ``levels[1]`` (20)
-              segments, local runs from them; then the ``keep[1]`` (1) best of those on the
-              problem's grid (40 segments); the best feasible result is the plan
+    refine    the ``keep[0]`` (5) best distinct feasible results, resampled to ``levels[1]`` (10)
+              segments, local runs from them; the ``keep[1]`` (3) best of those on ``levels[2]`` (20),
+              then the ``keep[2]`` (1) best on the problem's grid (40 segments, its first segment
+              graded for the initial layer); the best feasible result is the plan
 
 A local run never sees anything of this problem's answer: the starts are the model's equilibrium
 and a low-discrepancy cover of the input box, the selection is by energy. Why this and not the
@@ -27,11 +28,15 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
   from 3 of 16 explore starts, the equilibrium among them) refines to 29.2 kJ on 20 and 32.26 kJ on
   40 segments, the best any run of either solver found (a 58-run switch-time scan on the full grid
   found 32.26 kJ too); exploring on 8 or 10 segments hit the best basin from fewer starts (2 of 16);
-- the cost is that of about 16 short coarse runs and 4 refinements: 392 iterations, 11.4 s for the
-  whole planning stage at load 0.5 (from 21 starts: 353 to 392 iterations);
-- where it falls short (bench/results_planner.md): optima within 1 % of each other are not always
-  ranked right by the coarse grids (area 3.5 m^2: 27.10 kJ against 27.37 kJ found by two local runs;
-  refining through 10 segments finds that one but misses wind 5 m/s by 0.55 %).
+- optima within 1 % of each other are not always ranked right between grids, and 16 starts do not
+  cover every case's basins: on the family of model variants (``bench/planner_family.py``) the former
+  default (15 Sobol starts, 5 -> 20 -> 40 segments keeping 3, 1) ended at 94.2 % of the best known
+  (pitch +-25 deg: cover), 97.3 % and 98.9 % (tension cap 700, 600 N), 99.0 % (area 3.5 m^2), 99.5 %
+  (wind 5.5 m/s) (ranking); 31 starts and the continuation through 10 segments keeping (5, 3, 1) bring
+  each of them to 100.01..100.04 % of it; the default problem's plan moves to a near-equal optimum
+  0.05 % lower (32.248 against 32.263 kJ, both above the reference's 32.245 kJ);
+- the cost is that of 32 short coarse runs and 9 refinements: 824 iterations on the default
+  problem, about twice the former default's 392.
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
 BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
@@ -79,9 +84,9 @@ class GlobalOptions:
     workers: processes for the local runs of a stage (1: this process only).
     """
 
-    levels: tuple = (5, 20)
-    explore_starts: int = 15
-    keep: tuple = (3, 1)
+    levels: tuple = (5, 10, 20)
+    explore_starts: int = 31
+    keep: tuple = (5, 3, 1)
     seed: int = 0
     distinct_rel: float = 1e-3
     max_iterations: tuple | None = None
