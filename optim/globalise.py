@@ -66,7 +66,7 @@ from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPSolver
 from ._threads import WORKER_ENV, single_threaded_blas
 
-__all__ = ["GlobalOptions", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
+__all__ = ["GlobalOptions", "DEFAULT", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
            "resample", "equilibrium_start"]
 
 
@@ -87,12 +87,18 @@ class GlobalOptions:
     levels: tuple = (5, 10, 20)
     explore_starts: int = 31
     keep: tuple = (5, 3, 1)
+    #: further funnels from the same explore stage, each ((refinement levels), (keep per level)); the plan is
+    #: the best final result of every funnel (:data:`DEFAULT` has one: 5 -> 20 -> 40 keeping 3, 1)
+    branches: tuple = ()
     seed: int = 0
     distinct_rel: float = 1e-3
     max_iterations: tuple | None = None
     workers: int = 1
 
     def __post_init__(self):
+        for b in self.branches:
+            if len(b) != 2 or len(b[1]) != len(b[0]) + 1 or any(int(k) < 1 for k in b[1]):
+                raise ValueError(f"branches: expected ((levels), (keep per level, one more than levels)), got {b}")
         if not self.levels or any(int(n) < 1 for n in self.levels):
             raise ValueError(f"levels: expected segment counts >= 1, got {self.levels}")
         if len(self.keep) != len(self.levels):
@@ -103,6 +109,11 @@ class GlobalOptions:
             raise ValueError(f"explore_starts: expected >= 0, got {self.explore_starts}")
         if self.workers < 1:
             raise ValueError(f"workers: expected >= 1, got {self.workers}")
+
+
+#: the planner's default: 31 Sobol starts explored on 5 segments, then two funnels to the problem's grid, the
+#: continuation 5 -> 10 -> 20 -> 40 keeping (5, 3, 1) and the direct 5 -> 20 -> 40 keeping (3, 1) (module docstring)
+DEFAULT = GlobalOptions(levels=(5, 10, 20), explore_starts=31, keep=(5, 3, 1), branches=(((20,), (3, 1)),))
 
 
 @dataclass
@@ -307,7 +318,7 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     """
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
-    opt = options or GlobalOptions()
+    opt = options or DEFAULT
     N = int(pm.segments if segments is None else segments)
     grid = sorted({int(n) for n in opt.levels if int(n) < N}) + [N]
     keep = [int(opt.keep[min(i, len(opt.keep) - 1)]) for i in range(len(grid) - 1)]
@@ -330,51 +341,63 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                          "iterations": rec.iterations, "wall_s": rec.wall_s,
                          "best_energy_J": state["best"], "elapsed_s": time.perf_counter() - t0})
 
-    results = []          # (record, result) of the current level
+    funnels = [(grid, keep)]
+    for b_levels, b_keep in opt.branches:
+        g = [grid[0]] + sorted({int(n) for n in b_levels if grid[0] < int(n) < N}) + [N]
+        funnels.append((g, [int(b_keep[min(i, len(b_keep) - 1)]) for i in range(len(g) - 1)]))
+
+    def run_level(runner, level, n, sources):
+        """Local runs of one level from ``sources`` [(name, U)]: [(record, result)]."""
+        stage = "explore" if level == 0 else "refine"
+        mesh = (intervals_per_segment, first_interval_s if n == N else None)
+        cap = caps[min(level, len(caps) - 1)]
+        jobs = [(method, pm, n, mesh, U, name, stage, level, i, cap, scp_options, nlp_options, on_iteration is not None)
+                for i, (name, U) in enumerate(sources)]
+        results = []
+
+        def done(job, out, stage=stage, level=level, total=len(jobs)):
+            rec, res, infos, _ = out
+            records.append(rec)
+            results.append((rec, res))
+            if on_iteration is not None:
+                for info in infos:
+                    on_iteration(info)
+            progress(stage, level, rec, total)
+
+        if cache is None:
+            runner.map(jobs, done)
+            return results
+        todo = []
+        for j in jobs:
+            key = _cache_key(j)
+            if key in cache:
+                rec, res = cache[key]
+                rec = RunRecord(**{**rec.to_dict(), "stage": stage, "level": level, "start_index": j[8], "start": j[5]})
+                done(j, (rec, res, [], ""))
+            else:
+                todo.append(j)
+
+        def done_and_store(job, out):
+            cache[_cache_key(job)] = (out[0], out[1])
+            done(job, out)
+
+        runner.map(todo, done_and_store)
+        return results
+
     with single_threaded_blas(), _Runner(opt.workers) as runner:
-        for level, n in enumerate(grid):
-            stage = "explore" if level == 0 else "refine"
-            if level == 0:
-                sources = starts
-            else:
-                chosen = _distinct_best(results, keep[level - 1], opt.distinct_rel)
+        explore = run_level(runner, 0, grid[0], starts)
+        final = list(explore) if len(grid) == 1 else []
+        for g, k in funnels:
+            results = explore
+            for level in range(1, len(g)):
+                chosen = _distinct_best(results, k[level - 1], opt.distinct_rel)
                 if not chosen:          # nothing feasible: refine the least violated
-                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:keep[level - 1]]
+                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:k[level - 1]]
                 sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
-            mesh = (intervals_per_segment, first_interval_s if level == len(grid) - 1 else None)
-            jobs = [(method, pm, n, mesh, U, name, stage, level, i, caps[level], scp_options,
-                     nlp_options, on_iteration is not None) for i, (name, U) in enumerate(sources)]
-            results = []
-
-            def done(job, out, stage=stage, level=level, total=len(jobs)):
-                rec, res, infos, _ = out
-                records.append(rec)
-                results.append((rec, res))
-                if on_iteration is not None:
-                    for info in infos:
-                        on_iteration(info)
-                progress(stage, level, rec, total)
-
-            if cache is None:
-                runner.map(jobs, done)
-            else:
-                todo = []
-                for j in jobs:
-                    key = _cache_key(j)
-                    if key in cache:
-                        rec, res = cache[key]
-                        rec = RunRecord(**{**rec.to_dict(), "stage": stage, "level": level, "start_index": j[8],
-                                           "start": j[5]})
-                        done(j, (rec, res, [], ""))
-                    else:
-                        todo.append(j)
-
-                def done_and_store(job, out):
-                    cache[_cache_key(job)] = (out[0], out[1])
-                    done(job, out)
-
-                runner.map(todo, done_and_store)
-    final = [rr for rr in results if rr[1] is not None]
+                results = run_level(runner, level, g[level], sources)
+            if len(g) > 1:
+                final += results
+    final = [rr for rr in final if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
     return GlobalResult(method=method, best=best[1], best_record=best[0], records=records,

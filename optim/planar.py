@@ -10,7 +10,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from .globalise import GlobalOptions, plan_global
+from .globalise import DEFAULT, plan_global
 from .pointmass import PointMassModel
 from .problem import PumpingCycleProblem, initial_layer_s
 from .result import PlanResult, physical_violation
@@ -31,7 +31,7 @@ def plan_planar(model, method: str = "scp", **options) -> PlanResult:
     K = options.get("intervals_per_segment", 2)
     t0 = time.perf_counter()
     cap = int(options["max_iterations"]) if options.get("max_iterations") else None
-    gopt = options.get("global_options") or GlobalOptions()
+    gopt = options.get("global_options") or DEFAULT
     if cap is not None:
         gopt = replace(gopt, max_iterations=(cap,))
     kw = {"solver": options.get("solver") or "CLARABEL", "verbose": bool(options.get("verbose", False))}
