@@ -82,7 +82,7 @@ from kite_exudyn.frames import euler_from_dcm
 
 from .pointmass import PointMassModel, trim
 from .pointmass3d import PointMass3D
-from .problem import PathConstraint, Pattern, PumpingCycleProblem
+from .problem import PathConstraint, Pattern, PumpingCycleProblem, initial_layer_s
 from .planar import plan_planar
 from .result import PlanResult
 from .scp import SCPOptions, SCPResult, SCPSolver
@@ -150,12 +150,13 @@ def crosswind_pattern(pm: PointMassModel, limits: CrosswindLimits | None = None)
 
 
 def crosswind_problem(pm: PointMassModel, limits: CrosswindLimits | None = None, segments: int | None = None,
-                      intervals_per_segment: int = 2) -> PumpingCycleProblem:
-    """crosswind_problem(pm, limits=None, segments=None, intervals_per_segment=2) -> the 3-D problem (module
-    docstring): :class:`~optim.problem.PumpingCycleProblem` with the :func:`crosswind_pattern` (6 states, 3
-    inputs); its local solver is :class:`optim.scp.SCPSolver` as for every pattern."""
+                      intervals_per_segment: int = 2, first_interval_s: float | None = None) -> PumpingCycleProblem:
+    """crosswind_problem(pm, limits=None, segments=None, intervals_per_segment=2, first_interval_s=None) -> the
+    3-D problem (module docstring): :class:`~optim.problem.PumpingCycleProblem` with the :func:`crosswind_pattern`
+    (6 states, 3 inputs; ``first_interval_s``: the first segment graded for the layer after the release at rest,
+    as the planar planner's last grid); its local solver is :class:`optim.scp.SCPSolver` as for every pattern."""
     return PumpingCycleProblem(pm, segments=segments, intervals_per_segment=intervals_per_segment,
-                               pattern=crosswind_pattern(pm, limits))
+                               pattern=crosswind_pattern(pm, limits), first_interval_s=first_interval_s)
 
 
 # ---------------------------------------------------------------------------------------- guesses
@@ -344,7 +345,11 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
         kw["max_iterations"] = int(max_iterations)
     opt = SCPOptions(**kw)
     grid = sorted({int(n) for n in levels if int(n) < N}) + [N]
-    solvers = {n: SCPSolver(crosswind_problem(pm, lim, segments=n, intervals_per_segment=intervals_per_segment), opt)
+    # the last grid's first segment graded for the release layer, as the planar plan's (so a lifted planar plan is
+    # the same discrete trajectory, and the 3-D plan is never worse than the planar one)
+    h0 = initial_layer_s(pm)
+    solvers = {n: SCPSolver(crosswind_problem(pm, lim, segments=n, intervals_per_segment=intervals_per_segment,
+                                              first_interval_s=h0 if n == N else None), opt)
                for n in grid}
     starts = []
     if warm_start is not None:

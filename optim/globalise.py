@@ -346,19 +346,27 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
         g = [grid[0]] + sorted({int(n) for n in b_levels if grid[0] < int(n) < N}) + [N]
         funnels.append((g, [int(b_keep[min(i, len(b_keep) - 1)]) for i in range(len(g) - 1)]))
 
+    memo = {}             # (grid, level, start controls) -> (record, result) of this plan's runs
+
     def run_level(runner, level, n, sources):
         """Local runs of one level from ``sources`` [(name, U)]: [(record, result)]."""
         stage = "explore" if level == 0 else "refine"
         mesh = (intervals_per_segment, first_interval_s if n == N else None)
         cap = caps[min(level, len(caps) - 1)]
-        jobs = [(method, pm, n, mesh, U, name, stage, level, i, cap, scp_options, nlp_options, on_iteration is not None)
-                for i, (name, U) in enumerate(sources)]
-        results = []
+        jobs, results = [], []
+        for i, (name, U) in enumerate(sources):
+            key = (n, level, np.asarray(U, dtype=float).tobytes())
+            if key in memo:                  # the same run in another funnel (e.g. both reach the same grid)
+                results.append(memo[key])
+            else:
+                jobs.append((method, pm, n, mesh, U, name, stage, level, i, cap, scp_options, nlp_options,
+                             on_iteration is not None))
 
         def done(job, out, stage=stage, level=level, total=len(jobs)):
             rec, res, infos, _ = out
             records.append(rec)
             results.append((rec, res))
+            memo[(job[2], job[7], np.asarray(job[4], dtype=float).tobytes())] = (rec, res)
             if on_iteration is not None:
                 for info in infos:
                     on_iteration(info)
@@ -396,7 +404,7 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                 sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
                 results = run_level(runner, level, g[level], sources)
             if len(g) > 1:
-                final += results
+                final += [rr for rr in results if all(rr is not f for f in final)]
     final = [rr for rr in final if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)

@@ -118,10 +118,11 @@ def test_attitude_fields_are_validated(tmp_path):
 def test_planar_optimum_is_feasible_in_3d_and_the_crosswind_plan_is_never_worse():
     from optim import PointMassModel, SCPOptions, plan
     from optim.crosswind import crosswind_problem, from_planar
+    from optim.problem import initial_layer_s
     model = load_model()
     pm = PointMassModel.from_model(model)
     planar = plan(model, segments=10)
-    pr = crosswind_problem(pm, segments=10)
+    pr = crosswind_problem(pm, segments=10, first_interval_s=initial_layer_s(pm))   # the planner's last grid
     U3 = from_planar(planar.theta_rad, planar.tension_N)
     X3 = pr.simulate(U3)
     ev = pr.evaluate(X3, U3)
