@@ -80,12 +80,12 @@ import numpy as np
 
 from kite_exudyn.frames import euler_from_dcm
 
-from .pointmass import PointMassModel, trim
-from .pointmass3d import PointMass3D
-from .problem import PathConstraint, Pattern, PumpingCycleProblem, initial_layer_s
-from .planar import plan_planar
-from .result import PlanResult
-from .scp import SCPOptions, SCPResult, SCPSolver
+from optim.pointmass import PointMassModel, trim
+from optim.pointmass3d import PointMass3D
+from optim.problem import PathConstraint, Pattern, PumpingCycleProblem, initial_layer_s
+from optim.planar import plan_planar
+from optim.result import PlanResult
+from optim.scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "crosswind_pattern", "crosswind_problem", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",

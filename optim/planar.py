@@ -10,12 +10,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from .globalise import DEFAULT, plan_global
-from .pointmass import PointMassModel
-from .problem import PumpingCycleProblem, initial_layer_s
-from .result import PlanResult, physical_violation
-from .scp import SCPOptions, solve_scp
-from .trajectory import Trajectory
+from kite_exudyn.trajectory import Trajectory
+
+from optim.globalise import DEFAULT, plan_global
+from optim.pointmass import PointMassModel
+from optim.problem import PumpingCycleProblem, initial_layer_s
+from optim.result import PlanResult, physical_violation
+from optim.scp import SCPOptions, solve_scp
 
 __all__ = ["plan_planar"]
 

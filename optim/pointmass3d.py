@@ -43,8 +43,8 @@ import numpy as np
 
 from kite_exudyn.frames import dcm_from_euler, euler_from_dcm   # the one Euler convention (re-exported)
 
-from ._fd import fd_hessian, fd_jacobian
-from .pointmass import PointMassModel
+from optim._fd import fd_hessian, fd_jacobian
+from optim.pointmass import PointMassModel
 
 __all__ = ["PointMass3D", "euler_from_dcm", "dcm_from_euler", "flown_bank_alpha"]
 

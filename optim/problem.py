@@ -31,7 +31,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 
-from .pointmass import PointMassModel, trim
+from optim.pointmass import PointMassModel, trim
 
 __all__ = ["PumpingCycleProblem", "Pattern", "PathConstraint", "planar_pattern", "graded_intervals", "initial_layer_s",
            "Evaluation",

@@ -76,8 +76,8 @@ from typing import Callable
 
 import numpy as np
 
-from .problem import PumpingCycleProblem, planar_pattern
-from .subproblem import Subproblem
+from optim.problem import PumpingCycleProblem, planar_pattern
+from optim.subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
 
