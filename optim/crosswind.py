@@ -82,7 +82,8 @@ from kite_exudyn.frames import euler_from_dcm
 
 from optim.pointmass import PointMassModel, trim
 from optim.pointmass3d import PointMass3D
-from optim.problem import PathConstraint, Pattern, PumpingCycleProblem, initial_layer_s
+from optim.pattern import PathConstraint, Pattern
+from optim.problem import PumpingCycleProblem, initial_layer_s
 from optim.planar import plan_planar
 from optim.result import PlanResult
 from optim.scp import SCPOptions, SCPResult, SCPSolver
@@ -124,7 +125,7 @@ class CrosswindLimits:
 
 
 def crosswind_pattern(pm: PointMassModel, limits: CrosswindLimits | None = None) -> Pattern:
-    """The 3-D crosswind cycle's constraints (module docstring) as a :class:`~optim.problem.Pattern` on the
+    """The 3-D crosswind cycle's constraints (module docstring) as a :class:`~optim.pattern.Pattern` on the
     3-D point mass of ``pm``: alpha, height and elevation at every collocation point (alpha and elevation
     buffered in angle units, the height in metres), the terminal box on (x, y, z) about the start (the x
     tolerance the y one), the cyclic bank within ``limits.cyclic_bank_tol_rad``."""

@@ -6,7 +6,7 @@ starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolve
 
 One solver for every pattern: the constraints of a pattern (the planar pumping cycle of SPEC §7 below; the
 3-D crosswind cycle adds elevation and height rows and a third input) are data of the problem
-(:class:`optim.problem.Pattern`), from which the QP (:mod:`optim.subproblem`), the merit, the curvature and
+(:class:`optim.pattern.Pattern`), from which the QP (:mod:`optim.subproblem`), the merit, the curvature and
 the second-order correction are formed. Written here for the planar cycle.
 
 One iteration, about the current controls U whose states X = X(U) solve the Radau collocation of
@@ -76,7 +76,8 @@ from typing import Callable
 
 import numpy as np
 
-from optim.problem import PumpingCycleProblem, planar_pattern
+from optim.pattern import planar_pattern
+from optim.problem import PumpingCycleProblem
 from optim.subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
@@ -163,7 +164,7 @@ def project_controls(pm, U, periodic: bool = False) -> np.ndarray:
 
     Clips to the input bounds, |theta(0)| to alpha_max (at rest alpha = theta) and the last node
     into the cyclic tolerance around the first; ``periodic``: the last node equal to the first (the start is
-    not at rest, so no bound on theta(0)). The planar pattern's :meth:`~optim.problem.Pattern.project`.
+    not at rest, so no bound on theta(0)). The planar pattern's :meth:`~optim.pattern.Pattern.project`.
     """
     return planar_pattern(pm).project(U, pm.duration_s, periodic=periodic)
 
@@ -182,7 +183,7 @@ def _laws(pr):
 class SCPSolver:
     """SCPSolver(problem, options=None): SCP runs on one discretised problem (module docstring), of any pattern.
 
-    The pattern's constraints (:class:`~optim.problem.Pattern`: the planar pumping cycle's alpha row, the 3-D
+    The pattern's constraints (:class:`~optim.pattern.Pattern`: the planar pumping cycle's alpha row, the 3-D
     crosswind cycle's alpha, elevation and height rows, terminal boxes, bounds) are data of the problem;
     :meth:`run` iterates from given controls; the QP (:class:`~optim.subproblem.Subproblem`) is a cvxpy
     problem built once and re-solved with new parameter values (DPP).

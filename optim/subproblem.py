@@ -1,5 +1,5 @@
 """The SCP subproblem of :mod:`optim.scp`: one DPP cvxpy QP per discretised problem, built once from the
-problem's :class:`~optim.problem.Pattern` (the planar pumping cycle and the 3-D crosswind cycle alike).
+problem's :class:`~optim.pattern.Pattern` (the planar pumping cycle and the 3-D crosswind cycle alike).
 
 Variables (scaled: du in input units ``Pattern.input_scale``, dx in ``Pattern.state_scale``)::
 
