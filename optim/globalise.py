@@ -7,12 +7,13 @@ Entry points: :func:`plan_global` (``plan_global(pm, method='scp') -> GlobalResu
 The strategy (the same for the SCP and for the NLP cross-check; only the local solver differs)::
 
     explore   grid of ``levels[0]`` segments (default 5): one local run from the given start
-              (default the paper's equilibrium guess) and from each of ``explore_starts`` (15)
+              (default the paper's equilibrium guess) and from each of ``explore_starts`` (31)
               scrambled Sobol points of the input box (theta, T at the grid's nodes; seeded, so
               deterministic)
-    refine    the ``keep[0]`` (3) best distinct feasible results, resampled to ``levels[1]`` (20)
-              segments, local runs from them; then the ``keep[1]`` (1) best of those on the
-              problem's grid (40 segments); the best feasible result is the plan
+    refine    the ``keep[0]`` (5) best distinct feasible results, resampled to ``levels[1]`` (10)
+              segments, local runs from them; the ``keep[1]`` (3) best of those on ``levels[2]`` (20),
+              then the ``keep[2]`` (1) best on the problem's grid (40 segments, its first segment
+              graded for the initial layer); the best feasible result is the plan
 
 A local run never sees anything of this problem's answer: the starts are the model's equilibrium
 and a low-discrepancy cover of the input box, the selection is by energy. Why this and not the
@@ -27,11 +28,15 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
   from 3 of 16 explore starts, the equilibrium among them) refines to 29.2 kJ on 20 and 32.26 kJ on
   40 segments, the best any run of either solver found (a 58-run switch-time scan on the full grid
   found 32.26 kJ too); exploring on 8 or 10 segments hit the best basin from fewer starts (2 of 16);
-- the cost is that of about 16 short coarse runs and 4 refinements: 392 iterations, 11.4 s for the
-  whole planning stage at load 0.5 (from 21 starts: 353 to 392 iterations);
-- where it falls short (bench/results_planner.md): optima within 1 % of each other are not always
-  ranked right by the coarse grids (area 3.5 m^2: 27.10 kJ against 27.37 kJ found by two local runs;
-  refining through 10 segments finds that one but misses wind 5 m/s by 0.55 %).
+- optima within 1 % of each other are not always ranked right between grids, and 16 starts do not
+  cover every case's basins: on the family of model variants (``bench/planner_family.py``) the former
+  default (15 Sobol starts, 5 -> 20 -> 40 segments keeping 3, 1) ended at 94.2 % of the best known
+  (pitch +-25 deg: cover), 97.3 % and 98.9 % (tension cap 700, 600 N), 99.0 % (area 3.5 m^2), 99.5 %
+  (wind 5.5 m/s) (ranking); 31 starts and the continuation through 10 segments keeping (5, 3, 1) bring
+  each of them to 100.01..100.04 % of it; the default problem's plan moves to a near-equal optimum
+  0.05 % lower (32.248 against 32.263 kJ, both above the reference's 32.245 kJ);
+- the cost is that of 32 short coarse runs and 9 refinements: 824 iterations on the default
+  problem, about twice the former default's 392.
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
 BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
@@ -61,7 +66,7 @@ from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPSolver
 from ._threads import WORKER_ENV, single_threaded_blas
 
-__all__ = ["GlobalOptions", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
+__all__ = ["GlobalOptions", "DEFAULT", "GlobalResult", "RunRecord", "plan_global", "random_start", "sobol_starts",
            "resample", "equilibrium_start"]
 
 
@@ -79,15 +84,21 @@ class GlobalOptions:
     workers: processes for the local runs of a stage (1: this process only).
     """
 
-    levels: tuple = (5, 20)
-    explore_starts: int = 15
-    keep: tuple = (3, 1)
+    levels: tuple = (5, 10, 20)
+    explore_starts: int = 31
+    keep: tuple = (5, 3, 1)
+    #: further funnels from the same explore stage, each ((refinement levels), (keep per level)); the plan is
+    #: the best final result of every funnel (:data:`DEFAULT` has one: 5 -> 20 -> 40 keeping 3, 1)
+    branches: tuple = ()
     seed: int = 0
     distinct_rel: float = 1e-3
     max_iterations: tuple | None = None
     workers: int = 1
 
     def __post_init__(self):
+        for b in self.branches:
+            if len(b) != 2 or len(b[1]) != len(b[0]) + 1 or any(int(k) < 1 for k in b[1]):
+                raise ValueError(f"branches: expected ((levels), (keep per level, one more than levels)), got {b}")
         if not self.levels or any(int(n) < 1 for n in self.levels):
             raise ValueError(f"levels: expected segment counts >= 1, got {self.levels}")
         if len(self.keep) != len(self.levels):
@@ -98,6 +109,11 @@ class GlobalOptions:
             raise ValueError(f"explore_starts: expected >= 0, got {self.explore_starts}")
         if self.workers < 1:
             raise ValueError(f"workers: expected >= 1, got {self.workers}")
+
+
+#: the planner's default: 31 Sobol starts explored on 5 segments, then two funnels to the problem's grid, the
+#: continuation 5 -> 10 -> 20 -> 40 keeping (5, 3, 1) and the direct 5 -> 20 -> 40 keeping (3, 1) (module docstring)
+DEFAULT = GlobalOptions(levels=(5, 10, 20), explore_starts=31, keep=(5, 3, 1), branches=(((20,), (3, 1)),))
 
 
 @dataclass
@@ -191,15 +207,16 @@ _SOLVERS: dict = {}
 
 def _local(job):
     """One local run (in this process or a worker): returns (RunRecord, result, iteration infos)."""
-    (method, pm, segments, K, U0, name, stage, level, index, cap, scp_opt, nlp_kw, replay) = job
+    (method, pm, segments, (K, h0), U0, name, stage, level, index, cap, scp_opt, nlp_kw, replay) = job
     t0 = time.perf_counter()
     infos = []
     if method == "scp":
-        key = (pm, segments, K, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
+        key = (pm, segments, K, h0, tuple(sorted(asdict(scp_opt).items())) if scp_opt is not None else None)
         if key not in _SOLVERS:
             _SOLVERS.clear() if len(_SOLVERS) > 8 else None
             opt = SCPOptions(**asdict(scp_opt)) if scp_opt is not None else SCPOptions()
-            _SOLVERS[key] = SCPSolver(PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K), opt)
+            _SOLVERS[key] = SCPSolver(PumpingCycleProblem(pm, segments=segments, intervals_per_segment=K,
+                                                          first_interval_s=h0), opt)
         solver = _SOLVERS[key]
         base = solver.opt
         if cap is not None:
@@ -284,7 +301,8 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                 start=None, start_name: str = "equilibrium", options: GlobalOptions | None = None,
                 scp_options=None, nlp_options: dict | None = None,
                 on_iteration: Callable[[dict], None] | None = None,
-                on_progress: Callable[[dict], None] | None = None, cache: dict | None = None) -> GlobalResult:
+                on_progress: Callable[[dict], None] | None = None, cache: dict | None = None,
+                first_interval_s: float | None = None) -> GlobalResult:
     """plan_global(pm, method='scp', segments=None, start=None, options=None, ...) -> GlobalResult
 
     The globalised plan of the module docstring with the local solver ``method`` ('scp' or 'nlp').
@@ -294,11 +312,13 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     configure the local runs. ``cache`` (a dict kept by the caller) memoises local runs across calls:
     a run is a deterministic function of (method, model, grid, start controls, options), so a
     benchmark that plans from many starts re-uses the runs they share (records keep their own wall
-    time, so a plan's summed wall time is that of a stand-alone plan).
+    time, so a plan's summed wall time is that of a stand-alone plan). ``first_interval_s``: the SCP's problem
+    on the last grid has its first segment graded from this step (:class:`~optim.problem.PumpingCycleProblem`;
+    None: uniform, as the coarser grids always are).
     """
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")
-    opt = options or GlobalOptions()
+    opt = options or DEFAULT
     N = int(pm.segments if segments is None else segments)
     grid = sorted({int(n) for n in opt.levels if int(n) < N}) + [N]
     keep = [int(opt.keep[min(i, len(opt.keep) - 1)]) for i in range(len(grid) - 1)]
@@ -321,50 +341,71 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
                          "iterations": rec.iterations, "wall_s": rec.wall_s,
                          "best_energy_J": state["best"], "elapsed_s": time.perf_counter() - t0})
 
-    results = []          # (record, result) of the current level
+    funnels = [(grid, keep)]
+    for b_levels, b_keep in opt.branches:
+        g = [grid[0]] + sorted({int(n) for n in b_levels if grid[0] < int(n) < N}) + [N]
+        funnels.append((g, [int(b_keep[min(i, len(b_keep) - 1)]) for i in range(len(g) - 1)]))
+
+    memo = {}             # (grid, level, start controls) -> (record, result) of this plan's runs
+
+    def run_level(runner, level, n, sources):
+        """Local runs of one level from ``sources`` [(name, U)]: [(record, result)]."""
+        stage = "explore" if level == 0 else "refine"
+        mesh = (intervals_per_segment, first_interval_s if n == N else None)
+        cap = caps[min(level, len(caps) - 1)]
+        jobs, results = [], []
+        for i, (name, U) in enumerate(sources):
+            key = (n, level, np.asarray(U, dtype=float).tobytes())
+            if key in memo:                  # the same run in another funnel (e.g. both reach the same grid)
+                results.append(memo[key])
+            else:
+                jobs.append((method, pm, n, mesh, U, name, stage, level, i, cap, scp_options, nlp_options,
+                             on_iteration is not None))
+
+        def done(job, out, stage=stage, level=level, total=len(jobs)):
+            rec, res, infos, _ = out
+            records.append(rec)
+            results.append((rec, res))
+            memo[(job[2], job[7], np.asarray(job[4], dtype=float).tobytes())] = (rec, res)
+            if on_iteration is not None:
+                for info in infos:
+                    on_iteration(info)
+            progress(stage, level, rec, total)
+
+        if cache is None:
+            runner.map(jobs, done)
+            return results
+        todo = []
+        for j in jobs:
+            key = _cache_key(j)
+            if key in cache:
+                rec, res = cache[key]
+                rec = RunRecord(**{**rec.to_dict(), "stage": stage, "level": level, "start_index": j[8], "start": j[5]})
+                done(j, (rec, res, [], ""))
+            else:
+                todo.append(j)
+
+        def done_and_store(job, out):
+            cache[_cache_key(job)] = (out[0], out[1])
+            done(job, out)
+
+        runner.map(todo, done_and_store)
+        return results
+
     with single_threaded_blas(), _Runner(opt.workers) as runner:
-        for level, n in enumerate(grid):
-            stage = "explore" if level == 0 else "refine"
-            if level == 0:
-                sources = starts
-            else:
-                chosen = _distinct_best(results, keep[level - 1], opt.distinct_rel)
+        explore = run_level(runner, 0, grid[0], starts)
+        final = list(explore) if len(grid) == 1 else []
+        for g, k in funnels:
+            results = explore
+            for level in range(1, len(g)):
+                chosen = _distinct_best(results, k[level - 1], opt.distinct_rel)
                 if not chosen:          # nothing feasible: refine the least violated
-                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:keep[level - 1]]
+                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:k[level - 1]]
                 sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
-            jobs = [(method, pm, n, intervals_per_segment, U, name, stage, level, i, caps[level], scp_options,
-                     nlp_options, on_iteration is not None) for i, (name, U) in enumerate(sources)]
-            results = []
-
-            def done(job, out, stage=stage, level=level, total=len(jobs)):
-                rec, res, infos, _ = out
-                records.append(rec)
-                results.append((rec, res))
-                if on_iteration is not None:
-                    for info in infos:
-                        on_iteration(info)
-                progress(stage, level, rec, total)
-
-            if cache is None:
-                runner.map(jobs, done)
-            else:
-                todo = []
-                for j in jobs:
-                    key = _cache_key(j)
-                    if key in cache:
-                        rec, res = cache[key]
-                        rec = RunRecord(**{**rec.to_dict(), "stage": stage, "level": level, "start_index": j[8],
-                                           "start": j[5]})
-                        done(j, (rec, res, [], ""))
-                    else:
-                        todo.append(j)
-
-                def done_and_store(job, out):
-                    cache[_cache_key(job)] = (out[0], out[1])
-                    done(job, out)
-
-                runner.map(todo, done_and_store)
-    final = [rr for rr in results if rr[1] is not None]
+                results = run_level(runner, level, g[level], sources)
+            if len(g) > 1:
+                final += [rr for rr in results if all(rr is not f for f in final)]
+    final = [rr for rr in final if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
     return GlobalResult(method=method, best=best[1], best_record=best[0], records=records,

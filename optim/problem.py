@@ -26,15 +26,15 @@ is the Radau quadrature of the power (exactly the collocation solution of E' = P
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import scipy.sparse as sp
 
+from .pattern import Pattern, planar_pattern
 from .pointmass import PointMassModel, trim
 
-__all__ = ["PumpingCycleProblem", "Pattern", "PathConstraint", "planar_pattern", "Evaluation", "Linearisation",
-           "reintegrate", "RADAU_A", "RADAU_C"]
+__all__ = ["PumpingCycleProblem", "graded_intervals", "initial_layer_s", "radau_interval", "Evaluation",
+           "Linearisation", "reintegrate", "RADAU_A", "RADAU_C"]
 
 _S6 = np.sqrt(6.0)
 RADAU_C = np.array([(4 - _S6) / 10, (4 + _S6) / 10, 1.0])
@@ -48,129 +48,6 @@ RADAU_B = RADAU_A[-1]
 #: names of the constraint groups reported by :meth:`PumpingCycleProblem.evaluate`
 CONSTRAINTS = ("dynamics", "alpha", "terminal_y", "terminal_z", "cyclic_theta", "cyclic_tension",
                "theta_bounds", "tension_bounds", "pitch_rate")
-
-
-@dataclass(frozen=True)
-class PathConstraint:
-    """lo <= g(x, u) <= hi at every collocation point: a nonconvex row of the pattern, buffered in the SCP.
-
-    ``law(x, u)`` is the pointwise law (:mod:`optim.pointmass` style), depending on the states ``states`` and,
-    if ``input`` is not None, on that input; or, with ``state`` set (law None), g is that state itself
-    (linear: exact in the QP, no curvature). ``buffer_unit``: the size of one unit of its buffer (m; None: the
-    SCP's ``alpha_scale_rad``, for angles); ``tolerance``: the unit of its violation in ``max_violation``; ``rest_input``: at t = 0, at rest, g equals
-    that input (alpha = theta), checked too (the paper's problem, not the periodic one).
-    """
-
-    name: str
-    lo: float
-    hi: float
-    tolerance: float
-    buffer_unit: float | None = None
-    law: Callable | None = None
-    states: tuple = ()
-    input: int | None = None
-    state: int | None = None
-    rest_input: int | None = None
-
-    @property
-    def linear(self) -> bool:
-        return self.law is None
-
-    def excess(self, g):
-        """Per-point excess over the bounds (g's unit, 0 inside)."""
-        return np.maximum(0.0, g - self.hi) + np.maximum(0.0, self.lo - g)
-
-    def violation(self, g) -> float:
-        """Largest excess (g's unit, 0 inside)."""
-        return float(max(0.0, np.max(g) - self.hi, self.lo - np.min(g)))
-
-
-@dataclass(frozen=True)
-class Pattern:
-    """The constraints of one pumping pattern as data (the SCP of :mod:`optim.scp` takes them, for every pattern).
-
-    dynamics: the point-mass laws (``rhs``, ``alpha``, ``radial_power``, ``jacobian``, ``hessian``, ``x0``,
-        ``nx``, ``nu``): a :class:`~optim.pointmass.PointMassModel` (planar) or a
-        :class:`~optim.pointmass3d.PointMass3D`.
-    input_names, position_names: names of the inputs (theta first, the tension last) and of the position
-        states (the history's keys carry units: ``theta_rad``, ``y_m``).
-    input_lo, input_hi: input bounds; input_scale: a unit of du (half the input range);
-        state_scale: a unit of dx (m, m/s).
-    cyclic_tol: |u(t1) - u(0)| per input; input_tolerance, bound_tolerance: the violation units of the cyclic
-        rows and of the bounds per input.
-    terminal_tol: the terminal box's half widths about the initial position (m).
-    path: the :class:`PathConstraint` rows (alpha first).
-    rest_inputs: the inputs held by the paper's equilibrium guess (the trim).
-    pitch_rate_max_rad_s: |theta_k+1 - theta_k| / dt bound (None: none); reports_pitch_rate: the
-        ``pitch_rate`` violation group exists (the planar problem's).
-    name: 'planar' | 'crosswind' (the iteration records of other patterns than planar carry it).
-    """
-
-    dynamics: object
-    input_names: tuple
-    position_names: tuple
-    input_lo: np.ndarray
-    input_hi: np.ndarray
-    input_scale: np.ndarray
-    state_scale: np.ndarray
-    cyclic_tol: np.ndarray
-    input_tolerance: tuple
-    bound_tolerance: tuple
-    terminal_tol: np.ndarray
-    path: tuple
-    rest_inputs: np.ndarray
-    alpha_max_rad: float
-    pitch_rate_max_rad_s: float | None = None
-    reports_pitch_rate: bool = False
-    name: str = "planar"
-
-    @property
-    def curved(self) -> tuple:
-        """The path rows with curvature (nonlinear laws): their multipliers enter the reduced Hessian."""
-        return tuple(c for c in self.path if not c.linear)
-
-    def project(self, U, duration_s: float, periodic: bool = False) -> np.ndarray:
-        """U meeting every linear input constraint: the bounds, |theta(0)| <= alpha_max (at rest alpha = theta),
-        the last node within the cyclic tolerance of the first (``periodic``: equal to it, no bound on theta(0)),
-        and the pitch-rate bound if any."""
-        U = np.array(U, dtype=float)
-        for k in range(U.shape[1]):
-            U[:, k] = np.clip(U[:, k], self.input_lo[k], self.input_hi[k])
-        if periodic:
-            U[-1] = U[0]
-            return U
-        U[0, 0] = np.clip(U[0, 0], -self.alpha_max_rad, self.alpha_max_rad)
-        for k in range(U.shape[1]):
-            U[-1, k] = np.clip(U[-1, k], U[0, k] - self.cyclic_tol[k], U[0, k] + self.cyclic_tol[k])
-        rate = self.pitch_rate_max_rad_s
-        if rate is not None:
-            # the pitch-rate bound: clip each step forward from theta(0), the last node into the cyclic tolerance,
-            # then backward from it (the two chains meet: the box is convex and theta(0) itself is feasible)
-            d = rate * duration_s / (len(U) - 1)
-            for k in range(1, len(U)):
-                U[k, 0] = np.clip(U[k, 0], U[k - 1, 0] - d, U[k - 1, 0] + d)
-            U[-1, 0] = np.clip(U[-1, 0], U[0, 0] - self.cyclic_tol[0], U[0, 0] + self.cyclic_tol[0])
-            for k in range(len(U) - 2, 0, -1):
-                U[k, 0] = np.clip(U[k, 0], U[k + 1, 0] - d, U[k + 1, 0] + d)
-        return U
-
-
-def planar_pattern(pm: PointMassModel) -> Pattern:
-    """The paper's planar pumping cycle (SPEC §7) as a :class:`Pattern` (module docstring)."""
-    tr = trim(pm)
-    return Pattern(
-        dynamics=pm, input_names=("theta_rad", "tension_N"), position_names=("y_m", "z_m"),
-        input_lo=np.array([pm.theta_min_rad, pm.tension_min_N]), input_hi=np.array([pm.theta_max_rad, pm.tension_max_N]),
-        input_scale=np.array([max(pm.theta_max_rad - pm.theta_min_rad, 1e-3) / 2,
-                              max(pm.tension_max_N - pm.tension_min_N, 1.0) / 2]),
-        state_scale=np.array([10.0, 10.0, 2.0, 2.0]),
-        cyclic_tol=np.array([pm.cyclic_theta_tol_rad, pm.cyclic_tension_tol_N]),
-        input_tolerance=(1e-3, 1e-2), bound_tolerance=(1e-6, 1e-4),
-        terminal_tol=np.array([pm.terminal_y_tol_m, pm.terminal_z_tol_m]),
-        path=(PathConstraint("alpha", -pm.alpha_max_rad, pm.alpha_max_rad, 1e-3, law=pm.alpha,
-                             states=tuple(range(4)), input=0, rest_input=0),),
-        rest_inputs=np.array([tr.theta_rad, tr.tension_N]), alpha_max_rad=pm.alpha_max_rad,
-        pitch_rate_max_rad_s=pm.pitch_rate_max_rad_s, reports_pitch_rate=True, name="planar")
 
 
 @dataclass
@@ -209,6 +86,52 @@ class Linearisation:
     defect: float
 
 
+def radau_interval(laws, x, u, h: float, tol: float = 1e-11, max_newton: int = 30) -> np.ndarray:
+    """radau_interval(laws, x[nx], u[3, nu], h) -> Z[3, nx]: the stage states of one 3-stage Radau IIA interval of
+    step h (s) from x, the inputs ``u`` at its stages, by Newton's method (defects below ``tol``; the last stage is
+    the end state). ``laws``: ``rhs`` and ``jacobian`` (:class:`~optim.pointmass.PointMassModel` style). Raises
+    FloatingPointError if Newton diverges."""
+    A = RADAU_A
+    nx = x.size
+    Z = np.repeat(x[None, :], 3, axis=0)
+    for _ in range(max_newton):
+        F, Jx, _ = laws.jacobian(laws.rhs, Z, u)
+        G = (Z - x[None, :] - h * A @ F).ravel()
+        if np.max(np.abs(G)) < tol:
+            break
+        Jg = np.eye(3 * nx)
+        for i in range(3):
+            for k in range(3):
+                Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= h * A[i, k] * Jx[k]
+        Z = Z - np.linalg.solve(Jg, G).reshape(3, nx)
+        if not np.all(np.isfinite(Z)):
+            raise FloatingPointError("collocation Newton diverged")
+    return Z
+
+
+def graded_intervals(segment_s: float, first_s: float, K: int = 2) -> np.ndarray:
+    """graded_intervals(segment_s, first_s, K=2) -> the steps (s) of a first control segment graded for the
+    initial layer: n intervals h_i = h0 2^i, i = 0..n-1, summing to ``segment_s``, n the least with
+    h0 = segment_s / (2^n - 1) <= ``first_s`` (and at least K), so the last is about half the segment (the
+    uniform mesh's h at K = 2). Released at rest far from trim the point mass's fastest mode (~ -400 1/s,
+    PLANNER_NOTES) makes a layer of a few ms that equal intervals of T/(N K) do not resolve."""
+    n = max(int(K), int(np.ceil(np.log2(segment_s / first_s + 1.0))))
+    h0 = segment_s / (2.0 ** n - 1.0)
+    return h0 * 2.0 ** np.arange(n)
+
+
+def initial_layer_s(pm: PointMassModel) -> float:
+    """initial_layer_s(pm) -> s: the time constant of the point mass's fastest mode at rest at (y0, z0),
+    1/max|eig(df/dx)| over pitches -alpha_max..alpha_max at the trim tension (4.4 ms on the default model:
+    -230 1/s). The first interval of the planner's graded mesh (:func:`graded_intervals`)."""
+    tr = trim(pm)
+    lam = 0.0
+    for th in np.linspace(-pm.alpha_max_rad, pm.alpha_max_rad, 5):
+        _, J, _ = pm.jacobian(pm.rhs, pm.x0[None], np.array([[th, tr.tension_N]]))
+        lam = max(lam, float(np.max(np.abs(np.linalg.eigvals(J[0])))))
+    return 1.0 / lam
+
+
 class PumpingCycleProblem:
     """PumpingCycleProblem(pm, segments=None, intervals_per_segment=2, duration_s=None, periodic=False,
     pattern=None)
@@ -222,7 +145,8 @@ class PumpingCycleProblem:
     """
 
     def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
-                 duration_s: float | None = None, periodic: bool = False, pattern: Pattern | None = None):
+                 duration_s: float | None = None, periodic: bool = False, pattern: Pattern | None = None,
+                 first_interval_s: float | None = None):
         self.pm = pm
         self.pattern = pattern if pattern is not None else planar_pattern(pm)
         self.dyn = self.pattern.dynamics
@@ -236,13 +160,32 @@ class PumpingCycleProblem:
         if self.K < 1:
             raise ValueError(f"intervals_per_segment: expected >= 1, got {self.K}")
         self.duration_s = float(pm.duration_s if duration_s is None else duration_s)
-        self.M = self.N * self.K                      # collocation intervals
-        self.h = self.duration_s / self.M
-        self.P = 3 * self.M                           # collocation points
         self.t_nodes = np.linspace(0.0, self.duration_s, self.N + 1)
-        self.t_mesh = np.linspace(0.0, self.duration_s, self.M + 1)
-        self.t_points = (self.t_mesh[:-1, None] + self.h * RADAU_C[None, :]).ravel()
-        self.weights = np.tile(self.h * RADAU_B, self.M)
+        #: the initial layer's mesh: None, K equal intervals per segment (h scalar); else the first segment's
+        #: intervals grow geometrically (ratio 2) from at most ``first_interval_s`` (:func:`graded_intervals`)
+        self.first_interval_s = None if first_interval_s is None else float(first_interval_s)
+        if self.first_interval_s is None:
+            self.M = self.N * self.K                      # collocation intervals
+            self.h = self.duration_s / self.M
+            self.h_intervals = np.full(self.M, self.h)
+            self.t_mesh = np.linspace(0.0, self.duration_s, self.M + 1)
+            self.t_points = (self.t_mesh[:-1, None] + self.h * RADAU_C[None, :]).ravel()
+            self.weights = np.tile(self.h * RADAU_B, self.M)
+            self.node_mesh = np.arange(self.N + 1) * self.K
+        else:
+            seg_s = self.duration_s / self.N
+            first = graded_intervals(seg_s, self.first_interval_s, self.K)
+            mesh = np.concatenate([[0.0], np.cumsum(first)[:-1], np.linspace(seg_s, self.duration_s, self.K * (self.N - 1) + 1)])
+            self.t_mesh = mesh
+            self.h_intervals = np.diff(mesh)
+            self.M = len(self.h_intervals)
+            self.h = None
+            self.t_points = (mesh[:-1, None] + self.h_intervals[:, None] * RADAU_C[None, :]).ravel()
+            self.weights = (self.h_intervals[:, None] * RADAU_B[None, :]).ravel()
+            self.node_mesh = np.concatenate([[0], len(first) + np.arange(self.N) * self.K])
+        self.P = 3 * self.M                           # collocation points
+        #: the step of each collocation point's interval (s)
+        self.hp = np.repeat(self.h_intervals, 3)
         # piecewise-linear interpolation of the nodal controls at the collocation points
         seg = np.minimum(np.floor(self.t_points / self.duration_s * self.N + 1e-12).astype(int), self.N - 1)
         # a point at the right end of an interval that ends on a node belongs to the segment before
@@ -276,8 +219,19 @@ class PumpingCycleProblem:
         return np.vstack([self.x0[None, :], X[2::3]])
 
     def node_states(self, X):
-        """States at the N+1 control nodes (every K-th mesh point)."""
-        return self.mesh_states(X)[:: self.K]
+        """States at the N+1 control nodes (every K-th mesh point; the graded first segment's end)."""
+        return self.mesh_states(X)[self.node_mesh]
+
+    @property
+    def uniform(self) -> bool:
+        """Every collocation interval has the same step ``h``."""
+        return self.h is not None
+
+    def times_h(self, A):
+        """The rows of A[P, ...] (one per collocation point) times their interval's step (s)."""
+        if self.h is not None:
+            return self.h * A
+        return self.hp.reshape((-1,) + (1,) * (np.ndim(A) - 1)) * A
 
     def starts(self, X):
         """Start state of each point's collocation interval [P, 4]."""
@@ -288,7 +242,7 @@ class PumpingCycleProblem:
     def defects(self, X, U):
         """Collocation defects X - x_start - h (A (x) I) f(X, u) [P, 4] (m, m/s)."""
         F = self.dyn.rhs(X, self.point_controls(U))
-        return X - self.starts(X) - self.h * (self.D @ F)
+        return X - self.starts(X) - self.times_h(self.D @ F)
 
     def energy(self, X, U):
         """Net energy E (J), Radau quadrature of T d|r|/dt (SPEC §7)."""
@@ -300,9 +254,10 @@ class PumpingCycleProblem:
         nx = self.nx
         J = Jx.reshape(M, 3, nx, nx)
         B = np.zeros((M, 3, nx, 3, nx))
+        h = self.h if self.h is not None else self.h_intervals[:, None, None]
         for i in range(3):
             for k in range(3):
-                B[:, i, :, k, :] = -self.h * RADAU_A[i, k] * J[:, k]
+                B[:, i, :, k, :] = -h * RADAU_A[i, k] * J[:, k]
         B = B.reshape(M, 3 * nx, 3 * nx)
         B += np.eye(3 * nx)[None]
         return B
@@ -323,6 +278,21 @@ class PumpingCycleProblem:
             prev = out[j][2 * self.nx:3 * self.nx]
         return out
 
+    def sensitivities(self, Jx, Ju) -> np.ndarray:
+        """sensitivities(Jx[P, nx, nx], Ju[P, nx, nu]) -> dX/dU[P, nx, n]: the states' sensitivities to the nodal
+        controls (implicit-function theorem on the collocation equations) from df/dx, df/du at the points."""
+        Ld = self._Ld
+        nx, nu = self.nx, self.nu
+        n = nu * (self.N + 1)
+        # dF/dU at each point (P, nx, n): Ju (P, nx, nu) times the interpolation rows
+        dFdU = np.zeros((self.P, nx, n))
+        for k in range(nu):
+            dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
+        h = self.h if self.h is not None else self.h_intervals[:, None, None]
+        R = h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
+        Binv = np.linalg.inv(self._stage_blocks(Jx))
+        return self._forward(Binv, R).reshape(self.P, nx, n)
+
     def linearise(self, X, U) -> Linearisation:
         """linearise(X[P, 4], U[N+1, 2]) -> Linearisation (the first-order model in U).
 
@@ -336,14 +306,7 @@ class PumpingCycleProblem:
         F, Jx, Ju = pm.jacobian(pm.rhs, X, Up)
         Ld = self._Ld
         nx, nu = self.nx, self.nu
-        n = nu * (self.N + 1)
-        # dF/dU at each point (P, nx, n): Ju (P, nx, nu) times the interpolation rows
-        dFdU = np.zeros((self.P, nx, n))
-        for k in range(nu):
-            dFdU[:, :, k::nu] = Ju[:, :, k, None] * Ld[:, None, :]
-        R = self.h * np.einsum("ik,jkmn->jimn", RADAU_A, dFdU.reshape(self.M, 3, nx, n)).reshape(self.M, 3 * nx, n)
-        Binv = np.linalg.inv(self._stage_blocks(Jx))
-        dX = self._forward(Binv, R).reshape(self.P, nx, n)
+        dX = self.sensitivities(Jx, Ju)
         al, ax, au = pm.jacobian(pm.alpha, X, Up)
         G_alpha = np.einsum("pm,pmn->pn", ax[:, 0, :], dX)
         for k in range(nu):
@@ -353,7 +316,7 @@ class PumpingCycleProblem:
         g = np.einsum("p,pm,pmn->n", w, px[:, 0, :], dX)
         for k in range(nu):
             g[k::nu] += (w * pu[:, 0, k]) @ Ld
-        defect = X - self.starts(X) - self.h * (self.D @ F)
+        defect = X - self.starts(X) - self.times_h(self.D @ F)
         npos = nx // 2
         return Linearisation(alpha=al[:, 0], G_alpha=G_alpha, energy_J=float(w @ Pw[:, 0]), g_energy=g,
                              terminal=X[-1, :npos].copy(), G_terminal=dX[-1, :npos, :].copy(), dX_dU=dX,
@@ -426,27 +389,15 @@ class PumpingCycleProblem:
         Solves the collocation equations interval by interval with Newton's method (start at rest
         at (y0, z0)); defects below ``tol``. Raises FloatingPointError if Newton fails.
         """
-        pm = self.dyn
         Up = self.point_controls(U)
-        nx = self.nx
-        X = np.empty((self.P, nx))
+        X = np.empty((self.P, self.nx))
         x = self.x0.copy()
-        A = RADAU_A
         for j in range(self.M):
-            u = Up[3 * j: 3 * j + 3]
-            Z = np.repeat(x[None, :], 3, axis=0)
-            for _ in range(max_newton):
-                F, Jx, _ = pm.jacobian(pm.rhs, Z, u)
-                G = (Z - x[None, :] - self.h * A @ F).ravel()
-                if np.max(np.abs(G)) < tol:
-                    break
-                Jg = np.eye(3 * nx)
-                for i in range(3):
-                    for k in range(3):
-                        Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= self.h * A[i, k] * Jx[k]
-                Z = Z - np.linalg.solve(Jg, G).reshape(3, nx)
-                if not np.all(np.isfinite(Z)):
-                    raise FloatingPointError(f"collocation Newton diverged in interval {j}")
+            h = self.h if self.h is not None else self.h_intervals[j]
+            try:
+                Z = radau_interval(self.dyn, x, Up[3 * j: 3 * j + 3], h, tol, max_newton)
+            except FloatingPointError as exc:
+                raise FloatingPointError(f"{exc} in interval {j}") from None
             X[3 * j: 3 * j + 3] = Z
             x = Z[-1]
         return X
@@ -463,7 +414,7 @@ class PumpingCycleProblem:
         X = np.array(X_guess, dtype=float)
         for _ in range(max_newton):
             F, Jx, _ = pm.jacobian(pm.rhs, X, Up)
-            G = X - self.starts(X) - self.h * (self.D @ F)
+            G = X - self.starts(X) - self.times_h(self.D @ F)
             if not np.all(np.isfinite(G)):
                 break
             if np.max(np.abs(G)) < tol:

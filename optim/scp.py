@@ -6,7 +6,7 @@ starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolve
 
 One solver for every pattern: the constraints of a pattern (the planar pumping cycle of SPEC §7 below; the
 3-D crosswind cycle adds elevation and height rows and a third input) are data of the problem
-(:class:`optim.problem.Pattern`), from which the QP (:mod:`optim.subproblem`), the merit, the curvature and
+(:class:`optim.pattern.Pattern`), from which the QP (:mod:`optim.subproblem`), the merit, the curvature and
 the second-order correction are formed. Written here for the planar cycle.
 
 One iteration, about the current controls U whose states X = X(U) solve the Radau collocation of
@@ -76,7 +76,8 @@ from typing import Callable
 
 import numpy as np
 
-from .problem import PumpingCycleProblem, planar_pattern
+from .pattern import planar_pattern
+from .problem import PumpingCycleProblem
 from .subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
@@ -163,7 +164,7 @@ def project_controls(pm, U, periodic: bool = False) -> np.ndarray:
 
     Clips to the input bounds, |theta(0)| to alpha_max (at rest alpha = theta) and the last node
     into the cyclic tolerance around the first; ``periodic``: the last node equal to the first (the start is
-    not at rest, so no bound on theta(0)). The planar pattern's :meth:`~optim.problem.Pattern.project`.
+    not at rest, so no bound on theta(0)). The planar pattern's :meth:`~optim.pattern.Pattern.project`.
     """
     return planar_pattern(pm).project(U, pm.duration_s, periodic=periodic)
 
@@ -182,7 +183,7 @@ def _laws(pr):
 class SCPSolver:
     """SCPSolver(problem, options=None): SCP runs on one discretised problem (module docstring), of any pattern.
 
-    The pattern's constraints (:class:`~optim.problem.Pattern`: the planar pumping cycle's alpha row, the 3-D
+    The pattern's constraints (:class:`~optim.pattern.Pattern`: the planar pumping cycle's alpha row, the 3-D
     crosswind cycle's alpha, elevation and height rows, terminal boxes, bounds) are data of the problem;
     :meth:`run` iterates from given controls; the QP (:class:`~optim.subproblem.Subproblem`) is a cvxpy
     problem built once and re-solved with new parameter values (DPP).
@@ -201,6 +202,7 @@ class SCPSolver:
         if self.periodic:                 # the SOC shifts the terminal-box rows of the paper's problem only
             self.opt = replace(self.opt, second_order_correction=False)
         self._pending_x0 = None           # (X, x0) of the last trial of a periodic run
+        self._jac_cache = None            # (X, U, f, df/dx, df/du) of the last iterate
 
     @property
     def periodic(self) -> bool:
@@ -212,6 +214,15 @@ class SCPSolver:
         if self._sub is None:
             self._sub = Subproblem(self.pr, self.opt, self.us2)
         return self._sub
+
+    def _rhs_jacobian(self, X, U):
+        """(f, df/dx, df/du) at the collocation points of the iterate (X, U), computed once per iterate (the
+        linearisation and the reduced Hessian both need it)."""
+        c = self._jac_cache
+        if c is None or c[0] is not X or c[1] is not U:
+            dyn = self.pr.dyn
+            c = self._jac_cache = (X, U, *dyn.jacobian(dyn.rhs, X, self.pr.point_controls(U)))
+        return c[2:]
 
     def _buffer_unit(self, c) -> float:
         return self.opt.alpha_scale_rad if c.buffer_unit is None else c.buffer_unit
@@ -250,14 +261,14 @@ class SCPSolver:
             pr.x0 = pending[1]                     # the accepted trial's initial state becomes the iterate's
         self._pending_x0 = None
         Up = pr.point_controls(U)
-        F, Jx, Ju = dyn.jacobian(dyn.rhs, X, Up)
+        F, Jx, Ju = self._rhs_jacobian(X, U)
         jac = np.empty((pr.P, npos * (nx + nu)))
         for i, rr in enumerate(range(npos, nx)):
             c0 = i * (nx + nu)
             jac[:, c0:c0 + nx] = Jx[:, rr, :] * xs[None, :] / xs[rr]
             jac[:, c0 + nx:c0 + nx + nu] = Ju[:, rr, :] * us[None, :] / xs[rr]
         par["jac"].value = jac
-        d = X - pr.starts(X) - pr.h * (pr.D @ F)
+        d = X - pr.starts(X) - pr.times_h(pr.D @ F)
         par["defect"].value = -d / xs[None, :]
         for c in pat.path:
             if c.linear:
@@ -310,14 +321,15 @@ class SCPSolver:
         Hl = pr.dyn.hessian(self._laws, X, Up)                        # (P, laws, nx + nu, nx + nu)
         c = np.empty((pr.P, npos + len(curved) + 1))
         for i, m in enumerate(range(npos, nx)):
-            c[:, i] = -(pr.h / self._x_scale[m]) * (pr.D.T @ y_dyn[:, m])
+            c[:, i] = (-(pr.h / self._x_scale[m]) * (pr.D.T @ y_dyn[:, m]) if pr.uniform else
+                       -(pr.D.T @ (pr.hp * y_dyn[:, m])) / self._x_scale[m])
         for j, lam in enumerate(lams):
             c[:, npos + j] = lam
         c[:, -1] = -pr.weights / self.opt.energy_scale_J
         Hq = np.einsum("pk,pkij->pij", c, Hl)
-        lin = pr.linearise(X, U)
+        _, Jx, Ju = self._rhs_jacobian(X, U)
         Z = np.zeros((pr.P, nx + nu, self.n))
-        Z[:, :nx, :] = lin.dX_dU
+        Z[:, :nx, :] = pr.sensitivities(Jx, Ju)
         Ld = pr._Ld
         for k in range(nu):
             Z[:, nx + k, k::nu] = Ld
