@@ -50,7 +50,7 @@ from optim import PointMassModel, PumpingCycleProblem
 from optim._fd import fd_jacobian
 from optim.pointmass3d import PointMass3D
 from ..trajectory import planned_path
-from optim.problem import RADAU_A, RADAU_C
+from optim.problem import RADAU_C, radau_interval
 
 from ..errors import InputError
 
@@ -161,22 +161,9 @@ class Sideslip3D:
 
 def _radau_step(pm, x, ua, ub, dt, tol=1e-11, max_newton=30):
     """One 3-stage Radau IIA step (order 5, L-stable: the point mass's -400 1/s modes) from x with the input linear
-    from ua to ub over dt; returns the end state (the planner's discretisation, optim.problem)."""
-    A, c = RADAU_A, RADAU_C
-    nx = x.size
-    u = ua[None, :] + (ub - ua)[None, :] * c[:, None]
-    Z = np.repeat(x[None, :], 3, axis=0)
-    for _ in range(max_newton):
-        F, Jx, _ = pm.jacobian(pm.rhs, Z, u)
-        G = (Z - x[None, :] - dt * A @ F).ravel()
-        if np.max(np.abs(G)) < tol:
-            break
-        Jg = np.eye(3 * nx)
-        for i in range(3):
-            for k in range(3):
-                Jg[nx * i:nx * i + nx, nx * k:nx * k + nx] -= dt * A[i, k] * Jx[k]
-        Z = Z - np.linalg.solve(Jg, G).reshape(3, nx)
-    return Z[-1]
+    from ua to ub over dt; returns the end state (the planner's own interval, :func:`optim.problem.radau_interval`)."""
+    u = ua[None, :] + (ub - ua)[None, :] * RADAU_C[:, None]
+    return radau_interval(pm, x, u, dt, tol, max_newton)[-1]
 
 
 def reference(traj, pm: PointMassModel, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
