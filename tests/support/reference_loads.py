@@ -2,7 +2,7 @@
 path against (tests/test_loads.py) and to time it (bench/sim_speed.py).
 
 Entry point: :func:`install_reference` ``(ks) -> {object: (parameter, function)}``. The same loads
-(:meth:`kite_exudyn.loads.FlightLoads.forces`, one compiled pass) reach Exudyn through per-item Python user
+(:meth:`kite_exudyn.flight.loads.FlightLoads.forces`, one compiled pass) reach Exudyn through per-item Python user
 functions: a ``forceUserFunction`` on the ``flight_loads`` object and a ``rhsUserFunction`` on the ODE1
 object, each evaluating the pass at Exudyn's current state (memoised per state, so one residual costs one
 pass), and the Newton Jacobian is Exudyn's system-wide numerical differentiation of the whole residual.
@@ -17,7 +17,7 @@ __all__ = ["install_reference"]
 
 
 def install_reference(ks) -> dict:
-    """Switch the flight ``ks`` (:func:`kite_exudyn.assembly.build`) to the reference load path (module
+    """Switch the flight ``ks`` (:func:`kite_exudyn.flight.assembly.build`) to the reference load path (module
     docstring); returns its user functions, object -> (parameter name, function), e.g. to wrap them with
     timers (set them again with ``mbs.SetObjectParameter`` and call ``mbs.Assemble()`` and
     ``ks.flight.bind()``)."""

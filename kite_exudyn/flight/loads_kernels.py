@@ -1,7 +1,7 @@
 """The compiled flight-load kernels: one pass of every load at a state, and its finite-difference Jacobian.
 
 Entry points: :func:`load_pass`, :func:`fd_load_jacobian`, :func:`assemble_jacobian` (driven by
-:class:`kite_exudyn.loads.FlightLoads`); the buffer layouts :data:`INDICES`, :data:`TABLES`,
+:class:`kite_exudyn.flight.loads.FlightLoads`); the buffer layouts :data:`INDICES`, :data:`TABLES`,
 :data:`SCALARS`, :data:`INPUTS`, :data:`FLAPS`, :data:`WORK`.
 
 What is evaluated (paper §III-B, §III-E, §IV; SPEC §5, §6): the strip aerodynamics at the ten load points
@@ -20,7 +20,7 @@ run-time offsets of the sized fields), ``F`` (:data:`TABLES`: the constant table
 :data:`SCALARS`, the inputs :data:`INPUTS` and the control-surface table :data:`FLAPS` as sub-buffers) and
 ``ws`` (:data:`WORK`: every result of a pass, the ODE1 rates and the generalised forces). The kernels
 address fields by name through the layouts' ``start`` namedtuples, which numba freezes into the machine
-code as constant offsets; :class:`kite_exudyn.loads.FlightLoads` packs and unpacks by the same layouts.
+code as constant offsets; :class:`kite_exudyn.flight.loads.FlightLoads` packs and unpacks by the same layouts.
 A new load adds fields to a layout, not offsets.
 """
 
@@ -30,15 +30,15 @@ import math
 
 import numpy as np
 
-from .aero import point_load
-from .compiled import jit
-from .control import pid_law
-from .control_surfaces import SURFACE_POINTS, flap_law
-from .frames import ep_kinematics, euler_dcm
-from .layout import Layout
-from .schedule import schedule_law
-from .tether import kite_tether_law
-from .wind import WIND_OK, air_velocity_law
+from ..aero import point_load
+from ..compiled import jit
+from ..control import pid_law
+from ..control_surfaces import SURFACE_POINTS, flap_law
+from ..frames import ep_kinematics, euler_dcm
+from ..layout import Layout
+from ..schedule import schedule_law
+from ..tether import kite_tether_law
+from ..wind import WIND_OK, air_velocity_law
 
 __all__ = ["load_pass", "fd_load_jacobian", "assemble_jacobian", "INDICES", "TABLES", "SCALARS", "INPUTS",
            "FLAPS", "WORK", "WIND_FROM_TABLE", "WIND_GIVEN", "KINEMATICS_ONLY", "ALL_GROUPS"]
@@ -559,7 +559,7 @@ def fd_load_jacobian(t, q, qt, x, ints, F, wc, sched, W, ws, loc, dY):
 def assemble_jacobian(dY, loc, x0, n1, f2, f2t, f1, trip):
     """Newton-Jacobian triplets (row, column, value) of dY (:func:`fd_load_jacobian`) into ``trip``; returns
     their number. ODE2 rows: (f2, f2t, f1) on the (q, q_t, x) derivatives; ODE1 rows (from x0 on in the
-    system): (1, f2t / f2, 1), see :mod:`kite_exudyn.loads`."""
+    system): (1, f2t / f2, 1), see :mod:`kite_exudyn.flight.loads`."""
     nl = loc.shape[0]
     gp = f2t / f2
     k = 0

@@ -1,17 +1,17 @@
 """The flight loads of the kiteplane: one compiled pass per Newton residual and its exact Jacobian.
 
-Entry points: :class:`FlightLoads` (built by :func:`kite_exudyn.assembly.build` as ``ks.flight``):
+Entry points: :class:`FlightLoads` (built by :func:`kite_exudyn.flight.assembly.build` as ``ks.flight``):
 ``flight.evaluate(t, q, q_t, x) -> LoadPass`` (every load and rate at a state, readable),
 ``flight.forces(t, q, q_t, x)`` (the generalised forces and ODE1 rates only), ``flight.apply()`` (evaluate at
 the system's state and write the loads into their Exudyn items), ``flight.jacobian_triplets(...)``;
 :class:`LoadPass`.
 
 What is evaluated is composed of the law modules in one compiled function,
-:func:`kite_exudyn.loads_kernels.load_pass` (paper §III-B, §III-E, §IV; SPEC §5, §6): the strip aerodynamics
+:func:`kite_exudyn.flight.loads_kernels.load_pass` (paper §III-B, §III-E, §IV; SPEC §5, §6): the strip aerodynamics
 at the ten load points with the wind field at each point, the Jones and alpha-filter state rates, the DCM PID
 torque and integral rate against the scheduled attitude, the control surfaces and the tether and drum. This
 module packs the model's tables into the kernels' buffers and unpacks their results, both by the kernels'
-named layouts (:data:`kite_exudyn.loads_kernels.TABLES`, :data:`~kite_exudyn.loads_kernels.WORK`, ...).
+named layouts (:data:`kite_exudyn.flight.loads_kernels.TABLES`, :data:`~kite_exudyn.flight.loads_kernels.WORK`, ...).
 
 How it drives Exudyn (EXUDYN_NOTES, "Levers for the flight loads' cost"):
 
@@ -24,8 +24,8 @@ How it drives Exudyn (EXUDYN_NOTES, "Levers for the flight loads' cost"):
   :meth:`FlightLoads.apply` sets the loads before every solve.
 - ``mbs.SetSystemJacobianUserFunction``: the loads' Jacobian, from the kernel: central differences of the
   load vectors and rates with respect to every coordinate they depend on (ODE2 coordinates, their rates,
-  the ODE1 states), computed in compiled code (:func:`~kite_exudyn.loads_kernels.fd_load_jacobian`), mapped
-  to Newton-Jacobian triplets (:func:`~kite_exudyn.loads_kernels.assemble_jacobian`) and scaled by Exudyn's
+  the ODE1 states), computed in compiled code (:func:`~kite_exudyn.flight.loads_kernels.fd_load_jacobian`), mapped
+  to Newton-Jacobian triplets (:func:`~kite_exudyn.flight.loads_kernels.assemble_jacobian`) and scaled by Exudyn's
   factors. ``doSystemWideDifferentiation`` stays off.
 
 Sign and factor conventions (read in Exudyn 1.13.6's CSolverImplicitSecondOrder::ComputeNewtonJacobian and
@@ -46,13 +46,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .aero import LOAD_POINT_NAMES, AeroResult, AeroSurfaces
-from .control import DcmPid
-from .control_surfaces import SurfaceSet
+from ..aero import LOAD_POINT_NAMES, AeroResult, AeroSurfaces
+from ..control import DcmPid
+from ..control_surfaces import SurfaceSet
+from ..engine import load_exudyn
+from ..schedule import Schedule
+from ..wind import WIND_OK, WIND_OUTSIDE_GUSTS
 from .loads_kernels import (FLAPS, INDICES, INPUTS, KINEMATICS_ONLY, SCALARS, TABLES, WIND_FROM_TABLE, WIND_GIVEN,
                             WORK, assemble_jacobian, fd_load_jacobian, load_pass)
-from .schedule import Schedule
-from .wind import WIND_OK, WIND_OUTSIDE_GUSTS
 
 __all__ = ["FlightLoads", "LoadPass", "load_pass", "fd_load_jacobian", "assemble_jacobian", "WIND_FROM_TABLE",
            "WIND_GIVEN", "KINEMATICS_ONLY"]
@@ -117,7 +118,7 @@ class FlightLoads:
     """The state-dependent loads of the kiteplane (module docstring), bound to one assembled system.
 
     ``FlightLoads(ks, wind=..., schedule=..., aero=..., control=..., tether=...)`` is made by
-    :func:`kite_exudyn.assembly.build` (``ks.flight``) after it added the ``flight_loads`` object and the
+    :func:`kite_exudyn.flight.assembly.build` (``ks.flight``) after it added the ``flight_loads`` object and the
     ODE1 states; :meth:`install` binds it to the coordinates and registers the pre-Newton and Jacobian
     functions (call :meth:`bind` again after any later ``mbs.Assemble``). ``schedule`` is a
     :class:`kite_exudyn.schedule.Schedule` or a pair of Python callables (theta_d(t), T(t)), which are then
@@ -211,7 +212,7 @@ class FlightLoads:
         self._F = TABLES.pack({"refs": refs, **self._constant_tables()}, N=self.N)
         tables = TABLES.views(self._F, N=self.N)
         self._inputs = tables["inputs"]              # a view: the callables and the tracking loop write here
-        #: the control-surface table (a view, kite_exudyn.loads_kernels.FLAPS): the step function writes here
+        #: the control-surface table (a view, kite_exudyn.flight.loads_kernels.FLAPS): the step function writes here
         self._flaps = tables["flaps"]
         self._flap_fields = FLAPS.views(self._flaps)
         self._dims = {"n_rates": max(n1, 1), "nl": nl}
@@ -219,7 +220,7 @@ class FlightLoads:
         sized = {**TABLES.offsets(N=self.N), **WORK.offsets(**self._dims)}
         self._ints = INDICES.pack({**idx, "nl": nl, "n1": n1, **{f: sized[f] for f in TABLES.sized + WORK.sized}},
                                   dtype=np.int64)
-        #: views of the latest pass's work buffer, by field (kite_exudyn.loads_kernels.WORK)
+        #: views of the latest pass's work buffer, by field (kite_exudyn.flight.loads_kernels.WORK)
         self._w = WORK.views(self._ws, **self._dims)
         self._rates, self._gen = self._w["rates"], self._w["gen"]
 
@@ -450,7 +451,7 @@ class FlightLoads:
     def jacobian_function(self, mbs, t, f2, f2t, f1):
         """The system-Jacobian function :meth:`install` registers (the loads' terms at Exudyn's current state,
         as a sparse MatrixContainer); public so that a caller may wrap it (e.g. to time it)."""
-        import exudyn as exu
+        exu = load_exudyn()
         q, qt, x = self._state()
         trip = self.jacobian_triplets(t, q, qt, x, f2, f2t, f1)
         self.counters["jacobians"] += 1
