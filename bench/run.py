@@ -3,15 +3,18 @@ baseline measured in the same run, plus the machine description.
 
     python -m bench            # or: python bench/run.py   [--quick]
 
-Rows: simulation real-time factor, full model vs structure only (bench/sim_speed.py); planner SCP vs the
-scipy NLP (bench/planner.py); logging overhead, the same simulation with and without the rerun recording
-(measured here) and the synthetic recorder loop (bench/logging_overhead.py).
+Rows: simulation real-time factor, full model vs structure only (bench/sim_speed.py); the flight as users
+run it, the CLI with and without its recording against the structure alone, interleaved
+(bench/user_speed.py); planner SCP vs the scipy NLP (bench/planner.py); logging overhead, the same
+simulation with and without the rerun recording (measured here) and the synthetic recorder loop
+(bench/logging_overhead.py); the main job; the host's speed at the start and the end.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import statistics
 import platform
 import sys
 import tempfile
@@ -64,14 +67,18 @@ def three_cycle_flight(trajectory_path: str) -> dict:
 
 def main_job() -> dict:
     """``kite-exudyn run`` (the README's main job) in a fresh process on this machine: wall time."""
+    import resource
     import subprocess
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, ru0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
         r = subprocess.run([sys.executable, "-m", "kite_exudyn", "run", "--logs", tmp, "--json"], capture_output=True,
                            text=True)
-        wall = time.perf_counter() - t0
+        wall, ru1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_CHILDREN)
         d = json.loads(r.stdout) if r.returncode == 0 else {}
-    return {"returncode": r.returncode, "wall_s": wall, "stages_s": d.get("wall_s_per_stage", {}),
+    # CPU time of all its processes (the flights' worker and recording processes included): on 2 cores the wall
+    # time is at least half of it
+    cpu = (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime)
+    return {"returncode": r.returncode, "wall_s": wall, "cpu_s": cpu, "stages_s": d.get("wall_s_per_stage", {}),
             "status": d.get("status")}
 
 
@@ -104,12 +111,25 @@ def main(argv=None) -> int:
         raw["sim_speed"] = r
         f, st, ref = r["full"], r["structure"], r["reference"]
         rows.append(("pumping flight (planned cycle, gusts), sim s / wall s", f"fast path {f['speed']:.2f}x",
-                     f"structure only {st['speed']:.2f}x", f"{r['ratio']:.3f}", ">= 10x real time and >= 0.5"))
+                     f"structure only {st['speed']:.2f}x", f"{r['ratio']:.3f} (CPU {r['ratio_cpu']:.3f})", ">= 0.6"))
         rows.append(("same, per step", f"{f['newton_per_step']:.2f} Newton it., {f['jacobians_per_step']:.4f} Jac., "
                      f"{f['python_us_per_residual']:.1f} us Python/residual",
                      f"reference path {ref['newton_per_step']:.2f} it., {ref['jacobians_per_step']:.4f} Jac., "
                      f"{ref['python_calls_per_step']:.0f} Python calls", f"{r['speedup_over_reference']:.2f} (fast/ref. CPU)",
                      "Newton it./step near the structure's"))
+        from bench import user_speed
+        us = user_speed.run(traj_path, duration_s=10.0 if quick else 40.0, rounds=1 if quick else 2)
+        raw["user_speed"] = us
+        on = [x["recording"] for x in us["rounds"]]
+        rows.append(("CLI simulate --trajectory T --duration 40, recording on / structure alone (median of "
+                     f"{len(us['rounds'])} interleaved)", f"CLI {us['cli_real_time_factor']:.2f}x "
+                     f"({statistics.median(x['wall_s'] for x in on):.2f} s flight, {us['cli_command_s']:.1f} s command)",
+                     f"structure {us['structure_speed']:.2f}x", f"{us['ratio_cli_over_structure']:.3f} "
+                     f"(CPU {us['ratio_cli_over_structure_cpu']:.3f})", ">= 0.5"))
+        rows.append(("recording overhead, the same CLI flight with / without the recording",
+                     f"{us['recording_overhead_percent']:+.1f} % of the flight's wall",
+                     f"CPU: {us['recording_overhead_cpu_percent']:+.1f} % in the flight's process",
+                     f"{us['recording_cpu_s']:.2f} s CPU in all processes", "<= 5 %"))
         if not quick:
             tc = three_cycle_flight(traj_path)
             raw["three_cycles"] = tc
@@ -133,7 +153,7 @@ def main(argv=None) -> int:
         mj = main_job()
         raw["main_job"] = mj
         rows.append(("main job, kite-exudyn run (2 cores)", f"{mj['wall_s']:.1f} s wall", f"status {mj['status']}",
-                     "", "<= 45 s"))
+                     f"{mj['cpu_s']:.1f} s CPU in all processes", "<= 45 s"))
     speed_end = host_speed_s()
     raw["host_speed_s"] = {"start": speed_start, "end": speed_end}
     rows.append(("host speed, a fixed Python loop", f"end of run {speed_end:.2f} s", f"start {speed_start:.2f} s",

@@ -408,3 +408,5 @@ class Simulation:
     step_s: float = _f("integrator step size", gt=0, le=0.1)
     spectral_radius: float = _f("generalized-alpha spectral radius at infinity", ge=0, le=1)
     output_step_s: float = _f("channel sample spacing", gt=0)
+    newton_relative_tolerance: float = _f("Newton tolerance of a flight with loads, relative to each step's initial "
+                                          "residual (the modified Newton's stop)", gt=0, lt=1, default=1e-5)

@@ -328,11 +328,10 @@ def _settings(model: Model, options: BuildOptions):
     s.timeIntegration.newton.relativeTolerance = 1e-10
     s.timeIntegration.newton.absoluteTolerance = 1e-10
     if options.aero or options.control:
-        # flight: Newton to 1e-7 of the initial residual, and a new Jacobian (cheap: kite_exudyn.flight.loads) as soon as
-        # the modified Newton contracts worse than 0.02 per iteration. Measured on 10 s of gusty pumping flight
-        # against Newton to 1e-8 with contraction 0.05: positions within 6e-7 m, 2.87 instead of 3.82 Newton
-        # iterations per step (bench/sim_speed.py)
-        s.timeIntegration.newton.relativeTolerance = 1e-7
+        # flight: Newton to simulation.newton_relative_tolerance of the initial residual (1e-5: its accuracy and
+        # cost against 1e-7 in the model file's reason and bench/newton_check.py), and a new Jacobian (cheap:
+        # kite_exudyn.flight.loads) as soon as the modified Newton contracts worse than 0.02 per iteration
+        s.timeIntegration.newton.relativeTolerance = model.simulation.newton_relative_tolerance
         s.timeIntegration.newton.modifiedNewtonContractivity = 0.02
     s.timeIntegration.newton.useModifiedNewton = True
     # loads' Jacobian from the kernel (kite_exudyn.flight.loads); structure Jacobians per object

@@ -46,7 +46,7 @@ from ..channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
 from ..checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
 from ..params import Model
 from .blueprint import RecordingPlan
-from .recording import SimRecorder
+from .recorder_process import RecorderClient
 from ..schedule import Schedule
 from ..totals import FlightTotals
 from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
@@ -113,6 +113,9 @@ class FlightOutcome:
     totals: FlightTotals = field(repr=False, default=None)
     #: surfaces mode: the allocation's figures (:meth:`kite_exudyn.actuation.SurfaceActuation.summary`), else None
     surfaces: dict | None = None
+    #: this process's CPU time of this flying (s; without a resumed flight's part before, and without the
+    #: recording process's)
+    cpu_s: float = 0.0
 
     @property
     def sim_time_s(self) -> float:
@@ -144,7 +147,7 @@ class Flight:
                  seed: int = 0, gusts: bool = True, step_s: float | None = None,
                  checkpoint_every_s: float | None = None, tracking=None,
                  tracking_options: TrackingOptions | None = None):
-        wall0 = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
         self.tracker = None
@@ -193,6 +196,7 @@ class Flight:
         if self.actuation is not None:       # its servos and command go into the checkpoints
             self.extra_states["surfaces"] = (self.actuation.save, self.actuation.load)
         self.build_s = time.perf_counter() - wall0     # wall time of the wind, trim and build (s)
+        self.build_cpu_s = time.process_time() - cpu0  # and this process's CPU time for them (s)
 
     @property
     def cycle_s(self) -> float:
@@ -292,7 +296,7 @@ class Flight:
         cb = callbacks or FlightCallbacks()
         run_dir = Path(run_dir)
         ks, sampler, h = self.ks, self.sampler, self.step_s
-        wall0 = time.perf_counter()
+        wall0, cpu0 = time.perf_counter(), time.process_time()
         stride = max(1, int(round(self.model.simulation.output_step_s / h)))
         plan = RecordingPlan.for_flight(self.duration_s, stride * h, record_rate_hz)
         chunks = self.chunks()
@@ -312,8 +316,8 @@ class Flight:
         rec = None
         if record:
             name = None if resume is None else f"recording.from-{resume.meta['time_s']:.0f}s.rrd"
-            rec = SimRecorder(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
-                              wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
+            rec = RecorderClient(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
+                                 wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
             rec.log_static(model=self.model)
             if self.trajectory is not None:          # the plan beside the flown trail
                 tt = np.linspace(self.trajectory.t_s[0], self.trajectory.t_s[-1], 401)
@@ -442,7 +446,7 @@ class Flight:
                 parts_dir.rmdir()
         return FlightOutcome(st["status"], st["message"], ChannelsOnDisk(run_dir / "channels.parquet"),
                              wall_before + time.perf_counter() - wall0, totals,
-                             act.summary() if act is not None else None)
+                             act.summary() if act is not None else None, time.process_time() - cpu0)
 
 
 def flight_identity(model: Model, trajectory=None, *, cycles: int = 1, duration_s: float | None = None, seed: int = 0,

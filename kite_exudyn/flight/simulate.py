@@ -105,6 +105,9 @@ class FlightSummary(Mapping):
     model_bases: list
     package_versions: dict
     git_revision: str | None
+    #: this process's CPU time of the build and the flight (s; on a shared machine steadier than ``wall_s``;
+    #: a recording process's own CPU time is not in it, nor a resumed flight's before the resume)
+    cpu_s: float = 0.0
 
     def to_json(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -163,7 +166,7 @@ def flight_summary(flight: Flight, outcome: FlightOutcome, run_id: str, run_dir:
         actuation=model.control.actuation,
         attitude_error_rms_rad=tot.attitude_error_rms_rad,
         surfaces=outcome.surfaces,
-        **{k: v for k, v in prov.items() if k != "seed"})
+        **{k: v for k, v in prov.items() if k != "seed"}, cpu_s=flight.build_cpu_s + outcome.cpu_s)
 
 
 @dataclass
