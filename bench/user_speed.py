@@ -60,7 +60,8 @@ def cli_flight(trajectory_path: str, duration_s: float, seed: int, record: bool,
         s = json.loads(r.stdout)
         rrd = Path(s["run_dir"]) / "recording.rrd"
         return {"wall_s": s["wall_s"], "real_time_factor": s["real_time_factor"], "command_s": command_s,
-                "cpu_s": s["cpu_s"], "real_time_factor_cpu": s["duration_s"] / s["cpu_s"],
+                "cpu_s": s.get("cpu_s"),              # (None from a version without it)
+                "real_time_factor_cpu": s["duration_s"] / s["cpu_s"] if s.get("cpu_s") else None,
                 # the command's processes together (the recording process included), imports included
                 "command_cpu_s": (ru1.ru_utime + ru1.ru_stime) - (ru0.ru_utime + ru0.ru_stime),
                 "recording_bytes": rrd.stat().st_size if rrd.exists() else 0,

@@ -8,6 +8,7 @@ the previous one ended in, so a resumed flight does exactly the same arithmetic:
 
 import hashlib
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -81,6 +82,16 @@ def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels
     code, out, err, run = _start_and_stop_in_third_chunk(tmp_path, signal.SIGKILL)
     assert code == -9
     assert (run / PARTS_DIR).is_dir() and not (run / "summary.json").exists()    # killed: nothing joined
+    # the recording is written by a process of its own, which ends the file (footer included) when the killed
+    # flight's pipe closes: the killed run's recording verifies (in the flight's process the footer was lost)
+    env = dict(os.environ, RERUN_ANALYTICS="0", HOME=str(tmp_path / "home"))
+    deadline, verified = time.monotonic() + 120, None
+    while time.monotonic() < deadline and verified is None:
+        r = subprocess.run([str(Path(sys.executable).with_name("rerun")), "rrd", "verify", str(run / "recording.rrd")],
+                           env=env, capture_output=True, text=True, timeout=120)
+        verified = True if r.returncode == 0 else None
+        time.sleep(0.5)
+    assert verified, r.stderr[-500:]
     r = subprocess.run(_cli("--resume", run, "--json"), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-800:]
     s = json.loads(r.stdout)

@@ -47,6 +47,7 @@ from ..checkpoint import Checkpoint, CheckpointError, check_identity, read_check
 from ..params import Model
 from .blueprint import RecordingPlan
 from .recorder_process import RecorderClient
+from .recording import SimRecorder
 from ..schedule import Schedule
 from ..totals import FlightTotals
 from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
@@ -284,7 +285,7 @@ class Flight:
     # -- the flight ----------------------------------------------------------------------------------------------
     def fly(self, run_dir: str | Path, run_id: str, *, record: bool = True, exaggeration: float = 1.0,
             callbacks: FlightCallbacks | None = None, record_rate_hz: float | None = None,
-            resume: Checkpoint | None = None) -> FlightOutcome:
+            resume: Checkpoint | None = None, recording_process: bool = True) -> FlightOutcome:
         """Fly once into ``run_dir``: ``channels.parquet`` (and ``recording.rrd`` when ``record``), written as
         the flight goes and closed on every exit path, Ctrl-C included, and ``checkpoint.npz`` at every chunk
         boundary. ``record_rate_hz``: the recording's rate after its full-rate start
@@ -316,8 +317,9 @@ class Flight:
         rec = None
         if record:
             name = None if resume is None else f"recording.from-{resume.meta['time_s']:.0f}s.rrd"
-            rec = RecorderClient(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
-                                 wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
+            recorder = RecorderClient if recording_process else SimRecorder
+            rec = recorder(run_dir, run_id, exaggeration=exaggeration, file_name=name, plan=plan,
+                           wing_triangles={s: wb.grid_triangles for s, wb in ks.wings.items()})
             rec.log_static(model=self.model)
             if self.trajectory is not None:          # the plan beside the flown trail
                 tt = np.linspace(self.trajectory.t_s[0], self.trajectory.t_s[-1], 401)

@@ -252,6 +252,7 @@ class FlightLoads:
         self._trip = np.zeros(((nl + self.n_ode1) ** 2, 3))
         self._sd = mbs.systemData
         self._bound = True
+        self._pre = self._pre_newton_closure()
 
     # -- one pass ------------------------------------------------------------------------------------------
     def _run(self, t: float, q, qt, x, ws) -> None:
@@ -409,11 +410,41 @@ class FlightLoads:
     def pre_newton_function(self, mbs, t, newton_it, discontinuous_it) -> None:
         """The pre-Newton residual function :meth:`install` registers (one pass at Exudyn's current state, its
         loads written into the items); public so that a caller may wrap it (e.g. to time it)."""
-        sd = self._sd
-        self._run(t, sd.GetODE2Coordinates(copy=False), sd.GetODE2Coordinates_t(copy=False),
-                  sd.GetODE1Coordinates(copy=False) if self.n_ode1 else self._rates, self._ws)
-        self._write()
-        self.counters["residuals"] += 1
+        self._pre(t, newton_it)
+
+    def _pre_newton_closure(self):
+        """The body of :meth:`pre_newton_function` with everything it reads bound once (made by :meth:`bind`):
+        per residual one compiled pass and two parameter writes, and the Python around them kept to a few
+        lookups. The coordinates are read as views of Exudyn's own vectors (``copy=False``), fetched again at
+        each step's first residual (Newton iteration 0, or a new time) and reused by the step's other
+        residuals: Exudyn updates those vectors in place during a step's Newton iterations."""
+        sd, mbs = self._sd, self.ks.mbs
+        get_q, get_qt, get_x = sd.GetODE2Coordinates, sd.GetODE2Coordinates_t, sd.GetODE1Coordinates
+        set_parameter, counters = mbs.SetObjectParameter, self.counters
+        obj_loads, obj_ode1, gen, rates = self.ks.obj_flight_loads, self.ks.obj_ode1, self._gen, self._rates
+        n1 = self.n_ode1
+        tail = (self._ints, self._F, self._wc, self.schedule.table, self._W, WIND_FROM_TABLE, self._ws)
+        compiled = self._callables is None and not self._python_wind
+        views = {"t": None, "state": None}
+
+        def pre(t, newton_it):
+            if newton_it == 0 or t != views["t"] or views["state"] is None:
+                views["t"] = t
+                views["state"] = (get_q(copy=False), get_qt(copy=False), get_x(copy=False) if n1 else rates)
+            q, qt, x = views["state"]
+            if compiled:
+                status = load_pass(t, q, qt, x, *tail)
+                if status != WIND_OK:
+                    self._raise(status, t, self._ws)
+            else:
+                self._run(t, q, qt, x, self._ws)
+            if self.writes:
+                set_parameter(obj_loads, "forceVector", gen)
+                if n1:
+                    set_parameter(obj_ode1, "rhsVector", rates)
+            counters["residuals"] += 1
+
+        return pre
 
     def jacobian_triplets(self, t: float, q, qt, x, f2: float, f2t: float, f1: float) -> np.ndarray:
         """(nnz, 3) triplets (row, column, value) of the loads' Newton-Jacobian terms at (q, q_t, x), scaled

@@ -191,7 +191,8 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
              stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
              trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
              record_rate_hz: float | None = None, checkpoint_every_s: float | None = None,
-             resume: str | Path | None = None, tracking=None, tracking_options=None) -> SimulationResult:
+             resume: str | Path | None = None, tracking=None, tracking_options=None,
+             recording_process: bool = True) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
@@ -200,7 +201,9 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     under a :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, checkpoint.npz,
     recording.rrd (``record``; ``exaggeration`` scales the drawn wing deflection; ``record_rate_hz`` its rate after
     the full-rate start, :class:`kite_exudyn.flight.blueprint.RecordingPlan`), model.toml and trajectory.json (the file
-    ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
+    ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight. ``recording_process``: the
+    recording is written by a process of its own (:mod:`kite_exudyn.flight.recorder_process`: off the solver's
+    core; the default), or in this process (less CPU in all, for flights that already fill every core).
 
     ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
     whose flight stopped (interrupted, or the process killed): it goes on from the folder's last checkpoint into
@@ -221,7 +224,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         elif trajectory is not None:
             write_json_atomic(run.file("trajectory.json"), trajectory.to_dict(), indent=1)   # validated on creation
     outcome = flight.fly(run.path, run.run_id, record=record, exaggeration=exaggeration, callbacks=callbacks,
-                         record_rate_hz=record_rate_hz, resume=ck)
+                         record_rate_hz=record_rate_hz, resume=ck, recording_process=recording_process)
     summary = flight_summary(flight, outcome, run.run_id, run.path)
     run.write_summary(summary.to_json())
     return SimulationResult(summary, run.path, outcome.channels)

@@ -255,7 +255,8 @@ def _fly(job):
     model, traj, cycles, seed, parent, stage, record, duration_s = job
     lines = ProgressLines(f"crosswind: {stage}")
     res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
-                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning))
+                   duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning),
+                   recording_process=False)         # the flights fill both cores: record in place
     return res.summary.to_json()
 
 

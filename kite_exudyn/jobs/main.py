@@ -49,7 +49,7 @@ def _fly(args):
     lines = ProgressLines(f"run:       {stage}")
     res = simulate(model, trajectory=traj, cycles=cycles, seed=seed, parent=parent, stage=stage, record=record,
                    duration_s=duration_s, callbacks=FlightCallbacks(progress=lines, warning=lines.warning),
-                   tracking=tracking)
+                   tracking=tracking, recording_process=False)     # the flights fill both cores: record in place
     return res.summary.to_json()
 
 
