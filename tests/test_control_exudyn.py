@@ -198,6 +198,8 @@ def test_law_is_invariant_under_a_rotation_of_the_ground_frame(model):
     C_fd0 = dcm_from_euler(np.radians(40.0), np.radians(-30.0), np.radians(60.0))
     beta = np.radians(70.0)
     R = C1(beta)
+    # Newton to 1e-7 of each step's residual (the flights' default is 1e-5): the comparison below is at its level
+    model = model.replace(simulation__newton_relative_tolerance=1e-7)
     tA, CA, wA, _ = fly(model, 0.0, 0.3, **dict(zip(("roll", "pitch", "yaw"), euler_from_dcm(C_fd0))))
     tB, CB, wB, _ = fly(model, beta, 0.3, **dict(zip(("roll", "pitch", "yaw"), euler_from_dcm(C_fd0 @ R))))
     assert np.array_equal(tA, tB)

@@ -295,13 +295,18 @@ def test_the_viewer_draws_the_deflected_flaps_and_the_figure_plots_them(surfaces
     from kite_exudyn.flight.figures import render_simulation
     m, res = surfaces_flight
     path = str(res.run_dir / "recording.rrd")
-    rows = []
+    static, timed = [], []
     for chunk in rr.chunk.RrdReader(path).stream().filter(content="/world/fuselage/surfaces/elevator_r",
                                                            components="Mesh3D:vertex_positions"):
         b = chunk.to_record_batch()
-        rows += [v for v in b.column(b.schema.names.index("Mesh3D:vertex_positions")).to_pylist() if v is not None]
+        v = b.column(b.schema.names.index("Mesh3D:vertex_positions")).to_pylist()
+        if "sim_time" in b.schema.names:        # the per-sample vertex sets, by time (chunks in any order)
+            timed += [(t, x) for t, x in zip(b.column(b.schema.names.index("sim_time")).to_pylist(), v) if x is not None]
+        else:
+            static += [x for x in v if x is not None]
+    rows = [None] + [x for _, x in sorted(timed, key=lambda r: r[0])]
     # one static mesh plus one vertex set per sample
-    assert len(rows) == 1 + len(res.channels["time_s"])
+    assert len(static) == 1 and len(rows) == 1 + len(res.channels["time_s"])
     # the elevator's trailing edge sits E c sin(delta) below its hinge line, the drawing at the recorded deflection
     cs, hs = m.control_surfaces, m.horizontal_stabiliser
     Ec = cs.elevator_chord_ratio * hs.chord_m

@@ -14,6 +14,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -38,6 +39,19 @@ def uninterrupted(model, tmp_path_factory):
                    logs_dir=tmp_path_factory.mktemp("whole"))
     assert res.status == "completed"
     return res
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_cli(tmp_path_factory):
+    """The same uninterrupted flight from the CLI: the reference of the CLI flights below. (The test process may
+    run another Exudyn build than the CLI's: a test module that imports exudyn itself loads the regular build,
+    the CLI the fast one; their arithmetic differs at the last bits, which Newton's stopping test can carry on.)"""
+    logs = tmp_path_factory.mktemp("whole-cli")
+    r = subprocess.run(_cli("--duration", DURATION, "--seed", SEED, "--checkpoint-every", EVERY, "--json", "--no-rerun",
+                            "--logs", logs), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-800:]
+    s = json.loads(r.stdout)
+    return SimpleNamespace(channels=read_channels(Path(s["run_dir"]) / "channels.parquet"), summary=s)
 
 
 def _assert_same_flight(run_dir: Path, ref) -> None:
@@ -78,7 +92,7 @@ def _start_and_stop_in_third_chunk(tmp_path, sig):
     return proc.returncode, out, err, cks[0].parent
 
 
-def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted, tmp_path):
+def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted_cli, tmp_path):
     code, out, err, run = _start_and_stop_in_third_chunk(tmp_path, signal.SIGKILL)
     assert code == -9
     assert (run / PARTS_DIR).is_dir() and not (run / "summary.json").exists()    # killed: nothing joined
@@ -97,17 +111,17 @@ def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels
     s = json.loads(r.stdout)
     assert s["status"] == "completed" and s["run_dir"] == str(run)
     assert not (run / PARTS_DIR).exists()
-    _assert_same_flight(run, uninterrupted)
+    _assert_same_flight(run, uninterrupted_cli)
     assert (run / "recording.rrd").is_file() and (run / "recording.from-2s.rrd").is_file()
 
 
-def test_sigint_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted, tmp_path):
+def test_sigint_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted_cli, tmp_path):
     code, out, err, run = _start_and_stop_in_third_chunk(tmp_path, signal.SIGINT)
     assert code == 130, err[-500:]
     assert json.loads(out)["status"] == "interrupted"
     r = subprocess.run(_cli("--resume", run, "--json", "--no-rerun"), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-800:]
-    _assert_same_flight(run, uninterrupted)
+    _assert_same_flight(run, uninterrupted_cli)
 
 
 def test_stop_request_then_resume_in_process(model, uninterrupted, tmp_path):

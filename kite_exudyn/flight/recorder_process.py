@@ -9,8 +9,8 @@ Why: in the flight's process the recording costs its share of a flight's wall ti
 SDK's import (about 0.4 s, more on a loaded host) and the first blueprint sit on the flight's start, and the
 SDK's encoder and file-sink threads compete with the solver for the core it runs on. The client starts the
 recorder process when the flight starts (its import and the static scene overlap the build and the solve),
-pickles every batch that the flight hands over (the same arrays as before, at the same flushes) into the
-process's stdin from a writer thread, so the solver never waits on a full pipe, and at the end closes the
+pickles every batch that the flight hands over (the same arrays, read at the same flushes as in the flight's
+process) into the process's stdin from a writer thread, so the solver never waits on a full pipe, and at the end closes the
 pipe and waits for the file to be complete: :func:`kite_exudyn.flight.simulate` returns with
 ``recording.rrd`` written, as before.
 
@@ -54,6 +54,7 @@ class RecorderClient:
         self._writer = threading.Thread(target=self._write, name="recorder-feed", daemon=True)
         self._writer.start()
         self._pending = 0
+        self._buffer: list = []
         self._closed = False
         self.returncode: int | None = None
         self._send("open", str(run_dir), run_id, recorder_kw)
@@ -92,12 +93,19 @@ class RecorderClient:
         self._send("log_planned_path", np.asarray(points_m, dtype=float))
 
     def add_samples(self, channels: Mapping[str, np.ndarray], scene: Mapping | None = None) -> None:
-        """Hand k samples to the recorder (SimRecorder.add_samples' arguments, validated there)."""
-        self._send("add_samples", dict(channels), dict(scene) if scene else None)
+        """Buffer k samples (SimRecorder.add_samples' arguments, validated there); like SimRecorder, the arrays
+        are read when :meth:`flush` hands them over, not here."""
+        self._buffer.append((channels, scene))
         self._pending += int(np.asarray(channels["time_s"]).reshape(-1).shape[0])
 
+    def _hand_over(self) -> None:
+        for channels, scene in self._buffer:
+            self._send("add_samples", dict(channels), dict(scene) if scene else None)
+        self._buffer = []
+
     def flush(self) -> None:
-        """The recorder sends what it was handed and flushes its file."""
+        """Hand the buffered samples to the recorder, which sends them and flushes its file."""
+        self._hand_over()
         self._send("flush")
         self._pending = 0
 
@@ -105,6 +113,7 @@ class RecorderClient:
         """End the input and wait for the recording to be complete (idempotent)."""
         if self._closed:
             return
+        self._hand_over()
         self._closed = True
         self._queue.put(None)
         self._writer.join()
