@@ -8,11 +8,13 @@ the previous one ended in, so a resumed flight does exactly the same arithmetic:
 
 import hashlib
 import json
+import os
 import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -37,6 +39,19 @@ def uninterrupted(model, tmp_path_factory):
                    logs_dir=tmp_path_factory.mktemp("whole"))
     assert res.status == "completed"
     return res
+
+
+@pytest.fixture(scope="module")
+def uninterrupted_cli(tmp_path_factory):
+    """The same uninterrupted flight from the CLI: the reference of the CLI flights below. (The test process may
+    run another Exudyn build than the CLI's: a test module that imports exudyn itself loads the regular build,
+    the CLI the fast one; their arithmetic differs at the last bits, which Newton's stopping test can carry on.)"""
+    logs = tmp_path_factory.mktemp("whole-cli")
+    r = subprocess.run(_cli("--duration", DURATION, "--seed", SEED, "--checkpoint-every", EVERY, "--json", "--no-rerun",
+                            "--logs", logs), capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-800:]
+    s = json.loads(r.stdout)
+    return SimpleNamespace(channels=read_channels(Path(s["run_dir"]) / "channels.parquet"), summary=s)
 
 
 def _assert_same_flight(run_dir: Path, ref) -> None:
@@ -77,26 +92,36 @@ def _start_and_stop_in_third_chunk(tmp_path, sig):
     return proc.returncode, out, err, cks[0].parent
 
 
-def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted, tmp_path):
+def test_sigkill_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted_cli, tmp_path):
     code, out, err, run = _start_and_stop_in_third_chunk(tmp_path, signal.SIGKILL)
     assert code == -9
     assert (run / PARTS_DIR).is_dir() and not (run / "summary.json").exists()    # killed: nothing joined
+    # the recording is written by a process of its own, which ends the file (footer included) when the killed
+    # flight's pipe closes: the killed run's recording verifies (in the flight's process the footer was lost)
+    env = dict(os.environ, RERUN_ANALYTICS="0", HOME=str(tmp_path / "home"))
+    deadline, verified = time.monotonic() + 120, None
+    while time.monotonic() < deadline and verified is None:
+        r = subprocess.run([str(Path(sys.executable).with_name("rerun")), "rrd", "verify", str(run / "recording.rrd")],
+                           env=env, capture_output=True, text=True, timeout=120)
+        verified = True if r.returncode == 0 else None
+        time.sleep(0.5)
+    assert verified, r.stderr[-500:]
     r = subprocess.run(_cli("--resume", run, "--json"), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-800:]
     s = json.loads(r.stdout)
     assert s["status"] == "completed" and s["run_dir"] == str(run)
     assert not (run / PARTS_DIR).exists()
-    _assert_same_flight(run, uninterrupted)
+    _assert_same_flight(run, uninterrupted_cli)
     assert (run / "recording.rrd").is_file() and (run / "recording.from-2s.rrd").is_file()
 
 
-def test_sigint_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted, tmp_path):
+def test_sigint_in_the_third_chunk_then_resume_gives_the_uninterrupted_channels(uninterrupted_cli, tmp_path):
     code, out, err, run = _start_and_stop_in_third_chunk(tmp_path, signal.SIGINT)
     assert code == 130, err[-500:]
     assert json.loads(out)["status"] == "interrupted"
     r = subprocess.run(_cli("--resume", run, "--json", "--no-rerun"), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-800:]
-    _assert_same_flight(run, uninterrupted)
+    _assert_same_flight(run, uninterrupted_cli)
 
 
 def test_stop_request_then_resume_in_process(model, uninterrupted, tmp_path):

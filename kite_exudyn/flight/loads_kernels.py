@@ -559,7 +559,7 @@ def fd_load_jacobian(t, q, qt, x, ints, F, wc, sched, W, ws, loc, dY):
 def assemble_jacobian(dY, loc, x0, n1, f2, f2t, f1, trip):
     """Newton-Jacobian triplets (row, column, value) of dY (:func:`fd_load_jacobian`) into ``trip``; returns
     their number. ODE2 rows: (f2, f2t, f1) on the (q, q_t, x) derivatives; ODE1 rows (from x0 on in the
-    system): (1, f2t / f2, 1), see :mod:`kite_exudyn.loads`."""
+    system): (1, f2t / f2, 1), see :mod:`kite_exudyn.flight.loads`."""
     nl = loc.shape[0]
     gp = f2t / f2
     k = 0
