@@ -54,6 +54,7 @@ from .trim import build_at_trim, trim_full_model
 from ..wind import Wind
 from ..energy import running_trapezoid
 from .sampler import ENERGIES, Diverged, FlightSampler
+from .extension import attach_probe, extend_system
 from ..engine import load_exudyn
 
 __all__ = ['FLUSH_EVERY_S', 'RECORD_FLUSH_SAMPLES', 'CHECKPOINT_HOLD_S', 'PARTS_DIR', 'flight_identity', 'flight_chunks', 'FlightCallbacks', 'FlightOutcome', 'Flight', 'trim_schedule', 'trajectory_schedule']
@@ -138,12 +139,15 @@ class Flight:
 
     ``extra_states`` ({name: (save() -> JSON-able, load(obj))}) is where features with states of their own outside
     Exudyn's coordinates (a tracking loop, servos) hook into the checkpoints.
+
+    ``extend``: ``extend(ks) -> probe | None``, your own items in the built system (:mod:`kite_exudyn.flight.extension`:
+    called after the build, before the first solve; the probe's values become channels of every sample).
     """
 
     def __init__(self, model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None,
                  seed: int = 0, gusts: bool = True, step_s: float | None = None,
                  checkpoint_every_s: float | None = None, tracking=None,
-                 tracking_options: TrackingOptions | None = None):
+                 tracking_options: TrackingOptions | None = None, extend=None):
         wall0 = time.perf_counter()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
@@ -186,10 +190,13 @@ class Flight:
             self.ks = build(flown, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                                 initial_tether_tension_N=self.schedule.tension(0.0),
                                                 step_s=self.step_s, initial_velocity_m_s=v0))
+        probe = extend_system(self.ks, extend) if extend is not None else None     # the caller's own items
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
         self.actuation = (SurfaceActuation(self.ks.flight, model, self.step_s)
                           if model.control.actuation == "surfaces" else None)
         self.sampler = FlightSampler(self.ks, self.wind, self.actuation)
+        if probe is not None:                # its channels checked at the built state, then sampled with the rest
+            attach_probe(self.sampler, probe)
         if self.actuation is not None:       # its servos and command go into the checkpoints
             self.extra_states["surfaces"] = (self.actuation.save, self.actuation.load)
         self.build_s = time.perf_counter() - wall0     # wall time of the wind, trim and build (s)

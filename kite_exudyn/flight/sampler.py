@@ -51,10 +51,11 @@ class FlightSampler:
     :meth:`take` turns a batch of records into channel columns and scene arrays with vectorised numpy.
     """
 
-    def __init__(self, ks: KiteSystem, wind: Wind, actuation: SurfaceActuation | None = None):
+    def __init__(self, ks: KiteSystem, wind: Wind, actuation: SurfaceActuation | None = None, probe=None):
         exu = load_exudyn()
         self.ks, self.wind = ks, wind
         self.actuation = actuation                       # surfaces mode: its commands, rates and allocation
+        self.probe = probe                               # the caller's channels (kite_exudyn.flight.extension)
         self.fl = ks.flight
         self._O = exu.OutputVariableType
         self.g = ks.model.environment.gravity_m_s2
@@ -74,7 +75,7 @@ class FlightSampler:
         for side, wb in ks.wings.items():
             xy = wb.mesh_xy[wb.grid_nodes.ravel()]
             self.grid[side] = (np.column_stack([xy, np.zeros(len(xy))]), wb.plate.basis.values(xy[:, 0], xy[:, 1]))
-        self._t, self._ws, self._q, self._kin, self._act = [], [], [], [], []
+        self._t, self._ws, self._q, self._kin, self._act, self._ext = [], [], [], [], [], []
 
     def record(self, t: float) -> None:
         """Keep the sample of the converged state at time t (a few microseconds)."""
@@ -90,6 +91,8 @@ class FlightSampler:
         self._kin.append((kin, pot))
         if self.actuation is not None:
             self._act.append(self.actuation.sample())
+        if self.probe is not None:
+            self._ext.append(self.probe(t))
 
     def take(self):
         """Pop the recorded samples: (channels {name: array}, scene dict of arrays), or ({}, None)."""
@@ -99,8 +102,8 @@ class FlightSampler:
         lp = self.fl.passes(np.array(self._ws))
         Q = np.array(self._q)
         kin = np.array(self._kin)
-        act = self._act
-        self._t, self._ws, self._q, self._kin, self._act = [], [], [], [], []
+        act, ext = self._act, self._ext
+        self._t, self._ws, self._q, self._kin, self._act, self._ext = [], [], [], [], [], []
         N, g = self.fl.N, self.g
         qe = {s: Q[:, i:i + N] for s, i in self.iq.items()}
         A_w, r_w = {}, {}                                # wing frames (F_a) and origins at each sample
@@ -148,6 +151,8 @@ class FlightSampler:
                 ch[f"tau_demand_{ax}_N_m"] = lp.tau_demand[:, i]
             for key in act[0]:
                 ch[key] = np.array([a[key] for a in act])
+        if ext:                                          # the probe's channels, after the flight's own
+            ch.update({key: np.array([e[key] for e in ext], float) for key in ext[0] if key not in ch})
         cols = {k: np.asarray(v, dtype=float) for k, v in ch.items()}
         scene = {"fuselage_position": lp.r_f, "C_af": lp.A_f, "load_points": lp.points, "lift_N": res.lift_N,
                  "drag_N": res.drag_N, "wind_at_kite_m_s": wind, "tether_end": lp.r_com,

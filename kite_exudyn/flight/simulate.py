@@ -188,7 +188,8 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
              stage: str = "simulate", record: bool = True, exaggeration: float = 1.0,
              trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
              record_rate_hz: float | None = None, checkpoint_every_s: float | None = None,
-             resume: str | Path | None = None, tracking=None, tracking_options=None) -> SimulationResult:
+             resume: str | Path | None = None, tracking=None, tracking_options=None,
+             extend=None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
@@ -197,7 +198,9 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     under a :class:`~kite_exudyn.runs.RunDir` ``parent``): channels.parquet, summary.json, checkpoint.npz,
     recording.rrd (``record``; ``exaggeration`` scales the drawn wing deflection; ``record_rate_hz`` its rate after
     the full-rate start, :class:`kite_exudyn.flight.blueprint.RecordingPlan`), model.toml and trajectory.json (the file
-    ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight.
+    ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight. ``extend``: your own items in
+    the system the flight builds, and their channels (``extend(ks) -> probe | None``,
+    :mod:`kite_exudyn.flight.extension`; a resume needs the same one).
 
     ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
     whose flight stopped (interrupted, or the process killed): it goes on from the folder's last checkpoint into
@@ -206,7 +209,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     """
     flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
                     step_s=step_s, checkpoint_every_s=checkpoint_every_s, tracking=tracking,
-                    tracking_options=tracking_options)
+                    tracking_options=tracking_options, extend=extend)
     if resume is not None:
         run, ck = resume_folder(flight, resume)
     else:
