@@ -16,6 +16,7 @@ from kite_exudyn import ModelError, default_model_path, load_model
 from kite_exudyn.params import builtin_model_path
 from kite_exudyn.flight.assembly import BuildOptions, build, get_state, wing_geometry
 from kite_exudyn.validation import checks as V
+from support.exact_ritz import frequencies_hz as exact_frequencies_hz
 
 
 ROOT_MODEL = default_model_path().parent / "caverly2018_root_clamp.toml"
@@ -114,8 +115,12 @@ def test_paper_clamp_first_frequency_matches_an_independent_cfff_plate(model):
     w = model.wing
     ref = V.cfff_plate_frequencies_hz(0.75, 3.0, w.flexural_rigidity_N_m, w.poisson_ratio, w.mass_kg / 2.25)[0]
     assert 0.0 <= f[0] / ref - 1.0 < 0.01                  # Ritz upper bound; measured +0.30 %
-    # EXUDYN_NOTES, the paper's clamp, printed to 5 digits (rounding <= 5e-4 Hz): 1e-3
-    assert f[0] == pytest.approx(21.586, abs=1e-3)
+    # the same 3 x 3 Ritz problem in exact rational arithmetic (tests/support/exact_ritz.py); the float eigh of
+    # the rounded matrices: <= n eps cond(scaled mass) = 9 x 2.2e-16 x 3.0e6 = 6e-9 on lambda, 3e-9 on f
+    a, b = w.plate_extents_m
+    exact = exact_frequencies_hz(a, b, w.thickness_m, w.youngs_modulus_Pa, w.poisson_ratio, w.mass_kg,
+                                 w.basis_x, w.basis_y, 1, guesses=f)
+    assert f[0] == pytest.approx(exact[0], rel=3e-9)
 
 
 def test_conservation_step_resolves_the_excited_wing_modes(any_model):

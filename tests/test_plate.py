@@ -18,6 +18,7 @@ import scipy.linalg
 
 from kite_exudyn.params import load_model
 from kite_exudyn.plate import PlateBasis, clamped_frequencies_hz, gauss_mass_nodes, plate_matrices, wing_matrices
+from support.exact_ritz import frequencies_hz as exact_frequencies_hz
 
 BETA1_L = 1.875104068711961      # first root of cos(bL) cosh(bL) = -1 (clamped-free beam)
 BETA2_L = 4.694091132974175      # second root
@@ -226,8 +227,8 @@ def test_first_bending_matches_euler_bernoulli(order):
     pm = _plate(w, *order) if order != (3, 3) else wing_matrices(w)
     f = clamped_frequencies_hz(pm)
     f_eb = _eb_bending_hz(w, BETA1_L)
-    # 3 x 3: 0.982. 7 x 5: 0.9703. The fully converged plate (11 x 7, solved offline in exact
-    # rational arithmetic) gives 1.30756 Hz, ratio 0.9691, i.e. 3.1 % below the EI = D c beam:
+    # 3 x 3: 0.982. 7 x 5: 0.9703. The fully converged plate (11 x 7, solved in exact rational
+    # arithmetic by tests/support/exact_ritz.py) gives 1.30756 Hz, ratio 0.9691, i.e. 3.1 % below the EI = D c beam:
     # away from the root the free long edges let the strip curve anticlastically, so the plate
     # tends towards the plane-stress beam (ratio sqrt(1 - nu^2) = 0.954). Hence 3 % for the
     # paper's basis and 3.5 % for the converged one.
@@ -357,9 +358,14 @@ def test_paper_clamp_frequencies_match_an_independent_solve_and_the_notes():
     # same Ritz space, independent basis (Legendre) and integrals (Gauss): equal to round-off. cond of the
     # Jacobi-scaled 3 x 3 monomial mass matrix ~2e6 -> ~1e-9 relative on the eigenvalues; 1e-8 leaves margin.
     np.testing.assert_allclose(f, cfff_plate_frequencies_hz(a, b, pm.D_N_m, w.poisson_ratio, mu, 3, 3), rtol=1e-8)
-    # EXUDYN_NOTES (measured with Exudyn's eigen-solver and an independent RR solve, printed to 5 digits:
-    # rounding <= 0.5 in the last digit / 21.586 = 2.3e-5 relative)
-    np.testing.assert_allclose(f[:5], [21.586, 25.409, 37.256, 136.50, 141.34], rtol=4e-5)
+    # the same 3 x 3 Ritz problem in exact rational arithmetic (tests/support/exact_ritz.py: physical-coordinate
+    # monomials, the bilinear form integrated as fractions, eigenvalues bracketed to 1e-13 by inertia counts). The
+    # float eigh of the rounded matrices is off by at most ~n eps cond = 9 x 2.2e-16 x 3.0e6 (the Jacobi-scaled
+    # mass matrix) = 6e-9 on the eigenvalues, 3e-9 on the frequencies (measured 9e-12). EXUDYN_NOTES prints these
+    # to 5 digits: 21.586, 25.409, 37.256, 136.50, 141.34 Hz.
+    exact = exact_frequencies_hz(a, b, w.thickness_m, w.youngs_modulus_Pa, w.poisson_ratio, w.mass_kg, 3, 3, 5,
+                                 guesses=f)
+    np.testing.assert_allclose(f[:5], exact, rtol=3e-9)
     # acceptance: within 1 % of a converged independent RR solve (measured +0.30 %; Ritz upper bound)
     fc = cfff_plate_frequencies_hz(a, b, pm.D_N_m, w.poisson_ratio, mu)
     assert 0.0 <= f[0] / fc[0] - 1.0 < 0.01
@@ -383,7 +389,9 @@ def test_independent_cfff_solve_converges_and_reproduces_the_root_clamp_referenc
          for n, m in ((3, 3), (6, 6), (10, 8), (14, 12))]
     for f0, f1 in zip(f[:-1], f[1:]):
         assert np.all(f1 <= f0 * (1 + 1e-9))          # nested spaces: eigenvalues only decrease
-    # 14 x 12 must lie below the 11 x 7 monomial solve (a smaller space) and within 0.05 % of it
+    # 14 x 12 must lie below the 11 x 7 monomial solve (a smaller space) and within 0.05 % of it. 1.30756 Hz is
+    # that solve in exact arithmetic, printed to 6 digits (rounding 4e-6 relative, inside both margins):
+    # `python tests/support/exact_ritz.py --clamp root --n 11 --m 7` (minutes, so not run here)
     assert f[-1][0] < 1.30756 and f[-1][0] / 1.30756 > 0.9995
     np.testing.assert_allclose(f[0], clamped_frequencies_hz(wing_matrices(w))[:3], rtol=1e-8)
 
