@@ -15,6 +15,8 @@
 #       duration_s: 0.5
 #       sweep_speeds_m_s: [5.5, 7.0]
 #       sweep_seeds: [0]
+#       workers: 1
+#       processes: false
 # ---
 
 # %% [markdown]
@@ -33,7 +35,8 @@ seeds = list(range(20))          # the gust seeds of the first campaign
 duration_s = 40.0                # simulated time per sample, s (40 s: one trim-hold "cycle")
 sweep_speeds_m_s = [5.5, 6.15, 7.0]   # wind.reference_speed_m_s values of the sweep (the paper's is 6.15)
 sweep_seeds = list(range(5))     # seeds per swept value
-workers = 2                      # worker processes of the local cluster (one per core)
+workers = 2                      # workers of the local cluster (one per core)
+processes = True                 # each worker its own process (False: threads of this process, no start-up cost)
 
 # %% [markdown]
 # ## A cluster
@@ -43,11 +46,14 @@ workers = 2                      # worker processes of the local cluster (one pe
 # (`dask scheduler` on one machine, `dask worker tcp://host:8786 --nthreads 1` on the others, each with kite_exudyn
 # installed, and `logs_dir` on a file system they all see). Here one local cluster serves both campaigns of the
 # page, through its scheduler's address, exactly as an existing cluster would (starting a cluster costs seconds).
+# In the suite's quick mode its one worker is a thread of this process, which spares the worker's start-up (its
+# imports) on a busy machine.
 
 # %%
 from dask.distributed import LocalCluster
 
-cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=processes, protocol="tcp://",
+                       dashboard_address=None, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
 print("scheduler:", cluster.scheduler_address, f"({len(cluster.workers)} workers)")
 
 # %% [markdown]

@@ -134,7 +134,7 @@ def main() -> None:
     from pathlib import Path
     sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
     from kite_exudyn.params import load_model
-    from kite_exudyn.plate import clamped_frequencies_hz, plate_matrices
+    from kite_exudyn.validation.checks import cfff_plate_frequencies_hz
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", default=None, help="model file (default: the built-in model)")
@@ -149,9 +149,10 @@ def main() -> None:
     w = model.wing
     a, b = w.plate_extents_m
     t0 = time.perf_counter()
-    # the floating-point solve only proposes brackets; the exact counts accept or replace them
-    guess = clamped_frequencies_hz(plate_matrices(a, b, w.thickness_m, w.youngs_modulus_Pa, w.poisson_ratio,
-                                                  w.mass_kg, args.n, args.m))
+    # a floating-point solve of the same space (Legendre basis, well conditioned where the monomials are not) only
+    # proposes brackets; the exact counts accept or replace them
+    guess = cfff_plate_frequencies_hz(a, b, w.flexural_rigidity_N_m, w.poisson_ratio, w.mass_kg / (a * b),
+                                      args.n, args.m)
     f = frequencies_hz(a, b, w.thickness_m, w.youngs_modulus_Pa, w.poisson_ratio, w.mass_kg, args.n, args.m,
                        args.modes, guesses=guess)
     print(f"{model.source}, clamp {w.clamp!r}, plate {a} x {b} m, {args.n} x {args.m} functions, exact arithmetic "
