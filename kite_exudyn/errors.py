@@ -28,7 +28,14 @@ class InputError(KiteExudynError, ValueError):
 
 
 class ModelError(InputError):
-    """A model file or parameter set is invalid; the message names field, expected and given."""
+    """A model file or parameter set is invalid; the message names field, expected and given.
+
+    >>> from kite_exudyn import load_model
+    >>> load_model().replace(wing__poisson_ratio=0.7)
+    Traceback (most recent call last):
+    ...
+    kite_exudyn.errors.ModelError: wing.poisson_ratio: expected a value < 0.5, got 0.7
+    """
 
 
 class FlightDataError(InputError):

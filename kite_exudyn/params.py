@@ -39,7 +39,14 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Model:
-    """The whole kiteplane model: one frozen dataclass per model-file table."""
+    """The whole kiteplane model: one frozen dataclass per model-file table.
+
+    >>> import kite_exudyn as kx
+    >>> model = kx.load_model()
+    >>> stiff = model.replace(wing__youngs_modulus_Pa=4e8)     # a copy, validated again
+    >>> stiff.wing.youngs_modulus_Pa / model.wing.youngs_modulus_Pa, model.wing.youngs_modulus_Pa
+    (4.0, 100000000.0)
+    """
 
     kiteplane: Kiteplane
     wing: Wing
@@ -265,7 +272,11 @@ def model_to_dict(model: Model) -> dict:
 
 
 def default_model_path() -> Path:
-    """Path of the built-in ``models/caverly2018.toml`` (source tree, editable or wheel install)."""
+    """Path of the built-in ``models/caverly2018.toml`` (source tree, editable or wheel install).
+
+    >>> default_model_path().name
+    'caverly2018.toml'
+    """
     source_tree = Path(__file__).resolve().parents[1] / "models" / "caverly2018.toml"
     if source_tree.is_file():          # running from a checkout or an editable install
         return source_tree
@@ -331,6 +342,10 @@ def load_model(path: str | Path | None = None) -> Model:
     list only the tables and values it changes; its keys are checked like any model file's. The model records
     its file (``source``, ``sha256``) and the files it inherits from (``bases``).
     Raises :class:`ModelError` (one line: field, expected, given) on any problem.
+
+    >>> model = load_model()                      # models/caverly2018.toml, the paper's kiteplane
+    >>> model.wing.span_m, model.wing.chord_m, model.kiteplane.total_mass_kg
+    (3.0, 0.75, 1.0)
     """
     p = default_model_path() if path is None else Path(path)
     data, bases = _merged(p, [])

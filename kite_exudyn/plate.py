@@ -179,6 +179,10 @@ def plate_matrices(length_x_m: float, length_y_m: float, thickness_m: float, you
     (clamp at x = 0 to the free edge x = a) by b = length_y_m (along the clamp), n x m Ritz functions.
     Example: ``pm = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35)`` (root clamp: a = span, b = chord);
     ``plate_matrices(0.75, 3.0, ...)`` is the paper's clamp (a = chord, b = span).
+
+    >>> pm = plate_matrices(3.0, 0.75, 0.02, 1e8, 0.3, 0.35)     # the paper's wing, clamped at its root
+    >>> pm.K_e.shape, round(float(clamped_frequencies_hz(pm)[0]), 3)
+    ((9, 9), 1.326)
     """
     La, Lb, nu = float(length_x_m), float(length_y_m), float(poisson_ratio)     # a, b
     D = youngs_modulus_Pa * thickness_m ** 3 / (12.0 * (1.0 - nu ** 2))
@@ -213,6 +217,11 @@ def wing_matrices(wing) -> PlateMatrices:
     """:func:`plate_matrices` for a :class:`kite_exudyn.params.Wing`, following ``wing.clamp``.
 
     ``"paper"``: a = chord, b = span; ``"root"``: a = span, b = chord (``wing.plate_extents_m``).
+
+    >>> from kite_exudyn.params import load_model
+    >>> pm = wing_matrices(load_model().wing)     # the paper's clamp: along the chord a, the span b
+    >>> pm.basis.size, pm.basis.length_x_m, pm.basis.length_y_m
+    (9, 0.75, 3.0)
     """
     a, b = wing.plate_extents_m
     return plate_matrices(a, b, wing.thickness_m, wing.youngs_modulus_Pa, wing.poisson_ratio, wing.mass_kg,
@@ -220,7 +229,17 @@ def wing_matrices(wing) -> PlateMatrices:
 
 
 def clamped_frequencies_hz(pm: PlateMatrices) -> np.ndarray:
-    """Natural frequencies (Hz, ascending) of the clamped wing: eigh(K_e, M_e)."""
+    """Natural frequencies (Hz, ascending) of the clamped wing: eigh(K_e, M_e).
+
+    They scale with sqrt(E):
+
+    >>> from kite_exudyn.params import load_model
+    >>> model = load_model()
+    >>> f = clamped_frequencies_hz(wing_matrices(model.wing))
+    >>> f4 = clamped_frequencies_hz(wing_matrices(model.replace(wing__youngs_modulus_Pa=4e8).wing))
+    >>> print(f"{f[0]:.2f} Hz; 4 x E: x {f4[0] / f[0]:.6f}")
+    21.59 Hz; 4 x E: x 2.000000
+    """
     lam = scipy.linalg.eigh(pm.K_e, pm.F, eigvals_only=True)
     return np.sqrt(np.clip(lam, 0.0, None)) / (2 * np.pi)
 

@@ -110,6 +110,14 @@ class Wind:
 
     Attributes: ``seed`` (int or None), ``gusts`` (bool), ``shear`` (bool), ``reference_speed_m_s``,
     ``reference_height_m``, ``exponent``, ``t_min_s``/``t_max_s`` (range of the gust samples).
+
+    >>> import numpy as np
+    >>> from kite_exudyn.params import load_model
+    >>> wind = Wind.from_model(load_model(), seed=0, duration_s=10.0, gusts=False)
+    >>> print(f"{wind.shear_speed(400.0):.2f} m/s at 400 m")      # 6.15 z^(1/7), toward -y
+    14.47 m/s at 400 m
+    >>> bool(wind.velocity(0.0, np.array([[0.0, -800.0, 400.0]]))[0, 1] < 0)
+    True
     """
 
     def __init__(self, *, reference_speed_m_s: float = 0.0, reference_height_m: float = 1.0,

@@ -38,10 +38,12 @@ class PointMassModel:
     The planar point-mass model of SPEC §7 plus the optimisation bounds of the model file's
     ``optimisation`` table. Build it with :meth:`from_model`. Units are in the field names.
 
-    Example::
-
-        pm = PointMassModel.from_model(load_model())
-        xdot = pm.rhs(np.array([-800., 400., 0., 0.]), np.array([0.0113, 61.0]))
+    >>> import numpy as np
+    >>> from kite_exudyn.params import load_model
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> xdot = pm.rhs(np.array([-800., 400., 0., 0.]), np.array([0.0113, 61.0]))
+    >>> print(f"y'' = {xdot[2]:.4f}, z'' = {xdot[3]:.4f} m/s^2")     # at rest, pitch 0.0113 rad, 61 N
+    y'' = 0.0129, z'' = -0.1140 m/s^2
     """
 
     mass_kg: float

@@ -171,7 +171,13 @@ def _wing_mesh(model: Model, side: str, grid: tuple[int, int]):
 
 @dataclass
 class KiteSystem:
-    """Handle of an assembled kiteplane: every Exudyn item by name, plus the model and options."""
+    """Handle of an assembled kiteplane: every Exudyn item by name, plus the model and options.
+
+    >>> from kite_exudyn.params import load_model
+    >>> ks = build(load_model())
+    >>> sorted(ks.wings), ks.mbs.systemData.ODE2Size()     # fuselage 7, each wing 7 + 9, the drum 1
+    (['left', 'right'], 40)
+    """
 
     model: Model
     options: BuildOptions

@@ -93,6 +93,10 @@ class FlightCallbacks:
       once per flight.
     - ``stop(t_s) -> bool``: polled after every sample; True ends the flight with status ``interrupted``
       (the command layer's Ctrl-C flag, :class:`kite_exudyn.reporting.StopOnSigint`; tests stop at a time).
+
+    >>> cb = FlightCallbacks(stop=lambda t_s: t_s >= 1.0)     # end the flight at t = 1 s
+    >>> cb.stop(0.5), cb.stop(1.0)
+    (False, True)
     """
 
     progress: Callable[[float, float, float], None] | None = None
