@@ -1,0 +1,104 @@
+"""Acceptance tier: the README's headline claims, re-measured on the real problem sizes and checked against an
+independent reference (``pytest -m acceptance`` selects them; they also run in the default suite).
+
+- The default global plan (40 segments, every start): 32.26 kJ, the collocation re-integrated by ``solve_ivp``
+  to -0.006 %, against the paper's 19.6 kJ (written here, SPEC §10).
+- The planned cycle flown for 40 s at the 500 N bound: the kite's energy balance closes (Exudyn's energies against
+  the work of every load, each from its own force and velocity), the tether power is the work of the tension on
+  the drum, and the net energy is what the summary reports.
+"""
+
+import numpy as np
+import pytest
+
+from kite_exudyn.flight.simulate import simulate
+from kite_exudyn.params import load_model
+
+pytestmark = pytest.mark.acceptance
+
+PAPER_PLAN_J = 19_600.0          # the paper's planned net energy per cycle (SPEC §10)
+README_PLAN_J = 32_261.0         # README "Results": planner net energy per cycle
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model()
+
+
+@pytest.fixture(scope="module")
+def planned(model):
+    from optim import plan
+    return plan(model)
+
+
+def test_default_plan_is_the_readme_optimum_and_reintegrates(model, planned):
+    from optim.pointmass import PointMassModel
+    from optim.problem import reintegrate
+    assert planned.status == "optimal" and len(planned.t_s) == model.optimisation.segments + 1 == 41
+    # README prints 32 261 J and 32.26 kJ: its rounding is 5 J of the 4-digit figure (1.6e-4); the SCP's stopping
+    # tolerance and the QP solver's rounding on another CPU move the optimum by ~1e-6 of it
+    assert planned.energy_J == pytest.approx(README_PLAN_J, rel=1.6e-4)
+    assert planned.energy_J / PAPER_PLAN_J - 1 == pytest.approx(0.646, abs=0.002)       # README: +64.6 %
+    # every start of the globalised plan that was refined on the final grid ends at that optimum
+    finals = [s for s in planned.starts if s.get("segments", s.get("grid")) == 41 - 1 and s["energy_J"] is not None]
+    for s in finals:
+        assert s["energy_J"] == pytest.approx(planned.energy_J, rel=1e-3), s
+    # the independent check: the nodal controls integrated by solve_ivp (Radau, rtol 1e-10) from rest. README:
+    # -0.006 %, the collocation error of the 40-segment grid; the integrator's own error (rtol 1e-10) is far below
+    U = np.column_stack([planned.theta_rad, planned.tension_N])
+    re = reintegrate(PointMassModel.from_model(model), planned.t_s, U)
+    rel = re["energy_J"] / planned.energy_J - 1
+    print(f"plan {planned.energy_J:.1f} J, re-integrated {re['energy_J']:.1f} J ({rel:+.4%})")
+    assert abs(rel) < 1e-4
+    # the terminal box and the path constraints the plan claims, on the re-integrated path: |alpha| <= 20 deg
+    assert re["max_abs_alpha_rad"] <= np.radians(20.0) * (1 + 1e-3)
+
+
+@pytest.fixture(scope="module")
+def cycle(model, planned, tmp_path_factory):
+    """The planned cycle flown once (40 s, gusts of seed 0), sampled at every step so that the sums below are on
+    the integrator's grid."""
+    dense = model.replace(simulation__output_step_s=model.simulation.step_s)
+    res = simulate(dense, trajectory=planned.trajectory, cycles=1, seed=0, logs_dir=tmp_path_factory.mktemp("c"),
+                   record=False)
+    assert res.status == "completed", res.summary.message
+    return res
+
+
+def test_the_500_N_cycle_closes_its_energy_balance(model, cycle):
+    c = cycle.channels
+    t = c["time_s"]
+    assert c["tension_N"].max() > 480.0                      # the cycle reaches the 500 N bound
+    # from 0.2 s (after the release transient, tests/test_flight.py) to the step before the cycle's end: at t = 40 s
+    # the periodic schedule wraps the desired pitch to the next cycle's start (-25.8 -> -20 deg) and the control
+    # torque spikes for that one step (README "sampling artefact": 54 kW in the last sample), where the trapezoid of
+    # the sampled power is not the integrator's work (that step alone leaves 24 J)
+    h = float(t[1] - t[0])
+    i, j = int(np.searchsorted(t, 0.2 - 1e-9)), int(np.searchsorted(t, t[-1] - h - 1e-9))
+    w = {k: v[i:j + 1] for k, v in c.items()}
+    tw = w["time_s"]
+    work = {k: np.trapezoid(w[k], tw) for k in ("p_aero_W", "p_tether_kite_W", "p_control_W")}
+    dE = w["e_mech_J"][-1] - w["e_mech_J"][0]
+    residual = dE - sum(work.values())
+    scale = max(abs(v) for v in work.values())
+    print(f"balance over {tw[0]:.1f}-{tw[-1]:.3f} s: dE {dE:.2f} J, work {work}, residual {residual:.3g} J "
+          f"({residual / scale:.2e} of the largest term)")
+    # measured 0.034 J of ~32 kJ (1e-6), nearly all before 10 s: generalized-alpha's numerical damping of the modes the
+    # release excites (second order in h, tests/test_flight.py); the reel-out at 500 N and the reel-in close to
+    # 1e-5 J per 10 s. Rounding of the sums: 2e4 samples x eps x 3e4 J ~ 1e-7 J. Bound: 1e-5 of the work (0.3 J)
+    assert abs(residual) <= 1e-5 * scale
+    assert min(abs(v) for v in work.values()) > 100.0           # every term counts (a sign or a factor would show)
+    # tether power = the tension's work on the drum (its equation m_t s'' = f - T_w integrated by Exudyn)
+    sdot = c["reel_out_speed_m_s"]
+    drum = np.trapezoid(c["winch_force_N"] * sdot, t) + 0.5 * model.tether.mass_kg * (sdot[-1] ** 2 - sdot[0] ** 2)
+    e_tether = np.trapezoid(c["p_tether_W"], t)
+    # measured 1.4e-9 of it (the trapezoid against the integrator's update of the drum speed, second order in h;
+    # tests/test_flight.py: 1e-5 J per 2 s); bound 1e-7 (3 mJ)
+    assert abs(e_tether - drum) <= 1e-7 * abs(drum), (e_tether, drum)
+    # the summary's net energy is the channels' integral (the same sum, in the same order)
+    assert cycle.summary.net_energy_J == pytest.approx(c["e_net_J"][-1], rel=1e-12)
+    # README "Results" (sampled every step: net 31 748 J, tether 32 098 J, printed to 1.6e-5). Another CPU's rounding
+    # enters through 20 000 Newton solves of a controlled flight, whose perturbations decay: the README measures
+    # 2.4e-8 relative in net energy from restarting the solver; 1e-4 bounds both
+    assert cycle.summary.net_energy_J == pytest.approx(31_748.0, rel=1e-4)
+    assert e_tether == pytest.approx(32_098.0, rel=1e-4)
