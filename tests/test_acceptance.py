@@ -102,3 +102,36 @@ def test_the_500_N_cycle_closes_its_energy_balance(model, cycle):
     # 2.4e-8 relative in net energy from restarting the solver; 1e-4 bounds both
     assert cycle.summary.net_energy_J == pytest.approx(31_748.0, rel=1e-4)
     assert e_tether == pytest.approx(32_098.0, rel=1e-4)
+
+
+def test_swept_values_reach_the_flights(model, tmp_path):
+    """A campaign's sweep changes what the flights fly, not only their labels: each sample's wind at the kite
+    (``wind_y_m_s``) is the shear law at its swept reference speed plus the gust of its seed, rebuilt here from the
+    model with that value (:class:`kite_exudyn.Wind`)."""
+    from pathlib import Path
+
+    from dask.distributed import Client, LocalCluster
+
+    import kite_exudyn as kx
+    from kite_exudyn.channels import read_channels
+    speeds = [5.0, 7.5]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster, Client(cluster) as client:
+        res = kx.campaign(model, seeds=[3], duration_s=0.2, sweep={"wind.reference_speed_m_s": speeds},
+                          client=client, logs_dir=tmp_path)
+    rows = res.samples.to_pylist()
+    assert sorted(r["wind.reference_speed_m_s"] for r in rows) == speeds and all(r["status"] == "completed"
+                                                                                for r in rows)
+    for r in rows:
+        u = r["wind.reference_speed_m_s"]
+        c = read_channels(Path(r["run_dir"]) / "channels.parquet")
+        wind = kx.Wind.from_model(model.replace(wind__reference_speed_m_s=u), seed=r["seed"], duration_s=1.2)
+        t, z = c["time_s"], c["r_z_m"]
+        expected = -np.array([wind.shear_speed(zk) for zk in z]) + wind.gust_many(t)[:, 1]
+        # the channel is the wind at the tether attachment (the kite's centre of mass), a few cm from the fuselage
+        # centre r_z_m: dU/dz = U / (7 z) ~ 3e-3 /s there, so < 1e-3 m/s; the two sets differ by ~6 m/s
+        assert np.abs(c["wind_y_m_s"] - expected).max() < 1e-3, u
+        other = kx.Wind.from_model(model.replace(wind__reference_speed_m_s=sum(speeds) - u), seed=r["seed"],
+                                   duration_s=1.2)
+        assert np.abs(c["wind_y_m_s"] + np.array([other.shear_speed(zk) for zk in z])
+                      - other.gust_many(t)[:, 1]).min() > 1.0          # the other set's wind is not what it flew
