@@ -68,6 +68,18 @@ class BuildOptions:
     theta_d(t) (rad) and ``winch_force`` T_w(t) (N) are accepted (evaluated in Python every residual: slower);
     neither: zero pitch and T_w = 0. step_s/spectral_radius: default from the model's ``simulation`` table.
     drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view.
+
+    Without the tether the undeformed kite falls freely, and generalized-alpha integrates the constant acceleration
+    exactly (z drops g t^2 / 2):
+
+    >>> from kite_exudyn.params import load_model
+    >>> model = load_model()
+    >>> ks = build(model, BuildOptions(tether=False))
+    >>> ks.solve(0.1)
+    True
+    >>> z0, z = model.initial.position_m[2], ks.fuselage_state()[0][2]
+    >>> print(f"{z0 - z:.6f} m, g t^2 / 2 = {0.5 * model.environment.gravity_m_s2 * 0.1 ** 2:.6f} m")
+    0.049050 m, g t^2 / 2 = 0.049050 m
     """
 
     gravity: bool = True
