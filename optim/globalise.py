@@ -77,6 +77,13 @@ class GlobalOptions:
     distinct_rel: two results are the same optimum when their energies differ by less than this.
     max_iterations: cap of each local run per level (None: the local solver's default).
     workers: processes for the local runs of a stage (1: this process only).
+
+    >>> GlobalOptions(levels=(5,), explore_starts=3, keep=(1,)).levels      # a quick plan: one coarse grid
+    (5,)
+    >>> GlobalOptions(levels=())
+    Traceback (most recent call last):
+    ...
+    ValueError: levels: expected segment counts >= 1, got ()
     """
 
     levels: tuple = (5, 20)

@@ -223,6 +223,12 @@ def trim(pm: PointMassModel, y_m: float | None = None, z_m: float | None = None)
     ``q U^2 C_L(theta) = m g + T z/|r|`` and ``q U^2 C_D(C_L(theta)) = T (-y)/|r|``;
     eliminating T leaves one scalar equation in theta solved by Brent's method.
     Paper: theta_eq = 0.65 deg, T_eq = 61 N.
+
+    >>> import math
+    >>> from kite_exudyn.params import load_model
+    >>> tr = trim(PointMassModel.from_model(load_model()))
+    >>> print(f"{math.degrees(tr.theta_rad):.2f} deg, {tr.tension_N:.1f} N")
+    0.65 deg, 61.0 N
     """
     from scipy.optimize import brentq
 

@@ -32,11 +32,13 @@ MODULES = [m for m in _defining_modules() if _examples(m)]
 
 def test_there_are_examples_to_run():
     # the public names given a ``>>>`` example so far: Model, load_model, default_model_path, ModelError (its
-    # module errors), plate_matrices, wing_matrices, clamped_frequencies_hz, KiteSystem, BuildOptions, FlightCallbacks, Wind,
-    # optim.PointMassModel; the others are shown at work in the tutorials (the API page's example column)
+    # module errors), plate_matrices, wing_matrices, clamped_frequencies_hz, KiteSystem, BuildOptions,
+    # FlightCallbacks, Wind, optim.PointMassModel, optim.trim, optim.GlobalOptions; the others are shown at work in
+    # the tutorials (the API page's example column)
     names = {t.name.rsplit(".", 1)[-1] for m in MODULES for t in _examples(m)}
     assert {"Model", "load_model", "default_model_path", "plate_matrices", "wing_matrices", "clamped_frequencies_hz",
-            "KiteSystem", "BuildOptions", "FlightCallbacks", "Wind", "PointMassModel"} <= names, sorted(names)
+            "KiteSystem", "BuildOptions", "FlightCallbacks", "Wind", "PointMassModel", "trim",
+            "GlobalOptions"} <= names, sorted(names)
 
 
 @pytest.mark.parametrize("module", MODULES)
