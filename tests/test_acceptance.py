@@ -135,3 +135,30 @@ def test_swept_values_reach_the_flights(model, tmp_path):
                                    duration_s=1.2)
         assert np.abs(c["wind_y_m_s"] + np.array([other.shear_speed(zk) for zk in z])
                       - other.gust_many(t)[:, 1]).min() > 1.0          # the other set's wind is not what it flew
+
+
+def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
+    """``kite-exudyn campaign --scheduler ADDRESS`` (README "Campaigns"): the samples run on the cluster behind that
+    address (here one worker thread of this test's process, listening on TCP), not on a cluster of its own: every
+    sample's ``worker`` is that worker's address, and the command exits 0 with one JSON object."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pyarrow.parquet as pq
+    from dask.distributed import LocalCluster
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://", dashboard_address=None,
+                      scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster:
+        workers = set(cluster.scheduler_info["workers"])
+        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:2", "--duration", "0.2",
+                            "--scheduler", cluster.scheduler_address, "--logs", str(tmp_path), "--json"],
+                           capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    summary = json.loads(r.stdout)
+    assert summary["completed"] == 2 and summary["status"] == "completed", summary
+    rows = pq.read_table(Path(summary["run_dir"]) / "samples.parquet").to_pylist()
+    assert len(rows) == 2 and {row["worker"] for row in rows} <= workers, (rows, workers)
