@@ -149,6 +149,18 @@ entities = rr.chunk.RrdReader(str(result.run_dir / "recording.rrd")).store().sch
 print("recording.rrd:", sorted(str(e) for e in entities if "pod_" in str(e)))
 
 # %% [markdown]
+# ## The back end
+#
+# {func}`kite_exudyn.simulate` is the front end (a run folder, the summary); {class}`kite_exudyn.Flight` is the
+# flight itself, built once and flown into a folder with `Flight.fly`. It takes the same hook: the pod is in its
+# system as soon as it is built, before anything flies.
+
+# %%
+flight = kx.Flight(model, duration_s=0.1, gusts=False, extend=sensor_pod)
+names = [flight.ks.mbs.GetNodeParameter(i, "name") for i in range(flight.ks.mbs.systemData.NumberOfNodes())]
+print(f"{flight.n_steps} steps in chunks {flight.chunks()}; nodes: {', '.join(names)}")
+
+# %% [markdown]
 # ## What to know
 #
 # - A name that is not registered, or one the flight writes itself (`tension_N`), is refused in one line before
