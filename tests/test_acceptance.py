@@ -162,3 +162,39 @@ def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
     assert summary["completed"] == 2 and summary["status"] == "completed", summary
     rows = pq.read_table(Path(summary["run_dir"]) / "samples.parquet").to_pylist()
     assert len(rows) == 2 and {row["worker"] for row in rows} <= workers, (rows, workers)
+
+
+def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes(tmp_path):
+    """README "Campaigns": Ctrl-C keeps every finished sample (exit 130), and running the same command again resumes
+    the campaign: the finished samples are not flown again (their summaries untouched), the rest are."""
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cmd = [sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:4", "--duration", "0.2", "--workers", "1",
+           "--logs", str(tmp_path), "--json"]
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    deadline = time.monotonic() + 600
+    done = []
+    while time.monotonic() < deadline and not done and p.poll() is None:
+        time.sleep(0.2)
+        done = list(tmp_path.glob("campaign-*/samples/set*/summary.json"))
+    assert done and p.poll() is None, "no sample finished before the campaign ended"
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=300)
+    assert p.returncode == 130, err[-3000:]
+    # the finished samples (a sample the Ctrl-C reached in its worker is kept too, as interrupted, to resume)
+    first = {f.parent.name: f.stat().st_mtime_ns for f in tmp_path.glob("campaign-*/samples/set*/summary.json")
+             if json.loads(f.read_text())["status"] == "completed"}
+    assert 0 < len(first) < 4, first
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-3000:]
+    summary = json.loads(r.stdout)
+    assert summary["completed"] == 4, summary
+    for name, mtime in first.items():                         # flown once: not again
+        assert next(tmp_path.glob(f"campaign-*/samples/{name}/summary.json")).stat().st_mtime_ns == mtime, name
