@@ -391,7 +391,7 @@ def test_independent_cfff_solve_converges_and_reproduces_the_root_clamp_referenc
         assert np.all(f1 <= f0 * (1 + 1e-9))          # nested spaces: eigenvalues only decrease
     # 14 x 12 must lie below the 11 x 7 monomial solve (a smaller space) and within 0.05 % of it. 1.30756 Hz is
     # that solve in exact arithmetic, printed to 6 digits (rounding 4e-6 relative, inside both margins):
-    # `python tests/support/exact_ritz.py --clamp root --n 11 --m 7` (minutes, so not run here)
+    # `python tests/support/exact_ritz.py --clamp root --n 11 --m 7 --modes 1` (13 min of CPU, so not run here)
     assert f[-1][0] < 1.30756 and f[-1][0] / 1.30756 > 0.9995
     np.testing.assert_allclose(f[0], clamped_frequencies_hz(wing_matrices(w))[:3], rtol=1e-8)
 

@@ -9,9 +9,9 @@ symmetric elimination in exact arithmetic), so bisection on lambda brackets each
 Only the final sqrt(lambda) / (2 pi) is taken in floating point (relative rounding ~1e-16).
 
 As a script it prints the frequencies of a model's wing, e.g. the root-clamped default wing on 11 x 7 functions
-(the converged reference quoted in tests/test_plate.py, 1.30756 Hz; a few minutes)::
+(the converged reference quoted in tests/test_plate.py, 1.30756 Hz; 13 min of CPU for that first mode)::
 
-    python tests/support/exact_ritz.py --clamp root --n 11 --m 7
+    python tests/support/exact_ritz.py --clamp root --n 11 --m 7 --modes 1
 """
 
 from __future__ import annotations
