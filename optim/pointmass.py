@@ -38,10 +38,12 @@ class PointMassModel:
     The planar point-mass model of SPEC §7 plus the optimisation bounds of the model file's
     ``optimisation`` table. Build it with :meth:`from_model`. Units are in the field names.
 
-    Example::
-
-        pm = PointMassModel.from_model(load_model())
-        xdot = pm.rhs(np.array([-800., 400., 0., 0.]), np.array([0.0113, 61.0]))
+    >>> import numpy as np
+    >>> from kite_exudyn.params import load_model
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> xdot = pm.rhs(np.array([-800., 400., 0., 0.]), np.array([0.0113, 61.0]))
+    >>> print(f"y'' = {xdot[2]:.4f}, z'' = {xdot[3]:.4f} m/s^2")     # at rest, pitch 0.0113 rad, 61 N
+    y'' = 0.0129, z'' = -0.1140 m/s^2
     """
 
     mass_kg: float
@@ -221,6 +223,12 @@ def trim(pm: PointMassModel, y_m: float | None = None, z_m: float | None = None)
     ``q U^2 C_L(theta) = m g + T z/|r|`` and ``q U^2 C_D(C_L(theta)) = T (-y)/|r|``;
     eliminating T leaves one scalar equation in theta solved by Brent's method.
     Paper: theta_eq = 0.65 deg, T_eq = 61 N.
+
+    >>> import math
+    >>> from kite_exudyn.params import load_model
+    >>> tr = trim(PointMassModel.from_model(load_model()))
+    >>> print(f"{math.degrees(tr.theta_rad):.2f} deg, {tr.tension_N:.1f} N")
+    0.65 deg, 61.0 N
     """
     from scipy.optimize import brentq
 

@@ -70,6 +70,18 @@ class BuildOptions:
     neither: zero pitch and T_w = 0. step_s/spectral_radius: default from the model's ``simulation`` table.
     drawing_grid: (spanwise, chordwise) massless nodes for the 3-D view. The ``initial_*`` fields state the start
     together with the model's ``initial`` table when :func:`build` is given no :class:`BuildState`.
+
+    Without the tether the undeformed kite falls freely, and generalized-alpha integrates the constant acceleration
+    exactly (z drops g t^2 / 2):
+
+    >>> from kite_exudyn.params import load_model
+    >>> model = load_model()
+    >>> ks = build(model, BuildOptions(tether=False))
+    >>> ks.solve(0.1)
+    True
+    >>> z0, z = model.initial.position_m[2], ks.fuselage_state()[0][2]
+    >>> print(f"{z0 - z:.6f} m, g t^2 / 2 = {0.5 * model.environment.gravity_m_s2 * 0.1 ** 2:.6f} m")
+    0.049050 m, g t^2 / 2 = 0.049050 m
     """
 
     gravity: bool = True
@@ -211,7 +223,13 @@ def _wing_mesh(model: Model, side: str, grid: tuple[int, int]):
 
 @dataclass
 class KiteSystem:
-    """Handle of an assembled kiteplane: every Exudyn item by name, plus the model and options."""
+    """Handle of an assembled kiteplane: every Exudyn item by name, plus the model and options.
+
+    >>> from kite_exudyn.params import load_model
+    >>> ks = build(load_model())
+    >>> sorted(ks.wings), ks.mbs.systemData.ODE2Size()     # fuselage 7, each wing 7 + 9, the drum 1
+    (['left', 'right'], 40)
+    """
 
     model: Model
     options: BuildOptions

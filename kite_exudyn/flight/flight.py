@@ -55,6 +55,7 @@ from .trim import trim_full_model
 from ..wind import Wind
 from ..energy import running_trapezoid
 from .sampler import ENERGIES, Diverged, FlightSampler
+from .extension import attach_probe, extend_system
 from ..engine import load_exudyn
 
 __all__ = ['FLUSH_EVERY_S', 'RECORD_FLUSH_SAMPLES', 'CHECKPOINT_HOLD_S', 'PARTS_DIR', 'flight_identity', 'flight_chunks', 'FlightCallbacks', 'FlightOutcome', 'Flight', 'trim_schedule', 'trajectory_schedule',
@@ -106,6 +107,10 @@ class FlightCallbacks:
       once per flight.
     - ``stop(t_s) -> bool``: polled after every sample; True ends the flight with status ``interrupted``
       (the command layer's Ctrl-C flag, :class:`kite_exudyn.reporting.StopOnSigint`; tests stop at a time).
+
+    >>> cb = FlightCallbacks(stop=lambda t_s: t_s >= 1.0)     # end the flight at t = 1 s
+    >>> cb.stop(0.5), cb.stop(1.0)
+    (False, True)
     """
 
     progress: Callable[[float, float, float], None] | None = None
@@ -155,12 +160,15 @@ class Flight:
 
     ``extra_states`` ({name: (save() -> JSON-able, load(obj))}) is where features with states of their own outside
     Exudyn's coordinates (a tracking loop, servos) hook into the checkpoints.
+
+    ``extend``: ``extend(ks) -> probe | None``, your own items in the built system (:mod:`kite_exudyn.flight.extension`:
+    called after the build, before the first solve; the probe's values become channels of every sample).
     """
 
     def __init__(self, model: Model, *, trajectory=None, cycles: int = 1, duration_s: float | None = None,
                  seed: int = 0, gusts: bool = True, step_s: float | None = None,
                  checkpoint_every_s: float | None = None, tracking=None,
-                 tracking_options: TrackingOptions | None = None):
+                 tracking_options: TrackingOptions | None = None, extend=None):
         wall0, cpu0 = time.perf_counter(), time.process_time()
         if cycles < 1:
             raise ValueError(f"cycles: expected an integer >= 1, got {cycles!r}")
@@ -196,10 +204,13 @@ class Flight:
         # the one system of the flight, its items created at the start state
         self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                             step_s=self.step_s), start)
+        probe = extend_system(self.ks, extend) if extend is not None else None     # the caller's own items
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
         self.actuation = (SurfaceActuation(self.ks.flight, model, self.step_s)
                           if model.control.actuation == "surfaces" else None)
         self.sampler = FlightSampler(self.ks, self.wind, self.actuation)
+        if probe is not None:                # its channels checked at the built state, then sampled with the rest
+            attach_probe(self.sampler, probe)
         if self.actuation is not None:       # its servos and command go into the checkpoints
             self.extra_states["surfaces"] = (self.actuation.save, self.actuation.load)
         self.build_s = time.perf_counter() - wall0     # wall time of the wind, trim and build (s)

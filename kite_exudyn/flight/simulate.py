@@ -196,7 +196,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
              trajectory_path: str | Path | None = None, callbacks: FlightCallbacks | None = None,
              record_rate_hz: float | None = None, checkpoint_every_s: float | None = None,
              resume: str | Path | None = None, tracking=None, tracking_options=None,
-             recording_process: bool = True) -> SimulationResult:
+             recording_process: bool = True, extend=None) -> SimulationResult:
     """simulate(model, trajectory=None, cycles=1, duration_s=None, seed=0, gusts=True, ...) -> SimulationResult
 
     Fly the full model (structure, aerodynamics, wind and gusts, tether, DCM-PID control; see
@@ -208,6 +208,8 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     ``trajectory_path`` itself when given). ``callbacks`` follow and stop the flight. ``recording_process``: the
     recording is written by a process of its own (:mod:`kite_exudyn.flight.recorder_process`: off the solver's
     core; the default), or in this process (less CPU in all, for flights that already fill every core).
+    ``extend``: your own items in the system the flight builds, and their channels (``extend(ks) -> probe |
+    None``, :mod:`kite_exudyn.flight.extension`; a resume needs the same one).
 
     ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
     whose flight stopped (interrupted, or the process killed): it goes on from the folder's last checkpoint into
@@ -216,7 +218,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     """
     flight = Flight(model, trajectory=trajectory, cycles=cycles, duration_s=duration_s, seed=seed, gusts=gusts,
                     step_s=step_s, checkpoint_every_s=checkpoint_every_s, tracking=tracking,
-                    tracking_options=tracking_options)
+                    tracking_options=tracking_options, extend=extend)
     if resume is not None:
         run, ck = resume_folder(flight, resume)
     else:
