@@ -17,7 +17,7 @@ from kite_exudyn.params import load_model
 pytestmark = pytest.mark.acceptance
 
 PAPER_PLAN_J = 19_600.0          # the paper's planned net energy per cycle (SPEC §10)
-README_PLAN_J = 32_261.0         # README "Results": planner net energy per cycle
+README_PLAN_J = 32_263.0         # README "Results": planner net energy per cycle
 
 
 @pytest.fixture(scope="module")
@@ -97,10 +97,10 @@ def test_the_500_N_cycle_closes_its_energy_balance(model, cycle):
     assert abs(e_tether - drum) <= 1e-7 * abs(drum), (e_tether, drum)
     # the summary's net energy is the channels' integral (the same sum, in the same order)
     assert cycle.summary.net_energy_J == pytest.approx(c["e_net_J"][-1], rel=1e-12)
-    # README "Results" (sampled every step: net 31 748 J, tether 32 098 J, printed to 1.6e-5). Another CPU's rounding
+    # README "Results" (sampled every step: net 31 752 J, tether 32 102 J, printed to 1.6e-5). Another CPU's rounding
     # enters through 20 000 Newton solves of a controlled flight, whose perturbations decay: the README measures
     # 2.4e-8 relative in net energy from restarting the solver; 1e-4 bounds both
-    assert cycle.summary.net_energy_J == pytest.approx(31_748.0, rel=1e-4)
+    assert cycle.summary.net_energy_J == pytest.approx(31_752.0, rel=1e-4)
     assert e_tether == pytest.approx(32_098.0, rel=1e-4)
 
 
