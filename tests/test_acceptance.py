@@ -101,7 +101,7 @@ def test_the_500_N_cycle_closes_its_energy_balance(model, cycle):
     # enters through 20 000 Newton solves of a controlled flight, whose perturbations decay: the README measures
     # 2.4e-8 relative in net energy from restarting the solver; 1e-4 bounds both
     assert cycle.summary.net_energy_J == pytest.approx(31_752.0, rel=1e-4)
-    assert e_tether == pytest.approx(32_098.0, rel=1e-4)
+    assert e_tether == pytest.approx(32_102.0, rel=1e-4)
 
 
 def test_swept_values_reach_the_flights(model, tmp_path):

@@ -8,14 +8,24 @@ payload on a spring, added to the built system, moves as Newton's law for its sp
 import numpy as np
 import pytest
 
-from kite_exudyn.channels import read_channel_metadata, read_channels, register_channel
+from kite_exudyn.channels import CHANNELS, read_channel_metadata, read_channels, register_channel
 from kite_exudyn.engine import load_exudyn, load_item_interface
 from kite_exudyn.flight.simulate import simulate
 from kite_exudyn.params import load_model
 
-for _axis in "xyz":
-    register_channel(f"test_payload_{_axis}_m", "m", f"test payload position, {_axis} in F_a", "kite")
-register_channel("test_sensor_height_m", "m", "test sensor: fuselage height read from Exudyn", "kite")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def test_channels():
+    """The tests' own channels, registered for this module only (the channel registry is the package's: other
+    tests, e.g. the docs' channel reference, compare it with what the package itself registers)."""
+    names = [f"test_payload_{a}_m" for a in "xyz"] + ["test_sensor_height_m"]
+    for a in "xyz":
+        register_channel(f"test_payload_{a}_m", "m", f"test payload position, {a} in F_a", "kite")
+    register_channel("test_sensor_height_m", "m", "test sensor: fuselage height read from Exudyn", "kite")
+    yield names
+    for n in names:
+        CHANNELS.pop(n, None)
 
 PAYLOAD_KG = 0.05
 PAYLOAD_HZ = 2.0                          # the payload's own frequency on its spring, f = sqrt(k/m) / (2 pi)
