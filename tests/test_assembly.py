@@ -14,7 +14,8 @@ import pytest
 
 from kite_exudyn import ModelError, default_model_path, load_model
 from kite_exudyn.params import builtin_model_path
-from kite_exudyn.flight.assembly import BuildOptions, BuildState, build, get_state, state_coordinates, wing_geometry
+from kite_exudyn.flight.assembly import BuildOptions, BuildState, build, wing_geometry
+from kite_exudyn.flight.system_state import get_state, state_coordinates
 from kite_exudyn.validation import checks as V
 from kite_exudyn.wind import Wind
 from support.exact_ritz import frequencies_hz as exact_frequencies_hz

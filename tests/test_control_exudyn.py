@@ -1,6 +1,6 @@
 """Closed-loop DCM attitude control on the rigid kiteplane in Exudyn (SPEC §6).
 
-The wings are frozen (:func:`kite_exudyn.flight.assembly.freeze_wings`: the 18 elastic coordinates held at zero),
+The wings are frozen (:func:`kite_exudyn.flight.system_state.freeze_wings`: the 18 elastic coordinates held at zero),
 no aerodynamics, no tether, no gravity: the fuselage torque tau_c is the only load, so the closed loop is
 the rigid kite's inertia against the PID law. Reference: the linearised loop about one axis with inertia J,
 
@@ -20,7 +20,9 @@ import pytest
 import scipy.signal as sg
 
 from kite_exudyn import load_model
-from kite_exudyn.flight.assembly import BuildOptions, build, exudyn_quiet, freeze_wings, fuselage_inertia
+from kite_exudyn.flight.assembly import BuildOptions, build, fuselage_inertia
+from kite_exudyn.flight.system_state import freeze_wings
+from kite_exudyn.engine import exudyn_quiet
 from kite_exudyn.control import desired_dcm
 from kite_exudyn.frames import C1, dcm_from_euler, euler_from_dcm
 from kite_exudyn.schedule import Schedule

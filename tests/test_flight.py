@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from kite_exudyn import load_model
-from kite_exudyn.flight.assembly import BuildOptions, build, get_state, set_state
+from kite_exudyn.flight.assembly import BuildOptions, build
+from kite_exudyn.flight.system_state import get_state, set_state
 from kite_exudyn.channels import read_channels
 from kite_exudyn.schedule import Schedule
 from kite_exudyn.errors import FlightDiverged, Interrupted

@@ -29,7 +29,7 @@ import numpy as np
 import pytest
 
 from kite_exudyn import default_model_path, load_model
-from kite_exudyn.flight.assembly import exudyn_quiet
+from kite_exudyn.engine import exudyn_quiet
 from kite_exudyn.flight.trim import build_at_trim, trim_full_model, trim_load_breakdown
 
 PAPER_THETA_DEG, PAPER_T_N = 0.65, 61.0
@@ -59,7 +59,7 @@ def root_trim(root_model):
 
 
 def _residual(ks):
-    from kite_exudyn.flight.assembly import ode2_residual
+    from kite_exudyn.flight.system_state import ode2_residual
     return ode2_residual(ks)
 
 

@@ -64,11 +64,12 @@ print("translational block = m 1:", np.allclose(M[:3, :3], pm.mass_kg * np.eye(3
 # posed and moving with the fuselage, random elastic coordinates and rates, a drum state. Written into Exudyn and
 # read back, it gives the two sets of energies: the paper's closed forms from the state
 # ({func}`kite_exudyn.energy.kite_energies`) and Exudyn's own outputs
-# ({func}`kite_exudyn.flight.assembly.engine_energies`: each body's `KineticEnergy`, 1/2 q^T K q with the stiffness
+# ({func}`kite_exudyn.flight.system_state.engine_energies`: each body's `KineticEnergy`, 1/2 q^T K q with the stiffness
 # Exudyn stores, m g z of its mass-weighted wing marker).
 
 # %%
-from kite_exudyn.flight.assembly import engine_energies, fuselage_inertia, get_state, set_state
+from kite_exudyn.flight.assembly import fuselage_inertia
+from kite_exudyn.flight.system_state import engine_energies, get_state, set_state
 from kite_exudyn.energy import kite_energies
 from kite_exudyn.validation.checks import random_state
 

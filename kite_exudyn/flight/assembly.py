@@ -46,16 +46,13 @@ from typing import Callable
 import numpy as np
 
 from ..aero import AeroSurfaces
-from ..energy import KiteState, WingState
 from ..frames import dcm_from_euler
 from .loads import FlightLoads
 from ..params import Model, ModelError
 from ..plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
-from ..tether import stretch, tether_energy
 from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
-__all__ = ["BuildOptions", "BuildState", "WingBody", "KiteSystem", "build", "wing_geometry", "fuselage_inertia",
-           "solve_steps", "state_coordinates"]
+__all__ = ['BuildOptions', 'BuildState', 'WingBody', 'KiteSystem', 'build', 'wing_geometry', 'fuselage_inertia', 'solve_steps']
 
 WING_SIDES = ("right", "left")
 
@@ -573,123 +570,3 @@ def _add_flight_items(ks: KiteSystem, state: BuildState) -> None:
     n = 7 + 2 * (7 + ks.wings["right"].plate.basis.size) + (1 if o.tether else 0)
     ks.obj_flight_loads = int(mbs.AddObject(eii.ObjectGenericODE2(nodeNumbers=nodes, forceVector=[0.0] * n,
                                                                   name="flight_loads")))
-
-
-# -- states and the engine's own energies (validation) ------------------------------------------
-
-def _set_node_rigid(mbs, node: int, r_a, C_a, v_a, omega_local, coords, coords_t) -> None:
-    from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
-    ref = np.asarray(mbs.GetNodeParameter(node, "referenceCoordinates"), float)
-    ep = np.asarray(RotationMatrix2EulerParameters(np.asarray(C_a)))
-    if ep @ ref[3:] < 0:                 # same hemisphere as the reference (either sign is the same rotation)
-        ep = -ep
-    omega_a = np.asarray(C_a) @ np.asarray(omega_local)
-    ep_t = np.asarray(AngularVelocity2EulerParameters_t(omega_a, ep))
-    i = mbs.GetNodeODE2Index(node)
-    coords[i:i + 7] = np.concatenate([np.asarray(r_a) - ref[:3], ep - ref[3:]])
-    coords_t[i:i + 7] = np.concatenate([v_a, ep_t])
-
-
-def state_coordinates(ks: KiteSystem, st, q: np.ndarray | None = None,
-                      qt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """(q, q_t): the system's ODE2 coordinate and velocity vectors of a :class:`kite_exudyn.energy.KiteState`, from
-    the nodes' reference coordinates (nothing is written into the system). ``q``/``qt``: vectors to fill in place
-    (default: zeros; every ODE2 coordinate belongs to the fuselage, a wing or the drum)."""
-    n = ks.mbs.systemData.ODE2Size()
-    q = np.zeros(n) if q is None else q
-    qt = np.zeros(n) if qt is None else qt
-    _set_node_rigid(ks.mbs, ks.node_fuselage, st.r_f, st.C_af, st.v_f, st.omega_f, q, qt)
-    for side, ws in st.wings.items():
-        wb = ks.wings[side]
-        _set_node_rigid(ks.mbs, wb.node_ref, ws.r_a, ws.C_ar, ws.v_a, ws.omega_r, q, qt)
-        i = ks.mbs.GetNodeODE2Index(wb.node_modal)
-        q[i:i + len(ws.q)] = ws.q
-        qt[i:i + len(ws.q)] = ws.q_t
-    if st.drum is not None and ks.node_drum >= 0:
-        i = ks.mbs.GetNodeODE2Index(ks.node_drum)
-        q[i], qt[i] = st.drum
-    return q, qt
-
-
-def set_state(ks: KiteSystem, st, *, configuration=None) -> None:
-    """Write a :class:`kite_exudyn.energy.KiteState` into the system's current (or given) configuration (the
-    validation's random states; a flight is built at its state instead, :class:`BuildState`)."""
-    exu = load_exudyn()
-    cfg = configuration or exu.ConfigurationType.Current
-    sd = ks.mbs.systemData
-    q, qt = state_coordinates(ks, st, np.array(sd.GetODE2Coordinates(configuration=cfg)),
-                              np.array(sd.GetODE2Coordinates_t(configuration=cfg)))
-    sd.SetODE2Coordinates(list(q), configuration=cfg)
-    sd.SetODE2Coordinates_t(list(qt), configuration=cfg)
-
-
-def get_state(ks: KiteSystem):
-    """The current mechanical state as a :class:`kite_exudyn.energy.KiteState`."""
-    r, C, v, w = ks.fuselage_state()
-    wings = {side: WingState(*ks.wing_state(side)) for side in ks.wings}
-    drum = ks.drum_state() if ks.node_drum >= 0 else None
-    r_com, v_com = ks.kite_com_state()
-    return KiteState(r, C, v, w, wings, drum, r_com, v_com)
-
-
-def engine_energies(ks: KiteSystem) -> dict[str, float]:
-    """Energies from Exudyn's own outputs: KineticEnergy of each body, 1/2 q^T K q with the object's
-    stored reduced stiffness, m g z of Exudyn's mass-weighted wing marker, drum 1/2 m_t s_t^2."""
-    exu = load_exudyn()
-    O = exu.OutputVariableType
-    mbs, g = ks.mbs, ks.model.environment.gravity_m_s2
-    out = {"fuselage_kinetic": mbs.GetObjectOutputBody(ks.body_fuselage, O.KineticEnergy, localPosition=[0, 0, 0]),
-           "fuselage_gravity": ks.model.fuselage_mass_kg * g * ks.fuselage_state()[0][2]}
-    for side, wb in ks.wings.items():
-        K = np.asarray(mbs.GetObjectParameter(wb.obj, "stiffnessMatrixReduced").Convert2DenseMatrix())
-        q = np.asarray(mbs.GetNodeOutput(wb.node_modal, O.Coordinates))
-        out[f"wing_{side}_kinetic"] = mbs.GetObjectOutputBody(wb.obj, O.KineticEnergy, localPosition=[0, 0, 0])
-        out[f"wing_{side}_strain"] = 0.5 * q @ K @ q
-        out[f"wing_{side}_gravity"] = wb.plate.mass_kg * g * np.asarray(mbs.GetMarkerOutput(wb.marker_com, O.Position))[2]
-    if ks.node_drum >= 0:
-        r, _ = ks.kite_com_state()
-        s, st = ks.drum_state()
-        out["tether_strain"] = tether_energy(stretch(r, s), 0.0, st, ks.model.tether).strain_J
-        M_drum = float(np.asarray(mbs.GetObjectParameter(ks.obj_drum, "massMatrix").Convert2DenseMatrix()).reshape(-1)[0])
-        out["tether_kinetic"] = 0.5 * M_drum * st * st
-    out["total"] = sum(out.values())
-    return out
-
-
-def ode2_residual(ks: KiteSystem) -> np.ndarray:
-    """Exudyn's ODE2 right-hand side (generalised forces, loads included) at the system's Initial state.
-
-    Used by tests and checks to read the engine's own load mapping (e.g. the virtual-work test).
-    """
-    exu = load_exudyn()
-    if ks.flight is not None:              # the flight loads at that state (plain parameters)
-        ks.flight.apply(configuration=exu.ConfigurationType.Initial)
-    solver = exu.MainSolverImplicitSecondOrder()
-    solver.InitializeSolver(ks.mbs, ks.simulation_settings)
-    solver.ComputeODE2RHS(ks.mbs)
-    return np.array(solver.GetSystemResidual())[:len(ks.mbs.systemData.GetODE2Coordinates())]
-
-
-def freeze_wings(ks: KiteSystem) -> list[int]:
-    """freeze_wings(ks) -> connector indices: hold all elastic coordinates of both wings at zero.
-
-    The rigid kiteplane (control tests, trim checks): one ``ObjectConnectorCoordinate`` per modal
-    coordinate between a ``MarkerNodeCoordinate`` on a ground node and that coordinate, then re-Assemble.
-    The ODE2 coordinate numbering is unchanged (a ground node has none); the wings stay clamped to the
-    fuselage by their joints, so the whole kite moves as one rigid body.
-    """
-    eii = load_item_interface()
-    mbs = ks.mbs
-    n_g = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0], name="freeze_ground"))
-    m_g = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=n_g, coordinate=0))
-    objs = []
-    for side, wb in ks.wings.items():
-        for i in range(wb.plate.basis.size):
-            m_q = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=wb.node_modal, coordinate=i))
-            objs.append(int(mbs.AddObject(eii.ObjectConnectorCoordinate(markerNumbers=[m_g, m_q],
-                                                                        name=f"freeze_{side}_{i}"))))
-    mbs.Assemble()
-    if ks.flight is not None:
-        ks.flight.bind()
-    ks.frozen_wing_connectors = objs
-    return objs

@@ -23,7 +23,7 @@ local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L
 The loads are evaluated by :meth:`kite_exudyn.flight.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
 same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
 tests/test_trim.py checks it against Exudyn's own residual and by flying from it. That evaluator system is only
-read: each trial state becomes coordinate vectors (:func:`kite_exudyn.flight.assembly.state_coordinates`) handed to
+read: each trial state becomes coordinate vectors (:func:`kite_exudyn.flight.system_state.state_coordinates`) handed to
 the load pass; the flight itself is built once, at the trim (:meth:`FullTrim.state`).
 """
 
@@ -33,7 +33,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .assembly import BuildOptions, BuildState, build, state_coordinates
+from .assembly import BuildOptions, BuildState, build
+
+from .system_state import state_coordinates
 from ..frames import dcm_from_euler
 from ..params import Model
 from ..schedule import Schedule
@@ -229,7 +231,7 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     scipy.optimize.least_squares (Levenberg-Marquardt, tolerances at machine level) from theta0, T0, q = 0.
     Default (y, z): the model's initial fuselage position. ``rigid_wings=True``: q held at 0 and only the
     two force equations solved (the wings' equations are then not satisfied: a rigid-wing reference,
-    e.g. for :func:`kite_exudyn.flight.assembly.freeze_wings`). Raises RuntimeError if it does not converge.
+    e.g. for :func:`kite_exudyn.flight.system_state.freeze_wings`). Raises RuntimeError if it does not converge.
     """
     from scipy.optimize import least_squares
     y = float(model.initial.position_m[1] if y_m is None else y_m)

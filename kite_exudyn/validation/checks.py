@@ -36,7 +36,9 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from ..flight.assembly import (BuildOptions, build, engine_energies, fuselage_inertia, get_state, set_state)
+from ..flight.assembly import BuildOptions, build, fuselage_inertia
+
+from ..flight.system_state import engine_energies, get_state, set_state
 from ..elastica import linear_limit_load_N, wing_strip
 from ..energy import KiteState, WingState, kite_energies, wing_mass_matrix
 from ..errors import ChecksFailed
