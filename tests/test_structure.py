@@ -8,6 +8,7 @@ interpreter.
 import ast
 import subprocess
 import sys
+import tomllib
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
@@ -163,3 +164,12 @@ def test_exudyn_build_is_the_fast_one_unless_the_user_chose(preset, module, monk
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert r.stdout.split() == [f"exudyn.{module}"]
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists the packages it installs: every folder of the two packages with an ``__init__.py`` must be
+    among them (a room missing there is absent from a non-editable install: the CLI fails to import)."""
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for pkg in PACKAGES for p in (ROOT / pkg).rglob("__init__.py")}
+    assert found <= listed, f"not in pyproject.toml [tool.setuptools] packages: {sorted(found - listed)}"
+
