@@ -16,7 +16,7 @@ from pathlib import Path
 
 __all__ = ["KiteExudynError", "InputError", "ModelError", "FlightDataError", "RunFolderError", "RunFailed",
            "FlightDiverged", "PlanInfeasible", "ChecksFailed", "Interrupted", "raise_for_status",
-           "read_document"]
+           "read_document", "read_text", "parse_text"]
 
 
 class KiteExudynError(Exception):
@@ -81,20 +81,30 @@ def raise_for_status(result, status: str, message: str, failure: type = RunFaile
     raise failure(f"{status}: {message}" if message else status, result)
 
 
-def read_document(path, parse, kind: str, error: type, label: str | None = None):
-    """``parse`` (``json.loads``, ``tomllib.loads``) of the text of the file at ``path``; a file that cannot be read
-    or is not valid ``kind`` (its text not UTF-8 included) raises ``error`` in one line that starts with ``label``
-    (default: the path). The one way an input file's read error is told."""
-    p = Path(path)
-    label = str(p) if label is None else label
+def read_text(path, kind: str, error: type, label: str) -> str:
+    """The UTF-8 text of the file at ``path``; one ``error`` line starting with ``label`` if it cannot be read or is
+    not UTF-8 (then it is not valid ``kind``)."""
     try:
-        text = p.read_bytes().decode("utf-8")
+        return Path(path).read_bytes().decode("utf-8")
     except OSError as exc:
         raise error(f"{label}: cannot be read ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
         raise error(f"{label}: not valid {kind} ({exc})") from None
+
+
+def parse_text(text: str, parse, kind: str, error: type, label: str):
+    """``parse(text)`` (``json.loads``, ``tomllib.loads``); one ``error`` line starting with ``label`` if it is not
+    valid ``kind``."""
     try:
         return parse(text)
     except ValueError as exc:        # json.JSONDecodeError and tomllib.TOMLDecodeError are ValueErrors
         raise error(f"{label}: not valid {kind} ({exc})") from None
+
+
+def read_document(path, parse, kind: str, error: type, label: str | None = None):
+    """``parse`` (``json.loads``, ``tomllib.loads``) of the text of the file at ``path``; a file that cannot be read
+    or is not valid ``kind`` (its text not UTF-8 included) raises ``error`` in one line that starts with ``label``
+    (default: the path). The one way an input file's read error is told."""
+    label = str(Path(path)) if label is None else label
+    return parse_text(read_text(path, kind, error, label), parse, kind, error, label)
 

@@ -21,7 +21,7 @@ import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import ModelError, read_document
+from .errors import ModelError, parse_text, read_text
 from .sections import (ACTUATIONS, AERODYNAMIC_MODELS, DERIVATIVE_COEFFICIENTS, DERIVATIVE_INPUTS, POINTMASS_SOURCES,
                        SURFACE_NAMES, WING_CLAMP_READINGS, WING_MODELS, Aerodynamics, Control, ControlSurfaces,
                        Derivatives, Environment, Fuselage, Initial, Kiteplane, Optimisation, PointMass, RigidAircraft,
@@ -290,14 +290,10 @@ def builtin_model_path(name: str) -> Path:
 
 
 def _read_toml(p: Path, where: str) -> tuple[dict, bytes]:
-    raw = bytearray()
-
-    def parse(text):
-        raw.extend(text.encode("utf-8"))
-        return tomllib.loads(text)
-
-    data = read_document(p, parse, "TOML", ModelError, f"{where} {str(p)!r}")
-    return data, bytes(raw)
+    label = f"{where} {str(p)!r}"
+    text = read_text(p, "TOML", ModelError, label)
+    # the file's bytes (its SHA-256 is the model's provenance): valid UTF-8 encodes back to the same bytes
+    return parse_text(text, tomllib.loads, "TOML", ModelError, label), text.encode("utf-8")
 
 
 def _resolve_base(base, child: Path) -> Path:
