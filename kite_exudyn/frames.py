@@ -65,16 +65,12 @@ def euler_dcm(roll, pitch, yaw):
 def dcm_from_euler(roll, pitch, yaw) -> np.ndarray:
     """C_fa = C_2(roll) C_1(pitch) C_3(yaw) as a (3, 3) matrix (:func:`euler_dcm`).
 
-    Vectorised: angles of a common broadcast shape S give an (S..., 3, 3) array (the same closed form, in numpy).
+    Vectorised: angles of a common broadcast shape S give an (S..., 3, 3) array, each matrix from :func:`euler_dcm`
+    (the convention written once: the compiled kernels use the same function).
     """
-    if np.ndim(roll) == 0 and np.ndim(pitch) == 0 and np.ndim(yaw) == 0:
-        return np.array(euler_dcm(float(roll), float(pitch), float(yaw))).reshape(3, 3)
-    roll, pitch, yaw = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    rows = ((cr * cy - sr * sp * sy, cr * sy + sr * sp * cy, -sr * cp),
-            (-cp * sy, cp * cy, sp),
-            (sr * cy + cr * sp * sy, sr * sy - cr * sp * cy, cr * cp))
-    return np.stack([np.stack(r, -1) for r in rows], -2)
+    r, p, y = np.broadcast_arrays(np.asarray(roll, float), np.asarray(pitch, float), np.asarray(yaw, float))
+    C = [euler_dcm(a, b, c) for a, b, c in zip(r.ravel().tolist(), p.ravel().tolist(), y.ravel().tolist())]
+    return np.array(C, dtype=float).reshape(r.shape + (3, 3))
 
 
 @jit
