@@ -35,6 +35,7 @@ from typing import Mapping
 
 import numpy as np
 
+from ..channels import CHANNELS, register_channel
 from .recording import SimRecorder
 
 __all__ = ["RecorderClient", "serve"]
@@ -57,7 +58,9 @@ class RecorderClient:
         self._buffer: list = []
         self._closed = False
         self.returncode: int | None = None
-        self._send("open", str(run_dir), run_id, recorder_kw)
+        # the channels as this process registered them (a script's own, e.g. an extend= probe's, included)
+        specs = {n: (s.unit, s.description, s.group) for n, s in CHANNELS.items()}
+        self._send("open", str(run_dir), run_id, recorder_kw, specs)
 
     def _write(self) -> None:
         """The writer thread: pickled messages into the process's stdin (blocks here, not in the flight)."""
@@ -143,7 +146,10 @@ def serve(stream=None) -> int:
                 break
             kind = msg[0]
             if kind == "open":
-                run_dir, run_id, kw = msg[1:]
+                run_dir, run_id, kw, specs = msg[1:]
+                for name, spec in specs.items():       # the flight's channels the package does not register
+                    if name not in CHANNELS:
+                        register_channel(name, *spec)
                 rec = SimRecorder(run_dir, run_id, **kw)
             elif kind == "log_static":
                 rec.log_static(**msg[1])

@@ -209,8 +209,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
     recording is written by a process of its own (:mod:`kite_exudyn.flight.recorder_process`: off the solver's
     core; the default), or in this process (less CPU in all, for flights that already fill every core).
     ``extend``: your own items in the system the flight builds, and their channels (``extend(ks) -> probe |
-    None``, :mod:`kite_exudyn.flight.extension`; a resume needs the same one); such a flight records in this process
-    (the recorder process knows the package's channels, not the ones a script registers).
+    None``, :mod:`kite_exudyn.flight.extension`; a resume needs the same one).
 
     ``resume``: an existing run folder of the same flight (model, trajectory, seed, gusts, duration, step, cycles)
     whose flight stopped (interrupted, or the process killed): it goes on from the folder's last checkpoint into
@@ -231,8 +230,7 @@ def simulate(model: Model, *, trajectory=None, cycles: int = 1, duration_s: floa
         elif trajectory is not None:
             write_json_atomic(run.file("trajectory.json"), trajectory.to_dict(), indent=1)   # validated on creation
     outcome = flight.fly(run.path, run.run_id, record=record, exaggeration=exaggeration, callbacks=callbacks,
-                         record_rate_hz=record_rate_hz, resume=ck,
-                         recording_process=recording_process and extend is None)
+                         record_rate_hz=record_rate_hz, resume=ck, recording_process=recording_process)
     summary = flight_summary(flight, outcome, run.run_id, run.path)
     run.write_summary(summary.to_json())
     return SimulationResult(summary, run.path, outcome.channels)
