@@ -6,3 +6,23 @@ the bit)."""
 from kite_exudyn.engine import load_exudyn
 
 load_exudyn()
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def main_job_dir():
+    """The folder of the main job (``kite-exudyn run``) of the code under test: the one CI's install step wrote, or one
+    run here once (:mod:`support.mainjob`); a lock keeps two pytest-xdist workers from running it twice."""
+    import fcntl
+
+    from kite_exudyn.params import load_model
+    from support.mainjob import ROOT, main_job_folder
+    (ROOT / "logs").mkdir(exist_ok=True)
+    with open(ROOT / "logs" / ".main_job.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            return main_job_folder(load_model().sha256)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
