@@ -1,8 +1,9 @@
 """Acceptance tier: the README's headline claims, re-measured on the real problem sizes and checked against an
 independent reference (``pytest -m acceptance`` selects them; they also run in the default suite).
 
-- The default global plan (40 segments, every start): 32.26 kJ, the collocation re-integrated by ``solve_ivp``
-  to -0.006 %, against the paper's 19.6 kJ (written here, SPEC §10).
+- The default global plan (40 segments, every start; the main job's ``plan/`` stage, ``main_job_dir`` in
+  tests/conftest.py, so that CI plans once): 32.26 kJ, the collocation re-integrated by ``solve_ivp`` to -0.006 %,
+  against the paper's 19.6 kJ (written here, SPEC §10).
 - The planned cycle flown for 40 s at the 500 N bound: the kite's energy balance closes (Exudyn's energies against
   the work of every load, each from its own force and velocity), the tether power is the work of the tension on
   the drum, and the net energy is what the summary reports.
@@ -26,9 +27,18 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def planned(model):
-    from optim import plan
-    return plan(model)
+def planned(main_job_dir):
+    """The default plan as the main job planned it (``kite-exudyn run``'s ``plan/`` stage: ``optim.plan`` of the
+    default model, 40 segments, every start), its trajectory file read back."""
+    import json
+    from types import SimpleNamespace
+
+    from optim import read_trajectory
+    path = main_job_dir / "plan" / "trajectory.json"
+    d = json.loads(path.read_text())
+    return SimpleNamespace(status=d["status"], energy_J=d["energy_J"], starts=d["starts"], t_s=np.array(d["t_s"]),
+                           theta_rad=np.array(d["theta_rad"]), tension_N=np.array(d["tension_N"]),
+                           trajectory=read_trajectory(path))
 
 
 def test_default_plan_is_the_readme_optimum_and_reintegrates(model, planned):
@@ -198,3 +208,31 @@ def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes
     assert summary["completed"] == 4, summary
     for name, mtime in first.items():                         # flown once: not again
         assert next(tmp_path.glob(f"campaign-*/samples/{name}/summary.json")).stat().st_mtime_ns == mtime, name
+
+
+def test_the_2_ms_step_against_the_0_5_ms_flight(model, planned, cycle, tmp_path_factory):
+    """README "Step": at the default 2 ms generalized-alpha step the 40 s cycle's tether energy agrees with the same
+    flight at 0.5 ms to 0.007 % and the net energy to 0.54 %; the difference is the attitude-control energy (-350 J at
+    2 ms, -523 J at 0.5 ms; the README printed -524 J until this test measured -523.4 J). Both flights sampled every 2 ms (the energies are trapezoids of the sampled powers), the
+    0.5 ms one the reference (convergence with refinement: generalized-alpha is second order, so 0.5 ms carries ~1/16
+    of the 2 ms error). Cost: one 40 s flight at 0.5 ms, ~18 s CPU."""
+    assert model.simulation.step_s == 0.002
+    fine = simulate(model.replace(simulation__output_step_s=0.002), trajectory=planned.trajectory, cycles=1, seed=0,
+                    step_s=0.0005, logs_dir=tmp_path_factory.mktemp("fine"), record=False)
+    assert fine.status == "completed", fine.summary.message
+
+    def energies(res):
+        s = res.summary
+        return {"tether": s.average_tether_power_W * s.duration_s, "attitude": s.average_attitude_power_W * s.duration_s,
+                "net": s.net_energy_J}
+    coarse, ref = energies(cycle), energies(fine)
+    rel = {k: coarse[k] / ref[k] - 1 for k in ("tether", "net")}
+    print(f"2 ms {coarse}, 0.5 ms {ref}, relative {rel}")
+    # the README's figures to the digits it prints (0.007 %, 0.54 %, -350 J, -523 J), each with half a unit of its last
+    # digit; another CPU's rounding moves these flights by ~1e-8 relative (see above), far inside
+    assert abs(rel["tether"]) == pytest.approx(7e-5, abs=0.5e-5)
+    assert abs(rel["net"]) == pytest.approx(0.54e-2, abs=0.005e-2)
+    assert coarse["attitude"] == pytest.approx(-350.0, abs=0.5) and ref["attitude"] == pytest.approx(-523.0, abs=0.5)
+    # and the attribution: the net energy's step error is the attitude-control energy's (the tether's is 1/40 of it)
+    d_net, d_att = coarse["net"] - ref["net"], coarse["attitude"] - ref["attitude"]
+    assert abs(d_net - d_att) < 0.05 * abs(d_net)
