@@ -6,7 +6,12 @@ independent reference (``pytest -m acceptance`` selects them; they also run in t
   against the paper's 19.6 kJ (written here, SPEC §10).
 - The planned cycle flown for 40 s at the 500 N bound: the kite's energy balance closes (Exudyn's energies against
   the work of every load, each from its own force and velocity), the tether power is the work of the tension on
-  the drum, and the net energy is what the summary reports.
+  the drum, and the net energy is what the summary reports; and again at 0.5 ms (the README's step claim).
+- Campaigns: swept values reach the flights; ``--plan``, ``--record`` and ``--scheduler`` from the command line;
+  Ctrl-C and resume.
+
+The main job's 40 s and 120 s flights are in ``tests/test_acceptance_mainjob.py``, the README's tables in
+``tests/test_tables.py``, ``run --pattern crosswind`` in ``tests/test_acceptance_crosswind.py``.
 """
 
 import numpy as np
@@ -147,10 +152,15 @@ def test_swept_values_reach_the_flights(model, tmp_path):
                       - other.gust_many(t)[:, 1]).min() > 1.0          # the other set's wind is not what it flew
 
 
-def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
-    """``kite-exudyn campaign --scheduler ADDRESS`` (README "Campaigns"): the samples run on the cluster behind that
-    address (here one worker thread of this test's process, listening on TCP), not on a cluster of its own: every
-    sample's ``worker`` is that worker's address, and the command exits 0 with one JSON object."""
+def test_campaign_cli_plans_records_and_runs_on_an_existing_scheduler(tmp_path):
+    """``kite-exudyn campaign MODEL --plan --record --scheduler ADDRESS`` (README "Campaigns"): the samples run on the
+    cluster behind that address (here one worker thread of this test's process, listening on TCP), not on a cluster
+    of its own: every sample's ``worker`` is that worker's address, and the command exits 0 with one JSON object.
+    ``--plan``: the campaign plans the pumping cycle of MODEL once and every sample flies that plan: its winch force is
+    the plan's tension, linear between the plan's nodes (the trim hold flown without ``--plan`` holds ~61 N).
+    ``--record``: every sample writes its rerun recording, which holds the kite's scene and its channels' values.
+    MODEL is the default one planned on 5 segments (the global planner's explore grid: ~14 s of CPU; the default's
+    40 segments are the main job's plan, tested above)."""
     import json
     import os
     import subprocess
@@ -158,20 +168,51 @@ def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
     from pathlib import Path
 
     import pyarrow.parquet as pq
+    import rerun as rr
     from dask.distributed import LocalCluster
+
+    from kite_exudyn.channels import read_channels
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    model_file = tmp_path / "short_plan.toml"
+    model_file.write_text(f'base = "{root / "models" / "caverly2018.toml"}"\n\n[optimisation]\n'
+                          'segments = 5  # [gap] a short plan for a test\n')
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://", dashboard_address=None,
                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster:
         workers = set(cluster.scheduler_info["workers"])
-        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:2", "--duration", "0.2",
-                            "--scheduler", cluster.scheduler_address, "--logs", str(tmp_path), "--json"],
+        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "campaign", str(model_file), "--plan", "--record",
+                            "--seeds", "0:2", "--duration", "0.2", "--scheduler", cluster.scheduler_address,
+                            "--logs", str(tmp_path), "--json"],
                            capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout)
     assert summary["completed"] == 2 and summary["status"] == "completed", summary
-    rows = pq.read_table(Path(summary["run_dir"]) / "samples.parquet").to_pylist()
+    folder = tmp_path / Path(summary["run_dir"]).name
+    rows = pq.read_table(folder / "samples.parquet").to_pylist()
     assert len(rows) == 2 and {row["worker"] for row in rows} <= workers, (rows, workers)
+    plan = json.loads((folder / "trajectory.json").read_text())
+    assert plan["status"] == "optimal" and len(plan["t_s"]) == 5 + 1       # the plan of MODEL, not the default's
+    for row in rows:
+        d = Path(row["run_dir"])
+        d = d if d.is_absolute() else tmp_path / d
+        flown = json.loads((d / "trajectory.json").read_text())
+        assert flown["t_s"] == plan["t_s"] and flown["tension_N"] == plan["tension_N"]
+        c = read_channels(d / "channels.parquet")
+        expected = np.interp(c["time_s"], plan["t_s"], plan["tension_N"])
+        # the schedule interpolates the nodes' tensions linearly: a few roundings of ~500 N (64 eps x 500 N); the
+        # plan's tension rises by ~60 N/s from its start, so the trim's constant force misses by > 1 N within 0.2 s
+        assert np.abs(c["winch_force_N"] - expected).max() <= 64 * np.finfo(float).eps * 500.0
+        assert np.ptp(expected) > 1.0
+        rec = d / "recording.rrd"
+        paths = {str(p) for p in rr.chunk.RrdReader(str(rec)).store().schema().entity_paths()}
+        assert {"/world/fuselage", "/world/tether", "/kite/r_x_m", "/tether/tension_N"} <= paths, sorted(paths)[:20]
+        vals = []
+        for chunk in rr.chunk.RrdReader(str(rec)).stream().filter(content="/tether/tension_N",
+                                                                   components="Scalars:scalars"):
+            b = chunk.to_record_batch()
+            vals += [x[0] for x in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]
+        # the recording carries every sample of the channel (rerun stores the scalars as float64)
+        assert sorted(vals) == pytest.approx(sorted(c["tension_N"]), rel=1e-12, abs=1e-9)
 
 
 def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes(tmp_path):
