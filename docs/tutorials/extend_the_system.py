@@ -149,6 +149,17 @@ entities = rr.chunk.RrdReader(str(result.run_dir / "recording.rrd")).store().sch
 print("recording.rrd:", sorted(str(e) for e in entities if "pod_" in str(e)))
 
 # %% [markdown]
+# In a notebook, the recording with the pod's channels opens here in rerun's notebook viewer
+# ({func}`kite_exudyn.output.notebook.show_recording`, as in {doc}`first_flight`); in the site's build nothing is
+# embedded.
+
+# %%
+from kite_exudyn.output.notebook import show_recording
+
+if not show_recording(result.run_dir / "recording.rrd"):
+    print("not running in a notebook: no viewer embedded")
+
+# %% [markdown]
 # ## The back end
 #
 # {func}`kite_exudyn.simulate` is the front end (a run folder, the summary); {class}`kite_exudyn.Flight` is the

@@ -170,3 +170,15 @@ print("open it with:  rerun", result.run_dir / "recording.rrd")
 # ({doc}`../viewer` explains every view):
 #
 # ![a flight in the rerun viewer](../screenshots/flight_t4s.png)
+#
+# That picture is a screenshot of the real viewer, made by `docs/screenshots.py` (the viewer under a virtual
+# display). Opened as a notebook, the next cell embeds this flight's own recording here instead, in rerun's notebook
+# viewer ({func}`kite_exudyn.output.notebook.show_recording`; it needs `pip install 'rerun-sdk[notebook]'` and a
+# notebook front end with a browser). Run as a script, or in this site's build, which executes the tutorials without
+# a notebook, it shows nothing and says so.
+
+# %%
+from kite_exudyn.output.notebook import show_recording
+
+if not show_recording(result.run_dir / "recording.rrd"):
+    print("not running in a notebook: no viewer embedded (open the file above with `rerun`)")
