@@ -212,7 +212,11 @@ def test_tutorials_run_in_quick_mode(site):
         assert info["quick"] and not info["failed"], doc
         page = (site / f"{doc}.html").read_text()
         assert "quick mode" in re.sub(r"<[^>]+>", "", page), f"{doc}: the quick parameters cell is shown"
-        print(f"{doc}: {info['wall_s']} s")
+        print(f"{doc}: {info['wall_s']} s wall, {info['cpu_s']} s CPU")
+        # the issue's budget, 30 s per tutorial in quick mode, on the build's CPU time: the wall time on the shared
+        # 2-core machine is 1-3x it with the load of other jobs (measured alone at load 12: 3.3-8.6 s CPU,
+        # 6.5-19.6 s wall), so a wall-time bound would test the machine's load, not the tutorial
+        assert info["cpu_s"] < 30.0, (doc, info)
     first = (site / "tutorials" / "first_flight.html").read_text()
     assert first.count('src="data:image/png;base64,') >= 1, "the tutorial's figure is on the page"
     # the quick flight is the 1 s one asked for in the script's header, and it completed

@@ -12,7 +12,7 @@ Each tutorial runs in a temporary working folder, so its run folders (``logs/<ru
 source tree. Quick mode (``-D kx_tutorials_quick=1``, the test suite) shortens the runs: after the cell tagged
 ``parameters`` (papermill's convention, ``# %% tags=["parameters"]``) it runs the assignments listed in the
 script's jupytext header under ``kite_exudyn: quick:`` and shows them on the page as an extra cell. The wall time
-of every tutorial goes to ``<outdir>/kx_tutorials.json``.
+and CPU time of every tutorial go to ``<outdir>/kx_tutorials.json``.
 """
 
 from __future__ import annotations
@@ -215,8 +215,10 @@ def quick_cell(header: dict) -> Cell | None:
     return Cell("code", "\n".join(lines), ["injected-parameters"])
 
 
-def execute(path: Path, quick: bool) -> tuple[list[Cell], dict[int, list[Output]], list[str], float]:
-    """Run a tutorial's cells in order in a temporary working folder; (cells, outputs, errors, wall time)."""
+def execute(path: Path, quick: bool) -> tuple[list[Cell], dict[int, list[Output]], list[str], float, float]:
+    """Run a tutorial's cells in order in a temporary working folder; (cells, outputs, errors, wall time, CPU time):
+    the CPU time is the build process's (every thread: a campaign's in-process workers count) and its finished child
+    processes', in s."""
     text = path.read_text()
     header, _ = read_header(text)
     cells = parse_percent(text)
@@ -234,7 +236,7 @@ def execute(path: Path, quick: bool) -> tuple[list[Cell], dict[int, list[Output]
     errors: list[str] = []
     namespace = {"__name__": "__main__", "__file__": str(path)}
     cwd = os.getcwd()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu_s()
     with tempfile.TemporaryDirectory(prefix="kx-tutorial-") as work:
         os.chdir(work)
         try:
@@ -248,7 +250,13 @@ def execute(path: Path, quick: bool) -> tuple[list[Cell], dict[int, list[Output]
                     break
         finally:
             os.chdir(cwd)
-    return cells, results, errors, time.perf_counter() - t0
+    return cells, results, errors, time.perf_counter() - t0, _cpu_s() - c0
+
+
+def _cpu_s() -> float:
+    import resource
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
 
 
 class PercentScriptParser(MystParser):
@@ -260,13 +268,13 @@ class PercentScriptParser(MystParser):
         env = document.settings.env
         path = Path(env.doc2path(env.docname))
         quick = bool(env.config.kx_tutorials_quick)
-        cells, results, errors, wall = execute(path, quick)
+        cells, results, errors, wall, cpu = execute(path, quick)
         for err in errors:
             logger.warning(err, location=env.docname)
         timings = env.__dict__.setdefault("kx_tutorial_times", {})
-        timings[env.docname] = {"wall_s": round(wall, 2), "quick": quick, "cells": len(cells),
+        timings[env.docname] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "quick": quick, "cells": len(cells),
                                 "failed": bool(errors)}
-        logger.info(f"tutorial {env.docname}: {wall:.1f} s ({'quick' if quick else 'full'} mode)")
+        logger.info(f"tutorial {env.docname}: {wall:.1f} s wall, {cpu:.1f} s CPU ({'quick' if quick else 'full'} mode)")
         super().parse(render(cells, results), document)
 
 
