@@ -42,6 +42,9 @@ def store(run_dir: Path) -> dict:
         raise SystemExit(f"generate_tables: {run_dir} is not a completed default main job (`kite-exudyn run`: seed 0, "
                          f"3 cycles, both protocols)")
     out = {k: s.get(k) for k in JOB_FIELDS}
+    if out["model_file"]:                       # the machine's checkout path is not a figure: relative to the repo
+        f = Path(out["model_file"])
+        out["model_file"] = str(f.relative_to(ROOT)) if f.is_relative_to(ROOT) else f.name
     out["stages"] = {name: {k: st[k] for k in STAGE_FIELDS if k in st} for name, st in s["stages"].items()}
     return out
 
