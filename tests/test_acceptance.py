@@ -229,7 +229,11 @@ def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = [sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:4", "--duration", "0.2", "--workers", "1",
            "--logs", str(tmp_path), "--json"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    # a process started in the background by a non-interactive shell (nohup ... &, some CI runners) inherits SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler: the campaign gets SIGINT's default disposition
+    # back, as in a terminal, so the test checks the campaign and not how pytest was started
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 600
     done = []
     while time.monotonic() < deadline and not done and p.poll() is None:
