@@ -1,15 +1,15 @@
 """The house as the imports draw it: no import circle, the layers respected, every module importable alone.
 
 Read from the source with ``ast`` (module-level imports; function-local ones are listed separately and allowed
-only for the heavy optional dependencies named in LAZY), and checked by importing every module in a fresh
-interpreter.
+only for the heavy optional dependencies named in LAZY), and checked by importing every module as the
+first project module of an interpreter.
 """
 
 import ast
+import json
 import subprocess
 import sys
 import tomllib
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -132,18 +132,48 @@ def test_no_function_local_imports_of_project_modules():
     assert not local, "function-local imports of project modules:\n" + "\n".join(local)
 
 
+#: run in one fresh interpreter: for each module, every project module is dropped from ``sys.modules`` and the
+#: module is imported first, with file descriptor 1 captured (C-level writes too: exudyn announces its fast build
+#: on stdout). Each module is then the first project module imported, as in an interpreter of its own; only the
+#: third-party packages (numpy, numba, ...) stay loaded between imports, and they carry no project state.
+_IMPORT_EACH = r"""
+import importlib, json, os, sys, tempfile
+bad = []
+for m in sys.argv[1:]:
+    for k in [k for k in sys.modules if k.split(".")[0] in ("kite_exudyn", "optim")]:
+        del sys.modules[k]
+    with tempfile.TemporaryFile() as buf:
+        sys.stdout.flush()
+        saved = os.dup(1)
+        os.dup2(buf.fileno(), 1)
+        err = ""
+        try:
+            importlib.import_module(m)
+        except BaseException as exc:
+            err = f"{type(exc).__name__}: {exc}"
+        finally:
+            sys.stdout.flush()
+            os.dup2(saved, 1)
+            os.close(saved)
+        buf.seek(0)
+        out = buf.read().decode(errors="replace")
+    if err or out.strip():
+        bad.append([m, (err + " " + out)[-400:]])
+print(json.dumps(bad))
+"""
+
+
 @pytest.mark.parametrize("package", PACKAGES)
 def test_every_module_imports_on_its_own(package):
+    """Every module imports as the first project module of an interpreter, and prints nothing on stdout
+    (--json owns it)."""
     mods = [m for m, _ in _modules() if m.split(".")[0] == package and not m.endswith("__main__")]
-
-    def imp(m):
-        r = subprocess.run([sys.executable, "-c", f"import {m}"], capture_output=True, text=True, timeout=300, cwd=ROOT)
-        return m, r.returncode, r.stderr[-400:] + r.stdout[-400:]
-
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        # importing must also print nothing on stdout (--json owns it; exudyn announces its fast build there)
-        bad = [(m, out) for m, code, out in pool.map(imp, mods) if code != 0 or out.strip()]
+    r = subprocess.run([sys.executable, "-c", _IMPORT_EACH, *mods], capture_output=True, text=True, timeout=300,
+                       cwd=ROOT)
+    assert r.returncode == 0, r.stderr[-2000:]
+    bad = json.loads(r.stdout.strip().splitlines()[-1])
     assert not bad, "\n".join(f"{m}: {out}" for m, out in bad)
+    assert len(mods) > 10          # the walk found the package's modules
 
 
 def test_importing_the_packages_does_not_import_exudyn():
