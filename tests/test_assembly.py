@@ -169,6 +169,44 @@ def test_build_creates_the_items_at_the_given_state(model):
     assert np.abs(qtv - np.array(sd.GetODE2Coordinates_t())).max() < 1e-13
 
 
+def test_flight_loads_without_a_system_are_the_built_systems(model):
+    """The flight coordinates alone (FlightCoordinates.local, what the trim evaluates on) against a system built at
+    a general state: the same reference coordinates to the bit (Exudyn's own helper makes the wings' Euler
+    parameters inside the FFRF interface; node_reference calls the same function), the same state vectors at the
+    flight coordinates, and the same compiled pass on them: every load and rate bit-identical (one kernel, the
+    same numbers in its buffers; only the coordinate indices differ)."""
+    from kite_exudyn.flight.coordinates import FlightCoordinates
+    from kite_exudyn.flight.geometry import KiteGeometry
+    from kite_exudyn.flight.loads import FlightLoads
+    rng = np.random.default_rng(5)
+    q = {"right": 0.01 * rng.standard_normal(9), "left": 0.01 * rng.standard_normal(9)}
+    st = BuildState(position_m=(2.0, -300.0, 250.0), roll_rad=-0.2, pitch_rad=0.15, yaw_rad=0.4,
+                    velocity_m_s=(1.0, 15.0, -3.0), angular_velocity_rad_s=(0.1, 0.05, -0.2), wing_q=q,
+                    tether_tension_N=60.0, aero_state=rng.standard_normal((10, 3)), integral=(0.2, 0.1, -0.1))
+    wind = Wind.from_model(model, gusts=False)
+    ks = build(model, BuildOptions(aero=True, control=True, wind=wind), st)
+    kite = KiteGeometry.of(model)
+    local = FlightCoordinates.local(kite, st.position_m, st.C_af, tether=True)
+    system = FlightCoordinates.of_system(ks)
+    assert np.array_equal(local.refs, system.refs)
+    assert np.array_equal(kite.r_com_f, ks.r_com_f)
+    loc = system.indices
+    assert len(loc) == local.n_ode2 == 7 + 2 * (7 + 9) + 1
+    state = get_state(ks)
+    qv, qtv = state_coordinates(ks, state)
+    ql, qtl = local.state_vectors(state)
+    assert np.array_equal(ql, qv[loc]) and np.array_equal(qtl, qtv[loc])
+    fl = FlightLoads(kite, wind=wind, schedule=ks.flight.schedule, aero=True, control=True, tether=True,
+                     coordinates=local)
+    x = np.array(ks.mbs.systemData.GetODE1Coordinates())
+    a, b = ks.flight.evaluate(0.3, qv, qtv, x), fl.evaluate(0.3, ql, qtl, x)
+    for name in ("generalised_forces", "rates", "point_forces", "points", "torque", "tether_force", "tau_f"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert a.tension == b.tension and np.abs(a.generalised_forces).max() > 1.0
+    with pytest.raises(RuntimeError, match="not bound to an Exudyn system"):
+        fl.apply(0.0)
+
+
 def test_tether_pulls_but_never_pushes(model):
     """A drum paid out beyond the kite's distance gives no force; a stretched tether pulls toward the winch.
 

@@ -218,3 +218,27 @@ def test_report_against_the_paper(model, trim, root_trim):
     assert root_trim.theta_deg - rigid.theta_deg > 0.03
     for tr in (trim, root_trim):
         assert abs(tr.tension_N - rigid.tension_N) < 1.0
+
+
+def test_a_trim_flight_builds_one_exudyn_system(model, monkeypatch):
+    """A flight without a trajectory trims (no Exudyn system: the load pass on the geometry and the coordinates
+    alone) and is built once, at the trim: Exudyn's SystemContainer is created exactly once, by that build."""
+    from kite_exudyn.engine import load_exudyn
+    from kite_exudyn.flight import flight as flight_module
+    exu = load_exudyn()
+    made, builds = [], []
+    real_container, real_build = exu.SystemContainer, flight_module.build
+
+    def container(*args, **kwargs):
+        made.append(1)
+        return real_container(*args, **kwargs)
+
+    def build(*args, **kwargs):
+        builds.append(1)
+        return real_build(*args, **kwargs)
+
+    monkeypatch.setattr(exu, "SystemContainer", container)
+    monkeypatch.setattr(flight_module, "build", build)
+    flight = flight_module.Flight(model, duration_s=0.1, gusts=False)
+    assert len(made) == 1 and len(builds) == 1
+    assert flight.full_trim is not None and flight.ks.state.pitch_rad == flight.full_trim.theta_rad

@@ -40,7 +40,7 @@ along the root chord. Load points, mid-chord points, the deflection tip and the 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Callable
 
 import numpy as np
@@ -49,13 +49,12 @@ from ..aero import AeroSurfaces
 from ..frames import dcm_from_euler
 from .loads import FlightLoads
 from ..params import Model, ModelError
-from ..plate import PlateMatrices, WingLayout, gauss_mass_nodes, wing_layout, wing_matrices
+from ..plate import wing_layout
+from .coordinates import node_reference
+from .geometry import WING_SIDES, KiteGeometry, WingGeometry
 from ..engine import exudyn_quiet, load_exudyn, load_item_interface
 
 __all__ = ['BuildOptions', 'BuildState', 'WingBody', 'KiteSystem', 'build', 'wing_geometry', 'fuselage_inertia', 'solve_steps']
-
-WING_SIDES = ("right", "left")
-
 
 @dataclass(frozen=True)
 class BuildOptions:
@@ -155,26 +154,10 @@ def wing_geometry(model: Model, side: str) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass
-class WingBody:
-    """One flexible wing in the assembly, with its mesh-node bookkeeping (indices into the mesh)."""
+class WingBody(WingGeometry):
+    """One flexible wing in the assembly: its geometry (:class:`kite_exudyn.flight.geometry.WingGeometry`) and the
+    numbers of its Exudyn items."""
 
-    side: str
-    C_fw: np.ndarray
-    r_fw_f: np.ndarray
-    plate: PlateMatrices
-    mesh_xy: np.ndarray              # (P, 2) mesh-node coordinates in the wing frame (m)
-    mass_nodes: np.ndarray           # indices of the mass-carrying Gauss nodes
-    node_masses: np.ndarray          # their masses (kg)
-    load_nodes: np.ndarray           # 3 quarter-chord load points, inboard -> outboard
-    midchord_nodes: np.ndarray       # the 3 mid-chord points at the same stations
-    tip_node: int                    # the deflection tip: the leading-edge wingtip (right wing: the paper's w(c, l)),
-                                     # except the left wing under the paper's clamp, whose leading edge is clamped
-                                     # (w = 0 there): its trailing-edge tip, the far corner (a, b) of its plate
-    grid_nodes: np.ndarray           # (gs, gc) drawing grid, span index root -> tip
-    grid_triangles: np.ndarray       # (T, 3) into grid_nodes.ravel()
-    layout: WingLayout               # where the plate sits (kite_exudyn.plate.wing_layout)
-    span_axis: np.ndarray = field(default_factory=lambda: np.array([1.0, 0.0, 0.0]))   # wing frame, ~ +f1
-    chord_axis: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0, 0.0]))  # wing frame, to the LE
     node_ref: int = -1               # Exudyn rigid reference node (NodeRigidBodyEP)
     node_modal: int = -1             # Exudyn NodeGenericODE2 of the 9 modal coordinates
     obj: int = -1                    # ObjectFFRFreducedOrder
@@ -182,40 +165,6 @@ class WingBody:
     marker_com: int = -1             # MarkerSuperElementPosition, mass-weighted (deformed c.o.m.)
     joint: int = -1                  # ObjectJointGeneric clamp
     load_gravity: int = -1
-
-    @property
-    def shapes(self) -> np.ndarray:
-        """RR shape-function table (P, N) at all mesh nodes."""
-        return self.plate.basis.values(self.mesh_xy[:, 0], self.mesh_xy[:, 1])
-
-    @property
-    def tip_shape(self) -> np.ndarray:
-        """(N,) the upward (+f3 at rest) elastic deflection of the tip node per modal coordinate (m per unit q):
-        ``normal_up`` times the shape functions there, so ``tip_shape @ q`` is positive when the tip bends up."""
-        return self.layout.normal_up * self.plate.basis.values(*self.mesh_xy[self.tip_node])[0]
-
-
-def _wing_mesh(model: Model, side: str, grid: tuple[int, int]):
-    """Mesh nodes of one wing in plate coordinates: Gauss mass nodes, then the layout's 3 quarter-chord load
-    points, 3 mid-chord points, the deflection tip (:attr:`WingBody.tip_node`) and the (gs x gc) drawing grid
-    (span-major)."""
-    pm = wing_matrices(model.wing)
-    lay = wing_layout(model, side)
-    gauss_xy, masses = gauss_mass_nodes(pm.basis, pm.mass_kg)
-    gs, gc = grid
-    tip_xy = lay.tip_far_xy if lay.tip_le_on_clamp else lay.tip_le_xy
-    xy = np.vstack([gauss_xy, lay.quarter_chord_xy, lay.mid_chord_xy, tip_xy[None, :],
-                    lay.grid_xy(gs, gc).reshape(-1, 2)])
-    n0 = len(gauss_xy)
-    idx = np.arange(len(xy))
-    grid_nodes = idx[n0 + 7:].reshape(gs, gc)
-    tris = []
-    for i in range(gs - 1):
-        for j in range(gc - 1):
-            a, b, cc, d = i * gc + j, (i + 1) * gc + j, (i + 1) * gc + j + 1, i * gc + j + 1
-            tris += [(a, b, cc), (a, cc, d)]
-    return (pm, lay, xy, idx[:n0], masses, idx[n0:n0 + 3], idx[n0 + 3:n0 + 6], int(n0 + 6), grid_nodes,
-            np.array(tris))
 
 
 @dataclass
@@ -403,13 +352,14 @@ def _settings(model: Model, options: BuildOptions):
     return s
 
 
-def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, v_a, omega_a, grid):
+def _add_wing(mbs, wg: WingGeometry, r_fa: np.ndarray, C_af: np.ndarray, v_a, omega_a) -> WingBody:
+    """The wing's ``ObjectFFRFreducedOrder`` (module docstring) with its root and centre-of-mass markers."""
     eii = load_item_interface()
     from exudyn.FEM import FEMinterface, ObjectFFRFreducedOrderInterface
     from scipy.sparse import csr_matrix
 
-    pm, lay, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris = _wing_mesh(model, side, grid)
-    C_fw, r_fw_f = lay.C_fw, lay.r_fw_f
+    pm, xy, mass_nodes, masses, side = wg.plate, wg.mesh_xy, wg.mass_nodes, wg.node_masses, wg.side
+    grid_nodes, tris, C_fw, r_fw_f = wg.grid_nodes, wg.grid_triangles, wg.C_fw, wg.r_fw_f
     P = len(xy)
     fem = FEMinterface()
     fem.nodes = {"Position": np.column_stack([xy, np.zeros(P)])}
@@ -431,10 +381,7 @@ def _add_wing(mbs, model: Model, side: str, r_fa: np.ndarray, C_af: np.ndarray, 
     items = cms.AddObjectFFRFreducedOrder(mbs, positionRef=list(r_wa), initialVelocity=list(v_w),
                                           rotationMatrixRef=C_aw, initialAngularVelocity=list(omega_a),
                                           gravity=[0, 0, 0], name=f"wing_{side}")
-    # undeformed span axis (+f1 on both wings, the aero law's 1_1) and chord axis (toward the leading edge, +f2)
-    # in wing-frame components, from the layout
-    wb = WingBody(side, C_fw, r_fw_f, pm, xy, mass_nodes, masses, load_nodes, mid_nodes, tip, grid_nodes, tris,
-                  lay, span_axis=lay.span_axis_w.copy(), chord_axis=lay.chord_axis_w.copy(),
+    wb = WingBody(**{f.name: getattr(wg, f.name) for f in fields(WingGeometry)},
                   node_ref=int(items["nRigidBody"]), node_modal=int(items["nGenericODE2"]),
                   obj=int(items["oFFRFreducedOrder"]))
     wb.marker_root = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=wb.node_ref, name=f"wing_{side}_root"))
@@ -453,7 +400,7 @@ def build(model: Model, options: BuildOptions | None = None, state: BuildState |
     """
     exu = load_exudyn()
     eii = load_item_interface()
-    from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
+    from exudyn.rigidBodyUtilities import AngularVelocity2EulerParameters_t
 
     if model.wing.model != "flexible" or model.aerodynamics.model != "strips":
         raise ModelError(f"wing.model = {model.wing.model!r}, aerodynamics.model = {model.aerodynamics.model!r}: this "
@@ -472,18 +419,19 @@ def build(model: Model, options: BuildOptions | None = None, state: BuildState |
     # fuselage ---------------------------------------------------------------------------------
     m_f = model.fuselage_mass_kg
     J_f = fuselage_inertia(m_f, model.fuselage.radius_m, model.fuselage.length_m)
-    ep0 = RotationMatrix2EulerParameters(C_af)
-    ep_t0 = AngularVelocity2EulerParameters_t(omega_a, ep0)
-    n_f = mbs.AddNode(eii.NodeRigidBodyEP(referenceCoordinates=list(r_fa) + list(ep0),
+    ref_f = node_reference(r_fa, C_af)
+    ep_t0 = AngularVelocity2EulerParameters_t(omega_a, ref_f[3:])
+    n_f = mbs.AddNode(eii.NodeRigidBodyEP(referenceCoordinates=list(ref_f),
                                           initialVelocities=list(v_a) + list(ep_t0), name="fuselage"))
     inertia6 = [J_f[0, 0], J_f[1, 1], J_f[2, 2], J_f[1, 2], J_f[0, 2], J_f[0, 1]]
     b_f = mbs.AddObject(eii.ObjectRigidBody(nodeNumber=n_f, mass=m_f, inertia=inertia6,
                                             name="fuselage"))
     m_fus = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b_f, localPosition=[0, 0, 0], name="fuselage_centre"))
 
+    kite = KiteGeometry.of(model, options.drawing_grid)
     wings = {}
     for side in WING_SIDES:
-        wb = _add_wing(mbs, model, side, r_fa, C_af, v_a, omega_a, options.drawing_grid)
+        wb = _add_wing(mbs, kite.wings[side], r_fa, C_af, v_a, omega_a)
         if state.wing_q is not None:         # the deflected wing (its modal node's initial coordinates)
             mbs.SetNodeParameter(wb.node_modal, "initialCoordinates", [float(v) for v in state.wing_q[side]])
         m_clamp = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b_f, localHT=exu.HT(rotation=wb.C_fw, translation=wb.r_fw_f),
@@ -492,11 +440,7 @@ def build(model: Model, options: BuildOptions | None = None, state: BuildState |
             markerNumbers=[m_clamp, wb.marker_root], constrainedAxes=[1] * 6, name=f"clamp_{side}"))
         wings[side] = wb
 
-    # centre of mass of the undeformed kite, in F_f
-    r_com_f = np.zeros(3)
-    for wb in wings.values():
-        r_com_f += wb.C_fw @ (wb.plate.c0) + wb.plate.mass_kg * wb.r_fw_f
-    r_com_f = r_com_f / model.kiteplane.total_mass_kg
+    r_com_f = kite.r_com_f                 # centre of mass of the undeformed kite, in F_f
     m_com = mbs.AddMarker(eii.MarkerBodyPosition(bodyNumber=b_f, localPosition=list(r_com_f), name="kite_com"))
 
     ks = KiteSystem(model, options, SC, mbs, _settings(model, options), n_f, b_f, m_fus, m_com, r_com_f, wings,

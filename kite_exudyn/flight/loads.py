@@ -52,6 +52,7 @@ from ..control_surfaces import SurfaceSet
 from ..engine import load_exudyn
 from ..schedule import Schedule
 from ..wind import WIND_OK, WIND_OUTSIDE_GUSTS
+from .coordinates import BLOCKS, FlightCoordinates
 from .loads_kernels import (FLAPS, INDICES, INPUTS, KINEMATICS_ONLY, SCALARS, TABLES, WIND_FROM_TABLE, WIND_GIVEN,
                             WORK, assemble_jacobian, fd_load_jacobian, load_pass)
 
@@ -115,18 +116,23 @@ class LoadPass:
 
 
 class FlightLoads:
-    """The state-dependent loads of the kiteplane (module docstring), bound to one assembled system.
+    """The state-dependent loads of the kiteplane (module docstring), bound to one assembled system or to a
+    coordinate layout alone.
 
     ``FlightLoads(ks, wind=..., schedule=..., aero=..., control=..., tether=...)`` is made by
     :func:`kite_exudyn.flight.assembly.build` (``ks.flight``) after it added the ``flight_loads`` object and the
     ODE1 states; :meth:`install` binds it to the coordinates and registers the pre-Newton and Jacobian
-    functions (call :meth:`bind` again after any later ``mbs.Assemble``). ``schedule`` is a
+    functions (call :meth:`bind` again after any later ``mbs.Assemble``). With ``coordinates`` (a
+    :class:`kite_exudyn.flight.coordinates.FlightCoordinates`, e.g. ``FlightCoordinates.local(kite, r, C)``) and
+    ``ks`` a :class:`kite_exudyn.flight.geometry.KiteGeometry`, the same passes run on those coordinates with no
+    Exudyn system (:meth:`evaluate`, :meth:`forces`, :meth:`jacobian_triplets`: the trim's loads). ``schedule`` is a
     :class:`kite_exudyn.schedule.Schedule` or a pair of Python callables (theta_d(t), T(t)), which are then
     evaluated in Python every residual. A wind given as a function (``Wind.from_function``) is evaluated in
     Python too (between two compiled stages); the model's shear and gust field is compiled.
     """
 
-    def __init__(self, ks, *, wind, schedule, aero: bool, control: bool, tether: bool):
+    def __init__(self, ks, *, wind, schedule, aero: bool, control: bool, tether: bool,
+                 coordinates: FlightCoordinates | None = None):
         m = ks.model
         if aero and wind is None:
             raise ValueError("BuildOptions.wind: required when aero=True (a kite_exudyn.wind.Wind)")
@@ -159,6 +165,10 @@ class FlightLoads:
         self._W = np.zeros((10, 3))
         self.counters = {"residuals": 0, "jacobians": 0}
         self._bound = False
+        #: the layout of the coordinates the passes read (kite_exudyn.flight.coordinates): given, or the system's
+        self.layout = coordinates
+        self._system = coordinates is None
+        self._sd = None
         #: False after :meth:`detach`: the passes no longer write into the Exudyn items
         self.writes = True
 
@@ -225,34 +235,27 @@ class FlightLoads:
         self._rates, self._gen = self._w["rates"], self._w["gen"]
 
     def bind(self) -> None:
-        """Coordinate indices and reference values of the nodes (call after every ``mbs.Assemble``)."""
-        ks, mbs = self.ks, self.ks.mbs
-        wr, wl = ks.wings["right"], ks.wings["left"]
-        i_x = mbs.GetNodeODE1Index(ks.node_ode1) if ks.node_ode1 >= 0 else 0
-        i_drum = mbs.GetNodeODE2Index(ks.node_drum) if self.tether else -1
-        nodes = [ks.node_fuselage, wr.node_ref, wr.node_modal, wl.node_ref, wl.node_modal]
-        idx = dict(zip(("fuselage", "wing_right", "modal_right", "wing_left", "modal_left"),
-                       (mbs.GetNodeODE2Index(n) for n in nodes)))
-        idx.update(drum=i_drum, ode1=i_x, n_aero=self.n_aero, control=int(self.control), N=self.N,
-                   tether=int(self.tether))
-        refs = np.array([np.asarray(mbs.GetNodeParameter(n, "referenceCoordinates"), float)
-                         for n in (ks.node_fuselage, wr.node_ref, wl.node_ref)])
-        loc = [idx["fuselage"] + j for j in range(7)]
-        for side in ("right", "left"):
-            loc += [idx["wing_" + side] + j for j in range(7)] + [idx["modal_" + side] + j for j in range(self.N)]
-        if self.tether:
-            loc.append(i_drum)
-        #: the global ODE2 indices of the coordinates the flight loads act on (the flight_loads object's)
-        self.coordinates = np.array(loc, dtype=np.int64)
-        self._pack(refs, idx, len(loc))
-        self.n_ode2 = int(mbs.systemData.ODE2Size())
-        self.i_ode1 = int(i_x)
-        nl = len(loc)
+        """Coordinate indices and reference values of the nodes (bound to a system: call after every
+        ``mbs.Assemble``; with a given layout, that layout's)."""
+        c = FlightCoordinates.of_system(self.ks) if self._system else self.layout
+        if (c.drum >= 0) != self.tether:
+            raise ValueError(f"FlightLoads: tether={self.tether} but the coordinate layout has "
+                             f"{'a' if c.drum >= 0 else 'no'} drum")
+        self.layout = c
+        idx = {name: getattr(c, name) for name in BLOCKS}
+        idx.update(ode1=c.ode1, n_aero=self.n_aero, control=int(self.control), N=self.N, tether=int(self.tether))
+        #: the ODE2 indices of the coordinates the flight loads act on (the flight_loads object's)
+        self.coordinates = c.indices
+        nl = len(self.coordinates)
+        self._pack(c.refs, idx, nl)
+        self.n_ode2 = c.n_ode2
+        self.i_ode1 = c.ode1
         self._dY = np.zeros((nl + self.n_ode1, 2 * nl + self.n_ode1))
         self._trip = np.zeros(((nl + self.n_ode1) ** 2, 3))
-        self._sd = mbs.systemData
         self._bound = True
-        self._pre = self._pre_newton_closure()
+        if self._system:
+            self._sd = self.ks.mbs.systemData
+            self._pre = self._pre_newton_closure()
 
     # -- one pass ------------------------------------------------------------------------------------------
     def _run(self, t: float, q, qt, x, ws) -> None:
@@ -372,6 +375,11 @@ class FlightLoads:
         return self._gen, self._rates[:self.n_ode1]
 
     # -- Exudyn side ---------------------------------------------------------------------------------------
+    def _require_system(self, what: str) -> None:
+        if not self._system:
+            raise RuntimeError(f"FlightLoads.{what}: these loads are not bound to an Exudyn system (made on a given "
+                               f"coordinate layout: evaluate and forces only)")
+
     def _state(self, configuration=None):
         sd = self._sd
         if configuration is None:
@@ -394,6 +402,7 @@ class FlightLoads:
         """Evaluate at the system's state (``configuration``: Exudyn's ConfigurationType, default Current)
         and time t (default: the system's time) and write the loads into their items; call before every
         solve (the pre-Newton function does not run for the initial accelerations)."""
+        self._require_system("apply")
         if not self._bound:
             self.bind()
         if t is None:
@@ -493,6 +502,7 @@ class FlightLoads:
 
     def install(self) -> None:
         """Bind, register the pre-Newton and Jacobian functions and set Exudyn's settings for them."""
+        self._require_system("install")
         ks = self.ks
         self.bind()
         ks.mbs.SetPreNewtonResidualUserFunction(self.pre_newton_function)
@@ -506,6 +516,7 @@ class FlightLoads:
         """Unregister the pre-Newton and Jacobian functions, zero the loads in the items and stop writing them
         (:attr:`writes` False): for another load path on the same items (the tests' reference path), which
         then evaluates the loads with :meth:`forces`."""
+        self._require_system("detach")
         ks, mbs = self.ks, self.ks.mbs
         self.bind()
         self.writes = False

@@ -15,44 +15,20 @@ from ..energy import KiteState, WingState
 from ..tether import stretch, tether_energy
 from ..engine import load_exudyn, load_item_interface
 from .assembly import KiteSystem
+from .coordinates import FlightCoordinates
 
 __all__ = ['state_coordinates', 'set_state', 'get_state', 'engine_energies', 'ode2_residual', 'freeze_wings']
 
 
 # -- states and the engine's own energies (validation) ------------------------------------------
 
-def _set_node_rigid(mbs, node: int, r_a, C_a, v_a, omega_local, coords, coords_t) -> None:
-    from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters, AngularVelocity2EulerParameters_t
-    ref = np.asarray(mbs.GetNodeParameter(node, "referenceCoordinates"), float)
-    ep = np.asarray(RotationMatrix2EulerParameters(np.asarray(C_a)))
-    if ep @ ref[3:] < 0:                 # same hemisphere as the reference (either sign is the same rotation)
-        ep = -ep
-    omega_a = np.asarray(C_a) @ np.asarray(omega_local)
-    ep_t = np.asarray(AngularVelocity2EulerParameters_t(omega_a, ep))
-    i = mbs.GetNodeODE2Index(node)
-    coords[i:i + 7] = np.concatenate([np.asarray(r_a) - ref[:3], ep - ref[3:]])
-    coords_t[i:i + 7] = np.concatenate([v_a, ep_t])
-
-
 def state_coordinates(ks: KiteSystem, st, q: np.ndarray | None = None,
                       qt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(q, q_t): the system's ODE2 coordinate and velocity vectors of a :class:`kite_exudyn.energy.KiteState`, from
-    the nodes' reference coordinates (nothing is written into the system). ``q``/``qt``: vectors to fill in place
+    the nodes' reference coordinates (nothing is written into the system;
+    :meth:`kite_exudyn.flight.coordinates.FlightCoordinates.state_vectors`). ``q``/``qt``: vectors to fill in place
     (default: zeros; every ODE2 coordinate belongs to the fuselage, a wing or the drum)."""
-    n = ks.mbs.systemData.ODE2Size()
-    q = np.zeros(n) if q is None else q
-    qt = np.zeros(n) if qt is None else qt
-    _set_node_rigid(ks.mbs, ks.node_fuselage, st.r_f, st.C_af, st.v_f, st.omega_f, q, qt)
-    for side, ws in st.wings.items():
-        wb = ks.wings[side]
-        _set_node_rigid(ks.mbs, wb.node_ref, ws.r_a, ws.C_ar, ws.v_a, ws.omega_r, q, qt)
-        i = ks.mbs.GetNodeODE2Index(wb.node_modal)
-        q[i:i + len(ws.q)] = ws.q
-        qt[i:i + len(ws.q)] = ws.q_t
-    if st.drum is not None and ks.node_drum >= 0:
-        i = ks.mbs.GetNodeODE2Index(ks.node_drum)
-        q[i], qt[i] = st.drum
-    return q, qt
+    return FlightCoordinates.of_system(ks).state_vectors(st, q, qt)
 
 
 def set_state(ks: KiteSystem, st, *, configuration=None) -> None:

@@ -20,11 +20,13 @@ pitching moment is held by the controller: at trim C_fd = 1, omega = 0, so tau_c
 xi = tau_required / K_i (the steady integral state). Aerodynamic states are at their steady values for the
 local angle of attack (:meth:`kite_exudyn.aero.AeroSurfaces.initial_state`): C_L = C2 alpha, no rate term.
 
-The loads are evaluated by :meth:`kite_exudyn.flight.loads.FlightLoads.evaluate` of an assembled Exudyn model, the
-same code the simulation integrates, so the trim is an equilibrium of exactly the simulated equations;
-tests/test_trim.py checks it against Exudyn's own residual and by flying from it. That evaluator system is only
-read: each trial state becomes coordinate vectors (:func:`kite_exudyn.flight.system_state.state_coordinates`) handed to
-the load pass; the flight itself is built once, at the trim (:meth:`FullTrim.state`).
+The loads are evaluated by :meth:`kite_exudyn.flight.loads.FlightLoads.evaluate`, the same compiled pass the
+simulation integrates, so the trim is an equilibrium of exactly the simulated equations; tests/test_trim.py checks
+it against Exudyn's own residual and by flying from it. No Exudyn system is built for it: the pass runs on the
+kite's geometry (:class:`kite_exudyn.flight.geometry.KiteGeometry`) and the flight coordinates alone
+(:meth:`kite_exudyn.flight.coordinates.FlightCoordinates.local`, referred to the kite level at (0, y, z)), each
+trial state written as a coordinate vector (:meth:`~kite_exudyn.flight.coordinates.FlightCoordinates.state_vectors`);
+the flight itself is built once, at the trim (:meth:`FullTrim.state`).
 """
 
 from __future__ import annotations
@@ -34,8 +36,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .assembly import BuildOptions, BuildState, build
-
-from .system_state import state_coordinates
+from .coordinates import FlightCoordinates
+from .geometry import KiteGeometry
+from .loads import FlightLoads
 from ..frames import dcm_from_euler
 from ..params import Model
 from ..schedule import Schedule
@@ -79,49 +82,53 @@ class FullTrim:
                           integral=tuple(float(v) for v in self.integral_state))
 
 
+def _rest_wind(model: Model, duration_s: float = 10.0) -> Wind:
+    """The wind of the kite held at rest: the model's shear, no gusts."""
+    return Wind.from_model(model, gusts=False, duration_s=duration_s)
+
+
 def _rest_options(model: Model, theta: float, T: float, *, duration_s: float = 10.0, wind=None, **options):
     """The full model's build options for the kite held at pitch theta with winch force T (``wind`` default:
-    shear, no gusts)."""
-    if wind is None:
-        wind = Wind.from_model(model, gusts=False, duration_s=duration_s)
-    return BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
+    :func:`_rest_wind`)."""
+    return BuildOptions(aero=True, control=True, tether=True, gravity=True,
+                        wind=_rest_wind(model, duration_s) if wind is None else wind,
                         schedule=Schedule.constant(float(theta), float(T)), **options)
 
 
-def _trim_system(model: Model, y: float, z: float):
-    """The evaluator system of the trim: the kite at rest at (0, y, z), level (the trial states are only read)."""
-    return build(model, _rest_options(model, 0.0, 0.0), BuildState(position_m=(0.0, float(y), float(z))))
-
-
 class _Evaluator:
-    """Loads of the kite at rest at pitch theta with wing deflections (q_r, q_l), from FlightLoads.evaluate."""
+    """Loads of the kite at rest at (0, y, z), pitch theta, wing deflections (q_r, q_l), from FlightLoads.evaluate on
+    the kite's geometry and the flight coordinates alone (no Exudyn system: the trial states are only read)."""
 
-    def __init__(self, ks):
-        self.ks = ks
-        self.fl = ks.flight
-        self.g = ks.model.environment.gravity_m_s2
-        self.r_f = np.asarray(ks.state.position_m, float)
-        self.geom = {s: (wb.C_fw, wb.r_fw_f) for s, wb in ks.wings.items()}
-        self.K = {s: wb.plate.K_e for s, wb in ks.wings.items()}
-        self.Phi_load = {s: wb.plate.basis.values(*wb.mesh_xy[wb.load_nodes].T) for s, wb in ks.wings.items()}
-        self.Phi_mass = {s: wb.plate.basis.values(*wb.mesh_xy[wb.mass_nodes].T) for s, wb in ks.wings.items()}
-        self.tip = {s: wb.tip_shape for s, wb in ks.wings.items()}      # upward deflection at the tip node
-        self.m_tot = ks.model.kiteplane.total_mass_kg
+    def __init__(self, model: Model, y: float, z: float):
+        self.model = model
+        self.kite = kite = KiteGeometry.of(model)
+        self.r_f = np.array([0.0, float(y), float(z)])
+        # the coordinates referred to the kite level at (0, y, z), as a system built there would refer them
+        self.layout = FlightCoordinates.local(kite, self.r_f, dcm_from_euler(0.0, 0.0, 0.0).T, tether=True)
+        self.fl = FlightLoads(kite, wind=_rest_wind(model), schedule=Schedule.constant(0.0, 0.0), aero=True,
+                              control=True, tether=True, coordinates=self.layout)
+        self.g = model.environment.gravity_m_s2
+        self.geom = {s: (wg.C_fw, wg.r_fw_f) for s, wg in kite.wings.items()}
+        self.K = {s: wg.plate.K_e for s, wg in kite.wings.items()}
+        self.Phi_load = {s: wg.plate.basis.values(*wg.mesh_xy[wg.load_nodes].T) for s, wg in kite.wings.items()}
+        self.Phi_mass = {s: wg.plate.basis.values(*wg.mesh_xy[wg.mass_nodes].T) for s, wg in kite.wings.items()}
+        self.tip = {s: wg.tip_shape for s, wg in kite.wings.items()}      # upward deflection at the tip node
+        self.m_tot = model.kiteplane.total_mass_kg
         self.idx = {"right": slice(0, 3), "left": slice(3, 6)}
 
     def coordinates(self, theta, T, q):
-        """(q, C_af): the ODE2 coordinate vector of the kite at rest (pitch theta, tether at tension T, wing
-        coordinates q[side]), computed from the system's reference coordinates (nothing written)."""
-        ks, z3 = self.ks, np.zeros(3)
+        """(q, C_af): the flight coordinate vector of the kite at rest (pitch theta, tether at tension T, wing
+        coordinates q[side]), relative to the layout's reference coordinates."""
+        z3 = np.zeros(3)
         C_af = dcm_from_euler(0.0, theta, 0.0).T
         wings = {}
-        for side in ks.wings:
+        for side in self.kite.wings:
             C_fw, r_fw = self.geom[side]
             qs = np.asarray(q[side], float).copy()
             wings[side] = WingState(self.r_f + C_af @ r_fw, C_af @ C_fw, z3, z3, qs, np.zeros(len(qs)))
-        r_com = self.r_f + C_af @ ks.r_com_f
-        drum = (float(np.linalg.norm(r_com)) - T / ks.model.tether.stiffness_N_m, 0.0) if ks.node_drum >= 0 else None
-        qv, _ = state_coordinates(ks, KiteState(self.r_f.copy(), C_af, z3, z3, wings, drum))
+        r_com = self.r_f + C_af @ self.kite.r_com_f
+        drum = (float(np.linalg.norm(r_com)) - T / self.model.tether.stiffness_N_m, 0.0)
+        qv, _ = self.layout.state_vectors(KiteState(self.r_f.copy(), C_af, z3, z3, wings, drum))
         return qv, C_af
 
     def evaluate(self, theta, T, q):
@@ -136,13 +143,13 @@ class _Evaluator:
         F = np.asarray(out.point_forces, float)
         P = np.asarray(out.points, float)
         g_vec = np.array([0.0, 0.0, -self.g])
-        r_com = self.r_f + C_af @ self.ks.r_com_f
+        r_com = self.r_f + C_af @ self.kite.r_com_f
         f_T = -T * r_com / np.linalg.norm(r_com)
         force = F.sum(axis=0) + self.m_tot * g_vec + f_T
         moment = np.cross(P - self.r_f, F).sum(axis=0) + np.cross(r_com - self.r_f, f_T)
         # (the fuselage's weight acts at the fuselage centre: no moment)
         gen = {}
-        for side, wb in self.ks.wings.items():
+        for side, wb in self.kite.wings.items():
             C_fw, r_fw = self.geom[side]
             A_w = C_af @ C_fw
             n = A_w[:, 2]
@@ -176,7 +183,7 @@ class StaticLoad:
 
 class RestLoads:
     """RestLoads(model, y_m=None, z_m=None): the kite held at rest in the model's sheared wind (no gusts), one
-    assembled system for many pitches: :meth:`static` solves the wings' static deflection K_e q = Q_aero(q) +
+    load evaluator (no Exudyn system) for many pitches: :meth:`static` solves the wings' static deflection K_e q = Q_aero(q) +
     Q_grav(q) at a pitch (the attitude the controller holds) and returns the aerodynamic load. The virtual wind
     tunnel of :mod:`kite_exudyn.plan.identification`; the same equations as :func:`trim_full_model` without the force balance.
     """
@@ -184,16 +191,15 @@ class RestLoads:
     def __init__(self, model: Model, y_m: float | None = None, z_m: float | None = None):
         y = float(model.initial.position_m[1] if y_m is None else y_m)
         z = float(model.initial.position_m[2] if z_m is None else z_m)
-        self.ks = _trim_system(model, y, z)
-        self.ev = _Evaluator(self.ks)
-        self.N = self.ks.wings["right"].plate.basis.size
-        self.k_scale = {s: np.sqrt(np.diag(self.ev.K[s])) for s in self.ks.wings}
+        self.ev = _Evaluator(model, y, z)
+        wings = self.ev.kite.wings
+        self.N = wings["right"].plate.basis.size
+        self.k_scale = {s: np.sqrt(np.diag(self.ev.K[s])) for s in wings}
 
     @property
     def mass_kg(self) -> float:
-        """The assembled kiteplane's mass (fuselage with tail + both wing plates), kg."""
-        m = self.ks.model
-        return float(m.fuselage_mass_kg + sum(wb.plate.mass_kg for wb in self.ks.wings.values()))
+        """The kiteplane's mass as assembled (fuselage with tail + both wing plates), kg."""
+        return float(self.ev.model.fuselage_mass_kg + sum(wg.plate.mass_kg for wg in self.ev.kite.wings.values()))
 
     def static(self, theta_rad: float, q0=None) -> StaticLoad:
         """static(theta_rad, q0=None) -> StaticLoad: Levenberg-Marquardt on the 18 wing equations from q0."""
@@ -236,11 +242,10 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     from scipy.optimize import least_squares
     y = float(model.initial.position_m[1] if y_m is None else y_m)
     z = float(model.initial.position_m[2] if z_m is None else z_m)
-    ks = _trim_system(model, y, z)
-    ev = _Evaluator(ks)
-    N = ks.wings["right"].plate.basis.size
+    ev = _Evaluator(model, y, z)
+    N = ev.kite.wings["right"].plate.basis.size
     # scales: forces in N; generalised forces relative to the stiffness (K q ~ Q), unknowns ~ O(1)
-    k_scale = {s: np.sqrt(np.diag(ev.K[s])) for s in ks.wings}
+    k_scale = {s: np.sqrt(np.diag(ev.K[s])) for s in ev.kite.wings}
 
     def unpack(u):
         if rigid_wings:
@@ -263,7 +268,7 @@ def trim_full_model(model: Model, y_m: float | None = None, z_m: float | None = 
     r = ev.evaluate(th, T, q)
     residual = (r["force"][1:] if rigid_wings else
                 np.concatenate([r["force"][1:], r["gen"]["right"], r["gen"]["left"]]))
-    pid = ks.flight.pid
+    pid = ev.fl.pid
     tau_a = -r["moment"]                       # the controller supplies what the loads do not balance
     tau_f = r["C_af"].T @ tau_a
     xi = tau_f / np.asarray(pid.ki_N_m_per_s, float)
@@ -296,8 +301,7 @@ def build_at_trim(model: Model, trim: FullTrim, *, duration_s: float = 10.0, win
 
 def trim_load_breakdown(model: Model, trim: FullTrim) -> dict:
     """Forces at the trim by surface group (N, F_a): lift and drag of wings, tail, fin, fuselage; weight; tether."""
-    ks = _trim_system(model, trim.position_m[1], trim.position_m[2])
-    ev = _Evaluator(ks)
+    ev = _Evaluator(model, trim.position_m[1], trim.position_m[2])
     r = ev.evaluate(trim.theta_rad, trim.tension_N, {"right": trim.q_right, "left": trim.q_left})
     res = r["out"].aero
     groups = {"wings": slice(0, 6), "htail": slice(6, 8), "fin": slice(8, 9), "fuselage": slice(9, 10)}
