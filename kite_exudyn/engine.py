@@ -17,7 +17,7 @@ import io
 import os
 import sys
 
-__all__ = ["load_exudyn", "load_item_interface", "exudyn_quiet"]
+__all__ = ["load_exudyn", "load_item_interface", "load_rigid_body_utilities", "exudyn_quiet"]
 
 
 def load_exudyn():
@@ -37,6 +37,14 @@ def load_item_interface():
     load_exudyn()
     import exudyn.itemInterface as eii
     return eii
+
+
+def load_rigid_body_utilities():
+    """``exudyn.rigidBodyUtilities`` (Euler parameters of rotation matrices, ...), with the build chosen by
+    :func:`load_exudyn` (importing it directly before that would load Exudyn's other build)."""
+    load_exudyn()
+    import exudyn.rigidBodyUtilities as rbu
+    return rbu
 
 
 class exudyn_quiet:

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..engine import load_rigid_body_utilities
+
 __all__ = ["FlightCoordinates", "node_reference"]
 
 #: the coordinate blocks of the flight loads in the order of their local vector (:attr:`FlightCoordinates.indices`)
@@ -26,8 +28,7 @@ BLOCKS = ("fuselage", "wing_right", "modal_right", "wing_left", "modal_left", "d
 
 
 def _euler_parameters(C) -> np.ndarray:
-    from exudyn.rigidBodyUtilities import RotationMatrix2EulerParameters
-    return np.asarray(RotationMatrix2EulerParameters(np.asarray(C, float)))
+    return np.asarray(load_rigid_body_utilities().RotationMatrix2EulerParameters(np.asarray(C, float)))
 
 
 def node_reference(r_a, C_a) -> np.ndarray:
@@ -98,13 +99,12 @@ class FlightCoordinates:
     def _rigid(self, k: int, start: int, r_a, C_a, v_a, omega_local, q, qt) -> None:
         """Node k's (0 fuselage, 1 right, 2 left wing) coordinates and rates at position r_a, rotation C_a, velocity
         v_a and body-frame angular velocity, into q[start:start + 7], qt[start:start + 7]."""
-        from exudyn.rigidBodyUtilities import AngularVelocity2EulerParameters_t
         ref = self.refs[k]
         ep = _euler_parameters(C_a)
         if ep @ ref[3:] < 0:                 # same hemisphere as the reference (either sign is the same rotation)
             ep = -ep
         omega_a = np.asarray(C_a) @ np.asarray(omega_local)
-        ep_t = np.asarray(AngularVelocity2EulerParameters_t(omega_a, ep))
+        ep_t = np.asarray(load_rigid_body_utilities().AngularVelocity2EulerParameters_t(omega_a, ep))
         q[start:start + 7] = np.concatenate([np.asarray(r_a) - ref[:3], ep - ref[3:]])
         qt[start:start + 7] = np.concatenate([v_a, ep_t])
 
