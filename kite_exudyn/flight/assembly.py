@@ -460,11 +460,7 @@ def build(model: Model, options: BuildOptions | None = None, state: BuildState |
         _add_flight_items(ks, state)
     mbs.Assemble()
     if options.flight:
-        schedule = options.schedule
-        if schedule is None and (options.pitch_schedule is not None or options.winch_force is not None):
-            schedule = (options.pitch_schedule, options.winch_force)
-        ks.flight = FlightLoads(ks, wind=options.wind, schedule=schedule, aero=options.aero,
-                                control=options.control, tether=options.tether)
+        ks.flight = FlightLoads.of_options(ks, options)
         ks.flight.install()
     return ks
 

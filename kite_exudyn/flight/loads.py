@@ -172,6 +172,17 @@ class FlightLoads:
         #: False after :meth:`detach`: the passes no longer write into the Exudyn items
         self.writes = True
 
+    @classmethod
+    def of_options(cls, kite, options, coordinates: FlightCoordinates | None = None) -> "FlightLoads":
+        """The loads a system built with ``options`` (:class:`kite_exudyn.flight.assembly.BuildOptions`) carries:
+        its wind, its schedule (or its ``pitch_schedule`` / ``winch_force`` callables), its aero, control and tether
+        switches; on ``kite`` (the built system, or a geometry with ``coordinates``)."""
+        schedule = options.schedule
+        if schedule is None and (options.pitch_schedule is not None or options.winch_force is not None):
+            schedule = (options.pitch_schedule, options.winch_force)
+        return cls(kite, wind=options.wind, schedule=schedule, aero=options.aero, control=options.control,
+                   tether=options.tether, coordinates=coordinates)
+
     # -- tables -------------------------------------------------------------------------------------------
     def _constant_tables(self) -> dict:
         """The model's tables of :func:`load_pass`, by name (F_f and wing-frame components)."""

@@ -82,16 +82,12 @@ class FullTrim:
                           integral=tuple(float(v) for v in self.integral_state))
 
 
-def _rest_wind(model: Model, duration_s: float = 10.0) -> Wind:
-    """The wind of the kite held at rest: the model's shear, no gusts."""
-    return Wind.from_model(model, gusts=False, duration_s=duration_s)
-
-
 def _rest_options(model: Model, theta: float, T: float, *, duration_s: float = 10.0, wind=None, **options):
     """The full model's build options for the kite held at pitch theta with winch force T (``wind`` default:
-    :func:`_rest_wind`)."""
-    return BuildOptions(aero=True, control=True, tether=True, gravity=True,
-                        wind=_rest_wind(model, duration_s) if wind is None else wind,
+    shear, no gusts): what the trim's loads are and what :func:`build_at_trim` builds."""
+    if wind is None:
+        wind = Wind.from_model(model, gusts=False, duration_s=duration_s)
+    return BuildOptions(aero=True, control=True, tether=True, gravity=True, wind=wind,
                         schedule=Schedule.constant(float(theta), float(T)), **options)
 
 
@@ -105,8 +101,7 @@ class _Evaluator:
         self.r_f = np.array([0.0, float(y), float(z)])
         # the coordinates referred to the kite level at (0, y, z), as a system built there would refer them
         self.layout = FlightCoordinates.local(kite, self.r_f, dcm_from_euler(0.0, 0.0, 0.0).T, tether=True)
-        self.fl = FlightLoads(kite, wind=_rest_wind(model), schedule=Schedule.constant(0.0, 0.0), aero=True,
-                              control=True, tether=True, coordinates=self.layout)
+        self.fl = FlightLoads.of_options(kite, _rest_options(model, 0.0, 0.0), coordinates=self.layout)
         self.g = model.environment.gravity_m_s2
         self.geom = {s: (wg.C_fw, wg.r_fw_f) for s, wg in kite.wings.items()}
         self.K = {s: wg.plate.K_e for s, wg in kite.wings.items()}
