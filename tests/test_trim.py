@@ -242,3 +242,19 @@ def test_a_trim_flight_builds_one_exudyn_system(model, monkeypatch):
     flight = flight_module.Flight(model, duration_s=0.1, gusts=False)
     assert len(made) == 1 and len(builds) == 1
     assert flight.full_trim is not None and flight.ks.state.pitch_rad == flight.full_trim.theta_rad
+
+
+def test_the_trim_loads_exudyns_fast_build(monkeypatch):
+    """The trim uses Exudyn's helpers (Euler parameters) without a system: they must come through the engine, which
+    chooses the fast build; imported directly first, they would load the other build, and the flight built after
+    the trim would run on it (same equations, different rounding, slower). In a fresh process."""
+    import subprocess
+    import sys
+    from pathlib import Path
+    monkeypatch.delenv("EXUDYN_MODULE", raising=False)
+    code = ("import sys; from kite_exudyn import load_model; from kite_exudyn.flight.trim import trim_full_model; "
+            "trim_full_model(load_model()); print(sorted(k for k in sys.modules if k.startswith('exudyn.exudynCPP'))[0])")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                       cwd=Path(__file__).resolve().parents[1])
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.split() == ["exudyn.exudynCPPfast"]
