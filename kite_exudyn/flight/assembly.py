@@ -1,12 +1,13 @@
 """The Exudyn assembly of the kiteplane: builds the multibody system and names every item.
 
-Entry points: :func:`build` (model + :class:`BuildOptions`) -> :class:`KiteSystem`, the handle that
-names every node, marker, object and load; :meth:`KiteSystem.solve`. This module creates every Exudyn item;
-the state-dependent flight loads are evaluated by :mod:`kite_exudyn.flight.loads` (``ks.flight``), which writes
-them into the plain load items made here, once per Newton residual. Those two modules and the run
+Entry points: :func:`build` (model + :class:`BuildOptions`) -> :class:`KiteSystem`, the handle that names every
+node, marker, object and load; :meth:`KiteSystem.solve`. The items are made from the kite's geometry
+(:class:`kite_exudyn.flight.geometry.KiteGeometry`: plates, meshes, nodes; no Exudyn). This module creates every
+Exudyn item; the state-dependent flight loads are evaluated by :mod:`kite_exudyn.flight.loads` (``ks.flight``),
+which writes them into the plain load items made here, once per Newton residual. Those two modules and the run
 drivers that call ``SolveDynamic`` (``KiteSystem.solve``, :mod:`kite_exudyn.flight.simulate`) are the ones that
-talk to Exudyn; the laws (:mod:`aero`, :mod:`wind`, :mod:`tether`, :mod:`control`, :mod:`plate`,
-:mod:`energy`) never do.
+talk to Exudyn; the laws (:mod:`aero`, :mod:`wind`, :mod:`tether`, :mod:`control`, :mod:`plate`, :mod:`energy`)
+never do.
 
 Skeleton (Exudyn's own): SystemContainer -> add items -> Assemble -> simulation settings -> solve.
 

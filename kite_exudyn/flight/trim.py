@@ -177,10 +177,11 @@ class StaticLoad:
 
 
 class RestLoads:
-    """RestLoads(model, y_m=None, z_m=None): the kite held at rest in the model's sheared wind (no gusts), one
-    load evaluator (no Exudyn system) for many pitches: :meth:`static` solves the wings' static deflection K_e q = Q_aero(q) +
-    Q_grav(q) at a pitch (the attitude the controller holds) and returns the aerodynamic load. The virtual wind
-    tunnel of :mod:`kite_exudyn.plan.identification`; the same equations as :func:`trim_full_model` without the force balance.
+    """RestLoads(model, y_m=None, z_m=None): the kite held at rest in the model's sheared wind (no gusts), one load
+    evaluator (no Exudyn system) for many pitches: :meth:`static` solves the wings' static deflection K_e q =
+    Q_aero(q) + Q_grav(q) at a pitch (the attitude the controller holds) and returns the aerodynamic load. The
+    virtual wind tunnel of :mod:`kite_exudyn.plan.identification`; the same equations as :func:`trim_full_model`
+    without the force balance.
     """
 
     def __init__(self, model: Model, y_m: float | None = None, z_m: float | None = None):
