@@ -26,6 +26,7 @@ from .scp import SCPOptions, SCPResult, SCPSolver, solve_scp
 from .nlp import NLPResult, solve_nlp
 from .globalise import GlobalOptions, GlobalResult, plan_global, random_start
 from kite_exudyn.trajectory import (Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory)
+from .outcome import Outcome
 from .result import PAPER_ENERGY_J, PlanResult
 from .planar import plan_planar
 from .crosswind import plan_crosswind
@@ -34,7 +35,7 @@ __all__ = ["PointMassModel", "TrimResult", "trim", "PumpingCycleProblem", "reint
            "SCPResult", "SCPSolver", "solve_scp", "NLPResult", "solve_nlp", "GlobalOptions", "GlobalResult",
            "plan_global", "random_start", "Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict",
            "write_trajectory",
-           "PlanResult", "plan", "PAPER_ENERGY_J"]
+           "Outcome", "PlanResult", "plan", "PAPER_ENERGY_J"]
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",
                  "intervals_per_segment", "nlp_steps", "start", "on_progress", "global_options", "pattern",

@@ -61,6 +61,7 @@ from typing import Callable
 import numpy as np
 
 from .nlp import solve_nlp
+from .outcome import Outcome
 from .pointmass import PointMassModel, trim
 from .problem import PumpingCycleProblem
 from .scp import SCPOptions, SCPSolver
@@ -146,26 +147,22 @@ class RunRecord:
 
 
 @dataclass
-class GlobalResult:
+class GlobalResult(Outcome):
     """Result of :func:`plan_global`: the best local result on the problem's grid (``best``, an
-    :class:`~optim.scp.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals."""
+    :class:`~optim.scp.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals; its
+    :class:`~optim.outcome.Outcome` is the best's energy, status and start with the plan's totals."""
 
     method: str
     best: object
     best_record: RunRecord
     records: list
-    iterations: int
-    wall_s: float
     options: GlobalOptions
 
     @property
     def best_scp(self):
         """The best result as an SCPResult, with the plan's totals and records filled in."""
         b = self.best
-        b.iterations = self.iterations
-        b.wall_s = self.wall_s
-        b.start = self.best_record.start
-        b.starts = [r.to_dict() for r in self.records]
+        b.iterations, b.wall_s, b.start, b.starts = self.iterations, self.wall_s, self.start, self.starts
         return b
 
 
@@ -415,9 +412,11 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     final = [rr for rr in final if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
-    return GlobalResult(method=method, best=best[1], best_record=best[0], records=records,
-                        iterations=int(sum(r.iterations for r in records)), wall_s=time.perf_counter() - t0,
-                        options=opt)
+    b = best[1]
+    return GlobalResult(method=method, best=b, best_record=best[0], records=records, energy_J=b.energy_J,
+                        status=b.status, message=b.message, start=best[0].start,
+                        starts=[r.to_dict() for r in records], iterations=int(sum(r.iterations for r in records)),
+                        wall_s=time.perf_counter() - t0, options=opt)
 
 
 def _cache_key(job):

@@ -16,10 +16,11 @@ guesses (default the paper's equilibrium guess alone); the globalisation, shared
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from .outcome import Outcome
 from .pointmass import PointMassModel, trim
 
 __all__ = ["NLPResult", "solve_nlp", "integrate_segments"]
@@ -66,7 +67,7 @@ def integrate_segments(pm: PointMassModel, xa, ua, ub, dt: float, steps: int):
 
 
 @dataclass
-class NLPResult:
+class NLPResult(Outcome):
     """Best NLP optimum: nodal controls U[N+1, 2] and node states Xn[N+1, 4].
 
     status 'optimal' | 'infeasible' | 'max_iterations'; energy_J (J, own discretisation);
@@ -77,14 +78,7 @@ class NLPResult:
     U: np.ndarray
     Xn: np.ndarray
     t_nodes: np.ndarray
-    energy_J: float
     max_violation: float
-    status: str
-    message: str
-    iterations: int
-    wall_s: float
-    starts: list = field(default_factory=list)
-    start: str = ""
 
 
 class _MultipleShooting:

@@ -14,6 +14,7 @@ from kite_exudyn.comparison import PAPER
 from kite_exudyn.frames import dcm_from_euler
 from kite_exudyn.trajectory import Trajectory, trajectory_from_dict
 
+from .outcome import Outcome
 from .pointmass import PointMassModel
 
 __all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]
@@ -23,7 +24,7 @@ PAPER_ENERGY_J = PAPER["plan_energy_J"]
 
 
 @dataclass
-class PlanResult:
+class PlanResult(Outcome):
     """Result of :func:`plan`: nodal controls and node states, energy (J), status, figures.
 
     ``stop`` names the stopping condition of the final local run (:mod:`optim.scp`);
@@ -36,17 +37,10 @@ class PlanResult:
     theta_rad: np.ndarray
     tension_N: np.ndarray
     node_states: np.ndarray
-    energy_J: float
     method: str
-    iterations: int
-    wall_s: float
     max_constraint_violation: float
-    status: str
-    message: str
     point_mass_model: dict
-    start: str = ""
     history: list = field(default_factory=list)
-    starts: list = field(default_factory=list)
     stop: str = ""
     subproblem_s: list = field(default_factory=list)
     pattern: str = "planar"

@@ -76,6 +76,7 @@ from typing import Callable
 
 import numpy as np
 
+from .outcome import Outcome
 from .pattern import planar_pattern
 from .problem import PumpingCycleProblem
 from .subproblem import Subproblem
@@ -121,7 +122,7 @@ class SCPOptions:
 
 
 @dataclass
-class SCPResult:
+class SCPResult(Outcome):
     """Result of an SCP run: states X[P, 4] at the collocation points, nodal controls U[N+1, 2].
 
     status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; stop: the condition that
@@ -135,16 +136,9 @@ class SCPResult:
 
     X: np.ndarray
     U: np.ndarray
-    energy_J: float
     max_violation: float
     violations: dict
-    status: str
-    message: str
-    iterations: int
-    wall_s: float
     history: list = field(default_factory=list)
-    start: str = ""
-    starts: list = field(default_factory=list)
     stop: str = ""
     subproblem_s: list = field(default_factory=list)
     virtual_control_norm: float = 0.0
