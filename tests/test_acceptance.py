@@ -1,11 +1,17 @@
 """Acceptance tier: the README's headline claims, re-measured on the real problem sizes and checked against an
 independent reference (``pytest -m acceptance`` selects them; they also run in the default suite).
 
-- The default global plan (40 segments, every start): 32.26 kJ, the collocation re-integrated by ``solve_ivp``
-  to -0.006 %, against the paper's 19.6 kJ (written here, SPEC §10).
+- The default global plan (40 segments, every start; the main job's ``plan/`` stage, ``main_job_dir`` in
+  tests/conftest.py, so that CI plans once): 32.26 kJ, the collocation re-integrated by ``solve_ivp`` to -0.006 %,
+  against the paper's 19.6 kJ (written here, SPEC §10).
 - The planned cycle flown for 40 s at the 500 N bound: the kite's energy balance closes (Exudyn's energies against
   the work of every load, each from its own force and velocity), the tether power is the work of the tension on
-  the drum, and the net energy is what the summary reports.
+  the drum, and the net energy is what the summary reports; and again at 0.5 ms (the README's step claim).
+- Campaigns: swept values reach the flights; ``--plan``, ``--record`` and ``--scheduler`` from the command line;
+  Ctrl-C and resume.
+
+The main job's 40 s and 120 s flights are in ``tests/test_acceptance_mainjob.py``, the README's tables in
+``tests/test_tables.py``, ``run --pattern crosswind`` in ``tests/test_acceptance_crosswind.py``.
 """
 
 import numpy as np
@@ -26,9 +32,18 @@ def model():
 
 
 @pytest.fixture(scope="module")
-def planned(model):
-    from optim import plan
-    return plan(model)
+def planned(main_job_dir):
+    """The default plan as the main job planned it (``kite-exudyn run``'s ``plan/`` stage: ``optim.plan`` of the
+    default model, 40 segments, every start), its trajectory file read back."""
+    import json
+    from types import SimpleNamespace
+
+    from optim import read_trajectory
+    path = main_job_dir / "plan" / "trajectory.json"
+    d = json.loads(path.read_text())
+    return SimpleNamespace(status=d["status"], energy_J=d["energy_J"], starts=d["starts"], t_s=np.array(d["t_s"]),
+                           theta_rad=np.array(d["theta_rad"]), tension_N=np.array(d["tension_N"]),
+                           trajectory=read_trajectory(path))
 
 
 def test_default_plan_is_the_readme_optimum_and_reintegrates(model, planned):
@@ -137,10 +152,15 @@ def test_swept_values_reach_the_flights(model, tmp_path):
                       - other.gust_many(t)[:, 1]).min() > 1.0          # the other set's wind is not what it flew
 
 
-def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
-    """``kite-exudyn campaign --scheduler ADDRESS`` (README "Campaigns"): the samples run on the cluster behind that
-    address (here one worker thread of this test's process, listening on TCP), not on a cluster of its own: every
-    sample's ``worker`` is that worker's address, and the command exits 0 with one JSON object."""
+def test_campaign_cli_plans_records_and_runs_on_an_existing_scheduler(tmp_path):
+    """``kite-exudyn campaign MODEL --plan --record --scheduler ADDRESS`` (README "Campaigns"): the samples run on the
+    cluster behind that address (here one worker thread of this test's process, listening on TCP), not on a cluster
+    of its own: every sample's ``worker`` is that worker's address, and the command exits 0 with one JSON object.
+    ``--plan``: the campaign plans the pumping cycle of MODEL once and every sample flies that plan: its winch force is
+    the plan's tension, linear between the plan's nodes (the trim hold flown without ``--plan`` holds ~61 N).
+    ``--record``: every sample writes its rerun recording, which holds the kite's scene and its channels' values.
+    MODEL is the default one planned on 5 segments (the global planner's explore grid: ~14 s of CPU; the default's
+    40 segments are the main job's plan, tested above)."""
     import json
     import os
     import subprocess
@@ -148,20 +168,51 @@ def test_campaign_cli_runs_its_samples_on_an_existing_scheduler(tmp_path):
     from pathlib import Path
 
     import pyarrow.parquet as pq
+    import rerun as rr
     from dask.distributed import LocalCluster
+
+    from kite_exudyn.channels import read_channels
     root = Path(__file__).resolve().parents[1]
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    model_file = tmp_path / "short_plan.toml"
+    model_file.write_text(f'base = "{root / "models" / "caverly2018.toml"}"\n\n[optimisation]\n'
+                          'segments = 5  # [gap] a short plan for a test\n')
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp://", dashboard_address=None,
                       scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}) as cluster:
         workers = set(cluster.scheduler_info["workers"])
-        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:2", "--duration", "0.2",
-                            "--scheduler", cluster.scheduler_address, "--logs", str(tmp_path), "--json"],
+        r = subprocess.run([sys.executable, "-m", "kite_exudyn", "campaign", str(model_file), "--plan", "--record",
+                            "--seeds", "0:2", "--duration", "0.2", "--scheduler", cluster.scheduler_address,
+                            "--logs", str(tmp_path), "--json"],
                            capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
     assert r.returncode == 0, r.stderr[-3000:]
     summary = json.loads(r.stdout)
     assert summary["completed"] == 2 and summary["status"] == "completed", summary
-    rows = pq.read_table(Path(summary["run_dir"]) / "samples.parquet").to_pylist()
+    folder = tmp_path / Path(summary["run_dir"]).name
+    rows = pq.read_table(folder / "samples.parquet").to_pylist()
     assert len(rows) == 2 and {row["worker"] for row in rows} <= workers, (rows, workers)
+    plan = json.loads((folder / "trajectory.json").read_text())
+    assert plan["status"] == "optimal" and len(plan["t_s"]) == 5 + 1       # the plan of MODEL, not the default's
+    for row in rows:
+        d = Path(row["run_dir"])
+        d = d if d.is_absolute() else tmp_path / d
+        flown = json.loads((d / "trajectory.json").read_text())
+        assert flown["t_s"] == plan["t_s"] and flown["tension_N"] == plan["tension_N"]
+        c = read_channels(d / "channels.parquet")
+        expected = np.interp(c["time_s"], plan["t_s"], plan["tension_N"])
+        # the schedule interpolates the nodes' tensions linearly: a few roundings of ~500 N (64 eps x 500 N); the
+        # plan's tension rises by ~60 N/s from its start, so the trim's constant force misses by > 1 N within 0.2 s
+        assert np.abs(c["winch_force_N"] - expected).max() <= 64 * np.finfo(float).eps * 500.0
+        assert np.ptp(expected) > 1.0
+        rec = d / "recording.rrd"
+        paths = {str(p) for p in rr.chunk.RrdReader(str(rec)).store().schema().entity_paths()}
+        assert {"/world/fuselage", "/world/tether", "/kite/r_x_m", "/tether/tension_N"} <= paths, sorted(paths)[:20]
+        vals = []
+        for chunk in rr.chunk.RrdReader(str(rec)).stream().filter(content="/tether/tension_N",
+                                                                   components="Scalars:scalars"):
+            b = chunk.to_record_batch()
+            vals += [x[0] for x in b.column(b.schema.get_field_index("Scalars:scalars")).to_pylist()]
+        # the recording carries every sample of the channel (rerun stores the scalars as float64)
+        assert sorted(vals) == pytest.approx(sorted(c["tension_N"]), rel=1e-12, abs=1e-9)
 
 
 def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes(tmp_path):
@@ -178,7 +229,11 @@ def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes
     env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     cmd = [sys.executable, "-m", "kite_exudyn", "campaign", "--seeds", "0:4", "--duration", "0.2", "--workers", "1",
            "--logs", str(tmp_path), "--json"]
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
+    # a process started in the background by a non-interactive shell (nohup ... &, some CI runners) inherits SIGINT
+    # ignored, and Python then installs no KeyboardInterrupt handler: the campaign gets SIGINT's default disposition
+    # back, as in a terminal, so the test checks the campaign and not how pytest was started
+    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 600
     done = []
     while time.monotonic() < deadline and not done and p.poll() is None:
@@ -198,3 +253,31 @@ def test_campaign_cli_ctrl_c_keeps_finished_samples_and_the_same_command_resumes
     assert summary["completed"] == 4, summary
     for name, mtime in first.items():                         # flown once: not again
         assert next(tmp_path.glob(f"campaign-*/samples/{name}/summary.json")).stat().st_mtime_ns == mtime, name
+
+
+def test_the_2_ms_step_against_the_0_5_ms_flight(model, planned, cycle, tmp_path_factory):
+    """README "Step": at the default 2 ms generalized-alpha step the 40 s cycle's tether energy agrees with the same
+    flight at 0.5 ms to 0.007 % and the net energy to 0.54 %; the difference is the attitude-control energy (-350 J at
+    2 ms, -523 J at 0.5 ms; the README printed -524 J until this test measured -523.4 J). Both flights sampled every 2 ms (the energies are trapezoids of the sampled powers), the
+    0.5 ms one the reference (convergence with refinement: generalized-alpha is second order, so 0.5 ms carries ~1/16
+    of the 2 ms error). Cost: one 40 s flight at 0.5 ms, ~18 s CPU."""
+    assert model.simulation.step_s == 0.002
+    fine = simulate(model.replace(simulation__output_step_s=0.002), trajectory=planned.trajectory, cycles=1, seed=0,
+                    step_s=0.0005, logs_dir=tmp_path_factory.mktemp("fine"), record=False)
+    assert fine.status == "completed", fine.summary.message
+
+    def energies(res):
+        s = res.summary
+        return {"tether": s.average_tether_power_W * s.duration_s, "attitude": s.average_attitude_power_W * s.duration_s,
+                "net": s.net_energy_J}
+    coarse, ref = energies(cycle), energies(fine)
+    rel = {k: coarse[k] / ref[k] - 1 for k in ("tether", "net")}
+    print(f"2 ms {coarse}, 0.5 ms {ref}, relative {rel}")
+    # the README's figures to the digits it prints (0.007 %, 0.54 %, -350 J, -523 J), each with half a unit of its last
+    # digit; another CPU's rounding moves these flights by ~1e-8 relative (see above), far inside
+    assert abs(rel["tether"]) == pytest.approx(7e-5, abs=0.5e-5)
+    assert abs(rel["net"]) == pytest.approx(0.54e-2, abs=0.005e-2)
+    assert coarse["attitude"] == pytest.approx(-350.0, abs=0.5) and ref["attitude"] == pytest.approx(-523.0, abs=0.5)
+    # and the attribution: the net energy's step error is the attitude-control energy's (the tether's is 1/40 of it)
+    d_net, d_att = coarse["net"] - ref["net"], coarse["attitude"] - ref["attitude"]
+    assert abs(d_net - d_att) < 0.05 * abs(d_net)
