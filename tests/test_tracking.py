@@ -194,3 +194,100 @@ def test_periodic_lqr_takes_per_step_weights():
     Rh[5, 0, 0] *= 100.0                  # input 0 made expensive at step 5 only: its gain there shrinks
     K3, _, _ = periodic_lqr(Ad, Bd, Q, Rh)
     assert np.linalg.norm(K3[5, 0]) < 0.2 * np.linalg.norm(K1[5, 0])
+
+
+@pytest.fixture(scope="module")
+def crosswind_plan(model):
+    """An 8 s crosswind 'plan' of the 3-D point mass: the bank swinging +-30 deg (one full period) at 2 deg above
+    the trim pitch and the trim tension, from rest at (0, y0, z0); node states integrated by the tracker's Radau
+    IIA steps (0.1 s), the attitude columns from the point mass's body attitude (a trajectory of the model
+    whatever the controls, as a crosswind plan file holds it)."""
+    from kite_exudyn.flight.tracking import _radau_step
+    from kite_exudyn.frames import euler_from_dcm
+    from optim.pointmass3d import PointMass3D
+    pm = PointMassModel.from_model(model)
+    m3, tr = PointMass3D(pm), trim(pm)
+    t = np.linspace(0.0, 8.0, 17)
+    U = np.column_stack([np.full(17, tr.theta_rad + math.radians(2.0)), math.radians(30.0) * np.sin(2 * math.pi * t / 8.0),
+                         np.full(17, tr.tension_N)])
+    X = np.empty((17, 6))
+    X[0] = m3.x0
+    for k in range(16):
+        X[k + 1] = _radau_step(m3, _radau_step(m3, X[k], U[k], 0.5 * (U[k] + U[k + 1]), 0.25), 0.5 * (U[k] + U[k + 1]),
+                               U[k + 1], 0.25)
+    roll, pitch, yaw = euler_from_dcm(m3.body_dcm(X, U))
+    d = {"t_s": t.tolist(), "theta_rad": pitch.tolist(), "pitch_rad": pitch.tolist(), "roll_rad": roll.tolist(),
+         "yaw_rad": np.unwrap(yaw).tolist(), "tension_N": U[:, 2].tolist(), "x_m": X[:, 0].tolist(),
+         "y_m": X[:, 1].tolist(), "z_m": X[:, 2].tolist(), "xdot_m_s": X[:, 3].tolist(), "ydot_m_s": X[:, 4].tolist(),
+         "zdot_m_s": X[:, 5].tolist(), "bank_rad": U[:, 1].tolist(), "alpha_rad": m3.alpha(X, U).tolist(),
+         "pattern": "crosswind", "energy_J": 0.0, "average_power_W": 0.0, "method": "test", "iterations": 0,
+         "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal", "point_mass_model": pm.to_dict()}
+    return pm, trajectory_from_dict(d), U, X
+
+
+def test_crosswind_reference_carries_the_planners_inputs(crosswind_plan):
+    """The crosswind tracker's reference: theta recovered from the file's alpha and node states (alpha + gamma) is
+    the planner's pitch input (the file's theta_rad is the body's Euler pitch, 5-20 deg away at 30 deg of bank),
+    and the reference re-integrated on 20 ms from the first node passes through the node states."""
+    from optim.crosswind import planned_theta
+    pm, traj, U, X = crosswind_plan
+    # alpha = theta - gamma and back: two roundings of angles of ~0.3 rad
+    assert np.allclose(planned_theta(traj, pm), U[:, 0], rtol=0, atol=1e-13)
+    trk = LQRTracker(traj)
+    assert trk.crosswind and trk.nu == 4 and trk.nx == 6
+    assert np.allclose(trk.U_ref[::25, [0, 1, 3]], U, rtol=0, atol=1e-12) and np.all(trk.U_ref[:, 2] == 0.0)
+    # the nodes were integrated on 0.25 s Radau steps, the reference on 20 ms: order 5, local error ~1e-4 m
+    assert np.allclose(trk.X_ref[::25], X, rtol=0, atol=2e-3)
+
+
+def test_crosswind_euler_map_is_the_attitudes_derivative(crosswind_plan):
+    """The map from the attitude corrections (theta, bank, yaw) to the schedule's Euler corrections, against the
+    body attitude of the corrected inputs: the residual of a 0.01 rad step is second order (~1e-4 rad), of a
+    0.001 rad step 100 times smaller; at 30 deg of bank with the nose near the wind the bank is mostly roll."""
+    from kite_exudyn.frames import euler_from_dcm
+    pm, traj, _, _ = crosswind_plan
+    trk = LQRTracker(traj)
+    k = 100                                           # 2 s: bank 30 deg
+    x, u = trk.X_ref[k], trk.U_ref[k][[0, 1, 3]]
+    e0 = np.array(euler_from_dcm(trk.pm3.body_dcm(x, u)))
+    for h in (1e-2, 1e-3):
+        for j in (0, 1):
+            du = np.zeros(3)
+            du[j] = h
+            e1 = np.array(euler_from_dcm(trk.pm3.body_dcm(x, u + du)))
+            assert np.max(np.abs(e1 - e0 - trk.euler_map[k][:, j] * h)) < 2.0 * h * h
+    assert trk.euler_map[k][0, 1] > 0.9
+    assert np.array_equal(trk.euler_map[k][:, 2], [0.0, 0.0, 1.0])    # the yaw channel is the Euler yaw
+
+
+def test_crosswind_riccati_at_one_point_is_scipys_dare(crosswind_plan):
+    pm, traj, _, _ = crosswind_plan
+    trk = LQRTracker(traj, TrackingOptions(bound_weight=1.0))
+    Ad, Bd = trk.Ad[[100]], trk.Bd[[100]]
+    Q, R = trk.options.weights()
+    K, P, _ = periodic_lqr(np.repeat(Ad, 50, axis=0), np.repeat(Bd, 50, axis=0), Q, R, tol=1e-13, max_periods=400)
+    Ps = solve_discrete_are(Ad[0], Bd[0], Q, R)
+    Ks = np.linalg.solve(R + Bd[0].T @ Ps @ Bd[0], Bd[0].T @ Ps @ Ad[0])
+    # as the planar case: the recursion stops at 1e-13 relative change, the DARE solver ~1e-12 relative
+    assert np.allclose(P[0], Ps, rtol=1e-9, atol=1e-9 * np.abs(Ps).max())
+    assert np.allclose(K[25], Ks, rtol=1e-9, atol=1e-9 * np.abs(Ks).max())
+
+
+def test_crosswind_tracking_of_the_point_mass_converges_from_a_perturbed_start_in_gusts(crosswind_plan):
+    pm, traj, _, _ = crosswind_plan
+    trk = LQRTracker(traj)
+    x0 = trk.X_ref[0] + np.array([3.0, 4.0, -4.0, 0.5, 1.0, -1.0])
+
+    def gust(t):
+        return math.sin(0.9 * t) + 0.5 * math.sin(2.7 * t + 1.0), math.sin(0.6 * t + 2.0)
+    closed = fly_point_mass(trk, x0, 8.0, closed_loop=True, gust=gust)
+    opened = fly_point_mass(trk, x0, 8.0, closed_loop=False, gust=gust)
+    late = slice(250, 400)                        # 5-8 s
+    err_c = np.linalg.norm(closed["X"][:-1, :3] - trk.X_ref[:-1, :3], axis=1)
+    err_o = np.linalg.norm(opened["X"][:-1, :3] - trk.X_ref[:-1, :3], axis=1)
+    # 6.4 m off at the start; tracked, below a fifth of it after 5 s in the gusts; open loop not (the test can fail)
+    assert np.max(err_c[late]) < 0.2 * err_c[0]
+    assert np.min(err_o[late]) > 2.0 * np.max(err_c[late])
+    assert np.all(np.abs(closed["U"][:, 1] - np.interp(np.arange(len(closed["U"])) * trk.dt, trk.t, trk.U_ref[:, 1]))
+                  <= trk.options.roll_max_rad + 1e-9)
+    assert np.all(closed["U"][:, -1] >= 0.0) and np.all(closed["U"][:, -1] <= pm.tension_max_N + 1e-9)

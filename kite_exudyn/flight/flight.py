@@ -88,13 +88,14 @@ def trajectory_schedule(traj) -> Schedule:
 
 def trajectory_start(model: Model, traj, schedule: Schedule) -> BuildState:
     """The state a trajectory's flight is built at: a periodic plan's own initial state (position, velocity and
-    pitch at t = 0, which it returns to every cycle), else the model's initial pose at rest; the tether at the
-    schedule's winch force at t = 0."""
+    attitude at t = 0, which it returns to every cycle; a planar plan's x, roll and yaw are 0), else the model's
+    initial pose at rest; the tether at the schedule's winch force at t = 0."""
     start = BuildState.of(model)
     if getattr(traj, "periodic", False):
-        start = replace(start, position_m=(0.0, float(traj.y_m[0]), float(traj.z_m[0])),
-                        pitch_rad=float(traj.theta_rad[0]),
-                        velocity_m_s=(0.0, float(traj.ydot_m_s[0]), float(traj.zdot_m_s[0])))
+        start = replace(start, position_m=(float(traj.x_m[0]), float(traj.y_m[0]), float(traj.z_m[0])),
+                        roll_rad=float(traj.roll_rad[0]), pitch_rad=float(traj.pitch_rad[0]),
+                        yaw_rad=float(traj.yaw_rad[0]),
+                        velocity_m_s=(float(traj.xdot_m_s[0]), float(traj.ydot_m_s[0]), float(traj.zdot_m_s[0])))
     return replace(start, tether_tension_N=schedule.tension(0.0))
 
 
@@ -359,8 +360,8 @@ class Flight:
         def hold():
             """The tracker's held correction into the load pass (after an update, a restore or a rebind)."""
             droll, dpitch, dT = tracker.corrections()
-            fl.set_corrections(dpitch, dT, tracker.bounds, roll_rad=droll)
-            if tracker.nu == 4:              # the yaw correction rides in the schedule (LQRTracker.yawed)
+            fl.set_corrections(dpitch, dT, tracker.load_bounds, roll_rad=droll)
+            if tracker.corrects_yaw:         # the yaw correction rides in the schedule (LQRTracker.yawed)
                 fl.schedule = tracker.yawed(self.schedule)
 
         def track(t):

@@ -48,11 +48,13 @@ from dataclasses import dataclass
 import numpy as np
 from optim import PointMassModel, PumpingCycleProblem
 from optim._fd import fd_jacobian
+from optim.crosswind import CrosswindLimits, crosswind_pattern, planned_theta
 from optim.pointmass3d import PointMass3D
 from ..trajectory import planned_path
 from optim.problem import RADAU_C, radau_interval
 
 from ..errors import InputError
+from ..frames import euler_from_dcm
 
 __all__ = ["TRACKING_MODES", "TrackingError", "TrackingOptions", "LQRTracker", "reference", "zoh", "periodic_lqr",
            "fly_point_mass", "check_trackable", "Sideslip3D"]
@@ -167,34 +169,44 @@ def _radau_step(pm, x, ua, ub, dt, tol=1e-11, max_newton=30):
 
 
 def reference(traj, pm: PointMassModel, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """reference(traj, pm, dt) -> (t[n+1], X[n+1, 4], U[n+1, 2]): the plan on the control grid t_k = k dt over one
+    """reference(traj, pm, dt) -> (t[n+1], X[n+1, nx], U[n+1, nu]): the plan on the control grid t_k = k dt over one
     cycle: its controls (piecewise linear between the nodes, as the flight plays them) and the states re-integrated
     from the plan's first node with the planner's own Radau IIA collocation on intervals of dt
     (:class:`optim.PumpingCycleProblem`, Newton on all intervals from the plan's cubic path), so that (X, U) is a
-    trajectory of the planner's model."""
+    trajectory of the planner's model. Planar: X = (y, z, y', z'), U = (theta, T); crosswind (``traj.pattern``):
+    X = (x, y, z, x', y', z'), U = (theta, phi, T) on the 3-D point mass (theta the planner's pitch input,
+    :func:`optim.crosswind.planned_theta`, phi the bank)."""
     T = float(traj.t_s[-1] - traj.t_s[0])
     n = int(round(T / dt))
     if abs(n * dt - T) > 1e-9 * T:
         raise TrackingError(f"tracking: the cycle {T:g} s is not a whole number of control periods {dt:g} s")
     t = traj.t_s[0] + dt * np.arange(n + 1)
-    U = np.column_stack([np.interp(t, traj.t_s, traj.theta_rad), np.interp(t, traj.t_s, traj.tension_N)])
-    x0 = np.array([traj.y_m[0], traj.z_m[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+    cross = getattr(traj, "pattern", "planar") == "crosswind"
+    if cross:
+        Un = np.column_stack([planned_theta(traj, pm), traj.bank_rad, traj.tension_N])
+        x0 = np.array([traj.x_m[0], traj.y_m[0], traj.z_m[0], traj.xdot_m_s[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+        dyn, pattern = PointMass3D(pm), crosswind_pattern(pm)
+    else:
+        Un = np.column_stack([traj.theta_rad, traj.tension_N])
+        x0 = np.array([traj.y_m[0], traj.z_m[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+        dyn, pattern = pm, None
+    U = np.column_stack([np.interp(t, traj.t_s, Un[:, j]) for j in range(Un.shape[1])])
     N = len(traj.t_s) - 1
     K = n // N if n % N == 0 else 0
     uniform = np.allclose(np.diff(traj.t_s), T / N, rtol=1e-9, atol=0.0)
     if K >= 1 and uniform:
-        pr = PumpingCycleProblem(pm, segments=N, intervals_per_segment=K, duration_s=T)
+        pr = PumpingCycleProblem(pm, segments=N, intervals_per_segment=K, duration_s=T, pattern=pattern)
         pr.x0 = x0
-        Un = np.column_stack([traj.theta_rad, traj.tension_N])
         guess = planned_path(traj, traj.t_s[0] + pr.t_points, periodic=False)
         vel = np.gradient(guess, pr.t_points, axis=0)
-        Xg = np.column_stack([guess[:, 1], guess[:, 2], vel[:, 1], vel[:, 2]])
+        Xg = np.column_stack([guess, vel]) if cross else np.column_stack([guess[:, 1], guess[:, 2], vel[:, 1],
+                                                                          vel[:, 2]])
         X = pr.mesh_states(pr.simulate_from(Un, Xg))
         return t, X, U
-    X = np.empty((n + 1, 4))
+    X = np.empty((n + 1, len(x0)))
     X[0] = x0
     for k in range(n):
-        X[k + 1] = _radau_step(pm, X[k], U[k], U[k + 1], dt)
+        X[k + 1] = _radau_step(dyn, X[k], U[k], U[k + 1], dt)
     return t, X, U
 
 
@@ -269,8 +281,8 @@ def periodic_lqr(Ad, Bd, Q, R, max_periods: int = 60, tol: float = 1e-9):
 
 def _point_mass_of(traj) -> PointMassModel:
     d = getattr(traj, "point_mass_model", None)
-    if getattr(traj, "pattern", "planar") != "planar":
-        raise TrackingError(f"--tracking lqr: the {traj.pattern} plan is not tracked yet (planar plans only)")
+    if getattr(traj, "pattern", "planar") not in ("planar", "crosswind"):
+        raise TrackingError(f"--tracking lqr: the {traj.pattern} plan is not tracked (planar and crosswind plans)")
     try:
         return PointMassModel(**d)
     except TypeError as exc:
@@ -306,8 +318,29 @@ class LQRTracker:
         self.cycle_s = float(traj.t_s[-1] - traj.t_s[0])
         self.t, X, U = reference(traj, pm, self.dt)
         self.bounds = np.array([pm.theta_min_rad, pm.theta_max_rad, max(0.0, pm.tension_min_N), pm.tension_max_N])
-        if opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank (and yaw) 0
-            z = np.zeros(len(X))
+        self.crosswind = getattr(traj, "pattern", "planar") == "crosswind"
+        #: the saturation the load pass applies to the corrected schedule (pitch_min, pitch_max, T_min, T_max):
+        #: planar, the plan's bounds (the schedule's pitch is theta); crosswind, the schedule's pitch is the body's
+        #: Euler pitch, not theta (saturated here, in :meth:`update`), so only the winch force's bounds
+        self.load_bounds = (np.array([-0.5 * math.pi, 0.5 * math.pi, *self.bounds[2:]]) if self.crosswind else
+                            self.bounds)
+        n1 = len(X)
+        if self.crosswind:         # the 3-D plan: x, u = (theta, phi, [psi,] T) about its bank
+            self.pm3 = PointMass3D(pm)
+            bank_max = CrosswindLimits().bank_max_rad
+            b = U[:, 1]
+            lo = [np.full(n1, pm.theta_min_rad), np.maximum(b - opt.roll_max_rad, -bank_max)]
+            hi = [np.full(n1, pm.theta_max_rad), np.minimum(b + opt.roll_max_rad, bank_max)]
+            if opt.yaw:
+                U = np.column_stack([U[:, 0], U[:, 1], np.zeros(n1), U[:, 2]])
+                self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
+                lo, hi = lo + [np.full(n1, -opt.yaw_max_rad)], hi + [np.full(n1, opt.yaw_max_rad)]
+            else:
+                self.model = self.pm3
+            self.lo = np.column_stack(lo + [np.full(n1, self.bounds[2])])
+            self.hi = np.column_stack(hi + [np.full(n1, self.bounds[3])])
+        elif opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank (and yaw) 0
+            z = np.zeros(n1)
             X = np.column_stack([z, X[:, 0], X[:, 1], z, X[:, 2], X[:, 3]])
             self.pm3 = PointMass3D(pm)
             lo, hi = [pm.theta_min_rad, -opt.roll_max_rad], [pm.theta_max_rad, opt.roll_max_rad]
@@ -318,19 +351,21 @@ class LQRTracker:
             else:
                 U = np.column_stack([U[:, 0], z, U[:, 1]])
                 self.model = self.pm3
-            self.lo = np.array(lo + [self.bounds[2]])
-            self.hi = np.array(hi + [self.bounds[3]])
+            self.lo = np.tile(np.array(lo + [self.bounds[2]]), (n1, 1))
+            self.hi = np.tile(np.array(hi + [self.bounds[3]]), (n1, 1))
         else:
             self.model = pm
-            self.lo, self.hi = self.bounds[[0, 2]], self.bounds[[1, 3]]
+            self.lo = np.tile(self.bounds[[0, 2]], (n1, 1))
+            self.hi = np.tile(self.bounds[[1, 3]], (n1, 1))
         self.X_ref, self.U_ref = X, U
         m = self.model
         _, Jx, Ju = m.jacobian(m.rhs, self.X_ref[:-1], self.U_ref[:-1])
         self.Ad, self.Bd = zoh(Jx, Ju, self.dt)
         Q, R = opt.weights()
         if opt.bound_weight != 1.0:         # inputs the plan holds on a bound: heavier (module docstring)
-            Ur, span = self.U_ref[:-1], self.hi - self.lo
-            on = (np.abs(Ur - self.lo) < 1e-6 * span) | (np.abs(Ur - self.hi) < 1e-6 * span)
+            Ur, lo, hi = self.U_ref[:-1], self.lo[:-1], self.hi[:-1]
+            span = hi - lo
+            on = (np.abs(Ur - lo) < 1e-6 * span) | (np.abs(Ur - hi) < 1e-6 * span)
             if Ur.shape[1] > 2:
                 on[:, 1:-1] = False          # bank, yaw: the plan's are 0, not on a bound
             R = np.repeat(R[None], len(Ur), axis=0)
@@ -340,6 +375,10 @@ class LQRTracker:
         self.nx, self.nu = self.X_ref.shape[1], self.U_ref.shape[1]
         self.n = len(self.K)
         self.correction = np.zeros(self.nu)
+        # crosswind: the attitude corrections (dtheta, dphi[, dpsi]) as corrections of the schedule's Euler angles
+        # (roll, pitch, yaw), linearised about the plan's attitude at each step (:meth:`_euler_map`)
+        self.euler_map = self._euler_map() if self.crosswind else None
+        self._euler = np.zeros(3)
         self._lateral_pole = math.exp(-self.dt / opt.lateral_filter_s) if opt.lateral_filter_s > 0.0 else 0.0
         self.history: list | None = None     # set to [] to keep (t, e, correction) of every update (diagnostics)
         self.updates = 0
@@ -366,7 +405,7 @@ class LQRTracker:
         x = np.asarray(x, float)
         e = x - self.X_ref[k]
         du = -self.K[k] @ e
-        u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo), self.hi)
+        u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo[k]), self.hi[k])
         c = u - self.U_ref[k]
         if self.nu >= 3 and self.options.lateral_filter_s > 0.0:
             # bank and yaw through a first-order low pass (exact for a held input): the lateral drift evolves over
@@ -375,6 +414,8 @@ class LQRTracker:
             a = self._lateral_pole
             c[1:-1] = a * self.correction[1:-1] + (1.0 - a) * c[1:-1]
         self.correction = c
+        if self.euler_map is not None:
+            self._euler = self.euler_map[k] @ c[:-1]
         if self.history is not None:
             self.history.append((t, *e, *self.correction))
         self.updates += 1
@@ -384,22 +425,58 @@ class LQRTracker:
     def state(self) -> dict:
         """What a checkpoint must keep to resume: the held correction and the counters (the gains are rebuilt
         from the trajectory)."""
-        return {"correction": self.correction.tolist(), "updates": self.updates, "wall_s": self.wall_s}
+        return {"correction": self.correction.tolist(), "updates": self.updates, "wall_s": self.wall_s,
+                "euler": self._euler.tolist()}
 
     def restore(self, state: dict) -> None:
         self.correction = np.asarray(state["correction"], float).copy()
+        if self.euler_map is not None:
+            self._euler = np.asarray(state.get("euler", (0.0, 0.0, 0.0)), float).copy()
         self.updates = int(state["updates"])
         self.wall_s = float(state["wall_s"])
 
     def corrections(self) -> tuple[float, float, float]:
-        """The held correction as (droll_rad, dpitch_rad, dT_N) (the bank correction commands the roll: at the
-        planar reference the nose is along the apparent wind, so a roll about it banks the lift)."""
+        """The held correction as (droll_rad, dpitch_rad, dT_N) of the schedule's Euler angles (planar: the bank
+        correction commands the roll, since at the planar reference the nose is along the apparent wind and a roll
+        about it banks the lift; crosswind: :attr:`euler_map` of the attitude corrections)."""
         c = self.correction
+        if self.euler_map is not None:
+            return float(self._euler[0]), float(self._euler[1]), float(c[-1])
         return (float(c[1]), float(c[0]), float(c[-1])) if self.nu >= 3 else (0.0, float(c[0]), float(c[1]))
 
+    @property
+    def corrects_yaw(self) -> bool:
+        """The tracker corrects the schedule's yaw (:meth:`yawed`): the yaw channel, or any crosswind tracker (a
+        bank correction at a banked attitude moves all three Euler angles)."""
+        return self.nu == 4 or self.euler_map is not None
+
     def yaw_correction(self) -> float:
-        """The held yaw correction (rad; 0 without the yaw channel)."""
+        """The held correction of the schedule's yaw (rad; 0 without the yaw channel on a planar plan)."""
+        if self.euler_map is not None:
+            return float(self._euler[2])
         return float(self.correction[2]) if self.nu == 4 else 0.0
+
+    def _euler_map(self) -> np.ndarray:
+        """M[n, 3, na]: d(roll, pitch, yaw)/d(theta, phi[, psi]) of the commanded attitude along the crosswind
+        plan, C_fa = body_dcm(x_ref, u_ref) (:meth:`optim.pointmass3d.PointMass3D.body_dcm`, the attitude the plan
+        flies) then yawed by psi about a3 (C_fa C_3(psi): psi adds to the Euler yaw, the first rotation of
+        C_2(roll) C_1(pitch) C_3(yaw)); central differences of 1e-4 rad (truncation ~1e-8 of the map)."""
+        X, U = self.X_ref[:-1], self.U_ref[:-1]
+        u3 = U[:, [0, 1, -1]]
+        eps = 1e-4
+        cols = []
+        for j in (0, 1):
+            up, um = u3.copy(), u3.copy()
+            up[:, j] += eps
+            um[:, j] -= eps
+            ep = np.stack(euler_from_dcm(self.pm3.body_dcm(X, up)), axis=-1)
+            em = np.stack(euler_from_dcm(self.pm3.body_dcm(X, um)), axis=-1)
+            d = ep - em
+            d = (d + math.pi) % (2 * math.pi) - math.pi          # yaw and roll wrap at +-pi
+            cols.append(d / (2 * eps))
+        if self.nu == 4:
+            cols.append(np.tile([0.0, 0.0, 1.0], (len(X), 1)))
+        return np.stack(cols, axis=-1)
 
     def yawed(self, schedule):
         """yawed(schedule) -> the schedule with the held yaw correction added to its yaw column: the load pass
@@ -443,8 +520,8 @@ def fly_point_mass(tracker: LQRTracker, x0, duration_s: float, closed_loop: bool
         t = k * dt
         kk = ref.index(t)
         du = tracker.update(t, X[k]) if closed_loop else np.zeros(ref.nu)
-        ua = np.clip(ref.U_ref[kk] + du, ref.lo, ref.hi)
-        ub = np.clip(ref.U_ref[kk + 1] + du, ref.lo, ref.hi)
+        ua = np.clip(ref.U_ref[kk] + du, ref.lo[kk], ref.hi[kk])
+        ub = np.clip(ref.U_ref[kk + 1] + du, ref.lo[kk + 1], ref.hi[kk + 1])
         if gust is None:
             plant = ref.model
         else:
