@@ -1,11 +1,13 @@
 """Closure of repeated cycles: the identified periodic plan flown 10 cycles with gusts, open and closed loop.
 
-    python bench/closure.py [--model FILE] [--identified FILE] [--trajectory FILE] [--cycles 10]
+    python bench/closure.py [--model FILE] [--identified FILE] [--trajectory FILE] [--pattern planar|crosswind]
+                            [--cycles 10]
                             [--seeds 0 1 2 3 4] [--loops lqr none] [--logs DIR] [--figure PNG] [--output JSON]
                             [--json]
 
 Without ``--identified`` the planning model is identified from ``--model`` (:func:`kite_exudyn.plan.identification.identify`);
-without ``--trajectory`` the periodic cycle is planned on it (``optim.plan(periodic=True)``). Each seed is flown
+without ``--trajectory`` the periodic cycle of ``--pattern`` is planned on it (``optim.plan(periodic=True)``; a
+crosswind trajectory file, ``kite-exudyn optimize FILE --pattern crosswind --periodic``, gives the crosswind rows). Each seed is flown
 twice on the full kite with gusts: open loop (the plan's pitch and winch force played back: the paper's protocol)
 and closed loop (``tracking="lqr"``, :mod:`kite_exudyn.flight.tracking`), two flights at a time (two processes). Per
 flight: the closure of every cycle end (:mod:`kite_exudyn.closure`: tether length against the initial, fuselage
@@ -70,14 +72,15 @@ def _plan_phases(traj) -> dict:
     from kite_exudyn.flight.tracking import reference
     pm = PointMassModel(**traj.point_mass_model)
     t, X, U = reference(traj, pm, 0.02)
-    rdot = (X[:, 0] * X[:, 2] + X[:, 1] * X[:, 3]) / np.hypot(X[:, 0], X[:, 1])
-    p = U[:, 1] * rdot
+    npos = X.shape[1] // 2                            # planar (y, z, y', z'); crosswind (x, y, z, x', y', z')
+    rdot = np.sum(X[:, :npos] * X[:, npos:], axis=1) / np.linalg.norm(X[:, :npos], axis=1)
+    p = U[:, -1] * rdot
     top = int(np.argmax(rdot))                        # inside the reel-out; it ends where d|r|/dt turns negative
     k = top + int(np.argmax(rdot[top:] <= 0.0))
     split = float(t[k] - t[0])
     return {"split_s": split, "reel_out_J": float(np.trapezoid(p[:k + 1], t[:k + 1])),
             "reel_in_J": float(np.trapezoid(p[k:], t[k:])),
-            "reel_out_mean_tension_N": float(np.mean(U[(t >= t[0] + 1.0) & (t <= t[0] + split - 1.0), 1]))}
+            "reel_out_mean_tension_N": float(np.mean(U[(t >= t[0] + 1.0) & (t <= t[0] + split - 1.0), -1]))}
 
 
 def _metrics(s: dict, plan_J: float, phases=None) -> dict:
@@ -100,7 +103,7 @@ def _metrics(s: dict, plan_J: float, phases=None) -> dict:
 
 
 def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 1, 2, 3, 4), logs="logs",
-        log=print, loops=("lqr", "none")) -> dict:
+        log=print, loops=("lqr", "none"), pattern="planar") -> dict:
     from kite_exudyn.plan.identification import identify, write_identified_model
     from kite_exudyn.params import load_model
     from optim import plan, read_trajectory, write_trajectory
@@ -113,9 +116,9 @@ def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 
         identified = str(Path(logs) / "closure_identified.toml")
         write_identified_model(ident, identified, model.source, model.sha256)
     if trajectory is None:
-        log("closure: planning the periodic cycle on it ...")
-        res = plan(load_model(identified), periodic=True)
-        trajectory = str(Path(logs) / "closure_periodic.json")
+        log(f"closure: planning the periodic {pattern} cycle on it ...")
+        res = plan(load_model(identified), periodic=True, pattern=pattern)
+        trajectory = str(Path(logs) / f"closure_periodic_{pattern}.json")
         write_trajectory(trajectory, res.to_json())
     traj = read_trajectory(trajectory)
     plan_J = float(traj.energy_J)
@@ -145,6 +148,7 @@ def run(model_path=None, identified=None, trajectory=None, cycles=10, seeds=(0, 
             "tracking <= 10 % of the wall time": all(f["tracking_wall_fraction"] <= 0.10 for f in closed),
         }
     return {"model": model_path or "built-in", "identified": identified, "trajectory": trajectory,
+            "pattern": getattr(traj, "pattern", "planar"),
             "plan_energy_J": plan_J, "plan_phases": plan_phases, "periodic": bool(traj.periodic), "cycles": cycles, "seeds": list(seeds),
             "flights": flights, "targets": targets, "wall_s": time.perf_counter() - t0}
 
@@ -221,6 +225,8 @@ def main(argv=None) -> int:
     ap.add_argument("--model", default=None)
     ap.add_argument("--identified", default=None, help="identified model file (kite-exudyn identify -o)")
     ap.add_argument("--trajectory", default=None, help="periodic trajectory (kite-exudyn optimize FILE --periodic)")
+    ap.add_argument("--pattern", choices=["planar", "crosswind"], default="planar",
+                    help="the cycle planned when no --trajectory is given (default planar)")
     ap.add_argument("--cycles", type=int, default=10)
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4])
     ap.add_argument("--logs", default="logs")
@@ -231,7 +237,7 @@ def main(argv=None) -> int:
     ap.add_argument("--output", default=None, help="write the result as JSON to this file")
     a = ap.parse_args(argv)
     r = run(a.model, a.identified, a.trajectory, a.cycles, tuple(a.seeds), a.logs,
-            log=(lambda m: print(m, file=sys.stderr)) if a.json else print, loops=tuple(a.loops))
+            log=(lambda m: print(m, file=sys.stderr)) if a.json else print, loops=tuple(a.loops), pattern=a.pattern)
     if a.output:
         Path(a.output).write_text(json.dumps(r, indent=1))
     if a.figure:
@@ -239,6 +245,7 @@ def main(argv=None) -> int:
     if a.json:
         print(json.dumps(r, indent=1))
         return 0
+    print(f"pattern {r['pattern']}, plan {r['plan_energy_J'] / 1e3:.2f} kJ per cycle, {r['cycles']} cycles")
     print(table(r))
     print()
     print(phase_table(r))

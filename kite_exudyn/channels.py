@@ -85,6 +85,14 @@ def _builtin() -> None:
         ("pitch_rad", "rad", "pitch angle, derived from C_fa (plot output only)", k),
         ("yaw_rad", "rad", "yaw angle, derived from C_fa (plot output only)", k),
         ("pitch_desired_rad", "rad", "desired pitch of the attitude controller (from the trajectory)", k),
+        ("roll_desired_rad", "rad", "desired roll of the attitude controller (the schedule's, plus a tracker's "
+         "correction)", k),
+        ("yaw_desired_rad", "rad", "desired yaw of the attitude controller (the schedule's, plus a tracker's "
+         "correction)", k),
+        ("bank_rad", "rad", "flown bank: the body's up axis made normal to the apparent wind, its angle from wings "
+         "level toward the horizontal normal (v x a3)/|v x a3| (the crosswind planner's bank, "
+         "optim.pointmass3d.flown_bank_alpha; v the kite's velocity relative to the air)", k),
+        ("bank_desired_rad", "rad", "bank of the desired attitude in the same apparent wind (as bank_rad)", k),
         ("wingtip_deflection_m", "m", "right wing: elastic deflection of its leading-edge tip (the paper's w(c, l)), "
          "positive upward (along +f3 of the undeformed wing; the paper's clamp has the wing frame's z = -f3, so this "
          "is -w there)", k),

@@ -21,7 +21,7 @@ import numpy as np
 
 from .compiled import jit
 
-__all__ = ["skew", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_dcm", "euler_from_dcm", "orthonormalise",
+__all__ = ["skew", "vee", "C1", "C2", "C3", "dcm_from_euler", "euler_dcm", "euler_from_dcm", "orthonormalise", "winch_view",
            "ep_kinematics"]
 
 
@@ -110,3 +110,23 @@ def orthonormalise(C) -> np.ndarray:
         U[:, -1] *= -1
         R = U @ Vt
     return R
+
+
+def winch_view(points_m, toward_m) -> np.ndarray:
+    """winch_view(points_m[..., 3], toward_m[3]) -> (u, v)[..., 2] (m): the points as a pinhole camera at the winch
+    (the origin of F_a) sees them, looking along ``toward_m`` (e.g. the kite's initial position: along the tether).
+
+    Camera axes: e = toward/|toward|, right r = (e x a3)/|e x a3|, up u = r x e (the view of an observer at the
+    ground station facing the kite, the zenith up). Image coordinates at the depth of ``toward`` (metres there):
+    (u, v) = |toward| (p . r, p . u) / (p . e), so a point at the start's range keeps its size and the start
+    direction is (0, 0). Planar paths (x = 0) appear as a vertical line; a crosswind figure eight face-on.
+    """
+    p = np.asarray(points_m, dtype=float)
+    c = np.asarray(toward_m, dtype=float)
+    R = float(np.linalg.norm(c))
+    e = c / R
+    r = np.cross(e, [0.0, 0.0, 1.0])
+    r /= np.linalg.norm(r)
+    u = np.cross(r, e)
+    depth = p @ e
+    return R * np.stack([p @ r, p @ u], axis=-1) / depth[..., None]

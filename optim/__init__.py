@@ -55,7 +55,7 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
     or from the equilibrium alone (``start='equilibrium'``). ``max_iterations`` caps every local
     run. ``on_progress(info)`` is called after every local run (:func:`plan_global`).
     ``periodic=True`` plans the periodic variant (x(t1) = x(t0), the initial state free in the paper's box; planar,
-    SCP) for repeated cycles; the paper's problem stays the default.
+    SCP; crosswind too) for repeated cycles; the paper's problem stays the default.
     ``pattern='crosswind'`` plans the 3-D crosswind cycle instead (:mod:`optim.crosswind`; it also takes
     ``planar_plan`` and ``guesses``, see :func:`optim.crosswind.plan_crosswind`).
     Unknown options raise TypeError.
@@ -65,8 +65,6 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         raise TypeError(f"plan(): unknown option(s) {', '.join(sorted(unknown))}")
     pattern = options.get("pattern", "planar") or "planar"
     if pattern == "crosswind":
-        if options.get("periodic"):
-            raise ValueError("periodic: not available for pattern='crosswind' (planar only)")
         return plan_crosswind(model, method=method, **{k: v for k, v in options.items() if k != "pattern"})
     if pattern != "planar":
         raise ValueError(f"pattern: expected 'planar' or 'crosswind', got {pattern!r}")

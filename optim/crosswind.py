@@ -79,6 +79,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from kite_exudyn.frames import euler_from_dcm
+from kite_exudyn.trajectory import planned_path, trajectory_from_dict
 
 from .pointmass import PointMassModel, trim
 from .pointmass3d import PointMass3D
@@ -90,7 +91,7 @@ from .scp import SCPOptions, SCPResult, SCPSolver
 
 __all__ = ["CrosswindLimits", "crosswind_pattern", "crosswind_problem", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",
-           "from_planar", "full_model_drag_point_mass", "CROSSWIND_CONSTRAINTS"]
+           "from_planar", "full_model_drag_point_mass", "CROSSWIND_CONSTRAINTS", "planned_theta"]
 
 CROSSWIND_CONSTRAINTS = ("dynamics", "alpha", "height", "elevation", "terminal_x", "terminal_y", "terminal_z",
                          "cyclic_theta", "cyclic_bank", "cyclic_tension", "theta_bounds", "bank_bounds",
@@ -151,13 +152,17 @@ def crosswind_pattern(pm: PointMassModel, limits: CrosswindLimits | None = None)
 
 
 def crosswind_problem(pm: PointMassModel, limits: CrosswindLimits | None = None, segments: int | None = None,
-                      intervals_per_segment: int = 2, first_interval_s: float | None = None) -> PumpingCycleProblem:
-    """crosswind_problem(pm, limits=None, segments=None, intervals_per_segment=2, first_interval_s=None) -> the
-    3-D problem (module docstring): :class:`~optim.problem.PumpingCycleProblem` with the :func:`crosswind_pattern`
-    (6 states, 3 inputs; ``first_interval_s``: the first segment graded for the layer after the release at rest,
-    as the planar planner's last grid); its local solver is :class:`optim.scp.SCPSolver` as for every pattern."""
+                      intervals_per_segment: int = 2, first_interval_s: float | None = None,
+                      periodic: bool = False) -> PumpingCycleProblem:
+    """crosswind_problem(pm, limits=None, segments=None, intervals_per_segment=2, first_interval_s=None,
+    periodic=False) -> the 3-D problem (module docstring): :class:`~optim.problem.PumpingCycleProblem` with the
+    :func:`crosswind_pattern` (6 states, 3 inputs; ``first_interval_s``: the first segment graded for the layer
+    after the release at rest, as the planar planner's last grid; ``periodic``: x(t1) = x(t0) with the 6-state
+    x(t0) free and its position in the terminal box about (0, y0, z0), the inputs exactly cyclic); its local
+    solver is :class:`optim.scp.SCPSolver` as for every pattern."""
     return PumpingCycleProblem(pm, segments=segments, intervals_per_segment=intervals_per_segment,
-                               pattern=crosswind_pattern(pm, limits), first_interval_s=first_interval_s)
+                               pattern=crosswind_pattern(pm, limits), first_interval_s=first_interval_s,
+                               periodic=periodic)
 
 
 # ---------------------------------------------------------------------------------------- guesses
@@ -320,7 +325,7 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
                    on_iteration=None, on_progress=None, verbose=False, limits: CrosswindLimits | None = None,
                    levels=(10, 20), planar_start=True, figure_eight=True, bank_swing_deg=0.0,
                    swing_period_s=20.0, start=None, global_options=None, intervals_per_segment=2, nlp_steps=None,
-                   planar_plan=None, guesses=None, point_mass: PointMassModel | None = None):
+                   planar_plan=None, guesses=None, point_mass: PointMassModel | None = None, periodic=False):
     """plan_crosswind(model, ...) -> optim.PlanResult with pattern 'crosswind' (module docstring).
 
     Starts: the figure-eight guess refined 10 -> 20 -> 40 segments, and (``planar_start``) the planar
@@ -332,7 +337,16 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     each refined through ``levels``). ``point_mass``: plan on this point mass instead of the model's (e.g.
     one with the high-fidelity kite's drag; the planar start then needs ``planar_plan`` on it, else it is
     left out). ``warm_start`` (U[N+1, 3]) replaces the guesses by one local run. Only method 'scp'.
+    ``periodic=True``: the periodic variant for repeated cycles (:func:`_plan_periodic`): one local run of the
+    periodic problem from ``warm_start`` (a crosswind trajectory; a periodic one also gives its initial state) or
+    from this function's non-periodic plan.
     """
+    if periodic:
+        return _plan_periodic(model, method=method, segments=segments, solver=solver, max_iterations=max_iterations,
+                              warm_start=warm_start, on_iteration=on_iteration, on_progress=on_progress,
+                              verbose=verbose, limits=limits, levels=levels, planar_start=planar_start,
+                              figure_eight=figure_eight, intervals_per_segment=intervals_per_segment,
+                              planar_plan=planar_plan, point_mass=point_mass)
     if method != "scp":
         raise ValueError(f"method: the crosswind planner has the SCP only, got {method!r}")
     t0 = time.perf_counter()
@@ -410,6 +424,85 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     name, best = max(feas, key=lambda f: f[1].energy_J) if feas else min(finals, key=lambda f: f[1].max_violation)
     pr = solvers[N].pr
     return _plan_result(pm, pr, lim, best, name, records, time.perf_counter() - t0)
+
+
+def planned_theta(traj, pm: PointMassModel) -> np.ndarray:
+    """planned_theta(traj, pm) -> theta_rad[N+1]: a crosswind trajectory's pitch input at its nodes, theta =
+    alpha + gamma (:mod:`optim.pointmass3d`: gamma the flight-path angle of the velocity relative to the air,
+    from the node states and the shear law of ``pm``). A trajectory file keeps the body's Euler pitch
+    (``theta_rad``, ``pitch_rad``), which differs from theta at bank; this is the planner's input."""
+    v = np.column_stack([traj.xdot_m_s, np.asarray(traj.ydot_m_s) + pm.wind_speed(np.asarray(traj.z_m)),
+                         traj.zdot_m_s])
+    gamma = np.arctan2(v[:, 2], np.hypot(v[:, 0], v[:, 1]))
+    return np.asarray(traj.alpha_rad, float) + gamma
+
+
+def _plan_periodic(model, *, method, segments, solver, max_iterations, warm_start, on_iteration, on_progress,
+                   verbose, limits, levels, planar_start, figure_eight, intervals_per_segment, planar_plan, point_mass):
+    """The periodic crosswind cycle: x(t1) = x(t0) (all six states), x(t0) free with its position in the terminal
+    box about (0, y0, z0), the inputs exactly cyclic (:class:`PumpingCycleProblem` ``periodic=True``, the planar
+    periodic variant's rows on the 3-D pattern). One local SCP run from the non-periodic plan's controls and its
+    start at rest (the SCP moves x(t0), as the planar periodic variant does). Measured: started from that plan's
+    end state instead (moving, in the box) the SCP made no step in 76 iterations (alpha 40 deg at 8 s: the plan's
+    first seconds gather speed from rest)."""
+    t0 = time.perf_counter()
+    pm = point_mass if point_mass is not None else PointMassModel.from_model(model)
+    lim = limits or CrosswindLimits()
+    N = int(segments or pm.segments)
+    x0 = None
+    if warm_start is not None and hasattr(warm_start, "bank_rad"):
+        t = np.linspace(warm_start.t_s[0], warm_start.t_s[-1], N + 1)
+        th = np.interp(t, warm_start.t_s, planned_theta(warm_start, pm))
+        U0 = np.column_stack([th, np.interp(t, warm_start.t_s, warm_start.bank_rad), warm_start.tension_at(t)])
+        if getattr(warm_start, "periodic", False):
+            x0 = np.array([warm_start.x_m[0], warm_start.y_m[0], warm_start.z_m[0], warm_start.xdot_m_s[0],
+                           warm_start.ydot_m_s[0], warm_start.zdot_m_s[0]])
+        label, records = "warm start", []
+    elif warm_start is not None:
+        U0, label, records = _resample(warm_start, N), "warm start", []
+    else:
+        base = plan_crosswind(model, method=method, segments=N, solver=solver, max_iterations=max_iterations,
+                              on_iteration=on_iteration, on_progress=on_progress, verbose=verbose, limits=lim,
+                              levels=levels, planar_start=planar_start, figure_eight=figure_eight,
+                              intervals_per_segment=intervals_per_segment, planar_plan=planar_plan,
+                              point_mass=point_mass)
+        U0 = np.column_stack([base.extra["controls_theta_rad"], base.extra["bank_rad"], base.tension_N])
+        label, records = f"non-periodic plan ({base.start})", list(base.starts)
+        warm_start = trajectory_from_dict(base.to_json())
+    kw = {"solver": solver or "CLARABEL", "verbose": bool(verbose)}
+    if max_iterations:
+        kw["max_iterations"] = int(max_iterations)
+    # from rest (the non-periodic plan's start) the first segment is graded for the release layer, as that plan's
+    # grid (on a uniform grid the collocation Newton fails there); a periodic warm start's moving start needs none
+    h0 = initial_layer_s(pm) if x0 is None else None
+    s = SCPSolver(crosswind_problem(pm, lim, segments=N, intervals_per_segment=intervals_per_segment, periodic=True,
+                                    first_interval_s=h0), SCPOptions(**kw))
+    if x0 is not None:
+        s.pr.x0 = x0
+    U0 = s.pr.project(U0)
+    Xg = None
+    if hasattr(warm_start, "bank_rad"):
+        # the states by Newton from the start's path, 30 steps (the SCP's own solve takes 8 and then goes interval
+        # by interval from rest, which does not converge for a crosswind plan: defects of 34 m/s left, measured on
+        # the identified model; from the path Newton converges to 1e-13)
+        tp = warm_start.t_s[0] + s.pr.t_points
+        pos = planned_path(warm_start, tp, periodic=False)
+        Xg = s.pr.simulate_from(U0, np.column_stack([pos, np.gradient(pos, tp, axis=0)]), max_newton=30)
+    t_run = time.perf_counter()
+    res = s.run(Xg, U0, on_iteration=on_iteration, label=f"[crosswind periodic {N} seg: {label}]",
+                info_extra={"stage": "crosswind periodic", "start_index": 0, "segments": N})
+    records.append({"stage": "crosswind periodic", "segments": N, "start": label, "energy_J": res.energy_J,
+                    "max_violation": res.max_violation, "feasible": bool(res.max_violation <= 1.0),
+                    "status": res.status, "stop": res.stop, "iterations": res.iterations,
+                    "wall_s": time.perf_counter() - t_run})
+    if on_progress is not None:
+        on_progress({"method": "scp", "stage": "crosswind periodic", "level": 0, "segments": N, "start_index": 0,
+                     "starts": 1, "start": label, "energy_J": res.energy_J, "feasible": records[-1]["feasible"],
+                     "status": res.status, "iterations": res.iterations, "wall_s": records[-1]["wall_s"],
+                     "best_energy_J": res.energy_J, "elapsed_s": time.perf_counter() - t0})
+    out = _plan_result(pm, s.pr, lim, res, label, records, time.perf_counter() - t0)
+    out.extra["periodic"] = True
+    return out
 
 
 def _plan_result(pm, pr: PumpingCycleProblem, lim: CrosswindLimits, r: SCPResult, name, records, wall):

@@ -361,11 +361,13 @@ class SCPSolver:
         if not self.periodic:
             Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
             return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
-        pr, pm = self.pr, self.pr.pm
+        pr = self.pr
         x_old = pr.x0
         x0n = x_old + np.asarray(sub.dx0.value) * self._x_scale
-        x0n[0] = np.clip(x0n[0], pm.y0_m - pm.terminal_y_tol_m, pm.y0_m + pm.terminal_y_tol_m)
-        x0n[1] = np.clip(x0n[1], pm.z0_m - pm.terminal_z_tol_m, pm.z0_m + pm.terminal_z_tol_m)
+        # the initial position inside the pattern's box about its centre ((y0, z0) planar, (0, y0, z0) crosswind)
+        npos = pr.nx // 2
+        centre, tol = pr.dyn.x0[:npos], pr.pattern.terminal_tol
+        x0n[:npos] = np.clip(x0n[:npos], centre - tol, centre + tol)
         pr.x0 = x0n                                # the trial's states and merit from its own initial state
         try:
             Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)

@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
                    help="planar pumping cycle (default, the paper's) or a 3-D crosswind cycle")
     p.add_argument("--periodic", action="store_true",
                    help="periodic cycle for repeated flights: x(t1) = x(t0), the start free in the paper's box "
-                        "(planar; default: the paper's problem, from rest)")
+                        "(planar or crosswind; default: the paper's problem, from rest)")
     p.add_argument("--segments", type=int, default=None, help="control segments N (default: model file, 40)")
     p.add_argument("--solver", default="CLARABEL", help="cvxpy solver of the SCP subproblems (default CLARABEL)")
     p.add_argument("--max-iterations", type=int, default=None, help="iteration limit of each local run")
@@ -45,8 +45,8 @@ def cli_main(args) -> int:
             raise UsageError(f"--solver: unknown or not installed cvxpy solver {args.solver!r} "
                              f"(installed: {', '.join(cp.installed_solvers())})")
         args.solver = name
-    if args.periodic and (args.pattern != "planar" or args.method != "scp"):
-        raise UsageError("--periodic: available for --pattern planar with --method scp")
+    if args.periodic and args.method != "scp":
+        raise UsageError("--periodic: available with --method scp")
     model = load_model(args.model)
     warm = None
     if args.warm_start:

@@ -31,7 +31,10 @@ _BODY_POINTS = tuple(p for p in LOAD_POINT_NAMES if not p.startswith("wing_"))
 #: dense to be labelled at 1920x1080 (only "0" shows), its 10 deg ticks are not.
 DISPLAY_SERIES: dict[str, tuple[str, float, str]] = {
     f"/kite/attitude_deg/{n[:-4]}": (n, 180.0 / math.pi, f"{n[:-4]} [deg]")
-    for n in ("pitch_desired_rad", "pitch_rad", "roll_rad", "yaw_rad")}
+    for n in ("pitch_desired_rad", "pitch_rad", "roll_rad", "yaw_rad", "roll_desired_rad", "yaw_desired_rad",
+              "bank_rad", "bank_desired_rad")}
+_ATTITUDE = tuple(p for p in DISPLAY_SERIES if "bank" not in p)
+_BANK = ("/kite/attitude_deg/bank", "/kite/attitude_deg/bank_desired")
 
 
 def _ent(*names: str) -> tuple[str, ...]:
@@ -45,7 +48,8 @@ SIM_PLOTS: tuple[tuple[tuple[str, tuple[str, ...], str], ...], ...] = (
     (("position y (downwind is -y) [m]", _ent("r_y_m"), ""),
      ("position z (height) [m]", _ent("r_z_m"), ""),
      ("position x (crosswind) [m]", _ent("r_x_m"), "")),
-    (("attitude (Euler angles) [deg]", tuple(DISPLAY_SERIES), "RightTop"),
+    (("attitude (Euler angles) [deg]", _ATTITUDE, "RightTop"),
+     ("bank about the apparent wind, flown and desired [deg]", _BANK, "RightTop"),
      ("angle of attack, wings [rad]", _ent(*(f"alpha_{p}_rad" for p in _WING_POINTS)), "RightTop"),
      ("angle of attack, tail [rad]", _ent(*(f"alpha_{p}_rad" for p in _BODY_POINTS)), "RightTop")),
     (("reel-out speed [m/s]", _ent("reel_out_speed_m_s"), ""),
@@ -56,7 +60,9 @@ SIM_PLOTS: tuple[tuple[tuple[str, tuple[str, ...], str], ...], ...] = (
      ("energy [J]", _ent("e_net_J", "e_tether_J"), "RightBottom")),
 )
 
-_COLOUR_OVERRIDES = {"/kite/attitude_deg/pitch_desired": PALETTE[6]}
+#: the desired attitude in the colour of its flown angle's neighbour in the palette (pitch desired grey, as before)
+_COLOUR_OVERRIDES = {"/kite/attitude_deg/pitch_desired": PALETTE[6], "/kite/attitude_deg/roll_desired": PALETTE[5],
+                     "/kite/attitude_deg/yaw_desired": PALETTE[4], "/kite/attitude_deg/bank_desired": PALETTE[6]}
 
 
 def _series_colours() -> dict[str, tuple[int, int, int]]:
@@ -182,7 +188,10 @@ def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5, pow
     """sim_blueprint(kite_position_m=(0, -800, 400), span_m=6.5, power_range_W=None) -> rerun Blueprint of a flight.
 
     Left: an **overview** of the whole line from the side (+x; ground grid every 100 m; tether, trail,
-    a kite marker of constant screen size, labels only on the kite and winch), the **kite close-up**
+    a kite marker of constant screen size, labels only on the kite and winch) beside the **view from the winch**
+    (``/winch_view``: the planned path, the flown trail and the kite as a camera at the ground station looking
+    along the initial tether sees them, :func:`kite_exudyn.frames.winch_view`; a crosswind figure eight face-on,
+    which the side view sees edge-on), the **kite close-up**
     whose origin is the fuselage frame ``/world/fuselage`` (the camera rides with the kite: behind,
     above and to the right at 1.4 spans, :data:`CLOSE_UP_EYE_SPANS`; ground frame, winch,
     tether and trail excluded) and the ``/meta/about`` text (scales and colours). Right: the
@@ -210,11 +219,13 @@ def sim_blueprint(kite_position_m=(0.0, -800.0, 400.0), span_m: float = 6.5, pow
     close_up = rrb.Spatial3DView(name="kite close-up (camera rides with the fuselage frame)",
                                  origin="/world/fuselage", contents=kite, eye_controls=close_eye,
                                  line_grid=rrb.LineGrid3D(visible=False))
+    winch = rrb.Spatial2DView(name="view from the winch, along the tether (m at the start's range)",
+                              origin="/winch_view")
     about = rrb.TextDocumentView(name="about these views", origin="/meta/about")
     plots = [rrb.Vertical(*[plot_view(name, paths, legend, y_range=power_range_W if name == "power [W]" else None)
                             for name, paths, legend in column]) for column in SIM_PLOTS]
     return rrb.Blueprint(
-        rrb.Horizontal(rrb.Vertical(overview, close_up, about, row_shares=[3, 4, 1.2]),
+        rrb.Horizontal(rrb.Vertical(rrb.Horizontal(overview, winch), close_up, about, row_shares=[3, 4, 1.2]),
                        rrb.Horizontal(*plots), column_shares=[2, 3.6]),
         *panels(timeline="sim_time"))
 

@@ -27,7 +27,7 @@ import numpy as np
 from optim import TrajectoryError, read_trajectory
 from optim.pointmass3d import flown_bank_alpha
 
-from ..frames import dcm_from_euler
+from ..frames import dcm_from_euler, winch_view
 from ..trajectory import planned_path
 
 from ..channels import read_channels
@@ -401,8 +401,9 @@ def planned_fine(tr, n: int = 801):
 def render_crosswind(run_dir: str | Path, out: str | Path | None = None) -> list[Path]:
     """The crosswind figure set of a flight folder (channels, summary and the crosswind ``trajectory.json`` the
     flight flew): ``cw_path_3d.png`` (the flown path by cycle against the planned one, in 3-D, seen from the
-    winch and from the side) and ``cw_timeseries.png`` (net power against the planned power, tension at the kite
-    with the winch force and T_max, bank flown and planned, wingtip deflections). Returns the paths."""
+    winch along the tether (:func:`kite_exudyn.frames.winch_view`) and from the side) and ``cw_timeseries.png``
+    (net power against the planned power, tension at the kite with the winch force and T_max, bank flown, desired
+    and planned, roll and yaw flown and desired, wingtip deflections). Returns the paths."""
     run_dir = Path(run_dir)
     out = Path(out) if out is not None else run_dir
     out.mkdir(parents=True, exist_ok=True)
@@ -425,17 +426,20 @@ def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
     axs = fig.add_subplot(gs[1, 1])
     x, y, z = ch.get("r_x_m", np.zeros_like(t)), ch["r_y_m"], ch["r_z_m"]
     tf, rf = planned_fine(tr)
+    toward = np.array([tr.x_m[0], tr.y_m[0], tr.z_m[0]])       # the camera at the winch looks at the plan's start
+    wf = winch_view(rf, toward)
+    wk = winch_view(np.column_stack([x, y, z]), toward)
     ax3.plot(rf[:, 0], rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
-    axw.plot(rf[:, 0], rf[:, 2], "k--", linewidth=1.2, label="plan")
+    axw.plot(wf[:, 0], wf[:, 1], "k--", linewidth=1.2, label="plan")
     axs.plot(rf[:, 1], rf[:, 2], "k--", linewidth=1.2, label="plan")
     for c, col in enumerate(colours):
         m = idx == c
         if m.any():
             lab = f"flown, cycle {c + 1}" if cycles > 1 else "flown"
             ax3.plot(x[m], y[m], z[m], color=col, label=lab)
-            axw.plot(x[m], z[m], color=col, label=lab)
+            axw.plot(wk[m, 0], wk[m, 1], color=col, label=lab)
             axs.plot(y[m], z[m], color=col, label=lab)
-    for a, (u, w) in ((axw, (x, z)), (axs, (y, z))):
+    for a, (u, w) in ((axw, (wk[:, 0], wk[:, 1])), (axs, (y, z))):
         a.plot(u[0], w[0], "go", markerfacecolor="none", markersize=8, label="start")
         a.set_aspect("equal", adjustable="datalim")
         a.grid(True, alpha=0.3)
@@ -444,9 +448,9 @@ def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
     ax3.set_ylabel("y [m]")
     ax3.set_zlabel("z [m]")
     ax3.legend(fontsize=7)
-    axw.set_xlabel("x [m] (crosswind)")
-    axw.set_ylabel("z [m]")
-    axw.set_title("seen from the winch", fontsize=9)
+    axw.set_xlabel("right, seen from the winch [m at the start's range]")
+    axw.set_ylabel("up [m]")
+    axw.set_title("seen from the winch, along the tether to the start", fontsize=9)
     axw.legend(fontsize=7)
     axs.set_xlabel("y [m] (wind toward -y)")
     axs.set_ylabel("z [m]")
@@ -460,9 +464,9 @@ def _cw_paths(ch, tr, t, idx, cycles, colours, avg, out) -> Path:
 
 
 def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
-    """``cw_timeseries.png``: net power against the planned, tension with the winch force and T_max, bank flown
-    and planned, wingtip deflections."""
-    fig, axes = new_figure("cw_timeseries", 4, 1, sharex=True)
+    """``cw_timeseries.png``: net power against the planned, tension with the winch force and T_max, bank flown,
+    desired and planned, roll and yaw flown and desired, wingtip deflections."""
+    fig, axes = new_figure("cw_timeseries", 5, 1, sharex=True)
     ax = axes[:, 0]
     cyc = float(tr.t_s[-1] - tr.t_s[0])
     tp = tr.t_s[0] + np.mod(t - tr.t_s[0], cyc)
@@ -487,19 +491,28 @@ def _cw_timeseries(ch, tr, t, idx, cycles, avg, out) -> Path:
     bank = np.full(len(t), np.nan)
     bank[ok] = flown_bank_alpha(C[ok], v_rel[ok])[0]
     ax[2].plot(t, np.degrees(bank), linewidth=0.9, label="flown (body attitude, apparent wind at the kite)")
+    if "bank_desired_rad" in ch:          # the attitude controller's desired bank (schedule + a tracker's correction)
+        ax[2].plot(t, np.degrees(ch["bank_desired_rad"]), ":", color="tab:red", linewidth=1.0, label="desired")
     ax[2].plot(t, np.degrees(np.interp(tp, tr.t_s, tr.bank_rad)), "k--", linewidth=1.0, label="planned")
     ax[2].set_ylabel("bank φ [deg]")
+    for key, lab, col in (("roll", "roll", "tab:blue"), ("yaw", "yaw", "tab:green")):
+        if f"{key}_rad" in ch:
+            ax[3].plot(t, np.degrees(np.unwrap(ch[f"{key}_rad"])), color=col, linewidth=0.9, label=f"{lab}, flown")
+        if f"{key}_desired_rad" in ch:
+            ax[3].plot(t, np.degrees(np.unwrap(ch[f"{key}_desired_rad"])), ":", color=col, linewidth=1.1,
+                       label=f"{lab}, desired")
+    ax[3].set_ylabel("Euler angles [deg]")
     if "wingtip_deflection_m" in ch:
-        ax[3].plot(t, ch["wingtip_deflection_m"], label="right wingtip w(c, l)")
+        ax[4].plot(t, ch["wingtip_deflection_m"], label="right wingtip w(c, l)")
     if "left_wingtip_deflection_m" in ch:
-        ax[3].plot(t, ch["left_wingtip_deflection_m"], "--", label="left wingtip")
-    ax[3].set_ylabel("deflection [m]")
-    ax[3].set_xlabel("time [s]")
+        ax[4].plot(t, ch["left_wingtip_deflection_m"], "--", label="left wingtip")
+    ax[4].set_ylabel("deflection [m]")
+    ax[4].set_xlabel("time [s]")
     for a in ax:
         if cycles > 1:
             _cycle_bounds(a, t, idx)
         grid_and_legends([a], ncol=2)
-    fig.suptitle(f"Crosswind flight: power, tension, bank, wing deflection — {avg:.0f} W average "
+    fig.suptitle(f"Crosswind flight: power, tension, bank, attitude, wing deflection — {avg:.0f} W average "
                  f"({100 * avg / tr.average_power_W:.0f} % of the plan)", fontsize=11)
     fig.tight_layout(rect=(0, 0, 1, 0.97))
     return save_figure(fig, out, "cw_timeseries")

@@ -47,6 +47,7 @@ import numpy as np
 
 from ..aero import LOAD_POINT_NAMES
 from ..channels import CHANNELS, entity_path
+from ..frames import winch_view
 from .blueprint import DISPLAY_SERIES, DRAG_COLOUR, HULL_COLOUR, LEFT_WING_COLOUR, LIFT_COLOUR, LOAD_POINT_COLOUR, RIGHT_WING_COLOUR, RecordingPlan, SCALE_COLOUR, SURFACE_COLOUR, TAIL_COLOUR, TETHER_COLOUR, TRAIL_COLOUR, WIND_COLOUR, control_surface_vertices_m, power_range_W, series_colour, series_label, sim_blueprint, stabiliser_corners_m
 from ..output.rerun import MARKER_COLOUR, Recorder
 
@@ -258,6 +259,7 @@ class SimRecorder(Recorder):
             f"force arrows: {self.force_scale:g} m per N; wind arrow: {self.wind_scale:g} m per m/s"),
             static=True)
         rec.log("/meta/run", rr.TextDocument(f"run {self.run_id}"), static=True)
+        self._log_winch_frame(rec)
         rec.log("/meta/about", rr.TextDocument(self.about_text(), media_type="text/markdown"), static=True)
 
     def log_planned_path(self, points_m) -> None:
@@ -270,6 +272,26 @@ class SimRecorder(Recorder):
         rec.log("/world/planned_path", rr.LineStrips3D(strips=[np.asarray(points_m, dtype=np.float64)],
                                                        colors=[[90, 90, 90]], radii=rr.Radius.ui_points(1.0)),
                 static=True)
+        rec.log("/winch_view/planned_path", rr.LineStrips2D([self._winch(points_m)], colors=[[150, 150, 150]],
+                                                            radii=rr.Radius.ui_points(1.0), draw_order=1.0),
+                static=True)
+
+    def _winch(self, points_m) -> np.ndarray:
+        """Points (n, 3) in F_a -> the 2-D view from the winch ``/winch_view`` (:func:`kite_exudyn.frames.winch_view`
+        toward the initial position; screen y down, so up is -v)."""
+        uv = winch_view(np.asarray(points_m, dtype=np.float64), self._view["kite_position_m"])
+        return np.column_stack([uv[:, 0], -uv[:, 1]])
+
+    def _log_winch_frame(self, rec) -> None:
+        """The view from the winch's fixed marks: a cross at the initial tether direction and a 100 m scale bar."""
+        import rerun as rr
+        rec.log("/winch_view/marks", rr.LineStrips2D([[[-20.0, 0.0], [20.0, 0.0]], [[0.0, -20.0], [0.0, 20.0]],
+                                                      [[-150.0, 120.0], [-50.0, 120.0]]],
+                                                     colors=[[200, 200, 200]], radii=rr.Radius.ui_points(1.0),
+                                                     labels=["", "start direction", "100 m"], show_labels=True,
+                                                     draw_order=0.5), static=True)
+        rec.log("/winch_view/kite", rr.Points2D.from_fields(colors=[MARKER_COLOUR], radii=rr.Radius.ui_points(5.0),
+                                                            draw_order=3.0), static=True)
 
     def about_text(self) -> str:
         """The ``/meta/about`` text: what the 3-D views draw, at which scale, in which colour."""
@@ -395,6 +417,7 @@ class SimRecorder(Recorder):
         if pos is not None:
             pos = pos.reshape(k, 3)
             cols.vec3("/world/fuselage", "Transform3D", "translation", "Translation3D", pos, 1)
+            cols.add("/winch_view/kite", "Points2D", "positions", "Position2D", _list_fsl(self._winch(pos), 2, 1, k))
             C = cat("C_af")
             if C is not None:  # rerun stores Mat3x3 column-major; C_af is given row-major
                 cols.add("/world/fuselage", "Transform3D", "mat3x3", "TransformMat3x3",
@@ -445,6 +468,9 @@ class SimRecorder(Recorder):
             rec.set_time("sim_time", duration=float(t_all[-1]))
             rec.log(f"/world/trail/{self._trail_count:05d}",
                     rr.LineStrips3D(strips=[path], colors=[TRAIL_COLOUR], radii=rr.Radius.ui_points(1.5)))
+            rec.log(f"/winch_view/trail/{self._trail_count:05d}",
+                    rr.LineStrips2D([self._winch(path)], colors=[TRAIL_COLOUR], radii=rr.Radius.ui_points(1.5),
+                                    draw_order=2.0))
             rec.reset_time()
             self._trail_last = pos[-1].copy()
             self._trail_count += 1

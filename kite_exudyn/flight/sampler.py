@@ -25,6 +25,7 @@ from .blueprint import control_surface_vertices_m
 from ..validity import WingValidityMonitor
 from ..wind import Wind
 from ..engine import load_exudyn
+from optim.pointmass3d import flown_bank_alpha
 
 __all__ = ["FlightSampler", "ENERGIES", "Diverged"]
 
@@ -129,6 +130,11 @@ class FlightSampler:
         if self.alpha_warning is None:
             self.alpha_warning = alpha_warning(t, ch, self.alpha_limit_rad, self.stall)
         wind = np.array([self.wind.velocity(tk, r[None, :])[0] for tk, r in zip(t, lp.r_com)])
+        v_rel = lp.v_com - wind
+        ch["roll_desired_rad"], ch["yaw_desired_rad"] = lp.roll_d, lp.yaw_d
+        ch["bank_rad"] = flown_bank_alpha(lp.A_f.swapaxes(-1, -2), v_rel)[0]
+        if lp.C_da is not None:
+            ch["bank_desired_rad"] = flown_bank_alpha(lp.C_da, v_rel)[0]
         p_t = lp.tension * lp.s_t
         p_c = np.einsum("ij,ij->i", lp.tau_f, lp.omega_f)
         ch.update(wind_x_m_s=wind[:, 0], wind_y_m_s=wind[:, 1], wind_z_m_s=wind[:, 2],

@@ -14,13 +14,15 @@ from typing import Mapping
 import numpy as np
 
 from ..comparison import PAPER
+from ..frames import winch_view
 from ..tether import radial_power_W
 from ..output.rerun import MARKER_COLOUR, PALETTE, Recorder, panels, plot_view
 
 __all__ = ['PlannerRecorder', 'planner_blueprint', 'node_power_W']
 
 
-def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centre_m=None, path_size_m: float = 300.0):
+def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centre_m=None, path_size_m: float = 300.0,
+                      winch_view: bool = False):
     """planner_blueprint(tab='plan', timeline='plan_time', path_centre_m=None, path_size_m=300) -> Blueprint
 
     Left: the **y-z path** as a 2-D view with drawn axes (the planned path, the path of the
@@ -32,7 +34,10 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
     ``convergence`` — the best feasible energy so far (readable at the plan's scale: the explore runs'
     infeasible iterates reach -200 kJ), the energy of every iterate, log10 violation, trust radius and
     subproblem time on the ``iteration`` timeline; below them the summary text. Only the active timeline's series are drawn, so the
-    time panel starts on ``timeline`` and the matching ``tab`` is shown.
+    time panel starts on ``timeline`` and the matching ``tab`` is shown. ``winch_view`` (a crosswind plan): a third
+    path view, the **view from the winch** (``/planner/winch``: the paths as a camera at the ground station looking
+    along the initial tether sees them, :func:`kite_exudyn.frames.winch_view`; the y-z view sees a figure eight
+    edge-on), and a bank φ plot in the plan tab.
     """
     import rerun.blueprint as rrb
     final = rrb.Grid(
@@ -40,6 +45,7 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
         plot_view("tether tension T [N]", ["/planner/final/tension_N"]),
         plot_view("angle of attack α [deg]", ["/planner/final/alpha_deg"]),
         plot_view("power P = T ṙ [W]", ["/planner/final/power_W"]),
+        *([plot_view("bank φ [deg]", ["/planner/final/bank_deg"])] if winch_view else []),
         grid_columns=2, name="plan (timeline plan_time)")
     conv = rrb.Grid(
         plot_view("best feasible energy so far [J]", ["/planner/energy/best_feasible_J", "/planner/energy/paper_J"],
@@ -61,7 +67,9 @@ def planner_blueprint(tab: str = "plan", timeline: str = "plan_time", path_centr
         line_grid=rrb.LineGrid3D(visible=True, spacing=100.0))
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Vertical(path2d, path3d, row_shares=[3, 2]),
+            (rrb.Vertical(path2d, rrb.Spatial2DView(name="view from the winch, along the tether [m at the start's range]",
+                                                    origin="/planner/winch"), path3d, row_shares=[2, 3, 2])
+             if winch_view else rrb.Vertical(path2d, path3d, row_shares=[3, 2])),
             rrb.Vertical(rrb.Tabs(final, conv, active_tab=0 if tab == "plan" else 1),
                          rrb.TextDocumentView(name="summary", origin="/planner/final/summary"),
                          row_shares=[6, 1]),
@@ -111,11 +119,22 @@ class PlannerRecorder(Recorder):
         self._first_path: tuple | None = None
         self.paper_energy_J = PAPER["plan_energy_J"]
         self._best_feasible_J = -math.inf
+        self._crosswind = False
+        self._toward: np.ndarray | None = None       # the winch view's direction: the first path's start
 
     def _blueprint(self):
         if self._first_path is None:
-            return planner_blueprint()
-        return planner_blueprint(path_centre_m=self._first_path[0], path_size_m=self._first_path[1])
+            return planner_blueprint(winch_view=self._crosswind)
+        return planner_blueprint(path_centre_m=self._first_path[0], path_size_m=self._first_path[1],
+                                 winch_view=self._crosswind)
+
+    def _winch(self, x, y, z) -> np.ndarray:
+        """The path (x, y, z) in the 2-D view from the winch (screen y down: up is -v)."""
+        p = np.column_stack([x, y, z])
+        if self._toward is None:
+            self._toward = p[0].copy()
+        uv = winch_view(p, self._toward)
+        return np.column_stack([uv[:, 0], -uv[:, 1]])
 
     def _style(self, rec) -> None:
         import rerun as rr
@@ -164,6 +183,7 @@ class PlannerRecorder(Recorder):
         The ``iteration`` timeline is the planner's iteration number while it increases, else the
         next integer (continuation stages that restart their count stay in order)."""
         if self._rec is None and self.enabled and not self._closed:
+            self._crosswind = info.get("pattern") == "crosswind" or "x_m" in info
             y, z = np.asarray(info["y_m"], float), np.asarray(info["z_m"], float)
             if y.size:
                 self._first_path = ((0.0, 0.5 * (y.min() + y.max()), 0.5 * (z.min() + z.max())),
@@ -182,8 +202,13 @@ class PlannerRecorder(Recorder):
             self._log_axes(rec, y, z)
             self._axes_logged = True
         rec.set_time("iteration", sequence=self._seq)
-        rec.log("/planner/path", rr.LineStrips3D(strips=[np.column_stack([np.zeros_like(y), y, z])],
+        x = np.asarray(info["x_m"], float) if "x_m" in info else np.zeros_like(y)
+        rec.log("/planner/path", rr.LineStrips3D(strips=[np.column_stack([x, y, z])],
                                                  colors=[[120, 120, 220]], radii=rr.Radius.ui_points(1.5)))
+        if self._crosswind and y.size:
+            rec.log("/planner/winch/iteration", rr.LineStrips2D([self._winch(x, y, z)], colors=[[120, 150, 255]],
+                                                                radii=rr.Radius.ui_points(1.5), draw_order=3.0,
+                                                                labels=[f"iteration {self._seq}"]))
         rec.log("/planner/yz/iteration", rr.LineStrips2D([np.column_stack([y, -z])], colors=[[120, 150, 255]],
                                                          radii=rr.Radius.ui_points(1.5), draw_order=3.0,
                                                          labels=[f"iteration {self._seq}"]))
@@ -225,9 +250,25 @@ class PlannerRecorder(Recorder):
         self.paper_energy_J = float(paper_energy_J)
         t = np.asarray(trajectory["t_s"], float)
         y, z = np.asarray(trajectory["y_m"], float), np.asarray(trajectory["z_m"], float)
-        rec.log("/planner/final/path", rr.LineStrips3D(strips=[np.column_stack([np.zeros_like(y), y, z])],
+        x = np.asarray(trajectory["x_m"], float) if trajectory.get("x_m") is not None else np.zeros_like(y)
+        rec.log("/planner/final/path", rr.LineStrips3D(strips=[np.column_stack([x, y, z])],
                                                        colors=[[30, 200, 70]], radii=rr.Radius.ui_points(2.5)),
                 static=True)
+        if self._crosswind or np.any(x != 0.0):
+            w = self._winch(x, y, z)
+            rec.log("/planner/winch/final", rr.LineStrips2D([w], colors=[[30, 200, 70]], radii=rr.Radius.ui_points(2.5),
+                                                            draw_order=4.0), static=True)
+            rec.log("/planner/winch/marks", rr.LineStrips2D(
+                [[[-10.0, 0.0], [10.0, 0.0]], [[0.0, -10.0], [0.0, 10.0]], [[w[:, 0].min(), w[:, 1].max() + 20.0],
+                                                                              [w[:, 0].min() + 100.0, w[:, 1].max() + 20.0]]],
+                colors=[[200, 200, 200]], radii=rr.Radius.ui_points(1.0), labels=["", "start direction", "100 m"],
+                show_labels=True, draw_order=1.0), static=True)
+            if w.shape[0] == t.shape[0]:
+                rec.send_columns("/planner/winch/kite", indexes=[rr.TimeColumn("plan_time", duration=t)],
+                                 columns=rr.Points2D.columns(positions=w).partition([1] * len(t)))
+                rec.log("/planner/winch/kite", rr.Points2D.from_fields(colors=MARKER_COLOUR,
+                                                                       radii=rr.Radius.ui_points(6.0), draw_order=5.0),
+                        static=True)
         pm = trajectory.get("point_mass_model") if isinstance(trajectory.get("point_mass_model"), Mapping) else {}
         box = None
         if all(k in pm for k in ("y0_m", "z0_m", "terminal_y_tol_m", "terminal_z_tol_m")):
@@ -253,6 +294,8 @@ class PlannerRecorder(Recorder):
             series["theta_deg"] = ("θ [deg]", np.degrees(th))
         if "tension_N" in trajectory:
             series["tension_N"] = ("T [N]", np.asarray(trajectory["tension_N"], float))
+        if trajectory.get("bank_rad") is not None:
+            series["bank_deg"] = ("φ [deg]", np.degrees(np.asarray(trajectory["bank_rad"], float)))
         if trajectory.get("alpha_rad") is not None:        # the planner writes the nodes' angle of attack
             series["alpha_deg"] = ("α [deg]", np.degrees(np.asarray(trajectory["alpha_rad"], float)))
         if all(k in trajectory for k in ("ydot_m_s", "zdot_m_s", "tension_N")):
@@ -270,7 +313,7 @@ class PlannerRecorder(Recorder):
             rec.log("/planner/yz/kite", rr.Points2D.from_fields(colors=MARKER_COLOUR, radii=rr.Radius.ui_points(6.0),
                                                                 draw_order=5.0), static=True)
             rec.send_columns("/planner/final/kite", indexes=idx[:1], columns=rr.Points3D.columns(
-                positions=np.column_stack([np.zeros_like(y), y, z])).partition([1] * len(t)))
+                positions=np.column_stack([x, y, z])).partition([1] * len(t)))
             rec.log("/planner/final/kite", rr.Points3D.from_fields(colors=MARKER_COLOUR, radii=rr.Radius.ui_points(6.0)),
                     static=True)
         e = trajectory.get("energy_J")
