@@ -816,3 +816,23 @@ def test_a_flight_records_the_planned_samples_and_states_the_plan(tmp_path, monk
     assert got.shape[0] == 51 + 20
     about = component_rows(res.run_dir / "recording.rrd", "/meta/about", "TextDocument:text")[0][0]
     assert "first 1 s" in about and "10 Hz" in about
+
+
+def test_view_from_the_winch_is_a_pinhole_camera_along_the_tether():
+    """frames.winch_view: the start direction maps to the image centre; a point moved across the line of sight at
+    the start's range keeps its offset in metres (right = e x a3, up = right x e: for a kite downwind at -y,
+    right is -x); every point on one ray from the winch has one image (a camera); a planar path (x = 0) is a
+    vertical line."""
+    from kite_exudyn.frames import winch_view
+    c = np.array([0.0, -800.0, 400.0])
+    R = np.linalg.norm(c)
+    e = c / R
+    right = np.array([-1.0, 0.0, 0.0])
+    up = np.cross(right, e)
+    # rounding of a few products of ~1e3 m numbers: 1e-9 m
+    assert np.allclose(winch_view(c, c), [0.0, 0.0], atol=1e-9)
+    assert np.allclose(winch_view(c + 30.0 * right - 20.0 * up, c), [30.0, -20.0], atol=1e-9)
+    p = np.array([[55.0, -700.0, 420.0]])
+    assert np.allclose(winch_view(0.6 * p, c), winch_view(p, c), rtol=0, atol=1e-9)
+    planar = np.column_stack([np.zeros(5), np.linspace(-900, -700, 5), np.linspace(350, 480, 5)])
+    assert np.all(winch_view(planar, c)[:, 0] == 0.0)
