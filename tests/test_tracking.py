@@ -152,6 +152,9 @@ def test_corrections_reach_the_full_kite_and_stay_in_bounds(plan, model, tmp_pat
     sched = np.interp(ch["time_s"], traj.t_s, traj.theta_rad)
     d_theta = ch["pitch_desired_rad"] - sched
     assert np.max(np.abs(d_theta)) > 1e-6                        # corrected ...
+    # the yaw correction reaches the kernel too (the planar plan's yaw is 0: what the desired yaw holds is the
+    # tracker's), within its bound
+    assert 1e-6 < np.max(np.abs(ch["yaw_desired_rad"])) <= TrackingOptions().yaw_max_rad + 1e-12
     assert np.all(ch["pitch_desired_rad"] <= pm.theta_max_rad + 1e-12)
     assert np.all(ch["winch_force_N"] >= 0.0) and np.all(ch["winch_force_N"] <= pm.tension_max_N + 1e-9)
     none = simulate(model, trajectory=traj, duration_s=1.0, logs_dir=tmp_path, record=False)

@@ -203,7 +203,13 @@ class Flight:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
         # the one system of the flight, its items created at the start state
-        self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
+        # a tracker that corrects the yaw writes the load pass's schedule table in place (the compiled pass binds the
+        # table once, :meth:`FlightLoads._pre_newton_closure`): the load pass gets its own copy of the table
+        load_schedule = self.schedule
+        if self.tracker is not None and self.tracker.corrects_yaw:
+            load_schedule = replace(self.schedule, table=np.array(self.schedule.table, dtype=float))
+            load_schedule.table.setflags(write=True)        # its own array (a Schedule's table is read-only)
+        self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=load_schedule,
                                             step_s=self.step_s), start)
         probe = extend_system(self.ks, extend) if extend is not None else None     # the caller's own items
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
@@ -361,8 +367,8 @@ class Flight:
             """The tracker's held correction into the load pass (after an update, a restore or a rebind)."""
             droll, dpitch, dT = tracker.corrections()
             fl.set_corrections(dpitch, dT, tracker.load_bounds, roll_rad=droll)
-            if tracker.corrects_yaw:         # the yaw correction rides in the schedule (LQRTracker.yawed)
-                fl.schedule = tracker.yawed(self.schedule)
+            if tracker.corrects_yaw:         # the yaw correction rides in the load pass's schedule table, in place
+                fl.schedule.table[:, 3] = self.schedule.table[:, 3] + tracker.yaw_correction()
 
         def track(t):
             r, v, _ = fl.last_fuselage()

@@ -27,7 +27,8 @@ u = (theta, phi, psi, T): the crosswind drift x that the lateral gusts drive is 
 (the commanded roll) and a yaw psi of the commanded attitude (its sideslip side force, :class:`Sideslip3D`). The bank
 has authority only where the kite carries lift: in reel-out (~480 N) it does the work; the plan's reel-in glides at
 zero lift on the pitch bound, where only the yaw moves the kite across the wind. The yaw correction reaches the load
-pass through the schedule's yaw column (:meth:`LQRTracker.yawed`; the planar plan's yaw is 0).
+pass through the schedule's yaw column (the flight writes the held yaw correction into its load pass's copy of the
+schedule table, in place: the compiled pass binds the table once; the planar plan's yaw is 0).
 
 Inputs the plan holds on a bound (reel-out at theta_max and T_max, reel-in at theta_min) can be corrected one way
 only; a symmetric LQR's corrections there are clipped to one side, and their mean is a systematic loss (reel-out
@@ -201,7 +202,9 @@ def reference(traj, pm: PointMassModel, dt: float) -> tuple[np.ndarray, np.ndarr
         vel = np.gradient(guess, pr.t_points, axis=0)
         Xg = np.column_stack([guess, vel]) if cross else np.column_stack([guess[:, 1], guess[:, 2], vel[:, 1],
                                                                           vel[:, 2]])
-        X = pr.mesh_states(pr.simulate_from(Un, Xg))
+        # Newton on all intervals from the plan's path: 30 steps (the default 8 are too few for a crosswind plan's
+        # path, and the fallback, interval by interval, cost 5.6 of the design's 7.5 s; measured)
+        X = pr.mesh_states(pr.simulate_from(Un, Xg, max_newton=30))
         return t, X, U
     X = np.empty((n + 1, len(x0)))
     X[0] = x0
@@ -446,7 +449,7 @@ class LQRTracker:
 
     @property
     def corrects_yaw(self) -> bool:
-        """The tracker corrects the schedule's yaw (:meth:`yawed`): the yaw channel, or any crosswind tracker (a
+        """The tracker corrects the schedule's yaw (:meth:`yaw_correction`): the yaw channel, or any crosswind tracker (a
         bank correction at a banked attitude moves all three Euler angles)."""
         return self.nu == 4 or self.euler_map is not None
 
@@ -477,19 +480,6 @@ class LQRTracker:
         if self.nu == 4:
             cols.append(np.tile([0.0, 0.0, 1.0], (len(X), 1)))
         return np.stack(cols, axis=-1)
-
-    def yawed(self, schedule):
-        """yawed(schedule) -> the schedule with the held yaw correction added to its yaw column: the load pass
-        takes the corrections of roll, pitch and winch force as inputs and the yaw from the schedule, so the yaw
-        correction rides in a copy of the schedule's table (41 rows: cheap at the tracker's rate)."""
-        import time
-        from dataclasses import replace
-        w0 = time.perf_counter()
-        tab = np.array(schedule.table, float)
-        tab[:, 3] += self.yaw_correction()
-        out = replace(schedule, table=tab)
-        self.wall_s += time.perf_counter() - w0        # part of the tracker's cost
-        return out
 
     def measure(self, r, v) -> np.ndarray:
         """The tracker's state from the fuselage's position and velocity in F_a."""
