@@ -294,3 +294,13 @@ def test_crosswind_tracking_of_the_point_mass_converges_from_a_perturbed_start_i
     assert np.all(np.abs(closed["U"][:, 1] - np.interp(np.arange(len(closed["U"])) * trk.dt, trk.t, trk.U_ref[:, 1]))
                   <= trk.options.roll_max_rad + 1e-9)
     assert np.all(closed["U"][:, -1] >= 0.0) and np.all(closed["U"][:, -1] <= pm.tension_max_N + 1e-9)
+
+
+def test_theta_limits_widen_the_pitch_saturation_beyond_the_plans_bounds(plan):
+    """A plan made with a margin inside the kite's pitch limits: the tracker and the load pass saturate the pitch at
+    the given limits, not at the plan's bounds."""
+    pm, traj, _ = plan
+    lim = (pm.theta_min_rad - 0.05, pm.theta_max_rad + 0.05)
+    a, b = LQRTracker(traj), LQRTracker(traj, TrackingOptions(theta_limits_rad=lim))
+    assert np.all(b.lo[:, 0] == lim[0]) and np.all(b.hi[:, 0] == lim[1])
+    assert np.all(a.lo[:, 0] == pm.theta_min_rad) and tuple(b.load_bounds[:2]) == lim

@@ -85,7 +85,11 @@ class TrackingOptions:
     (reel-out at theta_max and T_max, reel-in at theta_min) that input's Bryson limit is divided by it: there the
     input can move one way only, so the symmetric LQR's corrections are clipped to one side and their mean is a
     systematic loss (reel-out tension below T_max is energy lost); a heavy weight leaves the input on its bound and
-    hands the correction to the free channels and phases.
+    hands the correction to the free channels and phases. ``theta_limits_rad`` (lo, hi): the pitch limits the tracker
+    saturates at, when the plan was made with a margin inside them (None: the plan's own bounds). Measured (planar,
+    10 cycles, seeds 0-4): a plan with theta_min = -38 deg tracked with (-40, 40) deg closes 50/50 cycle ends within
+    8.3 m (the plan on -40 deg: 47/50, 12.4 m: with the reel-in's pitch on the bound nothing pushes the kite down)
+    for 3.3 % less plan energy and the same fractions of it; not the default.
     """
 
     rate_hz: float = 50.0
@@ -103,6 +107,7 @@ class TrackingOptions:
     side_force_per_rad: float = 0.068
     lateral_filter_s: float = 0.25
     bound_weight: float = 100.0
+    theta_limits_rad: tuple[float, float] | None = None
     max_periods: int = 60
     tolerance: float = 1e-9
 
@@ -320,7 +325,8 @@ class LQRTracker:
         self.dt = 1.0 / opt.rate_hz
         self.cycle_s = float(traj.t_s[-1] - traj.t_s[0])
         self.t, X, U = reference(traj, pm, self.dt)
-        self.bounds = np.array([pm.theta_min_rad, pm.theta_max_rad, max(0.0, pm.tension_min_N), pm.tension_max_N])
+        th_lo, th_hi = opt.theta_limits_rad if opt.theta_limits_rad is not None else (pm.theta_min_rad, pm.theta_max_rad)
+        self.bounds = np.array([th_lo, th_hi, max(0.0, pm.tension_min_N), pm.tension_max_N])
         self.crosswind = getattr(traj, "pattern", "planar") == "crosswind"
         #: the saturation the load pass applies to the corrected schedule (pitch_min, pitch_max, T_min, T_max):
         #: planar, the plan's bounds (the schedule's pitch is theta); crosswind, the schedule's pitch is the body's
@@ -332,8 +338,8 @@ class LQRTracker:
             self.pm3 = PointMass3D(pm)
             bank_max = CrosswindLimits().bank_max_rad
             b = U[:, 1]
-            lo = [np.full(n1, pm.theta_min_rad), np.maximum(b - opt.roll_max_rad, -bank_max)]
-            hi = [np.full(n1, pm.theta_max_rad), np.minimum(b + opt.roll_max_rad, bank_max)]
+            lo = [np.full(n1, th_lo), np.maximum(b - opt.roll_max_rad, -bank_max)]
+            hi = [np.full(n1, th_hi), np.minimum(b + opt.roll_max_rad, bank_max)]
             if opt.yaw:
                 U = np.column_stack([U[:, 0], U[:, 1], np.zeros(n1), U[:, 2]])
                 self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
@@ -346,7 +352,7 @@ class LQRTracker:
             z = np.zeros(n1)
             X = np.column_stack([z, X[:, 0], X[:, 1], z, X[:, 2], X[:, 3]])
             self.pm3 = PointMass3D(pm)
-            lo, hi = [pm.theta_min_rad, -opt.roll_max_rad], [pm.theta_max_rad, opt.roll_max_rad]
+            lo, hi = [th_lo, -opt.roll_max_rad], [th_hi, opt.roll_max_rad]
             if opt.yaw:
                 U = np.column_stack([U[:, 0], z, z, U[:, 1]])
                 self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
