@@ -40,7 +40,7 @@ def plan_stage(model, run, *, method="scp", segments=None, solver=None, max_iter
     ``kite-exudyn optimize`` and the planning stage of ``kite-exudyn run``. ``on_progress`` receives
     one dict per local run (:func:`progress_line` formats it); ``verbose`` prints every SCP iteration.
     ``planar_plan``: for ``pattern="crosswind"``, a planar plan already made (lifted, not planned again).
-    ``periodic``: the periodic variant (:func:`optim.plan` ``periodic=True``; planar).
+    ``periodic``: the periodic variant (:func:`optim.plan` ``periodic=True``; planar or crosswind).
     """
     run.copy_model(model)
     recorder = PlannerRecorder(run.path, run.run_id) if record else None
