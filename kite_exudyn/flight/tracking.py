@@ -27,7 +27,8 @@ u = (theta, phi, psi, T): the crosswind drift x that the lateral gusts drive is 
 (the commanded roll) and a yaw psi of the commanded attitude (its sideslip side force, :class:`Sideslip3D`). The bank
 has authority only where the kite carries lift: in reel-out (~480 N) it does the work; the plan's reel-in glides at
 zero lift on the pitch bound, where only the yaw moves the kite across the wind. The yaw correction reaches the load
-pass through the schedule's yaw column (:meth:`LQRTracker.yawed`; the planar plan's yaw is 0).
+pass through the schedule's yaw column (the flight writes the held yaw correction into its load pass's copy of the
+schedule table, in place: the compiled pass binds the table once; the planar plan's yaw is 0).
 
 Inputs the plan holds on a bound (reel-out at theta_max and T_max, reel-in at theta_min) can be corrected one way
 only; a symmetric LQR's corrections there are clipped to one side, and their mean is a systematic loss (reel-out
@@ -48,11 +49,13 @@ from dataclasses import dataclass
 import numpy as np
 from optim import PointMassModel, PumpingCycleProblem
 from optim._fd import fd_jacobian
+from optim.crosswind import CrosswindLimits, crosswind_pattern, planned_theta
 from optim.pointmass3d import PointMass3D
 from ..trajectory import planned_path
 from optim.problem import RADAU_C, radau_interval
 
 from ..errors import InputError
+from ..frames import euler_from_dcm
 
 __all__ = ["TRACKING_MODES", "TrackingError", "TrackingOptions", "LQRTracker", "reference", "zoh", "periodic_lqr",
            "fly_point_mass", "check_trackable", "Sideslip3D"]
@@ -82,7 +85,11 @@ class TrackingOptions:
     (reel-out at theta_max and T_max, reel-in at theta_min) that input's Bryson limit is divided by it: there the
     input can move one way only, so the symmetric LQR's corrections are clipped to one side and their mean is a
     systematic loss (reel-out tension below T_max is energy lost); a heavy weight leaves the input on its bound and
-    hands the correction to the free channels and phases.
+    hands the correction to the free channels and phases. ``theta_limits_rad`` (lo, hi): the pitch limits the tracker
+    saturates at, when the plan was made with a margin inside them (None: the plan's own bounds). Measured (planar,
+    10 cycles, seeds 0-4): a plan with theta_min = -38 deg tracked with (-40, 40) deg closes 50/50 cycle ends within
+    8.3 m (the plan on -40 deg: 47/50, 12.4 m: with the reel-in's pitch on the bound nothing pushes the kite down)
+    for 3.3 % less plan energy and the same fractions of it; not the default.
     """
 
     rate_hz: float = 50.0
@@ -100,6 +107,7 @@ class TrackingOptions:
     side_force_per_rad: float = 0.068
     lateral_filter_s: float = 0.25
     bound_weight: float = 100.0
+    theta_limits_rad: tuple[float, float] | None = None
     max_periods: int = 60
     tolerance: float = 1e-9
 
@@ -167,34 +175,46 @@ def _radau_step(pm, x, ua, ub, dt, tol=1e-11, max_newton=30):
 
 
 def reference(traj, pm: PointMassModel, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """reference(traj, pm, dt) -> (t[n+1], X[n+1, 4], U[n+1, 2]): the plan on the control grid t_k = k dt over one
+    """reference(traj, pm, dt) -> (t[n+1], X[n+1, nx], U[n+1, nu]): the plan on the control grid t_k = k dt over one
     cycle: its controls (piecewise linear between the nodes, as the flight plays them) and the states re-integrated
     from the plan's first node with the planner's own Radau IIA collocation on intervals of dt
     (:class:`optim.PumpingCycleProblem`, Newton on all intervals from the plan's cubic path), so that (X, U) is a
-    trajectory of the planner's model."""
+    trajectory of the planner's model. Planar: X = (y, z, y', z'), U = (theta, T); crosswind (``traj.pattern``):
+    X = (x, y, z, x', y', z'), U = (theta, phi, T) on the 3-D point mass (theta the planner's pitch input,
+    :func:`optim.crosswind.planned_theta`, phi the bank)."""
     T = float(traj.t_s[-1] - traj.t_s[0])
     n = int(round(T / dt))
     if abs(n * dt - T) > 1e-9 * T:
         raise TrackingError(f"tracking: the cycle {T:g} s is not a whole number of control periods {dt:g} s")
     t = traj.t_s[0] + dt * np.arange(n + 1)
-    U = np.column_stack([np.interp(t, traj.t_s, traj.theta_rad), np.interp(t, traj.t_s, traj.tension_N)])
-    x0 = np.array([traj.y_m[0], traj.z_m[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+    cross = getattr(traj, "pattern", "planar") == "crosswind"
+    if cross:
+        Un = np.column_stack([planned_theta(traj, pm), traj.bank_rad, traj.tension_N])
+        x0 = np.array([traj.x_m[0], traj.y_m[0], traj.z_m[0], traj.xdot_m_s[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+        dyn, pattern = PointMass3D(pm), crosswind_pattern(pm)
+    else:
+        Un = np.column_stack([traj.theta_rad, traj.tension_N])
+        x0 = np.array([traj.y_m[0], traj.z_m[0], traj.ydot_m_s[0], traj.zdot_m_s[0]])
+        dyn, pattern = pm, None
+    U = np.column_stack([np.interp(t, traj.t_s, Un[:, j]) for j in range(Un.shape[1])])
     N = len(traj.t_s) - 1
     K = n // N if n % N == 0 else 0
     uniform = np.allclose(np.diff(traj.t_s), T / N, rtol=1e-9, atol=0.0)
     if K >= 1 and uniform:
-        pr = PumpingCycleProblem(pm, segments=N, intervals_per_segment=K, duration_s=T)
+        pr = PumpingCycleProblem(pm, segments=N, intervals_per_segment=K, duration_s=T, pattern=pattern)
         pr.x0 = x0
-        Un = np.column_stack([traj.theta_rad, traj.tension_N])
         guess = planned_path(traj, traj.t_s[0] + pr.t_points, periodic=False)
         vel = np.gradient(guess, pr.t_points, axis=0)
-        Xg = np.column_stack([guess[:, 1], guess[:, 2], vel[:, 1], vel[:, 2]])
-        X = pr.mesh_states(pr.simulate_from(Un, Xg))
+        Xg = np.column_stack([guess, vel]) if cross else np.column_stack([guess[:, 1], guess[:, 2], vel[:, 1],
+                                                                          vel[:, 2]])
+        # Newton on all intervals from the plan's path: 30 steps (the default 8 are too few for a crosswind plan's
+        # path, and the fallback, interval by interval, cost 5.6 of the design's 7.5 s; measured)
+        X = pr.mesh_states(pr.simulate_from(Un, Xg, max_newton=30))
         return t, X, U
-    X = np.empty((n + 1, 4))
+    X = np.empty((n + 1, len(x0)))
     X[0] = x0
     for k in range(n):
-        X[k + 1] = _radau_step(pm, X[k], U[k], U[k + 1], dt)
+        X[k + 1] = _radau_step(dyn, X[k], U[k], U[k + 1], dt)
     return t, X, U
 
 
@@ -269,8 +289,8 @@ def periodic_lqr(Ad, Bd, Q, R, max_periods: int = 60, tol: float = 1e-9):
 
 def _point_mass_of(traj) -> PointMassModel:
     d = getattr(traj, "point_mass_model", None)
-    if getattr(traj, "pattern", "planar") != "planar":
-        raise TrackingError(f"--tracking lqr: the {traj.pattern} plan is not tracked yet (planar plans only)")
+    if getattr(traj, "pattern", "planar") not in ("planar", "crosswind"):
+        raise TrackingError(f"--tracking lqr: the {traj.pattern} plan is not tracked (planar and crosswind plans)")
     try:
         return PointMassModel(**d)
     except TypeError as exc:
@@ -305,12 +325,34 @@ class LQRTracker:
         self.dt = 1.0 / opt.rate_hz
         self.cycle_s = float(traj.t_s[-1] - traj.t_s[0])
         self.t, X, U = reference(traj, pm, self.dt)
-        self.bounds = np.array([pm.theta_min_rad, pm.theta_max_rad, max(0.0, pm.tension_min_N), pm.tension_max_N])
-        if opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank (and yaw) 0
-            z = np.zeros(len(X))
+        th_lo, th_hi = opt.theta_limits_rad if opt.theta_limits_rad is not None else (pm.theta_min_rad, pm.theta_max_rad)
+        self.bounds = np.array([th_lo, th_hi, max(0.0, pm.tension_min_N), pm.tension_max_N])
+        self.crosswind = getattr(traj, "pattern", "planar") == "crosswind"
+        #: the saturation the load pass applies to the corrected schedule (pitch_min, pitch_max, T_min, T_max):
+        #: planar, the plan's bounds (the schedule's pitch is theta); crosswind, the schedule's pitch is the body's
+        #: Euler pitch, not theta (saturated here, in :meth:`update`), so only the winch force's bounds
+        self.load_bounds = (np.array([-0.5 * math.pi, 0.5 * math.pi, *self.bounds[2:]]) if self.crosswind else
+                            self.bounds)
+        n1 = len(X)
+        if self.crosswind:         # the 3-D plan: x, u = (theta, phi, [psi,] T) about its bank
+            self.pm3 = PointMass3D(pm)
+            bank_max = CrosswindLimits().bank_max_rad
+            b = U[:, 1]
+            lo = [np.full(n1, th_lo), np.maximum(b - opt.roll_max_rad, -bank_max)]
+            hi = [np.full(n1, th_hi), np.minimum(b + opt.roll_max_rad, bank_max)]
+            if opt.yaw:
+                U = np.column_stack([U[:, 0], U[:, 1], np.zeros(n1), U[:, 2]])
+                self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
+                lo, hi = lo + [np.full(n1, -opt.yaw_max_rad)], hi + [np.full(n1, opt.yaw_max_rad)]
+            else:
+                self.model = self.pm3
+            self.lo = np.column_stack(lo + [np.full(n1, self.bounds[2])])
+            self.hi = np.column_stack(hi + [np.full(n1, self.bounds[3])])
+        elif opt.lateral:            # the planar reference in 3-D: x = x' = 0, bank (and yaw) 0
+            z = np.zeros(n1)
             X = np.column_stack([z, X[:, 0], X[:, 1], z, X[:, 2], X[:, 3]])
             self.pm3 = PointMass3D(pm)
-            lo, hi = [pm.theta_min_rad, -opt.roll_max_rad], [pm.theta_max_rad, opt.roll_max_rad]
+            lo, hi = [th_lo, -opt.roll_max_rad], [th_hi, opt.roll_max_rad]
             if opt.yaw:
                 U = np.column_stack([U[:, 0], z, z, U[:, 1]])
                 self.model = Sideslip3D(self.pm3, opt.side_force_per_rad)
@@ -318,19 +360,21 @@ class LQRTracker:
             else:
                 U = np.column_stack([U[:, 0], z, U[:, 1]])
                 self.model = self.pm3
-            self.lo = np.array(lo + [self.bounds[2]])
-            self.hi = np.array(hi + [self.bounds[3]])
+            self.lo = np.tile(np.array(lo + [self.bounds[2]]), (n1, 1))
+            self.hi = np.tile(np.array(hi + [self.bounds[3]]), (n1, 1))
         else:
             self.model = pm
-            self.lo, self.hi = self.bounds[[0, 2]], self.bounds[[1, 3]]
+            self.lo = np.tile(self.bounds[[0, 2]], (n1, 1))
+            self.hi = np.tile(self.bounds[[1, 3]], (n1, 1))
         self.X_ref, self.U_ref = X, U
         m = self.model
         _, Jx, Ju = m.jacobian(m.rhs, self.X_ref[:-1], self.U_ref[:-1])
         self.Ad, self.Bd = zoh(Jx, Ju, self.dt)
         Q, R = opt.weights()
         if opt.bound_weight != 1.0:         # inputs the plan holds on a bound: heavier (module docstring)
-            Ur, span = self.U_ref[:-1], self.hi - self.lo
-            on = (np.abs(Ur - self.lo) < 1e-6 * span) | (np.abs(Ur - self.hi) < 1e-6 * span)
+            Ur, lo, hi = self.U_ref[:-1], self.lo[:-1], self.hi[:-1]
+            span = hi - lo
+            on = (np.abs(Ur - lo) < 1e-6 * span) | (np.abs(Ur - hi) < 1e-6 * span)
             if Ur.shape[1] > 2:
                 on[:, 1:-1] = False          # bank, yaw: the plan's are 0, not on a bound
             R = np.repeat(R[None], len(Ur), axis=0)
@@ -340,6 +384,10 @@ class LQRTracker:
         self.nx, self.nu = self.X_ref.shape[1], self.U_ref.shape[1]
         self.n = len(self.K)
         self.correction = np.zeros(self.nu)
+        # crosswind: the attitude corrections (dtheta, dphi[, dpsi]) as corrections of the schedule's Euler angles
+        # (roll, pitch, yaw), linearised about the plan's attitude at each step (:meth:`_euler_map`)
+        self.euler_map = self._euler_map() if self.crosswind else None
+        self._euler = np.zeros(3)
         self._lateral_pole = math.exp(-self.dt / opt.lateral_filter_s) if opt.lateral_filter_s > 0.0 else 0.0
         self.history: list | None = None     # set to [] to keep (t, e, correction) of every update (diagnostics)
         self.updates = 0
@@ -366,7 +414,7 @@ class LQRTracker:
         x = np.asarray(x, float)
         e = x - self.X_ref[k]
         du = -self.K[k] @ e
-        u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo), self.hi)
+        u = np.minimum(np.maximum(self.U_ref[k] + du, self.lo[k]), self.hi[k])
         c = u - self.U_ref[k]
         if self.nu >= 3 and self.options.lateral_filter_s > 0.0:
             # bank and yaw through a first-order low pass (exact for a held input): the lateral drift evolves over
@@ -375,6 +423,8 @@ class LQRTracker:
             a = self._lateral_pole
             c[1:-1] = a * self.correction[1:-1] + (1.0 - a) * c[1:-1]
         self.correction = c
+        if self.euler_map is not None:
+            self._euler = self.euler_map[k] @ c[:-1]
         if self.history is not None:
             self.history.append((t, *e, *self.correction))
         self.updates += 1
@@ -384,35 +434,58 @@ class LQRTracker:
     def state(self) -> dict:
         """What a checkpoint must keep to resume: the held correction and the counters (the gains are rebuilt
         from the trajectory)."""
-        return {"correction": self.correction.tolist(), "updates": self.updates, "wall_s": self.wall_s}
+        return {"correction": self.correction.tolist(), "updates": self.updates, "wall_s": self.wall_s,
+                "euler": self._euler.tolist()}
 
     def restore(self, state: dict) -> None:
         self.correction = np.asarray(state["correction"], float).copy()
+        if self.euler_map is not None:
+            self._euler = np.asarray(state.get("euler", (0.0, 0.0, 0.0)), float).copy()
         self.updates = int(state["updates"])
         self.wall_s = float(state["wall_s"])
 
     def corrections(self) -> tuple[float, float, float]:
-        """The held correction as (droll_rad, dpitch_rad, dT_N) (the bank correction commands the roll: at the
-        planar reference the nose is along the apparent wind, so a roll about it banks the lift)."""
+        """The held correction as (droll_rad, dpitch_rad, dT_N) of the schedule's Euler angles (planar: the bank
+        correction commands the roll, since at the planar reference the nose is along the apparent wind and a roll
+        about it banks the lift; crosswind: :attr:`euler_map` of the attitude corrections)."""
         c = self.correction
+        if self.euler_map is not None:
+            return float(self._euler[0]), float(self._euler[1]), float(c[-1])
         return (float(c[1]), float(c[0]), float(c[-1])) if self.nu >= 3 else (0.0, float(c[0]), float(c[1]))
 
+    @property
+    def corrects_yaw(self) -> bool:
+        """The tracker corrects the schedule's yaw (:meth:`yaw_correction`): the yaw channel, or any crosswind tracker (a
+        bank correction at a banked attitude moves all three Euler angles)."""
+        return self.nu == 4 or self.euler_map is not None
+
     def yaw_correction(self) -> float:
-        """The held yaw correction (rad; 0 without the yaw channel)."""
+        """The held correction of the schedule's yaw (rad; 0 without the yaw channel on a planar plan)."""
+        if self.euler_map is not None:
+            return float(self._euler[2])
         return float(self.correction[2]) if self.nu == 4 else 0.0
 
-    def yawed(self, schedule):
-        """yawed(schedule) -> the schedule with the held yaw correction added to its yaw column: the load pass
-        takes the corrections of roll, pitch and winch force as inputs and the yaw from the schedule, so the yaw
-        correction rides in a copy of the schedule's table (41 rows: cheap at the tracker's rate)."""
-        import time
-        from dataclasses import replace
-        w0 = time.perf_counter()
-        tab = np.array(schedule.table, float)
-        tab[:, 3] += self.yaw_correction()
-        out = replace(schedule, table=tab)
-        self.wall_s += time.perf_counter() - w0        # part of the tracker's cost
-        return out
+    def _euler_map(self) -> np.ndarray:
+        """M[n, 3, na]: d(roll, pitch, yaw)/d(theta, phi[, psi]) of the commanded attitude along the crosswind
+        plan, C_fa = body_dcm(x_ref, u_ref) (:meth:`optim.pointmass3d.PointMass3D.body_dcm`, the attitude the plan
+        flies) then yawed by psi about a3 (C_fa C_3(psi): psi adds to the Euler yaw, the first rotation of
+        C_2(roll) C_1(pitch) C_3(yaw)); central differences of 1e-4 rad (truncation ~1e-8 of the map)."""
+        X, U = self.X_ref[:-1], self.U_ref[:-1]
+        u3 = U[:, [0, 1, -1]]
+        eps = 1e-4
+        cols = []
+        for j in (0, 1):
+            up, um = u3.copy(), u3.copy()
+            up[:, j] += eps
+            um[:, j] -= eps
+            ep = np.stack(euler_from_dcm(self.pm3.body_dcm(X, up)), axis=-1)
+            em = np.stack(euler_from_dcm(self.pm3.body_dcm(X, um)), axis=-1)
+            d = ep - em
+            d = (d + math.pi) % (2 * math.pi) - math.pi          # yaw and roll wrap at +-pi
+            cols.append(d / (2 * eps))
+        if self.nu == 4:
+            cols.append(np.tile([0.0, 0.0, 1.0], (len(X), 1)))
+        return np.stack(cols, axis=-1)
 
     def measure(self, r, v) -> np.ndarray:
         """The tracker's state from the fuselage's position and velocity in F_a."""
@@ -443,8 +516,8 @@ def fly_point_mass(tracker: LQRTracker, x0, duration_s: float, closed_loop: bool
         t = k * dt
         kk = ref.index(t)
         du = tracker.update(t, X[k]) if closed_loop else np.zeros(ref.nu)
-        ua = np.clip(ref.U_ref[kk] + du, ref.lo, ref.hi)
-        ub = np.clip(ref.U_ref[kk + 1] + du, ref.lo, ref.hi)
+        ua = np.clip(ref.U_ref[kk] + du, ref.lo[kk], ref.hi[kk])
+        ub = np.clip(ref.U_ref[kk + 1] + du, ref.lo[kk + 1], ref.hi[kk + 1])
         if gust is None:
             plant = ref.model
         else:
