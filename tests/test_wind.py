@@ -126,3 +126,51 @@ def test_time_outside_samples_raises_and_options():
     with pytest.raises(ValueError, match="shape"):
         bad.velocity(0.0, np.zeros((2, 3)))
     assert np.array_equal(Wind.from_model(MODEL, gusts=False).gust(1e6), np.zeros(3))
+
+
+def _whole_flight_table(seed, duration_s):
+    """The gust spline of the whole flight made at once (today's sampler and scipy's spline over every node): the
+    reference the windows must equal bit for bit."""
+    from scipy.interpolate import CubicSpline
+    margin = 2.0 + 4.0 * ELL
+    n = int(np.ceil((duration_s + 2 * margin) / H)) + 1
+    t = -margin + H * np.arange(n)
+    g = sample_gusts(np.random.default_rng(seed), n, H, ELL, SIGMA)
+    c = CubicSpline(t, g, axis=0, bc_type="not-a-knot").c.transpose(1, 0, 2).reshape(n - 1, 12)
+    return Wind(reference_speed_m_s=1.0, gust_times_s=t, gust_samples_m_s=g, seed=seed), c
+
+
+def test_a_window_is_the_whole_flights_table_bit_for_bit():
+    """Windows at the start, inside and at the end of a 600 s flight, out of order (so the noise stream is restarted
+    and skipped into): their spline coefficients and the gusts evaluated on them are the whole flight's, exactly
+    (the same noise draws, the same convolution sums, and the spline's ends 128 nodes away)."""
+    duration, seed = 600.0, 7
+    whole, c_whole = _whole_flight_table(seed, duration)
+    wind = Wind.from_model(MODEL, seed=seed, duration_s=duration)
+    rng = np.random.default_rng(0)
+    for t_a in (-10.0, 0.0, 300.3, 560.0, 600.0, 41.7):
+        params, coef = wind.window(t_a, t_a + 40.0)
+        first = int(params[8])
+        assert 0 < len(coef) < len(c_whole) // 10                   # a window, not the flight
+        assert np.array_equal(coef, c_whole[first:first + len(coef)]), t_a
+        ts = rng.uniform(max(t_a, wind.t_min_s), min(t_a + 40.0, wind.t_max_s), 50)
+        for t in ts:
+            assert np.array_equal(wind.gust(t), whole.gust(t)), t
+    # a Python evaluation far from the latest window makes its own window: the same law
+    for t in rng.uniform(wind.t_min_s, wind.t_max_s, 50):
+        assert np.array_equal(wind.gust(t), whole.gust(t)), t
+
+
+def test_the_compiled_law_refuses_a_time_outside_its_window():
+    """Inside the flight but outside the table's window, the law says so (it never evaluates another interval's
+    coefficients); the window's own intervals give the whole table's values."""
+    from kite_exudyn.wind import WIND_OK, WIND_OUTSIDE_GUSTS, air_velocity_law
+    wind = Wind.from_model(MODEL, seed=1, duration_s=200.0)
+    params_all, coef_all = Wind.from_model(MODEL, seed=1, duration_s=200.0).kernel_table()
+    params, coef = wind.window(100.0, 110.0)
+    for t in (100.0, 105.3, 110.0):
+        assert air_velocity_law(t, 300.0, params, coef) == air_velocity_law(t, 300.0, params_all, coef_all)
+        assert air_velocity_law(t, 300.0, params, coef)[3] == WIND_OK
+    for t in (50.0, 150.0):
+        assert air_velocity_law(t, 300.0, params, coef)[3] == WIND_OUTSIDE_GUSTS
+        assert air_velocity_law(t, 300.0, params_all, coef_all)[3] == WIND_OK

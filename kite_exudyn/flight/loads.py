@@ -160,7 +160,7 @@ class FlightLoads:
             self._wp, self._wc = wind.kernel_table()
             self._python_wind = False
         else:
-            self._wp, self._wc = np.zeros(8), np.zeros((1, 12))
+            self._wp, self._wc = np.zeros(9), np.zeros((1, 12))
             self._python_wind = wind is not None
         self._W = np.zeros((10, 3))
         self.counters = {"residuals": 0, "jacobians": 0}
@@ -232,6 +232,7 @@ class FlightLoads:
         n1 = self.n_ode1
         self._F = TABLES.pack({"refs": refs, **self._constant_tables()}, N=self.N)
         tables = TABLES.views(self._F, N=self.N)
+        self._wind_slot = tables["wind"]             # a view: set_wind_table writes a new window's parameters here
         self._inputs = tables["inputs"]              # a view: the callables and the tracking loop write here
         #: the control-surface table (a view, kite_exudyn.flight.loads_kernels.FLAPS): the step function writes here
         self._flaps = tables["flaps"]
@@ -244,6 +245,22 @@ class FlightLoads:
         #: views of the latest pass's work buffer, by field (kite_exudyn.flight.loads_kernels.WORK)
         self._w = WORK.views(self._ws, **self._dims)
         self._rates, self._gen = self._w["rates"], self._w["gen"]
+
+    def set_wind_table(self, params, coefficients) -> None:
+        """Evaluate the wind on a new gust table (``params`` (9,), ``coefficients`` (rows, 12): a
+        :meth:`kite_exudyn.wind.Wind.window` of this flight's wind) from the next pass on: its parameters into the
+        wind slot of the packed tables, its coefficients in place of the last ones (so the loads hold one window)."""
+        params = np.asarray(params, dtype=float)
+        if self._python_wind or self.wind is None:
+            raise ValueError("FlightLoads.set_wind_table: this flight's wind has no table (none, or a function)")
+        if params.shape != self._wp.shape or params[:8].tolist() != self._wp[:8].tolist():
+            raise ValueError("FlightLoads.set_wind_table: params must be a window of this flight's wind (the same "
+                             f"shear and gust grid), got {params.tolist()}")
+        self._wp, self._wc = params, np.ascontiguousarray(coefficients, dtype=float)
+        if self._bound:
+            self._wind_slot[:] = params
+            if self._system:
+                self._pre = self._pre_newton_closure()      # it binds the coefficient array once
 
     def bind(self) -> None:
         """Coordinate indices and reference values of the nodes (bound to a system: call after every
@@ -288,7 +305,12 @@ class FlightLoads:
 
     def _raise(self, status: int, t: float, ws) -> None:
         if status == WIND_OUTSIDE_GUSTS:
-            self.wind.gust(t)                    # raises the wind's own ValueError naming t
+            self.wind.gust(t)                    # raises the wind's own ValueError naming t outside the flight's
+            first, rows = int(self._wp[8]), len(self._wc)
+            t0, h = self._wp[5], self._wp[6]
+            raise ValueError(f"wind gust: time t = {float(t)!r} s is outside the loads' gust window "
+                             f"[{t0 + first * h:g}, {t0 + (first + rows) * h:g}] s; give them the window with "
+                             f"FlightLoads.set_wind_table(*wind.window(t_a, t_b))")
         z = ws[POINTS:POINTS + 30].reshape(10, 3)[:, 2]
         bad = z[~(z > 0)]
         raise ValueError(f"wind shear: height z = {float(bad[0]) if bad.size else float('nan')!r} m is not above "

@@ -65,7 +65,7 @@ FLAPS = Layout("flaps", ("mode", ()), ("t0", ()), ("dt", ()), ("delta0", (5,)), 
 #: the wind parameters; the inputs; the control-surface table; then (sized by the modal count N) the points'
 #: deflection shapes and the slopes of w along the span and chord axes at the quarter-chord points
 TABLES = Layout("F", ("refs", (3, 7)), ("XY", (2, 6, 3)), ("E0", (2, 2, 3)), ("body", (4, 4, 3)),
-                ("consts", (10, 7)), ("scalars", (SCALARS.fixed_size,)), ("wind", (8,)),
+                ("consts", (10, 7)), ("scalars", (SCALARS.fixed_size,)), ("wind", (9,)),
                 ("inputs", (INPUTS.fixed_size,)), ("flaps", (FLAPS.fixed_size,)),
                 ("PHI", (2, 6, "N")), ("SS", (2, 3, "N")), ("SC", (2, 3, "N")))
 #: the work buffer ``ws`` of one pass (F_a components unless named ``_f``): fuselage position, C_af (rows),
