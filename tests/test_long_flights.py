@@ -5,6 +5,7 @@ the integer arithmetic of the chunks, and the closed-form fall of a mass point u
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -191,3 +192,52 @@ def test_joined_channel_files_keep_every_row_in_bounded_row_groups(tmp_path, mon
     lazy = C.ChannelsOnDisk(tmp_path / "cut.parquet")
     assert len(lazy) == len(ch) and not lazy._cache
     assert np.array_equal(lazy["tension_N"], ch["tension_N"][:600]) and list(lazy._cache) == ["tension_N"]
+
+
+def _one_second_programme(path):
+    """A 1 s pitch and winch-force programme (one sine period, 21 nodes) held at (-800, 400) m."""
+    from kite_exudyn.trajectory import read_trajectory, write_trajectory
+    n = np.linspace(0.0, 1.0, 21)
+    k = len(n)
+    return read_trajectory(write_trajectory(path, {
+        "t_s": n.tolist(), "theta_rad": (0.0113 + 0.05 * np.sin(2 * np.pi * n)).tolist(),
+        "tension_N": (61.0 + 40.0 * np.sin(2 * np.pi * n)).tolist(), "y_m": [-800.0] * k, "z_m": [400.0] * k,
+        "ydot_m_s": [0.0] * k, "zdot_m_s": [0.0] * k, "energy_J": 0.0, "average_power_W": 0.0, "method": "test",
+        "iterations": 0, "wall_s": 0.0, "max_constraint_violation": 0.0, "status": "optimal",
+        "point_mass_model": {}}))
+
+
+@pytest.mark.parametrize("kind", ["trajectory", "hold"])
+def test_gusts_tabled_per_chunk_fly_the_flight_of_the_whole_flights_table(kind, tmp_path, monkeypatch):
+    """A gusty flight of three chunks (three 1 s cycles of a programme; a trim hold of 3 s cut every 1 s) whose loads
+    get each chunk's gust window gives the channels of the same flight on the whole flight's gust table, bit for
+    bit (the windows' coefficients are the whole table's, and the law indexes the flight's grid either way)."""
+    from kite_exudyn import load_model
+    from kite_exudyn.channels import read_channels
+    from kite_exudyn.flight.loads import FlightLoads
+    from kite_exudyn.flight.simulate import simulate
+    from kite_exudyn.wind import Wind
+
+    model = load_model()
+    kw = (dict(trajectory=_one_second_programme(tmp_path / "p.json"), cycles=3) if kind == "trajectory"
+          else dict(duration_s=3.0, checkpoint_every_s=1.0))
+    rows = []
+    table = FlightLoads.set_wind_table
+    monkeypatch.setattr(FlightLoads, "set_wind_table", lambda self, p, c: (rows.append((int(p[8]), len(c))),
+                                                                          table(self, p, c))[1])
+
+    def fly(name):
+        res = simulate(model, seed=3, record=False, logs_dir=tmp_path / name, **kw)
+        assert res.status == "completed"
+        return read_channels(Path(res.run_dir) / "channels.parquet")
+
+    windowed = fly("windowed")
+    whole_intervals = Wind.from_model(model, seed=3, duration_s=4.0).kernel_table()[1].shape[0]
+    assert len(rows) == 3 and all(r < whole_intervals for _, r in rows)     # three windows, each a part
+    assert rows[0][0] < rows[1][0] < rows[2][0]
+    window = Wind.window
+    monkeypatch.setattr(Wind, "window", lambda self, a, b: window(self, self.t_min_s, self.t_max_s))
+    whole = fly("whole")
+    assert set(windowed) == set(whole)
+    for key in whole:
+        assert np.array_equal(windowed[key], whole[key], equal_nan=True), key
