@@ -2,7 +2,8 @@
 
 Entry points: :class:`Wind` (``Wind.from_model(model, seed=0, duration_s=..., gusts=True,
 shear=True)``, ``Wind.from_function(f)``; ``wind.velocity(t, positions) -> (N,3)``,
-``wind.gust(t) -> (3,)``, ``wind.gust_many(times) -> (M,3)``), :func:`sample_gusts`,
+``wind.gust(t) -> (3,)``, ``wind.gust_many(times) -> (M,3)``, ``wind.window(t_a, t_b)`` the gust table of a
+window), :func:`sample_gusts`,
 :func:`gaussian_filter_taps`.
 
 Air velocity in F_a (m/s) at a point of height z > 0:
@@ -20,8 +21,12 @@ to an aliasing error of order exp(-pi^2 s^2 / h^2) (below 1e-300 for s = 0.71 s,
 kernel, exactly, on the grid. The taps are cut at |m h| <= 8 s (tail < 1e-13). Unlike a Cholesky
 factor of the n x n kernel matrix it needs no jitter (the SE kernel matrix is numerically
 singular for h << l) and costs O(n · taps), not O(n^3). Between grid nodes the sample is
-interpolated by a C^2 cubic spline; its coefficients are precomputed, so ``gust(t)`` is one
-index and one Horner step. The grid covers [-margin, duration + margin] with margin = 2 s +
+interpolated by a C^2 cubic spline; its coefficients are tabled per window of the flight
+(``wind.window(t_a, t_b)``: a flight's chunk, so a day's flight never holds a day's table), so ``gust(t)`` is one
+index and one Horner step. A window is bit for bit the whole flight's table there: its samples are the same rows of
+the seed's noise stream (drawn from the seed and skipped into: the stream is prefix-stable) filtered by the same
+'valid' convolution, its spline is fitted with 128 nodes of overlap each side, and the law indexes the flight's
+grid (origin, step, interval), not the window's. The grid covers [-margin, duration + margin] with margin = 2 s +
 4 l, so a solver evaluating slightly outside [0, duration] stays on sampled wind; beyond it,
 a ``ValueError`` names the time. A seeded ``numpy.random.default_rng(seed)`` draws the noise:
 the same seed gives bit-identical wind.

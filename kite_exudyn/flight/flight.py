@@ -201,8 +201,9 @@ class Flight:
         if self.tracker is not None:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
-        a, b = self.chunks()[0]              # the gusts are tabled per chunk (fly): the first chunk's for the build
-        self.wind.window(a * self.step_s, b * self.step_s)
+        if self.wind.gusts:                  # the gusts are tabled per chunk (fly): the first chunk's for the build
+            a, b = self.chunks()[0]
+            self.wind.window(a * self.step_s, b * self.step_s)
         # the one system of the flight, its items created at the start state
         self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
                                             step_s=self.step_s), start)
@@ -445,7 +446,8 @@ class Flight:
                 checkpoint(0)
             for c in range(c0, len(chunks)):
                 a, b = chunks[c]
-                ks.flight.set_wind_table(*self.wind.window(a * h, b * h))     # this chunk's gusts (the same bits)
+                if self.wind.gusts:          # this chunk's gust table (the whole flight's bits)
+                    ks.flight.set_wind_table(*self.wind.window(a * h, b * h))
                 if tracker is not None:
                     hold()                   # a resumed or re-assembled system gets the held correction back
                 ok = ks.solve(b * h, start_time_s=a * h, step_s=h, post_step=post_step)
