@@ -202,6 +202,9 @@ class Flight:
         if self.tracker is not None:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
+        if self.wind.gusts:                  # the gusts are tabled per chunk (fly): the first chunk's for the build
+            a, b = self.chunks()[0]
+            self.wind.window(a * self.step_s, b * self.step_s)
         # the one system of the flight, its items created at the start state
         # a tracker that corrects the yaw writes the load pass's schedule table in place (the compiled pass binds the
         # table once, :meth:`FlightLoads._pre_newton_closure`): the load pass gets its own copy of the table
@@ -450,6 +453,8 @@ class Flight:
                 checkpoint(0)
             for c in range(c0, len(chunks)):
                 a, b = chunks[c]
+                if self.wind.gusts:          # this chunk's gust table (the whole flight's bits)
+                    ks.flight.set_wind_table(*self.wind.window(a * h, b * h))
                 if tracker is not None:
                     hold()                   # a resumed or re-assembled system gets the held correction back
                 ok = ks.solve(b * h, start_time_s=a * h, step_s=h, post_step=post_step)
