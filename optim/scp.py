@@ -78,6 +78,7 @@ import numpy as np
 
 from .pattern import planar_pattern
 from .problem import PumpingCycleProblem
+from .direct_qp import DirectSubproblem, supports as direct_supports
 from .subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
@@ -88,6 +89,8 @@ class SCPOptions:
     """Options of one local SCP run (all have defaults; units in names).
 
     solver: cvxpy solver of the subproblems (CLARABEL; ECOS or SCS if installed).
+    qp: 'direct' (the subproblem handed to Clarabel without cvxpy, :mod:`optim.direct_qp`; with solver CLARABEL,
+        not the periodic variant) or 'cvxpy' (the readable reference path, :mod:`optim.subproblem`).
     max_iterations: bound on the number of subproblems of one run.
     mu, mu_max: initial and largest exact-penalty weight (merit units per unit of scaled violation).
     energy_scale_J: E_s, the energy unit of the merit.
@@ -101,6 +104,7 @@ class SCPOptions:
     """
 
     solver: str = "CLARABEL"
+    qp: str = "direct"
     max_iterations: int = 100
     mu: float = 10.0
     mu_max: float = 1e4
@@ -210,9 +214,15 @@ class SCPSolver:
         return bool(self.pr.periodic)
 
     @property
+    def direct(self) -> bool:
+        """The subproblem goes to Clarabel directly (``SCPOptions.qp``; not for the periodic variant)."""
+        return self.opt.qp == "direct" and self.opt.solver.upper() == "CLARABEL" and direct_supports(self.pr)
+
+    @property
     def sub(self) -> Subproblem:
         if self._sub is None:
-            self._sub = Subproblem(self.pr, self.opt, self.us2)
+            self._sub = (DirectSubproblem(self.pr, self.opt, self.us2) if self.direct
+                         else Subproblem(self.pr, self.opt, self.us2))
         return self._sub
 
     def _rhs_jacobian(self, X, U):
@@ -346,6 +356,13 @@ class SCPSolver:
         import warnings
         import cvxpy as cp
         sub = self.sub
+        if self.direct:
+            try:
+                sub.solve()
+            except Exception as exc:                    # a failed solve is judged like cvxpy's SolverError
+                sub.prob.status = f"solver_error ({type(exc).__name__})"
+                return False
+            return sub.prob.status in ("optimal", "optimal_inaccurate") and sub.du.value is not None
         try:
             with warnings.catch_warnings():
                 # 'optimal_inaccurate' QPs are accepted and then judged by the merit like any step
