@@ -6,6 +6,7 @@ Entry points: :data:`CASES` (name -> ``Model.replace`` keywords), :func:`case_mo
     python bench/planner_family.py reference [--starts N] [--methods scp,nlp] [--cases a,b] [--out FILE]
     python bench/planner_family.py check [--nlp] [--cases a,b] [--table FILE] [--json FILE]
     python bench/planner_family.py rescore CHECK_JSON [--table FILE]
+    python bench/planner_family.py nlp [--starts N] [--cases a,b] [--table FILE] [--json FILE]
 
 The family (one model change at a time from ``models/caverly2018.toml``): wind reference speed 4.5 to
 8.0 m/s in 0.5 m/s steps; tension cap 300, 400, 600, 700 N; pitch bounds +-25, 30, 35, 45 deg;
@@ -158,14 +159,17 @@ def _write(path, table):
 
 
 def _summarise(entry):
-    runs = [r for m in ("scp", "nlp") for r in entry["runs"].get(m, []) if r["ok"]]
+    """The entry's best known: the best ok run of either reference solver or of the ``known`` list (results of
+    other runs, e.g. a planner that beat the reference, each with its source)."""
+    runs = ([r for m in ("scp", "nlp") for r in entry["runs"].get(m, []) if r["ok"]]
+            + [dict(r, method=r.get("method", "scp")) for r in entry.get("known", []) if r.get("ok")])
     entry["starts"] = {m: sum(r.get("starts", 0) for r in entry["runs"].get(m, [])) for m in ("scp", "nlp")}
     if not runs:
         entry.update({"best_energy_J": None, "solver": None, "start": None, "reintegrated_J": None})
         return
     b = max(runs, key=lambda r: r["energy_J"])
     entry.update({"best_energy_J": b["energy_J"], "solver": b["method"], "start": b["start"],
-                  "reintegrated_J": b["reintegrated_J"]})
+                  "reintegrated_J": b["reintegrated_J"], "source": b.get("source", "reference funnel")})
     for m in ("scp", "nlp"):
         ok = [r["energy_J"] for r in entry["runs"].get(m, []) if r["ok"]]
         entry[f"best_{m}_J"] = max(ok) if ok else None
@@ -222,9 +226,9 @@ def check(cases=None, nlp=False, ref=REFERENCE, log=print, out=None) -> dict:
         pm = PointMassModel.from_model(model)
         for method in (("scp", "nlp") if nlp else ("scp",)):
             l0 = _load()
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             p = plan(model, method=method)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             chk = check_plan(pm, p.t_s, np.stack([p.theta_rad, p.tension_N], axis=1))
             entry = table.get(name, {})
             best = entry.get("best_energy_J")
@@ -233,13 +237,54 @@ def check(cases=None, nlp=False, ref=REFERENCE, log=print, out=None) -> dict:
                    "worst": chk["worst"], "max_excess_scaled": chk["max_excess_scaled"], "constraints_ok": chk["ok"],
                    "ok_but_terminal": chk["ok_but_terminal"], "terminal_excess_m": chk["terminal_excess_m"],
                    "best_known_J": best, "reference_starts": entry.get("starts"),
-                   "ratio": (p.energy_J / best) if best else None}
+                   "ratio": (p.energy_J / best) if best else None,
+                   "cpu_s": cpu, "runs": [{k: v for k, v in r.items() if k != "subproblem_s"} for r in p.starts]}
             row["within"] = bool(row["ratio"] is not None and row["ratio"] >= 1 - WITHIN and chk["ok_but_terminal"])
             rows.append(row)
             log(_line(row), flush=True)
             if out is not None:
                 Path(out).write_text(json.dumps(_summary(rows, log=None), indent=1) + "\n")
     return _summary(rows, log)
+
+
+#: the NLP cross-check's globalisation (``nlp`` mode): a smaller cover than the planner's (the NLP is about 10x
+#: slower per local run), one funnel; ``--starts`` sets the Sobol count
+NLP_LEVELS, NLP_KEEP = (5, 20), (2, 1)
+
+
+def nlp_check(starts=7, cases=None, ref=REFERENCE, log=print, out=None) -> dict:
+    """nlp_check(starts, cases) -> dict: the NLP (scipy SLSQP, its own multiple-shooting discretisation) globalised
+    with ``starts`` Sobol starts and the equilibrium on 5 segments, 5 -> 20 -> the case's grid keeping (2, 1), on
+    every case against the best known; each plan re-integrated and checked like the planner's."""
+    base = load_model()
+    rows = []
+    opt = GlobalOptions(levels=NLP_LEVELS, explore_starts=starts, keep=NLP_KEEP)
+    for name in (cases or list(CASES)):
+        entry = _read(ref).get("cases", {}).get(name, {})
+        pm = PointMassModel.from_model(case_model(name, base))
+        l0, t0 = _load(), time.perf_counter()
+        c0 = time.process_time()
+        g = plan_global(pm, method="nlp", options=opt)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        res = g.best
+        chk = check_plan(pm, np.asarray(res.t_nodes, dtype=float), np.asarray(res.U, dtype=float))
+        best = entry.get("best_energy_J")
+        row = {"case": name, "method": "nlp", "energy_J": float(res.energy_J), "status": res.status,
+               "start": g.best_record.start, "iterations": g.iterations, "wall_s": wall, "cpu_s": cpu, "load": l0,
+               "starts": starts + 1, "reintegrated_J": chk["energy_J"], "worst": chk["worst"],
+               "max_excess_scaled": chk["max_excess_scaled"], "constraints_ok": chk["ok"],
+               "ok_but_terminal": chk["ok_but_terminal"], "terminal_excess_m": chk["terminal_excess_m"],
+               "best_known_J": best, "reference_starts": entry.get("starts"),
+               "ratio": (float(res.energy_J) / best) if best else None,
+               "explore": sorted(((r.start, r.energy_J, r.feasible) for r in g.records if r.stage == "explore"),
+                                 key=lambda t: -t[1])[:5],
+               "refined": [(r.segments, r.start, r.energy_J, r.feasible) for r in g.records if r.stage == "refine"]}
+        row["within"] = bool(row["ratio"] is not None and row["ratio"] >= 1 - WITHIN and chk["ok_but_terminal"])
+        rows.append(row)
+        log(_line(row), flush=True)
+        if out is not None:
+            Path(out).write_text(json.dumps({"rows": rows, "starts": starts + 1}, indent=1) + "\n")
+    return {"rows": rows, "within": sum(r["within"] for r in rows), "cases": len(rows)}
 
 
 def _summary(rows, log=print) -> dict:
@@ -301,7 +346,7 @@ def _arg(argv, flag, default=None):
 
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    if not argv or argv[0] not in ("reference", "check", "rescore"):
+    if not argv or argv[0] not in ("reference", "check", "rescore", "nlp"):
         print(__doc__.split("\n\n")[1], file=sys.stderr)
         return 2
     cases = _arg(argv, "--cases")
@@ -314,6 +359,13 @@ def main(argv=None) -> int:
         cmd = "python bench/planner_family.py " + " ".join(argv)
         reference(starts=int(_arg(argv, "--starts", 32)), methods=tuple(_arg(argv, "--methods", "scp,nlp").split(",")),
                   cases=cases, out=_arg(argv, "--out", REFERENCE), command=cmd)
+        return 0
+    if argv[0] == "nlp":
+        s = nlp_check(starts=int(_arg(argv, "--starts", 7)), cases=cases, ref=_arg(argv, "--ref", REFERENCE),
+                      out=_arg(argv, "--json"))
+        print(f"NLP within {100 * WITHIN:.1f} % of the best known: {s['within']}/{s['cases']}")
+        if _arg(argv, "--table"):
+            Path(_arg(argv, "--table")).write_text(markdown(s))
         return 0
     if argv[0] == "rescore":
         s = rescore(argv[1], ref=_arg(argv, "--ref", REFERENCE))
