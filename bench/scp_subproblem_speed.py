@@ -5,7 +5,8 @@ Entry point: ``python bench/scp_subproblem_speed.py [--segments N] [--repeats R]
 The planner's subproblem (:class:`optim.subproblem.Subproblem`) is a DPP cvxpy problem compiled once; each
 solve still canonicalises the parameter values (``get_problem_data``: the parameter tensor applied),
 unpacks and inverts the solution. This script measures what that costs against Clarabel called on the
-same QP written out by hand (variables dx[P, 4], du[N+1, 2], s_alpha[P], s_terminal[2], w = R du as cvxpy writes the curvature; the same
+same QP written out by hand, and against the planner's own direct path (:mod:`optim.direct_qp`, which the SCP
+uses by default; this script's solver keeps ``qp='cvxpy'``) (variables dx[P, 4], du[N+1, 2], s_alpha[P], s_terminal[2], w = R du as cvxpy writes the curvature; the same
 rows as the module docstring of :mod:`optim.scp`, sparse, assembled with numpy from the parameter
 values each time, as an SCP iteration would): the two are solved alternately (interleaved) on the QP of
 a real iteration (the local SCP from the equilibrium, stopped after ``--iterations``), and the
@@ -27,6 +28,7 @@ if str(REPO) not in sys.path:
 
 from kite_exudyn.params import load_model  # noqa: E402
 from optim import PointMassModel, PumpingCycleProblem, SCPOptions, SCPSolver  # noqa: E402
+from optim.direct_qp import DirectSubproblem  # noqa: E402
 
 
 def direct_qp(solver: SCPSolver):
@@ -143,12 +145,18 @@ def main(argv=None) -> int:
     segments, repeats, iters = arg("--segments", 40), arg("--repeats", 10), arg("--iterations", 8)
     pm = PointMassModel.from_model(load_model())
     pr = PumpingCycleProblem(pm, segments=segments)
-    solver = SCPSolver(pr, SCPOptions(max_iterations=iters))
+    solver = SCPSolver(pr, SCPOptions(max_iterations=iters, qp="cvxpy"))
     X, U = pr.switch_guess(0.6 * pm.duration_s)
     solver.run(X, U)
     sub = solver.sub
-    t_cvx, t_asm, t_dir, t_cvx_solver = [], [], [], []
+    planner = DirectSubproblem(pr, solver.opt, solver.us2)      # the planner's direct path (optim.direct_qp)
+    t_cvx, t_asm, t_dir, t_cvx_solver, t_pl = [], [], [], [], []
     for _ in range(repeats):
+        for k, v in sub.par.items():
+            planner.par[k].value = None if v.value is None else np.array(v.value, dtype=float)
+        t0 = time.perf_counter()
+        planner.solve()
+        t_pl.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         solver._solve()
         t_cvx.append(time.perf_counter() - t0)
@@ -164,6 +172,9 @@ def main(argv=None) -> int:
     print(f"  Clarabel directly:  {1e3 * np.median(t_asm):7.1f} ms assembly (numpy/scipy.sparse) + "
           f"{1e3 * np.median(t_dir):7.1f} ms solve = {1e3 * (np.median(t_asm) + np.median(t_dir)):7.1f} ms ({status})")
     print(f"  ratio cvxpy / direct: {np.median(t_cvx) / (np.median(t_asm) + np.median(t_dir)):.2f}")
+    print(f"  the planner's direct path (optim.direct_qp, data update of one Clarabel solver): "
+          f"{1e3 * np.median(t_pl):7.1f} ms per solve (ratio cvxpy / it {np.median(t_cvx) / np.median(t_pl):.2f}); "
+          f"max |du_cvxpy - du_planner| = {np.max(np.abs(du_c - planner.du.value)):.2e}")
     print(f"  same QP: max |du_cvxpy - du_direct| = {np.max(np.abs(du_c - du_d)):.2e} (scaled units), "
           f"objective {obj_c:.8f} vs {obj_d:.8f}")
     return 0
