@@ -74,10 +74,14 @@ def _compare_run(pr, U, iterations):
     return rows
 
 
-def test_planar_qp_matches_cvxpy(pm):
-    """The planar problem with its graded first segment (the planner's last grid) on 5 segments, from a Sobol start."""
+@pytest.mark.parametrize("model_file", ["models/caverly2018.toml", "models/caverly2018_surfaces.toml"])
+def test_planar_qp_matches_cvxpy(model_file):
+    """The planar problem with its graded first segment (the planner's last grid) on 5 segments, from a Sobol start;
+    the surfaces model adds the pitch-rate rows (1 rad/s)."""
+    pm = PointMassModel.from_model(load_model(model_file))
     pr = PumpingCycleProblem(pm, segments=5, first_interval_s=0.05)
     assert supports(pr) and not pr.uniform
+    assert (pm.pitch_rate_max_rad_s is not None) == model_file.endswith("surfaces.toml")
     _compare_run(pr, sobol_starts(pm, 13, 5)[12], iterations=6)
 
 
