@@ -14,10 +14,6 @@ The strategy (the same for the SCP and for the NLP cross-check; only the local s
               segments, local runs from them; the ``keep[1]`` (3) best of those on ``levels[2]`` (20),
               then the ``keep[2]`` (1) best on the problem's grid (40 segments, its first segment
               graded for the initial layer); the best feasible result is the plan
-    branches  further funnels from the same explore results (:data:`DEFAULT`: 5 -> 20 keeping 3)
-    final     ``final_keep`` (:data:`DEFAULT`: 1): the funnels stop one grid short of the problem's and the best
-              distinct result of all their last levels (pooled; the same grid) is the one refined on the
-              problem's grid, instead of one refinement per funnel
 
 A local run never sees anything of this problem's answer: the starts are the model's equilibrium
 and a low-discrepancy cover of the input box, the selection is by energy. Why this and not the
@@ -40,11 +36,7 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
   each of them to 100.01..100.04 % of it; the default problem's plan moves to a near-equal optimum
   0.05 % lower (32.248 against 32.263 kJ, both above the reference's 32.245 kJ);
 - the cost is that of 32 short coarse runs and 9 refinements: 824 iterations on the default
-  problem, about twice the former default's 392;
-- the two funnels' 20-segment optima rank their 40-segment refinements right (the default: 29.16 kJ of funnel B
-  against 28.62 kJ of A refine to 32.263 against 32.248 kJ; every family case, ``bench/results_planner.md``), so
-  one refinement on the problem's grid, from the pooled best, replaces one per funnel (``final_keep=1``): the
-  most expensive local run (about a fifth of the plan's time) is no longer made twice.
+  problem, about twice the former default's 392.
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
 BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
@@ -105,9 +97,6 @@ class GlobalOptions:
     #: further funnels from the same explore stage, each ((refinement levels), (keep per level)); the plan is
     #: the best final result of every funnel (:data:`DEFAULT` has one: 5 -> 20 -> 40 keeping 3, 1)
     branches: tuple = ()
-    #: None: every funnel refines its own best on the problem's grid; k: the funnels stop one grid short and the k
-    #: best distinct results of all their last levels (pooled) are refined on the problem's grid
-    final_keep: int | None = None
     seed: int = 0
     distinct_rel: float = 1e-3
     max_iterations: tuple | None = None
@@ -127,14 +116,11 @@ class GlobalOptions:
             raise ValueError(f"explore_starts: expected >= 0, got {self.explore_starts}")
         if self.workers < 1:
             raise ValueError(f"workers: expected >= 1, got {self.workers}")
-        if self.final_keep is not None and int(self.final_keep) < 1:
-            raise ValueError(f"final_keep: expected None or >= 1, got {self.final_keep}")
 
 
 #: the planner's default: 31 Sobol starts explored on 5 segments, then two funnels to the problem's grid, the
 #: continuation 5 -> 10 -> 20 -> 40 keeping (5, 3, 1) and the direct 5 -> 20 -> 40 keeping (3, 1) (module docstring)
-DEFAULT = GlobalOptions(levels=(5, 10, 20), explore_starts=31, keep=(5, 3, 1), branches=(((20,), (3, 1)),),
-                        final_keep=1)
+DEFAULT = GlobalOptions(levels=(5, 10, 20), explore_starts=31, keep=(5, 3, 1), branches=(((20,), (3, 1)),))
 
 
 @dataclass
@@ -416,21 +402,16 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     with single_threaded_blas(), _Runner(opt.workers) as runner:
         explore = run_level(runner, 0, grid[0], starts)
         final = list(explore) if len(grid) == 1 else []
-        pooled = opt.final_keep is not None and len(grid) > 1
-        if pooled and len({g[-2] for g, _ in funnels}) > 1:
-            raise ValueError(f"final_keep: the funnels' last grids before the problem's differ "
-                             f"({sorted({g[-2] for g, _ in funnels})} segments): their energies are not comparable")
-        last = []                       # pooled: the last pre-final level's results of every funnel
         for g, k in funnels:
             results = explore
-            for level in range(1, len(g) - (1 if pooled else 0)):
-                results = run_level(runner, level, g[level], _sources(results, k[level - 1], opt.distinct_rel))
-            if pooled:
-                last += [rr for rr in results if all(rr is not f for f in last)]
-            elif len(g) > 1:
+            for level in range(1, len(g)):
+                chosen = _distinct_best(results, k[level - 1], opt.distinct_rel)
+                if not chosen:          # nothing feasible: refine the least violated
+                    chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:k[level - 1]]
+                sources = [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
+                results = run_level(runner, level, g[level], sources)
+            if len(g) > 1:
                 final += [rr for rr in results if all(rr is not f for f in final)]
-        if pooled:
-            final = run_level(runner, len(grid) - 1, N, _sources(last, int(opt.final_keep), opt.distinct_rel))
     final = [rr for rr in final if rr[1] is not None]
     feas = [rr for rr in final if rr[0].feasible]
     best = max(feas, key=lambda rr: rr[0].energy_J) if feas else min(final, key=lambda rr: rr[0].max_violation)
@@ -446,14 +427,6 @@ def _cache_key(job):
 
 def _controls(res):
     return np.asarray(res.U, dtype=float)
-
-
-def _sources(results, k, rel):
-    """[(name, U)] of the k best distinct feasible results (the least violated if none is feasible)."""
-    chosen = _distinct_best(results, k, rel)
-    if not chosen:
-        chosen = sorted(results, key=lambda rr: rr[0].max_violation)[:k]
-    return [(rr[0].start, _controls(rr[1])) for rr in chosen if rr[1] is not None]
 
 
 def _distinct_best(results, k, rel):

@@ -114,20 +114,3 @@ def test_resample_is_exact_for_piecewise_linear_controls():
     fine = resample(U, 20)
     assert np.allclose(resample(fine, 4), U, rtol=0, atol=1e-12)   # interp of exact nodes: rounding only
     assert np.allclose(fine[::5], U, rtol=0, atol=1e-12)
-
-
-def test_pooled_final_refines_the_best_of_every_funnel_once(model):
-    """final_keep=1: two funnels (3 -> 4 -> 6 and 3 -> 4 keeping other counts) stop one grid short; one run on the
-    problem's grid, from the best distinct result of both funnels' last level; funnels ending on different grids
-    cannot be pooled (their energies are not comparable)."""
-    pm = PointMassModel.from_model(model)
-    opt = GlobalOptions(levels=(3, 4), explore_starts=3, keep=(2, 1), branches=(((4,), (1, 1)),), final_keep=1)
-    g = plan_global(pm, method="scp", segments=6, options=opt)
-    last = [r for r in g.records if r.segments == 6]
-    pre = [r for r in g.records if r.segments == 4 and r.feasible]
-    assert len(last) == 1 and pre
-    assert last[0].start == max(pre, key=lambda r: r.energy_J).start
-    assert g.best_record is last[0]
-    bad = GlobalOptions(levels=(3, 4), explore_starts=1, keep=(1, 1), branches=(((), (1,)),), final_keep=1)
-    with pytest.raises(ValueError, match="final_keep"):
-        plan_global(pm, method="scp", segments=6, options=bad)
