@@ -36,7 +36,11 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
   each of them to 100.01..100.04 % of it; the default problem's plan moves to a near-equal optimum
   0.05 % lower (32.248 against 32.263 kJ, both above the reference's 32.245 kJ);
 - the cost is that of 32 short coarse runs and 9 refinements: 824 iterations on the default
-  problem, about twice the former default's 392.
+  problem, about twice the former default's 392;
+- both funnels' 40-segment refinements are needed: refining only the better of their two 20-segment optima
+  (one 40-segment run instead of two) keeps the default (29.16 kJ of the direct funnel against 28.62 kJ refine
+  to 32.263 against 32.248 kJ) but ranks area 3.5 m^2 and wind 5.5 m/s wrongly (99.02 % and 99.54 % of the
+  best known: there the continuation's lower 20-segment optimum refines to the better plan).
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
 BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
