@@ -344,6 +344,11 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
     kw = {"solver": solver or "CLARABEL", "verbose": bool(verbose)}
     if max_iterations:
         kw["max_iterations"] = int(max_iterations)
+    # the cvxpy subproblem, not the direct one (optim.direct_qp): this SCP from the figure-eight guess is path-
+    # sensitive. Measured on the default model: QPs that agree with the direct path's to 1e-8 (objective and steps)
+    # lead it, through different accept / reject decisions, to another 10-segment optimum (68.50 against 71.20 kJ),
+    # the 20-segment run then ends infeasible and the plan at 73.97 kJ instead of 78.12 kJ
+    kw.setdefault("qp", "cvxpy")
     opt = SCPOptions(**kw)
     grid = sorted({int(n) for n in levels if int(n) < N}) + [N]
     # the last grid's first segment graded for the release layer, as the planar plan's (so a lifted planar plan is
