@@ -44,8 +44,9 @@ alternatives (measured on the default problem with the SCP of :mod:`optim.scp`):
 
 Parallelism: with ``workers >= 2`` the local runs of a stage go to a process pool (spawned, one
 BLAS thread each). Measured under load 3.5 it did not pay (28.9 s against 15.6 s in one process:
-spawning, imports and a cvxpy compile per worker against runs of 0.5 s), so the default is
-``workers=1``: everything in this process.
+spawning, imports and a cvxpy compile per worker against runs of 0.5 s), nor with the direct QP
+(:mod:`optim.direct_qp`, no compile; load 6: 30.9-40.6 s against 23.3 s: the refinement stages have 1-5 runs),
+so the default is ``workers=1``: everything in this process.
 
 Progress: ``on_progress(info)`` after every local run, with keys ``method, stage ('explore' |
 'refine'), level, segments, start_index, starts, start, energy_J, feasible, status, iterations,
