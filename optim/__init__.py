@@ -26,6 +26,7 @@ from .scp import SCPOptions, SCPResult, SCPSolver, solve_scp
 from .nlp import NLPResult, solve_nlp
 from .globalise import GlobalOptions, GlobalResult, plan_global, random_start
 from kite_exudyn.trajectory import (Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory)
+from .outcome import Outcome
 from .result import PAPER_ENERGY_J, PlanResult
 from .planar import plan_planar
 from .crosswind import plan_crosswind
@@ -34,7 +35,7 @@ __all__ = ["PointMassModel", "TrimResult", "trim", "PumpingCycleProblem", "reint
            "SCPResult", "SCPSolver", "solve_scp", "NLPResult", "solve_nlp", "GlobalOptions", "GlobalResult",
            "plan_global", "random_start", "Trajectory", "TrajectoryError", "read_trajectory", "trajectory_from_dict",
            "write_trajectory",
-           "PlanResult", "plan", "PAPER_ENERGY_J"]
+           "Outcome", "PlanResult", "plan", "PAPER_ENERGY_J"]
 
 _PLAN_OPTIONS = {"segments", "solver", "max_iterations", "warm_start", "on_iteration", "verbose",
                  "intervals_per_segment", "nlp_steps", "start", "on_progress", "global_options", "pattern",
@@ -55,7 +56,7 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
     or from the equilibrium alone (``start='equilibrium'``). ``max_iterations`` caps every local
     run. ``on_progress(info)`` is called after every local run (:func:`plan_global`).
     ``periodic=True`` plans the periodic variant (x(t1) = x(t0), the initial state free in the paper's box; planar,
-    SCP) for repeated cycles; the paper's problem stays the default.
+    SCP; crosswind too) for repeated cycles; the paper's problem stays the default.
     ``pattern='crosswind'`` plans the 3-D crosswind cycle instead (:mod:`optim.crosswind`; it also takes
     ``planar_plan`` and ``guesses``, see :func:`optim.crosswind.plan_crosswind`).
     Unknown options raise TypeError.
@@ -65,8 +66,6 @@ def plan(model, method: str = "scp", **options) -> PlanResult:
         raise TypeError(f"plan(): unknown option(s) {', '.join(sorted(unknown))}")
     pattern = options.get("pattern", "planar") or "planar"
     if pattern == "crosswind":
-        if options.get("periodic"):
-            raise ValueError("periodic: not available for pattern='crosswind' (planar only)")
         return plan_crosswind(model, method=method, **{k: v for k, v in options.items() if k != "pattern"})
     if pattern != "planar":
         raise ValueError(f"pattern: expected 'planar' or 'crosswind', got {pattern!r}")

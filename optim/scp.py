@@ -76,6 +76,7 @@ from typing import Callable
 
 import numpy as np
 
+from .outcome import Outcome
 from .pattern import planar_pattern
 from .problem import PumpingCycleProblem
 from .direct_qp import DirectSubproblem, supports as direct_supports
@@ -125,7 +126,7 @@ class SCPOptions:
 
 
 @dataclass
-class SCPResult:
+class SCPResult(Outcome):
     """Result of an SCP run: states X[P, 4] at the collocation points, nodal controls U[N+1, 2].
 
     status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; stop: the condition that
@@ -139,16 +140,9 @@ class SCPResult:
 
     X: np.ndarray
     U: np.ndarray
-    energy_J: float
     max_violation: float
     violations: dict
-    status: str
-    message: str
-    iterations: int
-    wall_s: float
     history: list = field(default_factory=list)
-    start: str = ""
-    starts: list = field(default_factory=list)
     stop: str = ""
     subproblem_s: list = field(default_factory=list)
     virtual_control_norm: float = 0.0
@@ -378,11 +372,13 @@ class SCPSolver:
         if not self.periodic:
             Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)
             return Un, Xn, (self.merit(Xn, Un, mu) if Xn is not None else math.inf)
-        pr, pm = self.pr, self.pr.pm
+        pr = self.pr
         x_old = pr.x0
         x0n = x_old + np.asarray(sub.dx0.value) * self._x_scale
-        x0n[0] = np.clip(x0n[0], pm.y0_m - pm.terminal_y_tol_m, pm.y0_m + pm.terminal_y_tol_m)
-        x0n[1] = np.clip(x0n[1], pm.z0_m - pm.terminal_z_tol_m, pm.z0_m + pm.terminal_z_tol_m)
+        # the initial position inside the pattern's box about its centre ((y0, z0) planar, (0, y0, z0) crosswind)
+        npos = pr.nx // 2
+        centre, tol = pr.dyn.x0[:npos], pr.pattern.terminal_tol
+        x0n[:npos] = np.clip(x0n[:npos], centre - tol, centre + tol)
         pr.x0 = x0n                                # the trial's states and merit from its own initial state
         try:
             Xn = self._states(Un, X + np.asarray(sub.dx.value) * self._x_scale)

@@ -88,13 +88,14 @@ def trajectory_schedule(traj) -> Schedule:
 
 def trajectory_start(model: Model, traj, schedule: Schedule) -> BuildState:
     """The state a trajectory's flight is built at: a periodic plan's own initial state (position, velocity and
-    pitch at t = 0, which it returns to every cycle), else the model's initial pose at rest; the tether at the
-    schedule's winch force at t = 0."""
+    attitude at t = 0, which it returns to every cycle; a planar plan's x, roll and yaw are 0), else the model's
+    initial pose at rest; the tether at the schedule's winch force at t = 0."""
     start = BuildState.of(model)
     if getattr(traj, "periodic", False):
-        start = replace(start, position_m=(0.0, float(traj.y_m[0]), float(traj.z_m[0])),
-                        pitch_rad=float(traj.theta_rad[0]),
-                        velocity_m_s=(0.0, float(traj.ydot_m_s[0]), float(traj.zdot_m_s[0])))
+        start = replace(start, position_m=(float(traj.x_m[0]), float(traj.y_m[0]), float(traj.z_m[0])),
+                        roll_rad=float(traj.roll_rad[0]), pitch_rad=float(traj.pitch_rad[0]),
+                        yaw_rad=float(traj.yaw_rad[0]),
+                        velocity_m_s=(float(traj.xdot_m_s[0]), float(traj.ydot_m_s[0]), float(traj.zdot_m_s[0])))
     return replace(start, tether_tension_N=schedule.tension(0.0))
 
 
@@ -201,8 +202,17 @@ class Flight:
         if self.tracker is not None:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
+        if self.wind.gusts:                  # the gusts are tabled per chunk (fly): the first chunk's for the build
+            a, b = self.chunks()[0]
+            self.wind.window(a * self.step_s, b * self.step_s)
         # the one system of the flight, its items created at the start state
-        self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=self.schedule,
+        # a tracker that corrects the yaw writes the load pass's schedule table in place (the compiled pass binds the
+        # table once, :meth:`FlightLoads._pre_newton_closure`): the load pass gets its own copy of the table
+        load_schedule = self.schedule
+        if self.tracker is not None and self.tracker.corrects_yaw:
+            load_schedule = replace(self.schedule, table=np.array(self.schedule.table, dtype=float))
+            load_schedule.table.setflags(write=True)        # its own array (a Schedule's table is read-only)
+        self.ks = build(model, BuildOptions(aero=True, control=True, wind=self.wind, schedule=load_schedule,
                                             step_s=self.step_s), start)
         probe = extend_system(self.ks, extend) if extend is not None else None     # the caller's own items
         #: surfaces mode (control.actuation = "surfaces"): the control-step function of allocation and servos
@@ -359,9 +369,9 @@ class Flight:
         def hold():
             """The tracker's held correction into the load pass (after an update, a restore or a rebind)."""
             droll, dpitch, dT = tracker.corrections()
-            fl.set_corrections(dpitch, dT, tracker.bounds, roll_rad=droll)
-            if tracker.nu == 4:              # the yaw correction rides in the schedule (LQRTracker.yawed)
-                fl.schedule = tracker.yawed(self.schedule)
+            fl.set_corrections(dpitch, dT, tracker.load_bounds, roll_rad=droll)
+            if tracker.corrects_yaw:         # the yaw correction rides in the load pass's schedule table, in place
+                fl.schedule.table[:, 3] = self.schedule.table[:, 3] + tracker.yaw_correction()
 
         def track(t):
             r, v, _ = fl.last_fuselage()
@@ -443,6 +453,8 @@ class Flight:
                 checkpoint(0)
             for c in range(c0, len(chunks)):
                 a, b = chunks[c]
+                if self.wind.gusts:          # this chunk's gust table (the whole flight's bits)
+                    ks.flight.set_wind_table(*self.wind.window(a * h, b * h))
                 if tracker is not None:
                     hold()                   # a resumed or re-assembled system gets the held correction back
                 ok = ks.solve(b * h, start_time_s=a * h, step_s=h, post_step=post_step)
