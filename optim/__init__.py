@@ -4,7 +4,8 @@ Entry points, by role:
 
 - model: :class:`PointMassModel` (``PointMassModel.from_model(model)``), :func:`trim`;
 - problem: :class:`PumpingCycleProblem` (Radau IIA collocation), :func:`reintegrate` (solve_ivp check);
-- solvers: :func:`solve_scp` / :class:`SCPOptions` (cvxpy SCP, the planner), :func:`solve_nlp`
+- solvers: :func:`solve_scp` / :class:`SCPOptions` (the SCP, the planner: its QP to Clarabel directly, cvxpy the
+  reference), :func:`solve_nlp`
   (scipy SLSQP cross-check), both globalised by :func:`plan_global` (:mod:`optim.globalise`:
   coarse exploration from the equilibrium and a Sobol cover of the inputs, refinement of the best);
 - file format: :class:`Trajectory`, :func:`read_trajectory`, :func:`write_trajectory`;

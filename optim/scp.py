@@ -1,4 +1,5 @@
-"""Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem, in cvxpy (DPP).
+"""Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem; its QP to Clarabel directly
+(:mod:`optim.direct_qp`) or through cvxpy (DPP, :mod:`optim.subproblem`, the readable reference).
 
 Entry points: :func:`solve_scp` (front end: one local run from a start; the globalised plan of many
 starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
@@ -183,8 +184,9 @@ class SCPSolver:
 
     The pattern's constraints (:class:`~optim.pattern.Pattern`: the planar pumping cycle's alpha row, the 3-D
     crosswind cycle's alpha, elevation and height rows, terminal boxes, bounds) are data of the problem;
-    :meth:`run` iterates from given controls; the QP (:class:`~optim.subproblem.Subproblem`) is a cvxpy
-    problem built once and re-solved with new parameter values (DPP).
+    :meth:`run` iterates from given controls; the QP is built once per problem and re-solved with new values:
+    :class:`~optim.direct_qp.DirectSubproblem` (Clarabel directly, ``SCPOptions.qp='direct'``, the default) or the
+    cvxpy problem :class:`~optim.subproblem.Subproblem` (DPP; ``qp='cvxpy'`` and the periodic variant).
     """
 
     def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
