@@ -1,4 +1,5 @@
-"""Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem, in cvxpy (DPP).
+"""Sequential convex programming (SCP, SCvx-type) for the pumping-cycle problem; its QP to Clarabel directly
+(:mod:`optim.direct_qp`) or through cvxpy (DPP, :mod:`optim.subproblem`, the readable reference).
 
 Entry points: :func:`solve_scp` (front end: one local run from a start; the globalised plan of many
 starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
@@ -79,6 +80,7 @@ import numpy as np
 from .outcome import Outcome
 from .pattern import planar_pattern
 from .problem import PumpingCycleProblem
+from .direct_qp import DirectSubproblem, supports as direct_supports
 from .subproblem import Subproblem
 
 __all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
@@ -89,6 +91,8 @@ class SCPOptions:
     """Options of one local SCP run (all have defaults; units in names).
 
     solver: cvxpy solver of the subproblems (CLARABEL; ECOS or SCS if installed).
+    qp: 'direct' (the subproblem handed to Clarabel without cvxpy, :mod:`optim.direct_qp`; with solver CLARABEL,
+        not the periodic variant) or 'cvxpy' (the readable reference path, :mod:`optim.subproblem`).
     max_iterations: bound on the number of subproblems of one run.
     mu, mu_max: initial and largest exact-penalty weight (merit units per unit of scaled violation).
     energy_scale_J: E_s, the energy unit of the merit.
@@ -102,6 +106,7 @@ class SCPOptions:
     """
 
     solver: str = "CLARABEL"
+    qp: str = "direct"
     max_iterations: int = 100
     mu: float = 10.0
     mu_max: float = 1e4
@@ -179,8 +184,9 @@ class SCPSolver:
 
     The pattern's constraints (:class:`~optim.pattern.Pattern`: the planar pumping cycle's alpha row, the 3-D
     crosswind cycle's alpha, elevation and height rows, terminal boxes, bounds) are data of the problem;
-    :meth:`run` iterates from given controls; the QP (:class:`~optim.subproblem.Subproblem`) is a cvxpy
-    problem built once and re-solved with new parameter values (DPP).
+    :meth:`run` iterates from given controls; the QP is built once per problem and re-solved with new values:
+    :class:`~optim.direct_qp.DirectSubproblem` (Clarabel directly, ``SCPOptions.qp='direct'``, the default) or the
+    cvxpy problem :class:`~optim.subproblem.Subproblem` (DPP; ``qp='cvxpy'`` and the periodic variant).
     """
 
     def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
@@ -204,9 +210,15 @@ class SCPSolver:
         return bool(self.pr.periodic)
 
     @property
+    def direct(self) -> bool:
+        """The subproblem goes to Clarabel directly (``SCPOptions.qp``; not for the periodic variant)."""
+        return self.opt.qp == "direct" and self.opt.solver.upper() == "CLARABEL" and direct_supports(self.pr)
+
+    @property
     def sub(self) -> Subproblem:
         if self._sub is None:
-            self._sub = Subproblem(self.pr, self.opt, self.us2)
+            self._sub = (DirectSubproblem(self.pr, self.opt, self.us2) if self.direct
+                         else Subproblem(self.pr, self.opt, self.us2))
         return self._sub
 
     def _rhs_jacobian(self, X, U):
@@ -340,6 +352,13 @@ class SCPSolver:
         import warnings
         import cvxpy as cp
         sub = self.sub
+        if self.direct:
+            try:
+                sub.solve()
+            except Exception as exc:                    # a failed solve is judged like cvxpy's SolverError
+                sub.prob.status = f"solver_error ({type(exc).__name__})"
+                return False
+            return sub.prob.status in ("optimal", "optimal_inaccurate") and sub.du.value is not None
         try:
             with warnings.catch_warnings():
                 # 'optimal_inaccurate' QPs are accepted and then judged by the merit like any step
