@@ -142,6 +142,18 @@ class PumpingCycleProblem:
     Attributes: ``pm`` (the point mass's parameters and bounds), ``dyn`` (the pattern's laws),
     ``t_nodes`` (N+1 control nodes, s), ``t_points`` (collocation points, s), ``L`` (sparse map nodal
     controls -> point controls), ``weights`` (quadrature weight of each point, s).
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=4)
+    >>> pr.t_nodes.tolist()                      # the paper's 40 s cycle, 4 equal segments
+    [0.0, 10.0, 20.0, 30.0, 40.0]
+    >>> print(f"{pr.weights.sum():.6f} s")       # the quadrature weights integrate over the whole cycle
+    40.000000 s
+    >>> PumpingCycleProblem(pr.pm, segments=0)
+    Traceback (most recent call last):
+    ...
+    ValueError: segments: expected an integer >= 1, got 0
     """
 
     def __init__(self, pm: PointMassModel, segments: int | None = None, intervals_per_segment: int = 2,
@@ -471,6 +483,18 @@ def reintegrate(pm: PointMassModel, t_nodes, U, rtol: float = 1e-10, atol: float
     plan's initial state). Returns the
     energy (J), the node states, the final state, and the largest |alpha| on a fine grid
     (``samples`` per segment, plus t = 0).
+
+    The energy of a 3-segment SCP plan, integrated again by ``solve_ivp`` with the same nodal controls, agrees
+    with the collocation's to 0.1 % (the Radau collocation's discretisation error on 13 s segments):
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, solve_scp
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> pr = PumpingCycleProblem(pm, segments=3)
+    >>> res = solve_scp(pr)
+    >>> check = reintegrate(pm, pr.t_nodes, res.U)
+    >>> print(abs(check["energy_J"] / res.energy_J - 1) < 1e-3, check["node_states"].shape)
+    True (4, 4)
     """
     from scipy.integrate import solve_ivp
 

@@ -103,6 +103,13 @@ class SCPOptions:
     second_order_correction: re-solve with shifted constraint rows when rho < eta1.
     pred_tol, step_tol, buffer_tol: stopping test (module docstring).
     verbose: one line per iteration on stderr.
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem, solve_scp
+    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3)
+    >>> res = solve_scp(pr, SCPOptions(max_iterations=3))     # capped before it converges
+    >>> res.status, res.stop, res.iterations
+    ('max_iterations', 'iteration_limit', 3)
     """
 
     solver: str = "CLARABEL"
@@ -137,6 +144,15 @@ class SCPResult(Outcome):
     iteration), virtual_control_norm (sum of the last subproblem's buffers, scaled units), history
     (one dict per iteration), start (name of the start), starts (records of every start of a
     globalised plan).
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem, solve_scp
+    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3)
+    >>> res = solve_scp(pr)
+    >>> res.U.shape, res.X.shape        # N+1 = 4 nodes; 3 segments x 2 intervals x 3 Radau points
+    ((4, 2), (18, 4))
+    >>> res.status, res.max_violation <= 1, len(res.history) == res.iterations
+    ('optimal', True, True)
     """
 
     X: np.ndarray
@@ -187,6 +203,13 @@ class SCPSolver:
     :meth:`run` iterates from given controls; the QP is built once per problem and re-solved with new values:
     :class:`~optim.direct_qp.DirectSubproblem` (Clarabel directly, ``SCPOptions.qp='direct'``, the default) or the
     cvxpy problem :class:`~optim.subproblem.Subproblem` (DPP; ``qp='cvxpy'`` and the periodic variant).
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem
+    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3)
+    >>> res = SCPSolver(pr).run(*pr.equilibrium_guess())      # what solve_scp(pr) does
+    >>> print(res.status, f"{res.energy_J / 1e3:.2f} kJ")
+    optimal 4.36 kJ
     """
 
     def __init__(self, problem: PumpingCycleProblem, options: SCPOptions | None = None):
@@ -571,6 +594,15 @@ def solve_scp(problem: PumpingCycleProblem, options: SCPOptions | None = None, w
     One local SCP run: from ``warm_start=(X, U)`` (X may be None; ``start`` = 'warm start'), or from the paper's
     equilibrium guess (trim inputs held). The globalised plan from many starts is
     :func:`optim.globalise.plan_global` (what :func:`optim.plan` uses).
+
+    A 3-segment plan from the equilibrium guess: feasible, and the cycle produces energy (the paper's 40
+    segments give 19.6 kJ; three piecewise-linear segments cannot follow its reel-out and reel-in as closely):
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem
+    >>> res = solve_scp(PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3))
+    >>> print(res.status, res.stop, f"{res.energy_J / 1e3:.2f} kJ", res.energy_J > 0)
+    optimal converged 4.36 kJ True
     """
     opt = options or SCPOptions()
     t0 = time.perf_counter()
