@@ -155,7 +155,17 @@ class RunRecord:
 class GlobalResult(Outcome):
     """Result of :func:`plan_global`: the best local result on the problem's grid (``best``, an
     :class:`~optim.scp.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals; its
-    :class:`~optim.outcome.Outcome` is the best's energy, status and start with the plan's totals."""
+    :class:`~optim.outcome.Outcome` is the best's energy, status and start with the plan's totals.
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> quick = GlobalOptions(levels=(2,), explore_starts=2, keep=(1,))
+    >>> g = plan_global(PointMassModel.from_model(load_model()), segments=3, options=quick)
+    >>> [(r.stage, r.segments) for r in g.records]       # 3 starts explored on 2 segments, the best refined on 3
+    [('explore', 2), ('explore', 2), ('explore', 2), ('refine', 3)]
+    >>> g.energy_J == g.best.energy_J == g.best_record.energy_J, g.best.U.shape
+    (True, (4, 2))
+    """
 
     method: str
     best: object
@@ -196,7 +206,17 @@ def sobol_starts(pm: PointMassModel, count: int, segments: int, seed: int = 0) -
 
 
 def random_start(pm: PointMassModel, seed: int, segments: int = 8) -> np.ndarray:
-    """U[segments+1, 2]: a seeded random start, theta and T uniform in their bounds at every node."""
+    """U[segments+1, 2]: a seeded random start, theta and T uniform in their bounds at every node.
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> U = random_start(pm, seed=3, segments=4)
+    >>> U.shape, bool((U[:, 0] >= pm.theta_min_rad).all() and (U[:, 1] <= pm.tension_max_N).all())
+    ((5, 2), True)
+    >>> bool((random_start(pm, seed=3, segments=4) == U).all())        # the same seed, the same start
+    True
+    """
     rng = np.random.default_rng(seed)
     lo, hi = _box(pm)
     return lo + (hi - lo) * rng.random((segments + 1, 2))
@@ -324,6 +344,17 @@ def plan_global(pm: PointMassModel, method: str = "scp", segments: int | None = 
     time, so a plan's summed wall time is that of a stand-alone plan). ``first_interval_s``: the SCP's problem
     on the last grid has its first segment graded from this step (:class:`~optim.problem.PumpingCycleProblem`;
     None: uniform, as the coarser grids always are).
+
+    A quick plan (the equilibrium guess and 2 Sobol starts on 2 segments, the best refined on 3) finds the optimum
+    that one local run from the equilibrium finds on 3 segments:
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem, solve_scp
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> g = plan_global(pm, segments=3, options=GlobalOptions(levels=(2,), explore_starts=2, keep=(1,)))
+    >>> local = solve_scp(PumpingCycleProblem(pm, segments=3))
+    >>> print(g.status, f"{g.energy_J / 1e3:.2f} kJ", abs(g.energy_J / local.energy_J - 1) < 1e-4)
+    optimal 4.36 kJ True
     """
     if method not in ("scp", "nlp"):
         raise ValueError(f"method: expected 'scp' or 'nlp', got {method!r}")

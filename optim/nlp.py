@@ -73,6 +73,12 @@ class NLPResult(Outcome):
     status 'optimal' | 'infeasible' | 'max_iterations'; energy_J (J, own discretisation);
     max_violation (largest constraint residual, own units: m, rad, N); iterations (SLSQP iterations
     of all starts); wall_s; starts: per start (name, energy_J, violation, success).
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> res = solve_nlp(PointMassModel.from_model(load_model()), segments=2, steps=10)
+    >>> res.U.shape, res.Xn.shape, res.t_nodes.tolist()
+    ((3, 2), (3, 4), [0.0, 20.0, 40.0])
     """
 
     U: np.ndarray
@@ -243,6 +249,14 @@ def solve_nlp(pm: PointMassModel, segments: int | None = None, steps: int | None
     at ``switch_fractions`` x t1, none by default). ``steps`` Radau steps per segment (default:
     h <= 0.1 s). The result with the largest energy among those meeting the constraints
     (violation <= 1e-4) is returned; ``max_iterations`` bounds each start.
+
+    A 2-segment cross-check (10 Radau steps of 2 s per segment): feasible, and the cycle produces energy:
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> res = solve_nlp(PointMassModel.from_model(load_model()), segments=2, steps=10)
+    >>> print(res.status, res.max_violation < 1e-4, res.energy_J > 0)
+    optimal True True
     """
     import sys
     from scipy.optimize import minimize

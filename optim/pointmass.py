@@ -203,7 +203,19 @@ class PointMassModel:
 
 @dataclass(frozen=True)
 class TrimResult:
-    """Trim of the point mass at rest at (y, z): pitch ``theta_rad`` and tension ``tension_N``."""
+    """Trim of the point mass at rest at (y, z): pitch ``theta_rad`` and tension ``tension_N``.
+
+    At the trim the tether's pull balances the weight and the aerodynamic force: the point mass at rest with these
+    inputs does not accelerate (``residual_m_s2`` is that acceleration's size).
+
+    >>> import numpy as np
+    >>> from kite_exudyn.params import load_model
+    >>> pm = PointMassModel.from_model(load_model())
+    >>> tr = trim(pm)
+    >>> acc = pm.rhs(np.array([tr.y_m, tr.z_m, 0.0, 0.0]), np.array([tr.theta_rad, tr.tension_N]))[2:]
+    >>> print((tr.y_m, tr.z_m), bool(np.abs(acc).max() < 1e-9), tr.residual_m_s2 < 1e-9)
+    (-800.0, 400.0) True True
+    """
 
     theta_rad: float
     tension_N: float
