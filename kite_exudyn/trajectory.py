@@ -59,12 +59,42 @@ _OPTIONAL_ARRAYS = ("x_m", "xdot_m_s", "roll_rad", "pitch_rad", "yaw_rad", "bank
 
 
 class TrajectoryError(ValueError):
-    """A trajectory file is missing a field or holds a bad value (message names the field)."""
+    """A trajectory file is missing a field or holds a bad value (message names the field).
+
+    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> trajectory_from_dict({**held, "tension_N": [61.0, -5.0, 61.0]}, "plan.json")
+    Traceback (most recent call last):
+    ...
+    kite_exudyn.trajectory.TrajectoryError: plan.json: field 'tension_N' must be >= 0 (a tether only pulls)
+    >>> trajectory_from_dict({k: v for k, v in held.items() if k != "energy_J"}, "plan.json")
+    Traceback (most recent call last):
+    ...
+    kite_exudyn.trajectory.TrajectoryError: plan.json: field 'energy_J' is missing
+    """
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """A planned pumping cycle: nodal times (s), controls (rad, N), node states (m, m/s), figures."""
+    """A planned pumping cycle: nodal times (s), controls (rad, N), node states (m, m/s), figures.
+
+    The controls are linear between nodes, held outside the cycle, or repeated with ``periodic=True``; a planar
+    file without attitude fields flies wings level with the nose pitched by ``theta_rad``:
+
+    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> tr = trajectory_from_dict(held)
+    >>> tr.duration_s, float(tr.tension_at(10.0)), float(tr.tension_at(50.0))
+    (40.0, 90.5, 61.0)
+    >>> float(tr.tension_at(50.0, periodic=True))          # 10 s into the second cycle
+    90.5
+    >>> tr.pattern, tr.pitch_rad.tolist() == tr.theta_rad.tolist(), tr.roll_rad.tolist()
+    ('planar', True, [0.0, 0.0, 0.0])
+    """
 
     t_s: np.ndarray
     theta_rad: np.ndarray
@@ -139,7 +169,25 @@ def _dcm(roll, pitch, yaw) -> np.ndarray:
 
 
 def write_trajectory(path, traj: dict) -> Path:
-    """write_trajectory(path, dict) -> Path: validate and write the trajectory JSON (atomic rename)."""
+    """write_trajectory(path, dict) -> Path: validate and write the trajectory JSON (atomic rename).
+
+    A trajectory written and read back is the same record (the JSON holds every float exactly):
+
+    >>> import tempfile
+    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     path = write_trajectory(Path(folder) / "trajectory.json", held)
+    ...     back = read_trajectory(path)
+    >>> back.to_dict() == trajectory_from_dict(held).to_dict()
+    True
+    >>> write_trajectory("never_written.json", {**held, "t_s": [0.0, 20.0, 20.0]})
+    Traceback (most recent call last):
+    ...
+    kite_exudyn.trajectory.TrajectoryError: never_written.json: field 't_s' must be strictly increasing
+    """
     if isinstance(traj, Trajectory):
         traj = traj.to_dict()
     _validate(traj, str(path))                  # every array and number finite: the JSON is exact
@@ -255,12 +303,43 @@ def _attitude(arrays: dict, opt: dict, where: str) -> None:
 
 
 def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:
-    """The :class:`Trajectory` of a trajectory-file dict (validated; :class:`TrajectoryError` names the field)."""
+    """The :class:`Trajectory` of a trajectory-file dict (validated; :class:`TrajectoryError` names the field).
+
+    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> tr = trajectory_from_dict(held)
+    >>> tr.tension_N.tolist(), tr.periodic          # a file without ``periodic`` is the paper's problem
+    ([61.0, 120.0, 61.0], False)
+    >>> trajectory_from_dict({**held, "y_m": [-800.0] * 2}, "plan.json")
+    Traceback (most recent call last):
+    ...
+    kite_exudyn.trajectory.TrajectoryError: plan.json: field 'y_m' has 2 values, expected 3 (like t_s)
+    """
     return _validate(d, where)
 
 
 def read_trajectory(path) -> Trajectory:
-    """read_trajectory(path) -> Trajectory; raises TrajectoryError naming the bad field."""
+    """read_trajectory(path) -> Trajectory; raises TrajectoryError naming the bad field.
+
+    >>> import json, tempfile
+    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> with tempfile.TemporaryDirectory() as folder:
+    ...     good, bad = Path(folder) / "good.json", Path(folder) / "bad.json"
+    ...     _ = good.write_text(json.dumps(held))
+    ...     _ = bad.write_text(json.dumps({**held, "status": 1}))
+    ...     first = read_trajectory(good)
+    ...     try:
+    ...         read_trajectory(bad)
+    ...     except TrajectoryError as e:
+    ...         error = str(e)
+    >>> first.status, error.endswith("bad.json: field 'status' must be a string")
+    ('optimal', True)
+    """
     return _validate(read_document(path, json.loads, "JSON", TrajectoryError), str(Path(path)))
 
 
