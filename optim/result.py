@@ -31,6 +31,20 @@ class PlanResult(Outcome):
     ``starts`` holds one record per local run of the globalised plan (stage, grid, start, energy,
     status, iterations, wall time); ``subproblem_s`` the QP time per iteration of the final run.
     ``to_json()`` returns the trajectory-file dict (:mod:`kite_exudyn.trajectory`).
+
+    A quick 3-segment plan (3 starts on 2 segments, the best refined on 3): its trajectory record carries the
+    same controls and energy, and the average power is the energy over the paper's 40 s cycle:
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import GlobalOptions, plan
+    >>> res = plan(load_model(), segments=3, global_options=GlobalOptions(levels=(2,), explore_starts=2, keep=(1,)))
+    >>> print(res.status, f"{res.energy_J / 1e3:.2f} kJ", f"{res.average_power_W:.0f} W")
+    optimal 4.36 kJ 109 W
+    >>> tr = res.trajectory
+    >>> tr.energy_J == res.energy_J, tr.tension_N.tolist() == res.tension_N.tolist(), tr.duration_s
+    (True, True, 40.0)
+    >>> print(f"{res.energy_J / PAPER_ENERGY_J:.0%} of the paper's 40-segment optimum")
+    22% of the paper's 40-segment optimum
     """
 
     t_s: np.ndarray

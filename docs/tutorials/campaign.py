@@ -67,8 +67,8 @@ import kite_exudyn as kx
 
 model = kx.load_model()
 lines = []
-seeds_run = kx.campaign(model, seeds=seeds, duration_s=duration_s, scheduler=cluster.scheduler_address,
-                        progress=lines.append)
+seeds_run: kx.CampaignResult = kx.campaign(model, seeds=seeds, duration_s=duration_s,
+                                           scheduler=cluster.scheduler_address, progress=lines.append)
 print(lines[-1])
 print(seeds_run.summary["status"], "-", seeds_run.folder.name)
 print(f"{'seed':>4s} {'status':10s} {'power (W)':>10s} {'peak tension (N)':>16s} {'wall (s)':>8s}")

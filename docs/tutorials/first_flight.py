@@ -65,8 +65,8 @@ print("first wing modes (Hz):", ", ".join(f"{f:.2f}" for f in frequencies[:5]))
 # {class}`kite_exudyn.SimulationResult`.
 
 # %%
-result = kx.simulate(model, duration_s=duration_s, seed=seed)
-summary = result.summary
+result: kx.SimulationResult = kx.simulate(model, duration_s=duration_s, seed=seed)
+summary: kx.FlightSummary = result.summary
 print(f"status: {summary.status} ({summary.schedule})")
 print(f"simulated {summary.duration_s:.2f} s in {summary.wall_s:.1f} s wall, "
       f"{summary.real_time_factor:.1f}x real time")

@@ -46,7 +46,7 @@ seed = 0                # the gusts
 import numpy as np
 
 import kite_exudyn as kx
-from optim import GlobalOptions, plan
+from optim import PAPER_ENERGY_J, GlobalOptions, plan
 
 model = kx.load_model()
 options = GlobalOptions(levels=tuple(levels), explore_starts=explore_starts, keep=(3, 1)[-len(levels):])
@@ -132,7 +132,7 @@ for loop, t_end, ep, et, en, omax, oend in rows:
 # the suite) is lower.
 
 # %%
-PAPER_PLAN_J, PAPER_FLIGHT_J = 19_600.0, 17_880.0     # paper: planned net energy per cycle, flown in one cycle
+PAPER_PLAN_J, PAPER_FLIGHT_J = PAPER_ENERGY_J, 17_880.0     # paper: planned net energy per cycle, flown in one cycle
 print(f"plan: ours {planned.energy_J:.0f} J, paper {PAPER_PLAN_J:.0f} J ({planned.energy_J / PAPER_PLAN_J - 1:+.1%})")
 whole = flights["none"].summary.duration_s >= traj.duration_s - 1e-9
 if whole:
