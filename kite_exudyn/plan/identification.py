@@ -60,7 +60,22 @@ class IdentificationError(InputError):
 
 @dataclass
 class IdentifiedPointMass:
-    """Identified point-mass parameters (SI; coefficients on ``area_m2``), the fit's residuals and the sweep."""
+    """Identified point-mass parameters (SI; coefficients on ``area_m2``), the fit's residuals and the sweep.
+
+    A sweep of a point-mass plant (the example of :func:`identify`) gives one point per (pitch, airspeed) of the
+    default grid, and :meth:`apply` puts the fit in a model's ``[pointmass]`` table:
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> model = load_model()
+    >>> plant = PointMassModel.from_model(model)          # the paper's law: C_L = 6 alpha, C_D = 0.1 + 0.00406 C_L^2
+    >>> def tunnel(theta_rad, V):                          # at rest in a horizontal wind: alpha = theta
+    ...     cl = plant.lift_coefficient(theta_rad)
+    ...     return plant.q_m2_kg_m3 * V**2 * cl, plant.q_m2_kg_m3 * V**2 * plant.drag_coefficient(cl), {}
+    >>> ident = identify(model, sampler=tunnel, mass_kg=plant.mass_kg, check_steady_states=False)
+    >>> len(ident.points), ident.skipped, ident.apply(model).pointmass.source
+    (45, [], 'identified')
+    """
 
     mass_kg: float
     area_m2: float
@@ -190,6 +205,23 @@ def identify(model: Model, *, alphas_deg=DEFAULT_ALPHAS_DEG, airspeeds_m_s=DEFAU
     points raise :class:`IdentificationError`. ``sampler(theta_rad, V) -> (lift_N, drag_N, info)`` and
     ``mass_kg`` replace the full kite (a point-mass "plant" in the tests); ``full_trim(model, y, z) -> (theta,
     T)`` the full kite's trim in the check.
+
+    The sweep of the full kite solves 45 static wing deflections (``kite-exudyn identify`` runs it), so the example
+    sweeps a point-mass plant with the paper's law instead: the fit returns that law, in the paper's form, with
+    residuals at rounding level:
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel
+    >>> model = load_model()
+    >>> plant = PointMassModel.from_model(model)          # the paper's law: C_L = 6 alpha, C_D = 0.1 + 0.00406 C_L^2
+    >>> def tunnel(theta_rad, V):                          # at rest in a horizontal wind: alpha = theta
+    ...     cl = plant.lift_coefficient(theta_rad)
+    ...     return plant.q_m2_kg_m3 * V**2 * cl, plant.q_m2_kg_m3 * V**2 * plant.drag_coefficient(cl), {}
+    >>> ident = identify(model, sampler=tunnel, mass_kg=plant.mass_kg, check_steady_states=False)
+    >>> print(ident.form, f"C_La = {ident.lift_slope_per_rad:.4f}, a = {ident.drag_a:.4f}, b = {ident.drag_b:.5f}")
+    paper C_La = 6.0000, a = 0.1000, b = 0.00406
+    >>> ident.lift_residual_rms < 1e-12 and ident.drag_residual_rms < 1e-12
+    True
     """
     say = on_progress or (lambda s: None)
     warn = on_warning or (lambda s: None)
