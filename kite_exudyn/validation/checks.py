@@ -66,6 +66,25 @@ class Check:
 
 @dataclass
 class ValidationReport:
+    """The outcome of :func:`run_checks`: one :class:`Check` per cross-validation (module docstring), the wing's
+    parameters and clamped frequencies (Hz), and ``extra`` (both clamp readings, linear range, free-free
+    frequencies, conservation drifts). ``passed`` only when every check passed; ``table()`` is what
+    ``kite-exudyn validate`` prints; ``to_json()`` its ``validation.json``.
+
+    >>> ok = Check("energy_random_states", True, 1.4e-15, 1e-9, "relative")
+    >>> bad = Check("conservation_order", False, 1.2, 1.8, "observed order (>=)")
+    >>> report = ValidationReport([ok], wing={}, wing_frequencies_hz=[21.59, 25.41])
+    >>> report.passed, ValidationReport([ok, bad], {}, []).passed
+    (True, False)
+    >>> print(report.table())
+    check                 value      tolerance  unit      result
+    --------------------  ---------  ---------  --------  ------
+    energy_random_states  1.400e-15  1.0e-09    relative  pass
+    <BLANKLINE>
+    wing clamp: '?'; clamped wing frequencies (Hz): 21.59, 25.41
+    all checks passed
+    """
+
     checks: list[Check]
     wing: dict
     wing_frequencies_hz: list[float]
