@@ -415,7 +415,22 @@ def check_plate_readings(model: Model, *, linear_limits: bool = True) -> tuple[l
 
 
 def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.0, log=None) -> ValidationReport:
-    """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list."""
+    """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list.
+
+    ``n_states`` random states for the energies, ``conservation_s`` of free flight per step size (``kite-exudyn
+    validate`` uses 100 and 10 s). A quick set on the default model (3 states, 0.2 s: a few seconds) passes every
+    check, the closed-form energies equal to rounding:
+
+    >>> from kite_exudyn.params import load_model
+    >>> report = run_checks(load_model(), n_states=3, conservation_s=0.2)
+    >>> report.passed, len(report.checks)
+    (True, 9)
+    >>> [c.name for c in report.checks][:5]       # then the plate-level checks of both clamp readings
+    ['energy_random_states', 'clamped_wing_frequencies', 'free_free_frequencies', 'conservation_drift',
+     'conservation_order']
+    >>> bool(report.checks[0].value < 1e-12)
+    True
+    """
     log = log or (lambda msg: None)
     checks, extra = [], {}
     t0 = time.perf_counter()
