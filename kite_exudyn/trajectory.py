@@ -323,6 +323,9 @@ def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:
 def read_trajectory(path) -> Trajectory:
     """read_trajectory(path) -> Trajectory; raises TrajectoryError naming the bad field.
 
+    Reads and validates the JSON a planner wrote (:func:`write_trajectory`) or a hand-edited one; a bad file is
+    refused with its path and the field:
+
     >>> import json, tempfile
     >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
     ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
