@@ -7,11 +7,14 @@ rounding cannot change its output.
 
 import doctest
 import importlib
+from pathlib import Path
 
 import pytest
 
 import kite_exudyn
 import optim
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def _defining_modules() -> list[str]:
@@ -30,15 +33,33 @@ def _examples(module: str) -> list[doctest.DocTest]:
 MODULES = [m for m in _defining_modules() if _examples(m)]
 
 
-def test_there_are_examples_to_run():
-    # the public names given a ``>>>`` example so far: Model, load_model, default_model_path, ModelError (its
-    # module errors), plate_matrices, wing_matrices, clamped_frequencies_hz, KiteSystem, BuildOptions,
-    # FlightCallbacks, Wind, optim.PointMassModel, optim.trim, optim.GlobalOptions; the others are shown at work in
-    # the tutorials (the API page's example column)
-    names = {t.name.rsplit(".", 1)[-1] for m in MODULES for t in _examples(m)}
-    assert {"Model", "load_model", "default_model_path", "plate_matrices", "wing_matrices", "clamped_frequencies_hz",
-            "KiteSystem", "BuildOptions", "FlightCallbacks", "Wind", "PointMassModel", "trim",
-            "GlobalOptions"} <= names, sorted(names)
+def _missing_examples() -> list[str]:
+    """The public names of ``kite_exudyn`` and ``optim`` whose docstring has no ``>>>`` example and that no tutorial
+    uses (the tutorials' uses as the site's API page reads them: ``docs/_ext/kx_reference.tutorial_uses``)."""
+    import inspect
+    import sys
+    ext = str(ROOT / "docs" / "_ext")
+    if ext not in sys.path:
+        sys.path.insert(0, ext)
+    import kx_reference
+    uses = set().union(*kx_reference.tutorial_uses(str(ROOT / "docs")).values())
+    missing = []
+    for pkg in (kite_exudyn, optim):
+        for name in pkg.__all__:
+            if name.startswith("__"):
+                continue
+            obj = getattr(pkg, name)
+            doc = inspect.getdoc(obj) if (inspect.isclass(obj) or callable(obj)) else kx_reference._attr_doc(pkg, name)
+            if not (doc and ">>>" in doc) and f"{pkg.__name__}.{name}" not in uses:
+                missing.append(f"{pkg.__name__}.{name}")
+    return missing
+
+
+def test_every_public_name_has_an_example_that_runs():
+    """Each public name has a ``>>>`` example (run by the test below) or is used in a tutorial (run by the site
+    build in tests/test_docs.py)."""
+    missing = _missing_examples()
+    assert not missing, "public names with neither an example nor a tutorial use: " + ", ".join(missing)
 
 
 @pytest.mark.parametrize("module", MODULES)
