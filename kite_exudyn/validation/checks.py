@@ -66,6 +66,25 @@ class Check:
 
 @dataclass
 class ValidationReport:
+    """The outcome of :func:`run_checks`: one :class:`Check` per cross-validation (module docstring), the wing's
+    parameters and clamped frequencies (Hz), and ``extra`` (both clamp readings, linear range, free-free
+    frequencies, conservation drifts). ``passed`` only when every check passed; ``table()`` is what
+    ``kite-exudyn validate`` prints; ``to_json()`` its ``validation.json``.
+
+    >>> ok = Check("energy_random_states", True, 1.4e-15, 1e-9, "relative")
+    >>> bad = Check("conservation_order", False, 1.2, 1.8, "observed order (>=)")
+    >>> report = ValidationReport([ok], wing={}, wing_frequencies_hz=[21.59, 25.41])
+    >>> report.passed, ValidationReport([ok, bad], {}, []).passed
+    (True, False)
+    >>> print(report.table())
+    check                 value      tolerance  unit      result
+    --------------------  ---------  ---------  --------  ------
+    energy_random_states  1.400e-15  1.0e-09    relative  pass
+    <BLANKLINE>
+    wing clamp: '?'; clamped wing frequencies (Hz): 21.59, 25.41
+    all checks passed
+    """
+
     checks: list[Check]
     wing: dict
     wing_frequencies_hz: list[float]
@@ -396,7 +415,22 @@ def check_plate_readings(model: Model, *, linear_limits: bool = True) -> tuple[l
 
 
 def run_checks(model: Model, *, n_states: int = 100, conservation_s: float = 10.0, log=None) -> ValidationReport:
-    """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list."""
+    """run_checks(model) -> ValidationReport: every cross-validation check of the issue-2 list.
+
+    ``n_states`` random states for the energies, ``conservation_s`` of free flight per step size (``kite-exudyn
+    validate`` uses 100 and 10 s). A quick set on the default model (3 states, 0.2 s: a few seconds) passes every
+    check, the closed-form energies equal to rounding:
+
+    >>> from kite_exudyn.params import load_model
+    >>> report = run_checks(load_model(), n_states=3, conservation_s=0.2)
+    >>> report.passed, len(report.checks)
+    (True, 9)
+    >>> [c.name for c in report.checks][:5]       # then the plate-level checks of both clamp readings
+    ['energy_random_states', 'clamped_wing_frequencies', 'free_free_frequencies', 'conservation_drift',
+     'conservation_order']
+    >>> bool(report.checks[0].value < 1e-12)
+    True
+    """
     log = log or (lambda msg: None)
     checks, extra = [], {}
     t0 = time.perf_counter()
