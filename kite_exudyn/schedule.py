@@ -1,7 +1,8 @@
 """The commanded inputs of a flight over time: desired attitude of the fuselage and winch force.
 
 Entry points: :class:`Schedule` (``Schedule.constant(pitch_rad, tension_N)``, ``Schedule.from_trajectory(traj)``,
-``schedule.at(t) -> (roll, pitch, yaw, tension)``, ``schedule.desired_dcm(t)``), :func:`schedule_law`.
+``schedule.at(t) -> (roll, pitch, yaw, tension)``, ``schedule.desired_dcm(t)``), :func:`schedule_law`;
+:func:`flight_chunks` (the flight's steps cut into chunks, a checkpoint at each end: one cycle of the programme).
 
 A schedule is a table of nodes (t, roll, pitch, yaw, T), linear between nodes, held constant beyond the
 last node or repeated with the table's period (``periodic``, for multi-cycle flights). The desired frame
@@ -22,7 +23,7 @@ import numpy as np
 from .compiled import jit
 from .frames import euler_dcm
 
-__all__ = ["Schedule", "schedule_law"]
+__all__ = ["Schedule", "schedule_law", "flight_chunks"]
 
 
 @jit
@@ -132,3 +133,16 @@ class Schedule:
         """C_da (3, 3) of the desired frame at t: C_2(roll) C_1(pitch) C_3(yaw)."""
         r, p, y, _ = self.at(t)
         return np.array(euler_dcm(r, p, y)).reshape(3, 3)
+
+
+def flight_chunks(n_steps: int, step_s: float, every_s: float) -> list[tuple[int, int]]:
+    """(first step, end step) of each chunk of a flight of ``n_steps`` steps of ``step_s``, cut every
+    ``every_s`` (rounded to whole steps; a flight solves chunk by chunk and checkpoints at each chunk's end, one cycle
+    of the programme for a trajectory flight): every step in exactly one chunk, the
+    last ending at ``n_steps``.
+
+    >>> flight_chunks(10, 0.002, 0.008)
+    [(0, 4), (4, 8), (8, 10)]
+    """
+    per = max(1, int(round(every_s / step_s)))
+    return [(a, min(a + per, n_steps)) for a in range(0, n_steps, per)]

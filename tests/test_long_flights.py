@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from kite_exudyn.flight.assembly import solve_steps
-from kite_exudyn.flight.flight import flight_chunks
+from kite_exudyn.schedule import flight_chunks
 
 H = 0.002
 

@@ -43,12 +43,13 @@ from ..trajectory import planned_path
 from ..actuation import SurfaceActuation
 from .assembly import BuildOptions, BuildState, build
 from ..channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
-from ..checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
+from ..checkpoint import (Checkpoint, CheckpointError, check_identity, read_checkpoint,
+                          write_checkpoint)
 from ..params import Model
 from .blueprint import RecordingPlan
 from .recorder_process import RecorderClient
 from .recording import SimRecorder
-from ..schedule import Schedule
+from ..schedule import Schedule, flight_chunks
 from ..totals import FlightTotals
 from .tracking import TRACKING_MODES, LQRTracker, TrackingError, TrackingOptions
 from .trim import trim_full_model
@@ -201,9 +202,10 @@ class Flight:
         self.extra_states: dict[str, tuple[Callable[[], object], Callable[[object], None]]] = {}
         if self.tracker is not None:
             self.extra_states["tracking"] = (self.tracker.state, self.tracker.restore)
+        self._chunks = flight_chunks(self.n_steps, self.step_s, self.checkpoint_every_s)
+        a, b = self._chunks[0]               # the first chunk's steps
         self.wind = Wind.from_model(model, seed=seed, duration_s=self.duration_s + 1.0, gusts=gusts)
         if self.wind.gusts:                  # the gusts are tabled per chunk (fly): the first chunk's for the build
-            a, b = self.chunks()[0]
             self.wind.window(a * self.step_s, b * self.step_s)
         # the one system of the flight, its items created at the start state
         # a tracker that corrects the yaw writes the load pass's schedule table in place (the compiled pass binds the
@@ -238,8 +240,9 @@ class Flight:
 
     def chunks(self) -> list[tuple[int, int]]:
         """The flight's chunks as (first step, end step) pairs: boundaries at multiples of the checkpoint
-        interval in steps, the last chunk ending at :attr:`n_steps`."""
-        return flight_chunks(self.n_steps, self.step_s, self.checkpoint_every_s)
+        interval in steps, the last chunk ending at :attr:`n_steps` (:func:`kite_exudyn.checkpoint.flight_chunks`,
+        fixed when the flight is made)."""
+        return list(self._chunks)
 
     def identity(self) -> dict:
         """What this flight is, as a checkpoint records it (a resume must match every field)."""
@@ -506,13 +509,6 @@ def flight_identity(model: Model, trajectory=None, *, cycles: int = 1, duration_
     return {"model_sha256": getattr(model, "sha256", None), "trajectory_sha256": traj, "seed": seed,
             "gusts": bool(gusts), "duration_s": duration, "step_s": float(step_s or model.simulation.step_s),
             "cycles": cycles, "checkpoint_every_s": float(every)}
-
-
-def flight_chunks(n_steps: int, step_s: float, every_s: float) -> list[tuple[int, int]]:
-    """(first step, end step) of each chunk of a flight of ``n_steps`` steps of ``step_s``, cut every
-    ``every_s`` (rounded to whole steps): every step in exactly one chunk, the last ending at ``n_steps``."""
-    per = max(1, int(round(every_s / step_s)))
-    return [(a, min(a + per, n_steps)) for a in range(0, n_steps, per)]
 
 
 def _select(cols: dict, scene: dict | None, keep: np.ndarray):
