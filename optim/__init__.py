@@ -23,12 +23,12 @@ from __future__ import annotations
 
 from .pointmass import PointMassModel, TrimResult, trim
 from .problem import PumpingCycleProblem, reintegrate
-from .scp import SCPOptions, SCPResult, SCPSolver, solve_scp
+from .scp import SCPOptions, SCPSolver, solve_scp
 from .nlp import NLPResult, solve_nlp
 from .globalise import GlobalOptions, GlobalResult, plan_global, random_start
 from kite_exudyn.trajectory import (Trajectory, TrajectoryError, read_trajectory, trajectory_from_dict, write_trajectory)
 from .outcome import Outcome
-from .result import PAPER_ENERGY_J, PlanResult
+from .result import PAPER_ENERGY_J, PlanResult, SCPResult
 from .planar import plan_planar
 from .crosswind import plan_crosswind
 

@@ -87,7 +87,8 @@ from .pattern import PathConstraint, Pattern
 from .problem import PumpingCycleProblem, initial_layer_s
 from .planar import plan_planar
 from .result import PlanResult
-from .scp import SCPOptions, SCPResult, SCPSolver
+from .result import SCPResult
+from .scp import SCPOptions, SCPSolver
 
 __all__ = ["CrosswindLimits", "crosswind_pattern", "crosswind_problem", "plan_crosswind", "figure_eight_guess",
            "guess_family", "GUESS_FAMILY", "power_bound_W", "steady_cycle_estimate", "SteadyCycleEstimate",

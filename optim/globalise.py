@@ -60,7 +60,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
@@ -154,7 +154,7 @@ class RunRecord:
 @dataclass
 class GlobalResult(Outcome):
     """Result of :func:`plan_global`: the best local result on the problem's grid (``best``, an
-    :class:`~optim.scp.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals; its
+    :class:`~optim.result.SCPResult` or :class:`~optim.nlp.NLPResult`), every run's record, totals; its
     :class:`~optim.outcome.Outcome` is the best's energy, status and start with the plan's totals.
 
     >>> from kite_exudyn.params import load_model

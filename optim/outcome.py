@@ -1,7 +1,7 @@
 """What every planner result reports, declared once: :class:`Outcome` (energy, status, message, iterations,
 wall time, the start that gave it, the records of every start).
 
-:class:`~optim.scp.SCPResult`, :class:`~optim.nlp.NLPResult`, :class:`~optim.globalise.GlobalResult` and
+:class:`~optim.result.SCPResult`, :class:`~optim.nlp.NLPResult`, :class:`~optim.globalise.GlobalResult` and
 :class:`~optim.result.PlanResult` extend it with what is their own (the states and controls on their grid, the
 constraint residuals in their units, the history).
 """

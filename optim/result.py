@@ -1,7 +1,8 @@
 """The planner's result: the plan (a :class:`kite_exudyn.trajectory.Trajectory` through ``.trajectory``) and the record
 of the run that found it (method, iterations, starts, history, status).
 
-Entry points: :class:`PlanResult`, :data:`PAPER_ENERGY_J`, :func:`physical_violation`.
+Entry points: :class:`PlanResult`, :class:`SCPResult` (one local SCP run's result), :data:`PAPER_ENERGY_J`,
+:func:`physical_violation`.
 """
 
 from __future__ import annotations
@@ -17,10 +18,42 @@ from kite_exudyn.trajectory import Trajectory, trajectory_from_dict
 from .outcome import Outcome
 from .pointmass import PointMassModel
 
-__all__ = ["PlanResult", "PAPER_ENERGY_J", "physical_violation"]
+__all__ = ["PlanResult", "SCPResult", "PAPER_ENERGY_J", "physical_violation"]
 
 #: the paper's optimum on the simplified model (SPEC §10): 19.6 kJ over 40 s (490 W)
 PAPER_ENERGY_J = PAPER["plan_energy_J"]
+
+
+@dataclass
+class SCPResult(Outcome):
+    """Result of an SCP run: states X[P, 4] at the collocation points, nodal controls U[N+1, 2].
+
+    status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; stop: the condition that
+    ended the run ('converged', 'trust_region', 'iteration_limit', 'solver_error', 'infeasible');
+    message in words. energy_J (J), max_violation (tolerance units, <= 1 is feasible), violations
+    (per group, own units), iterations (subproblems solved), wall_s (s), subproblem_s (s per
+    iteration), virtual_control_norm (sum of the last subproblem's buffers, scaled units), history
+    (one dict per iteration), start (name of the start), starts (records of every start of a
+    globalised plan).
+
+    >>> from kite_exudyn.params import load_model
+    >>> from optim import PointMassModel, PumpingCycleProblem, solve_scp
+    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3)
+    >>> res = solve_scp(pr)
+    >>> res.U.shape, res.X.shape        # N+1 = 4 nodes; 3 segments x 2 intervals x 3 Radau points
+    ((4, 2), (18, 4))
+    >>> res.status, res.max_violation <= 1, len(res.history) == res.iterations
+    ('optimal', True, True)
+    """
+
+    X: np.ndarray
+    U: np.ndarray
+    max_violation: float
+    violations: dict
+    history: list = field(default_factory=list)
+    stop: str = ""
+    subproblem_s: list = field(default_factory=list)
+    virtual_control_norm: float = 0.0
 
 
 @dataclass

@@ -3,7 +3,7 @@
 
 Entry points: :func:`solve_scp` (front end: one local run from a start; the globalised plan of many
 starts is :mod:`optim.globalise`), :class:`SCPSolver` (one local run: ``SCPSolver(problem, options).run(X, U)``),
-:class:`SCPOptions`, :class:`SCPResult`, :func:`project_controls`.
+:class:`SCPOptions`, :func:`project_controls`; its result is :class:`optim.result.SCPResult`.
 
 One solver for every pattern: the constraints of a pattern (the planar pumping cycle of SPEC §7 below; the
 3-D crosswind cycle adds elevation and height rows and a third input) are data of the problem
@@ -72,18 +72,18 @@ from __future__ import annotations
 import math
 import sys
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
-from .outcome import Outcome
 from .pattern import planar_pattern
 from .problem import PumpingCycleProblem
+from .result import SCPResult
 from .direct_qp import DirectSubproblem, supports as direct_supports
 from .subproblem import Subproblem
 
-__all__ = ["SCPOptions", "SCPResult", "SCPSolver", "solve_scp", "project_controls"]
+__all__ = ["SCPOptions", "SCPSolver", "solve_scp", "project_controls"]
 
 
 @dataclass
@@ -131,38 +131,6 @@ class SCPOptions:
     step_tol: float = 1e-6
     buffer_tol: float = 1e-6
     verbose: bool = False
-
-
-@dataclass
-class SCPResult(Outcome):
-    """Result of an SCP run: states X[P, 4] at the collocation points, nodal controls U[N+1, 2].
-
-    status: 'optimal' | 'infeasible' | 'max_iterations' | 'solver_error'; stop: the condition that
-    ended the run ('converged', 'trust_region', 'iteration_limit', 'solver_error', 'infeasible');
-    message in words. energy_J (J), max_violation (tolerance units, <= 1 is feasible), violations
-    (per group, own units), iterations (subproblems solved), wall_s (s), subproblem_s (s per
-    iteration), virtual_control_norm (sum of the last subproblem's buffers, scaled units), history
-    (one dict per iteration), start (name of the start), starts (records of every start of a
-    globalised plan).
-
-    >>> from kite_exudyn.params import load_model
-    >>> from optim import PointMassModel, PumpingCycleProblem, solve_scp
-    >>> pr = PumpingCycleProblem(PointMassModel.from_model(load_model()), segments=3)
-    >>> res = solve_scp(pr)
-    >>> res.U.shape, res.X.shape        # N+1 = 4 nodes; 3 segments x 2 intervals x 3 Radau points
-    ((4, 2), (18, 4))
-    >>> res.status, res.max_violation <= 1, len(res.history) == res.iterations
-    ('optimal', True, True)
-    """
-
-    X: np.ndarray
-    U: np.ndarray
-    max_violation: float
-    violations: dict
-    history: list = field(default_factory=list)
-    stop: str = ""
-    subproblem_s: list = field(default_factory=list)
-    virtual_control_norm: float = 0.0
 
 
 _UNITS = {"dynamics": "m or m/s defect", "alpha": "rad over alpha_max", "terminal_y": "m outside the box",
