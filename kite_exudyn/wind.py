@@ -248,6 +248,8 @@ class Wind:
         return self._fit(a, b)
 
     def _fit(self, a: int, b: int) -> tuple[np.ndarray, np.ndarray]:
+        if self._window is not None and self._window[2:] == (a, b):     # this window already (the build's, then
+            return self._window[0], self._window[1]                     # the first chunk's)
         from scipy.interpolate import CubicSpline
         j0, j1 = max(0, a - SPLINE_OVERLAP), min(self._n_int + 1, b + 1 + SPLINE_OVERLAP)
         t, g = self._samples(j0, j1)
@@ -260,6 +262,10 @@ class Wind:
     def _head(self) -> tuple:
         return (1.0 if self.shear else 0.0, self._coef_speed, self.exponent, self.reference_speed_m_s)
 
+    def _calm_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The law's table of this field's shear and mean wind alone (gusts off)."""
+        return np.array(self._head() + (0.0, 0.0, 1.0, 0.0, 0.0)), np.zeros((1, 12))
+
     def kernel_table(self) -> tuple[np.ndarray, np.ndarray]:
         """(params (9,), coefficients (rows, 12)): this field as :func:`air_velocity_law` reads it: the latest
         :meth:`window`, or (none yet) the whole flight's table.
@@ -269,7 +275,7 @@ class Wind:
         if self.function is not None:
             raise ValueError("Wind.kernel_table: a wind given as a function has no table (evaluate it in Python)")
         if not self.gusts:
-            return np.array(self._head() + (0.0, 0.0, 1.0, 0.0, 0.0)), np.zeros((1, 12))
+            return self._calm_table()
         if self._window is None:
             return self._fit(0, self._n_int)
         return self._window[0], self._window[1]
@@ -313,7 +319,7 @@ class Wind:
     def shear_speed(self, z_m) -> np.ndarray:
         """shear_speed(z) -> U_ref (z / z_ref)^p (m/s, toward -y); ``ValueError`` for z <= 0."""
         z = np.asarray(z_m, dtype=float)
-        calm, coef = np.array(self._head() + (0.0, 0.0, 1.0, 0.0, 0.0)), np.zeros((1, 12))   # the shear alone
+        calm, coef = self._calm_table()                 # the shear alone
         out = np.empty(z.shape)
         for i, zi in np.ndenumerate(z):
             v0, v1, v2, status = air_velocity_law(0.0, float(zi), calm, coef)
