@@ -43,8 +43,7 @@ from ..trajectory import planned_path
 from ..actuation import SurfaceActuation
 from .assembly import BuildOptions, BuildState, build
 from ..channels import ChannelWriter, ChannelsOnDisk, merge_channel_files
-from ..checkpoint import (Checkpoint, CheckpointError, check_identity, read_checkpoint,
-                          write_checkpoint)
+from ..checkpoint import Checkpoint, CheckpointError, check_identity, read_checkpoint, write_checkpoint
 from ..params import Model
 from .blueprint import RecordingPlan
 from .recorder_process import RecorderClient
@@ -240,7 +239,7 @@ class Flight:
 
     def chunks(self) -> list[tuple[int, int]]:
         """The flight's chunks as (first step, end step) pairs: boundaries at multiples of the checkpoint
-        interval in steps, the last chunk ending at :attr:`n_steps` (:func:`kite_exudyn.checkpoint.flight_chunks`,
+        interval in steps, the last chunk ending at :attr:`n_steps` (:func:`kite_exudyn.schedule.flight_chunks`,
         fixed when the flight is made)."""
         return list(self._chunks)
 
