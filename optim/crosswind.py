@@ -409,19 +409,13 @@ def plan_crosswind(model, method: str = "scp", segments=None, solver=None, max_i
                 res = None
                 break
             U = res.U
-            rec = {"stage": "crosswind", "segments": n, "start": name, "energy_J": res.energy_J,
-                   "max_violation": res.max_violation, "feasible": bool(res.max_violation <= 1.0),
-                   "status": res.status, "stop": res.stop, "iterations": res.iterations,
-                   "wall_s": time.perf_counter() - t_run}
+            rec = _record("crosswind", n, name, res, time.perf_counter() - t_run)
             records.append(rec)
             if rec["feasible"] and n == N:
                 best_so_far = max(best_so_far, res.energy_J)
             if on_progress is not None:
-                on_progress({"method": "scp", "stage": "crosswind", "level": level, "segments": n,
-                             "start_index": len(finals), "starts": len(starts), "start": name,
-                             "energy_J": res.energy_J, "feasible": rec["feasible"], "status": res.status,
-                             "iterations": res.iterations, "wall_s": rec["wall_s"], "best_energy_J": best_so_far,
-                             "elapsed_s": time.perf_counter() - t0})
+                on_progress(_progress_info(rec, level, len(finals), len(starts), best_so_far,
+                                           time.perf_counter() - t0))
         if res is not None:
             finals.append((name, res))
     if not finals:
@@ -497,18 +491,28 @@ def _plan_periodic(model, *, method, segments, solver, max_iterations, warm_star
     t_run = time.perf_counter()
     res = s.run(Xg, U0, on_iteration=on_iteration, label=f"[crosswind periodic {N} seg: {label}]",
                 info_extra={"stage": "crosswind periodic", "start_index": 0, "segments": N})
-    records.append({"stage": "crosswind periodic", "segments": N, "start": label, "energy_J": res.energy_J,
-                    "max_violation": res.max_violation, "feasible": bool(res.max_violation <= 1.0),
-                    "status": res.status, "stop": res.stop, "iterations": res.iterations,
-                    "wall_s": time.perf_counter() - t_run})
+    records.append(_record("crosswind periodic", N, label, res, time.perf_counter() - t_run))
     if on_progress is not None:
-        on_progress({"method": "scp", "stage": "crosswind periodic", "level": 0, "segments": N, "start_index": 0,
-                     "starts": 1, "start": label, "energy_J": res.energy_J, "feasible": records[-1]["feasible"],
-                     "status": res.status, "iterations": res.iterations, "wall_s": records[-1]["wall_s"],
-                     "best_energy_J": res.energy_J, "elapsed_s": time.perf_counter() - t0})
+        on_progress(_progress_info(records[-1], 0, 0, 1, res.energy_J, time.perf_counter() - t0))
     out = _plan_result(pm, s.pr, lim, res, label, records, time.perf_counter() - t0)
     out.extra["periodic"] = True
     return out
+
+
+def _record(stage: str, segments: int, start: str, res: SCPResult, wall_s: float) -> dict:
+    """One local run's record in the plan's ``starts`` (stage, grid, start, energy, feasibility, status, wall s)."""
+    return {"stage": stage, "segments": segments, "start": start, "energy_J": res.energy_J,
+            "max_violation": res.max_violation, "feasible": bool(res.max_violation <= 1.0),
+            "status": res.status, "stop": res.stop, "iterations": res.iterations, "wall_s": wall_s}
+
+
+def _progress_info(rec: dict, level: int, start_index: int, starts: int, best_energy_J: float,
+                   elapsed_s: float) -> dict:
+    """The ``on_progress`` info of one local run (the keys :mod:`optim.globalise` gives, from its record)."""
+    return {"method": "scp", "stage": rec["stage"], "level": level, "segments": rec["segments"],
+            "start_index": start_index, "starts": starts, "start": rec["start"], "energy_J": rec["energy_J"],
+            "feasible": rec["feasible"], "status": rec["status"], "iterations": rec["iterations"],
+            "wall_s": rec["wall_s"], "best_energy_J": best_energy_J, "elapsed_s": elapsed_s}
 
 
 def _plan_result(pm, pr: PumpingCycleProblem, lim: CrosswindLimits, r: SCPResult, name, records, wall):
