@@ -56,15 +56,18 @@ _ARRAYS = ("t_s", "theta_rad", "tension_N", "y_m", "z_m", "ydot_m_s", "zdot_m_s"
 ATTITUDE_TOLERANCE = 1e-6
 _SCALARS = ("energy_J", "average_power_W", "iterations", "wall_s", "max_constraint_violation")
 _OPTIONAL_ARRAYS = ("x_m", "xdot_m_s", "roll_rad", "pitch_rad", "yaw_rad", "bank_rad", "alpha_rad")
+#: the examples' trajectory file (the docstrings' ``held``): three nodes over 40 s holding the kite at (-800, 400) m
+#: at rest, pitch 0.0113 rad, the winch force 61 -> 120 -> 61 N; every required field, nothing optional
+_HELD_CYCLE = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
+                   y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
+                   average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
+                   max_constraint_violation=0.0, status="optimal", point_mass_model={})
 
 
 class TrajectoryError(ValueError):
     """A trajectory file is missing a field or holds a bad value (message names the field).
 
-    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
-    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
-    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
-    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> held = dict(_HELD_CYCLE)          # a hand-made three-node file (below)
     >>> trajectory_from_dict({**held, "tension_N": [61.0, -5.0, 61.0]}, "plan.json")
     Traceback (most recent call last):
     ...
@@ -83,10 +86,7 @@ class Trajectory:
     The controls are linear between nodes, held outside the cycle, or repeated with ``periodic=True``; a planar
     file without attitude fields flies wings level with the nose pitched by ``theta_rad``:
 
-    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
-    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
-    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
-    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> held = dict(_HELD_CYCLE)          # a hand-made three-node file (below)
     >>> tr = trajectory_from_dict(held)
     >>> tr.duration_s, float(tr.tension_at(10.0)), float(tr.tension_at(50.0))
     (40.0, 90.5, 61.0)
@@ -174,10 +174,7 @@ def write_trajectory(path, traj: dict) -> Path:
     A trajectory written and read back is the same record (the JSON holds every float exactly):
 
     >>> import tempfile
-    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
-    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
-    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
-    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> held = dict(_HELD_CYCLE)          # a hand-made three-node file (below)
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     path = write_trajectory(Path(folder) / "trajectory.json", held)
     ...     back = read_trajectory(path)
@@ -305,10 +302,7 @@ def _attitude(arrays: dict, opt: dict, where: str) -> None:
 def trajectory_from_dict(d: dict, where: str = "trajectory") -> Trajectory:
     """The :class:`Trajectory` of a trajectory-file dict (validated; :class:`TrajectoryError` names the field).
 
-    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
-    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
-    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
-    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> held = dict(_HELD_CYCLE)          # a hand-made three-node file (below)
     >>> tr = trajectory_from_dict(held)
     >>> tr.tension_N.tolist(), tr.periodic          # a file without ``periodic`` is the paper's problem
     ([61.0, 120.0, 61.0], False)
@@ -327,10 +321,7 @@ def read_trajectory(path) -> Trajectory:
     refused with its path and the field:
 
     >>> import json, tempfile
-    >>> held = dict(t_s=[0.0, 20.0, 40.0], theta_rad=[0.0113] * 3, tension_N=[61.0, 120.0, 61.0],
-    ...             y_m=[-800.0] * 3, z_m=[400.0] * 3, ydot_m_s=[0.0] * 3, zdot_m_s=[0.0] * 3, energy_J=0.0,
-    ...             average_power_W=0.0, method="by hand", iterations=0, wall_s=0.0,
-    ...             max_constraint_violation=0.0, status="optimal", point_mass_model={})
+    >>> held = dict(_HELD_CYCLE)          # a hand-made three-node file (below)
     >>> with tempfile.TemporaryDirectory() as folder:
     ...     good, bad = Path(folder) / "good.json", Path(folder) / "bad.json"
     ...     _ = good.write_text(json.dumps(held))
